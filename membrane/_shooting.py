@@ -2,38 +2,51 @@
 
 Lengths are in r0, tensions in 2 h C1, P = p r0 / (2 h C1), f = F / (2 h C1 r0).
 For a contact disc of deformed radius rhoG the load is f = pi P rhoG^2, so for
-given (P, f) the only unknown is the contact stretch l0: integrate the free
-region from the contact edge xG = rhoG / l0 (theta = 0, l1 = l2 = l0) to the
-clamp and require rho(1) = 1. The unknown is carried as delta = l0 - 1 and the
-free annulus as w = 1 - xG = (delta + (1 - rhoG)) / l0, both computed without
-cancellation so that a thin annulus just above p_min keeps its precision.
+given (P, f) the only unknown is the contact stretch l0: the contact law
+(_contact.py) gives the state at the edge of the contact region, the free
+region is integrated from there to the clamp, and rho(1) = 1 is required. The
+unknown is carried as delta = l0 - 1 and the free annulus as w = 1 - xG, both
+computed without cancellation so that a thin annulus just above p_min keeps
+its precision.
 
 Residual R = rho(1) - 1 >= -1. A shot whose meridian folds back (curls) has too
 little tension for its pressure; it is given R = -1, which has the right sign
 for every search below (tension too small <=> l0 too small <=> P too large).
 
-Modes (each returns a status code; Python raises):
-  solve_load       (P, f)  -> l0            load control, monotone materials
-  solve_load_scan  (P, f)  -> l0            materials with a limit point: the
+Every mode is one search of _roots.py (bracket, then Brent) over its own
+variable, with its own evaluation; each returns a status code of _status.py
+and leaves its root's shot in res (read in Python by membrane._results):
+  solve_load       (P, f)  -> l0            load control, monotone path
+  solve_load_scan  (P, f)  -> l0            paths with a limit point: the
                                             smallest-stretch stable root
   solve_pressure   (h, f)  -> (P, l0)       outer l0, inner P at fixed l0
   solve_force      (h, P)  -> (f, l0)       outer contact radius, inner l0
+A root is accepted the same way in every mode: the search closed its bracket
+(or a shot already sits at the integration's noise) and the root's residual
+is resolved (:func:`converged`, or the log-height residual for the outer
+searches).
 """
 import math
 
 import numpy as np
 from numba import njit
 
-from ._equations import (N_STATE, P_CONTACT_X, P_PRESSURE, PROBLEM_MEMBRANE, Y_DISP, Y_E1,
-                         Y_HEIGHT, Y_THETA, Y_VOLUME)
-from ._materials import tension
+from . import _status as S
+from ._contact import X_POLE, edge_state
+from ._equations import N_STATE, P_CONTACT_X, P_PRESSURE, PROBLEM_MEMBRANE, Y_DISP, Y_E1, \
+    Y_HEIGHT, Y_THETA, Y_VOLUME
 from ._rk45 import N_STATS, OK, STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, STOPPED, integrate
-from ._roots import N_BRENT, brent_accept, brent_propose, brent_start
+from ._roots import (N_SEARCH, SEARCH_ABOVE, SEARCH_BELOW, SEARCH_CAPPED, SEARCH_DONE,
+                     search_accept, search_bracketed, search_start, search_start_bracket,
+                     search_wants)
 
-X_POLE = 1e-5  # free inflation starts this far (in r0) off the singular pole, from the series
 L0_MAX = 20.0  # largest contact (or pole) stretch searched
 DELTA_MIN = 1e-15  # smallest l0 - 1 searched: below it l0 is 1 to double precision
 E_MIN = 1e-300  # smallest relative pressure excess over the contact-limit pressure searched
+V_MAX = 700.0  # largest pressure variable searched (exp(700): beyond any physical pressure)
+LOG_DELTA_MIN = math.log(DELTA_MIN)
+LOG_DELTA_MAX = math.log(L0_MAX - 1.0)
+LOG_E_MIN = math.log(E_MIN)
 ROOT_XTOL = 0.1  # root tolerance in log variables, times the integration rtol
 BRENT_MAX = 200  # Brent iterations per root
 BRENT_RTOL = 8.9e-16  # 4 eps: Brent's relative step floor, so it always terminates (scipy's)
@@ -46,19 +59,6 @@ RESIDUAL_FACTOR = 1e3  # accepted |rho(1) - 1| at a root, in rtol times the shot
 RESIDUAL_STOP = 0.1  # |rho(1) - 1| below which a search stops at once (same units)
 ATOL_ANGLE = 1e-2  # absolute tolerance on theta (and h, V per unit annulus) in units of rtol
 
-# shot status
-SHOT_OK = 0
-SHOT_CURLED = 1
-SHOT_FAILED = 2
-
-# solve status
-S_OK = 0
-S_NO_EQUILIBRIUM = 1  # no root up to L0_MAX
-S_UNRESOLVED = 2  # the root lies below what double precision resolves
-S_INTEGRATION_FAILED = 3
-S_NOT_CONVERGED = 4
-S_NO_CONTACT = 5  # force_for: the free membrane stays below the plate
-
 # solver statistics
 ST_ITERATIONS = 0
 ST_INTEGRATIONS = 1
@@ -67,7 +67,8 @@ ST_RK_REJECTED = 3
 ST_FEV = 4
 N_SOLVE_STATS = 5
 
-# result layout (the state of the last shot, plus search information)
+# result layout (the state of the last shot, plus search information); Python
+# reads it through membrane._results, never by these indices
 R_RESIDUAL = 0
 R_HEIGHT = 1
 R_VOLUME = 2
@@ -87,48 +88,25 @@ N_RESULT = 15
 
 
 @njit(cache=True)
-def start_state(P, delta, xG, mat, y):
-    """Initial free-region state; returns the start abscissa s0 = x0 - xG.
-
-    With a contact disc wider than X_POLE the free region starts at its edge:
-    theta = 0, l1 = l2 = l0. Otherwise (free inflation, or a contact disc too
-    small to resolve) it starts at x = X_POLE from the leading terms of the
-    series about the pole: l1 = l2 = l0 + O(x^2), and theta from the vertical
-    force balance 2 pi rho T1 sin(theta) = p pi (rho^2 - rhoG^2), with h and V
-    the integrals of that series.
-    """
-    l0 = 1.0 + delta
-    y[Y_E1] = delta
-    if xG >= X_POLE:
-        y[Y_DISP] = xG * delta  # rhoG - xG
-        y[Y_THETA] = 0.0
-        y[Y_HEIGHT] = 0.0
-        y[Y_VOLUME] = 0.0
-        return 0.0
-    t0 = tension(mat, delta, delta)[0]
-    xs = X_POLE
-    xg2 = xG * xG
-    y[Y_DISP] = xs * delta
-    y[Y_THETA] = math.asin(min(1.0, P * l0 * (xs * xs - xg2) / (2.0 * xs * t0)))
-    log_term = xg2 * math.log(xs / xG) if xG > 0.0 else 0.0
-    y[Y_HEIGHT] = P * l0 * l0 / (2.0 * t0) * (0.5 * (xs * xs - xg2) - log_term)
-    y[Y_VOLUME] = (math.pi * P * l0 ** 4 / (2.0 * t0)
-                   * (0.25 * (xs ** 4 - xg2 * xg2) - 0.5 * xg2 * (xs * xs - xg2)))
-    return xs - xG
-
-
-@njit(cache=True)
-def shoot_to(P, delta, rhoG, omr, mat, rtol, out_s, out_y, stats, res):
+def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res):
     """Integrate the free region for contact stretch 1 + delta and contact
-    radius rhoG (omr = 1 - rhoG, given exactly). Fills res; returns a shot status."""
-    l0 = 1.0 + delta
-    xG = rhoG / l0
-    w = (delta + omr) / l0
+    radius rhoG (omr = 1 - rhoG, given exactly). Fills res; returns a status
+    (OK, CURLED, INTEGRATION_FAILED or UNKNOWN_LAW)."""
+    y = np.empty(N_STATE)
+    code, xG, w, s0 = edge_state(contact, P, delta, rhoG, omr, mat, y)
+    res[R_P] = P
+    res[R_DELTA] = delta
+    res[R_RHOG] = rhoG
+    res[R_OMR] = omr
+    res[R_XG] = xG
+    res[R_W] = w
+    if code != S.OK:
+        res[R_RESIDUAL] = math.nan
+        res[R_SHOT_STATUS] = code
+        return code
     params = np.empty(2)
     params[P_PRESSURE] = P
     params[P_CONTACT_X] = xG
-    y = np.empty(N_STATE)
-    s0 = start_state(P, delta, xG, mat, y)
     atol = np.empty(N_STATE)
     # absolute tolerances on the scale of each component in this shot, so that
     # a barely stretched sheet or a thin annulus is resolved as finely as a
@@ -145,25 +123,19 @@ def shoot_to(P, delta, rhoG, omr, mat, rtol, out_s, out_y, stats, res):
     stats[ST_RK_ACCEPTED] += rk[STATS_ACCEPTED]
     stats[ST_RK_REJECTED] += rk[STATS_REJECTED]
     stats[ST_FEV] += rk[STATS_FEV]
-    res[R_P] = P
-    res[R_DELTA] = delta
-    res[R_RHOG] = rhoG
-    res[R_OMR] = omr
-    res[R_XG] = xG
-    res[R_W] = w
     res[R_HEIGHT] = y[Y_HEIGHT]
     res[R_VOLUME] = y[Y_VOLUME]
     res[R_THETA_END] = y[Y_THETA]
     res[R_L1_END] = 1.0 + y[Y_E1]
     if code == OK:
         res[R_RESIDUAL] = y[Y_DISP]  # rho(1) - 1
-        res[R_SHOT_STATUS] = SHOT_OK
+        res[R_SHOT_STATUS] = S.OK
     else:
         # Curling (detected), or the step size collapsing as theta -> pi or the
         # tension -> 0 on the way there: in every search here this means too
         # little tension for the pressure, the side where rho(1) < 1.
         res[R_RESIDUAL] = -1.0
-        res[R_SHOT_STATUS] = SHOT_CURLED if code == STOPPED else SHOT_FAILED
+        res[R_SHOT_STATUS] = S.CURLED if code == STOPPED else S.INTEGRATION_FAILED
     return int(res[R_SHOT_STATUS])
 
 
@@ -179,7 +151,7 @@ def residual_scale(res):
 def settled(res, rtol):
     """True if the last shot's residual is already below the integration's own
     noise: a root search may stop there without closing its bracket."""
-    if res[R_SHOT_STATUS] != SHOT_OK:
+    if res[R_SHOT_STATUS] != S.OK:
         return False
     return abs(res[R_RESIDUAL]) <= RESIDUAL_STOP * rtol * residual_scale(res)
 
@@ -191,35 +163,60 @@ def converged(res, rtol):
     Brent converges to any sign change, including the jump between a curled
     shot (R = -1) and a positive residual; this rejects that case.
     """
-    if res[R_SHOT_STATUS] != SHOT_OK:
+    if res[R_SHOT_STATUS] != S.OK:
         return False
     return abs(res[R_RESIDUAL]) <= RESIDUAL_FACTOR * rtol * residual_scale(res)
 
 
 @njit(cache=True)
-def shoot(P, delta, rhoG, omr, mat, rtol, stats, res):
+def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res):
     empty_s = np.empty(0)
     empty_y = np.empty((0, N_STATE))
-    return shoot_to(P, delta, rhoG, omr, mat, rtol, empty_s, empty_y, stats, res)
+    return shoot_to(P, delta, rhoG, omr, mat, contact, rtol, empty_s, empty_y, stats, res)
+
+
+@njit(cache=True)
+def finish(sr, resolved):
+    """The status of a finished search: its root if resolved, else why not."""
+    action = int(sr[0])
+    if action == SEARCH_DONE:
+        return S.OK if resolved else S.NOT_CONVERGED
+    if action == SEARCH_ABOVE:
+        return S.NO_EQUILIBRIUM
+    if action == SEARCH_BELOW:
+        return S.UNRESOLVED
+    if action == SEARCH_CAPPED:
+        return S.NO_CONTACT
+    return S.NOT_CONVERGED  # SEARCH_EXHAUSTED
+
+
+@njit(cache=True)
+def start(x0, warm, sign, x_min, x_max, clamp_max, rtol):
+    """A new search with this package's bracket steps and root tolerances."""
+    sr = np.empty(N_SEARCH)
+    search_start(sr, x0, STEP_WARM if warm else STEP_COLD, sign, x_min, x_max, clamp_max,
+                 ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
+    return sr
 
 
 # log((l0 - 1) / (1 - rhoG)) fitted as a cubic in (log P, 1 - rhoG) to 385
 # Ecoflex (C2/C1 = 0.62) solutions from 100 Pa to 30 kPa and 0 to 6 N: rms
 # 0.09, worst 0.54 in the logarithm. The form keeps the asymptote l0 - 1 ~
 # (1 - rhoG) just above p_min. Only the start of the bracket search, never
-# the answer; other materials still start close enough.
-GUESS = (-2.227438, 0.7785151, 0.80248873, 0.16783698, 0.43791528, -0.99689844,
-         0.03291991, 0.16161441, -0.02986167, -0.34094863)
+# the answer; other materials supply their own coefficients (the material
+# interface's cold-start guess) or start from these, close enough.
+GUESS = np.array([-2.227438, 0.7785151, 0.80248873, 0.16783698, 0.43791528, -0.99689844,
+                  0.03291991, 0.16161441, -0.02986167, -0.34094863])
 GUESS_LOG_P_LO = -3.5  # the fit's range of log P
 GUESS_LOG_P_HI = 3.0
 
 
 @njit(cache=True)
-def stretch_guess(P, omr):
-    """Cold guess of l0 - 1 for load control at pressure P with 1 - rhoG = omr."""
+def stretch_guess(P, omr, c):
+    """Cold guess of l0 - 1 for load control at pressure P with 1 - rhoG = omr,
+    from a material's guess coefficients c (the form of GUESS)."""
     a = min(max(math.log(P), GUESS_LOG_P_LO), GUESS_LOG_P_HI)
     b = omr
-    c = GUESS
     g = (c[0] + c[1] * a + c[2] * b + c[3] * a * a + c[4] * a * b + c[5] * b * b
          + c[6] * a ** 3 + c[7] * b ** 3 + c[8] * a * a * b + c[9] * a * b * b)
     return min(max(math.exp(g) * omr, 1e-14), 5.0)
@@ -233,79 +230,22 @@ def height_stretch_guess(H):
 
 # ---------------------------------------------------------------- load control
 @njit(cache=True)
-def _load_eval(P, rhoG, omr, u, mat, rtol, stats, res):
-    stats[ST_ITERATIONS] += 1
-    return shoot(P, math.exp(u), rhoG, omr, mat, rtol, stats, res)
-
-
-@njit(cache=True)
-def solve_load(P, rhoG, omr, mat, rtol, delta_guess, warm, stats, res):
-    """Contact stretch for load control at (P, rhoG); R(l0) increasing.
-
-    Bracket in u = log(l0 - 1) from the guess, widening the step each time,
-    then Brent. Returns a solve status; res holds the root's shot.
-    """
-    u = math.log(delta_guess)
-    _load_eval(P, rhoG, omr, u, mat, rtol, stats, res)
-    if settled(res, rtol):
-        return S_OK
-    r = res[R_RESIDUAL]
-    step = STEP_WARM if warm else STEP_COLD
-    if r < 0.0:
-        lo, flo = u, r
-        while True:
-            hi = lo + step
-            if 1.0 + math.exp(hi) > L0_MAX:
-                return S_NO_EQUILIBRIUM
-            _load_eval(P, rhoG, omr, hi, mat, rtol, stats, res)
-            if settled(res, rtol):
-                return S_OK
-            fhi = res[R_RESIDUAL]
-            if fhi >= 0.0:
-                break
-            lo, flo = hi, fhi
-            step *= 2.0
-        last = hi  # the shot res holds
-    else:
-        hi, fhi = u, r
-        while True:
-            lo = hi - step
-            if math.exp(lo) < DELTA_MIN:
-                return S_UNRESOLVED
-            _load_eval(P, rhoG, omr, lo, mat, rtol, stats, res)
-            if settled(res, rtol):
-                return S_OK
-            flo = res[R_RESIDUAL]
-            if flo < 0.0:
-                break
-            hi, fhi = lo, flo
-            step *= 2.0
-        last = lo
-    return _brent_load(P, rhoG, omr, lo, flo, hi, fhi, last, mat, rtol, stats, res)
-
-
-@njit(cache=True)
-def _brent_load(P, rhoG, omr, lo, flo, hi, fhi, last, mat, rtol, stats, res):
-    """Brent inside [lo, hi]; last is the abscissa of the shot res holds."""
-    st = np.empty(N_BRENT)
-    brent_start(st, lo, flo, hi, fhi, ROOT_XTOL * rtol, BRENT_RTOL)
-    for _ in range(BRENT_MAX):
-        done, u = brent_propose(st)
-        if done:
-            if u != last:
-                _load_eval(P, rhoG, omr, u, mat, rtol, stats, res)
-            return S_OK if converged(res, rtol) else S_NOT_CONVERGED
-        _load_eval(P, rhoG, omr, u, mat, rtol, stats, res)
+def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res):
+    """Contact stretch for load control at (P, rhoG): u = log(l0 - 1), R(u)
+    increasing. Returns a status; res holds the root's shot."""
+    sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
+    while search_wants(sr):
+        stats[ST_ITERATIONS] += 1
+        shoot(P, math.exp(sr[1]), rhoG, omr, mat, contact, rtol, stats, res)
         if settled(res, rtol):
-            return S_OK
-        last = u
-        brent_accept(st, res[R_RESIDUAL])
-    return S_NOT_CONVERGED
+            return S.OK
+        search_accept(sr, res[R_RESIDUAL])
+    return finish(sr, converged(res, rtol))
 
 
 # ------------------------------------------------------- pressure at a stretch
 @njit(cache=True)
-def pressure_shot(f, delta, v, mat, rtol, stats, res):
+def pressure_shot(f, delta, v, mat, contact, rtol, stats, res):
     """Shot at contact stretch 1 + delta with the pressure given by v.
 
     f = 0: P = exp(v). f > 0: P = P_lo (1 + exp(v)) with P_lo = f / (pi l0^2),
@@ -315,14 +255,14 @@ def pressure_shot(f, delta, v, mat, rtol, stats, res):
     """
     stats[ST_ITERATIONS] += 1
     if f == 0.0:
-        return shoot(math.exp(v), delta, 0.0, 1.0, mat, rtol, stats, res)
+        return shoot(math.exp(v), delta, 0.0, 1.0, mat, contact, rtol, stats, res)
     e = math.exp(v)
     l0 = 1.0 + delta
     P = f / (math.pi * l0 * l0) * (1.0 + e)
     half_log = 0.5 * math.log1p(e)
     rhoG = l0 * math.exp(-half_log)
     omr = -math.expm1(math.log1p(delta) - half_log)
-    return shoot(P, delta, rhoG, omr, mat, rtol, stats, res)
+    return shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res)
 
 
 @njit(cache=True)
@@ -335,59 +275,25 @@ def pressure_variable(P, f, delta):
 
 
 @njit(cache=True)
-def solve_pressure_at_stretch(f, delta, v_guess, warm, mat, rtol, stats, res):
+def solve_pressure_at_stretch(f, delta, v_guess, warm, mat, contact, rtol, stats, res):
     """Pressure for which contact stretch 1 + delta is an equilibrium under load f.
 
     R(P) at fixed l0 decreases: small P leaves a nearly flat annulus
     (rho(1) = l0 > 1), large P curls it. Unique root; works on both sides of
     a limit point, since it parametrises the equilibrium path by the stretch.
+    res[R_INNER] holds the root's pressure variable v. A shot already at the
+    noise stops the search only once the root is bracketed: stopping during
+    the bracketing too was measured to cost the outer height search more
+    shots (its log-height residual then carries the inner noise).
     """
-    v = v_guess
-    pressure_shot(f, delta, v, mat, rtol, stats, res)
-    r = res[R_RESIDUAL]
-    step = STEP_WARM if warm else STEP_COLD
-    if r > 0.0:
-        lo, flo = v, r
-        while True:
-            hi = lo + step
-            if hi > 700.0:
-                return S_NO_EQUILIBRIUM
-            pressure_shot(f, delta, hi, mat, rtol, stats, res)
-            fhi = res[R_RESIDUAL]
-            if fhi <= 0.0:
-                break
-            lo, flo = hi, fhi
-            step *= 2.0
-        last = hi  # the shot res holds
-    else:
-        hi, fhi = v, r
-        while True:
-            lo = hi - step
-            if lo < math.log(E_MIN):
-                return S_UNRESOLVED
-            pressure_shot(f, delta, lo, mat, rtol, stats, res)
-            flo = res[R_RESIDUAL]
-            if flo > 0.0:
-                break
-            hi, fhi = lo, flo
-            step *= 2.0
-        last = lo
-    st = np.empty(N_BRENT)
-    brent_start(st, lo, flo, hi, fhi, ROOT_XTOL * rtol, BRENT_RTOL)
-    for _ in range(BRENT_MAX):
-        done, v = brent_propose(st)
-        if done:
-            if v != last:
-                pressure_shot(f, delta, v, mat, rtol, stats, res)
-            res[R_INNER] = v
-            return S_OK if converged(res, rtol) else S_NOT_CONVERGED
-        pressure_shot(f, delta, v, mat, rtol, stats, res)
-        if settled(res, rtol):
-            res[R_INNER] = v
-            return S_OK
-        last = v
-        brent_accept(st, res[R_RESIDUAL])
-    return S_NOT_CONVERGED
+    sr = start(v_guess, warm, -1.0, LOG_E_MIN, V_MAX, False, rtol)
+    while search_wants(sr):
+        res[R_INNER] = sr[1]
+        pressure_shot(f, delta, sr[1], mat, contact, rtol, stats, res)
+        if search_bracketed(sr) and settled(res, rtol):
+            return S.OK
+        search_accept(sr, res[R_RESIDUAL])
+    return finish(sr, converged(res, rtol))
 
 
 @njit(cache=True)
@@ -400,92 +306,71 @@ def pressure_guess(f, delta):
 
 # ------------------------------------------------- height target (inverse mode)
 @njit(cache=True)
-def _height_eval(f, u, h_log, v_guess, warm, mat, rtol, stats, res):
-    code = solve_pressure_at_stretch(f, math.exp(u), v_guess, warm, mat, rtol, stats, res)
-    if code != S_OK:
-        return code, 0.0
-    h = res[R_HEIGHT]
-    if h <= 0.0:
-        return S_INTEGRATION_FAILED, 0.0
-    return S_OK, math.log(h) - h_log
+def log_height_resolved(r, rtol):
+    """The outer searches' acceptance: the log-height residual at the root is
+    resolved (its inner solve converged by construction)."""
+    return abs(r) <= RESIDUAL_FACTOR * rtol
 
 
 @njit(cache=True)
-def solve_pressure(f, h_target, mat, rtol, delta_guess, v_guess, warm, stats, res):
+def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, stats, res):
     """Pressure and contact stretch that put the plate (load f) at height h_target.
 
     Outer: u = log(l0 - 1), residual log(h0 / h_target), increasing along the
-    equilibrium path. Inner: the pressure at that stretch. Returns a status.
+    equilibrium path. Inner: the pressure at that stretch, warm-started from
+    the last one. Returns a status.
     """
     h_log = math.log(h_target)
-    u = math.log(delta_guess)
+    sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
     v = v_guess if warm else pressure_guess(f, delta_guess)
-    code, r = _height_eval(f, u, h_log, v, warm, mat, rtol, stats, res)
-    if code != S_OK:
-        return code
-    v = res[R_INNER]
-    step = STEP_WARM if warm else STEP_COLD
-    if r < 0.0:
-        lo, flo = u, r
-        while True:
-            hi = lo + step
-            if 1.0 + math.exp(hi) > L0_MAX:
-                return S_NO_EQUILIBRIUM
-            code, fhi = _height_eval(f, hi, h_log, v, True, mat, rtol, stats, res)
-            if code != S_OK:
-                return code
-            v = res[R_INNER]
-            if fhi >= 0.0:
-                break
-            lo, flo = hi, fhi
-            step *= 2.0
-        last = hi  # the shot res holds
-    else:
-        hi, fhi = u, r
-        while True:
-            lo = hi - step
-            if math.exp(lo) < DELTA_MIN:
-                return S_UNRESOLVED
-            code, flo = _height_eval(f, lo, h_log, v, True, mat, rtol, stats, res)
-            if code != S_OK:
-                return code
-            v = res[R_INNER]
-            if flo < 0.0:
-                break
-            hi, fhi = lo, flo
-            step *= 2.0
-        last = lo
-    st = np.empty(N_BRENT)
-    brent_start(st, lo, flo, hi, fhi, ROOT_XTOL * rtol, BRENT_RTOL)
-    for _ in range(BRENT_MAX):
-        done, u = brent_propose(st)
-        if done:
-            if u != last:
-                code, r = _height_eval(f, u, h_log, v, True, mat, rtol, stats, res)
-                if code != S_OK:
-                    return code
-            return S_OK
-        code, r = _height_eval(f, u, h_log, v, True, mat, rtol, stats, res)
-        if code != S_OK:
+    inner_warm = warm
+    r = math.inf
+    while search_wants(sr):
+        code = solve_pressure_at_stretch(f, math.exp(sr[1]), v, inner_warm, mat, contact, rtol,
+                                         stats, res)
+        if code == S.OK and res[R_HEIGHT] <= 0.0:
+            code = S.INTEGRATION_FAILED
+        if code != S.OK:
             return code
-        v = res[R_INNER]
-        last = u
-        brent_accept(st, r)
-    return S_NOT_CONVERGED
+        v, inner_warm = res[R_INNER], True
+        r = math.log(res[R_HEIGHT]) - h_log
+        search_accept(sr, r)
+    return finish(sr, log_height_resolved(r, rtol))
 
 
 # ------------------------------------------- load control across a limit point
 @njit(cache=True)
-def _scan_pressure(f, u, v, mat, rtol, stats, res):
+def _scan_pressure(f, u, v, mat, contact, rtol, stats, res):
     """P on the equilibrium path at contact stretch 1 + exp(u); NaN if none."""
-    code = solve_pressure_at_stretch(f, math.exp(u), v, True, mat, rtol, stats, res)
-    if code != S_OK:
+    code = solve_pressure_at_stretch(f, math.exp(u), v, True, mat, contact, rtol, stats, res)
+    if code != S.OK:
         return math.nan
     return res[R_P]
 
 
 @njit(cache=True)
-def solve_load_scan(P, f, mat, rtol, stats, res):
+def _golden_peak(f, a, b, v, mat, contact, rtol, stats, res):
+    """(u, P) at the top of the path between u = a and b (golden section)."""
+    gr = 0.5 * (math.sqrt(5.0) - 1.0)
+    c = b - gr * (b - a)
+    d = a + gr * (b - a)
+    pc = _scan_pressure(f, c, v, mat, contact, rtol, stats, res)
+    pd = _scan_pressure(f, d, v, mat, contact, rtol, stats, res)
+    for _ in range(GOLDEN_ITERS):
+        if pc > pd:
+            b, d, pd = d, c, pc
+            c = b - gr * (b - a)
+            pc = _scan_pressure(f, c, v, mat, contact, rtol, stats, res)
+        else:
+            a, c, pc = c, d, pd
+            d = a + gr * (b - a)
+            pd = _scan_pressure(f, d, v, mat, contact, rtol, stats, res)
+    u_top = 0.5 * (a + b)
+    return u_top, _scan_pressure(f, u_top, v, mat, contact, rtol, stats, res)
+
+
+@njit(cache=True)
+def solve_load_scan(P, f, mat, contact, rtol, stats, res):
     """Load control for a material whose pressure-stretch path may turn.
 
     Samples P(l0) along the equilibrium path (pressure at fixed stretch) and
@@ -493,11 +378,11 @@ def solve_load_scan(P, f, mat, rtol, stats, res):
     stable under pressure control. res[R_N_ROOTS] counts the equilibria seen,
     res[R_PEAK_P] the largest pressure met (the limit point if one is passed).
     """
-    us = np.linspace(math.log(SCAN_DELTA_LO), math.log(L0_MAX - 1.0), N_SCAN)
+    us = np.linspace(math.log(SCAN_DELTA_LO), LOG_DELTA_MAX, N_SCAN)
     ps = np.empty(N_SCAN)
     v = pressure_guess(f, SCAN_DELTA_LO)
     for i in range(N_SCAN):
-        ps[i] = _scan_pressure(f, us[i], v, mat, rtol, stats, res)
+        ps[i] = _scan_pressure(f, us[i], v, mat, contact, rtol, stats, res)
         if math.isfinite(ps[i]):
             v = res[R_INNER]
     # the path starts at P = P_lo(l0 -> 1) < P: below every lifted equilibrium
@@ -523,23 +408,8 @@ def solve_load_scan(P, f, mat, rtol, stats, res):
     if first < 0 and 0 < i_peak < N_SCAN - 1:
         # refine the highest sample's neighbourhood: a narrow window above P
         # between two samples would otherwise be missed
-        a, b = us[i_peak - 1], us[i_peak + 1]
-        gr = 0.5 * (math.sqrt(5.0) - 1.0)
-        c = b - gr * (b - a)
-        d = a + gr * (b - a)
-        pc = _scan_pressure(f, c, v, mat, rtol, stats, res)
-        pd = _scan_pressure(f, d, v, mat, rtol, stats, res)
-        for _ in range(GOLDEN_ITERS):
-            if pc > pd:
-                b, d, pd = d, c, pc
-                c = b - gr * (b - a)
-                pc = _scan_pressure(f, c, v, mat, rtol, stats, res)
-            else:
-                a, c, pc = c, d, pd
-                d = a + gr * (b - a)
-                pd = _scan_pressure(f, d, v, mat, rtol, stats, res)
-        u_top = 0.5 * (a + b)
-        p_top = _scan_pressure(f, u_top, v, mat, rtol, stats, res)
+        u_top, p_top = _golden_peak(f, us[i_peak - 1], us[i_peak + 1], v, mat, contact, rtol,
+                                    stats, res)
         if p_top > peak:
             peak = p_top
         if p_top >= P:
@@ -549,42 +419,43 @@ def solve_load_scan(P, f, mat, rtol, stats, res):
     res[R_PEAK_P] = peak
     if first == -1:
         res[R_N_ROOTS] = 0
-        return S_NO_EQUILIBRIUM
-    if first == -2:
-        pass  # bracket set by the refinement
-    elif first == 0:
+        return S.NO_EQUILIBRIUM
+    if first == 0:
         hi_u = us[0]
         lo_u = hi_u
         while True:  # below the first sample: walk down to a pressure below P
             lo_u -= 2.0
-            if math.exp(lo_u) < DELTA_MIN:
-                return S_UNRESOLVED
-            p_lo = _scan_pressure(f, lo_u, pressure_guess(f, math.exp(lo_u)), mat, rtol, stats, res)
+            if lo_u < LOG_DELTA_MIN:
+                return S.UNRESOLVED
+            p_lo = _scan_pressure(f, lo_u, pressure_guess(f, math.exp(lo_u)), mat, contact, rtol,
+                                  stats, res)
             if math.isfinite(p_lo) and p_lo < P:
                 break
-    else:
+    elif first > 0:
         lo_u, hi_u = us[first - 1], us[first]
-    # Brent on g(u) = P(u) - P inside the rising bracket
-    g_lo = _scan_pressure(f, lo_u, pressure_guess(f, math.exp(lo_u)), mat, rtol, stats, res) - P
+    # (first == -2: the bracket was set by the refinement)
+    # the search on g(u) = P(u) - P inside the rising bracket
+    g_lo = _scan_pressure(f, lo_u, pressure_guess(f, math.exp(lo_u)), mat, contact, rtol, stats,
+                          res) - P
     v = res[R_INNER]
-    g_hi = _scan_pressure(f, hi_u, v, mat, rtol, stats, res) - P
+    g_hi = _scan_pressure(f, hi_u, v, mat, contact, rtol, stats, res) - P
     if not (math.isfinite(g_lo) and math.isfinite(g_hi)):
-        return S_INTEGRATION_FAILED
-    st = np.empty(N_BRENT)
-    brent_start(st, lo_u, g_lo, hi_u, g_hi, ROOT_XTOL * rtol, BRENT_RTOL)
-    for _ in range(BRENT_MAX):
-        done, u = brent_propose(st)
-        g = _scan_pressure(f, u, v, mat, rtol, stats, res) - P
+        return S.INTEGRATION_FAILED
+    sr = np.empty(N_SEARCH)
+    search_start_bracket(sr, lo_u, g_lo, hi_u, g_hi, 1.0, ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
+    while search_wants(sr):
+        g = _scan_pressure(f, sr[1], v, mat, contact, rtol, stats, res) - P
         if not math.isfinite(g):
-            return S_INTEGRATION_FAILED
+            return S.INTEGRATION_FAILED
         v = res[R_INNER]
-        if done:
-            break
-        brent_accept(st, g)
+        search_accept(sr, g)
+    code = finish(sr, True)
+    if code != S.OK:
+        return code
     # final shot exactly at the requested pressure, from the converged stretch
     rhoG = math.sqrt(f / (math.pi * P)) if f > 0.0 else 0.0
     omr = (1.0 - f / (math.pi * P)) / (1.0 + rhoG)
-    code = solve_load(P, rhoG, omr, mat, rtol, res[R_DELTA], True, stats, res)
+    code = solve_load(P, rhoG, omr, mat, contact, rtol, res[R_DELTA], True, stats, res)
     res[R_N_ROOTS] = max(n_roots, 1)
     res[R_PEAK_P] = peak
     return code
@@ -592,91 +463,38 @@ def solve_load_scan(P, f, mat, rtol, stats, res):
 
 # ------------------------------------------------------- displacement control
 @njit(cache=True)
-def solve_load_any(P, rhoG, omr, f, mat, rtol, delta_guess, warm, scan, stats, res):
+def solve_load_any(P, rhoG, omr, f, mat, contact, rtol, delta_guess, warm, scan, stats, res):
     if scan:
-        return solve_load_scan(P, f, mat, rtol, stats, res)
-    return solve_load(P, rhoG, omr, mat, rtol, delta_guess, warm, stats, res)
+        return solve_load_scan(P, f, mat, contact, rtol, stats, res)
+    return solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res)
 
 
 @njit(cache=True)
-def _force_eval(P, t, h_log, delta_guess, mat, rtol, scan, stats, res):
-    u = math.exp(t)  # 1 - rhoG
-    rhoG = 1.0 - u
-    f = math.pi * P * rhoG * rhoG
-    code = solve_load_any(P, rhoG, u, f, mat, rtol, delta_guess, True, scan, stats, res)
-    if code != S_OK:
-        return code, 0.0
-    h = res[R_HEIGHT]
-    if h <= 0.0:
-        return S_INTEGRATION_FAILED, 0.0
-    return S_OK, math.log(h) - h_log
-
-
-@njit(cache=True)
-def solve_force(P, h_target, mat, rtol, scan, t_guess, delta_guess, warm, stats, res):
+def solve_force(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, warm, stats, res):
     """Load on a plate held at h_target under pressure P (displacement control).
 
     Unknown t = log(1 - rhoG) <= 0, t = 0 being free inflation; the residual
     log(h0 / h_target) increases with t. Bracketing starts at t_guess (cold:
-    t = 0); if the bracket reaches t = 0 with the free membrane at or below the
-    plate there is no contact (S_NO_CONTACT, res holds the free state).
-    Inner: load control at f = pi P rhoG^2, warm-started along the search.
+    t = 0); if it reaches t = 0 with the free membrane at or below the plate
+    there is no contact (NO_CONTACT, res holds the free state). Inner: load
+    control at f = pi P rhoG^2, warm-started along the search. res[R_INNER]
+    holds the root's t.
     """
     h_log = math.log(h_target)
-    t = min(t_guess, 0.0)
+    sr = start(min(t_guess, 0.0), warm, 1.0, LOG_DELTA_MIN, 0.0, True, rtol)
     delta = delta_guess
-    code, r = _force_eval(P, t, h_log, delta, mat, rtol, scan, stats, res)
-    if code != S_OK:
-        return code
-    delta = res[R_DELTA]
-    step = STEP_WARM if warm else STEP_COLD
-    if r < 0.0:
-        if t == 0.0:
-            return S_NO_CONTACT
-        lo, flo = t, r
-        while True:
-            hi = min(lo + step, 0.0)
-            code, fhi = _force_eval(P, hi, h_log, delta, mat, rtol, scan, stats, res)
-            if code != S_OK:
-                return code
-            delta = res[R_DELTA]
-            if fhi >= 0.0:
-                break
-            if hi == 0.0:
-                return S_NO_CONTACT
-            lo, flo = hi, fhi
-            step *= 2.0
-        last = hi
-    else:
-        hi, fhi = t, r
-        while True:
-            lo = hi - step
-            if math.exp(lo) < DELTA_MIN:
-                return S_UNRESOLVED
-            code, flo = _force_eval(P, lo, h_log, delta, mat, rtol, scan, stats, res)
-            if code != S_OK:
-                return code
-            delta = res[R_DELTA]
-            if flo < 0.0:
-                break
-            hi, fhi = lo, flo
-            step *= 2.0
-        last = lo
-    st = np.empty(N_BRENT)
-    brent_start(st, lo, flo, hi, fhi, ROOT_XTOL * rtol, BRENT_RTOL)
-    for _ in range(BRENT_MAX):
-        done, t = brent_propose(st)
-        if done:
-            if t != last:
-                code, r = _force_eval(P, t, h_log, delta, mat, rtol, scan, stats, res)
-                if code != S_OK:
-                    return code
-            res[R_INNER] = t
-            return S_OK
-        code, r = _force_eval(P, t, h_log, delta, mat, rtol, scan, stats, res)
-        if code != S_OK:
+    r = math.inf
+    while search_wants(sr):
+        t = sr[1]
+        rhoG = 1.0 - math.exp(t)
+        code = solve_load_any(P, rhoG, math.exp(t), math.pi * P * rhoG * rhoG, mat, contact, rtol,
+                              delta, True, scan, stats, res)
+        if code == S.OK and res[R_HEIGHT] <= 0.0:
+            code = S.INTEGRATION_FAILED
+        if code != S.OK:
             return code
         delta = res[R_DELTA]
-        last = t
-        brent_accept(st, r)
-    return S_NOT_CONVERGED
+        res[R_INNER] = t
+        r = math.log(res[R_HEIGHT]) - h_log
+        search_accept(sr, r)
+    return finish(sr, log_height_resolved(r, rtol))

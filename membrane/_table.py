@@ -20,11 +20,11 @@ import numpy as np
 from numba import njit, prange
 
 from . import _shooting as K
+from . import _status as S
+from ._contact import flat_contact
 
-NODE_OK = 0
-NODE_NOT_LIFTED = 1
-NODE_UNREACHABLE = 2
-NODE_FAILED = 3
+# node status: a code of _status.py (OK, NOT_LIFTED, NO_EQUILIBRIUM for a
+# height out of reach, or the failure code of the node's solve)
 
 # per-node outputs (non-dimensional)
 O_PRESSURE = 0
@@ -48,9 +48,9 @@ FD_STEP = 1e-6  # finite-difference step in the log variables for a fresh Jacobi
 
 
 @njit(cache=True)
-def _inverse_shot(f, u, v, mat, rtol, stats, res):
+def _inverse_shot(f, u, v, mat, contact, rtol, stats, res):
     """The solver's pressure_shot, with the stretch as u = log(l0 - 1)."""
-    return K.pressure_shot(f, math.exp(u), v, mat, rtol, stats, res)
+    return K.pressure_shot(f, math.exp(u), v, mat, contact, rtol, stats, res)
 
 
 @njit(cache=True)
@@ -72,11 +72,12 @@ def _record(out, i, res, shots):
 
 
 @njit(cache=True)
-def _flat(out, i, f, pressure):
+def _flat(out, i, f, pressure, contact):
+    xg, rhog = flat_contact(contact, f)
     out[i, O_PRESSURE] = pressure
     out[i, O_DELTA] = 0.0
-    out[i, O_XG] = 1.0 if f > 0.0 else 0.0
-    out[i, O_RHOG] = 1.0 if f > 0.0 else 0.0
+    out[i, O_XG] = xg
+    out[i, O_RHOG] = rhog
     out[i, O_VOLUME] = 0.0
     out[i, O_HEIGHT] = 0.0
     out[i, O_SHOTS] = 0.0
@@ -103,13 +104,13 @@ def _extrapolate(xs, ys, n, x):
 
 
 @njit(cache=True)
-def _fd_jacobian(f, u, v, scale, mat, rtol, stats, res, jac):
+def _fd_jacobian(f, u, v, scale, mat, contact, rtol, stats, res, jac):
     """Fresh Jacobian of (R / scale, log h0) in (u, v) by forward differences."""
-    _inverse_shot(f, u, v, mat, rtol, stats, res)
+    _inverse_shot(f, u, v, mat, contact, rtol, stats, res)
     g1, g2 = _g(res, scale)
-    _inverse_shot(f, u + FD_STEP, v, mat, rtol, stats, res)
+    _inverse_shot(f, u + FD_STEP, v, mat, contact, rtol, stats, res)
     a1, a2 = _g(res, scale)
-    _inverse_shot(f, u, v + FD_STEP, mat, rtol, stats, res)
+    _inverse_shot(f, u, v + FD_STEP, mat, contact, rtol, stats, res)
     b1, b2 = _g(res, scale)
     jac[0, 0] = (a1 - g1) / FD_STEP
     jac[1, 0] = (a2 - g2) / FD_STEP
@@ -118,21 +119,21 @@ def _fd_jacobian(f, u, v, scale, mat, rtol, stats, res, jac):
 
 
 @njit(cache=True)
-def _newton_node(f, h, u, v, jac, have_jac, mat, rtol, stats, res):
+def _newton_node(f, h, u, v, jac, have_jac, mat, contact, rtol, stats, res):
     """Newton iterations with Broyden updates of jac for the node (f, h) from
     (u, v). A fresh finite-difference Jacobian is made first if not have_jac.
     Returns (done, u, v); res holds the last shot, jac the updated Jacobian
     of (R / scale, log h0) with scale = res's scale at exit."""
     s = math.log(h)
-    _inverse_shot(f, u, v, mat, rtol, stats, res)
-    if res[K.R_SHOT_STATUS] != K.SHOT_OK:
+    _inverse_shot(f, u, v, mat, contact, rtol, stats, res)
+    if res[K.R_SHOT_STATUS] != S.OK:
         return False, u, v
     scale = K.residual_scale(res)
     if not have_jac:
-        _fd_jacobian(f, u, v, scale, mat, rtol, stats, res, jac)
-        _inverse_shot(f, u, v, mat, rtol, stats, res)
+        _fd_jacobian(f, u, v, scale, mat, contact, rtol, stats, res, jac)
+        _inverse_shot(f, u, v, mat, contact, rtol, stats, res)
     for _ in range(NEWTON_MAX):
-        if res[K.R_SHOT_STATUS] != K.SHOT_OK:
+        if res[K.R_SHOT_STATUS] != S.OK:
             return False, u, v
         g1, g2 = _g(res, scale)
         r2 = g2 - s
@@ -149,8 +150,8 @@ def _newton_node(f, h, u, v, jac, have_jac, mat, rtol, stats, res):
         dv = -(-jac[1, 0] * g1 + jac[0, 0] * r2) / det
         u += du
         v += dv
-        _inverse_shot(f, u, v, mat, rtol, stats, res)
-        if res[K.R_SHOT_STATUS] != K.SHOT_OK:
+        _inverse_shot(f, u, v, mat, contact, rtol, stats, res)
+        if res[K.R_SHOT_STATUS] != S.OK:
             return False, u, v
         n1, n2 = _g(res, scale)
         # Broyden's (good) update with the step just taken
@@ -166,20 +167,20 @@ def _newton_node(f, h, u, v, jac, have_jac, mat, rtol, stats, res):
 
 
 @njit(cache=True)
-def _robust_node(f, h, d0, v0, warm, mat, rtol, stats, res, jac):
+def _robust_node(f, h, d0, v0, warm, mat, contact, rtol, stats, res, jac):
     """The nested solve, then a fresh Jacobian at its root. Returns (code, u, v)."""
-    code = K.solve_pressure(f, h, mat, rtol, d0, v0, warm, stats, res)
-    if code != K.S_OK:
+    code = K.solve_pressure(f, h, mat, contact, rtol, d0, v0, warm, stats, res)
+    if code != S.OK:
         return code, 0.0, 0.0
     u = math.log(res[K.R_DELTA])
     v = res[K.R_INNER]
-    _fd_jacobian(f, u, v, K.residual_scale(res), mat, rtol, stats, res, jac)
-    _inverse_shot(f, u, v, mat, rtol, stats, res)
-    return K.S_OK, u, v
+    _fd_jacobian(f, u, v, K.residual_scale(res), mat, contact, rtol, stats, res, jac)
+    _inverse_shot(f, u, v, mat, contact, rtol, stats, res)
+    return S.OK, u, v
 
 
 @njit(cache=True)
-def inverse_seeds(forces, h, mat, rtol, seed_u, seed_v, seed_jac, seed_code):
+def inverse_seeds(forces, h, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_code):
     """The first lifted node (height h) of every column, sequentially in force
     so that each starts from its neighbour; deterministic, so the parallel
     columns that start from these seeds do not depend on the thread count."""
@@ -197,15 +198,15 @@ def inverse_seeds(forces, h, mat, rtol, seed_u, seed_v, seed_jac, seed_code):
         if n_hist >= 1 and f > 0.0:  # the pressure variable changes form at f = 0
             u = _extrapolate(fs, us, n_hist, f)
             v = _extrapolate(fs, vs, n_hist, f)
-            done, u, v = _newton_node(f, h, u, v, jac, False, mat, rtol, stats, res)
+            done, u, v = _newton_node(f, h, u, v, jac, False, mat, contact, rtol, stats, res)
         if not done:
-            code, u, v = _robust_node(f, h, K.height_stretch_guess(h), 0.0, False, mat, rtol,
-                                      stats, res, jac)
+            code, u, v = _robust_node(f, h, K.height_stretch_guess(h), 0.0, False, mat, contact,
+                                      rtol, stats, res, jac)
             seed_code[j] = code
-            if code != K.S_OK:
+            if code != S.OK:
                 n_hist = 0
                 continue
-        seed_code[j] = K.S_OK
+        seed_code[j] = S.OK
         seed_u[j] = u
         seed_v[j] = v
         seed_jac[j, :, :] = jac
@@ -217,14 +218,15 @@ def inverse_seeds(forces, h, mat, rtol, seed_u, seed_v, seed_jac, seed_code):
 
 
 @njit(cache=True)
-def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, rtol, out, status):
+def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, contact, rtol, out,
+                   status):
     """Pressure at every height of one column (load f), heights ascending,
     starting from the seed at the first positive height."""
     n = heights.shape[0]
     stats = np.zeros(K.N_SOLVE_STATS)
     res = np.zeros(K.N_RESULT)
     jac = seed_jac.copy()
-    have_jac = seed_code == K.S_OK
+    have_jac = seed_code == S.OK
     s_hist = np.empty(n)
     u_hist = np.empty(n)
     v_hist = np.empty(n)
@@ -233,20 +235,20 @@ def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, rtol, o
     for i in range(n):
         h = heights[i]
         if h <= 0.0:
-            _flat(out, i, f, f / math.pi)  # p_min: the pressure that just holds the load
-            status[i] = NODE_NOT_LIFTED
+            _flat(out, i, f, f / math.pi, contact)  # p_min: the pressure that just holds the load
+            status[i] = S.NOT_LIFTED
             continue
         s = math.log(h)
         shots0 = stats[K.ST_INTEGRATIONS]
         done = False
         if not seeded and have_jac:
             u, v = seed_u, seed_v  # already converged at this height
-            _inverse_shot(f, u, v, mat, rtol, stats, res)
-            done = res[K.R_SHOT_STATUS] == K.SHOT_OK
+            _inverse_shot(f, u, v, mat, contact, rtol, stats, res)
+            done = res[K.R_SHOT_STATUS] == S.OK
         elif n_hist >= 1 and have_jac:
             u = _extrapolate(s_hist, u_hist, n_hist, s)
             v = _extrapolate(s_hist, v_hist, n_hist, s)
-            done, u, v = _newton_node(f, h, u, v, jac, True, mat, rtol, stats, res)
+            done, u, v = _newton_node(f, h, u, v, jac, True, mat, contact, rtol, stats, res)
         seeded = True
         if not done:
             if n_hist >= 1:
@@ -254,15 +256,16 @@ def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, rtol, o
                 v0 = _extrapolate(s_hist, v_hist, n_hist, s)
             else:
                 d0, v0 = K.height_stretch_guess(h), 0.0
-            code, u, v = _robust_node(f, h, d0, v0, n_hist >= 1, mat, rtol, stats, res, jac)
-            if code != K.S_OK:
+            code, u, v = _robust_node(f, h, d0, v0, n_hist >= 1, mat, contact, rtol, stats, res,
+                                      jac)
+            if code != S.OK:
                 _fail(out, i)
-                status[i] = NODE_UNREACHABLE if code == K.S_NO_EQUILIBRIUM else NODE_FAILED
+                status[i] = code
                 have_jac = False
                 continue
             have_jac = True
         _record(out, i, res, stats[K.ST_INTEGRATIONS] - shots0)
-        status[i] = NODE_OK
+        status[i] = S.OK
         s_hist[n_hist] = s
         u_hist[n_hist] = u
         v_hist[n_hist] = v
@@ -270,16 +273,16 @@ def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, rtol, o
 
 
 @njit(cache=True, parallel=True)
-def inverse_columns(forces, heights, seed_u, seed_v, seed_jac, seed_code, mat, rtol, out,
-                    status):
+def inverse_columns(forces, heights, seed_u, seed_v, seed_jac, seed_code, mat, contact, rtol,
+                    out, status):
     """out[j, i] and status[j, i] for force j and height i (seeds from inverse_seeds)."""
     for j in prange(forces.shape[0]):
         inverse_column(forces[j], heights, seed_u[j], seed_v[j], seed_jac[j], seed_code[j],
-                       mat, rtol, out[j], status[j])
+                       mat, contact, rtol, out[j], status[j])
 
 
 @njit(cache=True)
-def forward_column(f, pressures, mat, rtol, out, status):
+def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
     """Height at every pressure of one column (load f), pressures ascending."""
     n = pressures.shape[0]
     stats = np.zeros(K.N_SOLVE_STATS)
@@ -292,8 +295,8 @@ def forward_column(f, pressures, mat, rtol, out, status):
     for i in range(n):
         P = pressures[i]
         if P <= 0.0 or P <= p_min:
-            _flat(out, i, f, P)
-            status[i] = NODE_NOT_LIFTED
+            _flat(out, i, f, P, contact)
+            status[i] = S.NOT_LIFTED
             continue
         q = f / (math.pi * P)
         rhoG = math.sqrt(q)
@@ -303,9 +306,9 @@ def forward_column(f, pressures, mat, rtol, out, status):
         done = False
         if n_hist >= 1 and slope != 0.0:
             u = _extrapolate(s_hist, u_hist, n_hist, s)
-            K.shoot(P, math.exp(u), rhoG, omr, mat, rtol, stats, res)
+            K.shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
             for _ in range(NEWTON_MAX):
-                if res[K.R_SHOT_STATUS] != K.SHOT_OK:
+                if res[K.R_SHOT_STATUS] != S.OK:
                     break
                 if K.settled(res, rtol):
                     done = True
@@ -313,32 +316,32 @@ def forward_column(f, pressures, mat, rtol, out, status):
                 r = res[K.R_RESIDUAL]
                 du = -r / slope
                 u += du
-                K.shoot(P, math.exp(u), rhoG, omr, mat, rtol, stats, res)
-                if res[K.R_SHOT_STATUS] != K.SHOT_OK:
+                K.shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
+                if res[K.R_SHOT_STATUS] != S.OK:
                     break
                 slope = (res[K.R_RESIDUAL] - r) / du  # secant
         if not done:
             d0 = math.exp(_extrapolate(s_hist, u_hist, n_hist, s)) if n_hist >= 1 else \
-                K.stretch_guess(P, omr)
-            code = K.solve_load(P, rhoG, omr, mat, rtol, d0, True, stats, res)
-            if code != K.S_OK:
+                K.stretch_guess(P, omr, guess)
+            code = K.solve_load(P, rhoG, omr, mat, contact, rtol, d0, True, stats, res)
+            if code != S.OK:
                 _fail(out, i)
-                status[i] = NODE_FAILED
+                status[i] = code
                 slope = 0.0
                 continue
             u = math.log(res[K.R_DELTA])
             keep = res.copy()
-            K.shoot(P, math.exp(u + FD_STEP), rhoG, omr, mat, rtol, stats, res)
+            K.shoot(P, math.exp(u + FD_STEP), rhoG, omr, mat, contact, rtol, stats, res)
             slope = (res[K.R_RESIDUAL] - keep[K.R_RESIDUAL]) / FD_STEP
             res[:] = keep
         _record(out, i, res, stats[K.ST_INTEGRATIONS] - shots0)
-        status[i] = NODE_OK
+        status[i] = S.OK
         s_hist[n_hist] = s
         u_hist[n_hist] = u
         n_hist += 1
 
 
 @njit(cache=True, parallel=True)
-def forward_columns(forces, pressures, mat, rtol, out, status):
+def forward_columns(forces, pressures, mat, contact, guess, rtol, out, status):
     for j in prange(forces.shape[0]):
-        forward_column(forces[j], pressures, mat, rtol, out[j], status[j])
+        forward_column(forces[j], pressures, mat, contact, guess, rtol, out[j], status[j])

@@ -11,10 +11,14 @@ import numpy as np
 import pandas as pd
 
 from . import _shooting as K
+from . import _status as S
+from ._contact import X_POLE, edge_state, flat_contact
 from ._equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
 from ._materials import tension
+from ._results import buffers, read_shot, read_stats
+from .contact import ContactLaw, Frictionless
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
-from .materials import MooneyRivlin
+from .materials import Material, MooneyRivlin
 
 DEFAULT_RADIUS = 0.015  # m, the paper's membrane
 DEFAULT_THICKNESS = 0.002  # m
@@ -97,18 +101,8 @@ class Equilibrium:
         return self.membrane._profile(self, n)
 
 
-def _stats_fields(stats, res):
-    return dict(
-        iterations=int(stats[K.ST_ITERATIONS]),
-        integrations=int(stats[K.ST_INTEGRATIONS]),
-        rk_steps=int(stats[K.ST_RK_ACCEPTED]),
-        rk_rejected=int(stats[K.ST_RK_REJECTED]),
-        residual=float(res[K.R_RESIDUAL]),
-    )
-
-
 class Membrane:
-    """A clamped circular membrane inflated under a rigid, flat, frictionless plate.
+    """A clamped circular membrane inflated under a rigid, flat plate.
 
     Parameters
     ----------
@@ -116,27 +110,38 @@ class Membrane:
         Clamp radius r0 in m (default 15 mm).
     thickness : float
         Undeformed thickness h in m (default 2 mm).
-    material : MooneyRivlin
-        Default: the paper's Ecoflex 00-50 (C1 = 8045 Pa, C2 = 5015 Pa).
+    material : membrane.materials.Material
+        Default: the paper's Ecoflex 00-50, MooneyRivlin(C1 = 8045 Pa, C2 = 5015 Pa).
+    contact : membrane.contact.ContactLaw
+        How the sheet meets the plate (default: Frictionless()).
     rtol : float
         RK45 relative tolerance (default 1e-9, which gives h0 to about 1e-9
         relative; see the accuracy tests and ``cli.py bench``).
     """
 
     def __init__(self, radius=DEFAULT_RADIUS, thickness=DEFAULT_THICKNESS, material=None,
-                 rtol=DEFAULT_RTOL):
+                 rtol=DEFAULT_RTOL, contact=None):
         self.radius = _finite_nonneg("radius", radius, "m")
         self.thickness = _finite_nonneg("thickness", thickness, "m")
         if self.radius == 0.0 or self.thickness == 0.0:
             raise InvalidInputError(
                 f"radius = {self.radius!r} m, thickness = {self.thickness!r} m: both must be > 0")
         self.material = MooneyRivlin() if material is None else material
+        if not isinstance(self.material, Material):
+            raise InvalidInputError(f"material = {material!r}: must be a membrane.materials "
+                                    "law (e.g. MooneyRivlin(c1, c2))")
+        self.contact = Frictionless() if contact is None else contact
+        if not isinstance(self.contact, ContactLaw):
+            raise InvalidInputError(f"contact = {contact!r}: must be a membrane.contact law "
+                                    "(e.g. Frictionless())")
         rtol = float(rtol)
         if not (RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]):
             raise InvalidInputError(
                 f"rtol = {rtol!r}: must lie in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g}]")
         self.rtol = rtol
         self._mat = self.material.parameters()
+        self._contact = self.contact.parameters()
+        self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
         self._scan = bool(self.material.may_have_limit_point)
         # scales of the non-dimensional problem
         self.tension_scale = 2.0 * self.thickness * self.material.modulus  # N/m
@@ -145,7 +150,7 @@ class Membrane:
 
     def __repr__(self):
         return (f"Membrane(radius={self.radius!r}, thickness={self.thickness!r}, "
-                f"material={self.material!r}, rtol={self.rtol!r})")
+                f"material={self.material!r}, rtol={self.rtol!r}, contact={self.contact!r})")
 
     # ------------------------------------------------------------ helpers
     def p_min(self, force):
@@ -155,55 +160,60 @@ class Membrane:
 
     def _flat(self, pressure, force, in_contact):
         r0 = self.radius
+        x_g, rho_g = flat_contact(self._contact, force / self.force_scale if in_contact else 0.0)
         return Equilibrium(
             pressure=pressure, force=force, height=0.0, stretch0=1.0,
-            contact_radius=r0 if in_contact else 0.0,
-            contact_radius_deformed=r0 if in_contact else 0.0,
+            contact_radius=x_g * r0, contact_radius_deformed=rho_g * r0,
             volume=0.0, lifted=False, in_contact=in_contact, branch="flat",
             membrane=self)
 
     def _equilibrium(self, res, stats, pressure=None, force=None, branch="unique",
                      in_contact=None):
         r0 = self.radius
-        P = res[K.R_P]
-        rhoG = res[K.R_RHOG]
+        shot, st = read_shot(res), read_stats(stats)
         if pressure is None:
-            pressure = P * self.pressure_scale
+            pressure = shot.pressure * self.pressure_scale
         if force is None:
-            force = math.pi * P * rhoG * rhoG * self.force_scale
+            force = math.pi * shot.pressure * shot.rho_g * shot.rho_g * self.force_scale
         if in_contact is None:
             in_contact = force > 0.0
-        height = res[K.R_HEIGHT] * r0
+        height = shot.height * r0
         for name, value in (("height", height), ("pressure", pressure), ("force", force),
-                            ("volume", res[K.R_VOLUME])):
+                            ("volume", shot.volume)):
             if not math.isfinite(value):
                 raise SolverError(f"non-finite {name} at pressure {pressure!r} Pa, "
                                   f"force {force!r} N")
         return Equilibrium(
             pressure=float(pressure), force=float(force), height=float(height),
-            stretch0=1.0 + float(res[K.R_DELTA]),
-            contact_radius=float(res[K.R_XG] * r0) if in_contact else 0.0,
-            contact_radius_deformed=float(rhoG * r0) if in_contact else 0.0,
-            volume=float(res[K.R_VOLUME] * r0 ** 3), lifted=height > 0.0,
+            stretch0=1.0 + shot.delta,
+            contact_radius=shot.x_g * r0 if in_contact else 0.0,
+            contact_radius_deformed=shot.rho_g * r0 if in_contact else 0.0,
+            volume=shot.volume * r0 ** 3, lifted=height > 0.0,
             in_contact=bool(in_contact), stable=True, branch=branch, membrane=self,
-            _shot=(float(P), float(res[K.R_DELTA]), float(rhoG), float(res[K.R_OMR])),
-            **_stats_fields(stats, res))
+            _shot=(shot.pressure, shot.delta, shot.rho_g, shot.omr),
+            iterations=st.iterations, integrations=st.integrations, rk_steps=st.rk_steps,
+            rk_rejected=st.rk_rejected, residual=shot.residual)
 
     def _raise(self, code, res, what):
-        if code == K.S_NO_EQUILIBRIUM:
-            if self._scan and res[K.R_PEAK_P] > 0.0:
-                peak = res[K.R_PEAK_P] * self.pressure_scale
+        shot = read_shot(res)
+        if code == S.NO_EQUILIBRIUM:
+            if self._scan and shot.peak_pressure > 0.0:
+                peak = shot.peak_pressure * self.pressure_scale
                 raise NoEquilibriumError(
                     f"no equilibrium at {what}: the {self.material.describe()} membrane's "
                     f"pressure-stretch path peaks at about {peak:.6g} Pa (a limit point) "
                     f"for contact stretches up to {K.L0_MAX:g}")
             raise NoEquilibriumError(
                 f"no equilibrium at {what} for contact stretches up to {K.L0_MAX:g}")
-        if code == K.S_UNRESOLVED:
+        if code == S.UNRESOLVED:
             raise SolverError(f"{what}: the solution is too close to the flat state to "
                               "resolve in double precision")
-        raise SolverError(f"{what}: the shooting did not converge (status {code}, "
-                          f"residual {res[K.R_RESIDUAL]!r})")
+        jump = ""
+        if self._scan and code == S.NOT_CONVERGED:
+            jump = ("; this material's pressure-stretch path has a limit point, and the search "
+                    "closed on a jump of the stable branch across the target (snap-through)")
+        raise SolverError(f"{what}: the shooting did not converge ({S.NAMES.get(code, code)}, "
+                          f"residual {shot.residual!r}){jump}")
 
     # ------------------------------------------------------------ load control
     def solve(self, pressure, force=0.0, guess=None):
@@ -224,19 +234,24 @@ class Membrane:
         q = F / area_p  # rhoG^2
         rhoG = math.sqrt(q)
         omr = (area_p - F) / area_p / (1.0 + rhoG)  # 1 - rhoG without cancellation
-        stats = np.zeros(K.N_SOLVE_STATS)
-        res = np.zeros(K.N_RESULT)
+        stats, res = buffers()
         if self._scan:
-            code = K.solve_load_scan(P, f, self._mat, self.rtol, stats, res)
+            code = K.solve_load_scan(P, f, self._mat, self._contact, self.rtol, stats, res)
         else:
+            # a cold start from the material's fitted guess takes the coarse
+            # first bracket step (measured over 300 random working-range
+            # solves: 5.95 integrations on average, against 6.20 with the fine
+            # step a neighbouring state warrants)
             warm = _is_warm(guess)
-            delta0 = guess.stretch0 - 1.0 if warm else K.stretch_guess(P, omr)
-            code = K.solve_load(P, rhoG, omr, self._mat, self.rtol, delta0, True, stats, res)
-        if code != K.S_OK:
+            delta0 = guess.stretch0 - 1.0 if warm else K.stretch_guess(P, omr, self._guess)
+            code = K.solve_load(P, rhoG, omr, self._mat, self._contact, self.rtol, delta0,
+                                warm, stats, res)
+        if code != S.OK:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
         branch = "unique"
-        if self._scan and res[K.R_N_ROOTS] > 1:
-            branch = (f"stable (smaller stretch) of {int(res[K.R_N_ROOTS])} equilibria at this "
+        n_roots = read_shot(res).n_roots
+        if self._scan and n_roots > 1:
+            branch = (f"stable (smaller stretch) of {n_roots} equilibria at this "
                       "pressure; the others are unstable under pressure control")
         return self._equilibrium(res, stats, pressure=p, force=F, branch=branch)
 
@@ -251,20 +266,20 @@ class Membrane:
             return self._flat(self.p_min(F), F, in_contact=F > 0.0)
         f = F / self.force_scale
         H = h / self.radius
-        stats = np.zeros(K.N_SOLVE_STATS)
-        res = np.zeros(K.N_RESULT)
+        stats, res = buffers()
         warm = _is_warm(guess)
         if warm:
             delta0 = guess.stretch0 - 1.0
             v0 = K.pressure_variable(guess.pressure / self.pressure_scale, f, delta0)
         else:
             delta0, v0 = K.height_stretch_guess(H), 0.0
-        code = K.solve_pressure(f, H, self._mat, self.rtol, delta0, v0, warm, stats, res)
-        if code == K.S_NO_EQUILIBRIUM:
+        code = K.solve_pressure(f, H, self._mat, self._contact, self.rtol, delta0, v0, warm,
+                                stats, res)
+        if code == S.NO_EQUILIBRIUM:
             raise UnreachableError(
                 f"height {h!r} m under force {F!r} N is out of reach: it needs a contact "
                 f"stretch above {K.L0_MAX:g}")
-        if code != K.S_OK:
+        if code != S.OK:
             self._raise(code, res, f"height {h!r} m, force {F!r} N")
         return self._equilibrium(res, stats, force=F)
 
@@ -282,20 +297,19 @@ class Membrane:
         if h == 0.0:  # the plate at the clamp presses the whole disc flat
             return self._flat(p, math.pi * self.radius ** 2 * p, in_contact=True)
         P = p / self.pressure_scale
-        stats = np.zeros(K.N_SOLVE_STATS)
-        res = np.zeros(K.N_RESULT)
+        stats, res = buffers()
         warm = _is_warm(guess) and guess.in_contact
         if warm:
             t0 = math.log(max(1.0 - guess.contact_radius_deformed / self.radius, 1e-300))
             delta0 = guess.stretch0 - 1.0
         else:
             t0, delta0 = 0.0, 0.5
-        code = K.solve_force(P, h / self.radius, self._mat, self.rtol, self._scan, t0, delta0,
-                             warm, stats, res)
-        if code == K.S_NO_CONTACT:
+        code = K.solve_force(P, h / self.radius, self._mat, self._contact, self.rtol, self._scan,
+                             t0, delta0, warm, stats, res)
+        if code == S.NO_CONTACT:
             return self._equilibrium(res, stats, pressure=p, force=0.0, in_contact=False,
                                      branch="no contact: the plate is above the free membrane")
-        if code != K.S_OK:
+        if code != S.OK:
             self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa")
         return self._equilibrium(res, stats, pressure=p)
 
@@ -309,38 +323,32 @@ class Membrane:
             return pd.DataFrame({"x": x, "rho": x, "eta": zero, "l1": one, "l2": one,
                                  "T1": zero, "T2": zero, "theta": zero})
         P, delta, rhoG, omr = eq._shot
-        l0 = 1.0 + delta
-        xG = rhoG / l0
-        w = (delta + omr) / l0
+        y0 = np.zeros(N_STATE)
+        _, xG, w, s0 = edge_state(self._contact, P, delta, rhoG, omr, self._mat, y0)
         n_contact = int(round(n * xG)) if xG > 0.0 else 0
-        n_contact = max(n_contact, 2) if xG >= K.X_POLE else 0
+        n_contact = max(n_contact, 2) if xG >= X_POLE else 0
         n_free = max(n - n_contact, 3)
-        s0 = 0.0 if xG >= K.X_POLE else K.X_POLE - xG
         out_s = np.linspace(s0, w, n_free)[1:]
         out_y = np.zeros((out_s.size, N_STATE))
-        stats = np.zeros(K.N_SOLVE_STATS)
-        res = np.zeros(K.N_RESULT)
-        y0 = np.zeros(N_STATE)
-        K.start_state(P, delta, xG, self._mat, y0)
-        code = K.shoot_to(P, delta, rhoG, omr, self._mat, self.rtol, out_s, out_y, stats, res)
-        if code != K.SHOT_OK:
+        stats, res = buffers()
+        code = K.shoot_to(P, delta, rhoG, omr, self._mat, self._contact, self.rtol, out_s, out_y,
+                          stats, res)
+        if code != S.OK:
             raise SolverError(f"profile integration failed at pressure {eq.pressure!r} Pa")
-        h0 = res[K.R_HEIGHT]
+        h0 = read_shot(res).height
         s_all = np.concatenate(([s0], out_s))
         y_all = np.vstack((y0, out_y))
         x_free = xG + s_all
-        e1 = y_all[:, Y_E1]
-        e2 = y_all[:, Y_DISP] / x_free
-        eta_free = h0 - y_all[:, Y_HEIGHT]
         if n_contact:
             x_c = np.linspace(0.0, xG, n_contact, endpoint=False)
         else:
             x_c = np.array([0.0])  # the pole
+        e1_c, e2_c, eta_c, theta_c = self.contact.disc_profile(x_c, delta, h0)
         x = np.concatenate((x_c, x_free))
-        e1 = np.concatenate((np.full(x_c.size, delta), e1))
-        e2 = np.concatenate((np.full(x_c.size, delta), e2))
-        eta = np.concatenate((np.full(x_c.size, h0), eta_free))
-        theta = np.concatenate((np.zeros(x_c.size), y_all[:, Y_THETA]))
+        e1 = np.concatenate((e1_c, y_all[:, Y_E1]))
+        e2 = np.concatenate((e2_c, y_all[:, Y_DISP] / x_free))
+        eta = np.concatenate((eta_c, h0 - y_all[:, Y_HEIGHT]))
+        theta = np.concatenate((theta_c, y_all[:, Y_THETA]))
         t1 = np.array([tension(self._mat, a, b)[0] for a, b in zip(e1, e2)])
         t2 = np.array([tension(self._mat, b, a)[0] for a, b in zip(e1, e2)])
         return pd.DataFrame({

@@ -29,16 +29,18 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from . import _status as S
 from . import _table as T
-from ._io import atomic_write
+from .io import atomic_write
 from .errors import InvalidInputError, MembraneError
-from .materials import MooneyRivlin
+from .contact import contact_from_metadata
+from .materials import material_from_metadata
 from .model import Membrane
 
 FORMAT = "membrane-table"
 FORMAT_VERSION = 1
 METADATA_KEY = b"membrane_table"
-STATUS_NAMES = ("ok", "not_lifted", "unreachable", "failed")  # index = _table NODE_* code
+STATUS_NAMES = ("ok", "not_lifted", "unreachable", "failed")
 COLUMNS = ("height_m", "force_n", "pressure_pa", "stretch0", "contact_radius_m",
            "contact_radius_deformed_m", "volume_m3", "status", "iterations")
 # non-dimensional tables: lengths / r0, pressure P = p r0 / (2 h C1),
@@ -115,15 +117,12 @@ def table_spec(membrane, kind="inverse", nondim=False, **grid):
     spec = dict(defaults)
     spec.update({k: v for k, v in grid.items() if v is not None})
     _checked_grid(kind, spec)
-    mat = membrane.material
     inner = ("height", spec["h_max"], spec["h_count"], "m") if kind == "inverse" else \
         ("pressure", spec["p_max"], spec["p_count"], "Pa")
     return {
         "kind": kind,
         "nondimensional": bool(nondim),
-        "membrane": {"radius_m": membrane.radius, "thickness_m": membrane.thickness,
-                     "material": type(mat).__name__, "c1_pa": mat.c1, "c2_pa": mat.c2,
-                     "c2_over_c1": mat.ratio},
+        "membrane": membrane_metadata(membrane),
         "grid": {"force": {"min": 0.0, "max": float(spec["f_max"]), "count": int(spec["f_count"]),
                            "unit": "N"},
                  "inner": {"name": inner[0], "min": 0.0, "max": float(inner[1]),
@@ -131,6 +130,13 @@ def table_spec(membrane, kind="inverse", nondim=False, **grid):
         "solver": {"rtol": membrane.rtol, "method": "Dormand-Prince 5(4) shooting, "
                    "continuation along each column of fixed force"},
     }
+
+
+def membrane_metadata(membrane):
+    """The membrane as table metadata: geometry, the material's own record
+    (the material interface) and the contact law."""
+    return {"radius_m": membrane.radius, "thickness_m": membrane.thickness,
+            **membrane.material.metadata(), "contact": membrane.contact.metadata()}
 
 
 def _inner_scale(kind, membrane):
@@ -205,13 +211,13 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
     _set_workers(workers)
     forces, inner = _grid_axes(spec, membrane)
     n_f, n_i = forces.size, inner.size
-    mat, rtol = membrane._mat, membrane.rtol
+    mat, contact, rtol = membrane._mat, membrane._contact, membrane.rtol
     t0 = time.perf_counter()
     if kind == "inverse":
         seed_u, seed_v = np.zeros(n_f), np.zeros(n_f)
         seed_jac, seed_code = np.zeros((n_f, 2, 2)), np.zeros(n_f, np.int64)
         first = inner[1] if n_i > 1 else inner[0]
-        T.inverse_seeds(forces, first, mat, rtol, seed_u, seed_v, seed_jac, seed_code)
+        T.inverse_seeds(forces, first, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_code)
     out = np.empty((n_f, n_i, T.N_OUT))
     status = np.empty((n_f, n_i), np.int64)
     chunks = [(a, min(a + chunk_columns, n_f)) for a in range(0, n_f, chunk_columns)]
@@ -236,15 +242,28 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
         else:
             if kind == "inverse":
                 T.inverse_columns(forces[a:b], inner, seed_u[a:b], seed_v[a:b], seed_jac[a:b],
-                                  seed_code[a:b], mat, rtol, out[a:b], status[a:b])
+                                  seed_code[a:b], mat, contact, rtol, out[a:b], status[a:b])
             else:
-                T.forward_columns(forces[a:b], inner, mat, rtol, out[a:b], status[a:b])
+                T.forward_columns(forces[a:b], inner, mat, contact, membrane._guess, rtol, out[a:b],
+                                  status[a:b])
             if path:
                 _write_atomic_npz(path, out=out[a:b], status=status[a:b])
         bar.update((b - a) * n_i)
     bar.close()
     seconds = time.perf_counter() - t0
     return _frame(out, status, forces, inner, kind, nondim, membrane), spec, seconds, reused
+
+
+def node_status_index(codes, kind):
+    """Index into STATUS_NAMES of the kernels' node codes (_status.py): a
+    height out of reach is 'unreachable' in an inverse table; every other
+    failure (and any in a forward table) is 'failed'."""
+    index = np.full(codes.shape, STATUS_NAMES.index("failed"), np.int64)
+    index[codes == S.OK] = STATUS_NAMES.index("ok")
+    index[codes == S.NOT_LIFTED] = STATUS_NAMES.index("not_lifted")
+    if kind == "inverse":
+        index[codes == S.NO_EQUILIBRIUM] = STATUS_NAMES.index("unreachable")
+    return index
 
 
 def _frame(out, status, forces, inner, kind, nondim, membrane):
@@ -256,8 +275,8 @@ def _frame(out, status, forces, inner, kind, nondim, membrane):
     else:
         pressure = np.tile(inner, n_f)
         height = out[:, :, T.O_HEIGHT].ravel()
-    st = status.ravel()
-    bad = (st == T.NODE_UNREACHABLE) | (st == T.NODE_FAILED)
+    st = node_status_index(status.ravel(), kind)
+    bad = st >= STATUS_NAMES.index("unreachable")
     nd = {
         "height": np.where(bad, np.nan, height) if kind == "forward" else height,
         "force": force,
@@ -426,21 +445,47 @@ def load_table(path, membrane=None):
     return Table(frame, meta, path)
 
 
+def _same_record(a, b):
+    """Two metadata records agree: the same keys, numbers to 1e-12 relative."""
+    if set(a) != set(b):
+        return False
+    for key, va in a.items():
+        vb = b[key]
+        if isinstance(va, (int, float)) and isinstance(vb, (int, float)):
+            if not math.isclose(va, vb, rel_tol=1e-12, abs_tol=0.0):
+                return False
+        elif va != vb:
+            return False
+    return True
+
+
+def _describe_membrane(m):
+    contact = (m.get("contact") or {}).get("law", "frictionless")
+    return (f"r0 = {m['radius_m']} m, h = {m['thickness_m']} m, "
+            f"{material_from_metadata(m).describe()}, {contact}")
+
+
 def _require_membrane(path, meta, membrane):
-    m = meta["membrane"]
-    mine = (membrane.radius, membrane.thickness, membrane.material.c1, membrane.material.c2)
-    theirs = (m["radius_m"], m["thickness_m"], m["c1_pa"], m["c2_pa"])
-    if not np.allclose(mine, theirs, rtol=1e-12, atol=0.0):
-        raise TableError(f"{path}: made for r0 = {theirs[0]} m, h = {theirs[1]} m, C1 = "
-                         f"{theirs[2]} Pa, C2 = {theirs[3]} Pa, not the membrane given "
-                         f"(r0 = {mine[0]} m, h = {mine[1]} m, C1 = {mine[2]} Pa, C2 = {mine[3]} Pa)")
+    theirs = dict(meta["membrane"])
+    theirs.setdefault("law", "mooney-rivlin")
+    theirs.setdefault("contact", {"law": "frictionless"})
+    mine = membrane_metadata(membrane)
+    if not _same_record(mine, theirs):
+        raise TableError(f"{path}: made for {_describe_membrane(theirs)}, not the membrane "
+                         f"given ({_describe_membrane(mine)})")
 
 
 def _rescale(path, frame, meta, membrane):
-    ratio = meta["membrane"]["c2_over_c1"]
-    if not math.isclose(membrane.material.ratio, ratio, rel_tol=1e-12):
-        raise TableError(f"{path}: a non-dimensional table for C2/C1 = {ratio:.6g} cannot "
-                         f"describe a membrane with C2/C1 = {membrane.material.ratio:.6g}")
+    source = membrane_from_metadata(meta)
+    theirs, mine = source.material.dimensionless(), membrane.material.dimensionless()
+    if (source.material.name != membrane.material.name or not _same_record(theirs, mine)
+            or source.contact.metadata() != membrane.contact.metadata()):
+        def show(m):
+            labels = m.dimensionless_labels
+            return ", ".join(f"{labels.get(k, k)} = {v:.6g}" for k, v in m.dimensionless().items())
+        raise TableError(f"{path}: a non-dimensional table for {source.material.name} "
+                         f"({show(source.material)}) cannot describe a membrane of "
+                         f"{membrane.material.name} ({show(membrane.material)})")
     r0 = membrane.radius
     out = pd.DataFrame({
         "height_m": frame["height_nd"] * r0,
@@ -462,10 +507,7 @@ def _rescaled_meta(meta, membrane):
     new = json.loads(json.dumps(meta))
     new["nondimensional"] = False
     new["rescaled_from_nondimensional"] = True
-    new["membrane"] = {"radius_m": membrane.radius, "thickness_m": membrane.thickness,
-                       "material": type(membrane.material).__name__,
-                       "c1_pa": membrane.material.c1, "c2_pa": membrane.material.c2,
-                       "c2_over_c1": membrane.material.ratio}
+    new["membrane"] = membrane_metadata(membrane)
     new["grid"]["force"]["max"] = (meta["grid"]["force"]["max"] / source.force_scale
                                    * membrane.force_scale)
     kind = meta["kind"]
@@ -476,5 +518,5 @@ def _rescaled_meta(meta, membrane):
 
 def membrane_from_metadata(meta):
     m = meta["membrane"]
-    return Membrane(m["radius_m"], m["thickness_m"], MooneyRivlin(m["c1_pa"], m["c2_pa"]),
-                    rtol=meta["solver"]["rtol"])
+    return Membrane(m["radius_m"], m["thickness_m"], material_from_metadata(m),
+                    rtol=meta["solver"]["rtol"], contact=contact_from_metadata(m.get("contact")))

@@ -81,3 +81,50 @@ def test_material_validation():
     assert NeoHookean(1000.0).c2 == 0.0
     assert NeoHookean().may_have_limit_point
     assert not MooneyRivlin().may_have_limit_point
+
+
+# ---------------------------------------------------------- every registered law
+from membrane.materials import MATERIALS, material_from_metadata, parse_material  # noqa: E402
+
+EXAMPLES = [m for cls in MATERIALS.values() for m in cls.example()]
+IDS = [m.spec() for m in EXAMPLES]
+
+
+@pytest.mark.parametrize("material", EXAMPLES, ids=IDS)
+def test_every_law_kernel_matches_its_energy(material):
+    """The compiled tension of each registered law against central differences
+    of the law's own plain-Python energy: t1 = (dw/dl1) / (2 l2), t2 likewise,
+    and the energy's analytic gradient against the same differences."""
+    mat = material.parameters()
+    rng = np.random.default_rng(7)
+    for l1, l2 in rng.uniform(1.01, 3.5, size=(25, 2)):
+        eps = 1e-6
+        w = lambda a, b: material.reduced_energy(a, b)[0]  # noqa: E731
+        fd1 = (w(l1 + eps, l2) - w(l1 - eps, l2)) / (2 * eps)
+        fd2 = (w(l1, l2 + eps) - w(l1, l2 - eps)) / (2 * eps)
+        _, dw1, dw2 = material.reduced_energy(l1, l2)
+        assert dw1 == pytest.approx(fd1, rel=1e-7) and dw2 == pytest.approx(fd2, rel=1e-7)
+        t1, _, _, t2 = tensions(mat, l1 - 1.0, l2 - 1.0)
+        assert t1 == pytest.approx(fd1 / (2 * l2), rel=1e-7)
+        assert t2 == pytest.approx(fd2 / (2 * l1), rel=1e-7)
+    assert material.strain_energy(1.0, 1.0) == pytest.approx(0.0, abs=1e-12 * material.modulus)
+
+
+@pytest.mark.parametrize("material", EXAMPLES, ids=IDS)
+def test_every_law_round_trips(material):
+    """Metadata (tables) and spec (CLI, scenes) give back the same law."""
+    assert material_from_metadata(material.metadata()) == material
+    assert parse_material(material.spec()) == material
+    assert np.isfinite(material.guess_coefficients()).all()
+    assert isinstance(material.may_have_limit_point, bool)
+    assert set(material.dimensionless()) and material.modulus > 0
+
+
+def test_material_spec_errors_name_the_value():
+    for text, words in [("gent:mu=1", "unknown law 'gent'"), ("mooney-rivlin:c1", "not key=number"),
+                        ("mooney-rivlin:c3=1", "unknown parameter"),
+                        ("mooney-rivlin:c1=-5", "C1 = -5.0")]:
+        with pytest.raises(InvalidInputError, match=words):
+            parse_material(text)
+    assert parse_material("neo-hookean:c1=1000") == NeoHookean(1000.0)
+    assert parse_material("Mooney-Rivlin") == MooneyRivlin()
