@@ -46,22 +46,40 @@ def add_membrane_options(p):
     g = p.add_argument_group("membrane (default: the paper's Ecoflex 00-50 membrane)")
     g.add_argument("--radius-mm", type=float, default=15.0, help="clamp radius r0 (15)")
     g.add_argument("--thickness-mm", type=float, default=2.0, help="thickness h (2)")
-    g.add_argument("--c1", type=float, default=8045.0, help="Mooney-Rivlin C1 in Pa (8045)")
-    g.add_argument("--c2", type=float, default=5015.0, help="Mooney-Rivlin C2 in Pa (5015)")
+    g.add_argument("--c1", type=float, default=None, help="Mooney-Rivlin C1 in Pa (8045)")
+    g.add_argument("--c2", type=float, default=None, help="Mooney-Rivlin C2 in Pa (5015)")
+    g.add_argument("--material", metavar="SPEC", default=None,
+                   help="any registered law, e.g. mooney-rivlin:c1=8045,c2=5015 or "
+                        "neo-hookean:c1=8045 (instead of --c1/--c2)")
     g.add_argument("--rtol", type=float, default=None,
                    help="RK45 relative tolerance (default 1e-9)")
 
 
+def material_from_args(args):
+    """--material SPEC (any registered law) or Mooney-Rivlin from --c1/--c2."""
+    from membrane import MembraneError, MooneyRivlin
+    from membrane.materials import ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, parse_material
+    if args.material is not None:
+        if args.c1 is not None or args.c2 is not None:
+            raise UsageError("give --material or --c1/--c2, not both")
+        try:
+            return parse_material(args.material)
+        except MembraneError as exc:
+            raise UsageError(f"--material: {exc}") from None
+    c1 = ECOFLEX_00_50_C1 if args.c1 is None else _positive(args, "c1")
+    c2 = ECOFLEX_00_50_C2 if args.c2 is None else _nonneg(args, "c2")
+    return MooneyRivlin(c1, c2)
+
+
 def membrane_from_args(args):
-    from membrane import DEFAULT_RTOL, Membrane, MooneyRivlin
+    from membrane import DEFAULT_RTOL, Membrane
     r0 = _positive(args, "radius_mm")
     h = _positive(args, "thickness_mm")
-    c1 = _positive(args, "c1")
-    c2 = _nonneg(args, "c2")
+    material = material_from_args(args)
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     if not (math.isfinite(rtol) and 1e-14 <= rtol <= 1e-3):
         raise UsageError(f"--rtol {rtol!r}: must lie in [1e-14, 1e-3]")
-    return Membrane(r0 * 1e-3, h * 1e-3, MooneyRivlin(c1, c2), rtol=rtol)
+    return Membrane(r0 * 1e-3, h * 1e-3, material, rtol=rtol)
 
 
 # ------------------------------------------------------------------ solve
@@ -98,7 +116,7 @@ def equilibrium_summary(eq, membrane):
 
 
 def write_profile(frame, path):
-    from membrane._io import atomic_write
+    from membrane.io import atomic_write
     ext = os.path.splitext(path)[1].lower()
     if ext not in (".csv", ".parquet"):
         raise UsageError(f"--profile {path!r}: the file must end in .csv or .parquet")
@@ -162,7 +180,7 @@ def cmd_table(args):
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.chunk_columns < 1:
         raise UsageError(f"--chunk-columns {args.chunk_columns}: must be >= 1")
-    out = args.out or (tables.DEFAULT_TABLE if args.kind == "inverse" and not args.nondim
+    out = args.out or (tables.default_table_output() if args.kind == "inverse" and not args.nondim
                        else f"tables/{args.kind}{'-nondim' if args.nondim else ''}.parquet")
     if not out.endswith(".parquet"):
         raise UsageError(f"--out {out!r}: the table file must end in .parquet")
@@ -189,8 +207,10 @@ def cmd_table_info(args):
     m, g = meta["membrane"], meta["grid"]
     print(f"file          {args.file}")
     print(f"kind          {meta['kind']}{' (non-dimensional)' if meta['nondimensional'] else ''}")
+    from membrane.materials import material_from_metadata
+    contact = (m.get("contact") or {}).get("law", "frictionless")
     print(f"membrane      r0 = {m['radius_m'] * 1e3:g} mm, h = {m['thickness_m'] * 1e3:g} mm, "
-          f"{m['material']} C1 = {m['c1_pa']:g} Pa, C2 = {m['c2_pa']:g} Pa")
+          f"{material_from_metadata(m).describe()}, {contact} contact")
     print(f"grid          force 0 to {g['force']['max']:g} N x {g['force']['count']}, "
           f"{g['inner']['name']} 0 to {g['inner']['max']:g} {g['inner']['unit']} x "
           f"{g['inner']['count']}")
@@ -212,59 +232,18 @@ class DeviceFault(Exception):
 
 
 def cmd_regulator_sim(args):
-    import signal
-
-    from controller import ALL_EFFECTS, K8P, RegulatorModel, RegulatorServer
-    from controller import simulator as sim
-    effects = () if args.ideal else tuple(ALL_EFFECTS)
-    if args.effects is not None:
-        effects = tuple(e for e in args.effects.split(",") if e)
-        unknown = set(effects) - set(ALL_EFFECTS)
-        if unknown:
-            raise UsageError(f"--effects {args.effects!r}: unknown {sorted(unknown)}; "
-                             f"known: {','.join(ALL_EFFECTS)}")
-    for name in ("garble_after", "stall_after", "exit_after"):
-        value = getattr(args, name)
-        if value is not None and value < 0:
-            raise UsageError(f"--{name.replace('_', '-')} {value}: must be >= 0")
-    watchdog = _positive(args, "watchdog_s")
-    import dataclasses
-    profile = K8P
-    for flag, field in (("time_constant_s", "response_time_s"), ("dead_band_pa", "dead_band_pa"),
-                        ("hysteresis_pa", "hysteresis_pa")):
-        value = _nonneg(args, flag)
-        if value is not None:
-            profile = dataclasses.replace(profile, **{field: value})
-    server = RegulatorServer(RegulatorModel(profile, effects, seed=args.seed), watchdog_s=watchdog,
-                             garble_after=args.garble_after, stall_after=args.stall_after,
-                             exit_after=args.exit_after)
-    signal.signal(signal.SIGTERM, lambda *a: sys.exit(0))
-    if args.port == "pty":
-        master, slave, path = sim.open_pty()
-        print(path, flush=True)
-        run = lambda: sim.serve_pty(server, master, slave)  # noqa: E731
-    elif args.port.startswith("socket://"):
-        host, _, port = args.port[len("socket://"):].rpartition(":")
-        try:
-            sock, url = sim.listen_socket(host or "127.0.0.1", int(port))
-        except (ValueError, OSError) as exc:
-            raise UsageError(f"--port {args.port!r}: cannot listen there: {exc}") from None
-        print(url, flush=True)
-        run = lambda: sim.serve_socket(server, sock)  # noqa: E731
-    else:
-        raise UsageError(f"--port {args.port!r}: 'pty' or socket://HOST:PORT (a separate "
-                         "process cannot serve loop://; use controller.RegulatorServer in-process)")
+    from controller import regulator_sim
     try:
-        run()
-    except KeyboardInterrupt:
-        pass
-    return 0
+        return regulator_sim.run(args)
+    except regulator_sim.SimUsageError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def cmd_stream(args):
-    from controller import (K8P, Codec, ForceController, HeightSource, K8PDriver,
-                            OutOfTableError, SerialTransport, SetpointChain, StreamAborted,
-                            run_stream)
+    from controller import (K8P, ForceController, HeightSource, OutOfTableError, SetpointChain,
+                            StreamAborted, run_stream)
+    from controller.errors import ProtocolError, TableMismatch
+    from controller.link import open_regulator
     from membrane import load_table
     force = _nonneg(args, "force_n")
     if (args.heights is None) == (args.scene is None):
@@ -298,8 +277,12 @@ def cmd_stream(args):
             heights = HeightSource.from_csv(args.heights)
         except ValueError as exc:
             raise UsageError(f"--heights: {exc}") from None
-    from membrane.tables import DEFAULT_TABLE
-    controller = ForceController(load_table(args.table or DEFAULT_TABLE), clamp=args.clamp)
+    from membrane.tables import default_table_path
+    try:
+        controller = ForceController(load_table(args.table or default_table_path()),
+                                     clamp=args.clamp)
+    except TableMismatch as exc:
+        raise UsageError(f"--table: {exc}") from None
     lo, hi = controller.h_range
     if not args.clamp and (heights.h.min() < lo or heights.h.max() > hi):
         raise UsageError(f"--heights {args.heights or args.scene!r}: heights "
@@ -311,11 +294,9 @@ def cmd_stream(args):
     except OutOfTableError as exc:
         raise UsageError(f"--force-n {force!r}: {exc}") from None
     chain = SetpointChain.for_profile(K8P, ceiling_pa=ceiling * 1e3, rate_kpa_s=rate_limit)
-    from controller.codec import ProtocolError
     try:
-        with SerialTransport(args.port) as transport:
-            driver = K8PDriver(Codec(transport, timeout_s=timeout * 1e-3, retries=args.retries),
-                               K8P)
+        with open_regulator(args.port, profile=K8P, timeout_s=timeout * 1e-3,
+                            retries=args.retries) as driver:
             identity = driver.identify()
             report = run_stream(driver, controller, chain, heights, force, rate_hz=rate,
                                 log_path=args.log)
@@ -330,15 +311,15 @@ def cmd_stream(args):
 
 
 # ---------------------------------------------------------------- replay
-DEFAULT_SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes",
-                             "exp2_paper.toml")
+DEFAULT_SCENE_NAME = "exp2_paper.toml"
 
 
 def cmd_replay(args):
     from controller.replay import run_replay, summary_table, write_outputs
     from controller.scene import SceneError, load_scene
     try:
-        scene = load_scene(args.scene or DEFAULT_SCENE)
+        from membrane.data import scene_path
+        scene = load_scene(args.scene or scene_path(DEFAULT_SCENE_NAME))
     except SceneError as exc:
         raise UsageError(str(exc)) from None
     out = args.out or os.path.join("out", scene["run"]["name"])
@@ -386,11 +367,11 @@ def cmd_stack(args):
 def cmd_figures(args):
     from controller.replay import run_replay
     from controller.scene import load_scene
-    from membrane.figures import make_figures
-    root = os.path.dirname(os.path.abspath(__file__))
+    from membrane.data import scene_path
+    from reports.figures import make_figures
     summaries = {}
     for name in ("exp2_ideal", "exp2_paper"):
-        scene = load_scene(os.path.join(root, "scenes", f"{name}.toml"))
+        scene = load_scene(scene_path(f"{name}.toml"))
         if args.quick:
             scene["run"]["trials"] = 1
             scene["trajectory"]["trial_s"] = 20.0
@@ -401,7 +382,7 @@ def cmd_figures(args):
 
 
 def cmd_bench(args):
-    from membrane.accuracy import report
+    from reports.accuracy import report
     report(args.out, quick=args.quick)
     print(f"wrote {args.out}/report.md, solver_pareto.png, table_pareto.png")
     return 0
@@ -451,19 +432,8 @@ def build_parser():
                        description="Serve a simulated Camozzi K8P behind the serial bridge "
                                    "protocol. Prints the port as the first line of standard "
                                    "output, then serves until interrupted.")
-    p.add_argument("--port", default="pty",
-                   help="'pty' (a new pseudo-terminal, default) or socket://HOST:PORT")
-    p.add_argument("--ideal", action="store_true", help="no device effects: output = command")
-    p.add_argument("--effects", help="comma list of lag,dead_band,hysteresis,repeatability")
-    p.add_argument("--seed", type=int, default=0, help="repeatability noise seed (0)")
-    p.add_argument("--watchdog-s", type=float, default=0.5, help="vent after this long without "
-                                                                 "a valid setpoint (0.5)")
-    p.add_argument("--time-constant-s", type=float, help="override the profile's response time")
-    p.add_argument("--dead-band-pa", type=float, help="override the profile's dead band")
-    p.add_argument("--hysteresis-pa", type=float, help="override the profile's hysteresis")
-    p.add_argument("--garble-after", type=int, help="fault: corrupt replies after N requests")
-    p.add_argument("--stall-after", type=int, help="fault: stop replying after N requests")
-    p.add_argument("--exit-after", type=int, help="fault: quit after N requests")
+    from controller.regulator_sim import add_arguments
+    add_arguments(p)
     p.set_defaults(func=cmd_regulator_sim)
 
     p = sub.add_parser("stream", help="stream force-control setpoints to a regulator",

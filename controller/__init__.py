@@ -1,21 +1,30 @@
-"""Open-loop force control of the membrane through a proportional regulator.
+"""Force control of the membrane through a proportional regulator.
 
-Layers: the interpolant (ForceController), the setpoint chain, and the serial
-stack (transport -> codec -> driver) to a regulator, real or simulated.
+Layers, each importing only those above it (docs/architecture.md): the
+control law (interpolant.py, setpoints.py, law.py, loop.py), the device link
+(transport -> codec -> driver, link.py's factory, the simulated device) and
+the replay of Experiment 2 (scene.py, effects.py, replay.py).
 """
-from .codec import Codec, DeviceError, DeviceTimeout, GarbledReply, ProtocolError
-from .driver import K8PDriver
-from .interpolant import ForceController, OutOfTableError
+from .codec import Codec
+from .driver import K8PDriver, RegulatorDriver
+from .errors import (ControllerError, DeviceError, DeviceTimeout, GarbledReply, OutOfTableError,
+                     PortVanished, ProtocolError, SceneError, StreamAborted, TableMismatch)
+from .interpolant import ForceController
+from .law import OpenLoop
+from .link import PROTOCOLS, open_regulator
+from .loop import ControlLoop, DriverPort
 from .profile import K8P, RegulatorProfile
 from .setpoints import DeviceRange, Quantiser, RateLimiter, SafetyCeiling, SetpointChain
-from .simulator import ALL_EFFECTS, RegulatorModel, RegulatorServer
-from .stream import HeightSource, StreamAborted, StreamReport, run_stream
-from .transport import PortVanished, SerialTransport
+from .simulator import ALL_EFFECTS, AsciiFrontEnd, RegulatorModel, RegulatorServer
+from .stream import HeightSource, StreamReport, run_stream
+from .transport import SerialTransport
 
 __all__ = [
-    "ForceController", "OutOfTableError", "SetpointChain", "SafetyCeiling", "DeviceRange",
-    "RateLimiter", "Quantiser", "RegulatorProfile", "K8P", "RegulatorModel",
-    "RegulatorServer", "ALL_EFFECTS", "Codec", "ProtocolError", "DeviceTimeout",
-    "GarbledReply", "DeviceError", "K8PDriver", "SerialTransport", "PortVanished",
-    "HeightSource", "StreamAborted", "StreamReport", "run_stream",
+    "ForceController", "OutOfTableError", "TableMismatch", "SetpointChain", "SafetyCeiling",
+    "DeviceRange", "RateLimiter", "Quantiser", "OpenLoop", "ControlLoop", "DriverPort",
+    "RegulatorProfile", "K8P", "RegulatorModel", "RegulatorServer", "AsciiFrontEnd",
+    "ALL_EFFECTS", "Codec", "ControllerError", "ProtocolError", "DeviceTimeout", "GarbledReply",
+    "DeviceError", "RegulatorDriver", "K8PDriver", "SerialTransport", "PortVanished",
+    "PROTOCOLS", "open_regulator", "HeightSource", "StreamAborted", "StreamReport",
+    "run_stream", "SceneError",
 ]

@@ -20,20 +20,7 @@ MAX_FRAME = MAX_BODY + 11  # '$' + body + '*' + 8 hex + '\n'
 _FORBIDDEN = frozenset(b"$*\n\r")
 
 
-class ProtocolError(Exception):
-    """The device cannot be talked to: the message says why."""
-
-
-class DeviceTimeout(ProtocolError):
-    """No valid reply in time, after every retry."""
-
-
-class GarbledReply(ProtocolError):
-    """Replies arrived but failed their checksum or did not parse."""
-
-
-class DeviceError(ProtocolError):
-    """The device answered with an error (ER)."""
+from .errors import DeviceError, DeviceTimeout, GarbledReply, ProtocolError  # noqa: F401
 
 
 def crc(body):

@@ -1,15 +1,53 @@
-"""Device driver for the (simulated) K8P behind its serial bridge: identify,
-set_pressure, read_pressure, vent. It knows commands and units, not bytes:
-any codec with request(cmd, arg) -> fields can stand under it."""
+"""Regulator drivers: the typed interface the control loop talks to, and the
+K8P driver behind its serial bridge.
+
+A driver knows commands and units, not bytes. :class:`RegulatorDriver` is the
+interface every protocol implements (identify, set_pressure, read_pressure,
+vent, close); :class:`K8PDriver` implements it over any codec with
+``request(cmd, arg) -> fields`` (controller/codec.py is the ASCII one). A
+second protocol (Modbus RTU to an analogue-output module) is a codec or a
+driver of its own plus an entry in controller.link.PROTOCOLS.
+"""
 import math
 
-from .codec import GarbledReply
+from .errors import GarbledReply
 
 
-class K8PDriver:
-    def __init__(self, codec, profile):
+class RegulatorDriver:
+    """What a control loop needs of a pressure regulator (pressures in Pa)."""
+
+    profile = None  # the controller.profile.RegulatorProfile it drives
+
+    def identify(self):
+        """A one-line identity string of the device."""
+        raise NotImplementedError
+
+    def set_pressure(self, pressure_pa):
+        """Command a pressure; returns the output pressure read back."""
+        raise NotImplementedError
+
+    def read_pressure(self):
+        raise NotImplementedError
+
+    def vent(self):
+        """Command 0 Pa and release the output (the safe state)."""
+        raise NotImplementedError
+
+    def close(self):
+        """Release the link (the transport); the driver is unusable after."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class K8PDriver(RegulatorDriver):
+    def __init__(self, codec, profile, transport=None):
         self.codec = codec
         self.profile = profile
+        self.transport = transport  # closed with the driver, if given
 
     def _value(self, fields, cmd):
         try:
@@ -37,3 +75,7 @@ class K8PDriver:
 
     def vent(self):
         self.codec.request("VENT")
+
+    def close(self):
+        if self.transport is not None:
+            self.transport.close()

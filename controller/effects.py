@@ -4,6 +4,14 @@ no object, no random generator, no draws, no cost.
 Each effect has its own random generator, seeded from the scene's seed and
 the effect's name, so switching one effect on never changes another's draws.
 Parameters are SI; defaults are assumptions stated beside each.
+
+Every effect declares the stage of the loop it acts at (``stage``, one of
+STAGES) and lives in the one registry EFFECTS; the replay asks the registry
+what acts where. Adding an effect is a class here with its stage: a
+regulator property (``profile_field``: the profile value its parameter
+replaces), a setpoint-chain stage (``chain_stage``), or a random draw
+(``__init__(params, rng)`` and ``__call__``) at a sensor, the supply or the
+link.
 """
 import math
 import zlib
@@ -16,8 +24,20 @@ def effect_rng(seed, name):
     return np.random.default_rng([int(seed), zlib.crc32(name.encode())])
 
 
+STAGES = (
+    "regulator",  # the regulator's own behaviour (its profile)
+    "command",  # the setpoint chain, before the regulator
+    "link",  # when a command takes effect
+    "supply",  # the regulated output pressure
+    "height_sensor",  # the plate height the controller sees
+    "force_sensor",  # the force the sensor reads
+)
+
+
 class Effect:
     params = {}  # name -> (default, unit, note)
+    stage = None
+    profile_field = None  # regulator effects: (profile field, parameter)
 
     @classmethod
     def check(cls, name, given, error):
@@ -39,26 +59,39 @@ class Effect:
 
 class Lag(Effect):
     """Regulator response lag, first order."""
+    stage = "regulator"
+    profile_field = ("response_time_s", "time_constant_s")
     params = {"time_constant_s": (0.030, "s", "assumed, as the K8P profile")}
 
 
 class DeadBand(Effect):
     """Regulator dead band: no correction while |command - output| is below it."""
+    stage = "regulator"
+    profile_field = ("dead_band_pa", "width_pa")
     params = {"width_pa": (100.0, "Pa", "assumed, as the K8P profile")}
 
 
 class Hysteresis(Effect):
     """Regulator hysteresis: the command acts through a play of this width."""
+    stage = "regulator"
+    profile_field = ("hysteresis_pa", "width_pa")
     params = {"width_pa": (200.0, "Pa", "assumed, as the K8P profile")}
 
 
 class Resolution(Effect):
     """Regulator command resolution (quantisation)."""
     params = {"step_pa": (100e3 / 4096, "Pa", "assumed, 12 bits of 100 kPa")}
+    stage = "command"
+
+    @staticmethod
+    def chain_stage(params, ceiling_pa):
+        from .setpoints import Quantiser
+        return Quantiser(params["step_pa"], ceiling=ceiling_pa)
 
 
 class SupplyNoise(Effect):
     """Supply pressure ripple (sinusoid) and noise on the regulated output."""
+    stage = "supply"
     params = {"sigma_pa": (20.0, "Pa", "assumed"), "ripple_pa": (0.0, "Pa", "assumed"),
               "ripple_hz": (2.0, "Hz", "assumed, compressor cycling")}
 
@@ -72,6 +105,7 @@ class SupplyNoise(Effect):
 
 class SerialLatency(Effect):
     """Delay between sending a command and the regulator applying it."""
+    stage = "link"
     params = {"mean_s": (0.002, "s", "assumed"), "jitter_s": (0.001, "s", "assumed")}
 
     def __init__(self, p, rng):
@@ -83,6 +117,7 @@ class SerialLatency(Effect):
 
 class PositionNoise(Effect):
     """Noise of the plate height the controller sees (NDI Aurora-like)."""
+    stage = "height_sensor"
     params = {"sigma_m": (0.1e-3, "m", "assumed: of the order of an Aurora's 0.5 mm RMS, "
                                          "filtered")}
 
@@ -95,6 +130,7 @@ class PositionNoise(Effect):
 
 class ForceNoise(Effect):
     """Noise of the force sensor (IIT FT17-like)."""
+    stage = "force_sensor"
     params = {"sigma_n": (0.02, "N", "assumed")}
 
     def __init__(self, p, rng):
@@ -109,4 +145,4 @@ EFFECTS = {
     "supply_noise": SupplyNoise, "serial_latency": SerialLatency,
     "position_noise": PositionNoise, "force_noise": ForceNoise,
 }
-RANDOM_EFFECTS = ("supply_noise", "serial_latency", "position_noise", "force_noise")
+RANDOM_EFFECTS = tuple(name for name, cls in EFFECTS.items() if "__init__" in cls.__dict__)

@@ -5,13 +5,10 @@ import math
 import numpy as np
 
 from . import _interp
+from .errors import OutOfTableError, TableMismatch  # noqa: F401
 
 log = logging.getLogger("controller")
 _SCALARS = (float, int, np.floating, np.integer)  # isinstance is ~20x cheaper than np.ndim
-
-
-class OutOfTableError(ValueError):
-    """A query outside the table's grid (and clamping was not asked for)."""
 
 
 class ForceController:
@@ -33,12 +30,12 @@ class ForceController:
     def __init__(self, table, clamp=False):
         meta = table.metadata
         if meta.get("kind") != "inverse":
-            raise ValueError(f"{table.path or 'table'}: kind {meta.get('kind')!r}; the "
+            raise TableMismatch(f"{table.path or 'table'}: kind {meta.get('kind')!r}; the "
                              "controller needs an inverse (h0, F) -> p0 table")
         status = table.frame["status"].astype(str).to_numpy()
         bad = ~np.isin(status, ("ok", "not_lifted"))
         if bad.any():
-            raise ValueError(f"{table.path or 'table'}: {int(bad.sum())} nodes without an "
+            raise TableMismatch(f"{table.path or 'table'}: {int(bad.sum())} nodes without an "
                              "equilibrium (unreachable or failed): no interpolant over them")
         forces, heights = table.axes()
         p = table.values("pressure_pa")

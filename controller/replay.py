@@ -11,23 +11,31 @@ interpolant), gives the force exerted; the force sensor reads it.
 Time is simulated in-process (deterministic, as fast as the plant solves)
 and real over the pseudo-terminal (the simulator keeps wall-clock time).
 """
+import contextlib
 import dataclasses
 import json
 import math
 import os
+import subprocess
+import sys
 import time
 
 import numpy as np
 import pandas as pd
 
-from membrane import Membrane, MooneyRivlin, load_table
+from membrane import load_table
 from membrane import tables as tb
-from membrane._io import atomic_write, save_figure
+from membrane.data import writable
+from membrane.io import atomic_write, save_figure
 
 from .effects import EFFECTS, effect_rng
 from .interpolant import ForceController
+from .law import OpenLoop
+from .link import open_regulator
+from .loop import ControlLoop, DriverPort
 from .profile import K8P
-from .setpoints import DeviceRange, Quantiser, SafetyCeiling, SetpointChain
+from .scene import scene_membrane
+from .setpoints import DeviceRange, SafetyCeiling, SetpointChain
 from .simulator import RegulatorModel
 
 COLUMNS = ("t_s", "trial", "stage", "height_m", "height_measured_m", "pressure_setpoint_pa",
@@ -54,16 +62,12 @@ def _stage(t_pts, h_pts, t):
     return "unloading" if dh > 0 else ("loading" if dh < 0 else "hold")
 
 
-def scene_membrane(scene):
-    m = scene["membrane"]
-    return Membrane(m["radius_mm"] * 1e-3, m["thickness_mm"] * 1e-3, MooneyRivlin(m["c1"], m["c2"]))
-
-
 def scene_table(scene, membrane, log=print):
     path = scene["membrane"].get("table") or tb.DEFAULT_TABLE
     if not os.path.exists(path):
         if scene["membrane"].get("table"):
             raise FileNotFoundError(f"membrane.table: {path!r} does not exist")
+        path = writable(path)  # never into an installed package: the user data folder
         log(f"making the default table {path} first (python cli.py table)")
         frame, spec, seconds, _ = tb.generate(membrane)
         tb.write_table(frame, spec, path, seconds)
@@ -72,8 +76,8 @@ def scene_table(scene, membrane, log=print):
 
 class InProcessRegulator:
     """The regulator model on simulated time, with optional command latency,
-    behind the same set_pressure interface as the serial driver.
-    apply(command, t): the output pressure at t after commanding at t."""
+    as a control loop's port: apply(command, t) is the output pressure at t
+    after commanding at t."""
 
     def __init__(self, model, latency=None):
         self.model, self.latency = model, latency
@@ -104,33 +108,16 @@ class InProcessRegulator:
         return self.output(t)
 
 
-class WallClockRegulator:
-    """A serial driver paced in real time: apply(command, t) waits until t
-    seconds after the first call, commands, and returns the read-back."""
-
-    def __init__(self, driver):
-        self.driver = driver
-        self._start = None
-
-    def apply(self, command, t):
-        if self._start is None:
-            self._start = time.perf_counter() - t
-        _wait(self._start + t)
-        return self.driver.set_pressure(command)
-
-
-def _regulator_effects(fx):
+def _regulator_profile(fx):
+    """The K8P profile with the scene's regulator effects' values, and their names."""
     profile = K8P
     effects = []
-    if "lag" in fx:
-        profile = dataclasses.replace(profile, response_time_s=fx["lag"]["time_constant_s"])
-        effects.append("lag")
-    if "dead_band" in fx:
-        profile = dataclasses.replace(profile, dead_band_pa=fx["dead_band"]["width_pa"])
-        effects.append("dead_band")
-    if "hysteresis" in fx:
-        profile = dataclasses.replace(profile, hysteresis_pa=fx["hysteresis"]["width_pa"])
-        effects.append("hysteresis")
+    for name, params in fx.items():
+        cls = EFFECTS[name]
+        if cls.stage == "regulator":
+            field, param = cls.profile_field
+            profile = dataclasses.replace(profile, **{field: params[param]})
+            effects.append(name)
     return profile, tuple(effects)
 
 
@@ -145,98 +132,141 @@ def build_effects(scene):
     return built
 
 
+def _at(built, stage):
+    """The built effect acting at a stage of the loop, or None."""
+    for name, effect in built.items():
+        if EFFECTS[name].stage == stage:
+            return effect
+    return None
+
+
+CEILING_PA = 20e3  # the replay's safety ceiling, as streaming's default
+
+
+def replay_chain(scene, profile):
+    stages = [SafetyCeiling(CEILING_PA), DeviceRange(0.0, profile.full_scale_pa)]
+    for name, params in scene["effects"].items():
+        if EFFECTS[name].stage == "command":
+            stages.append(EFFECTS[name].chain_stage(params, CEILING_PA))
+    return SetpointChain(stages)
+
+
+class ReplayWorld:
+    """The plant and the sensors of one target's run, as a control loop sees
+    them: the plate follows the trajectory; the controller observes the
+    measured height (clamped to the table) and the measured force; the plant,
+    the membrane model (force_for at the actual height and the actual
+    pressure), responds. ticks[k] is (trial, time within the trial) of tick
+    k, or None for the ticks that settle the regulator at the start height:
+    nothing is drawn, solved or logged there."""
+
+    def __init__(self, membrane, fc, built, t_pts, h_pts, ticks, force_n, rows):
+        self.membrane, self.built = membrane, built
+        self.t_pts, self.h_pts = t_pts, h_pts
+        self.ticks, self.force_n, self.rows = ticks, force_n, rows
+        self.h_lo, self.h_hi = fc.h_range
+        self.height_noise = _at(built, "height_sensor")
+        self.force_noise = _at(built, "force_sensor")
+        self.supply_noise = _at(built, "supply")
+        self.guess = None
+        self.force_measured = math.nan  # nothing measured before the first logged tick
+        self._tick = None
+
+    def observe(self, k, t):
+        if self.ticks[k] is None:
+            self._tick = None
+            return min(max(self.h_pts[0], self.h_lo), self.h_hi), math.nan
+        trial, tl = self.ticks[k]
+        h = float(np.interp(tl, self.t_pts, self.h_pts))
+        h_meas = h + self.height_noise() if self.height_noise is not None else h
+        h_meas = min(max(h_meas, self.h_lo), self.h_hi)
+        self._tick = (trial, tl, h, h_meas)
+        return h_meas, self.force_measured
+
+    def respond(self, k, t, command, p, lateness):
+        if self._tick is None:
+            return
+        trial, tl, h, h_meas = self._tick
+        if self.supply_noise is not None:
+            p = max(p + self.supply_noise(t), 0.0)
+        eq = self.membrane.force_for(h, p, guess=self.guess)
+        self.guess = eq if eq.in_contact else None
+        f_meas = eq.force + self.force_noise() if self.force_noise is not None else eq.force
+        self.force_measured = f_meas
+        for c, v in zip(COLUMNS, (t, trial, _stage(self.t_pts, self.h_pts, tl), h, h_meas,
+                                  command, p, self.force_n, eq.force, f_meas)):
+            self.rows[c].append(v)
+
+
+def _tick_times(scene, period, n_tick):
+    """(times, ticks) of one target's run: settling (ticks None), then every
+    trial's ticks as (trial, time within the trial)."""
+    n_settle = int(round(scene["run"]["settle_s"] / period))
+    times = [k * period for k in range(n_settle)]
+    ticks = [None] * n_settle
+    t_offset = n_settle * period
+    local_t = np.arange(n_tick) * period
+    for trial in range(1, scene["run"]["trials"] + 1):
+        times.extend(t_offset + tl for tl in local_t)
+        ticks.extend((trial, tl) for tl in local_t)
+        t_offset += local_t[-1] + period
+    return times, ticks
+
+
 def run_replay(scene, log=print):
     """Run a scene; returns (time series DataFrame, summary dict)."""
     membrane = scene_membrane(scene)
     fc = ForceController(scene_table(scene, membrane, log))
     fx = scene["effects"]
-    noise = build_effects(scene)
-    profile, reg_effects = _regulator_effects(fx)
-    stages = [SafetyCeiling(20e3), DeviceRange(0.0, profile.full_scale_pa)]
-    if "resolution" in fx:
-        stages.append(Quantiser(fx["resolution"]["step_pa"], ceiling=20e3))
-    chain = SetpointChain(stages)
+    built = build_effects(scene)
+    profile, reg_effects = _regulator_profile(fx)
+    chain = replay_chain(scene, profile)
     t_pts, h_pts = trajectory(scene)
     period = 1.0 / scene["run"]["rate_hz"]
     n_tick = int(math.floor(t_pts[-1] / period + 1e-9)) + 1
-    local_t = np.arange(n_tick) * period
-    h_lo, h_hi = fc.h_range
+    times, ticks = _tick_times(scene, period, n_tick)
     rows = {c: [] for c in COLUMNS}
-    regulator_kind = scene["run"]["regulator"]
     for F in scene["targets"]["force_n"]:
-        if regulator_kind == "pty":
-            driver, closer = _pty_regulator(scene, profile, reg_effects)
-            reg = WallClockRegulator(driver)
+        world = ReplayWorld(membrane, fc, built, t_pts, h_pts, ticks, F, rows)
+        law = OpenLoop(fc, chain, F)
+        if scene["run"]["regulator"] == "pty":
+            with pty_regulator(profile, reg_effects) as driver:
+                ControlLoop(law, DriverPort(driver), world, clock=time.perf_counter).run(
+                    times, period)
         else:
-            reg = InProcessRegulator(RegulatorModel(profile, reg_effects),
-                                     latency=noise.get("serial_latency"))
-            closer = None
-        try:
-            guess = None
-            n_settle = int(round(scene["run"]["settle_s"] / period))
-            t_offset = n_settle * period
-            for k in range(n_settle):  # unlogged: the regulator settles at the start height
-                t = k * period
-                reg.apply(chain(fc.pressure(min(max(h_pts[0], h_lo), h_hi), F), t), t)
-            for trial in range(1, scene["run"]["trials"] + 1):
-                for k, tl in enumerate(local_t):
-                    t = t_offset + tl
-                    h = float(np.interp(tl, t_pts, h_pts))
-                    h_meas = h + noise["position_noise"]() if "position_noise" in noise else h
-                    h_meas = min(max(h_meas, h_lo), h_hi)
-                    command = chain(fc.pressure(h_meas, F), t)
-                    p = reg.apply(command, t)
-                    if "supply_noise" in noise:
-                        p = max(p + noise["supply_noise"](t), 0.0)
-                    eq = membrane.force_for(h, p, guess=guess)
-                    guess = eq if eq.in_contact else None
-                    f_meas = eq.force + noise["force_noise"]() if "force_noise" in noise \
-                        else eq.force
-                    for c, v in zip(COLUMNS, (t, trial, _stage(t_pts, h_pts, tl), h, h_meas,
-                                              command, p, F, eq.force, f_meas)):
-                        rows[c].append(v)
-                t_offset += local_t[-1] + period
-        finally:
-            if closer is not None:
-                closer()
+            port = InProcessRegulator(RegulatorModel(profile, reg_effects),
+                                      latency=_at(built, "link"))
+            ControlLoop(law, port, world).run(times, period)
     frame = pd.DataFrame(rows)
     frame["stage"] = frame["stage"].astype("category")
     return frame, summarise(frame, scene)
 
 
-def _wait(target):
-    remaining = target - time.perf_counter()
-    if remaining > 0:
-        time.sleep(remaining)
-
-
-def _pty_regulator(scene, profile, reg_effects):
-    """The simulator as its own process on a pseudo-terminal, real time."""
-    import subprocess
-    import sys
-
-    from .codec import Codec
-    from .driver import K8PDriver
-    from .transport import SerialTransport
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    args = [sys.executable, os.path.join(root, "cli.py"), "regulator-sim",
+@contextlib.contextmanager
+def pty_regulator(profile, reg_effects):
+    """The simulator as its own process on a pseudo-terminal (real time),
+    started through its module entry point; the process never outlives this
+    block."""
+    args = [sys.executable, "-m", "controller.regulator_sim",
             "--effects", ",".join(reg_effects), "--time-constant-s", str(profile.response_time_s),
             "--dead-band-pa", str(profile.dead_band_pa),
             "--hysteresis-pa", str(profile.hysteresis_pa), "--watchdog-s", "5"]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)
-    port = proc.stdout.readline().strip()
-    transport = SerialTransport(port)
-    driver = K8PDriver(Codec(transport, timeout_s=0.1), profile)
-    driver.identify()
-
-    def close():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        p for p in (root, os.environ.get("PYTHONPATH")) if p))
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        port = proc.stdout.readline().strip()
+        with open_regulator(port, profile=profile, timeout_s=0.1) as driver:
+            driver.identify()
+            yield driver
+    finally:
+        proc.terminate()
         try:
-            driver.vent()
-        finally:
-            transport.close()
-            proc.terminate()
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
             proc.wait()
-    return driver, close
 
 
 def summarise(frame, scene):

@@ -6,7 +6,8 @@ Every effect is off unless the scene names it (see controller/effects.py).
     [run]          name (required), seed (0), rate_hz (20), trials (5), regulator ("in-process" | "pty"),
                    settle_s (5: the controller holds the start height this long, unlogged,
                    before a target's first trial, as an operator waits for the regulator)
-    [membrane]     radius_mm, thickness_mm, c1, c2 (default: the Ecoflex membrane)
+    [membrane]     radius_mm, thickness_mm, c1, c2 (default: the Ecoflex membrane), or
+                   material = "SPEC" (any registered law, e.g. "neo-hookean:c1=8045")
                    table (default: tables/default.parquet, or made if missing)
     [trajectory]   h_start_mm (5), h_turn_mm (15), trial_s (120): unload h_start -> h_turn,
                    then load back; or points = [[t_s, h_mm], ...] (stage by rising/falling)
@@ -16,18 +17,17 @@ Every effect is off unless the scene names it (see controller/effects.py).
 import math
 import tomllib
 
+from membrane import Membrane, MembraneError, MooneyRivlin
+from membrane.materials import parse_material
+
 from .effects import EFFECTS
-
-
-class SceneError(ValueError):
-    """A scene that cannot be run; the message names the key."""
-
+from .errors import SceneError  # noqa: F401
 
 _SECTIONS = {
     "run": {"name": str, "seed": int, "rate_hz": float, "trials": int, "regulator": str,
             "settle_s": float},
     "membrane": {"radius_mm": float, "thickness_mm": float, "c1": float, "c2": float,
-                 "table": str},
+                 "material": str, "table": str},
     "trajectory": {"h_start_mm": float, "h_turn_mm": float, "trial_s": float, "points": list},
     "targets": {"force_n": list},
 }
@@ -93,6 +93,14 @@ def parse_scene(text, source="scene"):
         raise SceneError(f"run.settle_s = {run['settle_s']!r}: a negative duration")
     if run["regulator"] not in ("in-process", "pty"):
         raise SceneError(f"run.regulator = {run['regulator']!r}: 'in-process' or 'pty'")
+    given_membrane = raw.get("membrane", {})
+    if "material" in given_membrane:
+        if {"c1", "c2"} & set(given_membrane):
+            raise SceneError("membrane.material: give it or membrane.c1/c2, not both")
+        try:
+            parse_material(given_membrane["material"])
+        except MembraneError as exc:
+            raise SceneError(f"membrane.material: {exc}") from None
     for key in ("radius_mm", "thickness_mm", "c1"):
         _positive(f"membrane.{key}", scene["membrane"][key])
     if scene["membrane"]["c2"] < 0:
@@ -141,6 +149,14 @@ def parse_scene(text, source="scene"):
             raise SceneError(f"effects.{name}: must be a table of parameters")
         scene["effects"][name] = EFFECTS[name].check(name, params, SceneError)
     return scene
+
+
+def scene_membrane(scene):
+    """The scene's membrane, through the material interface."""
+    m = scene["membrane"]
+    material = parse_material(m["material"]) if "material" in m else \
+        MooneyRivlin(m["c1"], m["c2"])
+    return Membrane(m["radius_mm"] * 1e-3, m["thickness_mm"] * 1e-3, material)
 
 
 def load_scene(path):

@@ -1,7 +1,10 @@
 """A simulated proportional pressure regulator (modelled on the Camozzi K8P).
 
-RegulatorModel is the device physics, usable in-process; RegulatorServer puts
-it behind the wire format of controller/codec.py on a real port: a
+RegulatorModel is the device physics, usable in-process; SimulatedDevice
+(controller/device.py) adds what the device does besides (watchdog, faults);
+AsciiFrontEnd puts it behind the wire format of controller/codec.py, and the
+serving loops here put that on a real port (a second protocol adds a front
+end and reuses the rest): a
 pseudo-terminal (os.openpty; the controller opens the slave path with pyserial
 as it would open /dev/ttyUSB0) or a TCP socket (socket://127.0.0.1:PORT). The
 controller cannot tell it from hardware behind a serial bridge.
@@ -16,6 +19,7 @@ import tty
 import numpy as np
 
 from .codec import Decoder, encode
+from .device import SimulatedDevice
 
 ALL_EFFECTS = ("lag", "dead_band", "hysteresis", "repeatability")
 
@@ -93,68 +97,64 @@ class RegulatorModel:
             self.output = 0.0
 
 
-class RegulatorServer:
-    """The model behind the wire protocol, with a watchdog and fault injection.
+class AsciiFrontEnd:
+    """The ASCII wire format of controller/codec.py in front of a device
+    (controller.device.SimulatedDevice): decodes request frames, dispatches
+    them, encodes the replies. Fault: garble_after N requests, replies fail
+    their checksum (a wire-level fault, so it lives here)."""
 
-    Faults (for tests of the controller's error handling): garble_after N
-    requests, replies fail their checksum; stall_after N, no more replies;
-    exit_after N, the server stops (the port vanishes).
-    """
-
-    def __init__(self, model, watchdog_s=None, garble_after=None, stall_after=None,
-                 exit_after=None, clock=time.monotonic):
-        self.model = model
-        self.watchdog_s = model.profile.watchdog_s if watchdog_s is None else watchdog_s
+    def __init__(self, device, garble_after=None):
+        self.device = device
         self.garble_after = garble_after
-        self.stall_after = stall_after
-        self.exit_after = exit_after
-        self.clock = clock
         self.decoder = Decoder()
-        self.requests = 0
-        self.watchdog_vents = 0
-        self._last_valid = None
-        self.stopped = False
+
+    # the serving loops see a front end as the server itself
+    @property
+    def stopped(self):
+        return self.device.stopped
+
+    @property
+    def requests(self):
+        return self.device.requests
+
+    @property
+    def watchdog_vents(self):
+        return self.device.watchdog_vents
+
+    @property
+    def model(self):
+        return self.device.model
 
     def watchdog(self):
-        now = self.clock()
-        if (self._last_valid is not None and not self.model.vented
-                and now - self._last_valid > self.watchdog_s):
-            self.model.vent(now)
-            self.watchdog_vents += 1
+        self.device.watchdog()
+
+    def disconnected(self):
+        """The client went away: the device's own safe state."""
+        self.device.disconnected()
 
     def handle(self, seq, fields):
         """Reply bytes for one valid request frame (or b'' to stay silent)."""
-        now = self.clock()
-        self.requests += 1
-        if self.exit_after is not None and self.requests > self.exit_after:
-            self.stopped = True
-            return b""
-        if self.stall_after is not None and self.requests > self.stall_after:
+        if not self.device.admit():
             return b""
         cmd, args = fields[0], fields[1:]
-        fs = self.model.profile.full_scale_pa
         if cmd == "ID" and not args:
-            p = self.model.profile
-            reply = ["OK", f"K8P-SIM,{p.full_scale_pa:g},{p.resolution_pa:.6g}"]
+            reply = ["OK", self.device.identify()]
         elif cmd == "SET" and len(args) == 1:
             try:
                 value = float(args[0])
             except ValueError:
                 value = math.nan
-            if not (math.isfinite(value) and 0.0 <= value <= fs):
-                reply = ["ER", "RANGE"]
-            else:
-                self._last_valid = now
-                reply = ["OK", f"{self.model.set(value, now):.3f}"]
+            output = self.device.set(value)
+            reply = ["ER", "RANGE"] if output is None else ["OK", f"{output:.3f}"]
         elif cmd == "GET" and not args:
-            reply = ["OK", f"{self.model.read(now):.3f}"]
+            reply = ["OK", f"{self.device.get():.3f}"]
         elif cmd == "VENT" and not args:
-            self.model.vent(now)
+            self.device.vent()
             reply = ["OK", "0"]
         else:
             reply = ["ER", "COMMAND"]
         frame = encode(seq, reply[0], ":".join(reply[1:]) if len(reply) > 1 else None)
-        if self.garble_after is not None and self.requests > self.garble_after:
+        if self.garble_after is not None and self.device.requests > self.garble_after:
             frame = frame[:-3] + (b"00" if frame[-3:-1] != b"00" else b"11") + b"\n"
         return frame
 
@@ -163,6 +163,17 @@ class RegulatorServer:
         for seq, fields in self.decoder.feed(data):
             out += self.handle(seq, fields)
         return out
+
+
+def RegulatorServer(model, watchdog_s=None, garble_after=None, stall_after=None,
+                    exit_after=None, clock=time.monotonic):
+    """The model behind the ASCII wire protocol, with a watchdog and fault
+    injection (for tests of the controller's error handling): garble_after N
+    requests, replies fail their checksum; stall_after N, no more replies;
+    exit_after N, the server stops (the port vanishes)."""
+    device = SimulatedDevice(model, watchdog_s=watchdog_s, stall_after=stall_after,
+                             exit_after=exit_after, clock=clock)
+    return AsciiFrontEnd(device, garble_after=garble_after)
 
 
 def open_pty():
@@ -226,6 +237,7 @@ def serve_socket(server, sock, poll_s=0.005):
                     continue
                 data = conn.recv(4096)
                 if not data:
+                    server.disconnected()  # the client went away: vent, as a device would
                     break
                 reply = server.feed(data)
                 if reply:

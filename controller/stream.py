@@ -7,18 +7,16 @@ import numpy as np
 import pandas as pd
 import serial
 
-from membrane._io import atomic_write
+from membrane.io import atomic_write
 
-from .codec import ProtocolError
+from .errors import ProtocolError, StreamAborted  # noqa: F401
+from .law import OpenLoop
+from .loop import SPIN_S, ControlLoop, DriverPort  # noqa: F401
 
 LOG_COLUMNS = ("t_s", "height_m", "force_target_n", "pressure_setpoint_pa",
                "pressure_readback_pa", "late")
-SPIN_S = 0.001  # the last millisecond before a tick is waited by spinning, not sleeping
 MAX_RATE_HZ = 1000.0
-
-
-class StreamAborted(Exception):
-    """A device fault stopped the stream (after a vent was attempted)."""
+DEVICE_FAULTS = (ProtocolError, serial.SerialException, OSError)
 
 
 class HeightSource:
@@ -70,19 +68,36 @@ class StreamReport:
         return self.late / self.ticks if self.ticks else 0.0
 
 
-def _wait_until(target, clock):
-    remaining = target - clock()
-    if remaining > SPIN_S:
-        time.sleep(remaining - SPIN_S)
-    while clock() < target:
-        pass
+class _StreamWorld:
+    """What a stream observes (the height trajectory; no force sensor) and
+    logs (every tick, with its lateness)."""
 
+    def __init__(self, heights, force_n, n):
+        self.heights, self.force_n = heights, force_n
+        self.rows = {name: np.zeros(n, dtype=bool if name == "late" else float)
+                     for name in LOG_COLUMNS}
+        self.late = 0
+        self.worst = 0.0
+        self._h = 0.0
 
-def _write_log(rows, n, path):
-    frame = pd.DataFrame({name: rows[name][:n] for name in LOG_COLUMNS})
-    if path:
-        atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False), suffix=".parquet")
-    return frame
+    def observe(self, k, t):
+        self._h = self.heights(t)
+        return self._h, math.nan
+
+    def respond(self, k, t, command, pressure, lateness):
+        is_late = lateness > 0.0
+        self.late += is_late
+        self.worst = max(self.worst, lateness)
+        for name, value in zip(LOG_COLUMNS, (t, self._h, self.force_n, command, pressure,
+                                             is_late)):
+            self.rows[name][k] = value
+
+    def log(self, n, path):
+        frame = pd.DataFrame({name: self.rows[name][:n] for name in LOG_COLUMNS})
+        if path:
+            atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False),
+                         suffix=".parquet")
+        return frame
 
 
 def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,
@@ -90,53 +105,31 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
     """Stream p0 = controller.pressure(h(t), F) through the setpoint chain to
     the driver at rate_hz for the trajectory's duration; log every tick.
 
-    A tick is late when its exchange ends after its period. On a device fault
-    the regulator is vented if it still answers, the ticks so far are logged,
-    and StreamAborted says what happened: stale setpoints are never sent.
+    A tick is late when its exchange ends after its period. However the
+    stream ends the regulator is vented (a complete run keeps its last
+    command only with vent_at_end=False) and the ticks so far are logged; on
+    a device fault StreamAborted says what happened: stale setpoints are
+    never sent.
     """
     if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
         raise ValueError(f"rate {rate_hz!r} Hz: must be in (0, {MAX_RATE_HZ:g}]")
     period = 1.0 / rate_hz
     n = int(math.floor(heights.duration * rate_hz + 1e-9)) + 1
-    rows = {name: np.zeros(n, dtype=bool if name == "late" else float) for name in LOG_COLUMNS}
-    late = 0
-    worst = 0.0
-    chain.reset()
-    start = clock()
-    k = 0
+    law = OpenLoop(controller, chain, force_n)
+    law.reset()
+    world = _StreamWorld(heights, force_n, n)
+    loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS)
     try:
-        for k in range(n):
-            t = k * period
-            _wait_until(start + t, clock)
-            h = heights(t)
-            command = chain(controller.pressure(h, force_n), t)
-            readback = driver.set_pressure(command)
-            lateness = clock() - (start + t + period)
-            is_late = lateness > 0.0
-            late += is_late
-            worst = max(worst, lateness)
-            rows["t_s"][k] = t
-            rows["height_m"][k] = h
-            rows["force_target_n"][k] = force_n
-            rows["pressure_setpoint_pa"][k] = command
-            rows["pressure_readback_pa"][k] = readback
-            rows["late"][k] = is_late
-    except (ProtocolError, serial.SerialException, OSError) as exc:
-        vented = _try_vent(driver)
-        _write_log(rows, k, log_path)
+        loop.run((k * period for k in range(n)), period, vent_at_end=vent_at_end)
+    except DEVICE_FAULTS as exc:
+        k = loop.ticks_done
+        world.log(k, log_path)
         raise StreamAborted(f"stopped at tick {k} (t = {k * period:.3f} s): {exc}; "
-                            f"{'vented the regulator' if vented else 'could not vent'}; "
+                            f"{'vented the regulator' if loop.vented else 'could not vent'}; "
                             f"{k} ticks logged") from None
-    if vent_at_end:
-        driver.vent()
-    frame = _write_log(rows, n, log_path)
-    return StreamReport(ticks=n, late=int(late), rate_hz=rate_hz, max_lateness_s=max(worst, 0.0),
-                        limited=chain.limited(), log=frame)
-
-
-def _try_vent(driver):
-    try:
-        driver.vent()
-        return True
-    except (ProtocolError, serial.SerialException, OSError):
-        return False
+    except BaseException:
+        world.log(loop.ticks_done, log_path)
+        raise
+    frame = world.log(n, log_path)
+    return StreamReport(ticks=n, late=int(world.late), rate_hz=rate_hz,
+                        max_lateness_s=max(world.worst, 0.0), limited=law.limited(), log=frame)

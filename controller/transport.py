@@ -7,11 +7,7 @@ simulator's pseudo-terminal) or a pyserial URL (``socket://127.0.0.1:PORT``,
 """
 import serial
 
-from .codec import ProtocolError
-
-
-class PortVanished(ProtocolError):
-    """The port went away (device unplugged, simulator gone)."""
+from .errors import PortVanished
 
 
 class SerialTransport:

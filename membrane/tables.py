@@ -31,6 +31,7 @@ import pyarrow.parquet as pq
 
 from . import _status as S
 from . import _table as T
+from .data import SOURCE_ROOT, default_table_output, default_table_path, is_checkout  # noqa: F401
 from .io import atomic_write
 from .errors import InvalidInputError, MembraneError
 from .contact import contact_from_metadata
@@ -51,8 +52,8 @@ FLOAT_COLUMNS = 7
 DEFAULT_CHUNK_COLUMNS = 8
 DEFAULT_INVERSE = dict(h_max=0.020, h_count=201, f_max=4.0, f_count=161)
 DEFAULT_FORWARD = dict(p_max=15e3, p_count=151, f_max=4.0, f_count=161)
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-DEFAULT_TABLE = os.path.join(ROOT, "tables", "default.parquet")
+ROOT = SOURCE_ROOT
+DEFAULT_TABLE = default_table_path()  # see membrane/data.py: never inside an installation
 
 
 class TableError(MembraneError):
@@ -329,6 +330,8 @@ def status_counts(frame):
 
 
 def _source_commit():
+    if not is_checkout():
+        return None
     try:
         out = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True,
                              text=True, timeout=5)

@@ -1,12 +1,14 @@
 """Independent oracle: total potential energy of an axisymmetric polyline.
 
-Shares no code with the shooting solver (only numpy and scipy): the membrane
+Shares no code with the shooting solver (only numpy, scipy and the material's
+plain-Python strain energy, membrane.materials.Material.reduced_energy): the membrane
 is a chain of conical frusta between nodes at reference radii x_i; each
 frustum has uniform meridian stretch l1 = |segment| / dx and hoop stretch
 l2 = (rho_i + rho_i+1) / (x_i + x_i+1). The total potential
 
     Pi = sum_e pi x_e dx_e w(l1, l2) - P V + f H,
-    w = (I1 - 3) + a (I2 - 3),          (non-dimensional, energy / (2 h C1 r0^2))
+    w = W / modulus,          (non-dimensional, energy / (2 h modulus r0^2);
+                               Mooney-Rivlin: w = (I1 - 3) + (C2/C1)(I2 - 3))
 
 is minimised over the node positions and the plate height H, with the plate
 as the bound eta_i <= H (written eta_i = H - g_i, g_i >= 0) and the clamp
@@ -16,21 +18,23 @@ contact edge is known to about one element.
 import numpy as np
 from scipy.optimize import minimize
 
+from membrane.materials import Material, MooneyRivlin
+
 
 OBJECTIVE_SCALE = 1.0  # energies normalised to order one
 
 
-def _energy_terms(l1, l2, a):
-    i1 = l1 ** 2 + l2 ** 2 + 1.0 / (l1 ** 2 * l2 ** 2)
-    i2 = 1.0 / l1 ** 2 + 1.0 / l2 ** 2 + l1 ** 2 * l2 ** 2
-    w = (i1 - 3.0) + a * (i2 - 3.0)
-    dw1 = (2 * l1 - 2 / (l1 ** 3 * l2 ** 2)) + a * (-2 / l1 ** 3 + 2 * l1 * l2 ** 2)
-    dw2 = (2 * l2 - 2 / (l2 ** 3 * l1 ** 2)) + a * (-2 / l2 ** 3 + 2 * l2 * l1 ** 2)
-    return w, dw1, dw2
+def as_material(material):
+    """A material law; a bare number is Mooney-Rivlin's C2/C1 (the form in
+    which the oracle was first written)."""
+    if isinstance(material, Material):
+        return material
+    return MooneyRivlin(1.0, float(material))
 
 
-def potential(z, x, P, f, a):
+def potential(z, x, P, f, material):
     """Pi and its gradient; z = (rho_1..rho_N-1, g_0..g_N-1, H)."""
+    material = as_material(material)
     n = x.size - 1
     rho = np.empty(n + 1)
     rho[0] = 0.0
@@ -48,7 +52,7 @@ def potential(z, x, P, f, a):
     length = np.sqrt(drho ** 2 + deta ** 2)
     l1 = length / dx
     l2 = (rho[1:] + rho[:-1]) / (2 * xm)
-    w, dw1, dw2 = _energy_terms(l1, l2, a)
+    w, dw1, dw2 = material.reduced_energy(l1, l2)
     weight = np.pi * xm * dx
     quad = rho[:-1] ** 2 + rho[:-1] * rho[1:] + rho[1:] ** 2
     vol = np.pi / 3.0 * quad * (eta[:-1] - eta[1:])
@@ -90,7 +94,7 @@ def graded_mesh(P, f, n):
                            np.linspace(cut, 1.0, n - inner + 1)))
 
 
-def minimise_refined(P, f, a, levels=(100, 200, 400), h_guess=0.5, graded=True):
+def minimise_refined(P, f, material, levels=(100, 200, 400), h_guess=0.5, graded=True):
     """minimise on successively finer meshes, each started from the previous
     minimum interpolated onto it (a cold start on a fine mesh can stall far
     from the minimum). Returns [(h0, xG, result)] per level."""
@@ -107,19 +111,21 @@ def minimise_refined(P, f, a, levels=(100, 200, 400), h_guess=0.5, graded=True):
                                       np.interp(x[:-1], x_old, g_old), [z_old[-1]]))
         else:
             z_start = None
-        h0, xg, result = minimise(P, f, a, h_guess=h_guess, x=x, z0=z_start)
+        h0, xg, result = minimise(P, f, material, h_guess=h_guess, x=x, z0=z_start)
         out.append((h0, xg, result))
         start = (x, result.x)
     return out
 
 
-def minimise(P, f, a, n=400, h_guess=0.5, x=None, z0=None):
-    """Minimum-energy state for pressure P and load f (non-dimensional).
+def minimise(P, f, material, n=400, h_guess=0.5, x=None, z0=None):
+    """Minimum-energy state for pressure P and load f (non-dimensional) of a
+    sheet of the given material (any membrane.materials law).
 
     x: the reference node radii (default: uniform with n elements).
     Returns (h0, xG, result) with xG the reference radius of the last node
     still on the plate (interpolated to where the gap g opens), 0 if none.
     """
+    material = as_material(material)
     if x is None:
         x = np.linspace(0.0, 1.0, n + 1)
     n = x.size - 1
@@ -131,10 +137,10 @@ def minimise(P, f, a, n=400, h_guess=0.5, x=None, z0=None):
     # L-BFGS-B stops on (f_k - f_k+1) / max(|f_k|, |f_k+1|, 1) <= ftol: the 1
     # makes that an absolute test for small energies (near-flat states), so the
     # objective is scaled to make it relative
-    scale = OBJECTIVE_SCALE / max(abs(potential(z0, x, P, f, a)[0]), 1e-300)
+    scale = OBJECTIVE_SCALE / max(abs(potential(z0, x, P, f, material)[0]), 1e-300)
 
     def scaled(z):
-        value, grad = potential(z, x, P, f, a)
+        value, grad = potential(z, x, P, f, material)
         return value * scale, grad * scale
 
     result = minimize(scaled, z0, jac=True, method="L-BFGS-B",

@@ -5,10 +5,9 @@ import os
 
 import numpy as np
 
-from ._io import atomic_write, save_figure
-from .materials import MooneyRivlin
-from .model import GRAVITY, Membrane
-from .stack import Stack
+from membrane import GRAVITY, Membrane, MooneyRivlin
+from membrane.io import atomic_write, save_figure
+from membrane.stack import Stack
 
 PAPER_P_MIN_KPA = {(10, 100): 2.98, (15, 100): 1.41, (10, 200): 5.34, (15, 200): 2.56}
 PAPER_STACK_TOP_P_MIN_KPA = 3.23
@@ -65,7 +64,7 @@ def fig3b(out):
 
 def fig6b(out, n_p=61, n_f=41):
     """The (p0, F) -> h0 surface, F 0 to 4 N, p 0 to 15 kPa."""
-    from .tables import generate
+    from membrane.tables import generate
     plt = _plt()
     frame = generate(Membrane(), kind="forward", p_max=15e3, p_count=n_p, f_max=4.0,
                      f_count=n_f, progress=False)[0]

@@ -64,7 +64,7 @@ def test_figures_and_validation_report(tmp_path):
 
 
 def test_accuracy_report(tmp_path):
-    from membrane.accuracy import report
+    from reports.accuracy import report
     solver_rows, table_rows, text = report(str(tmp_path), quick=True)
     by_rtol = {}
     for r in solver_rows:

@@ -1,4 +1,5 @@
-"""The README's commands run as written, so the README cannot drift."""
+"""The README's commands (and those of the reference pages in docs/) run as
+written, so the documentation cannot drift."""
 import os
 import re
 import shlex
@@ -8,8 +9,12 @@ import pytest
 from cli_helpers import ROOT, run_cli
 
 
-def _readme_cli_commands():
-    text = open(os.path.join(ROOT, "README.md")).read()
+DOCS = ("README.md", "docs/physics.md", "docs/tables.md", "docs/control.md", "docs/replay.md",
+        "docs/accuracy-and-speed.md")
+
+
+def _readme_cli_commands(files=("README.md",)):
+    text = "\n".join(open(os.path.join(ROOT, f)).read() for f in files)
     blocks = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
     commands = []
     for block in blocks:
@@ -23,7 +28,7 @@ def _readme_cli_commands():
 # regulator-sim serves until interrupted and stream needs it running (two
 # terminals): tests/test_stream.py runs that pair as processes instead
 INTERACTIVE = ("regulator-sim", "stream")
-COMMANDS = [c for c in _readme_cli_commands() if c[0] not in INTERACTIVE]
+COMMANDS = [c for c in _readme_cli_commands(DOCS) if c[0] not in INTERACTIVE]
 
 
 def test_readme_has_commands():

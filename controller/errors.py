@@ -1,0 +1,47 @@
+"""Every exception the controller package raises, in one place.
+
+ControllerError is the base. Device faults (the regulator cannot be talked
+to) are ProtocolError and its subclasses: the CLI maps them to exit status 1.
+Bad input (a query outside the table, a malformed scene) is also a
+ValueError, exit status 2.
+"""
+
+
+class ControllerError(Exception):
+    """Base class: anything the controller refuses or cannot do."""
+
+
+class ProtocolError(ControllerError):
+    """The device cannot be talked to: the message says why."""
+
+
+class DeviceTimeout(ProtocolError):
+    """No valid reply in time, after every retry."""
+
+
+class GarbledReply(ProtocolError):
+    """Replies arrived but failed their checksum or did not parse."""
+
+
+class DeviceError(ProtocolError):
+    """The device answered with an error (ER)."""
+
+
+class PortVanished(ProtocolError):
+    """The port went away (device unplugged, simulator gone)."""
+
+
+class StreamAborted(ControllerError):
+    """A device fault stopped the stream (after a vent was attempted)."""
+
+
+class OutOfTableError(ControllerError, ValueError):
+    """A query outside the table's grid (and clamping was not asked for)."""
+
+
+class SceneError(ControllerError, ValueError):
+    """A scene that cannot be run; the message names the key."""
+
+
+class TableMismatch(ControllerError, ValueError):
+    """A table the controller cannot use (wrong kind, nodes without an equilibrium)."""

@@ -1,0 +1,80 @@
+"""The built wheel works on its own: installed (not editable) into a fresh
+virtual environment, run from another folder, it solves, reads its shipped
+table, replays a short scene, and writes nothing into the installation."""
+import os
+import subprocess
+import sys
+import sysconfig
+
+import pytest
+
+from conftest import JIT_DISABLED, ROOT
+
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(JIT_DISABLED, reason="builds and installs; JIT run only")]
+
+SHORT_SCENE = """
+[run]
+name = "wheel"
+rate_hz = 5
+trials = 1
+settle_s = 1
+[trajectory]
+trial_s = 4
+[targets]
+force_n = [1.0]
+"""
+
+
+def _run(args, **kw):
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=900, **kw)
+    assert proc.returncode == 0, f"{args}\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+def _tree(folder):
+    return sorted(os.path.relpath(os.path.join(d, f), folder)
+                  for d, _, files in os.walk(folder) for f in files)
+
+
+def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
+    dist = tmp_path / "dist"
+    # no build isolation: setuptools and wheel come with the test extra, so no network
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+          "-w", str(dist), ROOT], cwd=tmp_path)
+    [wheel] = list(dist.glob("membrane_actuator-*.whl"))
+    venv = tmp_path / "fresh"
+    _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])
+    py = venv / "bin" / "python"
+    _run([sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps", "-q",
+          str(wheel)])
+    site = _run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]
+                ).stdout.strip()
+    # the dependencies come from this environment's site-packages (a .pth adds the
+    # folder itself, not the .pth files in it, so the editable checkout stays out)
+    with open(os.path.join(site, "deps.pth"), "w") as fh:
+        fh.write(sysconfig.get_paths()["purelib"] + "\n")
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    env["MEMBRANE_ACTUATOR_DATA"] = str(tmp_path / "userdata")
+    where = _run([str(py), "-c", "import membrane, controller, reports, cli; "
+                  "from membrane.data import default_table_path as d; "
+                  "print(membrane.__file__); print(d())"], cwd=work, env=env).stdout.split()
+    assert where[0].startswith(site) and where[1].startswith(site), where
+    shipped = where[1]
+    before = _tree(site)
+    exe = str(venv / "bin" / "membrane-actuator")
+    out = _run([exe, "solve", "--pressure-kpa", "5", "--mass-g", "100"], cwd=work, env=env)
+    assert "5.01195 mm" in out.stdout
+    out = _run([exe, "table-info", shipped], cwd=work, env=env)
+    assert "(checked)" in out.stdout and "201" in out.stdout
+    (work / "short.toml").write_text(SHORT_SCENE)
+    out = _run([exe, "replay", "--scene", "short.toml", "--out", "out"], cwd=work, env=env)
+    assert "hysteresis" in out.stdout and (work / "out" / "summary.json").exists()
+    # the shipped scene by default, through the same entry point as cli.py
+    out = _run([str(py), "-c", "from membrane.data import scene_path; "
+                "print(scene_path('exp2_paper.toml'))"], cwd=work, env=env)
+    assert os.path.exists(out.stdout.strip())
+    after = [f for f in _tree(site) if "__pycache__" not in f]
+    assert after == [f for f in before if "__pycache__" not in f]  # nothing written there
