@@ -108,22 +108,10 @@ class AsciiFrontEnd:
         self.garble_after = garble_after
         self.decoder = Decoder()
 
-    # the serving loops see a front end as the server itself
+    # what the serving loops ask of a server
     @property
     def stopped(self):
         return self.device.stopped
-
-    @property
-    def requests(self):
-        return self.device.requests
-
-    @property
-    def watchdog_vents(self):
-        return self.device.watchdog_vents
-
-    @property
-    def model(self):
-        return self.device.model
 
     def watchdog(self):
         self.device.watchdog()

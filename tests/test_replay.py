@@ -186,3 +186,22 @@ def test_default_table_is_made_when_missing(tmp_path, monkeypatch):
     said = []
     rp.run_replay(parse_scene(SHORT.replace("trial_s = 30", "trial_s = 4")), log=said.append)
     assert missing.exists() and "making the default table" in said[0]
+
+
+def test_every_effect_declares_its_stage():
+    """One registry: each effect names the loop stage it acts at, and what the
+    replay needs for that stage exists (a profile field, a chain stage, a draw)."""
+    import dataclasses
+
+    from controller.effects import EFFECTS, STAGES
+    from controller.profile import K8P
+    fields = {f.name for f in dataclasses.fields(K8P)}
+    for name, cls in EFFECTS.items():
+        assert cls.stage in STAGES, name
+        if cls.stage == "regulator":
+            field, param = cls.profile_field
+            assert field in fields and param in cls.params, name
+        elif cls.stage == "command":
+            assert callable(cls.chain_stage), name
+        else:
+            assert "__init__" in cls.__dict__ and callable(cls.__call__), name

@@ -2,6 +2,7 @@
 virtual environment, run from another folder, it solves, reads its shipped
 table, replays a short scene, and writes nothing into the installation."""
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -38,10 +39,15 @@ def _tree(folder):
 
 
 def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
+    # built from a copy, so that setuptools' build/ folder never lands in the checkout
+    source = tmp_path / "source"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", ".ci-venv", "build", "dist", "*.egg-info", "__pycache__", "out",
+        ".pytest_cache", ".hypothesis", "*.chunks"))
     dist = tmp_path / "dist"
     # no build isolation: setuptools and wheel come with the test extra, so no network
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-          "-w", str(dist), ROOT], cwd=tmp_path)
+          "-w", str(dist), str(source)], cwd=tmp_path)
     [wheel] = list(dist.glob("membrane_actuator-*.whl"))
     venv = tmp_path / "fresh"
     _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])

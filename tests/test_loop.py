@@ -1,0 +1,107 @@
+"""The one control loop: every way out vents the regulator and keeps what was
+logged (an exception of any kind, Ctrl-C), in-process and over a real
+pseudo-terminal."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from controller import (K8P, ControlLoop, ForceController, HeightSource, OpenLoop,
+                        RegulatorModel, SetpointChain, open_regulator, run_stream)
+from controller.replay import InProcessRegulator
+from membrane import load_table
+from membrane import tables as tb
+from sim_helpers import regulator_sim
+
+
+class World:
+    """A plate at a fixed height; raises `error` when tick `fail_at` is observed."""
+
+    def __init__(self, fail_at=None, error=KeyboardInterrupt):
+        self.fail_at, self.error = fail_at, error
+        self.logged = []
+
+    def observe(self, k, t):
+        if k == self.fail_at:
+            raise self.error("stop here")
+        return 0.010, math.nan
+
+    def respond(self, k, t, command, pressure, lateness):
+        self.logged.append((k, command, pressure))
+
+
+@pytest.fixture(scope="module")
+def law():
+    fc = ForceController(load_table(tb.DEFAULT_TABLE))
+    return OpenLoop(fc, SetpointChain.for_profile(K8P), 1.0)
+
+
+def _port():
+    return InProcessRegulator(RegulatorModel(K8P, effects=()))
+
+
+@pytest.mark.parametrize("error", [KeyboardInterrupt, ValueError, RuntimeError, SystemExit])
+def test_every_way_out_vents(law, error):
+    port, world = _port(), World(fail_at=4, error=error)
+    loop = ControlLoop(law, port, world)
+    with pytest.raises(error):
+        loop.run([0.1 * k for k in range(10)], 0.1)
+    assert loop.ticks_done == 4 and len(world.logged) == 4
+    assert world.logged[-1][2] > 5e3  # it was pressurised ...
+    assert loop.vented and port.model.vented and port.model.read(1.0) == 0.0  # ... and vented
+
+
+def test_a_complete_run_vents_unless_told_not_to(law):
+    port = _port()
+    ControlLoop(law, port, World()).run([0.0, 0.1, 0.2], 0.1)
+    assert port.model.vented
+    port = _port()
+    ControlLoop(law, port, World()).run([0.0, 0.1, 0.2], 0.1, vent_at_end=False)
+    assert not port.model.vented and port.model.read(0.3) > 5e3
+
+
+def test_a_failed_vent_is_reported_and_the_first_error_wins(law):
+    class DeadPort:
+        def apply(self, command, t):
+            return command
+
+        def vent(self):
+            raise OSError("port gone")
+
+    loop = ControlLoop(law, DeadPort(), World(fail_at=2, error=ValueError),
+                       vent_errors=(OSError,))
+    with pytest.raises(ValueError, match="stop here"):
+        loop.run([0.0, 0.1, 0.2, 0.3], 0.1)
+    assert loop.vented is False
+
+
+class Interrupted(HeightSource):
+    """The heights of a trajectory, with Ctrl-C arriving at t_stop."""
+
+    def __init__(self, t_stop):
+        super().__init__([0.0, 1.0, 2.0], [0.005, 0.015, 0.005])
+        self.t_stop = t_stop
+
+    def __call__(self, t):
+        if t >= self.t_stop:
+            raise KeyboardInterrupt
+        return super().__call__(t)
+
+
+def test_ctrl_c_during_a_stream_vents_and_logs(tmp_path, law):
+    """Over a real pseudo-terminal to the simulator process: Ctrl-C at 0.5 s
+    leaves the regulator at 0 Pa (read back over a new link) and a log of
+    the ticks before it."""
+    log = tmp_path / "log.parquet"
+    with regulator_sim("--ideal", "--watchdog-s", 30) as (port, proc):
+        with open_regulator(port) as driver:
+            with pytest.raises(KeyboardInterrupt):
+                run_stream(driver, law.controller, SetpointChain.for_profile(K8P),
+                           Interrupted(0.5), 1.0, rate_hz=50, log_path=str(log))
+        with open_regulator(port) as driver:
+            assert driver.read_pressure() == 0.0  # vented, not left at the last setpoint
+    frame = pd.read_parquet(log)
+    assert len(frame) == 25  # ticks at 0.00 .. 0.48 s
+    np.testing.assert_allclose(frame.t_s, np.arange(25) / 50)
+    assert frame.pressure_readback_pa.iloc[-1] > 5e3
