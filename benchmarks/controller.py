@@ -21,8 +21,9 @@ import numpy as np
 from scipy.interpolate import RectBivariateSpline
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# the checkout first: this script's own folder (on the path already, for
+# _timing) holds this file, controller.py, which must not shadow the package
 sys.path.insert(0, ROOT)
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from controller import (K8P, Codec, ForceController, HeightSource, K8PDriver,  # noqa: E402
                         SerialTransport, SetpointChain, run_stream)
 from membrane import load_table  # noqa: E402
