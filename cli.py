@@ -10,9 +10,17 @@ import json
 import math
 import os
 import shutil
+import signal
 import sys
+import traceback
 
-EXIT_USAGE = 2
+# exit statuses (the table in docs/cli.md)
+EXIT_OK = 0
+EXIT_DEVICE = 1  # the regulator stopped answering properly (or a stream had to stop)
+EXIT_USAGE = 2  # bad input: one line naming the value
+EXIT_INTERNAL = 3  # a bug: one line, the traceback with --debug
+EXIT_SIGINT = 130  # Ctrl-C (128 + SIGINT)
+EXIT_SIGTERM = 143  # SIGTERM (128 + SIGTERM)
 
 
 class UsageError(Exception):
@@ -224,9 +232,6 @@ def cmd_table_info(args):
 
 
 # ------------------------------------------------------------ controller
-EXIT_DEVICE = 1
-
-
 class DeviceFault(Exception):
     """The regulator stopped answering properly: exit status 1."""
 
@@ -242,7 +247,7 @@ def cmd_regulator_sim(args):
 def cmd_stream(args):
     from controller import (K8P, ForceController, HeightSource, OutOfTableError, SetpointChain,
                             StreamAborted, run_stream)
-    from controller.errors import ProtocolError, TableMismatch
+    from controller.errors import ProtocolError, StreamStopped, TableMismatch
     from controller.link import open_regulator
     from membrane import load_table
     force = _nonneg(args, "force_n")
@@ -302,9 +307,14 @@ def cmd_stream(args):
                                 log_path=args.log)
     except (StreamAborted, ProtocolError) as exc:
         raise DeviceFault(str(exc)) from None
+    except StreamStopped as exc:
+        print(f"cli.py stream: {exc}" + (f"; log {args.log}" if args.log else ""),
+              file=sys.stderr)
+        return EXIT_SIGTERM if exc.terminated else EXIT_SIGINT
     limited = ", ".join(f"{k} {v}" for k, v in report.limited.items() if v) or "none"
     print(f"streamed {report.ticks} ticks at {rate:g} Hz to {identity.split(',')[0]} on "
-          f"{args.port}: {report.late} late ({report.late_fraction * 100:.2f} %), worst "
+          f"{args.port}: {report.late} late ({report.late_fraction * 100:.2f} %"
+          + (f", {report.skipped} skipped after a hiccup" if report.skipped else "") + "), worst "
           f"{report.max_lateness_s * 1e3:.2f} ms over; limited: {limited}"
           + (f"; log {args.log}" if args.log else ""))
     return 0
@@ -390,7 +400,14 @@ def cmd_bench(args):
 
 def build_parser():
     parser = _Parser(prog="cli.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true",
+                        help="on an internal error, print the traceback")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="on an internal error, print the traceback")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add = sub.add_parser
+    sub.add_parser = lambda *a, **k: _add(*a, parents=[common], **k)
     p = sub.add_parser("solve", help="one equilibrium from two of pressure, force, height",
                        description="Solve one equilibrium. Give exactly two of --pressure-kpa, "
                                    "--force-n (or --mass-g), --height-mm: (pressure, force) is "
@@ -489,20 +506,45 @@ def build_parser():
     return parser
 
 
+def _on_sigterm(signum, frame):
+    from controller.errors import Terminated  # every `finally` runs: vents, logs, children
+    raise Terminated()
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    from controller.errors import ControllerError, ProtocolError, Terminated
     from membrane import MembraneError
+    name = f"cli.py {args.command}"
+    if args.command != "regulator-sim":  # the simulator sets its own
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
-    except DeviceFault as exc:
-        print(f"cli.py {args.command}: device fault: {exc}", file=sys.stderr)
+    except (DeviceFault, ProtocolError) as exc:
+        print(f"{name}: device fault: {exc}", file=sys.stderr)
         return EXIT_DEVICE
-    except (UsageError, MembraneError) as exc:
-        print(f"cli.py {args.command}: error: {exc}", file=sys.stderr)
+    except (UsageError, MembraneError, OSError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except OSError as exc:
-        print(f"cli.py {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+    except ControllerError as exc:
+        if isinstance(exc, ValueError):
+            print(f"{name}: error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        print(f"{name}: device fault: {exc}", file=sys.stderr)
+        return EXIT_DEVICE
+    except Terminated:
+        print(f"{name}: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted (Ctrl-C)", file=sys.stderr)
+        return EXIT_SIGINT
+    except Exception as exc:  # the last guard: one line, the traceback only on request
+        if getattr(args, "debug", False):
+            traceback.print_exc()
+        print(f"{name}: internal error: {type(exc).__name__}: {exc}"
+              + ("" if getattr(args, "debug", False) else " (--debug shows the traceback)"),
+              file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -20,7 +20,8 @@ MAX_FRAME = MAX_BODY + 11  # '$' + body + '*' + 8 hex + '\n'
 _FORBIDDEN = frozenset(b"$*\n\r")
 
 
-from .errors import DeviceError, DeviceTimeout, GarbledReply, ProtocolError  # noqa: F401
+from .errors import (DeviceError, DeviceTimeout, GarbledReply, InvalidSetting,  # noqa: F401
+                     ProtocolError)
 
 
 def crc(body):
@@ -31,7 +32,7 @@ def encode(seq, cmd, arg=None):
     body = f"{seq & 0xFF:02X}:{cmd}" + ("" if arg is None else f":{arg}")
     raw = body.encode("ascii")
     if len(raw) > MAX_BODY or any(b in _FORBIDDEN or b < 32 or b > 126 for b in raw):
-        raise ValueError(f"cannot frame {body!r}")
+        raise InvalidSetting(f"cannot frame {body!r}")
     return b"$" + raw + b"*" + crc(raw) + b"\n"
 
 

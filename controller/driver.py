@@ -10,7 +10,7 @@ driver of its own plus an entry in controller.link.PROTOCOLS.
 """
 import math
 
-from .errors import GarbledReply
+from .errors import GarbledReply, InvalidSetting
 
 
 class RegulatorDriver:
@@ -21,6 +21,11 @@ class RegulatorDriver:
     def identify(self):
         """A one-line identity string of the device."""
         raise NotImplementedError
+
+    def wire_value(self, pressure_pa):
+        """The command as the link will carry it: never above pressure_pa
+        (a ceiling is kept to the letter), and what a log records."""
+        return float(pressure_pa)
 
     def set_pressure(self, pressure_pa):
         """Command a pressure; returns the output pressure read back."""
@@ -62,13 +67,27 @@ class K8PDriver(RegulatorDriver):
         fields = self.codec.request("ID")
         return ":".join(fields)
 
+    WIRE_DECIMALS = 3  # SET:<pa> carries mPa
+
+    def wire_value(self, pressure_pa):
+        """Rounded down to the wire's 3 decimals, so that the value sent is
+        never above the one asked for (a ceiling of 219.7266 Pa sends
+        219.726, not 219.727)."""
+        scale = 10 ** self.WIRE_DECIMALS
+        k = math.floor(pressure_pa * scale)
+        while k > 0 and float(f"{k / scale:.{self.WIRE_DECIMALS}f}") > pressure_pa:
+            k -= 1  # the product or the decimal rounded up
+        return float(f"{max(k, 0) / scale:.{self.WIRE_DECIMALS}f}")
+
     def set_pressure(self, pressure_pa):
         """Command a pressure (Pa, already through the setpoint chain); returns
-        the regulator's output pressure read back in the same exchange."""
+        the regulator's output pressure read back in the same exchange. The
+        value sent is wire_value(pressure_pa)."""
         if not (math.isfinite(pressure_pa) and 0.0 <= pressure_pa <= self.profile.full_scale_pa):
-            raise ValueError(f"set_pressure({pressure_pa!r} Pa): outside the device range "
+            raise InvalidSetting(f"set_pressure({pressure_pa!r} Pa): outside the device range "
                              f"[0, {self.profile.full_scale_pa:g}] Pa")
-        return self._value(self.codec.request("SET", f"{pressure_pa:.3f}"), "SET")
+        sent = self.wire_value(pressure_pa)
+        return self._value(self.codec.request("SET", f"{sent:.{self.WIRE_DECIMALS}f}"), "SET")
 
     def read_pressure(self):
         return self._value(self.codec.request("GET"), "GET")

@@ -35,6 +35,27 @@ class StreamAborted(ControllerError):
     """A device fault stopped the stream (after a vent was attempted)."""
 
 
+class Stalled(ControllerError):
+    """The controller itself stalled for longer than the regulator's
+    watchdog: the regulator has vented, and resuming would surprise whoever
+    stands at the rig."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised as an exception (by the CLI's handler) so that every
+    `finally` runs: the regulator is vented, logs are written, child
+    processes end. A KeyboardInterrupt, as Ctrl-C is."""
+
+
+class StreamStopped(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM stopped a stream after the regulator was vented (if
+    it answered) and the ticks so far were logged."""
+
+    def __init__(self, message, ticks, vented, terminated):
+        super().__init__(message)
+        self.ticks, self.vented, self.terminated = ticks, vented, terminated
+
+
 class OutOfTableError(ControllerError, ValueError):
     """A query outside the table's grid (and clamping was not asked for)."""
 
@@ -45,3 +66,8 @@ class SceneError(ControllerError, ValueError):
 
 class TableMismatch(ControllerError, ValueError):
     """A table the controller cannot use (wrong kind, nodes without an equilibrium)."""
+
+
+class InvalidSetting(ControllerError, ValueError):
+    """A setting or an input the controller cannot take (a ceiling, a rate,
+    a height trajectory, a command outside the device's range)."""

@@ -10,9 +10,17 @@ a real clock paces every tick to its time and measures how late it ends.
 However the loop ends (done, a device fault, any exception, Ctrl-C), the
 regulator is vented in a ``finally`` and what was logged stays logged; the
 loop records whether the vent went through.
+
+On a real clock a tick is never sent for a time already past: after a
+hiccup the loop skips the ticks whose period has gone by (counted in
+``skipped``) and carries on from the present; after a stall longer than
+``max_gap_s`` (the regulator's watchdog, which has vented it meanwhile) it
+stops with Stalled rather than re-pressurise the rig unannounced.
 """
 import math
 import time
+
+from .errors import Stalled
 
 SPIN_S = 0.001  # the last millisecond before a tick is waited by spinning, not sleeping
 
@@ -32,6 +40,10 @@ class DriverPort:
     def __init__(self, driver):
         self.driver = driver
 
+    def wire_value(self, command):
+        """The command exactly as the link carries it (what is logged)."""
+        return self.driver.wire_value(command)
+
     def apply(self, command, t):
         return self.driver.set_pressure(command)
 
@@ -40,15 +52,20 @@ class DriverPort:
 
 
 class ControlLoop:
-    """law: command(t, h, f) -> Pa; port: apply(command, t) -> Pa and vent();
+    """law: command(t, h, f) -> Pa; port: apply(command, t) -> Pa and vent()
+    (and optionally wire_value(command): the command as its link carries it);
     world: observe(k, t) -> (height_m, force_measured_n) and
     respond(k, t, command, pressure, lateness_s); clock: None or a callable
     in seconds (time.perf_counter)."""
 
-    def __init__(self, law, port, world, clock=None, vent_errors=(Exception,)):
+    def __init__(self, law, port, world, clock=None, vent_errors=(Exception,), max_gap_s=None):
         self.law, self.port, self.world, self.clock = law, port, world, clock
         self.vent_errors = vent_errors
-        self.ticks_done = 0
+        self.max_gap_s = max_gap_s
+        # what the link will carry (and so what is logged): a port may round
+        self._wire = getattr(port, "wire_value", float)
+        self.ticks_done = 0  # ticks sent (the log's rows)
+        self.skipped = 0  # ticks whose time had passed before they could be sent
         self.vented = None
 
     def run(self, times, period, vent_at_end=True):
@@ -57,6 +74,7 @@ class ControlLoop:
         A loop that does not complete always vents; vent_at_end=False keeps
         the last command applied after a complete run (benchmarks)."""
         start = None
+        last_sent = None
         completed = False
         try:
             for k, t in enumerate(times):
@@ -64,14 +82,26 @@ class ControlLoop:
                 if self.clock is not None:
                     if start is None:
                         start = self.clock() - t
+                    if self.clock() > start + t + period:  # its time has gone by: never sent
+                        self.skipped += 1
+                        continue
                     wait_until(start + t, self.clock)
+                    if (self.max_gap_s is not None and last_sent is not None
+                            and self.clock() - last_sent > self.max_gap_s):
+                        raise Stalled(
+                            f"the controller stalled for {self.clock() - last_sent:.3f} s "
+                            f"(before the tick at t = {t:.3f} s), longer than the regulator's "
+                            f"{self.max_gap_s:g} s watchdog: it has vented, and the stream "
+                            "stops rather than re-pressurise the rig unannounced")
                 height, force = self.world.observe(k, t)
                 command = self.law.command(t, height, force)
-                pressure = self.port.apply(command, t)
+                sent = self._wire(command)
+                pressure = self.port.apply(sent, t)
                 if self.clock is not None:
-                    lateness = self.clock() - (start + t + period)
-                self.world.respond(k, t, command, pressure, lateness)
-                self.ticks_done = k + 1
+                    last_sent = self.clock()
+                    lateness = last_sent - (start + t + period)
+                self.world.respond(k, t, sent, pressure, lateness)
+                self.ticks_done += 1
             completed = True
         finally:
             if vent_at_end or not completed:

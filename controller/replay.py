@@ -16,6 +16,7 @@ import dataclasses
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -101,6 +102,9 @@ class InProcessRegulator:
 
     def vent(self):
         self.model.vent(self.now)
+
+    def wire_value(self, command):
+        return command  # in-process: no encoding
 
     def apply(self, command, t):
         self.now = t
@@ -242,6 +246,16 @@ def run_replay(scene, log=print):
     return frame, summarise(frame, scene)
 
 
+def _die_with_parent():
+    """In the child, before exec: ask Linux for SIGTERM when the parent dies,
+    so that not even a SIGKILL of the replay leaves the simulator running."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # not Linux: the finally below still ends the child on every other exit
+
+
 @contextlib.contextmanager
 def pty_regulator(profile, reg_effects):
     """The simulator as its own process on a pseudo-terminal (real time),
@@ -254,7 +268,8 @@ def pty_regulator(profile, reg_effects):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         p for p in (root, os.environ.get("PYTHONPATH")) if p))
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=_die_with_parent)
     try:
         port = proc.stdout.readline().strip()
         with open_regulator(port, profile=profile, timeout_s=0.1) as driver:

@@ -10,6 +10,8 @@ no command above it is ever produced.
 """
 import math
 
+from .errors import InvalidSetting
+
 
 class _Stage:
     limited = 0
@@ -20,7 +22,7 @@ class _Stage:
 
 def _finite(value, what):
     if not math.isfinite(value):
-        raise ValueError(f"{what}: setpoint {value!r} Pa is not a finite number")
+        raise InvalidSetting(f"{what}: setpoint {value!r} Pa is not a finite number")
     return value
 
 
@@ -29,7 +31,7 @@ class SafetyCeiling(_Stage):
 
     def __init__(self, max_pa=20e3):
         if not (math.isfinite(max_pa) and max_pa > 0):
-            raise ValueError(f"safety ceiling {max_pa!r} Pa: must be finite and > 0")
+            raise InvalidSetting(f"safety ceiling {max_pa!r} Pa: must be finite and > 0")
         self.max_pa = float(max_pa)
 
     def __call__(self, p, t):
@@ -45,7 +47,7 @@ class DeviceRange(_Stage):
 
     def __init__(self, min_pa, max_pa):
         if not (math.isfinite(min_pa) and math.isfinite(max_pa) and min_pa < max_pa):
-            raise ValueError(f"device range [{min_pa!r}, {max_pa!r}] Pa: must be finite, min < max")
+            raise InvalidSetting(f"device range [{min_pa!r}, {max_pa!r}] Pa: must be finite, min < max")
         self.min_pa, self.max_pa = float(min_pa), float(max_pa)
 
     def __call__(self, p, t):
@@ -65,7 +67,7 @@ class RateLimiter(_Stage):
 
     def __init__(self, rate_pa_s, initial=None):
         if not (math.isfinite(rate_pa_s) and rate_pa_s > 0):
-            raise ValueError(f"rate limit {rate_pa_s!r} Pa/s: must be finite and > 0")
+            raise InvalidSetting(f"rate limit {rate_pa_s!r} Pa/s: must be finite and > 0")
         self.rate = float(rate_pa_s)
         self.initial = initial
         self.reset()
@@ -94,7 +96,7 @@ class Quantiser(_Stage):
 
     def __init__(self, step_pa, ceiling=math.inf):
         if not (math.isfinite(step_pa) and step_pa > 0):
-            raise ValueError(f"resolution {step_pa!r} Pa: must be finite and > 0")
+            raise InvalidSetting(f"resolution {step_pa!r} Pa: must be finite and > 0")
         self.step = float(step_pa)
         self.ceiling = float(ceiling)
 

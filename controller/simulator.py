@@ -13,6 +13,7 @@ import math
 import os
 import select
 import socket
+import sys
 import time
 import tty
 
@@ -20,6 +21,7 @@ import numpy as np
 
 from .codec import Decoder, encode
 from .device import SimulatedDevice
+from .errors import InvalidSetting
 
 ALL_EFFECTS = ("lag", "dead_band", "hysteresis", "repeatability")
 
@@ -38,7 +40,7 @@ class RegulatorModel:
     def __init__(self, profile, effects=ALL_EFFECTS, seed=0):
         unknown = set(effects) - set(ALL_EFFECTS)
         if unknown:
-            raise ValueError(f"unknown regulator effects {sorted(unknown)}; known: {ALL_EFFECTS}")
+            raise InvalidSetting(f"unknown regulator effects {sorted(unknown)}; known: {ALL_EFFECTS}")
         self.profile = profile
         self.effects = frozenset(effects)
         self.rng = np.random.default_rng(seed) if "repeatability" in self.effects else None
@@ -208,25 +210,45 @@ def listen_socket(host="127.0.0.1", port=0):
     return sock, f"socket://{host}:{sock.getsockname()[1]}"
 
 
-def serve_socket(server, sock, poll_s=0.005):
-    """Serve one client at a time on a listening TCP socket until stopped."""
+def serve_socket(server, sock, poll_s=0.005, log=None):
+    """Serve one client at a time on a listening TCP socket until stopped. A
+    client that goes away (closes, or dies: a connection reset) leaves the
+    device vented and the server waiting for the next one, as a real device
+    behind a network bridge would; log(message) hears of it."""
+    log = log or (lambda message: print(f"regulator-sim: {message}", file=sys.stderr,
+                                        flush=True))
     while not server.stopped:
         ready, _, _ = select.select([sock], [], [], poll_s)
         server.watchdog()
         if not ready:
             continue
-        conn, _ = sock.accept()
-        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        try:
+            conn, peer = sock.accept()
+        except OSError:
+            continue
         with conn:
-            while not server.stopped:
-                ready, _, _ = select.select([conn], [], [], poll_s)
-                server.watchdog()
-                if not ready:
-                    continue
-                data = conn.recv(4096)
-                if not data:
-                    server.disconnected()  # the client went away: vent, as a device would
-                    break
-                reply = server.feed(data)
-                if reply:
-                    conn.sendall(reply)
+            reason = _serve_client(server, conn, poll_s)
+        if reason is not None:
+            server.disconnected()
+            log(f"client {peer[0]}:{peer[1]} went away ({reason}): vented; waiting for the "
+                "next client")
+
+
+def _serve_client(server, conn, poll_s):
+    """Serve one connection; returns why it ended (None if the server stopped)."""
+    try:
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        while not server.stopped:
+            ready, _, _ = select.select([conn], [], [], poll_s)
+            server.watchdog()
+            if not ready:
+                continue
+            data = conn.recv(4096)
+            if not data:
+                return "closed"
+            reply = server.feed(data)
+            if reply:
+                conn.sendall(reply)
+    except OSError as exc:  # ConnectionResetError, BrokenPipeError, ...
+        return f"{type(exc).__name__}: {exc}"
+    return None

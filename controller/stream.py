@@ -9,7 +9,8 @@ import serial
 
 from membrane.io import atomic_write
 
-from .errors import ProtocolError, StreamAborted  # noqa: F401
+from .errors import (InvalidSetting, ProtocolError, Stalled, StreamAborted,  # noqa: F401
+                     StreamStopped, Terminated)
 from .law import OpenLoop
 from .loop import SPIN_S, ControlLoop, DriverPort  # noqa: F401
 
@@ -26,13 +27,13 @@ class HeightSource:
         t = np.asarray(t_s, dtype=float)
         h = np.asarray(height_m, dtype=float)
         if t.ndim != 1 or t.size < 2 or t.shape != h.shape:
-            raise ValueError("a height trajectory needs at least two (t_s, height) points")
+            raise InvalidSetting("a height trajectory needs at least two (t_s, height) points")
         if not (np.isfinite(t).all() and np.isfinite(h).all()):
-            raise ValueError("the height trajectory has NaN or infinite values")
+            raise InvalidSetting("the height trajectory has NaN or infinite values")
         if t[0] != 0.0 or not (np.diff(t) > 0).all():
-            raise ValueError("t_s must start at 0 and increase strictly")
+            raise InvalidSetting("t_s must start at 0 and increase strictly")
         if (h < 0).any():
-            raise ValueError(f"negative height {h.min()!r} m in the trajectory")
+            raise InvalidSetting(f"negative height {h.min()!r} m in the trajectory")
         self.t, self.h = t, h
         self.duration = float(t[-1])
 
@@ -44,14 +45,14 @@ class HeightSource:
         try:
             frame = pd.read_csv(path)
         except (OSError, ValueError) as exc:
-            raise ValueError(f"{path}: cannot read the heights CSV: {exc}") from None
+            raise InvalidSetting(f"{path}: cannot read the heights CSV: {exc}") from None
         missing = {"t_s", "height_mm"} - set(frame.columns)
         if missing:
-            raise ValueError(f"{path}: missing column(s) {sorted(missing)}; need t_s, height_mm")
+            raise InvalidSetting(f"{path}: missing column(s) {sorted(missing)}; need t_s, height_mm")
         try:
             return cls(frame["t_s"].to_numpy(float), frame["height_mm"].to_numpy(float) * 1e-3)
         except ValueError as exc:
-            raise ValueError(f"{path}: {exc}") from None
+            raise InvalidSetting(f"{path}: {exc}") from None
 
 
 @dataclass
@@ -62,6 +63,7 @@ class StreamReport:
     max_lateness_s: float
     limited: dict = field(default_factory=dict)
     log: pd.DataFrame = None
+    skipped: int = 0  # ticks not sent because their time had gone by (counted in late)
 
     @property
     def late_fraction(self):
@@ -70,12 +72,13 @@ class StreamReport:
 
 class _StreamWorld:
     """What a stream observes (the height trajectory; no force sensor) and
-    logs (every tick, with its lateness)."""
+    logs (every tick sent, with its lateness)."""
 
     def __init__(self, heights, force_n, n):
         self.heights, self.force_n = heights, force_n
         self.rows = {name: np.zeros(n, dtype=bool if name == "late" else float)
                      for name in LOG_COLUMNS}
+        self.n = 0  # rows logged
         self.late = 0
         self.worst = 0.0
         self._h = 0.0
@@ -90,10 +93,11 @@ class _StreamWorld:
         self.worst = max(self.worst, lateness)
         for name, value in zip(LOG_COLUMNS, (t, self._h, self.force_n, command, pressure,
                                              is_late)):
-            self.rows[name][k] = value
+            self.rows[name][self.n] = value
+        self.n += 1
 
-    def log(self, n, path):
-        frame = pd.DataFrame({name: self.rows[name][:n] for name in LOG_COLUMNS})
+    def log(self, path):
+        frame = pd.DataFrame({name: self.rows[name][:self.n] for name in LOG_COLUMNS})
         if path:
             atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False),
                          suffix=".parquet")
@@ -101,35 +105,50 @@ class _StreamWorld:
 
 
 def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,
-               vent_at_end=True, clock=time.perf_counter):
+               vent_at_end=True, clock=time.perf_counter, max_gap_s=None):
     """Stream p0 = controller.pressure(h(t), F) through the setpoint chain to
-    the driver at rate_hz for the trajectory's duration; log every tick.
+    the driver at rate_hz for the trajectory's duration; log every tick sent.
 
-    A tick is late when its exchange ends after its period. However the
-    stream ends the regulator is vented (a complete run keeps its last
-    command only with vent_at_end=False) and the ticks so far are logged; on
-    a device fault StreamAborted says what happened: stale setpoints are
-    never sent.
+    A tick is late when its exchange ends after its period; a tick whose
+    period has already gone by (a hiccup) is skipped, never sent late, and
+    counted late. However the stream ends the regulator is vented (a complete
+    run keeps its last command only with vent_at_end=False) and the ticks so
+    far are logged. A device fault, or a stall longer than max_gap_s
+    (default: the regulator's watchdog), raises StreamAborted; Ctrl-C or
+    SIGTERM raise StreamStopped (a KeyboardInterrupt) saying what was done.
     """
     if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
-        raise ValueError(f"rate {rate_hz!r} Hz: must be in (0, {MAX_RATE_HZ:g}]")
+        raise InvalidSetting(f"rate {rate_hz!r} Hz: must be in (0, {MAX_RATE_HZ:g}]")
     period = 1.0 / rate_hz
     n = int(math.floor(heights.duration * rate_hz + 1e-9)) + 1
     law = OpenLoop(controller, chain, force_n)
     law.reset()
     world = _StreamWorld(heights, force_n, n)
-    loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS)
+    if max_gap_s is None and getattr(driver, "profile", None) is not None:
+        max_gap_s = driver.profile.watchdog_s
+    loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS,
+                       max_gap_s=max_gap_s)
+
+    def done():
+        return (f"{'vented the regulator' if loop.vented else 'could not vent'}; "
+                f"{world.n} ticks logged")
     try:
         loop.run((k * period for k in range(n)), period, vent_at_end=vent_at_end)
-    except DEVICE_FAULTS as exc:
-        k = loop.ticks_done
-        world.log(k, log_path)
+    except DEVICE_FAULTS + (Stalled,) as exc:
+        world.log(log_path)
+        k = loop.ticks_done + loop.skipped
         raise StreamAborted(f"stopped at tick {k} (t = {k * period:.3f} s): {exc}; "
-                            f"{'vented the regulator' if loop.vented else 'could not vent'}; "
-                            f"{k} ticks logged") from None
+                            f"{done()}") from None
+    except KeyboardInterrupt as exc:
+        world.log(log_path)
+        terminated = isinstance(exc, Terminated)
+        raise StreamStopped(f"{'terminated (SIGTERM)' if terminated else 'interrupted (Ctrl-C)'}"
+                            f" at t = {(loop.ticks_done + loop.skipped) * period:.3f} s; "
+                            f"{done()}", world.n, loop.vented, terminated) from None
     except BaseException:
-        world.log(loop.ticks_done, log_path)
+        world.log(log_path)
         raise
-    frame = world.log(n, log_path)
-    return StreamReport(ticks=n, late=int(world.late), rate_hz=rate_hz,
-                        max_lateness_s=max(world.worst, 0.0), limited=law.limited(), log=frame)
+    frame = world.log(log_path)
+    return StreamReport(ticks=world.n, late=int(world.late) + loop.skipped, rate_hz=rate_hz,
+                        max_lateness_s=max(world.worst, 0.0), limited=law.limited(), log=frame,
+                        skipped=loop.skipped)

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from . import _status as S
-from ._contact import X_POLE, edge_state
+from ._contact import edge_state
 from ._equations import N_STATE, P_CONTACT_X, P_PRESSURE, PROBLEM_MEMBRANE, Y_DISP, Y_E1, \
     Y_HEIGHT, Y_THETA, Y_VOLUME
 from ._rk45 import N_STATS, OK, STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, STOPPED, integrate

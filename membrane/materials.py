@@ -235,7 +235,6 @@ def material_from_metadata(meta):
     name = meta.get("law")
     if name is None and meta.get("material") == "MooneyRivlin":
         name = "mooney-rivlin"
-    dimensionless_labels = {"c2_over_c1": "C2/C1"}
     if name not in MATERIALS:
         raise InvalidInputError(f"material {meta.get('material')!r} (law {name!r}): not a "
                                 f"law this version knows ({', '.join(sorted(MATERIALS))})")

@@ -1,11 +1,10 @@
 """The paper's figures from the model, and docs/validation.md beside the
 paper's numbers (`python cli.py figures`)."""
-import math
 import os
 
 import numpy as np
 
-from membrane import GRAVITY, Membrane, MooneyRivlin
+from membrane import GRAVITY, Membrane
 from membrane.io import atomic_write, save_figure
 from membrane.stack import Stack
 

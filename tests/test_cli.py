@@ -85,3 +85,20 @@ def test_limit_point_message():
     assert proc.returncode == 2 and "limit point" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert math.isfinite(float(proc.stderr.split("about ")[1].split(" Pa")[0]))
+
+
+def test_an_escaping_exception_is_one_line_and_exit_3(monkeypatch, capsys):
+    """The last guard: a bug (here a command that raises) names the command,
+    says 'internal error', exit status 3; the traceback only under --debug."""
+    import cli
+
+    def broken(args):
+        raise RuntimeError("a bug")
+    monkeypatch.setattr(cli, "cmd_stack", broken)
+    assert cli.main(["stack", "--masses-g", "100", "--pressure-kpa", "5"]) == 3
+    err = capsys.readouterr().err
+    assert err.strip() == ("cli.py stack: internal error: RuntimeError: a bug (--debug shows "
+                           "the traceback)")
+    assert cli.main(["stack", "--masses-g", "100", "--pressure-kpa", "5", "--debug"]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "RuntimeError: a bug" in err

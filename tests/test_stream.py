@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 
 from cli_helpers import run_cli
-from controller import K8P, ForceController, SetpointChain
+from controller import K8P, ForceController, K8PDriver, SetpointChain
 from membrane import load_table
 from membrane import tables as tb
 from sim_helpers import regulator_sim
@@ -33,7 +33,9 @@ def test_stream_end_to_end(heights, tmp_path):
     # the setpoints are the chain applied to the interpolant, and read back (ideal device)
     fc = ForceController(load_table(tb.DEFAULT_TABLE))
     chain = SetpointChain.for_profile(K8P)
-    expected = [chain(fc.pressure(h, 1.0), t) for h, t in zip(frame.height_m, frame.t_s)]
+    # logged as sent: the wire's 3 decimals, rounded down (issue 10: never above the chain)
+    wire = K8PDriver(None, K8P).wire_value
+    expected = [wire(chain(fc.pressure(h, 1.0), t)) for h, t in zip(frame.height_m, frame.t_s)]
     np.testing.assert_allclose(frame.pressure_setpoint_pa, expected)
     np.testing.assert_allclose(frame.pressure_readback_pa, frame.pressure_setpoint_pa,
                                atol=1e-3)

@@ -1,0 +1,190 @@
+"""Issue 10, safety of the regulator: every way out of a stream is safe.
+Real processes, real pseudo-terminals and real signals throughout."""
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from cli_helpers import ROOT, run_cli
+from controller import open_regulator
+from sim_helpers import regulator_sim
+
+
+def _heights(tmp_path, seconds=20.0):
+    path = tmp_path / "h.csv"
+    pd.DataFrame({"t_s": [0.0, seconds / 2, seconds],
+                  "height_mm": [5.0, 15.0, 5.0]}).to_csv(path, index=False)
+    return path
+
+
+@pytest.fixture(scope="module", autouse=True)
+def compiled(tmp_path_factory):
+    """One short stream first, so that the kernels are compiled and cached and
+    the timed streams below are streaming when their signals arrive."""
+    tmp = tmp_path_factory.mktemp("warm")
+    with regulator_sim("--ideal") as (port, sim):
+        assert run_cli("stream", "--port", port, "--force-n", 1, "--heights",
+                       _heights(tmp, seconds=0.2)).returncode == 0
+
+
+def _start_stream(port, heights, log, *extra):
+    return subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "stream", "--port",
+                             port, "--force-n", "1", "--heights", str(heights), "--log",
+                             str(log), "--rate-hz", "100", *map(str, extra)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
+                                               (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_vents_logs_and_exits_with_its_status(tmp_path, sig, status, word):
+    log = tmp_path / "log.parquet"
+    with regulator_sim("--ideal", "--watchdog-s", 60) as (port, sim):
+        proc = _start_stream(port, _heights(tmp_path), log)
+        time.sleep(2.0)  # loads the kernels, then streams (the trajectory is 20 s)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == status, err
+        assert word in err and "vented the regulator" in err and "Traceback" not in err
+        assert len(err.strip().splitlines()) == 1
+        with open_regulator(port) as driver:  # the simulator, over a new link
+            assert driver.read_pressure() == 0.0
+    frame = pd.read_parquet(log)
+    assert len(frame) > 10 and frame.pressure_readback_pa.iloc[-1] > 3e3
+
+
+def _stop_for(proc, seconds):
+    proc.send_signal(signal.SIGSTOP)
+    time.sleep(seconds)
+    proc.send_signal(signal.SIGCONT)
+
+
+def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path):
+    """Stopped for 1.5 s against the regulator's 0.5 s watchdog: the simulator
+    vented meanwhile, so the stream stops with exit 1 instead of re-pressurising."""
+    log = tmp_path / "log.parquet"
+    with regulator_sim("--ideal") as (port, sim):
+        proc = _start_stream(port, _heights(tmp_path), log)
+        time.sleep(2.0)
+        assert proc.poll() is None, proc.communicate()
+        _stop_for(proc, 1.5)
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 1, out + err
+        assert "stalled" in err and "watchdog" in err and "Traceback" not in err
+        with open_regulator(port) as driver:
+            assert driver.read_pressure() == 0.0
+    frame = pd.read_parquet(log)
+    gaps = frame.t_s.diff().dropna()
+    assert gaps.max() < 0.011  # nothing was sent for the past before it stopped
+
+
+def test_a_short_hiccup_skips_to_the_present(tmp_path):
+    log = tmp_path / "log.parquet"
+    with regulator_sim("--ideal") as (port, sim):
+        proc = _start_stream(port, _heights(tmp_path, seconds=8.0), log)
+        time.sleep(2.0)
+        assert proc.poll() is None, proc.communicate()
+        _stop_for(proc, 0.25)  # half the watchdog
+        out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "skipped after a hiccup" in out
+    frame = pd.read_parquet(log)
+    gaps = frame.t_s.diff().dropna()
+    # the ticks of the stopped quarter second were skipped, not sent late in a burst
+    assert 0.15 < gaps.max() < 0.5 and len(frame) < 801
+
+
+def test_the_ceiling_is_kept_to_the_letter(tmp_path):
+    log = tmp_path / "log.parquet"
+    with regulator_sim("--ideal") as (port, sim):
+        out = run_cli("stream", "--port", port, "--force-n", 1, "--heights",
+                      _heights(tmp_path, seconds=0.5), "--log", log, "--ceiling-kpa",
+                      "0.2197266")
+    assert out.returncode == 0, out.stderr
+    frame = pd.read_parquet(log)
+    assert (frame.pressure_setpoint_pa <= 219.7266).all()
+    assert (frame.pressure_readback_pa <= 219.7266).all()  # what the device was sent
+    assert frame.pressure_setpoint_pa.max() == 219.726
+
+
+def _rst(sock):
+    """Close with a reset (SO_LINGER 0), as a client process that dies does."""
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+    sock.close()
+
+
+def test_a_socket_client_that_dies_leaves_the_simulator_serving(tmp_path):
+    with regulator_sim("--ideal", "--port", "socket://127.0.0.1:0") as (url, sim):
+        host, port = url[len("socket://"):].rsplit(":", 1)
+        for _ in range(2):
+            with open_regulator(url) as driver:
+                assert driver.set_pressure(5000.0) == 5000.0
+                _rst(driver.transport.port._socket)
+        time.sleep(0.3)
+        assert sim.poll() is None  # still serving
+        with open_regulator(url) as driver:
+            assert driver.identify().startswith("K8P-SIM")
+            assert driver.read_pressure() == 0.0  # vented when the client went away
+        sim.send_signal(signal.SIGTERM)
+        _, err = sim.communicate(timeout=10)
+    assert err.count("went away") >= 2 and "vented" in err and "Traceback" not in err
+
+
+def _children(pid):
+    kids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    fields = fh.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                kids.append(int(entry))
+    return kids
+
+
+PTY_SCENE = """
+[run]
+name = "pty"
+regulator = "pty"
+rate_hz = 10
+trials = 1
+settle_s = 0.5
+[trajectory]
+trial_s = 30
+[targets]
+force_n = [1.0]
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_no_simulator_outlives_a_pty_replay(tmp_path, sig):
+    scene = tmp_path / "pty.toml"
+    scene.write_text(PTY_SCENE)
+    proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "replay", "--scene",
+                             str(scene), "--out", str(tmp_path / "out")], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    kids = []
+    while not kids and time.monotonic() < deadline:
+        time.sleep(0.2)
+        kids = _children(proc.pid)
+    assert kids, proc.communicate()
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 143 and "Traceback" not in err
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(os.path.exists(f"/proc/{k}") for k in kids):
+        time.sleep(0.1)
+    alive = [k for k in kids if os.path.exists(f"/proc/{k}")
+             and open(f"/proc/{k}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert not alive
