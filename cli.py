@@ -90,6 +90,47 @@ def membrane_from_args(args):
     return Membrane(r0 * 1e-3, h * 1e-3, material, rtol=rtol)
 
 
+# ------------------------------------------------------------------ outputs
+def _nearest_existing(path):
+    folder = os.path.dirname(os.path.abspath(path))
+    while not os.path.exists(folder):
+        folder = os.path.dirname(folder)
+    return folder
+
+
+def check_outputs(outputs, inputs=()):
+    """Refuse, before any work starts, an output that would overwrite an
+    input, or that cannot be written. outputs: (flag, path, is_folder)."""
+    inputs = [p for p in inputs if p]
+    for flag, path, is_folder in outputs:
+        real = os.path.realpath(path)
+        for given in inputs:
+            same = os.path.realpath(given) == real or (
+                os.path.exists(given) and os.path.exists(path) and os.path.samefile(given, path))
+            if same:
+                raise UsageError(f"{flag} {path!r} is also an input ({given!r}): refusing to "
+                                 "overwrite it")
+        if os.path.exists(path):
+            if os.path.isdir(path) != is_folder:
+                kind = "a folder" if os.path.isdir(path) else "a file"
+                raise UsageError(f"{flag} {path!r}: is {kind}")
+            if not os.access(path, os.W_OK | (os.X_OK if is_folder else 0)):
+                raise UsageError(f"{flag} {path!r}: cannot be written (no permission)")
+            continue
+        parent = _nearest_existing(path)
+        if not os.path.isdir(parent):
+            raise UsageError(f"{flag} {path!r}: cannot be written ({parent!r} is a file, "
+                             "not a folder)")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise UsageError(f"{flag} {path!r}: cannot be written (no permission in "
+                             f"{parent!r})")
+
+
+def folder_outputs(flag, folder, names):
+    """The files a folder output will hold, for check_outputs."""
+    return [(flag, folder, True)] + [(flag, os.path.join(folder, n), False) for n in names]
+
+
 # ------------------------------------------------------------------ solve
 def equilibrium_json(eq):
     return {
@@ -151,6 +192,8 @@ def cmd_solve(args):
                          f"--height-mm; got {len(given)}" + (f" ({', '.join(given)})" if given else ""))
     if args.profile_points < 4:
         raise UsageError(f"--profile-points {args.profile_points}: need at least 4")
+    if args.profile:
+        check_outputs([("--profile", args.profile, False)])
     m = membrane_from_args(args)
     if height is None:
         eq = m.solve(pressure * 1e3, force)
@@ -195,11 +238,16 @@ def cmd_table(args):
     checkpoint = args.checkpoint or out + ".chunks"
     if args.resume and not os.path.isdir(checkpoint):
         raise UsageError(f"--resume: no checkpoint folder {checkpoint!r} to resume from")
+    check_outputs([("--out", out, False), ("--checkpoint", checkpoint, True)])
+    notes = []
     frame, spec, seconds, reused = tables.generate(
         m, kind=args.kind, nondim=args.nondim, workers=args.workers, checkpoint=checkpoint,
-        resume=args.resume, chunk_columns=args.chunk_columns, **grid)
+        resume=args.resume, chunk_columns=args.chunk_columns, notes=notes, protect=(out,),
+        **grid)
     meta = tables.write_table(frame, spec, out, seconds)
-    shutil.rmtree(checkpoint, ignore_errors=True)
+    tables.remove_checkpoint(checkpoint)
+    for note in notes:
+        print(f"cli.py table: note: {note}", file=sys.stderr)
     counts = ", ".join(f"{k} {v}" for k, v in meta["status_counts"].items())
     resumed = f"; resumed {reused} finished chunks" if args.resume else ""
     print(f"wrote {out}: {meta['rows']} nodes ({counts}) in {seconds:.2f} s{resumed}")
@@ -228,6 +276,11 @@ def cmd_table_info(args):
     print(f"made          {meta['created_utc']} by version {meta['package_version']}, "
           f"commit {meta['source_commit'] or 'unknown'}, in {meta['generation_seconds']} s")
     print(f"content hash  sha256 {meta['content_sha256']} (checked)")
+    if meta.get("metadata_sha256"):
+        print(f"metadata hash sha256 {meta['metadata_sha256']} (checked)")
+    else:
+        print(f"metadata hash none: a format-{meta['format_version']} file, whose description "
+              "is not protected (python cli.py table makes a new one)")
     return 0
 
 
@@ -274,6 +327,10 @@ def cmd_stream(args):
         raise UsageError(f"--retries {args.retries}: must be >= 0")
     if args.log and not args.log.endswith(".parquet"):
         raise UsageError(f"--log {args.log!r}: the log file must end in .parquet")
+    if args.log:
+        from membrane.tables import default_table_path as _default
+        check_outputs([("--log", args.log, False)],
+                      inputs=(args.table or _default(), args.heights, args.scene))
     if scene is not None:
         from controller.replay import trajectory
         heights = HeightSource(*trajectory(scene))  # one trial of the scene's plate motion
@@ -322,6 +379,8 @@ def cmd_stream(args):
 
 # ---------------------------------------------------------------- replay
 DEFAULT_SCENE_NAME = "exp2_paper.toml"
+REPLAY_OUTPUTS = ("timeseries.parquet", "summary.json", "force_time.png",
+                  "force_displacement.png", "pressure_displacement.png")
 
 
 def cmd_replay(args):
@@ -333,6 +392,8 @@ def cmd_replay(args):
     except SceneError as exc:
         raise UsageError(str(exc)) from None
     out = args.out or os.path.join("out", scene["run"]["name"])
+    check_outputs(folder_outputs("--out", out, REPLAY_OUTPUTS),
+                  inputs=(scene.get("source"), scene["membrane"].get("table")))
     try:
         frame, summary = run_replay(scene, log=lambda msg: print(msg, file=sys.stderr))
     except FileNotFoundError as exc:
@@ -378,7 +439,8 @@ def cmd_figures(args):
     from controller.replay import run_replay
     from controller.scene import load_scene
     from membrane.data import scene_path
-    from reports.figures import make_figures
+    from reports.figures import FIGURES, make_figures
+    check_outputs(folder_outputs("--out", args.out, FIGURES) + [("--doc", args.doc, False)])
     summaries = {}
     for name in ("exp2_ideal", "exp2_paper"):
         scene = load_scene(scene_path(f"{name}.toml"))
@@ -392,7 +454,8 @@ def cmd_figures(args):
 
 
 def cmd_bench(args):
-    from reports.accuracy import report
+    from reports.accuracy import OUTPUTS, report
+    check_outputs(folder_outputs("--out", args.out, OUTPUTS))
     report(args.out, quick=args.quick)
     print(f"wrote {args.out}/report.md, solver_pareto.png, table_pareto.png")
     return 0

@@ -15,6 +15,7 @@ Every effect is off unless the scene names it (see controller/effects.py).
     [effects.NAME] parameters of each effect switched on
 """
 import math
+import re
 import tomllib
 
 from membrane import Membrane, MembraneError, MooneyRivlin
@@ -22,6 +23,8 @@ from membrane.materials import parse_material
 
 from .effects import EFFECTS
 from .errors import SceneError  # noqa: F401
+
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 _SECTIONS = {
     "run": {"name": str, "seed": int, "rate_hz": float, "trials": int, "regulator": str,
@@ -85,6 +88,9 @@ def parse_scene(text, source="scene"):
         if name not in scene[section]:
             raise SceneError(f"{key}: missing (every scene must give it)")
     run = scene["run"]
+    if not NAME.fullmatch(run["name"]) or run["name"] in (".", ".."):
+        raise SceneError(f"run.name = {run['name']!r}: a name, not a path (letters, digits, "
+                         "'.', '_' and '-'; it names the folder under out/)")
     _positive("run.rate_hz", run["rate_hz"])
     if run["rate_hz"] > 1000:
         raise SceneError(f"run.rate_hz = {run['rate_hz']!r}: at most 1000")

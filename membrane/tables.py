@@ -31,6 +31,7 @@ import pyarrow.parquet as pq
 
 from . import _status as S
 from . import _table as T
+from .checkpoint import MARKER, Checkpoint
 from .data import SOURCE_ROOT, default_table_output, default_table_path, is_checkout  # noqa: F401
 from .io import atomic_write
 from .errors import InvalidInputError, MembraneError
@@ -39,7 +40,8 @@ from .materials import material_from_metadata
 from .model import Membrane
 
 FORMAT = "membrane-table"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the metadata carries its own hash (metadata_sha256)
+READABLE_VERSIONS = (1, 2)  # version 1 files: the data are checked, the metadata cannot be
 METADATA_KEY = b"membrane_table"
 STATUS_NAMES = ("ok", "not_lifted", "unreachable", "failed")
 COLUMNS = ("height_m", "force_n", "pressure_pa", "stretch0", "contact_radius_m",
@@ -158,31 +160,11 @@ def _grid_axes(spec, membrane):
     return forces / membrane.force_scale, inner / _inner_scale(spec["kind"], membrane)
 
 
-def _write_atomic_npz(path, **arrays):
-    atomic_write(path, lambda tmp: np.savez(tmp, **arrays), suffix=".npz")
-
-
-def _prepare_checkpoint(folder, spec, chunk_columns, resume):
-    record = dict(spec, chunk_columns=chunk_columns)
-    spec_path = os.path.join(folder, "spec.json")
-    if resume and os.path.isdir(folder):
-        try:
-            with open(spec_path) as fh:
-                old = json.load(fh)
-        except (OSError, ValueError):
-            old = None
-        if old != json.loads(json.dumps(record)):
-            raise InvalidInputError(f"--resume: the checkpoint folder {folder!r} was made for a "
-                                    "different table (membrane, grid, tolerance or chunking)")
-        return
-    if os.path.isdir(folder):
-        shutil.rmtree(folder)
-    os.makedirs(folder)
-
-    def dump(tmp):
-        with open(tmp, "w") as fh:
-            json.dump(record, fh)
-    atomic_write(spec_path, dump)
+def remove_checkpoint(folder):
+    """Remove a finished run's checkpoint: only what this program put there."""
+    marker = os.path.join(folder, MARKER)
+    if os.path.exists(marker):
+        Checkpoint(folder, "", Checkpoint._read_marker(marker)).remove()
 
 
 def _set_workers(workers):
@@ -197,18 +179,25 @@ def _set_workers(workers):
 
 
 def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=None,
-             resume=False, chunk_columns=DEFAULT_CHUNK_COLUMNS, progress=None, **grid):
+             resume=False, chunk_columns=DEFAULT_CHUNK_COLUMNS, progress=None, notes=None,
+             protect=(), **grid):
     """Solve every node of a table; returns (frame, spec, seconds, reused chunks).
 
     grid: h_max (m), h_count, f_max (N), f_count for kind 'inverse';
     p_max (Pa), p_count, f_max, f_count for 'forward'. checkpoint: folder for
-    finished chunks (kept until the caller removes it); resume: reuse the
-    chunks already there. progress: show a bar (default: when stderr is a
-    terminal).
+    finished chunks (membrane/checkpoint.py; kept until the caller removes it
+    with remove_checkpoint); resume: reuse the whole chunks already there.
+    protect: paths (the output) the checkpoint folder must not hold. notes: a
+    list that hears of damaged chunks recomputed. progress: show a bar
+    (default: when stderr is a terminal).
     """
     spec = table_spec(membrane, kind, nondim, **grid)
     if not (isinstance(chunk_columns, (int, np.integer)) and chunk_columns >= 1):
         raise InvalidInputError(f"chunk_columns = {chunk_columns!r}: must be an integer >= 1")
+    store = None
+    if checkpoint:  # checked before any work starts
+        store = Checkpoint.prepare(checkpoint, dict(spec, chunk_columns=int(chunk_columns)),
+                                   resume, protect=protect)
     _set_workers(workers)
     forces, inner = _grid_axes(spec, membrane)
     n_f, n_i = forces.size, inner.size
@@ -222,8 +211,6 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
     out = np.empty((n_f, n_i, T.N_OUT))
     status = np.empty((n_f, n_i), np.int64)
     chunks = [(a, min(a + chunk_columns, n_f)) for a in range(0, n_f, chunk_columns)]
-    if checkpoint:
-        _prepare_checkpoint(checkpoint, spec, chunk_columns, resume)
     if progress is None:
         progress = sys.stderr.isatty()
     from tqdm import tqdm
@@ -235,20 +222,24 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
                ncols=size.columns, nrows=size.lines)
     reused = 0
     for k, (a, b) in enumerate(chunks):
-        path = os.path.join(checkpoint, f"chunk-{k:05d}.npz") if checkpoint else None
-        if path and resume and os.path.exists(path):
-            with np.load(path) as done:
-                out[a:b], status[a:b] = done["out"], done["status"]
+        done = None
+        if store is not None and resume:
+            done_out, done_status, note = store.load(k, out[a:b].shape, status[a:b].shape)
+            if note and notes is not None:
+                notes.append(note)
+            done = None if done_out is None else (done_out, done_status)
+        if done is not None:
+            out[a:b], status[a:b] = done
             reused += 1
         else:
             if kind == "inverse":
                 T.inverse_columns(forces[a:b], inner, seed_u[a:b], seed_v[a:b], seed_jac[a:b],
                                   seed_code[a:b], mat, contact, rtol, out[a:b], status[a:b])
             else:
-                T.forward_columns(forces[a:b], inner, mat, contact, membrane._guess, rtol, out[a:b],
-                                  status[a:b])
-            if path:
-                _write_atomic_npz(path, out=out[a:b], status=status[a:b])
+                T.forward_columns(forces[a:b], inner, mat, contact, membrane._guess, rtol,
+                                  out[a:b], status[a:b])
+            if store is not None:
+                store.save(k, out[a:b], status[a:b])
         bar.update((b - a) * n_i)
     bar.close()
     seconds = time.perf_counter() - t0
@@ -324,6 +315,14 @@ def content_hash(frame):
     return h.hexdigest()
 
 
+def metadata_hash(meta):
+    """SHA-256 of the metadata (everything but this hash itself) as canonical
+    JSON: a changed radius, tolerance or grid is as detectable as changed data."""
+    rest = {k: v for k, v in meta.items() if k != "metadata_sha256"}
+    return hashlib.sha256(json.dumps(rest, sort_keys=True, separators=(",", ":"))
+                          .encode()).hexdigest()
+
+
 def status_counts(frame):
     counts = frame["status"].value_counts()
     return {name: int(counts.get(name, 0)) for name in STATUS_NAMES}
@@ -357,6 +356,7 @@ def write_table(frame, spec, path, seconds=None):
         "generation_seconds": None if seconds is None else round(seconds, 3),
         "content_sha256": content_hash(frame),
     })
+    meta["metadata_sha256"] = metadata_hash(meta)
     table = pa.Table.from_pandas(frame, preserve_index=False)
     table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                            METADATA_KEY: json.dumps(meta).encode()})
@@ -371,20 +371,54 @@ def read_metadata(path):
         schema = pq.read_schema(path)
     except FileNotFoundError:
         raise TableError(f"{path}: no such file") from None
-    except (OSError, pa.ArrowException) as exc:
+    except Exception as exc:  # a damaged footer fails in Arrow, or as an OSError
         raise TableError(f"{path}: not a readable Parquet file (damaged or truncated): "
-                         f"{exc}") from None
+                         f"{type(exc).__name__}: {exc}") from None
     raw = (schema.metadata or {}).get(METADATA_KEY)
     if raw is None:
         raise TableError(f"{path}: a Parquet file without membrane-table metadata")
     try:
-        meta = json.loads(raw)
+        meta = json.loads(raw)  # bytes: a bad UTF-8 sequence is a ValueError too
     except ValueError:
         raise TableError(f"{path}: its membrane-table metadata is not valid JSON") from None
-    if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
+    if not isinstance(meta, dict):
+        raise TableError(f"{path}: its membrane-table metadata is not a JSON object")
+    if meta.get("format") != FORMAT or meta.get("format_version") not in READABLE_VERSIONS:
         raise TableError(f"{path}: format {meta.get('format')!r} version "
                          f"{meta.get('format_version')!r}, expected {FORMAT!r} {FORMAT_VERSION}")
+    if meta["format_version"] >= 2 and meta.get("metadata_sha256") != metadata_hash(meta):
+        raise TableError(f"{path}: its metadata do not match their recorded hash: the "
+                         "description (membrane, grid, tolerance) was changed or damaged")
+    try:
+        _check_structure(meta)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise TableError(f"{path}: damaged membrane-table metadata "
+                         f"({type(exc).__name__}: {exc})") from None
     return meta
+
+
+def _check_structure(meta):
+    """The metadata fields the loader relies on, with their types."""
+    def number(value, positive=True):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not math.isfinite(value) or (positive and value <= 0):
+            raise ValueError(f"{value!r} is not a {'positive ' if positive else ''}number")
+    if meta["kind"] not in ("inverse", "forward") or not isinstance(meta["nondimensional"],
+                                                                      bool):
+        raise ValueError(f"kind {meta['kind']!r}")
+    m = meta["membrane"]
+    number(m["radius_m"])
+    number(m["thickness_m"])
+    for axis in ("force", "inner"):
+        g = meta["grid"][axis]
+        number(g["max"])
+        if isinstance(g["count"], bool) or not isinstance(g["count"], int) or g["count"] < 2:
+            raise ValueError(f"grid {axis} count {g['count']!r}")
+    number(meta["solver"]["rtol"])
+    if not isinstance(meta["content_sha256"], str):
+        raise ValueError("content_sha256")
+    material_from_metadata(m)
+    contact_from_metadata(m.get("contact"))
 
 
 def _check_grid(path, frame, meta):
@@ -420,9 +454,9 @@ def load_table(path, membrane=None):
     meta = read_metadata(path)
     try:
         frame = pq.read_table(path).to_pandas()
-    except (OSError, pa.ArrowException) as exc:
+    except Exception as exc:  # damaged pages fail in Arrow, zstd/snappy or pandas
         raise TableError(f"{path}: not a readable Parquet file (damaged or truncated): "
-                         f"{exc}") from None
+                         f"{type(exc).__name__}: {exc}") from None
     expected = list(NONDIM_COLUMNS if meta["nondimensional"] else COLUMNS)
     if list(frame.columns) != expected:
         raise TableError(f"{path}: columns {list(frame.columns)}, expected {expected}")

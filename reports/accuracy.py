@@ -30,6 +30,7 @@ CASES = [  # (label, pressure Pa, force N)
     ("large, 15 kPa 100 g", 15e3, F100),
 ]
 DENSITIES = (26, 51, 101, 201, 401)
+OUTPUTS = ("report.md", "solver_pareto.png", "table_pareto.png")
 
 
 def _time(fn, min_s=0.05):

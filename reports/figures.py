@@ -160,6 +160,10 @@ def validation_markdown(p_rows, stack, stack_state, replay_summary, figures_rel)
     return "\n".join(lines) + "\n"
 
 
+FIGURES = ("fig3c_height_pressure.png", "fig3b_profiles.png", "fig6b_surface.png",
+           "fig6c_stack.png")
+
+
 def make_figures(out_dir, docs_path, replay_summaries, quick=False):
     os.makedirs(out_dir, exist_ok=True)
     n = 16 if quick else 61
