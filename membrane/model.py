@@ -194,7 +194,7 @@ class Membrane:
             iterations=st.iterations, integrations=st.integrations, rk_steps=st.rk_steps,
             rk_rejected=st.rk_rejected, residual=shot.residual)
 
-    def _raise(self, code, res, what):
+    def _raise(self, code, res, what, stable_branch=False):
         shot = read_shot(res)
         if code == S.NO_EQUILIBRIUM:
             if self._scan and shot.peak_pressure > 0.0:
@@ -209,7 +209,7 @@ class Membrane:
             raise SolverError(f"{what}: the solution is too close to the flat state to "
                               "resolve in double precision")
         jump = ""
-        if self._scan and code == S.NOT_CONVERGED:
+        if self._scan and stable_branch and code == S.NOT_CONVERGED:
             jump = ("; this material's pressure-stretch path has a limit point, and the search "
                     "closed on a jump of the stable branch across the target (snap-through)")
         raise SolverError(f"{what}: the shooting did not converge ({S.NAMES.get(code, code)}, "
@@ -234,18 +234,23 @@ class Membrane:
         q = F / area_p  # rhoG^2
         rhoG = math.sqrt(q)
         omr = (area_p - F) / area_p / (1.0 + rhoG)  # 1 - rhoG without cancellation
-        stats, res = buffers()
+        mat, contact, rtol = self._mat, self._contact, self.rtol
         if self._scan:
-            code = K.solve_load_scan(P, f, self._mat, self._contact, self.rtol, stats, res)
+            code, stats, res = _attempt(
+                lambda st, r: K.solve_load_scan(P, f, mat, contact, rtol, st, r))
         else:
             # a cold start from the material's fitted guess takes the coarse
             # first bracket step (measured over 300 random working-range
             # solves: 5.95 integrations on average, against 6.20 with the fine
             # step a neighbouring state warrants)
-            warm = _is_warm(guess)
-            delta0 = guess.stretch0 - 1.0 if warm else K.stretch_guess(P, omr, self._guess)
-            code = K.solve_load(P, rhoG, omr, self._mat, self._contact, self.rtol, delta0,
-                                warm, stats, res)
+            warm = None
+            if _is_warm(guess):
+                warm = lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,  # noqa: E731
+                                                  guess.stretch0 - 1.0, True, st, r)
+            code, stats, res = _attempt(
+                lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
+                                           K.stretch_guess(P, omr, self._guess), False, st, r),
+                warm)
         if code != S.OK:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
         branch = "unique"
@@ -266,15 +271,16 @@ class Membrane:
             return self._flat(self.p_min(F), F, in_contact=F > 0.0)
         f = F / self.force_scale
         H = h / self.radius
-        stats, res = buffers()
-        warm = _is_warm(guess)
-        if warm:
+        mat, contact, rtol = self._mat, self._contact, self.rtol
+        warm = None
+        if _is_warm(guess):
             delta0 = guess.stretch0 - 1.0
             v0 = K.pressure_variable(guess.pressure / self.pressure_scale, f, delta0)
-        else:
-            delta0, v0 = K.height_stretch_guess(H), 0.0
-        code = K.solve_pressure(f, H, self._mat, self._contact, self.rtol, delta0, v0, warm,
-                                stats, res)
+            warm = lambda st, r: K.solve_pressure(f, H, mat, contact, rtol, delta0, v0,  # noqa
+                                                  True, st, r)
+        code, stats, res = _attempt(
+            lambda st, r: K.solve_pressure(f, H, mat, contact, rtol, K.height_stretch_guess(H),
+                                           0.0, False, st, r), warm)
         if code == S.NO_EQUILIBRIUM:
             raise UnreachableError(
                 f"height {h!r} m under force {F!r} N is out of reach: it needs a contact "
@@ -297,20 +303,22 @@ class Membrane:
         if h == 0.0:  # the plate at the clamp presses the whole disc flat
             return self._flat(p, math.pi * self.radius ** 2 * p, in_contact=True)
         P = p / self.pressure_scale
-        stats, res = buffers()
-        warm = _is_warm(guess) and guess.in_contact
-        if warm:
+        mat, contact, rtol, scan, H = self._mat, self._contact, self.rtol, self._scan, \
+            h / self.radius
+        warm = None
+        if _is_warm(guess) and guess.in_contact:
             t0 = math.log(max(1.0 - guess.contact_radius_deformed / self.radius, 1e-300))
             delta0 = guess.stretch0 - 1.0
-        else:
-            t0, delta0 = 0.0, 0.5
-        code = K.solve_force(P, h / self.radius, self._mat, self._contact, self.rtol, self._scan,
-                             t0, delta0, warm, stats, res)
+            warm = lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, t0,  # noqa: E731
+                                               delta0, True, st, r)
+        code, stats, res = _attempt(
+            lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
+            warm)
         if code == S.NO_CONTACT:
             return self._equilibrium(res, stats, pressure=p, force=0.0, in_contact=False,
                                      branch="no contact: the plate is above the free membrane")
         if code != S.OK:
-            self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa")
+            self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa", stable_branch=True)
         return self._equilibrium(res, stats, pressure=p)
 
     # ---------------------------------------------------------------- shape
@@ -356,6 +364,29 @@ class Membrane:
             "l1": 1.0 + e1, "l2": 1.0 + e2,
             "T1": t1 * self.tension_scale, "T2": t2 * self.tension_scale, "theta": theta,
         })
+
+
+def _attempt(cold, warm=None):
+    """Run a compiled solve: from the guess if there is one, and cold if there
+    is none or the warm start fails. A guess may only ever speed a solve up,
+    never change its outcome or break it: a guess from far away (another
+    load, another membrane) can start a search where a shot degenerates (a
+    division by zero in numba is an exception, not an inf). Both attempts
+    count in the statistics. Returns (status, stats, res)."""
+    stats, res = buffers()
+    if warm is not None:
+        try:
+            code = warm(stats, res)
+        except ArithmeticError:
+            code = S.INTEGRATION_FAILED
+        if code in (S.OK, S.NO_CONTACT):
+            return code, stats, res
+        res[:] = 0.0
+    try:
+        code = cold(stats, res)
+    except ArithmeticError:  # a degenerate shot even from the cold start
+        code = S.INTEGRATION_FAILED
+    return code, stats, res
 
 
 def _is_warm(guess):
