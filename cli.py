@@ -214,6 +214,16 @@ def cmd_solve(args):
 def cmd_table(args):
     from membrane import tables
     m = membrane_from_args(args)
+    mine, theirs = (("h_max_mm", "h_count"), ("p_max_kpa", "p_count"))[::1 if args.kind ==
+                                                                       "inverse" else -1]
+    for name in theirs:
+        if getattr(args, name) is not None:
+            raise UsageError(f"--{name.replace('_', '-')} applies to --kind "
+                             f"{'forward' if args.kind == 'inverse' else 'inverse'} tables, "
+                             f"not --kind {args.kind}")
+    for name, default in zip(mine, (20.0, 201) if args.kind == "inverse" else (15.0, 151)):
+        if getattr(args, name) is None:
+            setattr(args, name, default)
     if args.kind == "inverse":
         h_max = _positive(args, "h_max_mm")
         grid = dict(h_max=h_max * 1e-3, h_count=args.h_count)
@@ -227,6 +237,11 @@ def cmd_table(args):
         if value < 2:
             raise UsageError(f"{flag} {value}: need at least 2 nodes")
     grid.update(f_max=_positive(args, "f_max_n"), f_count=args.f_count)
+    nodes = args.f_count * (args.h_count if args.kind == "inverse" else args.p_count)
+    if nodes > tables.NODES_MAX and not args.allow_large:
+        from membrane.limits import duration
+        raise UsageError(f"{nodes} nodes: above the {tables.NODES_MAX} a table may have without "
+                         f"--allow-large (about {duration(nodes * 40e-6 / 2)} on 2 cores)")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.chunk_columns < 1:
@@ -297,6 +312,20 @@ def cmd_regulator_sim(args):
         raise UsageError(str(exc)) from None
 
 
+STREAM_RATE_HZ = (0.01, 1000.0)
+TIMEOUT_MS = (0.1, 60e3)  # a reply later than a minute is no reply
+STREAM_MAX_S = 24 * 3600.0  # a documented limit on a stream's length; --allow-long lifts it
+
+
+def _within(args, name, bounds):
+    """The option's value, checked finite and inside bounds (None if not given)."""
+    value = _positive(args, name)
+    if value is not None and not bounds[0] <= value <= bounds[1]:
+        raise UsageError(f"--{name.replace('_', '-')} {value!r}: must lie in "
+                         f"[{bounds[0]:g}, {bounds[1]:g}]")
+    return value
+
+
 def cmd_stream(args):
     from controller import (K8P, ForceController, HeightSource, OutOfTableError, SetpointChain,
                             StreamAborted, run_stream)
@@ -317,28 +346,36 @@ def cmd_stream(args):
             force = scene["targets"]["force_n"][0]
     if force is None:
         raise UsageError("--force-n is required (or a --scene with targets)")
-    rate = _positive(args, "rate_hz")
-    if rate > 1000.0:
-        raise UsageError(f"--rate-hz {rate!r}: at most 1000")
-    ceiling = _positive(args, "ceiling_kpa")
-    rate_limit = _positive(args, "rate_limit_kpa_s")
-    timeout = _positive(args, "timeout_ms")
-    if args.retries < 0:
-        raise UsageError(f"--retries {args.retries}: must be >= 0")
+    rate = _within(args, "rate_hz", STREAM_RATE_HZ)
+    ceiling = _within(args, "ceiling_kpa", (1e-6, K8P.full_scale_pa * 1e-3))
+    rate_limit = _within(args, "rate_limit_kpa_s", (1e-6, 1e9))
+    timeout = _within(args, "timeout_ms", TIMEOUT_MS)
+    if not 0 <= args.retries <= 100:
+        raise UsageError(f"--retries {args.retries}: must be 0 to 100")
     if args.log and not args.log.endswith(".parquet"):
         raise UsageError(f"--log {args.log!r}: the log file must end in .parquet")
     if args.log:
         from membrane.tables import default_table_path as _default
         check_outputs([("--log", args.log, False)],
                       inputs=(args.table or _default(), args.heights, args.scene))
-    if scene is not None:
-        from controller.replay import trajectory
-        heights = HeightSource(*trajectory(scene))  # one trial of the scene's plate motion
-    else:
-        try:
+    try:
+        if scene is not None:
+            from controller.replay import trajectory
+            heights = HeightSource(*trajectory(scene))  # one trial of the scene's plate motion
+        else:
             heights = HeightSource.from_csv(args.heights)
-        except ValueError as exc:
-            raise UsageError(f"--heights: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(f"--{'scene' if scene is not None else 'heights'}: {exc}") from None
+    ticks = heights.duration * rate
+    if heights.duration > STREAM_MAX_S and not args.allow_long:
+        from membrane.limits import duration
+        raise UsageError(f"the trajectory lasts {duration(heights.duration)}: longer than the "
+                         f"{duration(STREAM_MAX_S)} a stream may run without --allow-long")
+    from membrane.limits import check_memory
+    try:
+        check_memory(f"a log of {ticks:.3g} ticks", ticks * 64)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     from membrane.tables import default_table_path
     try:
         controller = ForceController(load_table(args.table or default_table_path()),
@@ -492,10 +529,13 @@ def build_parser():
                                    "forces 0..--f-max-n; --kind forward: (p0, F) -> h0 over "
                                    "pressures 0..--p-max-kpa.")
     p.add_argument("--kind", choices=("inverse", "forward"), default="inverse")
-    p.add_argument("--h-max-mm", type=float, default=20.0, help="largest height (20)")
-    p.add_argument("--h-count", type=int, default=201, help="heights (201)")
-    p.add_argument("--p-max-kpa", type=float, default=15.0, help="forward: largest pressure (15)")
-    p.add_argument("--p-count", type=int, default=151, help="forward: pressures (151)")
+    p.add_argument("--h-max-mm", type=float, default=None, help="inverse: largest height (20)")
+    p.add_argument("--h-count", type=int, default=None, help="inverse: heights (201)")
+    p.add_argument("--p-max-kpa", type=float, default=None,
+                   help="forward: largest pressure (15)")
+    p.add_argument("--p-count", type=int, default=None, help="forward: pressures (151)")
+    p.add_argument("--allow-large", action="store_true",
+                   help="allow more than 20 million nodes (memory is still checked)")
     p.add_argument("--f-max-n", type=float, default=4.0, help="largest force (4)")
     p.add_argument("--f-count", type=int, default=161, help="forces (161)")
     p.add_argument("--out", metavar="FILE", help="output (default tables/default.parquet)")
@@ -533,6 +573,8 @@ def build_parser():
     p.add_argument("--retries", type=int, default=2, help="retries per request (2)")
     p.add_argument("--clamp", action="store_true",
                    help="clamp heights outside the table (logged) instead of refusing")
+    p.add_argument("--allow-long", action="store_true",
+                   help="allow a trajectory longer than 24 h (memory is still checked)")
     p.set_defaults(func=cmd_stream)
 
     p = sub.add_parser("replay", help="replay the paper's Experiment 2 from a scene",

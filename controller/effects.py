@@ -36,6 +36,7 @@ STAGES = (
 
 class Effect:
     params = {}  # name -> (default, unit, note)
+    positive = ()  # parameters that must be > 0 (not only >= 0)
     stage = None
     profile_field = None  # regulator effects: (profile field, parameter)
 
@@ -53,6 +54,9 @@ class Effect:
             value = float(value)
             if not math.isfinite(value) or value < 0:
                 raise error(f"effects.{name}.{key} = {value!r} {unit}: must be finite and >= 0")
+            if key in cls.positive and value == 0:
+                raise error(f"effects.{name}.{key} = {value!r} {unit}: must be > 0 (leave the "
+                            "effect out for none)")
             out[key] = value
         return out
 
@@ -62,6 +66,7 @@ class Lag(Effect):
     stage = "regulator"
     profile_field = ("response_time_s", "time_constant_s")
     params = {"time_constant_s": (0.030, "s", "assumed, as the K8P profile")}
+    positive = ("time_constant_s",)
 
 
 class DeadBand(Effect):
@@ -81,6 +86,7 @@ class Hysteresis(Effect):
 class Resolution(Effect):
     """Regulator command resolution (quantisation)."""
     params = {"step_pa": (100e3 / 4096, "Pa", "assumed, 12 bits of 100 kPa")}
+    positive = ("step_pa",)
     stage = "command"
 
     @staticmethod
@@ -94,6 +100,7 @@ class SupplyNoise(Effect):
     stage = "supply"
     params = {"sigma_pa": (20.0, "Pa", "assumed"), "ripple_pa": (0.0, "Pa", "assumed"),
               "ripple_hz": (2.0, "Hz", "assumed, compressor cycling")}
+    positive = ("ripple_hz",)
 
     def __init__(self, p, rng):
         self.p, self.rng = p, rng

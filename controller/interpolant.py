@@ -32,6 +32,10 @@ class ForceController:
         if meta.get("kind") != "inverse":
             raise TableMismatch(f"{table.path or 'table'}: kind {meta.get('kind')!r}; the "
                              "controller needs an inverse (h0, F) -> p0 table")
+        if meta.get("nondimensional"):
+            raise TableMismatch(f"{table.path or 'table'}: a non-dimensional table; load it for "
+                                "a membrane (load_table(path, membrane=Membrane(...))) to give "
+                                "the controller pressures in Pa")
         status = table.frame["status"].astype(str).to_numpy()
         bad = ~np.isin(status, ("ok", "not_lifted"))
         if bad.any():

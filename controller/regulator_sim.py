@@ -61,10 +61,13 @@ def build_server(args):
         if value is not None and value < 0:
             raise SimUsageError(f"--{name.replace('_', '-')} {value}: must be >= 0")
     watchdog = _number(args, "watchdog_s", positive=True)
+    if args.seed < 0:
+        raise SimUsageError(f"--seed {args.seed}: must be >= 0")
     profile = K8P
     for flag, field in (("time_constant_s", "response_time_s"), ("dead_band_pa", "dead_band_pa"),
                         ("hysteresis_pa", "hysteresis_pa")):
-        value = _number(args, flag, positive=False)
+        # a time constant of 0 would divide by zero: no lag is --effects without lag
+        value = _number(args, flag, positive=flag == "time_constant_s")
         if value is not None:
             profile = dataclasses.replace(profile, **{field: value})
     return RegulatorServer(RegulatorModel(profile, effects, seed=args.seed), watchdog_s=watchdog,
@@ -83,8 +86,11 @@ def run(args):
     elif args.port.startswith("socket://"):
         host, _, port = args.port[len("socket://"):].rpartition(":")
         try:
-            sock, url = listen_socket(host or "127.0.0.1", int(port))
-        except (ValueError, OSError) as exc:
+            number = int(port)
+            if not 0 <= number <= 65535:
+                raise ValueError(f"port {number} is not in 0 to 65535")
+            sock, url = listen_socket(host or "127.0.0.1", number)
+        except (ValueError, OSError, OverflowError) as exc:
             raise SimUsageError(f"--port {args.port!r}: cannot listen there: {exc}") from None
         print(url, flush=True)
         serve = lambda: serve_socket(server, sock)  # noqa: E731

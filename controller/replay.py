@@ -30,6 +30,7 @@ from membrane.data import writable
 from membrane.io import atomic_write, save_figure
 
 from .effects import EFFECTS, effect_rng
+from .errors import SceneError
 from .interpolant import ForceController
 from .law import OpenLoop
 from .link import open_regulator
@@ -110,6 +111,19 @@ class InProcessRegulator:
         self.now = t
         self.set_pressure(command)
         return self.output(t)
+
+
+def _fits_the_table(scene, fc):
+    """Targets inside the table's forces, or one line saying what table to make."""
+    lo, hi = fc.f_range
+    for k, F in enumerate(scene["targets"]["force_n"]):
+        if not lo <= F <= hi:
+            name = scene["membrane"].get("table") or "the default table"
+            raise SceneError(
+                f"targets.force_n[{k}] = {F!r} N: outside {name}'s forces [{lo:g}, {hi:g}] N; "
+                f"make a table that reaches it (python cli.py table --f-max-n {F:g} --out "
+                f"tables/to-{F:g}n.parquet, with the scene's membrane options) and name it in "
+                "[membrane] table")
 
 
 def _regulator_profile(fx):
@@ -221,6 +235,7 @@ def run_replay(scene, log=print):
     """Run a scene; returns (time series DataFrame, summary dict)."""
     membrane = scene_membrane(scene)
     fc = ForceController(scene_table(scene, membrane, log))
+    _fits_the_table(scene, fc)
     fx = scene["effects"]
     built = build_effects(scene)
     profile, reg_effects = _regulator_profile(fx)

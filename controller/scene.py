@@ -95,6 +95,9 @@ def parse_scene(text, source="scene"):
     if run["rate_hz"] > 1000:
         raise SceneError(f"run.rate_hz = {run['rate_hz']!r}: at most 1000")
     _positive("run.trials", run["trials"])
+    if run["seed"] < 0:
+        raise SceneError(f"run.seed = {run['seed']!r}: must be >= 0 (it seeds the effects' "
+                         "random generators)")
     if run["settle_s"] < 0:
         raise SceneError(f"run.settle_s = {run['settle_s']!r}: a negative duration")
     if run["regulator"] not in ("in-process", "pty"):
@@ -120,13 +123,21 @@ def parse_scene(text, source="scene"):
             pts = [(float(t), float(h)) for t, h in pts]
         except (TypeError, ValueError):
             raise SceneError("trajectory.points: every pair must hold two numbers") from None
+        if not all(math.isfinite(t) for t, _ in pts):
+            raise SceneError("trajectory.points: times must be finite numbers")
         if pts[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(pts, pts[1:])):
             raise SceneError("trajectory.points: times must start at 0 and increase")
         if any(h < 0 or not math.isfinite(h) for _, h in pts):
             raise SceneError("trajectory.points: heights must be finite and >= 0")
         traj["points"] = pts
+        if pts[-1][0] < 1.0 / run["rate_hz"]:
+            raise SceneError(f"trajectory.points: they last {pts[-1][0]!r} s, less than one "
+                             f"tick at run.rate_hz = {run['rate_hz']!r}")
     else:
         _positive("trajectory.trial_s", traj["trial_s"])
+        if traj["trial_s"] < 2.0 / run["rate_hz"]:
+            raise SceneError(f"trajectory.trial_s = {traj['trial_s']!r}: shorter than two "
+                             f"ticks at run.rate_hz = {run['rate_hz']!r}")
         for key in ("h_start_mm", "h_turn_mm"):
             if traj[key] < 0:
                 raise SceneError(f"trajectory.{key} = {traj[key]!r}: must be >= 0")
@@ -154,7 +165,24 @@ def parse_scene(text, source="scene"):
         if not isinstance(params, dict):
             raise SceneError(f"effects.{name}: must be a table of parameters")
         scene["effects"][name] = EFFECTS[name].check(name, params, SceneError)
+    ticks = scene_ticks(scene)
+    if ticks > MAX_TICKS:
+        raise SceneError(f"the scene runs {ticks:.3g} ticks (targets x (settle_s + trials x "
+                         f"trial_s) x rate_hz), above the {MAX_TICKS:g} a replay may run "
+                         "(about 25 min); shorten run.trials, run.settle_s or the trajectory")
     return scene
+
+
+MAX_TICKS = 5e6  # a documented limit: each tick solves the plant once (~0.3 ms)
+
+
+def scene_ticks(scene):
+    """How many control ticks the scene runs, all targets together."""
+    traj = scene["trajectory"]
+    trial_s = traj["points"][-1][0] if "points" in traj else traj["trial_s"]
+    run = scene["run"]
+    return len(scene["targets"]["force_n"]) * (run["settle_s"] + run["trials"] * trial_s) \
+        * run["rate_hz"]
 
 
 def scene_membrane(scene):

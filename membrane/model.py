@@ -18,6 +18,8 @@ from ._materials import tension
 from ._results import buffers, read_shot, read_stats
 from .contact import ContactLaw, Frictionless
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
+from .limits import LENGTH_RANGE, MODULUS_RANGE, PROFILE_POINTS_MAX, check_nondimensional, \
+    in_range
 from .materials import Material, MooneyRivlin
 
 DEFAULT_RADIUS = 0.015  # m, the paper's membrane
@@ -96,8 +98,9 @@ class Equilibrium:
         proportion to their reference widths.
         """
         n = int(n)
-        if n < 4:
-            raise InvalidInputError(f"profile n = {n}: need at least 4 points")
+        if not 4 <= n <= PROFILE_POINTS_MAX:
+            raise InvalidInputError(f"profile n = {n}: need at least 4 points and at most "
+                                    f"{PROFILE_POINTS_MAX} (each is a step of the integrator)")
         return self.membrane._profile(self, n)
 
 
@@ -126,10 +129,14 @@ class Membrane:
         if self.radius == 0.0 or self.thickness == 0.0:
             raise InvalidInputError(
                 f"radius = {self.radius!r} m, thickness = {self.thickness!r} m: both must be > 0")
+        in_range("radius", self.radius, LENGTH_RANGE, "m")
+        in_range("thickness", self.thickness, LENGTH_RANGE, "m")
         self.material = MooneyRivlin() if material is None else material
         if not isinstance(self.material, Material):
             raise InvalidInputError(f"material = {material!r}: must be a membrane.materials "
                                     "law (e.g. MooneyRivlin(c1, c2))")
+        in_range(f"{self.material.describe()}: modulus", self.material.modulus, MODULUS_RANGE,
+                 "Pa")
         self.contact = Frictionless() if contact is None else contact
         if not isinstance(self.contact, ContactLaw):
             raise InvalidInputError(f"contact = {contact!r}: must be a membrane.contact law "
@@ -231,6 +238,7 @@ class Membrane:
             return self._flat(p, F, in_contact=F > 0.0)
         P = p / self.pressure_scale
         f = F / self.force_scale
+        check_nondimensional(self, P=P, what=f"pressure {p!r} Pa, force {F!r} N")
         q = F / area_p  # rhoG^2
         rhoG = math.sqrt(q)
         omr = (area_p - F) / area_p / (1.0 + rhoG)  # 1 - rhoG without cancellation
@@ -271,6 +279,7 @@ class Membrane:
             return self._flat(self.p_min(F), F, in_contact=F > 0.0)
         f = F / self.force_scale
         H = h / self.radius
+        check_nondimensional(self, f=f, H=H, what=f"height {h!r} m, force {F!r} N")
         mat, contact, rtol = self._mat, self._contact, self.rtol
         warm = None
         if _is_warm(guess):
@@ -303,6 +312,8 @@ class Membrane:
         if h == 0.0:  # the plate at the clamp presses the whole disc flat
             return self._flat(p, math.pi * self.radius ** 2 * p, in_contact=True)
         P = p / self.pressure_scale
+        check_nondimensional(self, P=P, H=h / self.radius,
+                             what=f"height {h!r} m, pressure {p!r} Pa")
         mat, contact, rtol, scan, H = self._mat, self._contact, self.rtol, self._scan, \
             h / self.radius
         warm = None

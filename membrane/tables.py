@@ -34,7 +34,8 @@ from . import _table as T
 from .checkpoint import MARKER, Checkpoint
 from .data import SOURCE_ROOT, default_table_output, default_table_path, is_checkout  # noqa: F401
 from .io import atomic_write
-from .errors import InvalidInputError, MembraneError
+from .limits import F_MAX, H_MAX, P_MAX, check_memory
+from .errors import InvalidInputError, MembraneError, SolverError
 from .contact import contact_from_metadata
 from .materials import material_from_metadata
 from .model import Membrane
@@ -114,12 +115,39 @@ def _checked_grid(kind, spec):
         raise InvalidInputError(f"kind = {kind!r}: must be 'inverse' or 'forward'")
 
 
+GRID_MIN = 1e-12  # the largest value of an axis, at least this many of the membrane's scales
+NODES_MAX = 20_000_000  # a documented limit (about 7 min on 2 cores); allow_large lifts it
+BYTES_PER_NODE = 400  # kernel outputs, the frame and its Parquet copy (measured ~300)
+
+
+def _checked_range(kind, spec, membrane):
+    """Axes inside the model's working range (membrane/limits.py), and a grid
+    the machine can hold."""
+    f_nd = spec["f_max"] / membrane.force_scale
+    if kind == "inverse":
+        inner_nd, name, unit, bound = spec["h_max"] / membrane.radius, "h_max", "m", H_MAX
+    else:
+        inner_nd, name, unit, bound = spec["p_max"] / membrane.pressure_scale, "p_max", "Pa", \
+            P_MAX
+    for label, value, nd, top, scale_name in (
+            ("f_max", spec["f_max"], f_nd, F_MAX, "2 h C1 r0"),
+            (name, spec[name], inner_nd, bound, "r0" if kind == "inverse" else "2 h C1 / r0")):
+        if not GRID_MIN <= nd <= top:
+            raise InvalidInputError(
+                f"{label} = {value!r} {'N' if label == 'f_max' else unit}: {nd:.3g} times the "
+                f"membrane's scale {scale_name}, outside the working range [{GRID_MIN:g}, "
+                f"{top:g}] of the model")
+    check_memory(f"a table of {spec['f_count']} x {spec[name[0] + '_count']} nodes",
+                 spec["f_count"] * spec[name[0] + "_count"] * BYTES_PER_NODE)
+
+
 def table_spec(membrane, kind="inverse", nondim=False, **grid):
     """The full description of a table to generate (what metadata records)."""
     defaults = DEFAULT_INVERSE if kind == "inverse" else DEFAULT_FORWARD
     spec = dict(defaults)
     spec.update({k: v for k, v in grid.items() if v is not None})
     _checked_grid(kind, spec)
+    _checked_range(kind, spec, membrane)
     inner = ("height", spec["h_max"], spec["h_count"], "m") if kind == "inverse" else \
         ("pressure", spec["p_max"], spec["p_count"], "Pa")
     return {
@@ -203,9 +231,9 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
     n_f, n_i = forces.size, inner.size
     mat, contact, rtol = membrane._mat, membrane._contact, membrane.rtol
     t0 = time.perf_counter()
+    seed_u, seed_v = np.zeros(n_f), np.zeros(n_f)  # inverse tables' column seeds
+    seed_jac, seed_code = np.zeros((n_f, 2, 2)), np.zeros(n_f, np.int64)
     if kind == "inverse":
-        seed_u, seed_v = np.zeros(n_f), np.zeros(n_f)
-        seed_jac, seed_code = np.zeros((n_f, 2, 2)), np.zeros(n_f, np.int64)
         first = inner[1] if n_i > 1 else inner[0]
         T.inverse_seeds(forces, first, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_code)
     out = np.empty((n_f, n_i, T.N_OUT))
@@ -232,12 +260,8 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
             out[a:b], status[a:b] = done
             reused += 1
         else:
-            if kind == "inverse":
-                T.inverse_columns(forces[a:b], inner, seed_u[a:b], seed_v[a:b], seed_jac[a:b],
-                                  seed_code[a:b], mat, contact, rtol, out[a:b], status[a:b])
-            else:
-                T.forward_columns(forces[a:b], inner, mat, contact, membrane._guess, rtol,
-                                  out[a:b], status[a:b])
+            _solve_chunk(kind, forces[a:b], inner, seed_u[a:b], seed_v[a:b], seed_jac[a:b],
+                         seed_code[a:b], membrane, out[a:b], status[a:b])
             if store is not None:
                 store.save(k, out[a:b], status[a:b])
         bar.update((b - a) * n_i)
@@ -256,6 +280,21 @@ def node_status_index(codes, kind):
     if kind == "inverse":
         index[codes == S.NO_EQUILIBRIUM] = STATUS_NAMES.index("unreachable")
     return index
+
+
+def _solve_chunk(kind, forces, inner, seed_u, seed_v, seed_jac, seed_code, membrane, out,
+                 status):
+    mat, contact, rtol = membrane._mat, membrane._contact, membrane.rtol
+    try:
+        if kind == "inverse":
+            T.inverse_columns(forces, inner, seed_u, seed_v, seed_jac, seed_code, mat, contact,
+                              rtol, out, status)
+        else:
+            T.forward_columns(forces, inner, mat, contact, membrane._guess, rtol, out, status)
+    except ArithmeticError as exc:  # a degenerate shot inside a compiled column
+        raise SolverError(f"table columns at forces {forces[0] * membrane.force_scale:.6g} to "
+                          f"{forces[-1] * membrane.force_scale:.6g} N: the shooting failed "
+                          f"({type(exc).__name__})") from None
 
 
 def _frame(out, status, forces, inner, kind, nondim, membrane):
