@@ -34,6 +34,12 @@ from numba import njit
 from ._materials import tension, tensions
 
 PROBLEM_MEMBRANE = 0
+# The same equations with a meridian allowed to turn past pi (the sheet bulging
+# out beyond the clamp and back, as a heavy load's thin annulus does); it stops
+# only where the state stops being a membrane (rho <= 0, l1 <= 0, no tension)
+# or the meridian has turned full circle. Only the searches for heavy loads use
+# it, so every other solve keeps its curl test.
+PROBLEM_MEMBRANE_FOLDING = 3
 PROBLEM_DECAY = 1  # y' = -k y, params = [k]
 PROBLEM_OSCILLATOR = 2  # y0' = y1, y1' = -w^2 y0, params = [w]
 
@@ -82,13 +88,13 @@ def membrane_rhs(s, y, params, mat, out, row):
 
 
 @njit(cache=True, inline="always")
-def membrane_check(s, y, params, mat):
+def membrane_check(s, y, params, mat, theta_max=math.pi):
     """Stop codes for states the physical solution never visits."""
     for i in range(N_STATE):
         if not math.isfinite(y[i]):
             return NONFINITE
     x = params[P_CONTACT_X] + s
-    if y[Y_THETA] >= math.pi or x + y[Y_DISP] <= 0.0 or y[Y_E1] <= -1.0:
+    if y[Y_THETA] >= theta_max or x + y[Y_DISP] <= 0.0 or y[Y_E1] <= -1.0:
         return CURLED
     if tension(mat, y[Y_E1], y[Y_DISP] / x)[0] <= 0.0:
         return CURLED
@@ -98,7 +104,7 @@ def membrane_check(s, y, params, mat):
 @njit(cache=True, inline="always")
 def rhs(problem, s, y, params, mat, out, row):
     """y' of the selected problem into out[row] (out is 2-D)."""
-    if problem == PROBLEM_MEMBRANE:
+    if problem == PROBLEM_MEMBRANE or problem == PROBLEM_MEMBRANE_FOLDING:
         membrane_rhs(s, y, params, mat, out, row)
     elif problem == PROBLEM_DECAY:
         out[row, 0] = -params[0] * y[0]
@@ -111,6 +117,8 @@ def rhs(problem, s, y, params, mat, out, row):
 def check(problem, s, y, params, mat):
     if problem == PROBLEM_MEMBRANE:
         return membrane_check(s, y, params, mat)
+    if problem == PROBLEM_MEMBRANE_FOLDING:
+        return membrane_check(s, y, params, mat, 2.0 * math.pi)
     for i in range(y.shape[0]):
         if not math.isfinite(y[i]):
             return NONFINITE

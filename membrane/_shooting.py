@@ -33,8 +33,8 @@ from numba import njit
 
 from . import _status as S
 from ._contact import edge_state
-from ._equations import N_STATE, P_CONTACT_X, P_PRESSURE, PROBLEM_MEMBRANE, Y_DISP, Y_E1, \
-    Y_HEIGHT, Y_THETA, Y_VOLUME
+from ._equations import N_STATE, P_CONTACT_X, P_PRESSURE, PROBLEM_MEMBRANE, \
+    PROBLEM_MEMBRANE_FOLDING, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA, Y_VOLUME
 from ._rk45 import N_STATS, OK, STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, STOPPED, integrate
 from ._roots import (N_SEARCH, SEARCH_ABOVE, SEARCH_BELOW, SEARCH_CAPPED, SEARCH_DONE,
                      search_accept, search_bracketed, search_start, search_start_bracket,
@@ -44,6 +44,7 @@ L0_MAX = 20.0  # largest contact (or pole) stretch searched
 DELTA_MIN = 1e-15  # smallest l0 - 1 searched: below it l0 is 1 to double precision
 E_MIN = 1e-300  # smallest relative pressure excess over the contact-limit pressure searched
 V_MAX = 700.0  # largest pressure variable searched (exp(700): beyond any physical pressure)
+UNREACHABLE_RESIDUAL = 1e3  # log-height residual given to a state beyond every reachable one
 LOG_DELTA_MIN = math.log(DELTA_MIN)
 LOG_DELTA_MAX = math.log(L0_MAX - 1.0)
 LOG_E_MIN = math.log(E_MIN)
@@ -88,7 +89,8 @@ N_RESULT = 15
 
 
 @njit(cache=True)
-def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res):
+def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res,
+             problem=PROBLEM_MEMBRANE):
     """Integrate the free region for contact stretch 1 + delta and contact
     radius rhoG (omr = 1 - rhoG, given exactly). Fills res; returns a status
     (OK, CURLED, INTEGRATION_FAILED or UNKNOWN_LAW)."""
@@ -118,7 +120,7 @@ def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res):
     atol[Y_HEIGHT] = rtol * w * ATOL_ANGLE
     atol[Y_VOLUME] = rtol * w * ATOL_ANGLE
     rk = np.zeros(N_STATS)
-    code = integrate(PROBLEM_MEMBRANE, s0, w, y, params, mat, rtol, atol, out_s, out_y, rk)
+    code = integrate(problem, s0, w, y, params, mat, rtol, atol, out_s, out_y, rk)
     stats[ST_INTEGRATIONS] += 1
     stats[ST_RK_ACCEPTED] += rk[STATS_ACCEPTED]
     stats[ST_RK_REJECTED] += rk[STATS_REJECTED]
@@ -169,10 +171,11 @@ def converged(res, rtol):
 
 
 @njit(cache=True)
-def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res):
+def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, problem=PROBLEM_MEMBRANE):
     empty_s = np.empty(0)
     empty_y = np.empty((0, N_STATE))
-    return shoot_to(P, delta, rhoG, omr, mat, contact, rtol, empty_s, empty_y, stats, res)
+    return shoot_to(P, delta, rhoG, omr, mat, contact, rtol, empty_s, empty_y, stats, res,
+                    problem)
 
 
 @njit(cache=True)
@@ -230,13 +233,15 @@ def height_stretch_guess(H):
 
 # ---------------------------------------------------------------- load control
 @njit(cache=True)
-def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res):
+def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res,
+               problem=PROBLEM_MEMBRANE):
     """Contact stretch for load control at (P, rhoG): u = log(l0 - 1), R(u)
-    increasing. Returns a status; res holds the root's shot."""
+    increasing. Returns a status; res holds the root's shot. problem:
+    PROBLEM_MEMBRANE_FOLDING lets the meridian turn past pi (heavy loads)."""
     sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
     while search_wants(sr):
         stats[ST_ITERATIONS] += 1
-        shoot(P, math.exp(sr[1]), rhoG, omr, mat, contact, rtol, stats, res)
+        shoot(P, math.exp(sr[1]), rhoG, omr, mat, contact, rtol, stats, res, problem)
         if settled(res, rtol):
             return S.OK
         search_accept(sr, res[R_RESIDUAL])
@@ -245,7 +250,7 @@ def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res):
 
 # ------------------------------------------------------- pressure at a stretch
 @njit(cache=True)
-def pressure_shot(f, delta, v, mat, contact, rtol, stats, res):
+def pressure_shot(f, delta, v, mat, contact, rtol, stats, res, problem=PROBLEM_MEMBRANE):
     """Shot at contact stretch 1 + delta with the pressure given by v.
 
     f = 0: P = exp(v). f > 0: P = P_lo (1 + exp(v)) with P_lo = f / (pi l0^2),
@@ -255,14 +260,14 @@ def pressure_shot(f, delta, v, mat, contact, rtol, stats, res):
     """
     stats[ST_ITERATIONS] += 1
     if f == 0.0:
-        return shoot(math.exp(v), delta, 0.0, 1.0, mat, contact, rtol, stats, res)
+        return shoot(math.exp(v), delta, 0.0, 1.0, mat, contact, rtol, stats, res, problem)
     e = math.exp(v)
     l0 = 1.0 + delta
     P = f / (math.pi * l0 * l0) * (1.0 + e)
     half_log = 0.5 * math.log1p(e)
     rhoG = l0 * math.exp(-half_log)
     omr = -math.expm1(math.log1p(delta) - half_log)
-    return shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res)
+    return shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, problem)
 
 
 @njit(cache=True)
@@ -314,6 +319,69 @@ def log_height_resolved(r, rtol):
 
 @njit(cache=True)
 def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, stats, res):
+    """Pressure and contact stretch that put the plate (load f) at height h_target.
+
+    First along the stretch (solve_pressure_by_stretch, fast); where that
+    fails under a load, along the contact radius (solve_pressure_by_contact),
+    which heavy loads need: there the pressure at a fixed stretch is not
+    unique, while at a fixed reference contact radius the stretch is, and the
+    height rises monotonically as the contact shrinks.
+    """
+    code = solve_pressure_by_stretch(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm,
+                                     stats, res)
+    if code == S.OK or f == 0.0:
+        return code
+    return solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res)
+
+
+@njit(cache=True)
+def _stretch_at_contact(f, v, u0, warm, mat, contact, rtol, stats, res):
+    """The contact stretch at which the reference contact radius
+    xG = 1 / sqrt(1 + exp(v)) holds load f: u = log(l0 - 1), R(u) increasing
+    (more stretch and less pressure both open the meridian). Returns a status."""
+    sr = start(u0, warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
+    while search_wants(sr):
+        pressure_shot(f, math.exp(sr[1]), v, mat, contact, rtol, stats, res,
+                      PROBLEM_MEMBRANE_FOLDING)
+        if settled(res, rtol):
+            return S.OK
+        search_accept(sr, res[R_RESIDUAL])
+    return finish(sr, converged(res, rtol))
+
+
+@njit(cache=True)
+def solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res):
+    """(h, f) -> (P, l0) along the reference contact radius, for f > 0.
+
+    Outer: v = log(1 / xG^2 - 1) (the pressure variable of pressure_shot),
+    residual log(h0 / h_target), increasing as the contact shrinks. Inner:
+    the contact stretch at that contact radius. A contact radius at which no
+    stretch up to L0_MAX holds the load lies beyond every reachable height.
+    res[R_INNER] holds the root's v.
+    """
+    h_log = math.log(h_target)
+    sr = start(0.0, False, 1.0, LOG_E_MIN, V_MAX, False, rtol)
+    u = math.log(height_stretch_guess(h_target))
+    inner_warm = False
+    r = math.inf
+    while search_wants(sr):
+        v = sr[1]
+        code = _stretch_at_contact(f, v, u, inner_warm, mat, contact, rtol, stats, res)
+        if code == S.OK and res[R_HEIGHT] > 0.0:
+            u, inner_warm = math.log(res[R_DELTA]), True
+            r = math.log(res[R_HEIGHT]) - h_log
+        elif code == S.NO_EQUILIBRIUM:
+            r = UNREACHABLE_RESIDUAL  # too small a contact for any stretch: far above
+        else:
+            return S.INTEGRATION_FAILED if code == S.OK else code
+        res[R_INNER] = v
+        search_accept(sr, r)
+    return finish(sr, log_height_resolved(r, rtol))
+
+
+@njit(cache=True)
+def solve_pressure_by_stretch(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm,
+                              stats, res):
     """Pressure and contact stretch that put the plate (load f) at height h_target.
 
     Outer: u = log(l0 - 1), residual log(h0 / h_target), increasing along the
@@ -370,6 +438,32 @@ def _golden_peak(f, a, b, v, mat, contact, rtol, stats, res):
 
 
 @njit(cache=True)
+def crossings(ps, P):
+    """Where samples of the pressure along the path (NaN: none there) meet P:
+    (crossings, first sample at or above P after one below, or -1, the
+    largest sample, its index). The path starts below every lifted
+    equilibrium, so the first crossing is counted from below."""
+    n_roots = 0
+    first = -1
+    prev = -1.0
+    peak = 0.0
+    i_peak = 0
+    for i in range(ps.shape[0]):
+        if not math.isfinite(ps[i]):
+            continue
+        g = ps[i] - P
+        if (g >= 0.0) != (prev >= 0.0):
+            n_roots += 1
+            if first < 0 and g >= 0.0:
+                first = i
+        prev = g
+        if ps[i] > peak:
+            peak = ps[i]
+            i_peak = i
+    return n_roots, first, peak, i_peak
+
+
+@njit(cache=True)
 def solve_load_scan(P, f, mat, contact, rtol, stats, res):
     """Load control for a material whose pressure-stretch path may turn.
 
@@ -386,25 +480,9 @@ def solve_load_scan(P, f, mat, contact, rtol, stats, res):
         if math.isfinite(ps[i]):
             v = res[R_INNER]
     # the path starts at P = P_lo(l0 -> 1) < P: below every lifted equilibrium
-    n_roots = 0
-    first = -1
+    n_roots, first, peak, i_peak = crossings(ps, P)
     lo_u = 0.0
     hi_u = 0.0
-    prev = -1.0
-    peak = 0.0
-    i_peak = 0
-    for i in range(N_SCAN):
-        if not math.isfinite(ps[i]):
-            continue
-        g = ps[i] - P
-        if (g >= 0.0) != (prev >= 0.0):
-            n_roots += 1
-            if first < 0 and g >= 0.0:
-                first = i
-        prev = g
-        if ps[i] > peak:
-            peak = ps[i]
-            i_peak = i
     if first < 0 and 0 < i_peak < N_SCAN - 1:
         # refine the highest sample's neighbourhood: a narrow window above P
         # between two samples would otherwise be missed
@@ -498,3 +576,119 @@ def solve_force(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, war
         r = math.log(res[R_HEIGHT]) - h_log
         search_accept(sr, r)
     return finish(sr, log_height_resolved(r, rtol))
+
+
+# ------------------------------------------------------------------ heavy loads
+# Under a heavy load the pressure at a fixed stretch is not unique and the
+# pressure along the equilibrium path at a fixed load is not monotone (a
+# pressure then holds three equilibria). Along the reference contact radius
+# the path is a function (the stretch is unique there and the height rises as
+# the contact shrinks), so these solves follow it; the meridian may turn past
+# pi there (PROBLEM_MEMBRANE_FOLDING).
+N_CONTACT_SCAN = 48
+V_SCAN_LO = -12.0  # xG = 0.9999988: the plate on nearly the whole sheet
+V_SCAN_HI = 10.0  # xG = 0.0067: a contact spot
+
+
+@njit(cache=True)
+def path_pressure(f, v, u0, warm, mat, contact, rtol, stats, res):
+    """P on the equilibrium path under load f at contact variable v (NaN if
+    no stretch up to L0_MAX holds it there); res holds the state."""
+    code = _stretch_at_contact(f, v, u0, warm, mat, contact, rtol, stats, res)
+    if code != S.OK:
+        return math.nan
+    return res[R_P]
+
+
+@njit(cache=True)
+def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
+    """Load control along the contact radius, for heavy loads (f > 0).
+
+    Samples P(v) along the path and returns the first root with P rising
+    (the smallest stretch and height: stable under pressure control);
+    res[R_N_ROOTS] counts the equilibria the samples show, res[R_PEAK_P] the
+    largest pressure met. The root is refined along v, then solved at
+    exactly P in load control from its stretch."""
+    vs = np.linspace(V_SCAN_LO, V_SCAN_HI, N_CONTACT_SCAN)
+    ps = np.empty(N_CONTACT_SCAN)
+    us = np.empty(N_CONTACT_SCAN)
+    u = math.log(1e-3)
+    for i in range(N_CONTACT_SCAN):
+        ps[i] = path_pressure(f, vs[i], u, i > 0, mat, contact, rtol, stats, res)
+        if math.isfinite(ps[i]):
+            u = math.log(res[R_DELTA])
+        us[i] = u
+    n_roots, first, peak, _ = crossings(ps, P)
+    res[R_PEAK_P] = peak
+    res[R_N_ROOTS] = n_roots
+    if first < 1:
+        return S.NO_EQUILIBRIUM if first < 0 else S.UNRESOLVED
+    lo, hi = vs[first - 1], vs[first]
+    g_lo = path_pressure(f, lo, us[first - 1], True, mat, contact, rtol, stats, res) - P
+    g_hi = path_pressure(f, hi, us[first - 1], True, mat, contact, rtol, stats, res) - P
+    if not (math.isfinite(g_lo) and math.isfinite(g_hi)):
+        return S.INTEGRATION_FAILED
+    u = math.log(res[R_DELTA])
+    sr = np.empty(N_SEARCH)
+    search_start_bracket(sr, lo, g_lo, hi, g_hi, 1.0, ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
+    while search_wants(sr):
+        g = path_pressure(f, sr[1], u, True, mat, contact, rtol, stats, res) - P
+        if not math.isfinite(g):
+            return S.INTEGRATION_FAILED
+        u = math.log(res[R_DELTA])
+        search_accept(sr, g)
+    code = finish(sr, True)
+    if code != S.OK:
+        return code
+    rhoG = math.sqrt(f / (math.pi * P))
+    omr = (1.0 - f / (math.pi * P)) / (1.0 + rhoG)
+    delta = res[R_DELTA]
+    code = solve_load(P, rhoG, omr, mat, contact, rtol, delta, True, stats, res,
+                      PROBLEM_MEMBRANE_FOLDING)
+    res[R_N_ROOTS] = max(n_roots, 1)
+    res[R_PEAK_P] = peak
+    return code
+
+
+@njit(cache=True)
+def path_is_monotone(f, mat, contact, rtol, stats, res):
+    """True if P rises all along the path under load f (on the scan's samples)."""
+    u = math.log(1e-3)
+    prev = -math.inf
+    for i in range(N_CONTACT_SCAN):
+        v = V_SCAN_LO + (V_SCAN_HI - V_SCAN_LO) * i / (N_CONTACT_SCAN - 1)
+        p = path_pressure(f, v, u, i > 0, mat, contact, rtol, stats, res)
+        if not math.isfinite(p):
+            continue
+        u = math.log(res[R_DELTA])
+        if p < prev:
+            return False
+        prev = p
+    return True
+
+
+@njit(cache=True)
+def solve_force_by_load(P, h_target, mat, contact, rtol, stats, res):
+    """(h, P) -> f for heavy loads: the load whose pressure at height h (found
+    along the contact radius, unique there) is P. Outer z = log f, residual
+    log(P(h, f) / P), increasing. Heavy loads bulge the sheet out past the
+    clamp, so the deformed contact radius may exceed r0 and f exceed pi P
+    (the load a flat sheet would carry): the search runs up to a contact
+    radius of L0_MAX r0. Down to 690 e-folds below that with the residual
+    still positive: the free membrane stays below the plate (NO_CONTACT)."""
+    z_max = math.log(math.pi * P * L0_MAX * L0_MAX)
+    z0 = math.log(math.pi * P)
+    sr = start(z0 - 1.0, False, 1.0, z_max - 690.0, z_max, False, rtol)
+    r = math.inf
+    while search_wants(sr):
+        f = math.exp(sr[1])
+        code = solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res)
+        # a load no state at this height carries (in the searched range) needs
+        # more pressure than any: above P. The root is accepted only where the
+        # residual is resolved, so this never passes for an answer.
+        r = math.log(res[R_P]) - math.log(P) if code == S.OK else UNREACHABLE_RESIDUAL
+        search_accept(sr, r)
+    code = finish(sr, log_height_resolved(r, rtol))
+    if code == S.UNRESOLVED:
+        return S.NO_CONTACT
+    return code

@@ -222,6 +222,22 @@ class Membrane:
         raise SolverError(f"{what}: the shooting did not converge ({S.NAMES.get(code, code)}, "
                           f"residual {shot.residual!r}){jump}")
 
+    # ------------------------------------------------------------ heavy loads
+    def heavy_load(self):
+        """The non-dimensional load f = F / (2 h C1 r0) from which the
+        pressure along the equilibrium path stops rising monotonically (a
+        pressure then holds three equilibria), for this material and contact
+        law: found once per law and parameters by scanning the path (about
+        0.13 s), then cached. Below 0.9 of it load control takes the fast
+        search; from there on it follows the path along the contact radius.
+        Default membrane: the path turns from about 10.8 N, so loads from
+        9.7 N on take the path. (Materials whose free inflation already has
+        a limit point keep their own scan along the stretch.)"""
+        key = (tuple(self._mat), tuple(self._contact))
+        if key not in _HEAVY:
+            _HEAVY[key] = _first_turning_load(self._mat, self._contact)
+        return _HEAVY[key]
+
     # ------------------------------------------------------------ load control
     def solve(self, pressure, force=0.0, guess=None):
         """Equilibrium under pressure p (Pa) with a load F (N) on the plate.
@@ -243,7 +259,11 @@ class Membrane:
         rhoG = math.sqrt(q)
         omr = (area_p - F) / area_p / (1.0 + rhoG)  # 1 - rhoG without cancellation
         mat, contact, rtol = self._mat, self._contact, self.rtol
-        if self._scan:
+        heavy = not self._scan and f > 0.0 and f >= self.heavy_load()
+        if heavy:
+            code, stats, res = _attempt(
+                lambda st, r: K.solve_load_by_contact(P, f, mat, contact, rtol, st, r))
+        elif self._scan:
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load_scan(P, f, mat, contact, rtol, st, r))
         else:
@@ -263,7 +283,7 @@ class Membrane:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
         branch = "unique"
         n_roots = read_shot(res).n_roots
-        if self._scan and n_roots > 1:
+        if (self._scan or heavy) and n_roots > 1:
             branch = (f"stable (smaller stretch) of {n_roots} equilibria at this "
                       "pressure; the others are unstable under pressure control")
         return self._equilibrium(res, stats, pressure=p, force=F, branch=branch)
@@ -325,6 +345,18 @@ class Membrane:
         code, stats, res = _attempt(
             lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
             warm)
+        if code not in (S.OK, S.NO_CONTACT):
+            # a heavy load: along the load whose pressure at this height is p
+            # (the state at a given height is unique; the stable branch of
+            # load control may jump across it)
+            first = (code, res.copy())
+            res[:] = 0.0
+            try:
+                code = K.solve_force_by_load(P, H, mat, contact, rtol, stats, res)
+            except ArithmeticError:
+                code = S.INTEGRATION_FAILED
+            if code not in (S.OK, S.NO_CONTACT):  # say what the first search found
+                code, res = first
         if code == S.NO_CONTACT:
             return self._equilibrium(res, stats, pressure=p, force=0.0, in_contact=False,
                                      branch="no contact: the plate is above the free membrane")
@@ -375,6 +407,37 @@ class Membrane:
             "l1": 1.0 + e1, "l2": 1.0 + e2,
             "T1": t1 * self.tension_scale, "T2": t2 * self.tension_scale, "theta": theta,
         })
+
+
+_HEAVY = {}  # (material, contact) parameters -> heavy_load()
+HEAVY_LOADS = 2.0 ** np.arange(-2, 13)  # non-dimensional loads scanned: 0.25 to 4096
+HEAVY_MARGIN = 0.9  # the fast search only below 0.9 of the first turning load
+HEAVY_RTOL = 1e-7  # the scan's tolerance: it decides where the path turns, not an answer
+
+
+def _first_turning_load(mat, contact):
+    """The smallest load (to about 2 %) whose path of pressure against the
+    contact radius is not monotone, times HEAVY_MARGIN; inf if none is up to
+    4096 (far beyond where a sheet is lifted at any physical pressure)."""
+    stats, res = buffers()
+
+    def monotone(f):
+        try:
+            return K.path_is_monotone(f, mat, contact, HEAVY_RTOL, stats, res)
+        except ArithmeticError:
+            return False
+    prev = None
+    for f in HEAVY_LOADS:
+        if not monotone(f):
+            if prev is None:
+                return 0.0
+            lo, hi = prev, f
+            for _ in range(6):
+                mid = math.sqrt(lo * hi)
+                lo, hi = (mid, hi) if monotone(mid) else (lo, mid)
+            return HEAVY_MARGIN * lo
+        prev = f
+    return math.inf
 
 
 def _attempt(cold, warm=None):
