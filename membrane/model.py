@@ -27,6 +27,7 @@ DEFAULT_THICKNESS = 0.002  # m
 DEFAULT_RTOL = 1e-9  # RK45 relative tolerance: h0 to ~1e-9 relative (tests/test_accuracy.py)
 RTOL_RANGE = (1e-14, 1e-3)
 GRAVITY = 9.81  # m/s^2, as in the paper (F = m g)
+NEGLIGIBLE_LOAD = 1e-150  # f = F / (2 h C1 r0) below which a load changes no digit
 
 
 def _finite_nonneg(name, value, unit):
@@ -300,6 +301,11 @@ class Membrane:
         f = F / self.force_scale
         H = h / self.radius
         check_nondimensional(self, f=f, H=H, what=f"height {h!r} m, force {F!r} N")
+        if f < NEGLIGIBLE_LOAD:
+            # its effect on the pressure is O(f log f) relative: nothing a
+            # double holds, while its contact spot would need exp(500)-sized
+            # search variables; solved as free inflation, reported with F
+            f = 0.0
         mat, contact, rtol = self._mat, self._contact, self.rtol
         warm = None
         if _is_warm(guess):

@@ -31,42 +31,45 @@ def _outcome(call):
 
 heights = st.floats(0.0005, 0.020)
 forces = st.floats(0.0, 4.0)
+guesses = st.tuples(st.sampled_from([M, OTHER]), heights, forces)
+
+
+def _cold_and_warm(mode, args, source_h_f):
+    """The outcomes of a mode without and with a guess from (membrane, h, F),
+    the guess's state scaled to that membrane; the same exception if any."""
+    source, gh, gF = source_h_f
+    guess = _guess(source, gh * source.radius / M.radius, gF * source.force_scale / M.force_scale)
+    call = getattr(M, mode)
+    cold, warm = _outcome(lambda: call(*args)), _outcome(lambda: call(*args, guess=guess))
+    if isinstance(cold, type):
+        assert warm is cold
+        return None, None
+    return cold, warm
 
 
 @settings(max_examples=40)
-@given(heights, forces, st.sampled_from([M, OTHER]), heights, forces)
-def test_a_guess_never_changes_pressure_for(h, F, source, gh, gF):
-    guess = _guess(source, gh * (source.radius / M.radius), gF * source.force_scale / M.force_scale)
-    cold, warm = _outcome(lambda: M.pressure_for(h, F)), _outcome(
-        lambda: M.pressure_for(h, F, guess=guess))
-    if isinstance(cold, type):
-        assert warm is cold
-    else:
+@given(heights, forces, guesses)
+def test_a_guess_never_changes_pressure_for(h, F, g):
+    cold, warm = _cold_and_warm("pressure_for", (h, F), g)
+    if cold is not None:
         assert warm.pressure == pytest.approx(cold.pressure, rel=REL)
         assert warm.height == pytest.approx(h, rel=REL)
 
 
 @settings(max_examples=30)
-@given(heights, st.floats(2e3, 15e3), st.sampled_from([M, OTHER]), heights, forces)
-def test_a_guess_never_changes_force_for(h, p, source, gh, gF):
-    guess = _guess(source, gh * (source.radius / M.radius), gF * source.force_scale / M.force_scale)
-    cold, warm = _outcome(lambda: M.force_for(h, p)), _outcome(
-        lambda: M.force_for(h, p, guess=guess))
-    if isinstance(cold, type):
-        assert warm is cold
-    else:
+@given(heights, st.floats(2e3, 15e3), guesses)
+def test_a_guess_never_changes_force_for(h, p, g):
+    cold, warm = _cold_and_warm("force_for", (h, p), g)
+    if cold is not None:
         assert warm.in_contact == cold.in_contact
         assert warm.force == pytest.approx(cold.force, rel=REL, abs=1e-9)
 
 
 @settings(max_examples=30)
-@given(st.floats(1e3, 15e3), forces, st.sampled_from([M, OTHER]), heights, forces)
-def test_a_guess_never_changes_solve(p, F, source, gh, gF):
-    guess = _guess(source, gh * (source.radius / M.radius), gF * source.force_scale / M.force_scale)
-    cold, warm = _outcome(lambda: M.solve(p, F)), _outcome(lambda: M.solve(p, F, guess=guess))
-    if isinstance(cold, type):
-        assert warm is cold
-    else:
+@given(st.floats(1e3, 15e3), forces, guesses)
+def test_a_guess_never_changes_solve(p, F, g):
+    cold, warm = _cold_and_warm("solve", (p, F), g)
+    if cold is not None:
         assert warm.height == pytest.approx(cold.height, rel=REL, abs=1e-12)
 
 
