@@ -331,7 +331,12 @@ def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, 
                                      stats, res)
     if code == S.OK or f == 0.0:
         return code
-    return solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res)
+    first = res.copy()
+    again = solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res)
+    if again == S.OK:
+        return again
+    res[:] = first  # neither found it: say what the first search found (out of reach, ...)
+    return code
 
 
 @njit(cache=True)
