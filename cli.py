@@ -431,10 +431,19 @@ def cmd_replay(args):
     out = args.out or os.path.join("out", scene["run"]["name"])
     check_outputs(folder_outputs("--out", out, REPLAY_OUTPUTS),
                   inputs=(scene.get("source"), scene["membrane"].get("table")))
+    from controller.replay import ReplayStopped
     try:
         frame, summary = run_replay(scene, log=lambda msg: print(msg, file=sys.stderr))
     except FileNotFoundError as exc:
         raise UsageError(str(exc)) from None
+    except ReplayStopped as stop:
+        if stop.summary is not None:
+            write_outputs(stop.frame, stop.summary, out)
+        print(f"cli.py replay: {'terminated (SIGTERM)' if stop.terminated else 'interrupted'}"
+              f" after {len(stop.frame)} ticks; the regulator vented"
+              + (f"; the ticks so far in {out}" if stop.summary is not None else ""),
+              file=sys.stderr)
+        return EXIT_SIGTERM if stop.terminated else EXIT_SIGINT
     write_outputs(frame, summary, out)
     print(summary_table(summary))
     print(f"wrote {out}/timeseries.parquet, summary.json, force_time.png, "

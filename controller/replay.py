@@ -30,7 +30,7 @@ from membrane.data import writable
 from membrane.io import atomic_write, save_figure
 
 from .effects import EFFECTS, effect_rng
-from .errors import SceneError
+from .errors import SceneError, Terminated
 from .interpolant import ForceController
 from .law import OpenLoop
 from .link import open_regulator
@@ -245,20 +245,43 @@ def run_replay(scene, log=print):
     n_tick = int(math.floor(t_pts[-1] / period + 1e-9)) + 1
     times, ticks = _tick_times(scene, period, n_tick)
     rows = {c: [] for c in COLUMNS}
-    for F in scene["targets"]["force_n"]:
-        world = ReplayWorld(membrane, fc, built, t_pts, h_pts, ticks, F, rows)
-        law = OpenLoop(fc, chain, F)
-        if scene["run"]["regulator"] == "pty":
-            with pty_regulator(profile, reg_effects) as driver:
-                ControlLoop(law, DriverPort(driver), world, clock=time.perf_counter).run(
-                    times, period)
-        else:
-            port = InProcessRegulator(RegulatorModel(profile, reg_effects),
-                                      latency=_at(built, "link"))
-            ControlLoop(law, port, world).run(times, period)
-    frame = pd.DataFrame(rows)
-    frame["stage"] = frame["stage"].astype("category")
+    try:
+        for F in scene["targets"]["force_n"]:
+            world = ReplayWorld(membrane, fc, built, t_pts, h_pts, ticks, F, rows)
+            law = OpenLoop(fc, chain, F)
+            if scene["run"]["regulator"] == "pty":
+                with pty_regulator(profile, reg_effects) as driver:
+                    ControlLoop(law, DriverPort(driver), world, clock=time.perf_counter).run(
+                        times, period)
+            else:
+                port = InProcessRegulator(RegulatorModel(profile, reg_effects),
+                                          latency=_at(built, "link"))
+                ControlLoop(law, port, world).run(times, period)
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: the loop has vented already
+        frame = _frame(rows)
+        try:
+            summary = summarise(frame, scene) if len(frame) else None
+        except (KeyError, ValueError, IndexError):  # too few ticks to summarise
+            summary = None
+        raise ReplayStopped(frame, summary, isinstance(exc, Terminated)) from None
+    frame = _frame(rows)
     return frame, summarise(frame, scene)
+
+
+def _frame(rows):
+    n = min(len(v) for v in rows.values())  # a tick interrupted while it was logged
+    frame = pd.DataFrame({c: v[:n] for c, v in rows.items()})
+    frame["stage"] = frame["stage"].astype("category")
+    return frame
+
+
+class ReplayStopped(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM stopped a replay: the regulator was vented, and
+    frame and summary hold the ticks so far (summary None if there are none)."""
+
+    def __init__(self, frame, summary, terminated):
+        super().__init__("replay stopped")
+        self.frame, self.summary, self.terminated = frame, summary, terminated
 
 
 def _die_with_parent():

@@ -188,3 +188,23 @@ def test_no_simulator_outlives_a_pty_replay(tmp_path, sig):
     alive = [k for k in kids if os.path.exists(f"/proc/{k}")
              and open(f"/proc/{k}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"]
     assert not alive
+
+
+def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
+    scene = tmp_path / "long.toml"
+    scene.write_text('[run]\nname = "long"\nrate_hz = 20\ntrials = 5\n[targets]\n'
+                     'force_n = [1.0, 2.0]\n')
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "replay", "--scene",
+                             str(scene), "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted after" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    frame = pd.read_parquet(out / "timeseries.parquet")
+    assert 0 < len(frame) < 2 * 5 * 2401  # some ticks, not the whole scene
+    assert int(err.split("after ")[1].split()[0]) == len(frame)
