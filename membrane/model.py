@@ -151,6 +151,7 @@ class Membrane:
         self._contact = self.contact.parameters()
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
         self._scan = bool(self.material.may_have_limit_point)
+        self._heavy = None  # heavy_load(), found on first use
         # scales of the non-dimensional problem
         self.tension_scale = 2.0 * self.thickness * self.material.modulus  # N/m
         self.pressure_scale = self.tension_scale / self.radius  # Pa
@@ -234,10 +235,12 @@ class Membrane:
         Default membrane: the path turns from about 10.8 N, so loads from
         9.7 N on take the path. (Materials whose free inflation already has
         a limit point keep their own scan along the stretch.)"""
-        key = (tuple(self._mat), tuple(self._contact))
-        if key not in _HEAVY:
-            _HEAVY[key] = _first_turning_load(self._mat, self._contact)
-        return _HEAVY[key]
+        if self._heavy is None:  # per instance too: a solve asks every time
+            key = (tuple(self._mat), tuple(self._contact))
+            if key not in _HEAVY:
+                _HEAVY[key] = _first_turning_load(self._mat, self._contact)
+            self._heavy = _HEAVY[key]
+        return self._heavy
 
     # ------------------------------------------------------------ load control
     def solve(self, pressure, force=0.0, guess=None):
