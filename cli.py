@@ -9,7 +9,6 @@ import argparse
 import json
 import math
 import os
-import shutil
 import signal
 import sys
 import traceback
