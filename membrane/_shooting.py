@@ -556,6 +556,29 @@ def solve_load_any(P, rhoG, omr, f, mat, contact, rtol, delta_guess, warm, scan,
 def solve_force(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, warm, stats, res):
     """Load on a plate held at h_target under pressure P (displacement control).
 
+    First along the contact radius with load control inside
+    (solve_force_by_radius, fast); where that fails, under a heavy load whose
+    stable branch jumps across the height, the load whose pressure at this
+    height is P (solve_force_by_load: the state at a given height is unique).
+    If neither finds it, res and the status are the first search's.
+    """
+    code = solve_force_by_radius(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess,
+                                 warm, stats, res)
+    if code == S.OK or code == S.NO_CONTACT:
+        return code
+    first = res.copy()
+    again = solve_force_by_load(P, h_target, mat, contact, rtol, stats, res)
+    if again == S.OK or again == S.NO_CONTACT:
+        return again
+    res[:] = first
+    return code
+
+
+@njit(cache=True)
+def solve_force_by_radius(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, warm,
+                          stats, res):
+    """Load on a plate held at h_target under pressure P (displacement control).
+
     Unknown t = log(1 - rhoG) <= 0, t = 0 being free inflation; the residual
     log(h0 / h_target) increases with t. Bracketing starts at t_guess (cold:
     t = 0); if it reaches t = 0 with the free membrane at or below the plate
@@ -606,14 +629,10 @@ def path_pressure(f, v, u0, warm, mat, contact, rtol, stats, res):
 
 
 @njit(cache=True)
-def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
-    """Load control along the contact radius, for heavy loads (f > 0).
-
-    Samples P(v) along the path and returns the first root with P rising
-    (the smallest stretch and height: stable under pressure control);
-    res[R_N_ROOTS] counts the equilibria the samples show, res[R_PEAK_P] the
-    largest pressure met. The root is refined along v, then solved at
-    exactly P in load control from its stretch."""
+def sample_path(f, mat, contact, rtol, stats, res):
+    """(vs, ps, us): the pressure P and the stretch variable u along the path
+    under load f at N_CONTACT_SCAN contact variables v, each solve started
+    from the last (P NaN where no stretch up to L0_MAX holds the load)."""
     vs = np.linspace(V_SCAN_LO, V_SCAN_HI, N_CONTACT_SCAN)
     ps = np.empty(N_CONTACT_SCAN)
     us = np.empty(N_CONTACT_SCAN)
@@ -623,6 +642,19 @@ def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
         if math.isfinite(ps[i]):
             u = math.log(res[R_DELTA])
         us[i] = u
+    return vs, ps, us
+
+
+@njit(cache=True)
+def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
+    """Load control along the contact radius, for heavy loads (f > 0).
+
+    Samples P(v) along the path and returns the first root with P rising
+    (the smallest stretch and height: stable under pressure control);
+    res[R_N_ROOTS] counts the equilibria the samples show, res[R_PEAK_P] the
+    largest pressure met. The root is refined along v, then solved at
+    exactly P in load control from its stretch."""
+    vs, ps, us = sample_path(f, mat, contact, rtol, stats, res)
     n_roots, first, peak, _ = crossings(ps, P)
     res[R_PEAK_P] = peak
     res[R_N_ROOTS] = n_roots
@@ -658,17 +690,13 @@ def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
 @njit(cache=True)
 def path_is_monotone(f, mat, contact, rtol, stats, res):
     """True if P rises all along the path under load f (on the scan's samples)."""
-    u = math.log(1e-3)
+    ps = sample_path(f, mat, contact, rtol, stats, res)[1]
     prev = -math.inf
-    for i in range(N_CONTACT_SCAN):
-        v = V_SCAN_LO + (V_SCAN_HI - V_SCAN_LO) * i / (N_CONTACT_SCAN - 1)
-        p = path_pressure(f, v, u, i > 0, mat, contact, rtol, stats, res)
-        if not math.isfinite(p):
-            continue
-        u = math.log(res[R_DELTA])
-        if p < prev:
-            return False
-        prev = p
+    for p in ps:
+        if math.isfinite(p):
+            if p < prev:
+                return False
+            prev = p
     return True
 
 

@@ -354,18 +354,6 @@ class Membrane:
         code, stats, res = _attempt(
             lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
             warm)
-        if code not in (S.OK, S.NO_CONTACT):
-            # a heavy load: along the load whose pressure at this height is p
-            # (the state at a given height is unique; the stable branch of
-            # load control may jump across it)
-            first = (code, res.copy())
-            res[:] = 0.0
-            try:
-                code = K.solve_force_by_load(P, H, mat, contact, rtol, stats, res)
-            except ArithmeticError:
-                code = S.INTEGRATION_FAILED
-            if code not in (S.OK, S.NO_CONTACT):  # say what the first search found
-                code, res = first
         if code == S.NO_CONTACT:
             return self._equilibrium(res, stats, pressure=p, force=0.0, in_contact=False,
                                      branch="no contact: the plate is above the free membrane")
