@@ -9,9 +9,16 @@ Adding a law (Gent, Yeoh, Ogden) means adding an id, a branch in
 :func:`tension` and a Python class in :mod:`membrane.materials`; the
 integrator and the shooting never change.
 """
+import math
+
 from numba import njit
 
 MOONEY_RIVLIN = 0  # mat = [MOONEY_RIVLIN, C2/C1]; neo-Hookean is C2/C1 = 0
+GENT = 1  # mat = [GENT, jm]; scale mu / 2
+GENT_LOCK_MARGIN = 1e-3  # relative room to the locking below which g = jm / (jm - X) is continued
+YEOH = 2  # mat = [YEOH, c2/c1, c3/c1]; scale c1
+OGDEN = 3  # mat = [OGDEN, n, k1, alpha1, k2, alpha2, k3, alpha3], k_i = mu_i / (2 M),
+# M = sum mu_i alpha_i / 4 the scale; unused terms have k = 0
 
 
 @njit(cache=True, inline="always")
@@ -66,6 +73,96 @@ def mooney_rivlin_tensions(a, e1, e2):
 
 
 @njit(cache=True, inline="always")
+def _i1_excess(e1, e2):
+    """I1 - 3 = l1^2 + l2^2 + 1/(l1 l2)^2 - 3 (its small absolute error, eps e,
+    matters nowhere: it enters the laws only as 1 + O(I1 - 3))."""
+    a2 = e1 * (2.0 + e1)
+    b2 = e2 * (2.0 + e2)
+    return a2 + b2 - (a2 + b2 + a2 * b2) / ((1.0 + a2) * (1.0 + b2))
+
+
+@njit(cache=True, inline="always")
+def _i1_based(stiff, dstiff, e1, e2):
+    """(t1, dt1/dl1, dt1/dl2, t2) of a law W(I1) whose tension is the
+    neo-Hookean core times stiff(I1 - 3) (dstiff its derivative in I1)."""
+    l1 = 1.0 + e1
+    l2 = 1.0 + e2
+    inv = 1.0 / (l1 * l1 * l1 * l2 * l2 * l2)
+    core1 = _excess(e1, e2) * inv
+    core2 = _excess(e2, e1) * inv
+    di1_dl1 = 2.0 * l1 - 2.0 / (l1 * l1 * l1 * l2 * l2)
+    di1_dl2 = 2.0 * l2 - 2.0 / (l1 * l1 * l2 * l2 * l2)
+    dcore_dl1 = 1.0 / l2 + 3.0 * inv / l1
+    dcore_dl2 = -l1 / (l2 * l2) + 3.0 * inv / l2
+    return (core1 * stiff, dcore_dl1 * stiff + core1 * dstiff * di1_dl1,
+            dcore_dl2 * stiff + core1 * dstiff * di1_dl2, core2 * stiff)
+
+
+@njit(cache=True, inline="always")
+def gent_tensions(jm, e1, e2):
+    """Gent, W = -(mu jm / 2) ln(1 - (I1 - 3)/jm): the neo-Hookean core times
+    g = jm / (jm - X), X = I1 - 3.
+
+    g has a pole at the locking X = jm, where no finite tension exists. The
+    shooting's trial states cross it freely (a wrong guess of the contact
+    stretch, a trial pressure far too high), so within GENT_LOCK_MARGIN of
+    the pole g continues along its tangent: finite and ever stiffer, so a
+    trial past the locking still tells the search on which side the root
+    lies, without a NaN that the searches could not place. An answer that
+    lands in that continuation is no Gent state: the Python layer refuses it
+    (:meth:`membrane.materials.Gent.past_locking`).
+    """
+    if e1 <= -1.0 or e2 <= -1.0:  # a wild RK stage: no sheet there
+        nan = float("nan")
+        return nan, nan, nan, nan
+    x = _i1_excess(e1, e2)
+    x_c = jm * (1.0 - GENT_LOCK_MARGIN)
+    if x <= x_c:
+        room = jm - x
+        g = jm / room
+        return _i1_based(g, g / room, e1, e2)
+    slope = 1.0 / (GENT_LOCK_MARGIN * GENT_LOCK_MARGIN * jm)  # dg/dX at x_c
+    return _i1_based(1.0 / GENT_LOCK_MARGIN + slope * (x - x_c), slope, e1, e2)
+
+
+@njit(cache=True, inline="always")
+def yeoh_tensions(b2, b3, e1, e2):
+    """Yeoh, W = c1 X + c2 X^2 + c3 X^3 with X = I1 - 3 (b2 = c2/c1, b3 = c3/c1):
+    the neo-Hookean core times 1 + 2 b2 X + 3 b3 X^2."""
+    x = _i1_excess(e1, e2)
+    return _i1_based(1.0 + x * (2.0 * b2 + 3.0 * b3 * x), 2.0 * b2 + 6.0 * b3 * x, e1, e2)
+
+
+@njit(cache=True, inline="always")
+def _ogden_term(k, alpha, lg1, lg2, l1, l2):
+    """One Ogden term's t1 and its derivatives, without cancellation:
+    t1 = k (l1 l2)^-(alpha + 1) expm1(alpha (2 ln l1 + ln l2))."""
+    f = k * math.exp(-(alpha + 1.0) * (lg1 + lg2))
+    em1 = math.expm1(alpha * (2.0 * lg1 + lg2))
+    t = f * em1
+    return (t, (-(alpha + 1.0) * t + 2.0 * alpha * f * (em1 + 1.0)) / l1,
+            (-(alpha + 1.0) * t + alpha * f * (em1 + 1.0)) / l2)
+
+
+@njit(cache=True, inline="always")
+def ogden_tensions(mat, e1, e2):
+    l1 = 1.0 + e1
+    l2 = 1.0 + e2
+    lg1 = math.log1p(e1)
+    lg2 = math.log1p(e2)
+    t1 = d1 = d2 = t2 = 0.0
+    for i in range(int(mat[1])):
+        k = mat[2 + 2 * i]
+        alpha = mat[3 + 2 * i]
+        a, b, c = _ogden_term(k, alpha, lg1, lg2, l1, l2)
+        t1 += a
+        d1 += b
+        d2 += c
+        t2 += _ogden_term(k, alpha, lg2, lg1, l2, l1)[0]
+    return t1, d1, d2, t2
+
+
+@njit(cache=True, inline="always")
 def tensions(mat, e1, e2):
     """Meridian tension with its derivatives, and the hoop tension:
     (t1, dt1/dl1, dt1/dl2, t2) at stretches (1 + e1, 1 + e2). The right-hand
@@ -73,6 +170,12 @@ def tensions(mat, e1, e2):
     law = int(mat[0])
     if law == MOONEY_RIVLIN:
         return mooney_rivlin_tensions(mat[1], e1, e2)
+    if law == GENT:
+        return gent_tensions(mat[1], e1, e2)
+    if law == YEOH:
+        return yeoh_tensions(mat[1], mat[2], e1, e2)
+    if law == OGDEN:
+        return ogden_tensions(mat, e1, e2)
     nan = float("nan")
     return nan, nan, nan, nan
 
@@ -87,5 +190,5 @@ def tension(mat, e1, e2):
     law = int(mat[0])
     if law == MOONEY_RIVLIN:
         return mooney_rivlin_tension(mat[1], e1, e2)
-    nan = float("nan")
-    return nan, nan, nan
+    t1, d1, d2, _ = tensions(mat, e1, e2)
+    return t1, d1, d2

@@ -23,6 +23,7 @@ class Shot(NamedTuple):
     x_g: float  # reference contact radius
     peak_pressure: float  # limit-point scan: the largest P met on the path
     n_roots: int  # limit-point scan: equilibria seen at this pressure
+    first_max: float  # limit-point scan: the path's first local maximum of P (-1: none)
     inner: float  # the root's inner search variable (warm starts)
     shot_status: int
 
@@ -45,7 +46,7 @@ def read_shot(res):
         volume=float(res[K.R_VOLUME]), pressure=float(res[K.R_P]),
         delta=float(res[K.R_DELTA]), rho_g=float(res[K.R_RHOG]), omr=float(res[K.R_OMR]),
         x_g=float(res[K.R_XG]), peak_pressure=float(res[K.R_PEAK_P]),
-        n_roots=int(res[K.R_N_ROOTS]), inner=float(res[K.R_INNER]),
+        n_roots=int(res[K.R_N_ROOTS]), first_max=float(res[K.R_FIRST_MAX]), inner=float(res[K.R_INNER]),
         shot_status=int(res[K.R_SHOT_STATUS]))
 
 

@@ -9,6 +9,10 @@ two can be compared step by step. The right-hand side is selected by an integer
 problem id (:mod:`membrane._equations`), not passed as a function: numba cannot
 cache a kernel that takes a function argument.
 
+The right-hand side is compiled into the driver with numpy's error model: a
+wild trial stage outside a law's domain gives inf or NaN, which the driver
+retreats from, rather than a ZeroDivisionError that would end the whole solve.
+
 Dense output is by exact landing: with output points requested, steps are
 clipped so that every output point is a step end (used for profiles only).
 """
@@ -122,7 +126,7 @@ def _rms_scaled(v, scale):
     return math.sqrt(acc / v.shape[0])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def initial_step(problem, x0, y0, k, span, params, mat, rtol, atol, stats):
     """First step size, scipy's select_initial_step (Hairer, Norsett, Wanner II.4).
     k[0] holds f(x0, y0); k[1] is used as scratch."""
@@ -154,7 +158,7 @@ def initial_step(problem, x0, y0, k, span, params, mat, rtol, atol, stats):
     return min(100.0 * h0, h1, span)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate(problem, x0, x1, y, params, mat, rtol, atol, out_x, out_y, stats):
     """Integrate from x0 to x1 > x0; y holds the initial state and gets the final one.
 

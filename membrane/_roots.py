@@ -211,8 +211,12 @@ def _bracket_step(sr):
         if sr[SR_CLAMP] != 0.0:
             x = min(x, sr[SR_X_MAX])
         elif x > sr[SR_X_MAX]:
-            sr[SR_ACTION] = SEARCH_ABOVE
-            return
+            if sr[SR_LO] >= sr[SR_X_MAX]:
+                sr[SR_ACTION] = SEARCH_ABOVE
+                return
+            # the doubled step overshoots the range: try its end before giving
+            # up (a slowly rising residual has its root between the two)
+            x = sr[SR_X_MAX]
     else:
         x = sr[SR_HI] - sr[SR_STEP]
         if x < sr[SR_X_MIN]:

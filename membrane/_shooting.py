@@ -85,7 +85,8 @@ R_PEAK_P = 11  # limit-point scan: largest P found on the equilibrium path
 R_N_ROOTS = 12  # limit-point scan: equilibria found at this pressure
 R_INNER = 13  # inner log variable of the last solve (warm start for the next)
 R_SHOT_STATUS = 14
-N_RESULT = 15
+R_FIRST_MAX = 15  # limit-point scan: the path's first local maximum of P (-1: none seen)
+N_RESULT = 16
 
 
 @njit(cache=True)
@@ -541,7 +542,22 @@ def solve_load_scan(P, f, mat, contact, rtol, stats, res):
     code = solve_load(P, rhoG, omr, mat, contact, rtol, res[R_DELTA], True, stats, res)
     res[R_N_ROOTS] = max(n_roots, 1)
     res[R_PEAK_P] = peak
+    res[R_FIRST_MAX] = first_maximum(ps)
     return code
+
+
+@njit(cache=True)
+def first_maximum(ps):
+    """The first local maximum of the finite samples (the limit point, where
+    the path first turns), or -1 if they never fall."""
+    prev = math.nan
+    for i in range(ps.shape[0]):
+        if not math.isfinite(ps[i]):
+            continue
+        if math.isfinite(prev) and ps[i] < prev:
+            return prev
+        prev = ps[i]
+    return -1.0
 
 
 # ------------------------------------------------------- displacement control
@@ -725,3 +741,23 @@ def solve_force_by_load(P, h_target, mat, contact, rtol, stats, res):
     if code == S.UNRESOLVED:
         return S.NO_CONTACT
     return code
+
+
+@njit(cache=True)
+def free_path_turns(mat, contact, rtol, stats, res):
+    """True if the free-inflation pressure P(l0) (f = 0: the pressure at each
+    stretch is unique) falls anywhere on N_SCAN samples up to L0_MAX: the
+    law, with these parameters, has a limit point and load control must
+    take the scanning solve."""
+    v = pressure_guess(0.0, SCAN_DELTA_LO)
+    prev = -math.inf
+    for i in range(N_SCAN):
+        u = math.log(SCAN_DELTA_LO) + (LOG_DELTA_MAX - math.log(SCAN_DELTA_LO)) * i / (N_SCAN - 1)
+        p = _scan_pressure(0.0, u, v, mat, contact, rtol, stats, res)
+        if not math.isfinite(p):
+            continue
+        v = res[R_INNER]
+        if p < prev:
+            return True
+        prev = p
+    return False

@@ -150,8 +150,16 @@ class Membrane:
         self._mat = self.material.parameters()
         self._contact = self.contact.parameters()
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
-        self._scan = bool(self.material.may_have_limit_point)
+        turns = self.material.may_have_limit_point
+        if turns is None:  # the law cannot say from its parameters alone: scan, once
+            key = (tuple(self._mat), tuple(self._contact))
+            if key not in _TURNS:
+                stats, res = buffers()
+                _TURNS[key] = bool(K.free_path_turns(self._mat, self._contact, 1e-7, stats, res))
+            turns = _TURNS[key]
+        self._scan = bool(turns)
         self._heavy = None  # heavy_load(), found on first use
+        self._limit = self.material.limit_stretch  # None, or Gent's locking stretch
         # scales of the non-dimensional problem
         self.tension_scale = 2.0 * self.thickness * self.material.modulus  # N/m
         self.pressure_scale = self.tension_scale / self.radius  # Pa
@@ -177,7 +185,7 @@ class Membrane:
             membrane=self)
 
     def _equilibrium(self, res, stats, pressure=None, force=None, branch="unique",
-                     in_contact=None):
+                     in_contact=None, unreachable=False):
         r0 = self.radius
         shot, st = read_shot(res), read_stats(stats)
         if pressure is None:
@@ -187,6 +195,13 @@ class Membrane:
         if in_contact is None:
             in_contact = force > 0.0
         height = shot.height * r0
+        if self._limit is not None and 1.0 + shot.delta >= self._limit:
+            cls = UnreachableError if unreachable else NoEquilibriumError
+            where = "contact disc" if in_contact else "pole"
+            raise cls(f"pressure {pressure!r} Pa, force {force!r} N: the {self.material.describe()} "
+                      f"sheet would be stretched to {1.0 + shot.delta:.6g} at its {where}, past "
+                      f"its locking (I1 - 3 >= jm from stretch {self._limit:.6g}): no state of "
+                      "this material")
         for name, value in (("height", height), ("pressure", pressure), ("force", force),
                             ("volume", shot.volume)):
             if not math.isfinite(value):
@@ -286,8 +301,20 @@ class Membrane:
         if code != S.OK:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
         branch = "unique"
-        n_roots = read_shot(res).n_roots
-        if (self._scan or heavy) and n_roots > 1:
+        shot = read_shot(res)
+        n_roots = shot.n_roots
+        if self._scan and 0.0 < shot.first_max < P:
+            branch = (f"on the stiffened branch: above the limit point at about "
+                      f"{shot.first_max * self.pressure_scale:.6g} Pa the sheet snaps through "
+                      "to this larger-stretch state")
+        elif (self._scan or heavy) and n_roots >= 3:
+            branch = (f"stable (smallest stretch) of {n_roots} equilibria at this pressure; "
+                      "a larger-stretch stable one exists on the stiffened branch (a "
+                      "snap-through: the sheet jumps there past the limit point at about "
+                      f"{shot.first_max * self.pressure_scale:.6g} Pa)" if shot.first_max > 0
+                      else f"stable (smallest stretch) of {n_roots} equilibria at this "
+                      "pressure; a larger-stretch stable one exists (a snap-through)")
+        elif (self._scan or heavy) and n_roots > 1:
             branch = (f"stable (smaller stretch) of {n_roots} equilibria at this "
                       "pressure; the others are unstable under pressure control")
         return self._equilibrium(res, stats, pressure=p, force=F, branch=branch)
@@ -325,7 +352,7 @@ class Membrane:
                 f"stretch above {K.L0_MAX:g}")
         if code != S.OK:
             self._raise(code, res, f"height {h!r} m, force {F!r} N")
-        return self._equilibrium(res, stats, force=F)
+        return self._equilibrium(res, stats, force=F, unreachable=True)
 
     def force_for(self, height, pressure, guess=None):
         """Force (N) on a plate held at height h (m) under pressure p (Pa).
@@ -407,6 +434,7 @@ class Membrane:
 
 
 _HEAVY = {}  # (material, contact) parameters -> heavy_load()
+_TURNS = {}  # (material, contact) parameters -> the free-inflation path has a limit point
 HEAVY_LOADS = 2.0 ** np.arange(-2, 13)  # non-dimensional loads scanned: 0.25 to 4096
 HEAVY_MARGIN = 0.9  # the fast search only below 0.9 of the first turning load
 HEAVY_RTOL = 1e-7  # the scan's tolerance: it decides where the path turns, not an answer

@@ -22,6 +22,7 @@ from membrane.materials import Material, MooneyRivlin
 
 
 OBJECTIVE_SCALE = 1.0  # energies normalised to order one
+LOCKED_ENERGY = 1e30  # the potential of a state where W is not finite
 
 
 def as_material(material):
@@ -52,7 +53,8 @@ def potential(z, x, P, f, material):
     length = np.sqrt(drho ** 2 + deta ** 2)
     l1 = length / dx
     l2 = (rho[1:] + rho[:-1]) / (2 * xm)
-    w, dw1, dw2 = material.reduced_energy(l1, l2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w, dw1, dw2 = material.reduced_energy(l1, l2)
     weight = np.pi * xm * dx
     quad = rho[:-1] ** 2 + rho[:-1] * rho[1:] + rho[1:] ** 2
     vol = np.pi / 3.0 * quad * (eta[:-1] - eta[1:])
@@ -77,6 +79,11 @@ def potential(z, x, P, f, material):
     grad[:n - 1] = g_rho[1:n]
     grad[n - 1:2 * n - 1] = -g_eta[:n]
     grad[-1] = np.sum(g_eta[:n]) + f
+    if not np.isfinite(pi_total):
+        # a trial state outside the law's domain (a Gent sheet past its
+        # locking, where W is infinite): an energy above any admissible one,
+        # so the line search steps back
+        return LOCKED_ENERGY, np.zeros_like(z)
     return pi_total, grad
 
 
@@ -133,6 +140,10 @@ def minimise(P, f, material, n=400, h_guess=0.5, x=None, z0=None):
         rho0 = x[1:n] * 1.05
         g0 = h_guess * x[:n] ** 2  # a paraboloid touching the plate only at the pole
         z0 = np.concatenate((rho0, g0, [h_guess]))
+        if potential(z0, x, P, f, material)[0] >= LOCKED_ENERGY:
+            # that start overstretches the last element (a Gent sheet locks
+            # there): let the radial stretch fade to 1 at the clamp instead
+            z0[:n - 1] = x[1:n] * (1.0 + 0.05 * (1.0 - x[1:n]))
     bounds = [(1e-9, None)] * (n - 1) + [(0.0, None)] * n + [(0.0, None)]
     # L-BFGS-B stops on (f_k - f_k+1) / max(|f_k|, |f_k+1|, 1) <= ftol: the 1
     # makes that an absolute test for small energies (near-flat states), so the

@@ -97,7 +97,11 @@ def test_every_law_kernel_matches_its_energy(material):
     and the energy's analytic gradient against the same differences."""
     mat = material.parameters()
     rng = np.random.default_rng(7)
-    for l1, l2 in rng.uniform(1.01, 3.5, size=(25, 2)):
+    checked = 0
+    for l1, l2 in rng.uniform(1.01, 3.5, size=(40, 2)):
+        if not np.isfinite(material.reduced_energy(l1 * 1.001, l2 * 1.001)[0]):
+            continue  # past a Gent law's locking
+        checked += 1
         eps = 1e-6
         w = lambda a, b: material.reduced_energy(a, b)[0]  # noqa: E731
         fd1 = (w(l1 + eps, l2) - w(l1 - eps, l2)) / (2 * eps)
@@ -107,6 +111,7 @@ def test_every_law_kernel_matches_its_energy(material):
         t1, _, _, t2 = tensions(mat, l1 - 1.0, l2 - 1.0)
         assert t1 == pytest.approx(fd1 / (2 * l2), rel=1e-7)
         assert t2 == pytest.approx(fd2 / (2 * l1), rel=1e-7)
+    assert checked >= 10
     assert material.strain_energy(1.0, 1.0) == pytest.approx(0.0, abs=1e-12 * material.modulus)
 
 
@@ -116,12 +121,13 @@ def test_every_law_round_trips(material):
     assert material_from_metadata(material.metadata()) == material
     assert parse_material(material.spec()) == material
     assert np.isfinite(material.guess_coefficients()).all()
-    assert isinstance(material.may_have_limit_point, bool)
+    assert material.may_have_limit_point in (True, False, None)  # None: Membrane scans
     assert set(material.dimensionless()) and material.modulus > 0
 
 
 def test_material_spec_errors_name_the_value():
-    for text, words in [("gent:mu=1", "unknown law 'gent'"), ("mooney-rivlin:c1", "not key=number"),
+    for text, words in [("rubber:mu=1", "unknown law 'rubber'"),
+                        ("gent:mu=1", "missing jm"), ("mooney-rivlin:c1", "not key=number"),
                         ("mooney-rivlin:c3=1", "unknown parameter"),
                         ("mooney-rivlin:c1=-5", "C1 = -5.0")]:
         with pytest.raises(InvalidInputError, match=words):

@@ -1,0 +1,172 @@
+"""Gent, Yeoh and Ogden against checks independent of their kernels.
+
+- the thin-sphere closed form, derived by hand per law from W (not from the
+  kernel's tension formula): p = 2 T(l, l) / (l R), T = (h / l) dW/dl1;
+- Ogden with mu = (2 C1, -2 C2), alpha = (2, -2) is Mooney-Rivlin exactly,
+  so its solves must agree with the Mooney-Rivlin kernel's to the solver
+  tolerance in all three modes (a different kernel, the same energy);
+- Yeoh (c1, 0, 0) is neo-Hookean exactly; Gent tends to neo-Hookean as
+  jm -> infinity, with a gap O(X / jm) (X = I1 - 3);
+- the energy-minimisation oracle (reports/energy_oracle.py) with each law's
+  plain-Python energy.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from membrane import Gent, Membrane, MooneyRivlin, NeoHookean, NoEquilibriumError, Ogden, \
+    UnreachableError, Yeoh
+from membrane._materials import tensions
+from reports import energy_oracle as oracle
+
+H, R = 0.002, 0.02  # a thin sphere: thickness and reference radius, m
+
+
+def _x(l):
+    return 2 * l * l + l ** -4 - 3.0
+
+
+SPHERES = [  # (material, hand-derived p(l) of the thin sphere)
+    (Gent(16e3, 40.0), lambda l: 2 * H * 16e3 / R * (1 / l - l ** -7) * 40.0 / (40.0 - _x(l))),
+    (Gent(30e3, 5.0), lambda l: 2 * H * 30e3 / R * (1 / l - l ** -7) * 5.0 / (5.0 - _x(l))),
+    (Yeoh(4e3, -100.0, 10.0),
+     lambda l: 4 * H * 4e3 / R * (1 / l - l ** -7) * (1 - 2 * 0.025 * _x(l) + 3 * 0.0025 * _x(l) ** 2)),
+    (Ogden((12e3,), (3.0,)), lambda l: 2 * H / R * 12e3 * (1.0 - l ** -9)),
+    (Ogden((10e3, 50.0, -100.0), (1.5, 5.0, -2.0)),
+     lambda l: 2 * H / R * sum(m * (l ** (a - 3) - l ** (-2 * a - 3))
+                               for m, a in ((10e3, 1.5), (50.0, 5.0), (-100.0, -2.0)))),
+]
+
+
+@pytest.mark.parametrize("material, closed", SPHERES, ids=[m.spec() for m, _ in SPHERES])
+@pytest.mark.parametrize("l", [1.02, 1.3, 1.9])
+def test_thin_sphere_closed_form(material, closed, l):
+    """The kernel's tension T(l, l) (scaled by 2 h modulus) in p = 2 T / (l R)."""
+    t1, _, _, t2 = tensions(material.parameters(), l - 1.0, l - 1.0)
+    p = 2.0 * t1 * 2.0 * H * material.modulus / (l * R)
+    assert p == pytest.approx(closed(l), rel=1e-12)
+    assert t2 == pytest.approx(t1, rel=1e-14)  # equibiaxial: both tensions equal
+
+
+def test_small_strain_modulus_is_the_scale():
+    """Every law's tension starts as the neo-Hookean one of its modulus: the
+    non-dimensional scale is the small-strain modulus."""
+    e = 1e-7
+    ref = tensions(NeoHookean(1.0).parameters(), e, e)[0]
+    for m in (Gent(16e3, 40.0), Yeoh(4e3, -100.0, 10.0), Ogden((12e3,), (3.0,)),
+              Ogden((10e3, 50.0, -100.0), (1.5, 5.0, -2.0))):
+        assert tensions(m.parameters(), e, e)[0] == pytest.approx(ref, rel=1e-5), m
+
+
+OGDEN_MR = Ogden((2 * 8045.0, -2 * 5015.0), (2.0, -2.0))
+
+
+@pytest.mark.parametrize("p, F", [(4e3, 0.0), (8e3, 0.981), (12e3, 1.962), (15e3, 3.0)])
+def test_ogden_reproduces_mooney_rivlin_in_every_mode(ecoflex, p, F):
+    """Two kernels, one energy: heights, pressures and forces agree to 1e3
+    times the solver tolerance (each side's own error is about 1e-9)."""
+    og = Membrane(material=OGDEN_MR)
+    tol = 1e3 * og.rtol
+    a, b = ecoflex.solve(p, F), og.solve(p, F)
+    assert b.height == pytest.approx(a.height, rel=tol)
+    assert b.stretch0 == pytest.approx(a.stretch0, rel=tol)
+    assert og.pressure_for(a.height, F).pressure == pytest.approx(p, rel=tol)
+    if F > 0:
+        assert og.force_for(a.height, p).force == pytest.approx(F, rel=tol)
+
+
+def test_yeoh_and_gent_approach_neo_hookean():
+    """Yeoh (c1, 0, 0) is neo-Hookean to the solver tolerance; Gent's gap to
+    neo-Hookean (mu = 2 c1) shrinks like 1/jm."""
+    nh = Membrane(material=NeoHookean(8045.0))
+    ref = nh.solve(3e3, 0.5)
+    yeoh = Membrane(material=Yeoh(8045.0)).solve(3e3, 0.5)
+    assert yeoh.height == pytest.approx(ref.height, rel=1e3 * nh.rtol)
+    gaps = []
+    for jm in (1e2, 1e3, 1e4):
+        eq = Membrane(material=Gent(2 * 8045.0, jm)).solve(3e3, 0.5)
+        gaps.append(abs(eq.height / ref.height - 1.0))
+    assert gaps[0] > gaps[1] > gaps[2]
+    assert gaps[0] / gaps[1] == pytest.approx(10.0, rel=0.2)
+    assert gaps[1] / gaps[2] == pytest.approx(10.0, rel=0.2)
+
+
+ORACLE_CASES = [  # (material, p Pa, F N, initial plate height / r0)
+    (Gent(16e3, 40.0), 5e3, 0.981, 0.5),
+    (Gent(16e3, 5.0), 8e3, 0.0, 0.8),
+    (Yeoh(8e3, 400.0, 20.0), 8e3, 0.981, 0.5),
+    (Ogden((12e3,), (3.0,)), 5e3, 0.981, 0.5),
+]
+
+
+@pytest.mark.parametrize("material, p, F, h_guess", ORACLE_CASES,
+                         ids=[c[0].spec() for c in ORACLE_CASES])
+def test_energy_oracle_agrees_for_each_law(material, p, F, h_guess):
+    """Same bounds as tests/test_oracle.py: O(dx^2) in h0 at 200 elements,
+    the 200-element minimum started from the 100-element one (a stiffening
+    law's flat energy valley stops a cold start early: Gent jm = 5 at 8 kPa
+    stopped at 6e-4 cold, 6e-5 refined, 6e-5 again at 400 elements)."""
+    m = Membrane(material=material)
+    eq = m.solve(p, F)
+    P, f = p / m.pressure_scale, F / m.force_scale
+    h0, xg, result = oracle.minimise_refined(P, f, material, levels=(100, 200),
+                                             h_guess=h_guess, graded=False)[-1]
+    assert result.success, result.message
+    assert abs(h0 / (eq.height / m.radius) - 1.0) < 1e-4
+    if F > 0:
+        assert abs(xg - eq.contact_radius / m.radius) < 1.0 / 200
+
+
+# --------------------------------------------------------------- locking
+def test_gent_locking_is_refused_never_nan():
+    """A height that needs the sheet past I1 - 3 = jm has no Gent state: a
+    message naming the locking, in every mode; below it, solves are finite."""
+    gent = Gent(16e3, 5.0)
+    m = Membrane(material=gent)
+    lock = gent.limit_stretch
+    assert 2 * lock ** 2 + lock ** -4 - 3 == pytest.approx(5.0 * (1 - 1e-3), rel=1e-12)
+    eq = m.solve(60e3, 0.0)  # very high pressure: close to, not past, the locking
+    assert eq.stretch0 < lock and math.isfinite(eq.height)
+    with pytest.raises((UnreachableError, NoEquilibriumError), match="locking"):
+        m.pressure_for(0.03, 0.0)  # 30 mm needs l0 above the locking stretch 1.99
+    with pytest.raises(NoEquilibriumError, match="locking"):
+        m.solve(1e9, 0.0)
+
+
+def test_stretch_peaks_where_the_locking_is_checked():
+    """The refusal checks the contact disc or pole (equibiaxial); the stretch
+    invariant I1 - 3 along the profile must not exceed its value there."""
+    m = Membrane(material=Gent(16e3, 5.0))
+    for p, F in ((25e3, 0.0), (25e3, 1.0), (9e3, 3.0)):
+        eq = m.solve(p, F)
+        prof = eq.profile(401)
+        x = prof.l1 ** 2 + prof.l2 ** 2 + (prof.l1 * prof.l2) ** -2 - 3.0
+        assert x.max() <= _x(eq.stretch0) * (1 + 1e-6), (p, F)
+
+
+# --------------------------------------------------------------- limit points
+def test_limit_point_decided_per_material():
+    """The scanning solve is chosen from the law's own free-inflation path:
+    a clamped Gent disc with jm = 200 turns, jm = 5 and jm = 40 do not
+    (monotone paths were checked sample by sample)."""
+    assert Membrane(material=Gent(16e3, 200.0))._scan
+    assert not Membrane(material=Gent(16e3, 5.0))._scan
+    assert not Membrane(material=Gent(16e3, 40.0))._scan
+    assert Membrane(material=NeoHookean())._scan
+    assert not Membrane()._scan
+
+
+def test_snap_through_branches_are_named():
+    """Gent jm = 200 under 3 N: three equilibria between the turning points
+    (the smallest-stretch one is returned and the larger stable one named);
+    above the first maximum the state lies on the stiffened branch."""
+    m = Membrane(material=Gent(16e3, 200.0))
+    low = m.solve(6e3, 3.0)
+    assert "3 equilibria" in low.branch and "snap-through" in low.branch
+    assert low.stretch0 < 1.5
+    free = m.solve(9e3, 0.0)
+    assert "stiffened" in free.branch
+    assert free.stretch0 > 5.0
+    # both are equilibria: the inverse mode returns the same pressure
+    assert m.pressure_for(low.height, 3.0).pressure == pytest.approx(6e3, rel=1e-6)
