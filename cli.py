@@ -56,23 +56,34 @@ def add_membrane_options(p):
     g.add_argument("--c1", type=float, default=None, help="Mooney-Rivlin C1 in Pa (8045)")
     g.add_argument("--c2", type=float, default=None, help="Mooney-Rivlin C2 in Pa (5015)")
     g.add_argument("--material", metavar="SPEC", default=None,
-                   help="any registered law, e.g. mooney-rivlin:c1=8045,c2=5015 or "
-                        "neo-hookean:c1=8045 (instead of --c1/--c2)")
+                   help="any law, moduli in Pa: mooney-rivlin:c1=..,c2=.. | neo-hookean:c1=.. | "
+                        "gent:mu=..,jm=.. | yeoh:c1=..,c2=..,c3=.. | "
+                        "ogden:mu1=..,alpha1=..[,mu2=..,alpha2=..[,mu3=..,alpha3=..]] "
+                        "(instead of --c1/--c2)")
+    g.add_argument("--material-file", metavar="FILE.toml", default=None,
+                   help="a [material] table with law = \"gent\" and the same keys "
+                        "(as cli.py fit --out writes)")
     g.add_argument("--rtol", type=float, default=None,
                    help="RK45 relative tolerance (default 1e-9)")
 
 
 def material_from_args(args):
-    """--material SPEC (any registered law) or Mooney-Rivlin from --c1/--c2."""
+    """--material SPEC or --material-file FILE (any registered law), or
+    Mooney-Rivlin from --c1/--c2."""
     from membrane import MembraneError, MooneyRivlin
-    from membrane.materials import ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, parse_material
-    if args.material is not None:
-        if args.c1 is not None or args.c2 is not None:
-            raise UsageError("give --material or --c1/--c2, not both")
+    from membrane.materials import ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, parse_material, \
+        read_material_file
+    spec, path = args.material, getattr(args, "material_file", None)
+    given = [flag for flag, value in (("--material", spec), ("--material-file", path),
+                                      ("--c1", args.c1), ("--c2", args.c2)) if value is not None]
+    if spec is not None or path is not None:
+        if len(given) > 1:
+            raise UsageError(f"give one of --material, --material-file or --c1/--c2, not "
+                             f"{' and '.join(given)}")
         try:
-            return parse_material(args.material)
+            return parse_material(spec) if spec is not None else read_material_file(path)
         except MembraneError as exc:
-            raise UsageError(f"--material: {exc}") from None
+            raise UsageError(f"{given[0]}: {exc}") from None
     c1 = ECOFLEX_00_50_C1 if args.c1 is None else _positive(args, "c1")
     c2 = ECOFLEX_00_50_C2 if args.c2 is None else _nonneg(args, "c2")
     return MooneyRivlin(c1, c2)
@@ -141,6 +152,7 @@ def equilibrium_json(eq):
         "contact_radius_deformed_mm": eq.contact_radius_deformed * 1e3,
         "volume_mm3": eq.volume * 1e9,
         "lifted": bool(eq.lifted),
+        "material": eq.membrane.material.spec(),
     }
 
 
@@ -506,6 +518,53 @@ def cmd_bench(args):
     return 0
 
 
+# ------------------------------------------------------------------ fit
+def cmd_fit(args):
+    from membrane.fitting import fit, read_data
+    from membrane.io import atomic_write
+    from membrane.materials import material_toml
+    sets = [(kind, path) for kind in ("uniaxial", "equibiaxial", "planar", "inflation")
+            for path in (getattr(args, kind) or [])]
+    if not sets:
+        raise UsageError("give at least one data set: --uniaxial, --equibiaxial, --planar or "
+                         "--inflation CSV")
+    if args.max_stretch is not None and not (math.isfinite(args.max_stretch)
+                                             and args.max_stretch > 1.0):
+        raise UsageError(f"--max-stretch {args.max_stretch!r}: must be a number > 1")
+    if not 1 <= args.terms <= 3:
+        raise UsageError(f"--terms {args.terms}: Ogden takes one to three terms")
+    r0 = _positive(args, "radius_mm")
+    h = _positive(args, "thickness_mm")
+    outputs = [(flag, path, False) for flag, path in (("--out", args.out), ("--plot", args.plot))
+               if path]
+    check_outputs(outputs, inputs=[path for _, path in sets])
+    data = [(kind, read_data(kind, path)) for kind, path in sets]
+    result = fit(args.law, data, weighting=args.weighting, max_stretch=args.max_stretch,
+                 terms=args.terms, geometry=(r0 * 1e-3, h * 1e-3))
+    if args.out:
+        note = (f"fitted by cli.py fit --law {args.law} ({args.weighting} weighting) to "
+                + ", ".join(f"{k} {os.path.basename(p)}" for k, p in sets)
+                + f"\nr2 = {result.r2:.6f}, rms = {result.rms_pa:.4g} Pa, {result.n_points} points")
+        text = material_toml(result.material, note)
+        atomic_write(args.out, lambda tmp: open(tmp, "w").write(text), suffix=".toml")
+    if args.plot:
+        from reports.fit_plot import plot_fit
+        plot_fit(result, args.plot)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    else:
+        print(f"law          {args.law}: {result.material.describe()}")
+        for key, value in result.parameters.items():
+            print(f"  {key:<10} {value:.6g} +- {result.stderr[key]:.3g}")
+        print(f"fit          r2 = {result.r2:.6f}, rms = {result.rms_pa:.4g} Pa over "
+              f"{result.n_points} points ({args.weighting} weighting)")
+        for w in result.warnings:
+            print(f"warning      {w}")
+        if args.out:
+            print(f"wrote        {args.out} (use it with --material-file)")
+    return 0
+
+
 def build_parser():
     parser = _Parser(prog="cli.py", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true",
@@ -611,6 +670,31 @@ def build_parser():
     p.add_argument("--out", default="out/bench-accuracy", help="report folder")
     p.add_argument("--quick", action="store_true", help="fewer tolerances and densities")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("fit", help="material constants from your own test data",
+                       description="Fit a material law to tensile-test data (CSV columns "
+                                   "stretch,stress_pa; nominal stress) and/or inflation data "
+                                   "(CSV columns pressure_pa,force_n,height_m of the membrane "
+                                   "given by --radius-mm/--thickness-mm).")
+    p.add_argument("--law", required=True,
+                   choices=("mooney-rivlin", "neo-hookean", "gent", "yeoh", "ogden"))
+    for kind, what in (("uniaxial", "uniaxial tension"), ("equibiaxial", "equibiaxial tension"),
+                       ("planar", "planar tension (pure shear)")):
+        p.add_argument(f"--{kind}", metavar="CSV", action="append",
+                       help=f"{what}: columns stretch,stress_pa (repeatable)")
+    p.add_argument("--inflation", metavar="CSV", action="append",
+                   help="inflation of the membrane: columns pressure_pa,force_n,height_m")
+    p.add_argument("--weighting", choices=("relative", "absolute"), default="relative",
+                   help="residuals relative to the data (default: small strains count) or in Pa")
+    p.add_argument("--max-stretch", type=float, help="fit test points up to this stretch only")
+    p.add_argument("--terms", type=int, default=2, help="Ogden terms, 1 to 3 (2)")
+    g = p.add_argument_group("membrane of the inflation data")
+    g.add_argument("--radius-mm", type=float, default=15.0, help="clamp radius r0 (15)")
+    g.add_argument("--thickness-mm", type=float, default=2.0, help="thickness h (2)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="FILE.toml", help="write a material file (--material-file)")
+    p.add_argument("--plot", metavar="FILE.png", help="data and fit per data set")
+    p.set_defaults(func=cmd_fit)
 
     p = sub.add_parser("table-info", help="print and check a table's metadata")
     p.add_argument("file")
