@@ -661,6 +661,31 @@ def sample_path(f, mat, contact, rtol, stats, res):
     return vs, ps, us
 
 
+HUMP_BAND = 0.1  # relative distance from P within which a flattening of the samples is searched
+
+
+@njit(cache=True)
+def _golden_path_peak(f, a, b, u, mat, contact, rtol, stats, res):
+    """(v, P) at the top of the path under load f between v = a and b."""
+    gr = 0.5 * (math.sqrt(5.0) - 1.0)
+    c = b - gr * (b - a)
+    d = a + gr * (b - a)
+    pc = path_pressure(f, c, u, True, mat, contact, rtol, stats, res)
+    pd = path_pressure(f, d, u, True, mat, contact, rtol, stats, res)
+    for _ in range(GOLDEN_ITERS // 2):  # the top to 1e-4 of the interval: enough to compare
+        if pc > pd:
+            b, d, pd = d, c, pc
+            c = b - gr * (b - a)
+            pc = path_pressure(f, c, u, True, mat, contact, rtol, stats, res)
+        else:
+            a, c, pc = c, d, pd
+            d = a + gr * (b - a)
+            pd = path_pressure(f, d, u, True, mat, contact, rtol, stats, res)
+    if pc > pd:
+        return c, pc
+    return d, pd
+
+
 @njit(cache=True)
 def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
     """Load control along the contact radius, for heavy loads (f > 0).
@@ -677,6 +702,31 @@ def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
     if first < 1:
         return S.NO_EQUILIBRIUM if first < 0 else S.UNRESOLVED
     lo, hi = vs[first - 1], vs[first]
+    # a hump the samples straddle: just past the load at which the path
+    # starts to turn, its window of three equilibria is narrower than the
+    # sample spacing. If the samples cross P only once, look for a top above
+    # P where their slope dips lowest (a local minimum) at a pressure near P
+    # before that crossing: one golden search, so the few solves that reach
+    # here (Membrane sends only pressures inside the windows) stay bounded.
+    if n_roots == 1:
+        k_best = -1
+        s_best = math.inf
+        for k in range(1, first - 1):
+            if not (math.isfinite(ps[k - 1]) and math.isfinite(ps[k + 2])):
+                continue
+            s_prev, s_k, s_next = ps[k] - ps[k - 1], ps[k + 1] - ps[k], ps[k + 2] - ps[k + 1]
+            if s_k < s_prev and s_k <= s_next and abs(ps[k] - P) < HUMP_BAND * P \
+                    and s_k < s_best:
+                k_best, s_best = k, s_k
+        if k_best > 0:
+            k = k_best
+            v_top, p_top = _golden_path_peak(f, vs[k - 1], vs[k + 2], us[k - 1], mat, contact,
+                                             rtol, stats, res)
+            if p_top >= P:
+                lo, hi = vs[k - 1], v_top
+                n_roots = 3
+                res[R_N_ROOTS] = n_roots
+                first = k
     g_lo = path_pressure(f, lo, us[first - 1], True, mat, contact, rtol, stats, res) - P
     g_hi = path_pressure(f, hi, us[first - 1], True, mat, contact, rtol, stats, res) - P
     if not (math.isfinite(g_lo) and math.isfinite(g_hi)):

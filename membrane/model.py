@@ -159,6 +159,7 @@ class Membrane:
             turns = _TURNS[key]
         self._scan = bool(turns)
         self._heavy = None  # heavy_load(), found on first use
+        self._windows = None  # _multi_root_windows(), found on the first heavy solve
         self._limit = self.material.limit_stretch  # None, or Gent's locking stretch
         # scales of the non-dimensional problem
         self.tension_scale = 2.0 * self.thickness * self.material.modulus  # N/m
@@ -257,6 +258,27 @@ class Membrane:
             self._heavy = _HEAVY[key]
         return self._heavy
 
+    def _single_root(self, P, f):
+        """True if, under the heavy load f, pressure P lies clear of the
+        pressures at which the path can hold more than one equilibrium (the
+        windows of _multi_root_windows, bracketed in load by two scanned
+        loads and widened by WINDOW_MARGIN); False where unsure."""
+        if self._windows is None:
+            key = (tuple(self._mat), tuple(self._contact))
+            if key not in _WINDOWS:
+                _WINDOWS[key] = _multi_root_windows(self._mat, self._contact, self.heavy_load())
+            self._windows = _WINDOWS[key]
+        loads, lows, highs = self._windows
+        i = int(np.searchsorted(loads, f))
+        if i == 0 or i >= loads.size or math.isnan(lows[i]):
+            return False  # outside the scanned loads, or the upper one looks monotone
+        q = P / f
+        if math.isnan(lows[i - 1]):  # the path starts to turn between the two loads
+            return q < lows[i] * (1.0 - WINDOW_MARGIN)
+        lo = min(lows[i - 1], lows[i]) * (1.0 - WINDOW_MARGIN)
+        hi = max(highs[i - 1], highs[i]) * (1.0 + WINDOW_MARGIN)
+        return q < lo or q > hi
+
     # ------------------------------------------------------------ load control
     def solve(self, pressure, force=0.0, guess=None):
         """Equilibrium under pressure p (Pa) with a load F (N) on the plate.
@@ -279,6 +301,13 @@ class Membrane:
         omr = (area_p - F) / area_p / (1.0 + rhoG)  # 1 - rhoG without cancellation
         mat, contact, rtol = self._mat, self._contact, self.rtol
         heavy = not self._scan and f > 0.0 and f >= self.heavy_load()
+        if heavy and self._single_root(P, f):
+            # a heavy load, but a pressure outside every window where its path
+            # holds more than one equilibrium: the fast search finds the one
+            code, stats, res = _attempt(
+                lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
+                                           K.stretch_guess(P, omr, self._guess), False, st, r))
+            heavy = code != S.OK
         if heavy:
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load_by_contact(P, f, mat, contact, rtol, st, r))
@@ -463,6 +492,47 @@ def _first_turning_load(mat, contact):
             return HEAVY_MARGIN * lo
         prev = f
     return math.inf
+
+
+_WINDOWS = {}  # (material, contact) parameters -> _multi_root_windows()
+WINDOW_LOADS = 2.0 ** (np.arange(-4, 25) / 2.0)  # 0.25 to 4096, a factor sqrt(2) apart
+# relative widening of a window: its ends come from 48 path samples, whose
+# extremes miss the true ones by well under this (tests/test_heavy_loads.py
+# checks the fast answer against the path's just outside the windows)
+WINDOW_MARGIN = 0.05
+
+
+def _path_window(ps):
+    """(lo, hi) of P where sampled path pressures ps may cross a level more
+    than once: from the minimum after the first fall to the highest sample
+    before it; (nan, nan) if the samples only rise."""
+    q = ps[np.isfinite(ps)]
+    falls = np.flatnonzero(np.diff(q) < 0.0)
+    if not falls.size:
+        return math.nan, math.nan
+    j = falls[0] + int(np.argmin(q[falls[0]:]))
+    return float(q[j]), float(np.max(q[:j + 1]))
+
+
+def _multi_root_windows(mat, contact, heavy):
+    """(loads, lows, highs): for scanned loads from just below the heavy
+    threshold up, the window of P / f in which the path under that load
+    holds more than one equilibrium (NaN where the samples rise throughout).
+    About 0.6 s per material and contact law, once."""
+    loads = WINDOW_LOADS[WINDOW_LOADS >= heavy / math.sqrt(2.0)]
+    lows = np.full(loads.size, math.nan)
+    highs = np.full(loads.size, math.nan)
+    stats, res = buffers()
+    for i, f in enumerate(loads):
+        try:
+            ps = K.sample_path(f, mat, contact, HEAVY_RTOL, stats, res)[1]
+        except ArithmeticError:
+            continue
+        lo, hi = _path_window(ps / f)
+        if math.isnan(lo) and i > 0 and not math.isnan(lows[i - 1]):
+            break  # the windows closed (or left the samples): unsure from here on
+        lows[i], highs[i] = lo, hi
+    return loads, lows, highs
 
 
 def _attempt(cold, warm=None):

@@ -170,3 +170,39 @@ def test_snap_through_branches_are_named():
     assert free.stretch0 > 5.0
     # both are equilibria: the inverse mode returns the same pressure
     assert m.pressure_for(low.height, 3.0).pressure == pytest.approx(6e3, rel=1e-6)
+
+
+# --------------------------------------------------------------- heavy loads
+YEOH_ECOFLEX = Yeoh(13871.8, -1132.6, 125.8)  # Yeoh fitted to the paper's Ecoflex 00-50
+
+
+@pytest.mark.parametrize("material", [Gent(16e3, 40.0), YEOH_ECOFLEX], ids=["gent", "yeoh"])
+@pytest.mark.parametrize("F", [1.0, 2.5])
+def test_heavy_loads_return_the_lowest_crossing(material, F):
+    """These laws' paths turn at loads of about 1 N (Mooney-Rivlin's from
+    11 N). Reference: the path scanned by height with pressure_for (unique
+    at each height). At pressures spread over the path's range, load
+    control must land between the two heights that bracket the path's
+    first crossing of that pressure: the stable, smallest-stretch state,
+    whichever solve (the fast search clear of the windows, the path
+    otherwise) the membrane picked."""
+    m = Membrane(material=material)
+    heights = np.geomspace(2e-4, 0.045, 90)
+    pressures = np.array([m.pressure_for(h, F).pressure for h in heights])
+    assert (np.diff(pressures) < 0).any(), "not a heavy load for this law: pick another"
+    falls = np.flatnonzero(np.diff(pressures) < 0)
+    valley = pressures[falls[0]:].min()
+    peak = pressures[:falls[0] + 1].max()
+    rng = np.random.default_rng(13)
+    # over the whole path, and densely in and around the three-equilibria
+    # window (where a wrong branch would hide)
+    levels = np.concatenate((rng.uniform(pressures[0], 0.98 * pressures.max(), 15),
+                             rng.uniform(0.9 * valley, 1.1 * peak, 25)))
+    for p in levels:
+        eq = m.solve(p, F)
+        # an equilibrium, and no grid height below it reaches its pressure
+        # (a crossing the grid itself straddles near the window's ends
+        # cannot be told apart: the grid is the reference's resolution)
+        assert m.pressure_for(eq.height, F).pressure == pytest.approx(p, rel=1e-7)
+        below = heights < eq.height * (1 - 1e-9)
+        assert not (pressures[below] >= p).any(), (p, eq.height, eq.branch)
