@@ -590,6 +590,68 @@ def solve_force(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, war
     return code
 
 
+NEWTON_ITERS = 10  # Newton steps of a warm-started force_for before it gives up
+NEWTON_FD = 1e-7  # finite-difference step in the log variables (u, t)
+
+
+@njit(cache=True)
+def _force_shot(P, u, t, mat, contact, rtol, stats, res):
+    """Shot at contact stretch 1 + exp(u) and contact radius 1 - exp(t)."""
+    stats[ST_ITERATIONS] += 1
+    return shoot(P, math.exp(u), 1.0 - math.exp(t), math.exp(t), mat, contact, rtol, stats, res,
+                 PROBLEM_MEMBRANE_FOLDING)
+
+
+@njit(cache=True)
+def solve_force_newton(P, h_target, u, t, mat, contact, rtol, stats, res):
+    """Displacement control from a nearby state: Newton on the contact
+    stretch u = log(l0 - 1) and contact radius t = log(1 - rhoG) at once,
+    for the residuals (rho(1) - 1) / scale and log(h0 / h_target), with a
+    finite-difference Jacobian and step halving. Three to four shots per
+    step where the nested searches take tens; from a state a tick away in a
+    replay it converges in one or two steps. The state at (h, P) is unique,
+    so a converged answer is the answer; anything else returns
+    NOT_CONVERGED and the caller takes the nested searches."""
+    h_log = math.log(h_target)
+    for _ in range(NEWTON_ITERS):
+        if t >= 0.0:
+            return S.NOT_CONVERGED
+        _force_shot(P, u, t, mat, contact, rtol, stats, res)
+        if res[R_SHOT_STATUS] != S.OK or res[R_HEIGHT] <= 0.0:
+            return S.NOT_CONVERGED
+        scale = residual_scale(res)
+        g1 = res[R_RESIDUAL] / scale
+        g2 = math.log(res[R_HEIGHT]) - h_log
+        if converged(res, rtol) and abs(g2) <= ROOT_XTOL * rtol:
+            res[R_INNER] = t
+            return S.OK
+        _force_shot(P, u + NEWTON_FD, t, mat, contact, rtol, stats, res)
+        if res[R_SHOT_STATUS] != S.OK or res[R_HEIGHT] <= 0.0:
+            return S.NOT_CONVERGED
+        a1 = (res[R_RESIDUAL] / scale - g1) / NEWTON_FD
+        a2 = (math.log(res[R_HEIGHT]) - h_log - g2) / NEWTON_FD
+        t_fd = t - NEWTON_FD if t - NEWTON_FD < 0.0 else t  # (t < 0 always here)
+        _force_shot(P, u, t_fd, mat, contact, rtol, stats, res)
+        if res[R_SHOT_STATUS] != S.OK or res[R_HEIGHT] <= 0.0:
+            return S.NOT_CONVERGED
+        b1 = -(res[R_RESIDUAL] / scale - g1) / NEWTON_FD
+        b2 = -(math.log(res[R_HEIGHT]) - h_log - g2) / NEWTON_FD
+        det = a1 * b2 - b1 * a2
+        if det == 0.0 or not math.isfinite(det):
+            return S.NOT_CONVERGED
+        du = -(b2 * g1 - b1 * g2) / det
+        dt = -(-a2 * g1 + a1 * g2) / det
+        if not (math.isfinite(du) and math.isfinite(dt)):
+            return S.NOT_CONVERGED
+        # a step of more than one e-fold is no longer local: let the nested
+        # searches take it
+        if abs(du) > 1.0 or abs(dt) > 1.0:
+            return S.NOT_CONVERGED
+        u += du
+        t += dt
+    return S.NOT_CONVERGED
+
+
 @njit(cache=True)
 def solve_force_by_radius(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, warm,
                           stats, res):

@@ -405,8 +405,15 @@ class Membrane:
         if _is_warm(guess) and guess.in_contact:
             t0 = math.log(max(1.0 - guess.contact_radius_deformed / self.radius, 1e-300))
             delta0 = guess.stretch0 - 1.0
-            warm = lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, t0,  # noqa: E731
-                                               delta0, True, st, r)
+            u0 = math.log(max(delta0, 1e-300))
+
+            def warm(st, r):
+                # Newton on (stretch, contact radius) from the neighbour first:
+                # a few shots where the nested searches take tens or hundreds
+                code = K.solve_force_newton(P, H, u0, t0, mat, contact, rtol, st, r)
+                if code == S.OK:
+                    return code
+                return K.solve_force(P, H, mat, contact, rtol, scan, t0, delta0, True, st, r)
         code, stats, res = _attempt(
             lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
             warm)

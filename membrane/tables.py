@@ -273,7 +273,8 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
 def node_status_index(codes, kind):
     """Index into STATUS_NAMES of the kernels' node codes (_status.py): a
     height out of reach is 'unreachable' in an inverse table; every other
-    failure (and any in a forward table) is 'failed'."""
+    failure (and any in a forward table) is 'failed'. (_frame also marks
+    'unreachable' a node whose state lies past the material's locking.)"""
     index = np.full(codes.shape, STATUS_NAMES.index("failed"), np.int64)
     index[codes == S.OK] = STATUS_NAMES.index("ok")
     index[codes == S.NOT_LIFTED] = STATUS_NAMES.index("not_lifted")
@@ -307,6 +308,10 @@ def _frame(out, status, forces, inner, kind, nondim, membrane):
         pressure = np.tile(inner, n_f)
         height = out[:, :, T.O_HEIGHT].ravel()
     st = node_status_index(status.ravel(), kind)
+    limit = membrane.material.limit_stretch
+    if limit is not None:  # past a Gent sheet's locking: no state of the material
+        locked = (st == STATUS_NAMES.index("ok")) & (1.0 + out[:, :, T.O_DELTA].ravel() >= limit)
+        st[locked] = STATUS_NAMES.index("unreachable")
     bad = st >= STATUS_NAMES.index("unreachable")
     nd = {
         "height": np.where(bad, np.nan, height) if kind == "forward" else height,

@@ -206,3 +206,52 @@ def test_heavy_loads_return_the_lowest_crossing(material, F):
         assert m.pressure_for(eq.height, F).pressure == pytest.approx(p, rel=1e-7)
         below = heights < eq.height * (1 - 1e-9)
         assert not (pressures[below] >= p).any(), (p, eq.height, eq.branch)
+
+
+# --------------------------------------------------------------- end to end
+def test_gent_table_controller_and_replay_end_to_end(tmp_path):
+    """A Gent membrane (an Ecoflex 00-30-like jm = 40) through the whole
+    chain from the command line: a table of its own, the table's pressure
+    checked against direct solves, and a replay of Experiment 2 with the
+    scene naming the material and the table (ideal scene: the force error is
+    the interpolation error only)."""
+    from cli_helpers import run_cli
+    from controller.interpolant import ForceController
+    from controller.replay import run_replay
+    from controller.scene import parse_scene
+    from membrane import load_table
+    spec = "gent:mu=16000,jm=40"
+    table = tmp_path / "gent.parquet"
+    r = run_cli("table", "--material", spec, "--h-count", "81", "--f-count", "41",
+                "--f-max-n", "2.5", "--out", table, timeout=900)
+    assert r.returncode == 0, r.stderr
+    m = Membrane(material=Gent(16e3, 40.0))
+    fc = ForceController(load_table(table, membrane=m))
+    for h, F in ((0.006, 1.0), (0.012, 2.0), (0.009, 1.5)):
+        # against the inverse solve (unique at a height; under these loads a
+        # pressure can hold three states, so load control may pick another)
+        p = fc.pressure(h, F)
+        assert p == pytest.approx(m.pressure_for(h, F).pressure, rel=1e-3)
+        assert m.force_for(h, p).force == pytest.approx(F, rel=1e-2)  # interpolation error
+    scene = parse_scene(f"""
+[run]
+name = "gent"
+rate_hz = 10
+trials = 1
+settle_s = 2
+[trajectory]
+trial_s = 20
+[targets]
+force_n = [1.0, 2.0]
+[membrane]
+material = "{spec}"
+table = "{table}"
+""")
+    frame, summary = run_replay(scene, log=lambda msg: None)
+    assert len(summary["targets"]) == 2
+    for target in summary["targets"]:
+        assert target["max_rel_error"] < 0.01, target
+    assert np.isfinite(frame.select_dtypes("number").to_numpy()).all()
+    # the wrong table for the membrane is refused, not used
+    with pytest.raises(Exception, match="(?i)table"):
+        load_table(table, membrane=Membrane())
