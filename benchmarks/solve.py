@@ -11,6 +11,12 @@ the ratios do not depend on how loaded this shared machine is.
 
     python benchmarks/solve.py            # about a minute
     python benchmarks/solve.py --quick    # fewer repetitions
+
+Then one row per material law: each law fitted (membrane.fitting, relative
+weighting) to the uniaxial and equibiaxial curves of the paper's Ecoflex
+00-50 Mooney-Rivlin constants up to stretch 3 (the same silicone in each
+law's form), timed over nine working-range states (p 4, 8, 12 kPa x F 0.2,
+1, 2 N) in each mode, as a ratio to Mooney-Rivlin on the same states.
 """
 import argparse
 import math
@@ -24,7 +30,8 @@ from scipy.optimize import brentq
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from membrane import DEFAULT_RTOL, Membrane  # noqa: E402
+from membrane import DEFAULT_RTOL, Membrane, MembraneError, MooneyRivlin  # noqa: E402
+from membrane.fitting import fit, nominal_stress  # noqa: E402
 from _timing import per_call  # noqa: E402
 
 X_POLE = 1e-5
@@ -161,6 +168,58 @@ def main(argv=None):
               f"{sp / cold:9.0f}x {sp / warm:9.0f}x {e_nb:10.1e} {e_sp:10.1e}")
     one = per_call(lambda: m.solve(p, F, guess=near), reps)
     print(f"forward solve (warm-started load control): {one * 1e6:.0f} us")
+    law_rows(max(reps // 20, 2))
+
+
+LAW_STATES = [(p, F) for p in (4e3, 8e3, 12e3) for F in (0.2, 1.0, 2.0)]
+
+
+def ecoflex_in_each_law():
+    """{law: material} fitted to the Ecoflex 00-50 Mooney-Rivlin curves."""
+    stretch = np.linspace(1.01, 3.0, 60)
+    mr = MooneyRivlin()
+    data = [(k, {"stretch": stretch, "stress_pa": nominal_stress(mr, k, stretch)})
+            for k in ("uniaxial", "equibiaxial")]
+    out = {"mooney-rivlin": mr}
+    for law, terms in (("gent", 1), ("yeoh", 1), ("ogden", 2)):
+        out[law] = fit(law, data, terms=terms).material
+    return out
+
+
+def _mode_times(m, reps):
+    """Mean seconds per solve over LAW_STATES in each mode (cold, and load
+    control warm from a state 1 % away), and the mean integrations."""
+    states = []
+    for p, F in LAW_STATES:
+        eq = m.solve(p, F)
+        states.append((p, F, eq, m.solve(p * 1.01, F)))
+    calls = {
+        "solve": [lambda p=p, F=F: m.solve(p, F) for p, F, _, _ in states],
+        "solve warm": [lambda p=p, F=F, g=g: m.solve(p, F, guess=g) for p, F, _, g in states],
+        "pressure_for": [lambda eq=eq, F=F: m.pressure_for(eq.height, F)
+                         for _, F, eq, _ in states],
+        "force_for": [lambda eq=eq, p=p: m.force_for(eq.height, p) for p, _, eq, _ in states],
+    }
+    times = {k: sum(per_call(c, reps) for c in cs) / len(cs) for k, cs in calls.items()}
+    its = {k: sum(c().integrations for c in cs) / len(cs) for k, cs in calls.items()}
+    return times, its
+
+
+def law_rows(reps):
+    mats = ecoflex_in_each_law()
+    base, _ = _mode_times(Membrane(), reps)
+    print("\nper law (each fitted to Ecoflex 00-50's Mooney-Rivlin curves; mean over 9 "
+          "working-range states; ratio to Mooney-Rivlin in this run; integrations per solve)")
+    modes = list(base)
+    print(f"{'law':15s} " + " ".join(f"{k:>18s}" for k in modes) + "  material")
+    for law, mat in mats.items():
+        try:
+            times, its = _mode_times(Membrane(material=mat), reps)
+        except MembraneError as exc:
+            print(f"{law:15s} failed: {exc}")
+            continue
+        cells = " ".join(f"{times[k] / base[k]:7.2f}x ({its[k]:5.1f} it)" for k in modes)
+        print(f"{law:15s} {cells}  {mat.spec()}")
 
 
 if __name__ == "__main__":

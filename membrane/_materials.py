@@ -134,18 +134,17 @@ def yeoh_tensions(b2, b3, e1, e2):
 
 
 @njit(cache=True, inline="always")
-def _ogden_term(k, alpha, lg1, lg2, l1, l2):
-    """One Ogden term's t1 and its derivatives, without cancellation:
-    t1 = k (l1 l2)^-(alpha + 1) expm1(alpha (2 ln l1 + ln l2))."""
-    f = k * math.exp(-(alpha + 1.0) * (lg1 + lg2))
-    em1 = math.expm1(alpha * (2.0 * lg1 + lg2))
-    t = f * em1
-    return (t, (-(alpha + 1.0) * t + 2.0 * alpha * f * (em1 + 1.0)) / l1,
-            (-(alpha + 1.0) * t + alpha * f * (em1 + 1.0)) / l2)
-
-
-@njit(cache=True, inline="always")
 def ogden_tensions(mat, e1, e2):
+    """Ogden, W = sum mu_i / alpha_i (l1^a + l2^a + l3^a - 3), a = alpha_i.
+
+    Per term, t1 = k (l1 l2)^-(a + 1) expm1(a (2 ln l1 + ln l2)) with
+    k = mu_i / (2 M) (M the modulus scale): T1 = (h / l2) dW/dl1 written
+    without the cancellation of l1^a - l3^a at small strain. t2 is the same
+    with l1 and l2 swapped, sharing the factor (l1 l2)^-(a + 1).
+    dt1/dl1 = (-(a + 1) t1 + 2 a f (E + 1)) / l1 and dt1/dl2 =
+    (-(a + 1) t1 + a f (E + 1)) / l2, with f the shared factor times k and E
+    the expm1 term.
+    """
     l1 = 1.0 + e1
     l2 = 1.0 + e2
     lg1 = math.log1p(e1)
@@ -153,12 +152,14 @@ def ogden_tensions(mat, e1, e2):
     t1 = d1 = d2 = t2 = 0.0
     for i in range(int(mat[1])):
         k = mat[2 + 2 * i]
-        alpha = mat[3 + 2 * i]
-        a, b, c = _ogden_term(k, alpha, lg1, lg2, l1, l2)
-        t1 += a
-        d1 += b
-        d2 += c
-        t2 += _ogden_term(k, alpha, lg2, lg1, l2, l1)[0]
+        a = mat[3 + 2 * i]
+        f = k * math.exp(-(a + 1.0) * (lg1 + lg2))
+        em1 = math.expm1(a * (2.0 * lg1 + lg2))
+        t = f * em1
+        t1 += t
+        d1 += (-(a + 1.0) * t + 2.0 * a * f * (em1 + 1.0)) / l1
+        d2 += (-(a + 1.0) * t + a * f * (em1 + 1.0)) / l2
+        t2 += f * math.expm1(a * (2.0 * lg2 + lg1))
     return t1, d1, d2, t2
 
 

@@ -128,6 +128,8 @@ class MooneyRivlin(Material):
     c1: float = ECOFLEX_00_50_C1
     c2: float = ECOFLEX_00_50_C2
     name = "mooney-rivlin"
+    spec_keys = ("c1", "c2")
+    spec_defaults = {"c1": ECOFLEX_00_50_C1, "c2": ECOFLEX_00_50_C2}  # the bare name
     dimensionless_labels = {"c2_over_c1": "C2/C1"}
 
     def __post_init__(self):
@@ -227,6 +229,7 @@ class Gent(Material):
     mu: float
     jm: float
     name = "gent"
+    spec_keys = ("mu", "jm")
     dimensionless_labels = {"jm": "Jm"}
 
     def __post_init__(self):
@@ -320,6 +323,7 @@ class Yeoh(Material):
     c2: float = 0.0
     c3: float = 0.0
     name = "yeoh"
+    spec_keys = ("c1", "c2", "c3")
     dimensionless_labels = {"c2_over_c1": "c2/c1", "c3_over_c1": "c3/c1"}
 
     def __post_init__(self):
@@ -382,6 +386,7 @@ class Ogden(Material):
     mu: tuple
     alpha: tuple
     name = "ogden"
+    spec_keys = ("mu1", "alpha1", "mu2", "alpha2", "mu3", "alpha3")
 
     def __post_init__(self):
         mu = tuple(float(m) for m in np.atleast_1d(self.mu))
@@ -466,6 +471,9 @@ class Ogden(Material):
 class _NeoHookeanSpec:
     """``neo-hookean:c1=...``: the spec name of Mooney-Rivlin with C2 = 0."""
 
+    spec_keys = ("c1",)
+    spec_defaults = {"c1": ECOFLEX_00_50_C1}
+
     @staticmethod
     def from_spec(params):
         return NeoHookean(*_take(params, "neo-hookean", ("c1",)))
@@ -503,6 +511,12 @@ def parse_material(text):
 
 
 def _build(factory, name, params, what):
+    unknown = sorted(set(params) - set(factory.spec_keys))
+    if unknown:
+        raise InvalidInputError(f"{what}: unknown parameter(s) {unknown} for {name} (its keys: "
+                                f"{', '.join(factory.spec_keys)})")
+    if not params and getattr(factory, "spec_defaults", None):
+        params = dict(factory.spec_defaults)  # the bare name: the paper's Ecoflex 00-50
     try:
         material = factory.from_spec(params)
     except InvalidInputError as exc:

@@ -45,6 +45,7 @@ CASES = [  # (law, true material, its parameters, terms, relative tolerance)
 ]
 
 
+@pytest.mark.nojit
 @pytest.mark.parametrize("law, material, truth, terms, tol", CASES,
                          ids=[f"{c[0]}-{c[3]}" for c in CASES])
 @pytest.mark.parametrize("kinds", [("uniaxial",), ("equibiaxial",), ("planar",),

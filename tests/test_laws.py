@@ -39,6 +39,7 @@ SPHERES = [  # (material, hand-derived p(l) of the thin sphere)
 ]
 
 
+@pytest.mark.nojit
 @pytest.mark.parametrize("material, closed", SPHERES, ids=[m.spec() for m, _ in SPHERES])
 @pytest.mark.parametrize("l", [1.02, 1.3, 1.9])
 def test_thin_sphere_closed_form(material, closed, l):
@@ -49,6 +50,7 @@ def test_thin_sphere_closed_form(material, closed, l):
     assert t2 == pytest.approx(t1, rel=1e-14)  # equibiaxial: both tensions equal
 
 
+@pytest.mark.nojit
 def test_small_strain_modulus_is_the_scale():
     """Every law's tension starts as the neo-Hookean one of its modulus: the
     non-dimensional scale is the small-strain modulus."""

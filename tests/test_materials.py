@@ -129,7 +129,7 @@ def test_material_spec_errors_name_the_value():
     for text, words in [("rubber:mu=1", "unknown law 'rubber'"),
                         ("gent:mu=1", "missing jm"), ("mooney-rivlin:c1", "not key=number"),
                         ("mooney-rivlin:c3=1", "unknown parameter"),
-                        ("mooney-rivlin:c1=-5", "C1 = -5.0")]:
+                        ("mooney-rivlin:c1=-5,c2=1", "C1 = -5.0"), ("mooney-rivlin:c1=5", "missing c2")]:
         with pytest.raises(InvalidInputError, match=words):
             parse_material(text)
     assert parse_material("neo-hookean:c1=1000") == NeoHookean(1000.0)

@@ -155,7 +155,7 @@ PTY_SCENE = """
 name = "pty"
 regulator = "pty"
 rate_hz = 10
-trials = 1
+trials = 40
 settle_s = 0.5
 [trajectory]
 trial_s = 30
@@ -192,7 +192,9 @@ def test_no_simulator_outlives_a_pty_replay(tmp_path, sig):
 
 def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     scene = tmp_path / "long.toml"
-    scene.write_text('[run]\nname = "long"\nrate_hz = 20\ntrials = 5\n[targets]\n'
+    # long enough to be running at 6 s however fast the solver gets (a
+    # warm-started tick now takes about 0.2 ms: five trials ran out by then)
+    scene.write_text('[run]\nname = "long"\nrate_hz = 20\ntrials = 100\n[targets]\n'
                      'force_n = [1.0, 2.0]\n')
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "replay", "--scene",
@@ -206,5 +208,5 @@ def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     assert "interrupted after" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
     frame = pd.read_parquet(out / "timeseries.parquet")
-    assert 0 < len(frame) < 2 * 5 * 2401  # some ticks, not the whole scene
+    assert 0 < len(frame) < 2 * 100 * 2401  # some ticks, not the whole scene
     assert int(err.split("after ")[1].split()[0]) == len(frame)
