@@ -206,12 +206,18 @@ def _mode_times(m, reps):
 
 
 def law_rows(reps):
+    """Per law: time per solve in each mode as a ratio to Mooney-Rivlin on the
+    same states, with integrations per solve; and the kernel's own cost, time
+    per integration of a cold load-control solve against Mooney-Rivlin's
+    (what the law's tension costs, apart from how many shots its physics
+    needs: a path that turns under the load makes load control scan it)."""
     mats = ecoflex_in_each_law()
-    base, _ = _mode_times(Membrane(), reps)
+    base, base_its = _mode_times(Membrane(), reps)
     print("\nper law (each fitted to Ecoflex 00-50's Mooney-Rivlin curves; mean over 9 "
           "working-range states; ratio to Mooney-Rivlin in this run; integrations per solve)")
     modes = list(base)
-    print(f"{'law':15s} " + " ".join(f"{k:>18s}" for k in modes) + "  material")
+    print(f"{'law':15s} " + " ".join(f"{k:>18s}" for k in modes)
+          + f" {'per integration':>16s}  material")
     for law, mat in mats.items():
         try:
             times, its = _mode_times(Membrane(material=mat), reps)
@@ -219,7 +225,8 @@ def law_rows(reps):
             print(f"{law:15s} failed: {exc}")
             continue
         cells = " ".join(f"{times[k] / base[k]:7.2f}x ({its[k]:5.1f} it)" for k in modes)
-        print(f"{law:15s} {cells}  {mat.spec()}")
+        kernel = (times["solve"] / its["solve"]) / (base["solve"] / base_its["solve"])
+        print(f"{law:15s} {cells} {kernel:15.2f}x  {mat.spec()}")
 
 
 if __name__ == "__main__":

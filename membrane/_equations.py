@@ -56,6 +56,7 @@ Y_VOLUME = 4
 N_STATE = 5
 
 CONTINUE = 0
+CURL_HOOP = 0.05  # hoop stretch below which a shot counts as curled back to the axis
 CURLED = 1  # the meridian folds back (theta >= pi), reaches the axis or loses tension
 NONFINITE = 2
 
@@ -94,7 +95,11 @@ def membrane_check(s, y, params, mat, theta_max=math.pi):
         if not math.isfinite(y[i]):
             return NONFINITE
     x = params[P_CONTACT_X] + s
-    if y[Y_THETA] >= theta_max or x + y[Y_DISP] <= 0.0 or y[Y_E1] <= -1.0:
+    # rho < CURL_HOOP x: the meridian has come back to near the axis. A curling
+    # shot approaches rho = 0 and theta = pi only asymptotically, its meridian
+    # stretch blowing up meanwhile (thousands of ever smaller steps for a Gent
+    # sheet); no equilibrium's hoop stretch comes near this
+    if y[Y_THETA] >= theta_max or x + y[Y_DISP] <= CURL_HOOP * x or y[Y_E1] <= -1.0:
         return CURLED
     if tension(mat, y[Y_E1], y[Y_DISP] / x)[0] <= 0.0:
         return CURLED

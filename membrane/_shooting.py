@@ -210,7 +210,11 @@ def start(x0, warm, sign, x_min, x_max, clamp_max, rtol):
 # the answer; other materials supply their own coefficients (the material
 # interface's cold-start guess) or start from these, close enough.
 GUESS = np.array([-2.227438, 0.7785151, 0.80248873, 0.16783698, 0.43791528, -0.99689844,
-                  0.03291991, 0.16161441, -0.02986167, -0.34094863])
+                  0.03291991, 0.16161441, -0.02986167, -0.34094863, 0.0])
+# the last coefficient shifts log P before the fit is read: 0 for Mooney-
+# Rivlin (the fit's own variable, P in units of C1); a law scaled by its
+# small-strain modulus mu/2 reads the fit at the Ecoflex pressure with the
+# same mu, log((C1 + C2)/C1) higher
 GUESS_LOG_P_LO = -3.5  # the fit's range of log P
 GUESS_LOG_P_HI = 3.0
 
@@ -219,7 +223,7 @@ GUESS_LOG_P_HI = 3.0
 def stretch_guess(P, omr, c):
     """Cold guess of l0 - 1 for load control at pressure P with 1 - rhoG = omr,
     from a material's guess coefficients c (the form of GUESS)."""
-    a = min(max(math.log(P), GUESS_LOG_P_LO), GUESS_LOG_P_HI)
+    a = min(max(math.log(P) + c[10], GUESS_LOG_P_LO), GUESS_LOG_P_HI)
     b = omr
     g = (c[0] + c[1] * a + c[2] * b + c[3] * a * a + c[4] * a * b + c[5] * b * b
          + c[6] * a ** 3 + c[7] * b ** 3 + c[8] * a * a * b + c[9] * a * b * b)
@@ -583,6 +587,14 @@ def solve_force(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, war
     if code == S.OK or code == S.NO_CONTACT:
         return code
     first = res.copy()
+    if res[R_DELTA] > 0.0 and 0.0 < res[R_OMR] < 1.0:
+        # from where the radius search stopped (a fold of the load-control
+        # branch it followed), both unknowns at once usually close in a few
+        # shots; the state at (h, P) is unique, so a converged one is it
+        again = solve_force_newton(P, h_target, math.log(res[R_DELTA]), math.log(res[R_OMR]),
+                                   mat, contact, rtol, stats, res)
+        if again == S.OK:
+            return again
     again = solve_force_by_load(P, h_target, mat, contact, rtol, stats, res)
     if again == S.OK or again == S.NO_CONTACT:
         return again
@@ -707,19 +719,24 @@ def path_pressure(f, v, u0, warm, mat, contact, rtol, stats, res):
 
 
 @njit(cache=True)
-def sample_path(f, mat, contact, rtol, stats, res):
+def sample_path(f, mat, contact, rtol, stats, res, p_stop=math.inf):
     """(vs, ps, us): the pressure P and the stretch variable u along the path
     under load f at N_CONTACT_SCAN contact variables v, each solve started
-    from the last (P NaN where no stretch up to L0_MAX holds the load)."""
+    from the last (P NaN where no stretch up to L0_MAX holds the load). The
+    samples stop (NaN from there on) after the first above p_stop: towards a
+    contact spot the path climbs to pressures far beyond any asked for, and
+    its samples there cost a hundred times the others."""
     vs = np.linspace(V_SCAN_LO, V_SCAN_HI, N_CONTACT_SCAN)
-    ps = np.empty(N_CONTACT_SCAN)
-    us = np.empty(N_CONTACT_SCAN)
+    ps = np.full(N_CONTACT_SCAN, math.nan)
+    us = np.full(N_CONTACT_SCAN, math.nan)
     u = math.log(1e-3)
     for i in range(N_CONTACT_SCAN):
         ps[i] = path_pressure(f, vs[i], u, i > 0, mat, contact, rtol, stats, res)
         if math.isfinite(ps[i]):
             u = math.log(res[R_DELTA])
         us[i] = u
+        if ps[i] > p_stop:
+            break
     return vs, ps, us
 
 
@@ -749,15 +766,17 @@ def _golden_path_peak(f, a, b, u, mat, contact, rtol, stats, res):
 
 
 @njit(cache=True)
-def solve_load_by_contact(P, f, mat, contact, rtol, stats, res):
+def solve_load_by_contact(P, f, mat, contact, rtol, stats, res, p_stop=math.inf):
     """Load control along the contact radius, for heavy loads (f > 0).
 
     Samples P(v) along the path and returns the first root with P rising
     (the smallest stretch and height: stable under pressure control);
     res[R_N_ROOTS] counts the equilibria the samples show, res[R_PEAK_P] the
     largest pressure met. The root is refined along v, then solved at
-    exactly P in load control from its stretch."""
-    vs, ps, us = sample_path(f, mat, contact, rtol, stats, res)
+    exactly P in load control from its stretch. p_stop: the samples may stop
+    above it (the caller knows the path holds no crossing of P beyond the
+    first sample there)."""
+    vs, ps, us = sample_path(f, mat, contact, rtol, stats, res, max(p_stop, P))
     n_roots, first, peak, _ = crossings(ps, P)
     res[R_PEAK_P] = peak
     res[R_N_ROOTS] = n_roots

@@ -51,6 +51,9 @@ ECOFLEX_00_50_C2 = 5015.0  # Pa
 # the default cold-start guess, fitted to Ecoflex (C2/C1 = 0.62); see _shooting.GUESS
 _ECOFLEX_GUESS = (-2.227438, 0.7785151, 0.80248873, 0.16783698, 0.43791528, -0.99689844,
                   0.03291991, 0.16161441, -0.02986167, -0.34094863)
+# laws scaled by mu/2 read it at the Ecoflex pressure of the same small-strain
+# shear modulus (Mooney-Rivlin's mu/2 is C1 + C2): log P shifted by this
+MU_SCALE_SHIFT = math.log1p(ECOFLEX_00_50_C2 / ECOFLEX_00_50_C1)
 
 
 def _check_modulus(name, value, allow_zero):
@@ -104,7 +107,10 @@ class Material:
     limit_stretch = None  # no finite limit (Gent overrides)
 
     def guess_coefficients(self):
-        return np.array(_ECOFLEX_GUESS)
+        """The cold-start guess (membrane._shooting.stretch_guess's form). A
+        law scaled by its small-strain modulus mu/2 reads the Ecoflex fit at
+        the pressure of the Ecoflex sheet with the same mu."""
+        return np.array(_ECOFLEX_GUESS + (MU_SCALE_SHIFT,))
 
     def describe(self):
         return self.spec()
@@ -130,6 +136,10 @@ class MooneyRivlin(Material):
     name = "mooney-rivlin"
     spec_keys = ("c1", "c2")
     spec_defaults = {"c1": ECOFLEX_00_50_C1, "c2": ECOFLEX_00_50_C2}  # the bare name
+
+    def guess_coefficients(self):
+        """The Ecoflex fit in its own variable (P in units of C1)."""
+        return np.array(_ECOFLEX_GUESS + (0.0,))
     dimensionless_labels = {"c2_over_c1": "C2/C1"}
 
     def __post_init__(self):

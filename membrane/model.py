@@ -258,17 +258,30 @@ class Membrane:
             self._heavy = _HEAVY[key]
         return self._heavy
 
-    def _single_root(self, P, f):
-        """True if, under the heavy load f, pressure P lies clear of the
-        pressures at which the path can hold more than one equilibrium (the
-        windows of _multi_root_windows, bracketed in load by two scanned
-        loads and widened by WINDOW_MARGIN); False where unsure."""
+    def _window_top(self, f):
+        """A pressure above which the path under load f crosses no level
+        twice: twice the top of the bracketing windows (inf where unsure),
+        where the path samples may stop."""
+        loads, lows, highs = self._window_table()
+        i = int(np.searchsorted(loads, f))
+        if i == 0 or i >= loads.size or math.isnan(highs[i - 1]) or math.isnan(highs[i]):
+            return math.inf
+        return WINDOW_TOP_FACTOR * f * max(highs[i - 1], highs[i])
+
+    def _window_table(self):
         if self._windows is None:
             key = (tuple(self._mat), tuple(self._contact))
             if key not in _WINDOWS:
                 _WINDOWS[key] = _multi_root_windows(self._mat, self._contact, self.heavy_load())
             self._windows = _WINDOWS[key]
-        loads, lows, highs = self._windows
+        return self._windows
+
+    def _single_root(self, P, f):
+        """True if, under the heavy load f, pressure P lies clear of the
+        pressures at which the path can hold more than one equilibrium (the
+        windows of _multi_root_windows, bracketed in load by two scanned
+        loads and widened by WINDOW_MARGIN); False where unsure."""
+        loads, lows, highs = self._window_table()
         i = int(np.searchsorted(loads, f))
         if i == 0 or i >= loads.size or math.isnan(lows[i]):
             return False  # outside the scanned loads, or the upper one looks monotone
@@ -309,8 +322,9 @@ class Membrane:
                                            K.stretch_guess(P, omr, self._guess), False, st, r))
             heavy = code != S.OK
         if heavy:
+            p_stop = self._window_top(f)
             code, stats, res = _attempt(
-                lambda st, r: K.solve_load_by_contact(P, f, mat, contact, rtol, st, r))
+                lambda st, r: K.solve_load_by_contact(P, f, mat, contact, rtol, st, r, p_stop))
         elif self._scan:
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load_scan(P, f, mat, contact, rtol, st, r))
@@ -507,6 +521,7 @@ WINDOW_LOADS = 2.0 ** (np.arange(-4, 25) / 2.0)  # 0.25 to 4096, a factor sqrt(2
 # extremes miss the true ones by well under this (tests/test_heavy_loads.py
 # checks the fast answer against the path's just outside the windows)
 WINDOW_MARGIN = 0.05
+WINDOW_TOP_FACTOR = 2.0  # path samples stop above this times the bracketing windows' top
 
 
 def _path_window(ps):
