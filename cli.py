@@ -705,7 +705,20 @@ def build_parser():
 
 def _on_sigterm(signum, frame):
     from controller.errors import Terminated  # every `finally` runs: vents, logs, children
+    from controller.loop import note_signal
+    note_signal(Terminated)  # raised again at the next tick if this raise is lost
     raise Terminated()
+
+
+def _on_sigint(signum, frame):
+    from controller.loop import note_signal
+    note_signal(KeyboardInterrupt)  # raised again at the next tick if this raise is lost
+    raise KeyboardInterrupt
+
+
+def _clear_signal():
+    from controller.loop import note_signal
+    note_signal(None)
 
 
 def main(argv=None):
@@ -715,33 +728,37 @@ def main(argv=None):
     name = f"cli.py {args.command}"
     if args.command != "regulator-sim":  # the simulator sets its own
         signal.signal(signal.SIGTERM, _on_sigterm)
+        signal.signal(signal.SIGINT, _on_sigint)
     try:
-        return args.func(args)
-    except (DeviceFault, ProtocolError) as exc:
-        print(f"{name}: device fault: {exc}", file=sys.stderr)
-        return EXIT_DEVICE
-    except (UsageError, MembraneError, OSError) as exc:
-        print(f"{name}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except ControllerError as exc:
-        if isinstance(exc, ValueError):
+        try:
+            return args.func(args)
+        except (DeviceFault, ProtocolError) as exc:
+            print(f"{name}: device fault: {exc}", file=sys.stderr)
+            return EXIT_DEVICE
+        except (UsageError, MembraneError, OSError) as exc:
             print(f"{name}: error: {exc}", file=sys.stderr)
             return EXIT_USAGE
-        print(f"{name}: device fault: {exc}", file=sys.stderr)
-        return EXIT_DEVICE
-    except Terminated:
-        print(f"{name}: terminated (SIGTERM)", file=sys.stderr)
-        return EXIT_SIGTERM
-    except KeyboardInterrupt:
-        print(f"{name}: interrupted (Ctrl-C)", file=sys.stderr)
-        return EXIT_SIGINT
-    except Exception as exc:  # the last guard: one line, the traceback only on request
-        if getattr(args, "debug", False):
-            traceback.print_exc()
-        print(f"{name}: internal error: {type(exc).__name__}: {exc}"
-              + ("" if getattr(args, "debug", False) else " (--debug shows the traceback)"),
-              file=sys.stderr)
-        return EXIT_INTERNAL
+        except ControllerError as exc:
+            if isinstance(exc, ValueError):
+                print(f"{name}: error: {exc}", file=sys.stderr)
+                return EXIT_USAGE
+            print(f"{name}: device fault: {exc}", file=sys.stderr)
+            return EXIT_DEVICE
+        except Terminated:
+            print(f"{name}: terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_SIGTERM
+        except KeyboardInterrupt:
+            print(f"{name}: interrupted (Ctrl-C)", file=sys.stderr)
+            return EXIT_SIGINT
+        except Exception as exc:  # the last guard: one line, the traceback only on request
+            if getattr(args, "debug", False):
+                traceback.print_exc()
+            print(f"{name}: internal error: {type(exc).__name__}: {exc}"
+                  + ("" if getattr(args, "debug", False) else " (--debug shows the traceback)"),
+                  file=sys.stderr)
+            return EXIT_INTERNAL
+    finally:
+        _clear_signal()  # a signal handled here is not pending for a later loop
 
 
 if __name__ == "__main__":

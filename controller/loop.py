@@ -24,6 +24,25 @@ from .errors import Stalled
 
 SPIN_S = 0.001  # the last millisecond before a tick is waited by spinning, not sleeping
 
+# A signal the command line's handlers have seen (an exception class), raised
+# again at the next tick: the handler's own raise can be lost when it lands
+# inside a C callback (numba loading or compiling a kernel prints "Exception
+# ignored" and carries on), and a lost Ctrl-C must not leave a stream running.
+_pending_signal = None
+
+
+def note_signal(exc_type):
+    """Record that a signal asked for exc_type (KeyboardInterrupt, Terminated)."""
+    global _pending_signal
+    _pending_signal = exc_type
+
+
+def _raise_pending():
+    global _pending_signal
+    exc_type, _pending_signal = _pending_signal, None
+    if exc_type is not None:
+        raise exc_type()
+
 
 def wait_until(target, clock):
     remaining = target - clock()
@@ -93,6 +112,8 @@ class ControlLoop:
                             f"(before the tick at t = {t:.3f} s), longer than the regulator's "
                             f"{self.max_gap_s:g} s watchdog: it has vented, and the stream "
                             "stops rather than re-pressurise the rig unannounced")
+                if _pending_signal is not None:
+                    _raise_pending()
                 height, force = self.world.observe(k, t)
                 command = self.law.command(t, height, force)
                 sent = self._wire(command)

@@ -344,6 +344,8 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
                 if law == "mooney-rivlin" and key == "c2":
                     hint = (" (the data want a negative c2, which Mooney-Rivlin with c2 >= 0 "
                             "cannot give; try yeoh or ogden)")
+                elif law == "ogden" and terms > 1 and key[-1] != "1":
+                    hint = f" (the data need fewer Ogden terms: try --terms {terms - 1})"
                 warnings.append(f"{key} = {sol.x[i]:.6g} sits at its {word} bound {bound:g}"
                                 f"{hint}: the law is constrained there, not fitted")
                 at_bound = True

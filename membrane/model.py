@@ -240,6 +240,13 @@ class Membrane:
         raise SolverError(f"{what}: the shooting did not converge ({S.NAMES.get(code, code)}, "
                           f"residual {shot.residual!r}){jump}")
 
+    @property
+    def has_limit_point(self):
+        """True if this material's free-inflation path P(l0) turns (found by
+        sampling it once per law and parameters): load control then follows
+        the path and returns the stable, smallest-stretch state."""
+        return self._scan
+
     # ------------------------------------------------------------ heavy loads
     def heavy_load(self):
         """The non-dimensional load f = F / (2 h C1 r0) from which the

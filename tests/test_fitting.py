@@ -198,3 +198,72 @@ def test_cli_fit_bad_input_is_one_line(args, words):
     r = _run("fit", *args)
     assert r.returncode == 2
     assert words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_real_ecoflex_0030_data():
+    """The shipped extract of a real tensile test (examples/, credited there):
+    a Gent fit near the jm the literature reports for Ecoflex 00-30 (about
+    40), a better fit than Mooney-Rivlin, which wants a negative C2 and says so."""
+    from cli_helpers import ROOT
+    from membrane.fitting import read_data
+    import os
+    data = [("uniaxial", read_data("uniaxial", os.path.join(ROOT, "examples",
+                                                            "ecoflex0030_uniaxial.csv")))]
+    gent = fit("gent", data)
+    assert 30.0 < gent.parameters["jm"] < 70.0
+    assert gent.stderr["jm"] < 0.2 * gent.parameters["jm"]
+    mr = fit("mooney-rivlin", data)
+    assert any("negative c2" in w for w in mr.warnings)
+    assert gent.r2 > 0.97 > mr.r2 + 0.1
+    ogden = fit("ogden", data, terms=2)
+    assert any("fewer Ogden terms" in w for w in ogden.warnings)
+
+
+def test_shipped_material_file_is_the_fit_of_the_shipped_data():
+    """examples/ecoflex0030_gent.toml (the README's example) is what
+    `cli.py fit --law gent` makes of examples/ecoflex0030_uniaxial.csv."""
+    from cli_helpers import ROOT
+    from membrane.fitting import read_data
+    import os
+    data = [("uniaxial", read_data("uniaxial", os.path.join(ROOT, "examples",
+                                                            "ecoflex0030_uniaxial.csv")))]
+    shipped = read_material_file(os.path.join(ROOT, "examples", "ecoflex0030_gent.toml"))
+    fresh = fit("gent", data).material
+    assert shipped.mu == pytest.approx(fresh.mu, rel=1e-8)
+    assert shipped.jm == pytest.approx(fresh.jm, rel=1e-8)
+
+
+INFLATION_LAWS = [
+    ("neo-hookean", NeoHookean(8045.0), {"c1": 8045.0}, 2),
+    ("gent", Gent(16e3, 40.0), {"mu": 16e3, "jm": 40.0}, 2),
+    ("yeoh", Yeoh(8e3, 400.0, 20.0), {"c1": 8e3, "c2": 400.0, "c3": 20.0}, 2),
+    ("ogden", Ogden((12e3,), (3.0,)), {"mu1": 12e3, "alpha1": 3.0}, 1),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law, material, truth, terms", INFLATION_LAWS,
+                         ids=[c[0] for c in INFLATION_LAWS])
+def test_inflation_fit_recovers_each_law(law, material, truth, terms):
+    """Inflation data (h0 against p under 0, 1 and 2 N, made by the solver,
+    0.2 % noise on the pressure) give back each law's constants within a few
+    of the reported standard errors."""
+    m = Membrane(material=material)
+    rng = np.random.default_rng(21)
+    rows = []
+    for force in (0.0, 0.981, 1.962):
+        for h in np.linspace(0.002, 0.02, 12):
+            try:
+                eq = m.pressure_for(h, force)
+            except Exception:
+                continue
+            rows.append((eq.pressure * (1 + 0.002 * rng.standard_normal()), force, h))
+    cols = list(zip(*rows))
+    data = {"pressure_pa": np.array(cols[0]), "force_n": np.array(cols[1]),
+            "height_m": np.array(cols[2])}
+    result = fit(law, [("inflation", data)], terms=terms)
+    for key, value in truth.items():
+        got = result.parameters[key]
+        assert abs(got - value) <= 6.0 * result.stderr[key] + 1e-6 * abs(value), (key, result)
+        assert got == pytest.approx(value, rel=0.1), (key, result)
+    assert result.rms_pa < 0.01 * data["pressure_pa"].max()

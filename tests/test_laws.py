@@ -152,11 +152,11 @@ def test_limit_point_decided_per_material():
     """The scanning solve is chosen from the law's own free-inflation path:
     a clamped Gent disc with jm = 200 turns, jm = 5 and jm = 40 do not
     (monotone paths were checked sample by sample)."""
-    assert Membrane(material=Gent(16e3, 200.0))._scan
-    assert not Membrane(material=Gent(16e3, 5.0))._scan
-    assert not Membrane(material=Gent(16e3, 40.0))._scan
-    assert Membrane(material=NeoHookean())._scan
-    assert not Membrane()._scan
+    assert Membrane(material=Gent(16e3, 200.0)).has_limit_point
+    assert not Membrane(material=Gent(16e3, 5.0)).has_limit_point
+    assert not Membrane(material=Gent(16e3, 40.0)).has_limit_point
+    assert Membrane(material=NeoHookean()).has_limit_point
+    assert not Membrane().has_limit_point
 
 
 def test_snap_through_branches_are_named():

@@ -52,6 +52,28 @@ def test_every_way_out_vents(law, error):
     assert loop.vented and port.model.vented and port.model.read(1.0) == 0.0  # ... and vented
 
 
+class SwallowingWorld(World):
+    """A signal arrives at tick 3 and its raise is lost (as inside numba's C
+    callbacks): only the command line's note of it remains."""
+
+    def observe(self, k, t):
+        if k == 3:
+            from controller.loop import note_signal
+            note_signal(KeyboardInterrupt)  # what cli.py's handler records before raising
+        return super().observe(k, t)
+
+
+def test_a_lost_signal_is_raised_at_the_next_tick(law):
+    port, world = _port(), SwallowingWorld()
+    loop = ControlLoop(law, port, world)
+    with pytest.raises(KeyboardInterrupt):
+        loop.run([0.1 * k for k in range(10)], 0.1)
+    assert loop.ticks_done == 4  # tick 3 ran; the lost signal stopped tick 4
+    assert port.model.vented
+    from controller import loop as loop_module
+    assert loop_module._pending_signal is None  # consumed
+
+
 def test_a_complete_run_vents_unless_told_not_to(law):
     port = _port()
     ControlLoop(law, port, World()).run([0.0, 0.1, 0.2], 0.1)

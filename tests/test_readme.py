@@ -60,8 +60,11 @@ def test_readme_command_runs(args, tmp_path, monkeypatch):
     if args[0] == "table-info":
         pass
     else:
-        args = [str(tmp_path / os.path.basename(a)) if a.endswith((".csv", ".parquet")) else a
-                for a in args]
+        # (a file the checkout ships, e.g. examples/ecoflex0030_uniaxial.csv,
+        # is an input and stays)
+        args = [str(tmp_path / os.path.basename(a))
+                if a.endswith((".csv", ".parquet", ".toml", ".png"))
+                and not os.path.exists(os.path.join(ROOT, a)) else a for a in args]
         if args[0] == "table" and "--out" not in args:
             args += ["--out", str(tmp_path / "default.parquet")]
         if args[0] == "figures":  # not over the committed docs/
