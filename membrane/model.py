@@ -267,13 +267,14 @@ class Membrane:
 
     def _window_top(self, f):
         """A pressure above which the path under load f crosses no level
-        twice: twice the top of the bracketing windows (inf where unsure),
-        where the path samples may stop."""
+        twice: WINDOW_TOP_FACTOR times the top of the nearest windows below
+        and above f (inf where unsure), where the path samples may stop."""
         loads, lows, highs = self._window_table()
         i = int(np.searchsorted(loads, f))
-        if i == 0 or i >= loads.size or math.isnan(highs[i - 1]) or math.isnan(highs[i]):
+        finite = ~np.isnan(highs)
+        if i == 0 or i >= loads.size or not finite[i:].any() or not finite[:i].any():
             return math.inf
-        return WINDOW_TOP_FACTOR * f * max(highs[i - 1], highs[i])
+        return WINDOW_TOP_FACTOR * f * float(np.nanmax(highs[max(i - 3, 0):i + 2]))
 
     def _window_table(self):
         if self._windows is None:
@@ -285,18 +286,28 @@ class Membrane:
 
     def _single_root(self, P, f):
         """True if, under the heavy load f, pressure P lies clear of the
-        pressures at which the path can hold more than one equilibrium (the
-        windows of _multi_root_windows, bracketed in load by two scanned
-        loads and widened by WINDOW_MARGIN); False where unsure."""
+        pressures at which the path can hold more than one equilibrium: the
+        union of the windows (_multi_root_windows) at the nearest scanned
+        loads below and above f that show one (the windows fall steadily
+        with the load), widened by WINDOW_MARGIN. False where unsure: past
+        the last window, or before the first with P above it."""
         loads, lows, highs = self._window_table()
         i = int(np.searchsorted(loads, f))
-        if i == 0 or i >= loads.size or math.isnan(lows[i]):
-            return False  # outside the scanned loads, or the upper one looks monotone
+        if i == 0 or i >= loads.size:
+            return False
+        above = [j for j in range(i, loads.size) if not math.isnan(lows[j])]
+        below = [j for j in range(i - 1, -1, -1) if not math.isnan(lows[j])]
+        if not above:
+            return False  # past the loads with a window (or it left the samples): unsure
         q = P / f
-        if math.isnan(lows[i - 1]):  # the path starts to turn between the two loads
-            return q < lows[i] * (1.0 - WINDOW_MARGIN)
-        lo = min(lows[i - 1], lows[i]) * (1.0 - WINDOW_MARGIN)
-        hi = max(highs[i - 1], highs[i]) * (1.0 + WINDOW_MARGIN)
+        ja = above[0]
+        if ja > i + 1:
+            return False  # no window for several loads above: unsure
+        if not below:  # the path starts to turn below the first window
+            return q < lows[ja] * (1.0 - WINDOW_MARGIN)
+        jb = below[0]
+        lo = min(lows[jb], lows[ja]) * (1.0 - WINDOW_MARGIN)
+        hi = max(highs[jb], highs[ja]) * (1.0 + WINDOW_MARGIN)
         return q < lo or q > hi
 
     # ------------------------------------------------------------ load control
@@ -523,12 +534,13 @@ def _first_turning_load(mat, contact):
 
 
 _WINDOWS = {}  # (material, contact) parameters -> _multi_root_windows()
-WINDOW_LOADS = 2.0 ** (np.arange(-4, 25) / 2.0)  # 0.25 to 4096, a factor sqrt(2) apart
+WINDOW_LOADS = 2.0 ** (np.arange(-8, 49) / 4.0)  # 0.25 to 4096, a factor 2^(1/4) apart
 # relative widening of a window: its ends come from 48 path samples, whose
 # extremes miss the true ones by well under this (tests/test_heavy_loads.py
 # checks the fast answer against the path's just outside the windows)
 WINDOW_MARGIN = 0.05
 WINDOW_TOP_FACTOR = 2.0  # path samples stop above this times the bracketing windows' top
+WINDOW_SCAN_TOP = 4.0  # the window scan's samples stop above P = 4 f
 
 
 def _path_window(ps):
@@ -546,21 +558,22 @@ def _path_window(ps):
 def _multi_root_windows(mat, contact, heavy):
     """(loads, lows, highs): for scanned loads from just below the heavy
     threshold up, the window of P / f in which the path under that load
-    holds more than one equilibrium (NaN where the samples rise throughout).
-    About 0.6 s per material and contact law, once."""
+    holds more than one equilibrium (NaN where the samples show none: below
+    the turning load, past the loads where the window stays, or a window
+    narrower than the samples). Samples stop above P = WINDOW_SCAN_TOP f:
+    every window measured lies below 1.8 f, and the samples towards a contact
+    spot, far above, cost a hundred times the others. About 0.2 to 0.6 s per
+    material and contact law, once."""
     loads = WINDOW_LOADS[WINDOW_LOADS >= heavy / math.sqrt(2.0)]
     lows = np.full(loads.size, math.nan)
     highs = np.full(loads.size, math.nan)
     stats, res = buffers()
     for i, f in enumerate(loads):
         try:
-            ps = K.sample_path(f, mat, contact, HEAVY_RTOL, stats, res)[1]
+            ps = K.sample_path(f, mat, contact, HEAVY_RTOL, stats, res, WINDOW_SCAN_TOP * f)[1]
         except ArithmeticError:
             continue
-        lo, hi = _path_window(ps / f)
-        if math.isnan(lo) and i > 0 and not math.isnan(lows[i - 1]):
-            break  # the windows closed (or left the samples): unsure from here on
-        lows[i], highs[i] = lo, hi
+        lows[i], highs[i] = _path_window(ps / f)
     return loads, lows, highs
 
 
