@@ -257,3 +257,39 @@ table = "{table}"
     # the wrong table for the membrane is refused, not used
     with pytest.raises(Exception, match="(?i)table"):
         load_table(table, membrane=Membrane())
+
+
+def test_nondimensional_table_serves_every_gent_sheet_with_its_jm(tmp_path):
+    """A non-dimensional Gent table records jm and rescales by mu/2: made for
+    mu = 16 kPa on the 15 mm, 2 mm sheet, it gives another sheet's pressures
+    (mu = 30 kPa, r0 = 20 mm, h = 1 mm) as that sheet's own solves do; a
+    sheet with another jm is refused."""
+    from cli_helpers import run_cli
+    from membrane import TableError, load_table
+    out = tmp_path / "nd.parquet"
+    r = run_cli("table", "--nondim", "--material", "gent:mu=16000,jm=40", "--h-count", "11",
+                "--f-count", "5", "--out", out)
+    assert r.returncode == 0, r.stderr
+    other = Membrane(radius=0.02, thickness=0.001, material=Gent(30e3, 40.0))
+    table = load_table(out, membrane=other)
+    frame = table.frame[table.frame["status"] == "ok"]
+    for _, row in frame.sample(5, random_state=3).iterrows():
+        direct = other.pressure_for(row["height_m"], row["force_n"]).pressure
+        assert row["pressure_pa"] == pytest.approx(direct, rel=1e-7)
+    with pytest.raises(TableError, match="jm|Jm"):
+        load_table(out, membrane=Membrane(material=Gent(16e3, 41.0)))
+
+
+@pytest.mark.nojit
+@pytest.mark.parametrize("make, words", [
+    (lambda: Gent(0.0, 40.0), "mu = 0"), (lambda: Gent(16e3, 0.0), "jm = 0"),
+    (lambda: Gent(-1.0, 40.0), "mu = -1"), (lambda: Yeoh(-5.0), "c1 = -5"),
+    (lambda: Yeoh(5e3, 0.0, -1.0), "c3 = -1"),
+    (lambda: Ogden((1e3,), (-2.0,)), "mu alpha > 0"),
+    (lambda: Ogden((1e3, 1e3, 1e3, 1e3), (1.0, 2.0, 3.0, 4.0)), "one to three"),
+    (lambda: Ogden((1e3, 2e3), (2.0,)), "as many mu as alpha"),
+])
+def test_bad_parameters_name_the_value(make, words):
+    from membrane import InvalidInputError
+    with pytest.raises(InvalidInputError, match=words):
+        make()
