@@ -86,12 +86,16 @@ class Material:
     def from_metadata(cls, meta):
         raise NotImplementedError
 
+    spec_keys = ()  # the spec's keys, in order (moduli in Pa)
+
     def spec(self):
-        raise NotImplementedError
+        """``law:key=value,...`` with every key, exact (17 significant digits)."""
+        return f"{self.name}:" + ",".join(f"{k}={getattr(self, k):.17g}" for k in self.spec_keys)
 
     @classmethod
     def from_spec(cls, params):
-        raise NotImplementedError
+        """The law from a spec's parameters (all keys required), removing them."""
+        return cls(*_take(params, cls.name, cls.spec_keys))
 
     def reduced_energy(self, l1, l2):
         raise NotImplementedError
@@ -176,13 +180,6 @@ class MooneyRivlin(Material):
     @classmethod
     def from_metadata(cls, meta):
         return cls(meta["c1_pa"], meta["c2_pa"])
-
-    def spec(self):
-        return f"{self.name}:c1={self.c1:g},c2={self.c2:g}"
-
-    @classmethod
-    def from_spec(cls, params):
-        return cls(*_take(params, cls.name, ("c1", "c2")))
 
     def reduced_energy(self, l1, l2):
         """w = (I1 - 3) + (C2/C1)(I2 - 3) and dw/dl1, dw/dl2 (l3 = 1/(l1 l2))."""
@@ -287,13 +284,6 @@ class Gent(Material):
     def from_metadata(cls, meta):
         return cls(meta["mu_pa"], meta["jm"])
 
-    def spec(self):
-        return f"{self.name}:mu={self.mu:.17g},jm={self.jm:.17g}"
-
-    @classmethod
-    def from_spec(cls, params):
-        return cls(*_take(params, cls.name, ("mu", "jm")))
-
     def reduced_energy(self, l1, l2):
         """w = W / (mu/2) = -jm ln(1 - X/jm), X = I1 - 3, and its derivatives.
 
@@ -365,13 +355,6 @@ class Yeoh(Material):
     @classmethod
     def from_metadata(cls, meta):
         return cls(meta["c1_pa"], meta["c2_pa"], meta["c3_pa"])
-
-    def spec(self):
-        return f"{self.name}:c1={self.c1:.17g},c2={self.c2:.17g},c3={self.c3:.17g}"
-
-    @classmethod
-    def from_spec(cls, params):
-        return cls(*_take(params, cls.name, ("c1", "c2", "c3")))
 
     def reduced_energy(self, l1, l2):
         b2, b3 = self.c2 / self.c1, self.c3 / self.c1
