@@ -536,7 +536,7 @@ def _first_turning_load(mat, contact):
 _WINDOWS = {}  # (material, contact) parameters -> _multi_root_windows()
 WINDOW_LOADS = 2.0 ** (np.arange(-8, 49) / 4.0)  # 0.25 to 4096, a factor 2^(1/4) apart
 # relative widening of a window: its ends come from 48 path samples, whose
-# extremes miss the true ones by well under this (tests/test_heavy_loads.py
+# extremes miss the true ones by well under this (tests/test_laws.py
 # checks the fast answer against the path's just outside the windows)
 WINDOW_MARGIN = 0.05
 WINDOW_TOP_FACTOR = 2.0  # path samples stop above this times the bracketing windows' top
