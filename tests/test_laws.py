@@ -13,6 +13,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from membrane import Gent, Membrane, MooneyRivlin, NeoHookean, NoEquilibriumError, Ogden, \
@@ -293,3 +294,22 @@ def test_bad_parameters_name_the_value(make, words):
     from membrane import InvalidInputError
     with pytest.raises(InvalidInputError, match=words):
         make()
+
+
+def test_forward_table_past_the_turning_load_keeps_the_stable_branch(tmp_path):
+    """A forward table's columns continue from p_min upward; under loads past
+    this Yeoh's turning load (about 0.6 N) every node must still be the state
+    load control returns (the stable, smallest-stretch one)."""
+    from cli_helpers import run_cli
+    out = tmp_path / "f.parquet"
+    r = run_cli("table", "--kind", "forward", "--material", "yeoh:c1=13871.8,c2=-1132.6,c3=125.8",
+                "--p-max-kpa", "12", "--p-count", "49", "--f-count", "6", "--f-max-n", "2.5",
+                "--out", out)
+    assert r.returncode == 0, r.stderr
+    frame = pd.read_parquet(out)
+    ok = frame[frame["status"] == "ok"]
+    assert len(ok) > 200
+    m = Membrane(material=YEOH_ECOFLEX)
+    for _, row in ok.iterrows():
+        eq = m.solve(row["pressure_pa"], row["force_n"])
+        assert eq.height == pytest.approx(row["height_m"], rel=1e-6, abs=1e-9), dict(row)
