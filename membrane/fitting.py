@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InvalidInputError, MembraneError
-from .materials import Gent, MooneyRivlin, NeoHookean, Ogden, Yeoh
+from .materials import Gent, MooneyRivlin, NeoHookean, Ogden, Yeoh, _i1
 
 HOMOGENEOUS = ("uniaxial", "equibiaxial", "planar")
 KINDS = HOMOGENEOUS + ("inflation",)
@@ -190,8 +190,7 @@ def _start(name, terms, c1, jm_min):
 
 # --------------------------------------------------------------- fit
 def _i1_excess(kind, stretch):
-    l1, l2 = homogeneous_stretches(kind, stretch)
-    return l1 ** 2 + l2 ** 2 + 1.0 / (l1 * l2) ** 2 - 3.0
+    return _i1(*homogeneous_stretches(kind, stretch))
 
 
 class _Model:

@@ -483,10 +483,7 @@ def parse_material(text):
     ``neo-hookean:c1=8045``. Raises InvalidInputError naming what is wrong."""
     name, _, rest = str(text).strip().partition(":")
     name = name.strip().lower()
-    factory = MATERIALS.get(name) or SPEC_ALIASES.get(name)
-    if factory is None:
-        known = ", ".join(sorted(set(MATERIALS) | set(SPEC_ALIASES)))
-        raise InvalidInputError(f"material {text!r}: unknown law {name!r}; known: {known}")
+    factory = _factory(name, f"material {text!r}")
     params = {}
     for item in filter(None, (s.strip() for s in rest.split(","))):
         key, eq, value = item.partition("=")
@@ -503,6 +500,18 @@ def parse_material(text):
     return _build(factory, name, params, f"material {text!r}")
 
 
+def _known_laws():
+    return ", ".join(sorted(set(MATERIALS) | set(SPEC_ALIASES)))
+
+
+def _factory(name, what):
+    """The class (or alias) that builds law `name` from its spec's keys."""
+    factory = MATERIALS.get(name) or SPEC_ALIASES.get(name)
+    if factory is None:
+        raise InvalidInputError(f"{what}: unknown law {name!r}; known: {_known_laws()}")
+    return factory
+
+
 def _build(factory, name, params, what):
     unknown = sorted(set(params) - set(factory.spec_keys))
     if unknown:
@@ -511,12 +520,9 @@ def _build(factory, name, params, what):
     if not params and getattr(factory, "spec_defaults", None):
         params = dict(factory.spec_defaults)  # the bare name: the paper's Ecoflex 00-50
     try:
-        material = factory.from_spec(params)
+        return factory.from_spec(params)
     except InvalidInputError as exc:
         raise InvalidInputError(f"{what}: {exc}") from None
-    if params:
-        raise InvalidInputError(f"{what}: unknown parameter(s) {sorted(params)} for {name}")
-    return material
 
 
 def material_from_mapping(table, what="[material]"):
@@ -527,13 +533,9 @@ def material_from_mapping(table, what="[material]"):
     params = dict(table)
     name = params.pop("law", None)
     if not isinstance(name, str):
-        raise InvalidInputError(f"{what}: needs law = \"NAME\" (one of "
-                                f"{', '.join(sorted(set(MATERIALS) | set(SPEC_ALIASES)))})")
+        raise InvalidInputError(f"{what}: needs law = \"NAME\" (one of {_known_laws()})")
     name = name.strip().lower()
-    factory = MATERIALS.get(name) or SPEC_ALIASES.get(name)
-    if factory is None:
-        known = ", ".join(sorted(set(MATERIALS) | set(SPEC_ALIASES)))
-        raise InvalidInputError(f"{what}: unknown law {name!r}; known: {known}")
+    factory = _factory(name, what)
     clean = {}
     for key, value in params.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)):
