@@ -133,6 +133,12 @@ def yeoh_tensions(b2, b3, e1, e2):
     return _i1_based(1.0 + x * (2.0 * b2 + 3.0 * b3 * x), 2.0 * b2 + 6.0 * b3 * x, e1, e2)
 
 
+# Ogden's l1^2a l2^a - 1 through expm1 below this |exponent|; above it the
+# power minus one is at least 0.39 in size, so forming it from exponentials
+# costs at most a few ulps (and saves a transcendental call per term)
+OGDEN_EXPM1_BELOW = 0.5
+
+
 @njit(cache=True, inline="always")
 def ogden_tensions(mat, e1, e2):
     """Ogden, W = sum mu_i / alpha_i (l1^a + l2^a + l3^a - 3), a = alpha_i.
@@ -153,13 +159,25 @@ def ogden_tensions(mat, e1, e2):
     for i in range(int(mat[1])):
         k = mat[2 + 2 * i]
         a = mat[3 + 2 * i]
-        f = k * math.exp(-(a + 1.0) * (lg1 + lg2))
-        em1 = math.expm1(a * (2.0 * lg1 + lg2))
+        x1 = a * (2.0 * lg1 + lg2)
+        x2 = a * (2.0 * lg2 + lg1)
+        if min(abs(x1), abs(x2)) >= OGDEN_EXPM1_BELOW:
+            # far from the reference state: two exponentials serve the
+            # factor and both terms, which lose no digits to the - 1 here
+            p1 = math.exp(a * lg1)
+            p2 = math.exp(a * lg2)
+            f = k / (l1 * l2 * p1 * p2)
+            em1 = p1 * p1 * p2 - 1.0
+            em2 = p2 * p2 * p1 - 1.0
+        else:
+            f = k * math.exp(-(a + 1.0) * (lg1 + lg2))
+            em1 = math.expm1(x1)
+            em2 = math.expm1(x2)
         t = f * em1
         t1 += t
         d1 += (-(a + 1.0) * t + 2.0 * a * f * (em1 + 1.0)) / l1
         d2 += (-(a + 1.0) * t + a * f * (em1 + 1.0)) / l2
-        t2 += f * math.expm1(a * (2.0 * lg2 + lg1))
+        t2 += f * em2
     return t1, d1, d2, t2
 
 

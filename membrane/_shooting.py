@@ -253,6 +253,67 @@ def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res,
     return finish(sr, converged(res, rtol))
 
 
+# first step down in u from the top of the hump (measured: the stable root
+# lies 0.2 to 0.5 below it)
+HUMP_STEP = 0.2
+
+
+@njit(cache=True)
+def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, res):
+    """Load control for the smallest-stretch root under a heavy load, given
+    u_top = log(l0 - 1) at the top of the path's hump under that load (from
+    Membrane's window table), below its stiffened branch.
+
+    Under a load whose path turns, R(u) at fixed (P, rhoG) rises through the
+    smallest-stretch root, falls through the unstable one and rises through
+    the stiffened one. R(u_top) > 0 puts u_top between the first two (the
+    third lies past the path's valley, above u_top), so R < 0 below the
+    first root and > 0 from it up to u_top: marching down from u_top brackets
+    exactly that root. R(u_top) <= 0 (u_top is not between them, as near the
+    top of a window) returns UNRESOLVED: the caller then follows the path.
+    res[R_N_ROOTS]: 3 if R < 0 at u_valley, the stretch at the path's
+    valley (P above the valley's pressure: the unstable and the stiffened
+    states exist too), else 1."""
+    stats[ST_ITERATIONS] += 1
+    shoot(P, math.exp(u_valley), rhoG, omr, mat, contact, rtol, stats, res,
+          PROBLEM_MEMBRANE_FOLDING)
+    n_roots = 3.0 if res[R_SHOT_STATUS] == S.OK and res[R_RESIDUAL] < 0.0 else 1.0
+    stats[ST_ITERATIONS] += 1
+    shoot(P, math.exp(u_top), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE_FOLDING)
+    r_hi = res[R_RESIDUAL]
+    if not (res[R_SHOT_STATUS] == S.OK and r_hi > 0.0):
+        return S.UNRESOLVED
+    u_hi = u_top
+    step = HUMP_STEP
+    while True:
+        u_lo = u_hi - step
+        if u_lo < LOG_DELTA_MIN:
+            return S.UNRESOLVED
+        stats[ST_ITERATIONS] += 1
+        shoot(P, math.exp(u_lo), rhoG, omr, mat, contact, rtol, stats, res,
+              PROBLEM_MEMBRANE_FOLDING)
+        r_lo = res[R_RESIDUAL]
+        if not math.isfinite(r_lo):
+            return S.INTEGRATION_FAILED
+        if r_lo < 0.0:
+            break
+        u_hi, r_hi = u_lo, r_lo
+        step *= 2.0
+    sr = np.empty(N_SEARCH)
+    search_start_bracket(sr, u_lo, r_lo, u_hi, r_hi, 1.0, ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
+    while search_wants(sr):
+        stats[ST_ITERATIONS] += 1
+        shoot(P, math.exp(sr[1]), rhoG, omr, mat, contact, rtol, stats, res,
+              PROBLEM_MEMBRANE_FOLDING)
+        if settled(res, rtol):
+            break
+        search_accept(sr, res[R_RESIDUAL])
+    res[R_N_ROOTS] = n_roots
+    if settled(res, rtol):
+        return S.OK
+    return finish(sr, converged(res, rtol))
+
+
 # ------------------------------------------------------- pressure at a stretch
 @njit(cache=True)
 def pressure_shot(f, delta, v, mat, contact, rtol, stats, res, problem=PROBLEM_MEMBRANE):
@@ -744,15 +805,16 @@ HUMP_BAND = 0.1  # relative distance from P within which a flattening of the sam
 
 
 @njit(cache=True)
-def _golden_path_peak(f, a, b, u, mat, contact, rtol, stats, res):
-    """(v, P) at the top of the path under load f between v = a and b."""
+def golden_path_extreme(f, a, b, u, sign, mat, contact, rtol, stats, res):
+    """(v, P) at the top (sign = 1) or the bottom (sign = -1) of the path
+    under load f between v = a and b; res holds that state."""
     gr = 0.5 * (math.sqrt(5.0) - 1.0)
     c = b - gr * (b - a)
     d = a + gr * (b - a)
     pc = path_pressure(f, c, u, True, mat, contact, rtol, stats, res)
     pd = path_pressure(f, d, u, True, mat, contact, rtol, stats, res)
-    for _ in range(GOLDEN_ITERS // 2):  # the top to 1e-4 of the interval: enough to compare
-        if pc > pd:
+    for _ in range(GOLDEN_ITERS // 2):  # the extreme to 1e-4 of the interval: enough to compare
+        if sign * pc > sign * pd:
             b, d, pd = d, c, pc
             c = b - gr * (b - a)
             pc = path_pressure(f, c, u, True, mat, contact, rtol, stats, res)
@@ -760,9 +822,8 @@ def _golden_path_peak(f, a, b, u, mat, contact, rtol, stats, res):
             a, c, pc = c, d, pd
             d = a + gr * (b - a)
             pd = path_pressure(f, d, u, True, mat, contact, rtol, stats, res)
-    if pc > pd:
-        return c, pc
-    return d, pd
+    v = c if sign * pc > sign * pd else d
+    return v, path_pressure(f, v, u, True, mat, contact, rtol, stats, res)
 
 
 @njit(cache=True)
@@ -801,8 +862,8 @@ def solve_load_by_contact(P, f, mat, contact, rtol, stats, res, p_stop=math.inf)
                 k_best, s_best = k, s_k
         if k_best > 0:
             k = k_best
-            v_top, p_top = _golden_path_peak(f, vs[k - 1], vs[k + 2], us[k - 1], mat, contact,
-                                             rtol, stats, res)
+            v_top, p_top = golden_path_extreme(f, vs[k - 1], vs[k + 2], us[k - 1], 1.0, mat,
+                                               contact, rtol, stats, res)
             if p_top >= P:
                 lo, hi = vs[k - 1], v_top
                 n_roots = 3
@@ -875,20 +936,19 @@ def solve_force_by_load(P, h_target, mat, contact, rtol, stats, res):
 
 
 @njit(cache=True)
-def free_path_turns(mat, contact, rtol, stats, res):
-    """True if the free-inflation pressure P(l0) (f = 0: the pressure at each
-    stretch is unique) falls anywhere on N_SCAN samples up to L0_MAX: the
-    law, with these parameters, has a limit point and load control must
-    take the scanning solve."""
+def free_path(mat, contact, rtol, stats, res):
+    """(us, ps): the free-inflation pressure P at N_SCAN contact stretches
+    1 + exp(u) up to L0_MAX (f = 0: the pressure at each stretch is unique;
+    NaN where none holds it). Where P falls somewhere, the law with these
+    parameters has a limit point and load control must take the scanning
+    solve; where it rises, the samples correct the cold-start guess."""
+    us = np.empty(N_SCAN)
+    ps = np.full(N_SCAN, math.nan)
     v = pressure_guess(0.0, SCAN_DELTA_LO)
-    prev = -math.inf
+    u_lo = math.log(SCAN_DELTA_LO)
     for i in range(N_SCAN):
-        u = math.log(SCAN_DELTA_LO) + (LOG_DELTA_MAX - math.log(SCAN_DELTA_LO)) * i / (N_SCAN - 1)
-        p = _scan_pressure(0.0, u, v, mat, contact, rtol, stats, res)
-        if not math.isfinite(p):
-            continue
-        v = res[R_INNER]
-        if p < prev:
-            return True
-        prev = p
-    return False
+        us[i] = u_lo + (LOG_DELTA_MAX - u_lo) * i / (N_SCAN - 1)
+        ps[i] = _scan_pressure(0.0, us[i], v, mat, contact, rtol, stats, res)
+        if math.isfinite(ps[i]):
+            v = res[R_INNER]
+    return us, ps

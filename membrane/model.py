@@ -16,6 +16,7 @@ from ._contact import X_POLE, edge_state, flat_contact
 from ._equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
 from ._materials import tension
 from ._results import buffers, read_shot, read_stats
+from ._windows import multi_root_windows
 from .contact import ContactLaw, Frictionless
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
 from .limits import LENGTH_RANGE, MODULUS_RANGE, PROFILE_POINTS_MAX, check_nondimensional, \
@@ -151,15 +152,15 @@ class Membrane:
         self._contact = self.contact.parameters()
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
         turns = self.material.may_have_limit_point
+        self._guess_shift = None  # (log P, shift of log(l0 - 1)) nodes, or None
         if turns is None:  # the law cannot say from its parameters alone: scan, once
             key = (tuple(self._mat), tuple(self._contact))
             if key not in _TURNS:
-                stats, res = buffers()
-                _TURNS[key] = bool(K.free_path_turns(self._mat, self._contact, 1e-7, stats, res))
-            turns = _TURNS[key]
+                _TURNS[key] = _free_path_facts(self._mat, self._contact, self._guess)
+            turns, self._guess_shift = _TURNS[key]
         self._scan = bool(turns)
         self._heavy = None  # heavy_load(), found on first use
-        self._windows = None  # _multi_root_windows(), found on the first heavy solve
+        self._windows = None  # multi_root_windows(), found on the first heavy solve
         self._limit = self.material.limit_stretch  # None, or Gent's locking stretch
         # scales of the non-dimensional problem
         self.tension_scale = 2.0 * self.thickness * self.material.modulus  # N/m
@@ -247,6 +248,16 @@ class Membrane:
         the path and returns the stable, smallest-stretch state."""
         return self._scan
 
+    def _cold_guess(self, P, omr):
+        """l0 - 1 to start a cold load-control search from: the material's
+        guess, shifted by how far it missed the free path at this pressure
+        (laws scanned for a limit point; Mooney-Rivlin's is its own fit)."""
+        delta = K.stretch_guess(P, omr, self._guess)
+        if self._guess_shift is None:
+            return delta
+        shift = float(np.interp(math.log(P), *self._guess_shift))
+        return min(max(delta * math.exp(shift), 1e-14), 5.0)
+
     # ------------------------------------------------------------ heavy loads
     def heavy_load(self):
         """The non-dimensional load f = F / (2 h C1 r0) from which the
@@ -254,10 +265,12 @@ class Membrane:
         pressure then holds three equilibria), for this material and contact
         law: found once per law and parameters by scanning the path (about
         0.13 s), then cached. Below 0.9 of it load control takes the fast
-        search; from there on it follows the path along the contact radius.
-        Default membrane: the path turns from about 10.8 N, so loads from
-        9.7 N on take the path. (Materials whose free inflation already has
-        a limit point keep their own scan along the stretch.)"""
+        search; from there on the window table (membrane/_windows.py) picks
+        the fast search, the march down from the hump's top, or the path
+        along the contact radius. Default membrane: the path turns from about
+        10.8 N, so loads from 9.7 N on consult the table. (Materials whose
+        free inflation already has a limit point keep their own scan along
+        the stretch.)"""
         if self._heavy is None:  # per instance too: a solve asks every time
             key = (tuple(self._mat), tuple(self._contact))
             if key not in _HEAVY:
@@ -265,50 +278,14 @@ class Membrane:
             self._heavy = _HEAVY[key]
         return self._heavy
 
-    def _window_top(self, f):
-        """A pressure above which the path under load f crosses no level
-        twice: WINDOW_TOP_FACTOR times the top of the nearest windows below
-        and above f (inf where unsure), where the path samples may stop."""
-        loads, lows, highs = self._window_table()
-        i = int(np.searchsorted(loads, f))
-        finite = ~np.isnan(highs)
-        if i == 0 or i >= loads.size or not finite[i:].any() or not finite[:i].any():
-            return math.inf
-        return WINDOW_TOP_FACTOR * f * float(np.nanmax(highs[max(i - 3, 0):i + 2]))
-
     def _window_table(self):
         if self._windows is None:
             key = (tuple(self._mat), tuple(self._contact))
             if key not in _WINDOWS:
-                _WINDOWS[key] = _multi_root_windows(self._mat, self._contact, self.heavy_load())
+                _WINDOWS[key] = multi_root_windows(self._mat, self._contact, self.heavy_load(),
+                                                   HEAVY_RTOL)
             self._windows = _WINDOWS[key]
         return self._windows
-
-    def _single_root(self, P, f):
-        """True if, under the heavy load f, pressure P lies clear of the
-        pressures at which the path can hold more than one equilibrium: the
-        union of the windows (_multi_root_windows) at the nearest scanned
-        loads below and above f that show one (the windows fall steadily
-        with the load), widened by WINDOW_MARGIN. False where unsure: past
-        the last window, or before the first with P above it."""
-        loads, lows, highs = self._window_table()
-        i = int(np.searchsorted(loads, f))
-        if i == 0 or i >= loads.size:
-            return False
-        above = [j for j in range(i, loads.size) if not math.isnan(lows[j])]
-        below = [j for j in range(i - 1, -1, -1) if not math.isnan(lows[j])]
-        if not above:
-            return False  # past the loads with a window (or it left the samples): unsure
-        q = P / f
-        ja = above[0]
-        if ja > i + 1:
-            return False  # no window for several loads above: unsure
-        if not below:  # the path starts to turn below the first window
-            return q < lows[ja] * (1.0 - WINDOW_MARGIN)
-        jb = below[0]
-        lo = min(lows[jb], lows[ja]) * (1.0 - WINDOW_MARGIN)
-        hi = max(highs[jb], highs[ja]) * (1.0 + WINDOW_MARGIN)
-        return q < lo or q > hi
 
     # ------------------------------------------------------------ load control
     def solve(self, pressure, force=0.0, guess=None):
@@ -332,17 +309,34 @@ class Membrane:
         omr = (area_p - F) / area_p / (1.0 + rhoG)  # 1 - rhoG without cancellation
         mat, contact, rtol = self._mat, self._contact, self.rtol
         heavy = not self._scan and f > 0.0 and f >= self.heavy_load()
-        if heavy and self._single_root(P, f):
+        multi = self._scan or heavy  # a pressure may hold several states: say which this is
+        windows = self._window_table() if heavy else None
+        code = None
+        warm = None
+        if _is_warm(guess):
+            warm = lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,  # noqa: E731
+                                              guess.stretch0 - 1.0, True, st, r)
+        if heavy and windows.single_root(P, f):
             # a heavy load, but a pressure outside every window where its path
             # holds more than one equilibrium: the fast search finds the one
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
-                                           K.stretch_guess(P, omr, self._guess), False, st, r))
-            heavy = code != S.OK
-        if heavy:
-            p_stop = self._window_top(f)
+                                           self._cold_guess(P, omr), False, st, r),
+                warm)
+        elif heavy and windows.hump_top(f) is not None:
+            # inside or next to a window: down from the top of the hump to
+            # the smallest-stretch root, then one shot at the valley's
+            # stretch says whether the pressure holds three states
+            u_top, u_valley = windows.hump_top(f), windows.valley(f)
             code, stats, res = _attempt(
-                lambda st, r: K.solve_load_by_contact(P, f, mat, contact, rtol, st, r, p_stop))
+                lambda st, r: K.solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact,
+                                                 rtol, st, r))
+        if heavy:
+            if code != S.OK:  # inside a window, at its top, or unsure: follow the path
+                p_stop = windows.top(f)
+                code, stats, res = _attempt(
+                    lambda st, r: K.solve_load_by_contact(P, f, mat, contact, rtol, st, r,
+                                                          p_stop))
         elif self._scan:
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load_scan(P, f, mat, contact, rtol, st, r))
@@ -351,13 +345,9 @@ class Membrane:
             # first bracket step (measured over 300 random working-range
             # solves: 5.95 integrations on average, against 6.20 with the fine
             # step a neighbouring state warrants)
-            warm = None
-            if _is_warm(guess):
-                warm = lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,  # noqa: E731
-                                                  guess.stretch0 - 1.0, True, st, r)
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
-                                           K.stretch_guess(P, omr, self._guess), False, st, r),
+                                           self._cold_guess(P, omr), False, st, r),
                 warm)
         if code != S.OK:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
@@ -368,14 +358,14 @@ class Membrane:
             branch = (f"on the stiffened branch: above the limit point at about "
                       f"{shot.first_max * self.pressure_scale:.6g} Pa the sheet snaps through "
                       "to this larger-stretch state")
-        elif (self._scan or heavy) and n_roots >= 3:
+        elif multi and n_roots >= 3:
             branch = (f"stable (smallest stretch) of {n_roots} equilibria at this pressure; "
                       "a larger-stretch stable one exists on the stiffened branch (a "
                       "snap-through: the sheet jumps there past the limit point at about "
                       f"{shot.first_max * self.pressure_scale:.6g} Pa)" if shot.first_max > 0
                       else f"stable (smallest stretch) of {n_roots} equilibria at this "
                       "pressure; a larger-stretch stable one exists (a snap-through)")
-        elif (self._scan or heavy) and n_roots > 1:
+        elif multi and n_roots > 1:
             branch = (f"stable (smaller stretch) of {n_roots} equilibria at this "
                       "pressure; the others are unstable under pressure control")
         return self._equilibrium(res, stats, pressure=p, force=F, branch=branch)
@@ -502,10 +492,31 @@ class Membrane:
 
 
 _HEAVY = {}  # (material, contact) parameters -> heavy_load()
-_TURNS = {}  # (material, contact) parameters -> the free-inflation path has a limit point
+_TURNS = {}  # (material, contact) parameters -> _free_path_facts()
+FREE_PATH_RTOL = 1e-7  # the free path's scan: it decides a limit point and starts, never an answer
 HEAVY_LOADS = 2.0 ** np.arange(-2, 13)  # non-dimensional loads scanned: 0.25 to 4096
 HEAVY_MARGIN = 0.9  # the fast search only below 0.9 of the first turning load
 HEAVY_RTOL = 1e-7  # the scan's tolerance: it decides where the path turns, not an answer
+
+
+def _free_path_facts(mat, contact, guess):
+    """(turns, shift) from the free-inflation path sampled once: whether it
+    has a limit point, and where it rises, the nodes (log P, u - u_guess) by
+    which the cold-start guess (fitted to Ecoflex's Mooney-Rivlin path) misses
+    this law's stretch. Gent and Yeoh fits stiffen or soften away from it by
+    up to 1.4 in u = log(l0 - 1), three bracket steps, at 8 kPa."""
+    stats, res = buffers()
+    us, ps = K.free_path(mat, contact, FREE_PATH_RTOL, stats, res)
+    ok = np.isfinite(ps)
+    us, ps = us[ok], ps[ok]
+    falls = np.flatnonzero(np.diff(ps) < 0.0)
+    if falls.size:
+        return True, None
+    if ps.size < 2:
+        return False, None
+    log_p = np.log(ps)
+    shift = np.array([u - math.log(K.stretch_guess(p, 1.0, guess)) for u, p in zip(us, ps)])
+    return False, (log_p, shift)
 
 
 def _first_turning_load(mat, contact):
@@ -533,48 +544,7 @@ def _first_turning_load(mat, contact):
     return math.inf
 
 
-_WINDOWS = {}  # (material, contact) parameters -> _multi_root_windows()
-WINDOW_LOADS = 2.0 ** (np.arange(-8, 49) / 4.0)  # 0.25 to 4096, a factor 2^(1/4) apart
-# relative widening of a window: its ends come from 48 path samples, whose
-# extremes miss the true ones by well under this (tests/test_laws.py
-# checks the fast answer against the path's just outside the windows)
-WINDOW_MARGIN = 0.05
-WINDOW_TOP_FACTOR = 2.0  # path samples stop above this times the bracketing windows' top
-WINDOW_SCAN_TOP = 4.0  # the window scan's samples stop above P = 4 f
-
-
-def _path_window(ps):
-    """(lo, hi) of P where sampled path pressures ps may cross a level more
-    than once: from the minimum after the first fall to the highest sample
-    before it; (nan, nan) if the samples only rise."""
-    q = ps[np.isfinite(ps)]
-    falls = np.flatnonzero(np.diff(q) < 0.0)
-    if not falls.size:
-        return math.nan, math.nan
-    j = falls[0] + int(np.argmin(q[falls[0]:]))
-    return float(q[j]), float(np.max(q[:j + 1]))
-
-
-def _multi_root_windows(mat, contact, heavy):
-    """(loads, lows, highs): for scanned loads from just below the heavy
-    threshold up, the window of P / f in which the path under that load
-    holds more than one equilibrium (NaN where the samples show none: below
-    the turning load, past the loads where the window stays, or a window
-    narrower than the samples). Samples stop above P = WINDOW_SCAN_TOP f:
-    every window measured lies below 1.8 f, and the samples towards a contact
-    spot, far above, cost a hundred times the others. About 0.2 to 0.6 s per
-    material and contact law, once."""
-    loads = WINDOW_LOADS[WINDOW_LOADS >= heavy / math.sqrt(2.0)]
-    lows = np.full(loads.size, math.nan)
-    highs = np.full(loads.size, math.nan)
-    stats, res = buffers()
-    for i, f in enumerate(loads):
-        try:
-            ps = K.sample_path(f, mat, contact, HEAVY_RTOL, stats, res, WINDOW_SCAN_TOP * f)[1]
-        except ArithmeticError:
-            continue
-        lows[i], highs[i] = _path_window(ps / f)
-    return loads, lows, highs
+_WINDOWS = {}  # (material, contact) parameters -> multi_root_windows()
 
 
 def _attempt(cold, warm=None):

@@ -62,6 +62,23 @@ def test_small_strain_modulus_is_the_scale():
         assert tensions(m.parameters(), e, e)[0] == pytest.approx(ref, rel=1e-5), m
 
 
+@pytest.mark.nojit
+@pytest.mark.parametrize("alpha", [2.0, -2.0, 0.7, 6.0])
+def test_ogden_tension_continuous_where_its_formula_switches(alpha):
+    """The Ogden kernel forms l^2a l^a - 1 by expm1 below |exponent| 0.5 and
+    from exponentials above: across the switch the tension moves only by
+    its slope times the step, to a few ulps (not a jump of the expm1's
+    lost digits)."""
+    from membrane._materials import OGDEN_EXPM1_BELOW
+    mat = Ogden((math.copysign(10e3, alpha),), (alpha,)).parameters()  # mu alpha > 0
+    l_switch = math.exp(OGDEN_EXPM1_BELOW / (3.0 * abs(alpha)))  # equibiaxial: exponent 3 a ln l
+    lo, hi = l_switch * (1 - 1e-13), l_switch * (1 + 1e-13)
+    t_lo, d1, d2, _ = tensions(mat, lo - 1.0, lo - 1.0)
+    t_hi = tensions(mat, hi - 1.0, hi - 1.0)[0]
+    jump = t_hi - t_lo - (d1 + d2) * (hi - lo)  # both stretches move
+    assert abs(jump) < 1e-14 * abs(t_lo), (alpha, jump, t_lo)
+
+
 OGDEN_MR = Ogden((2 * 8045.0, -2 * 5015.0), (2.0, -2.0))
 
 
@@ -209,6 +226,12 @@ def test_heavy_loads_return_the_lowest_crossing(material, F):
         assert m.pressure_for(eq.height, F).pressure == pytest.approx(p, rel=1e-7)
         below = heights < eq.height * (1 - 1e-9)
         assert not (pressures[below] >= p).any(), (p, eq.height, eq.branch)
+        # the count branch states, where the grid tells it apart (2 % clear
+        # of the grid's top and valley, which it samples only to its spacing)
+        if 1.02 * valley < p < 0.98 * peak:
+            assert "of 3 equilibria" in eq.branch, (p, eq.branch)
+        elif p < 0.98 * valley or p > 1.02 * peak:
+            assert eq.branch == "unique", (p, eq.branch)
 
 
 # --------------------------------------------------------------- end to end
@@ -313,3 +336,16 @@ def test_forward_table_past_the_turning_load_keeps_the_stable_branch(tmp_path):
     for _, row in ok.iterrows():
         eq = m.solve(row["pressure_pa"], row["force_n"])
         assert eq.height == pytest.approx(row["height_m"], rel=1e-6, abs=1e-9), dict(row)
+
+
+def test_march_inside_windows_agrees_with_the_path_solve():
+    """Load control on random heavy states in and around a Yeoh fit's
+    windows against the path solve called directly (a second method), as
+    `python -m membrane.window_check` does: every disagreement must be one
+    where the height scan shows load control returned the smallest-stretch
+    state, and most states take a short search."""
+    from membrane.window_check import check
+    compared, its, disagree = check(YEOH_ECOFLEX, 60, np.random.default_rng(5))
+    assert compared >= 30
+    assert all(row[-1] == "solve right" for row in disagree), disagree
+    assert np.median(its) < 20  # the march, not the path (about 400)
