@@ -65,6 +65,14 @@ def add_membrane_options(p):
                         "(as cli.py fit --out writes)")
     g.add_argument("--rtol", type=float, default=None,
                    help="RK45 relative tolerance (default 1e-9)")
+    c = p.add_argument_group("contact (default: a frictionless plate)")
+    c.add_argument("--friction", metavar="MU", type=float, default=None,
+                   help="Coulomb friction at the plate, full slip (with --sliding)")
+    c.add_argument("--sliding", choices=("outward", "inward"), default=None,
+                   help="the contact disc's sense of sliding: outward (inflating, the plate "
+                        "rising) or inward")
+    c.add_argument("--bonded-disc-mm", metavar="R", type=float, default=None,
+                   help="a rigid disc of radius R bonded to the sheet carries the load")
 
 
 def material_from_args(args):
@@ -89,15 +97,39 @@ def material_from_args(args):
     return MooneyRivlin(c1, c2)
 
 
+def contact_from_args(args, r0_mm):
+    """--friction MU --sliding SENSE, or --bonded-disc-mm R, or the frictionless plate."""
+    from membrane.contact import BondedDisc, Frictionless, SlidingFriction
+    mu, sliding, disc = args.friction, args.sliding, args.bonded_disc_mm
+    if disc is not None and (mu is not None or sliding is not None):
+        raise UsageError("give --bonded-disc-mm or --friction/--sliding, not both (a bonded "
+                         "disc does not slide)")
+    if (mu is None) != (sliding is None):
+        raise UsageError("give --friction MU and --sliding outward|inward together"
+                         + (f" (got --friction {mu!r} alone)" if sliding is None
+                            else f" (got --sliding {sliding} alone)"))
+    if mu is not None:
+        if not (math.isfinite(mu) and mu >= 0.0):
+            raise UsageError(f"--friction {mu!r}: must be finite and >= 0")
+        return SlidingFriction(mu, sliding)
+    if disc is not None:
+        if not (math.isfinite(disc) and 0.0 < disc < r0_mm):
+            raise UsageError(f"--bonded-disc-mm {disc!r}: must be > 0 and smaller than the "
+                             f"membrane's radius {r0_mm:g} mm")
+        return BondedDisc(disc * 1e-3)
+    return Frictionless()
+
+
 def membrane_from_args(args):
     from membrane import DEFAULT_RTOL, Membrane
     r0 = _positive(args, "radius_mm")
     h = _positive(args, "thickness_mm")
     material = material_from_args(args)
+    contact = contact_from_args(args, r0)
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     if not (math.isfinite(rtol) and 1e-14 <= rtol <= 1e-3):
         raise UsageError(f"--rtol {rtol!r}: must lie in [1e-14, 1e-3]")
-    return Membrane(r0 * 1e-3, h * 1e-3, material, rtol=rtol)
+    return Membrane(r0 * 1e-3, h * 1e-3, material, rtol=rtol, contact=contact)
 
 
 # ------------------------------------------------------------------ outputs
@@ -153,13 +185,14 @@ def equilibrium_json(eq):
         "volume_mm3": eq.volume * 1e9,
         "lifted": bool(eq.lifted),
         "material": eq.membrane.material.spec(),
+        "contact": eq.membrane.contact.describe(),
     }
 
 
 def equilibrium_summary(eq, membrane):
     lines = [
         f"membrane     r0 = {membrane.radius * 1e3:g} mm, h = {membrane.thickness * 1e3:g} mm, "
-        f"{membrane.material.describe()}",
+        f"{membrane.material.describe()}, {membrane.contact.describe()}",
         f"pressure     {eq.pressure * 1e-3:.6g} kPa",
         f"force        {eq.force:.6g} N",
         f"height h0    {eq.height * 1e3:.6g} mm",

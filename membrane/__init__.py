@@ -8,6 +8,7 @@ Public API::
 """
 from .errors import (InvalidInputError, MembraneError, NoEquilibriumError, SolverError,
                      UnreachableError)
+from .contact import BondedDisc, Frictionless, SlidingFriction
 from .materials import Gent, MooneyRivlin, NeoHookean, Ogden, Yeoh
 from .model import DEFAULT_RADIUS, DEFAULT_RTOL, DEFAULT_THICKNESS, GRAVITY, Equilibrium, Membrane
 from .tables import Table, TableError, load_table
@@ -16,6 +17,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Membrane", "Equilibrium", "MooneyRivlin", "NeoHookean", "Gent", "Yeoh", "Ogden",
+    "Frictionless", "SlidingFriction", "BondedDisc",
     "MembraneError", "InvalidInputError", "NoEquilibriumError", "UnreachableError",
     "SolverError", "Table", "TableError", "load_table", "DEFAULT_RADIUS", "DEFAULT_THICKNESS", "DEFAULT_RTOL", "GRAVITY",
     "__version__",

@@ -40,12 +40,17 @@ PROBLEM_MEMBRANE = 0
 # or the meridian has turned full circle. Only the searches for heavy loads use
 # it, so every other solve keeps its curl test.
 PROBLEM_MEMBRANE_FOLDING = 3
+# The contact disc under a plate with Coulomb friction (issue 12), integrated
+# from the pole outward over the deformed radius r (see friction_disc_rhs).
+PROBLEM_DISC_FRICTION = 4
 PROBLEM_DECAY = 1  # y' = -k y, params = [k]
 PROBLEM_OSCILLATOR = 2  # y0' = y1, y1' = -w^2 y0, params = [w]
 
 # membrane parameter layout
 P_PRESSURE = 0
 P_CONTACT_X = 1  # xG, reference contact radius / r0
+
+P_SLIDING_MU = 1  # the disc problem's s mu: the friction coefficient, signed by the sliding
 
 # membrane state layout
 Y_E1 = 0
@@ -107,10 +112,56 @@ def membrane_check(s, y, params, mat, theta_max=math.pi):
 
 
 @njit(cache=True, inline="always")
+def friction_disc_rhs(r, y, params, mat, out, row):
+    """The contact disc sliding over the plate, over the deformed radius r.
+
+    Flat (theta = 0, rho' = l1 with ' = d/dx), under the contact pressure p
+    and the friction traction s mu p opposing the sliding (s = +1 outward).
+    The tangential balance (rho T1)' = T2 rho' + s mu p rho l1, divided by
+    rho' = l1, reads in r: dt1/dr = (t2 - t1)/r + s mu P. The state keeps the
+    free region's layout, y = (e1, d = r - x, 0, 0, r): x = r - d, l2 = r/x,
+    dl2/dr = (l1 - l2)/(l1 x), dd/dr = 1 - 1/l1, and l1' from t1' as there.
+    r, rather than x, makes the disc's edge rho = rhoG the integration's end.
+    """
+    P = params[P_PRESSURE]
+    smu = params[P_SLIDING_MU]
+    e1 = y[Y_E1]
+    d = y[Y_DISP]
+    x = r - d
+    e2 = d / x
+    l1 = 1.0 + e1
+    t1, dt1_dl1, dt1_dl2, t2 = tensions(mat, e1, e2)
+    dt1 = (t2 - t1) / r + smu * P
+    dl2 = (e1 - e2) / (l1 * x)
+    out[row, Y_E1] = (dt1 - dt1_dl2 * dl2) / dt1_dl1
+    out[row, Y_DISP] = e1 / l1
+    out[row, Y_THETA] = 0.0
+    out[row, Y_HEIGHT] = 0.0
+    out[row, Y_VOLUME] = 1.0  # the disc carries r itself there, for a stop's caller
+
+
+@njit(cache=True, inline="always")
+def friction_disc_check(r, y, mat):
+    """Stop codes for the disc: past the clamp (x >= 1) or without tension
+    (inward sliding sheds it towards the edge) is no disc of an equilibrium."""
+    for i in range(N_STATE):
+        if not math.isfinite(y[i]):
+            return NONFINITE
+    x = r - y[Y_DISP]
+    if y[Y_E1] <= -1.0 or x <= 0.0 or x >= 1.0:
+        return CURLED
+    if tension(mat, y[Y_E1], y[Y_DISP] / x)[0] <= 0.0:
+        return CURLED
+    return CONTINUE
+
+
+@njit(cache=True, inline="always")
 def rhs(problem, s, y, params, mat, out, row):
     """y' of the selected problem into out[row] (out is 2-D)."""
     if problem == PROBLEM_MEMBRANE or problem == PROBLEM_MEMBRANE_FOLDING:
         membrane_rhs(s, y, params, mat, out, row)
+    elif problem == PROBLEM_DISC_FRICTION:
+        friction_disc_rhs(s, y, params, mat, out, row)
     elif problem == PROBLEM_DECAY:
         out[row, 0] = -params[0] * y[0]
     else:
@@ -124,6 +175,8 @@ def check(problem, s, y, params, mat):
         return membrane_check(s, y, params, mat)
     if problem == PROBLEM_MEMBRANE_FOLDING:
         return membrane_check(s, y, params, mat, 2.0 * math.pi)
+    if problem == PROBLEM_DISC_FRICTION:
+        return friction_disc_check(s, y, mat)
     for i in range(y.shape[0]):
         if not math.isfinite(y[i]):
             return NONFINITE

@@ -96,13 +96,22 @@ def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res,
     radius rhoG (omr = 1 - rhoG, given exactly). Fills res; returns a status
     (OK, CURLED, INTEGRATION_FAILED or UNKNOWN_LAW)."""
     y = np.empty(N_STATE)
-    code, xG, w, s0 = edge_state(contact, P, delta, rhoG, omr, mat, y)
+    rk = np.zeros(N_STATS)
+    code, xG, w, s0 = edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
     res[R_P] = P
     res[R_DELTA] = delta
     res[R_RHOG] = rhoG
     res[R_OMR] = omr
     res[R_XG] = xG
     res[R_W] = w
+    if code == S.CURLED:  # no contact region with this stretch: too little tension
+        stats[ST_RK_ACCEPTED] += rk[STATS_ACCEPTED]
+        stats[ST_RK_REJECTED] += rk[STATS_REJECTED]
+        stats[ST_FEV] += rk[STATS_FEV]
+        res[R_W] = 1.0
+        res[R_RESIDUAL] = -1.0
+        res[R_SHOT_STATUS] = code
+        return code
     if code != S.OK:
         res[R_RESIDUAL] = math.nan
         res[R_SHOT_STATUS] = code
@@ -120,8 +129,10 @@ def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res,
     atol[Y_THETA] = rtol * ATOL_ANGLE
     atol[Y_HEIGHT] = rtol * w * ATOL_ANGLE
     atol[Y_VOLUME] = rtol * w * ATOL_ANGLE
-    rk = np.zeros(N_STATS)
-    code = integrate(problem, s0, w, y, params, mat, rtol, atol, out_s, out_y, rk)
+    if w > 0.0:
+        code = integrate(problem, s0, w, y, params, mat, rtol, atol, out_s, out_y, rk)
+    else:  # (a contact disc over the whole sheet: no free region to integrate)
+        code = OK
     stats[ST_INTEGRATIONS] += 1
     stats[ST_RK_ACCEPTED] += rk[STATS_ACCEPTED]
     stats[ST_RK_REJECTED] += rk[STATS_REJECTED]
@@ -401,7 +412,54 @@ def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, 
     again = solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res)
     if again == S.OK:
         return again
-    res[:] = first  # neither found it: say what the first search found (out of reach, ...)
+    if int(contact[0]) != 0:  # (not frictionless: see solve_pressure_by_load)
+        again = solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res)
+        if again == S.OK:
+            return again
+    res[:] = first  # none found it: say what the first search found (out of reach, ...)
+    return code
+
+
+Z_MIN = -36.0  # log(P / P_min - 1): P within 2e-16 of p_min
+
+
+@njit(cache=True)
+def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
+    """(h, f) -> P by load control inside: outer z = log(P / P_min - 1)
+    (P_min = f / pi, the pressure that just lifts the load), residual
+    log(h0(P) / h_target), increasing below the turning load. Slower than the
+    searches along the stretch or the contact radius (a load-control solve
+    per outer step), it needs neither to be monotone: a contact law with
+    friction can make the pressure at a fixed stretch, or at a fixed contact
+    radius, hold a window of states (inward sliding sheds the disc's tension
+    over a wide disc, so the state curls on both sides of the root)."""
+    p_min = f / math.pi
+    h_log = math.log(h_target)
+    sr = start(0.0, False, 1.0, Z_MIN, V_MAX, False, rtol)
+    delta = 0.0
+    warm = False
+    r = math.inf
+    while search_wants(sr):
+        e = math.exp(sr[1])
+        P = p_min * (1.0 + e) if f > 0.0 else e
+        q = 1.0 / (1.0 + e)  # rhoG^2 = f / (pi P)
+        rhoG = math.sqrt(q)
+        omr = (1.0 - q) / (1.0 + rhoG)
+        guess = delta if warm else max(min(h_target * h_target, 1.0), 1e-12)
+        code = solve_load(P, rhoG, omr, mat, contact, rtol, guess, warm, stats, res)
+        if code == S.OK and res[R_HEIGHT] > 0.0:
+            delta, warm = res[R_DELTA], True
+            r = math.log(res[R_HEIGHT]) - h_log
+        elif code == S.OK or code == S.UNRESOLVED:
+            r = -UNREACHABLE_RESIDUAL  # not lifted, or no sliding state yet: below
+        elif code == S.NO_EQUILIBRIUM:
+            r = UNREACHABLE_RESIDUAL  # past every stretch: above
+        else:
+            return code
+        search_accept(sr, r)
+    code = finish(sr, log_height_resolved(r, rtol))
+    if code == S.OK:
+        res[R_INNER] = pressure_variable(res[R_P], f, res[R_DELTA])
     return code
 
 
@@ -906,6 +964,44 @@ def path_is_monotone(f, mat, contact, rtol, stats, res):
                 return False
             prev = p
     return True
+
+
+Y_LOAD_MAX = 40.0  # log(pi P / f - 1): loads down to 4e-18 pi P
+
+
+@njit(cache=True)
+def solve_force_by_load_control(P, h_target, delta_free, mat, contact, rtol, stats, res):
+    """(h, P) -> f by load control inside, for a bonded disc (whose contact
+    does not move, so the plate's searches along the contact radius do not
+    apply): outer y = log(pi P / f - 1) (f < pi P: a lifted disc needs p >
+    p_min), residual log(h0(f) / h_target), increasing as the load falls.
+    NO_CONTACT: the residual stays negative down to the lightest load, the
+    height lies above the free disc's (only a negative load would hold it).
+    delta_free: the free disc's stretch at P, the first inner start (the
+    search begins at a light load, f = pi P / 21, and walks in from there)."""
+    h_log = math.log(h_target)
+    sr = start(3.0, False, 1.0, -Y_LOAD_MAX, Y_LOAD_MAX, False, rtol)
+    delta = delta_free
+    warm = True
+    r = math.inf
+    while search_wants(sr):
+        q = 1.0 / (1.0 + math.exp(sr[1]))  # rhoG^2 = f / (pi P)
+        rhoG = math.sqrt(q)
+        omr = (1.0 - q) / (1.0 + rhoG)
+        guess = delta if warm else max(min(h_target * h_target, 1.0), 1e-12)
+        code = solve_load(P, rhoG, omr, mat, contact, rtol, guess, warm, stats, res)
+        if code == S.OK and res[R_HEIGHT] > 0.0:
+            delta, warm = res[R_DELTA], True
+            r = math.log(res[R_HEIGHT]) - h_log
+        elif code == S.OK or code == S.UNRESOLVED:
+            r = -UNREACHABLE_RESIDUAL  # hanging at or below the clamp plane: too heavy
+        else:
+            return code
+        search_accept(sr, r)
+    code = finish(sr, log_height_resolved(r, rtol))
+    if code == S.NO_EQUILIBRIUM:  # (SEARCH_ABOVE: still below at the lightest load)
+        return S.NO_CONTACT
+    return code
 
 
 @njit(cache=True)

@@ -12,12 +12,13 @@ import pandas as pd
 
 from . import _shooting as K
 from . import _status as S
-from ._contact import X_POLE, edge_state, flat_contact
+from ._contact import X_POLE, disc_profile, edge_state, flat_contact
 from ._equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
 from ._materials import tension
 from ._results import buffers, read_shot, read_stats
+from ._rk45 import N_STATS
 from ._windows import multi_root_windows
-from .contact import ContactLaw, Frictionless
+from .contact import BondedDisc, ContactLaw, Frictionless, SlidingFriction
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
 from .limits import LENGTH_RANGE, MODULUS_RANGE, PROFILE_POINTS_MAX, check_nondimensional, \
     in_range
@@ -28,6 +29,9 @@ DEFAULT_THICKNESS = 0.002  # m
 DEFAULT_RTOL = 1e-9  # RK45 relative tolerance: h0 to ~1e-9 relative (tests/test_accuracy.py)
 RTOL_RANGE = (1e-14, 1e-3)
 GRAVITY = 9.81  # m/s^2, as in the paper (F = m g)
+# a bonded disc's height within this many rtol of its free height is taken
+# as the free state (load 0): the search on the load cannot close there
+BONDED_FREE_MATCH = 1e3
 NEGLIGIBLE_LOAD = 1e-150  # f = F / (2 h C1 r0) below which a load changes no digit
 
 
@@ -149,7 +153,9 @@ class Membrane:
                 f"rtol = {rtol!r}: must lie in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g}]")
         self.rtol = rtol
         self._mat = self.material.parameters()
-        self._contact = self.contact.parameters()
+        self.contact.check(self.radius)
+        self._contact = self.contact.parameters(self.radius)
+        self._bonded = isinstance(self.contact, BondedDisc)
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
         turns = self.material.may_have_limit_point
         self._guess_shift = None  # (log P, shift of log(l0 - 1)) nodes, or None
@@ -173,17 +179,57 @@ class Membrane:
 
     # ------------------------------------------------------------ helpers
     def p_min(self, force):
-        """Pressure below which a load is not lifted: F / (pi r0^2), Pa."""
+        """Pressure below which a load is not lifted: F / (pi r0^2), Pa.
+        (A bonded disc lifts only from lift_pressure(F), above it.)"""
         force = _finite_nonneg("force", force, "N")
         return force / (math.pi * self.radius ** 2)
+
+    def lift_pressure(self, force):
+        """Pressure (Pa) from which the load is lifted above the clamp plane:
+        p_min for a loose plate; for a bonded disc the pressure at which the
+        free disc's height is 0 (below it the disc would hang below the
+        clamp plane: at p_min the whole annulus still rises outward from
+        the disc, since 2 pi rho T1 sin(theta) = p pi rho^2 - F < 0 there)."""
+        F = _finite_nonneg("force", force, "N")
+        p_min = self.p_min(F)
+        if not self._bonded or F == 0.0:
+            return p_min
+        f = F / self.force_scale
+        stats, res = buffers()
+
+        def height(z):  # the free disc's height at P = P_min (1 + e^z)
+            P = f / math.pi * (1.0 + math.exp(z))
+            q = 1.0 / (1.0 + math.exp(z))
+            rho_g = math.sqrt(q)
+            code = K.solve_load(P, rho_g, (1.0 - q) / (1.0 + rho_g), self._mat, self._contact,
+                                self.rtol, 0.1, False, stats, res)
+            if code != S.OK:
+                self._raise(code, res, f"the lift-off pressure of force {F!r} N")
+            return res[K.R_HEIGHT]
+        lo, hi = -30.0, 0.0
+        while height(hi) <= 0.0:
+            lo, hi = hi, hi + 2.0
+            if hi > 30.0:
+                raise SolverError(f"force {F!r} N: no lift-off below {p_min * math.exp(30):g} Pa")
+        for _ in range(200):  # bisection in z to the solver's tolerance
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if height(mid) <= 0.0 else (lo, mid)
+            if hi - lo <= self.rtol:
+                break
+        return p_min * (1.0 + math.exp(hi))
 
     def _flat(self, pressure, force, in_contact):
         r0 = self.radius
         x_g, rho_g = flat_contact(self._contact, force / self.force_scale if in_contact else 0.0)
+        branch = "flat"
+        if self._bonded:
+            in_contact = True
+            branch = ("not lifted: the bonded disc rests on its stop at the clamp plane (the "
+                      "free disc would hang below it at this pressure)")
         return Equilibrium(
             pressure=pressure, force=force, height=0.0, stretch0=1.0,
             contact_radius=x_g * r0, contact_radius_deformed=rho_g * r0,
-            volume=0.0, lifted=False, in_contact=in_contact, branch="flat",
+            volume=0.0, lifted=False, in_contact=in_contact, branch=branch,
             membrane=self)
 
     def _equilibrium(self, res, stats, pressure=None, force=None, branch="unique",
@@ -196,8 +242,11 @@ class Membrane:
             force = math.pi * shot.pressure * shot.rho_g * shot.rho_g * self.force_scale
         if in_contact is None:
             in_contact = force > 0.0
+        rho_g = shot.rho_g
+        if self._bonded:  # the disc is the contact, unstrained; stretch0 is l1 at its edge
+            in_contact, rho_g = True, shot.x_g
         height = shot.height * r0
-        if self._limit is not None and 1.0 + shot.delta >= self._limit:
+        if self._limit is not None and self._past_locking(1.0 + shot.delta):
             cls = UnreachableError if unreachable else NoEquilibriumError
             where = "contact disc" if in_contact else "pole"
             raise cls(f"pressure {pressure!r} Pa, force {force!r} N: the {self.material.describe()} "
@@ -213,12 +262,22 @@ class Membrane:
             pressure=float(pressure), force=float(force), height=float(height),
             stretch0=1.0 + shot.delta,
             contact_radius=shot.x_g * r0 if in_contact else 0.0,
-            contact_radius_deformed=shot.rho_g * r0 if in_contact else 0.0,
+            contact_radius_deformed=rho_g * r0 if in_contact else 0.0,
             volume=shot.volume * r0 ** 3, lifted=height > 0.0,
             in_contact=bool(in_contact), stable=True, branch=branch, membrane=self,
             _shot=(shot.pressure, shot.delta, shot.rho_g, shot.omr),
             iterations=st.iterations, integrations=st.integrations, rk_steps=st.rk_steps,
             rk_rejected=st.rk_rejected, residual=shot.residual)
+
+    def _past_locking(self, l0):
+        """True if the stretch the locking is checked at lies past Gent's
+        locking: the contact disc's or pole's equibiaxial l0, or for a bonded
+        disc l1 at its edge with l2 = 1 (its I1 - 3 against the equibiaxial
+        limit's)."""
+        if not self._bonded:
+            return l0 >= self._limit
+        lim = self._limit
+        return l0 * l0 + 1.0 / (l0 * l0) - 2.0 >= 2.0 * lim * lim + lim ** -4 - 3.0
 
     def _raise(self, code, res, what, stable_branch=False):
         shot = read_shot(res)
@@ -231,6 +290,13 @@ class Membrane:
                     f"for contact stretches up to {K.L0_MAX:g}")
             raise NoEquilibriumError(
                 f"no equilibrium at {what} for contact stretches up to {K.L0_MAX:g}")
+        if code == S.UNRESOLVED and isinstance(self.contact, SlidingFriction) \
+                and self.contact.mu > 0.0:
+            raise NoEquilibriumError(
+                f"no full-slip state at {what} with {self.contact.describe()}: the friction "
+                "over the contact disc would need more tension than the sheet carries there "
+                "even unstretched at its centre, so the disc sticks (partial sticking is not "
+                "modelled)")
         if code == S.UNRESOLVED:
             raise SolverError(f"{what}: the solution is too close to the flat state to "
                               "resolve in double precision")
@@ -271,6 +337,10 @@ class Membrane:
         10.8 N, so loads from 9.7 N on consult the table. (Materials whose
         free inflation already has a limit point keep their own scan along
         the stretch.)"""
+        if self._heavy is None and self._bonded:
+            # the turning under heavy loads comes from a loose plate's moving
+            # contact edge; a bonded disc's edge is fixed (not scanned)
+            self._heavy = math.inf
         if self._heavy is None:  # per instance too: a solve asks every time
             key = (tuple(self._mat), tuple(self._contact))
             if key not in _HEAVY:
@@ -368,7 +438,10 @@ class Membrane:
         elif multi and n_roots > 1:
             branch = (f"stable (smaller stretch) of {n_roots} equilibria at this "
                       "pressure; the others are unstable under pressure control")
-        return self._equilibrium(res, stats, pressure=p, force=F, branch=branch)
+        eq = self._equilibrium(res, stats, pressure=p, force=F, branch=branch)
+        if self._bonded and not eq.lifted:
+            return self._flat(p, F, in_contact=True)
+        return eq
 
     # --------------------------------------------------------- inverse modes
     def pressure_for(self, height, force=0.0, guess=None):
@@ -378,7 +451,7 @@ class Membrane:
         h = _finite_nonneg("height", height, "m")
         F = _finite_nonneg("force", force, "N")
         if h == 0.0:
-            return self._flat(self.p_min(F), F, in_contact=F > 0.0)
+            return self._flat(self.lift_pressure(F), F, in_contact=F > 0.0)
         f = F / self.force_scale
         H = h / self.radius
         check_nondimensional(self, f=f, H=H, what=f"height {h!r} m, force {F!r} N")
@@ -436,6 +509,8 @@ class Membrane:
                 if code == S.OK:
                     return code
                 return K.solve_force(P, H, mat, contact, rtol, scan, t0, delta0, True, st, r)
+        if self._bonded:
+            return self._bonded_force_for(h, p, P, H)
         code, stats, res = _attempt(
             lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
             warm)
@@ -444,6 +519,25 @@ class Membrane:
                                      branch="no contact: the plate is above the free membrane")
         if code != S.OK:
             self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa", stable_branch=True)
+        return self._equilibrium(res, stats, pressure=p)
+
+    def _bonded_force_for(self, h, p, P, H):
+        """force_for with a bonded disc: load control inside a search on the
+        load. At the free disc's own height the load is 0; above it only a
+        negative load (the disc pulling the sheet up) would hold it."""
+        free = self.solve(p, 0.0)
+        if abs(h - free.height) <= BONDED_FREE_MATCH * self.rtol * free.height:
+            return free
+        if h > free.height:
+            raise UnreachableError(
+                f"height {h!r} m, pressure {p!r} Pa: above the bonded disc's free height "
+                f"{free.height!r} m at this pressure; only a negative load (the disc pulling "
+                "the sheet up) would hold it there")
+        code, stats, res = _attempt(
+            lambda st, r: K.solve_force_by_load_control(P, H, free.stretch0 - 1.0, self._mat,
+                                                        self._contact, self.rtol, st, r))
+        if code != S.OK:
+            self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa")
         return self._equilibrium(res, stats, pressure=p)
 
     # ---------------------------------------------------------------- shape
@@ -457,9 +551,10 @@ class Membrane:
                                  "T1": zero, "T2": zero, "theta": zero})
         P, delta, rhoG, omr = eq._shot
         y0 = np.zeros(N_STATE)
-        _, xG, w, s0 = edge_state(self._contact, P, delta, rhoG, omr, self._mat, y0)
+        _, xG, w, s0 = edge_state(self._contact, P, delta, rhoG, omr, self._mat, self.rtol,
+                                  np.zeros(N_STATS), y0)
         n_contact = int(round(n * xG)) if xG > 0.0 else 0
-        n_contact = max(n_contact, 2) if xG >= X_POLE else 0
+        n_contact = max(n_contact, 2) if xG >= X_POLE else 1  # (1: the pole)
         n_free = max(n - n_contact, 3)
         out_s = np.linspace(s0, w, n_free)[1:]
         out_y = np.zeros((out_s.size, N_STATE))
@@ -472,11 +567,9 @@ class Membrane:
         s_all = np.concatenate(([s0], out_s))
         y_all = np.vstack((y0, out_y))
         x_free = xG + s_all
-        if n_contact:
-            x_c = np.linspace(0.0, xG, n_contact, endpoint=False)
-        else:
-            x_c = np.array([0.0])  # the pole
-        e1_c, e2_c, eta_c, theta_c = self.contact.disc_profile(x_c, delta, h0)
+        x_c, e1_c, e2_c = disc_profile(self._contact, P, delta, rhoG, omr, self._mat, self.rtol,
+                                       n_contact)
+        eta_c, theta_c = np.full(x_c.size, h0), np.zeros(x_c.size)
         x = np.concatenate((x_c, x_free))
         e1 = np.concatenate((e1_c, y_all[:, Y_E1]))
         e2 = np.concatenate((e2_c, y_all[:, Y_DISP] / x_free))

@@ -559,8 +559,14 @@ def _require_membrane(path, meta, membrane):
 def _rescale(path, frame, meta, membrane):
     source = membrane_from_metadata(meta)
     theirs, mine = source.material.dimensionless(), membrane.material.dimensionless()
-    if (source.material.name != membrane.material.name or not _same_record(theirs, mine)
-            or source.contact.metadata() != membrane.contact.metadata()):
+    same_contact = (source.contact.name == membrane.contact.name
+                    and np.allclose(source._contact, membrane._contact, rtol=1e-12, atol=0.0))
+    if not same_contact:
+        raise TableError(f"{path}: a non-dimensional table for a {source.contact.describe()} "
+                         f"contact cannot describe a membrane with a "
+                         f"{membrane.contact.describe()} one (a bonded disc's radius counts "
+                         "relative to the sheet's)")
+    if source.material.name != membrane.material.name or not _same_record(theirs, mine):
         def show(m):
             labels = m.dimensionless_labels
             return ", ".join(f"{labels.get(k, k)} = {v:.6g}" for k, v in m.dimensionless().items())

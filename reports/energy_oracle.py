@@ -174,3 +174,98 @@ def minimise(P, f, material, n=400, h_guess=0.5, x=None, z0=None):
     else:
         xg = x[last]
     return h0, xg, result
+
+
+# ------------------------------------------------------------ a bonded disc
+def bonded_mesh(rc, n, n_disc=4):
+    """Nodes with the disc's edge rc as one of them: n_disc elements on the
+    (unstrained, energy-free) disc, the rest on the free annulus."""
+    return np.concatenate((np.linspace(0.0, rc, n_disc + 1),
+                           np.linspace(rc, 1.0, n - n_disc + 1)[1:]))
+
+
+def potential_bonded(z, x, m, P, f, material):
+    """Pi and its gradient for a rigid disc bonded over nodes 0..m (x_m =
+    rc): those stay at rho = x (unstrained) and at the disc's height H; z =
+    (rho_m+1..rho_N-1, eta_m+1..eta_N-1, H). The annulus has no plate above
+    it (it may rise above the disc near its edge). The frustum volume sum is
+    the whole volume under the sheet, the cylinder under the disc included,
+    so P V needs no separate disc term."""
+    n = x.size - 1
+    k = n - 1 - m  # free nodes
+    rho = x.copy()
+    rho[m + 1:n] = z[:k]
+    H = z[-1]
+    eta = np.empty(n + 1)
+    eta[:m + 1] = H
+    eta[m + 1:n] = z[k:2 * k]
+    eta[n] = 0.0
+    value, g_rho, g_eta = _node_energy(rho, eta, x, P, material)
+    grad = np.empty_like(z)
+    grad[:k] = g_rho[m + 1:n]
+    grad[k:2 * k] = g_eta[m + 1:n]
+    grad[-1] = np.sum(g_eta[:m + 1]) + f
+    total = value + f * H
+    if not np.isfinite(total):
+        return LOCKED_ENERGY, np.zeros_like(z)
+    return total, grad
+
+
+def _node_energy(rho, eta, x, P, material):
+    """Strain energy minus P V of a polyline, and its gradient per node."""
+    dx = np.diff(x)
+    xm = 0.5 * (x[1:] + x[:-1])
+    drho = np.diff(rho)
+    deta = np.diff(eta)
+    length = np.sqrt(drho ** 2 + deta ** 2)
+    l1 = length / dx
+    l2 = (rho[1:] + rho[:-1]) / (2 * xm)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w, dw1, dw2 = material.reduced_energy(l1, l2)
+    weight = np.pi * xm * dx
+    quad = rho[:-1] ** 2 + rho[:-1] * rho[1:] + rho[1:] ** 2
+    dh = eta[:-1] - eta[1:]
+    value = np.sum(weight * w) - P * np.sum(np.pi / 3.0 * quad * dh)
+    n = x.size - 1
+    g_rho = np.zeros(n + 1)
+    g_eta = np.zeros(n + 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c1 = np.where(length > 0, weight * dw1 / (length * dx), 0.0)
+    g_rho[1:] += c1 * drho
+    g_rho[:-1] -= c1 * drho
+    g_eta[1:] += c1 * deta
+    g_eta[:-1] -= c1 * deta
+    c2 = weight * dw2 / (2 * xm)
+    g_rho[1:] += c2
+    g_rho[:-1] += c2
+    g_rho[:-1] -= P * np.pi / 3.0 * (2 * rho[:-1] + rho[1:]) * dh
+    g_rho[1:] -= P * np.pi / 3.0 * (rho[:-1] + 2 * rho[1:]) * dh
+    g_eta[:-1] -= P * np.pi / 3.0 * quad
+    g_eta[1:] += P * np.pi / 3.0 * quad
+    return value, g_rho, g_eta
+
+
+def minimise_bonded(P, f, material, rc, n=400, h_guess=0.5):
+    """Minimum-energy height of a disc of reference radius rc (in r0)
+    bonded to the sheet, under pressure P and load f (non-dimensional).
+    Returns (H, result)."""
+    material = as_material(material)
+    x = bonded_mesh(rc, n)
+    m = int(np.flatnonzero(x == rc)[0])
+    n = x.size - 1
+    xf = x[m + 1:n]
+    s = (xf - rc) / (1.0 - rc)
+    eta0 = h_guess * (1.0 - s * s)  # a cap from the disc's height down to the clamp
+    z0 = np.concatenate((xf * 1.02, eta0, [h_guess]))
+    scale = OBJECTIVE_SCALE / max(abs(potential_bonded(z0, x, m, P, f, material)[0]), 1e-300)
+
+    def scaled(z):
+        value, grad = potential_bonded(z, x, m, P, f, material)
+        return value * scale, grad * scale
+
+    k = xf.size
+    bounds = [(1e-9, None)] * k + [(None, None)] * k + [(None, None)]
+    result = minimize(scaled, z0, jac=True, method="L-BFGS-B", bounds=bounds,
+                      options={"maxiter": 200000, "maxfun": 400000, "ftol": 1e-15,
+                               "gtol": 1e-11, "maxcor": 50})
+    return result.x[-1], result
