@@ -31,6 +31,7 @@ STAGES = (
     "supply",  # the regulated output pressure
     "height_sensor",  # the plate height the controller sees
     "force_sensor",  # the force the sensor reads
+    "plant",  # how the membrane responds (the force it exerts)
 )
 
 
@@ -147,9 +148,38 @@ class ForceNoise(Effect):
         return self.rng.normal(0.0, self.p["sigma_n"])
 
 
+class PlateFriction(Effect):
+    """Coulomb friction between the sheet and the plate (issue 12).
+
+    The plant's force comes from the full-slip branch of the present sense
+    of sliding of the contact disc: outward while the plate rises (the disc
+    is stretched further as the pressure climbs under a nearly constant
+    load), inward while it falls. At a reversal the disc first sticks and
+    then slides the other way: the force passes from the old branch to the
+    new one linearly over stick_m of plate travel (the passage rule, assumed:
+    partial sticking is not modelled). Where a branch has no full-slip state
+    (outward friction holding a wide contact disc: it sticks), the force of
+    the frictionless plate stands in for it (assumed: the sticking disc's
+    force lies between the branches)."""
+    stage = "plant"
+    params = {
+        "mu": (0.15, "-", "assumed: silicone on a smooth plate with a lubricant film; dry "
+                          "silicone on acrylic or aluminium gives 0.5 and more, soap or oil "
+                          "films 0.05 to 0.3"),
+        "stick_m": (0.3e-3, "m", "assumed: a sheet-thickness fraction of plate travel for the "
+                                 "disc to shear from one sense of slip to the other"),
+    }
+    positive = ("stick_m",)
+
+    @staticmethod
+    def plant(params, membrane):
+        from .plant import FrictionPlant
+        return FrictionPlant(membrane, params["mu"], params["stick_m"])
+
+
 EFFECTS = {
     "lag": Lag, "dead_band": DeadBand, "hysteresis": Hysteresis, "resolution": Resolution,
     "supply_noise": SupplyNoise, "serial_latency": SerialLatency,
-    "position_noise": PositionNoise, "force_noise": ForceNoise,
+    "position_noise": PositionNoise, "force_noise": ForceNoise, "plate_friction": PlateFriction,
 }
 RANDOM_EFFECTS = tuple(name for name, cls in EFFECTS.items() if "__init__" in cls.__dict__)

@@ -34,6 +34,7 @@ from .errors import SceneError, Terminated
 from .interpolant import ForceController
 from .law import OpenLoop
 from .link import open_regulator
+from .plant import FrictionlessPlant
 from .loop import ControlLoop, DriverPort
 from .profile import K8P
 from .scene import scene_membrane
@@ -178,7 +179,7 @@ class ReplayWorld:
     k, or None for the ticks that settle the regulator at the start height:
     nothing is drawn, solved or logged there."""
 
-    def __init__(self, membrane, fc, built, t_pts, h_pts, ticks, force_n, rows):
+    def __init__(self, membrane, fc, built, t_pts, h_pts, ticks, force_n, rows, plant=None):
         self.membrane, self.built = membrane, built
         self.t_pts, self.h_pts = t_pts, h_pts
         self.ticks, self.force_n, self.rows = ticks, force_n, rows
@@ -186,7 +187,7 @@ class ReplayWorld:
         self.height_noise = _at(built, "height_sensor")
         self.force_noise = _at(built, "force_sensor")
         self.supply_noise = _at(built, "supply")
-        self.guess = None
+        self.plant = FrictionlessPlant(membrane) if plant is None else plant
         self.force_measured = math.nan  # nothing measured before the first logged tick
         self._tick = None
 
@@ -207,13 +208,21 @@ class ReplayWorld:
         trial, tl, h, h_meas = self._tick
         if self.supply_noise is not None:
             p = max(p + self.supply_noise(t), 0.0)
-        eq = self.membrane.force_for(h, p, guess=self.guess)
-        self.guess = eq if eq.in_contact else None
-        f_meas = eq.force + self.force_noise() if self.force_noise is not None else eq.force
+        force = self.plant.force(h, p)
+        f_meas = force + self.force_noise() if self.force_noise is not None else force
         self.force_measured = f_meas
         for c, v in zip(COLUMNS, (t, trial, _stage(self.t_pts, self.h_pts, tl), h, h_meas,
-                                  command, p, self.force_n, eq.force, f_meas)):
+                                  command, p, self.force_n, force, f_meas)):
             self.rows[c].append(v)
+
+
+def scene_plant(effects, membrane):
+    """A fresh plant as a scene's effects call for it: the membrane as it is,
+    or with friction at the plate (plate_friction)."""
+    for name, params in effects.items():
+        if EFFECTS[name].stage == "plant":
+            return EFFECTS[name].plant(params, membrane)
+    return FrictionlessPlant(membrane)
 
 
 def _tick_times(scene, period, n_tick):
@@ -245,10 +254,17 @@ def run_replay(scene, log=print):
     n_tick = int(math.floor(t_pts[-1] / period + 1e-9)) + 1
     times, ticks = _tick_times(scene, period, n_tick)
     rows = {c: [] for c in COLUMNS}
+    feed = fc
+    if scene["control"]["friction_feedforward"]:
+        from .friction_ff import FrictionFeedForward
+        feed = FrictionFeedForward(membrane, fx["plate_friction"]["mu"], fc, log)
     try:
         for F in scene["targets"]["force_n"]:
-            world = ReplayWorld(membrane, fc, built, t_pts, h_pts, ticks, F, rows)
-            law = OpenLoop(fc, chain, F)
+            world = ReplayWorld(membrane, fc, built, t_pts, h_pts, ticks, F, rows,
+                                scene_plant(fx, membrane))
+            if feed is not fc:
+                feed.reset()
+            law = OpenLoop(feed, chain, F)
             if scene["run"]["regulator"] == "pty":
                 with pty_regulator(profile, reg_effects) as driver:
                     ControlLoop(law, DriverPort(driver), world, clock=time.perf_counter).run(

@@ -13,6 +13,8 @@ Every effect is off unless the scene names it (see controller/effects.py).
                    then load back; or points = [[t_s, h_mm], ...] (stage by rising/falling)
     [targets]      force_n = [1.0, 2.0] (required)
     [effects.NAME] parameters of each effect switched on
+    [control]      friction_feedforward (false): with effects.plate_friction, feed forward
+                   from two tables, one per sense of sliding, picked by the plate's motion
 """
 import math
 import re
@@ -33,6 +35,7 @@ _SECTIONS = {
                  "material": str, "table": str},
     "trajectory": {"h_start_mm": float, "h_turn_mm": float, "trial_s": float, "points": list},
     "targets": {"force_n": list},
+    "control": {"friction_feedforward": bool},
 }
 REQUIRED = ("run.name", "targets.force_n")
 DEFAULTS = {
@@ -41,6 +44,7 @@ DEFAULTS = {
     "membrane": {"radius_mm": 15.0, "thickness_mm": 2.0, "c1": 8045.0, "c2": 5015.0},
     "trajectory": {"h_start_mm": 5.0, "h_turn_mm": 15.0, "trial_s": 120.0},
     "targets": {},
+    "control": {"friction_feedforward": False},
 }
 
 
@@ -165,6 +169,9 @@ def parse_scene(text, source="scene"):
         if not isinstance(params, dict):
             raise SceneError(f"effects.{name}: must be a table of parameters")
         scene["effects"][name] = EFFECTS[name].check(name, params, SceneError)
+    if scene["control"]["friction_feedforward"] and "plate_friction" not in scene["effects"]:
+        raise SceneError("control.friction_feedforward: needs effects.plate_friction (the "
+                         "friction coefficient the feed-forward's tables are made with)")
     ticks = scene_ticks(scene)
     if ticks > MAX_TICKS:
         raise SceneError(f"the scene runs {ticks:.3g} ticks (targets x (settle_s + trials x "
