@@ -424,6 +424,27 @@ Z_MIN = -36.0  # log(P / P_min - 1): P within 2e-16 of p_min
 
 
 @njit(cache=True)
+def _load_control_residual(P, q, h_log, h_target, delta, warm, mat, contact, rtol, stats, res):
+    """(code, log(h0 / h_target)) of load control at P with rhoG^2 = q, for
+    the outer searches on the pressure or the load: -UNREACHABLE_RESIDUAL
+    where the load is not lifted (a bonded disc hanging at or below the
+    clamp plane) or no sliding state exists yet (friction: the disc
+    sticks), below; UNREACHABLE_RESIDUAL past every stretch, above. A code
+    other than OK ends the outer search. delta, warm: the inner start."""
+    rhoG = math.sqrt(q)
+    omr = (1.0 - q) / (1.0 + rhoG)
+    guess = delta if warm else max(min(h_target * h_target, 1.0), 1e-12)
+    code = solve_load(P, rhoG, omr, mat, contact, rtol, guess, warm, stats, res)
+    if code == S.OK and res[R_HEIGHT] > 0.0:
+        return S.OK, math.log(res[R_HEIGHT]) - h_log
+    if code == S.OK or code == S.UNRESOLVED:
+        return S.OK, -UNREACHABLE_RESIDUAL
+    if code == S.NO_EQUILIBRIUM:
+        return S.OK, UNREACHABLE_RESIDUAL
+    return code, 0.0
+
+
+@njit(cache=True)
 def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
     """(h, f) -> P by load control inside: outer z = log(P / P_min - 1)
     (P_min = f / pi, the pressure that just lifts the load), residual
@@ -442,20 +463,12 @@ def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
     while search_wants(sr):
         e = math.exp(sr[1])
         P = p_min * (1.0 + e) if f > 0.0 else e
-        q = 1.0 / (1.0 + e)  # rhoG^2 = f / (pi P)
-        rhoG = math.sqrt(q)
-        omr = (1.0 - q) / (1.0 + rhoG)
-        guess = delta if warm else max(min(h_target * h_target, 1.0), 1e-12)
-        code = solve_load(P, rhoG, omr, mat, contact, rtol, guess, warm, stats, res)
-        if code == S.OK and res[R_HEIGHT] > 0.0:
-            delta, warm = res[R_DELTA], True
-            r = math.log(res[R_HEIGHT]) - h_log
-        elif code == S.OK or code == S.UNRESOLVED:
-            r = -UNREACHABLE_RESIDUAL  # not lifted, or no sliding state yet: below
-        elif code == S.NO_EQUILIBRIUM:
-            r = UNREACHABLE_RESIDUAL  # past every stretch: above
-        else:
+        code, r = _load_control_residual(P, 1.0 / (1.0 + e), h_log, h_target, delta, warm,
+                                         mat, contact, rtol, stats, res)
+        if code != S.OK:
             return code
+        if abs(r) < UNREACHABLE_RESIDUAL:
+            delta, warm = res[R_DELTA], True
         search_accept(sr, r)
     code = finish(sr, log_height_resolved(r, rtol))
     if code == S.OK:
@@ -985,18 +998,12 @@ def solve_force_by_load_control(P, h_target, delta_free, mat, contact, rtol, sta
     warm = True
     r = math.inf
     while search_wants(sr):
-        q = 1.0 / (1.0 + math.exp(sr[1]))  # rhoG^2 = f / (pi P)
-        rhoG = math.sqrt(q)
-        omr = (1.0 - q) / (1.0 + rhoG)
-        guess = delta if warm else max(min(h_target * h_target, 1.0), 1e-12)
-        code = solve_load(P, rhoG, omr, mat, contact, rtol, guess, warm, stats, res)
-        if code == S.OK and res[R_HEIGHT] > 0.0:
-            delta, warm = res[R_DELTA], True
-            r = math.log(res[R_HEIGHT]) - h_log
-        elif code == S.OK or code == S.UNRESOLVED:
-            r = -UNREACHABLE_RESIDUAL  # hanging at or below the clamp plane: too heavy
-        else:
+        code, r = _load_control_residual(P, 1.0 / (1.0 + math.exp(sr[1])), h_log, h_target,
+                                         delta, warm, mat, contact, rtol, stats, res)
+        if code != S.OK:
             return code
+        if abs(r) < UNREACHABLE_RESIDUAL:
+            delta = res[R_DELTA]
         search_accept(sr, r)
     code = finish(sr, log_height_resolved(r, rtol))
     if code == S.NO_EQUILIBRIUM:  # (SEARCH_ABOVE: still below at the lightest load)

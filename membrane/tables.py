@@ -36,7 +36,7 @@ from .data import SOURCE_ROOT, default_table_output, default_table_path, is_chec
 from .io import atomic_write
 from .limits import F_MAX, H_MAX, P_MAX, check_memory
 from .errors import InvalidInputError, MembraneError, SolverError
-from .contact import contact_from_metadata
+from .contact import BondedDisc, SlidingFriction, contact_from_metadata
 from .materials import material_from_metadata
 from .model import Membrane
 
@@ -270,16 +270,20 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
     return _frame(out, status, forces, inner, kind, nondim, membrane), spec, seconds, reused
 
 
-def node_status_index(codes, kind):
+def node_status_index(codes, kind, sticks=False):
     """Index into STATUS_NAMES of the kernels' node codes (_status.py): a
     height out of reach is 'unreachable' in an inverse table; every other
-    failure (and any in a forward table) is 'failed'. (_frame also marks
-    'unreachable' a node whose state lies past the material's locking.)"""
+    failure (and any in a forward table) is 'failed'. sticks (friction at
+    the plate): a node whose search found no state above the smallest
+    stretch has no full-slip state (the disc sticks), 'unreachable' too.
+    (_frame also marks 'unreachable' a node past the material's locking.)"""
     index = np.full(codes.shape, STATUS_NAMES.index("failed"), np.int64)
     index[codes == S.OK] = STATUS_NAMES.index("ok")
     index[codes == S.NOT_LIFTED] = STATUS_NAMES.index("not_lifted")
     if kind == "inverse":
         index[codes == S.NO_EQUILIBRIUM] = STATUS_NAMES.index("unreachable")
+    if sticks:
+        index[codes == S.UNRESOLVED] = STATUS_NAMES.index("unreachable")
     return index
 
 
@@ -307,11 +311,14 @@ def _frame(out, status, forces, inner, kind, nondim, membrane):
     else:
         pressure = np.tile(inner, n_f)
         height = out[:, :, T.O_HEIGHT].ravel()
-    st = node_status_index(status.ravel(), kind)
+    friction = isinstance(membrane.contact, SlidingFriction) and membrane.contact.mu > 0.0
+    st = node_status_index(status.ravel(), kind, sticks=friction)
     limit = membrane.material.limit_stretch
     if limit is not None:  # past a Gent sheet's locking: no state of the material
         locked = (st == STATUS_NAMES.index("ok")) & (1.0 + out[:, :, T.O_DELTA].ravel() >= limit)
         st[locked] = STATUS_NAMES.index("unreachable")
+    if isinstance(membrane.contact, BondedDisc):
+        pressure, height = _bonded_rest(st, pressure, height, force, kind, membrane)
     bad = st >= STATUS_NAMES.index("unreachable")
     nd = {
         "height": np.where(bad, np.nan, height) if kind == "forward" else height,
@@ -343,6 +350,25 @@ def _frame(out, status, forces, inner, kind, nondim, membrane):
     frame["status"] = status_col
     frame["iterations"] = iterations
     return frame
+
+
+def _bonded_rest(st, pressure, height, force, kind, membrane):
+    """A bonded disc rests on its stop at the clamp plane until its
+    lift-off pressure (Membrane.lift_pressure, above p_min), where the
+    compiled columns know only p_min: an inverse table's h0 = 0 nodes get
+    the lift-off pressure, a forward table's nodes whose free disc hangs at
+    or below the clamp plane are not lifted, at h0 = 0."""
+    ok, rest = STATUS_NAMES.index("ok"), STATUS_NAMES.index("not_lifted")
+    pressure, height = pressure.copy(), height.copy()
+    if kind == "inverse":
+        for i in np.flatnonzero(st == rest):
+            f = force[i]
+            pressure[i] = membrane.lift_pressure(f * membrane.force_scale) / membrane.pressure_scale
+    else:
+        hanging = (st == ok) & (height <= 0.0)
+        st[hanging] = rest
+        height[hanging | (st == rest)] = 0.0
+    return pressure, height
 
 
 def content_hash(frame):

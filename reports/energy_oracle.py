@@ -14,6 +14,10 @@ is minimised over the node positions and the plate height H, with the plate
 as the bound eta_i <= H (written eta_i = H - g_i, g_i >= 0) and the clamp
 rho_N = 1, eta_N = 0. Its discretisation error is O(dx^2) in h0, and the
 contact edge is known to about one element.
+
+minimise_bonded is the same energy for a rigid disc bonded to the sheet
+(issue 12): the disc's nodes held at rho = x and at one free height, the
+annulus free of any plate.
 """
 import numpy as np
 from scipy.optimize import minimize
@@ -46,35 +50,8 @@ def potential(z, x, P, f, material):
     eta = np.empty(n + 1)
     eta[:n] = H - g
     eta[n] = 0.0
-    dx = np.diff(x)
-    xm = 0.5 * (x[1:] + x[:-1])
-    drho = np.diff(rho)
-    deta = np.diff(eta)
-    length = np.sqrt(drho ** 2 + deta ** 2)
-    l1 = length / dx
-    l2 = (rho[1:] + rho[:-1]) / (2 * xm)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        w, dw1, dw2 = material.reduced_energy(l1, l2)
-    weight = np.pi * xm * dx
-    quad = rho[:-1] ** 2 + rho[:-1] * rho[1:] + rho[1:] ** 2
-    vol = np.pi / 3.0 * quad * (eta[:-1] - eta[1:])
-    pi_total = np.sum(weight * w) - P * np.sum(vol) + f * H
-    # gradient with respect to rho and eta of every node
-    g_rho = np.zeros(n + 1)
-    g_eta = np.zeros(n + 1)
-    c1 = weight * dw1 / (length * dx)  # d(weight w)/d(l1) * dl1/d(segment) / length
-    g_rho[1:] += c1 * drho
-    g_rho[:-1] -= c1 * drho
-    g_eta[1:] += c1 * deta
-    g_eta[:-1] -= c1 * deta
-    c2 = weight * dw2 / (2 * xm)
-    g_rho[1:] += c2
-    g_rho[:-1] += c2
-    dh = eta[:-1] - eta[1:]
-    g_rho[:-1] -= P * np.pi / 3.0 * (2 * rho[:-1] + rho[1:]) * dh
-    g_rho[1:] -= P * np.pi / 3.0 * (rho[:-1] + 2 * rho[1:]) * dh
-    g_eta[:-1] -= P * np.pi / 3.0 * quad
-    g_eta[1:] += P * np.pi / 3.0 * quad
+    value, g_rho, g_eta = _node_energy(rho, eta, x, P, material)
+    pi_total = value + f * H
     grad = np.empty_like(z)
     grad[:n - 1] = g_rho[1:n]
     grad[n - 1:2 * n - 1] = -g_eta[:n]

@@ -216,6 +216,13 @@ def test_bonded_disc_modes_round_trip_and_its_rest():
     assert m.pressure_for(0.0, F).pressure == pytest.approx(p_lift, rel=1e-9)
     with pytest.raises(InvalidInputError, match="smaller than the membrane"):
         Membrane(contact=BondedDisc(0.02))
+    # F -> 0 tends to the free disc; a large inflation round-trips
+    free = m.solve(8e3, 0.0).height
+    tiny = [m.solve(8e3, F).height for F in (1e-2, 1e-4, 1e-6)]
+    assert abs(tiny[0] - free) > abs(tiny[1] - free) > abs(tiny[2] - free)
+    assert tiny[2] == pytest.approx(free, rel=1e-6)
+    eq = m.solve(20e3, 3.0)
+    assert m.pressure_for(eq.height, 3.0).pressure == pytest.approx(20e3, rel=AGREE)
 
 
 # ------------------------------------------------------------ command line
@@ -271,3 +278,27 @@ def test_every_law_with_every_contact_round_trips(material, contact):
     free = Membrane(material=parse_material(material)).solve(8e3, 0.0).height
     if not isinstance(contact, BondedDisc):  # F -> 0 is free inflation
         assert m.solve(8e3, 1e-7).height == pytest.approx(free, rel=1e-6)
+
+
+def test_bonded_disc_tables_rest_until_lift_off():
+    """Inverse: the h0 = 0 row holds the lift-off pressure, not p_min.
+    Forward: a node between p_min and the lift-off pressure is not lifted,
+    at h0 = 0; a lifted node agrees with load control."""
+    from membrane import tables as tb
+    m = Membrane(contact=BondedDisc(0.005))
+    inv, _, _, _ = tb.generate(m, h_max=0.012, h_count=9, f_max=2.0, f_count=5, progress=False)
+    rest = inv[inv.height_m == 0.0]
+    for _, row in rest.iterrows():
+        assert row.status == "not_lifted"
+        assert row.pressure_pa == pytest.approx(m.lift_pressure(row.force_n), rel=1e-9)
+    assert (inv.status == "ok").sum() == len(inv) - len(rest)
+    fwd, _, _, _ = tb.generate(m, kind="forward", p_max=12e3, p_count=25, f_max=2.0, f_count=5,
+                               progress=False)
+    for _, row in fwd[fwd.force_n > 0].iterrows():
+        lifts = row.pressure_pa > m.lift_pressure(row.force_n)
+        assert (row.status == "ok") == lifts, row
+        if lifts:
+            assert row.height_m == pytest.approx(m.solve(row.pressure_pa, row.force_n).height,
+                                                 rel=AGREE)
+        else:
+            assert row.height_m == 0.0

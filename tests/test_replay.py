@@ -190,7 +190,8 @@ def test_default_table_is_made_when_missing(tmp_path, monkeypatch):
 
 def test_every_effect_declares_its_stage():
     """One registry: each effect names the loop stage it acts at, and what the
-    replay needs for that stage exists (a profile field, a chain stage, a draw)."""
+    replay needs for that stage exists (a profile field, a chain stage, a
+    plant, a draw)."""
     import dataclasses
 
     from controller.effects import EFFECTS, STAGES
@@ -203,5 +204,7 @@ def test_every_effect_declares_its_stage():
             assert field in fields and param in cls.params, name
         elif cls.stage == "command":
             assert callable(cls.chain_stage), name
+        elif cls.stage == "plant":
+            assert callable(cls.plant), name
         else:
             assert "__init__" in cls.__dict__ and callable(cls.__call__), name
