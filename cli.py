@@ -177,6 +177,7 @@ def folder_outputs(flag, folder, names):
 def equilibrium_json(eq):
     return {
         "height_mm": eq.height * 1e3,
+        "plate_height_mm": eq.plate_height * 1e3,
         "pressure_kpa": eq.pressure * 1e-3,
         "force_n": eq.force,
         "stretch0": eq.stretch0,
@@ -195,7 +196,8 @@ def equilibrium_summary(eq, membrane):
         f"{membrane.material.describe()}, {membrane.contact.describe()}",
         f"pressure     {eq.pressure * 1e-3:.6g} kPa",
         f"force        {eq.force:.6g} N",
-        f"height h0    {eq.height * 1e3:.6g} mm",
+        f"height h0    {eq.height * 1e3:.6g} mm (mid-surface); plate "
+        f"{eq.plate_height * 1e3:.6g} mm above the undeformed top surface",
         f"stretch l0   {eq.stretch0:.8g}",
         f"contact      xG = {eq.contact_radius * 1e3:.6g} mm (reference), "
         f"rhoG = {eq.contact_radius_deformed * 1e3:.6g} mm (deformed)",
@@ -513,13 +515,17 @@ def cmd_stack(args):
     if args.json:
         print(json.dumps({"pressure_kpa": pressure, "masses_g": masses,
                           "heights_mm": [h * 1e3 for h in state.heights],
-                          "total_height_mm": state.total_height * 1e3}))
+                          "total_height_mm": state.total_height * 1e3,
+                          "plate_heights_mm": [h * 1e3 for h in state.plate_heights],
+                          "total_plate_height_mm": state.total_plate_height * 1e3}))
         return 0
     print(f"stack of {len(masses)} at {pressure:g} kPa (stages from the top):")
     for k, (m, eq) in enumerate(zip(masses, state.stages), 1):
         print(f"  stage {k}: load {m:g} g, h0 = {eq.height * 1e3:.4f} mm"
               + ("" if eq.lifted else " (not lifted)"))
-    print(f"total height {state.total_height * 1e3:.4f} mm; first stage lifts at "
+    print(f"total height {state.total_height * 1e3:.4f} mm (mid-surfaces), "
+          f"{state.total_plate_height * 1e3:.4f} mm (plates above the undeformed top surfaces); "
+          "first stage lifts at "
           f"{stack.p_min() / 1e3:.4g} kPa")
     return 0
 

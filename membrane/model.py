@@ -54,9 +54,16 @@ class Equilibrium:
     pressure, force : float
         Pa, N (force on the plate; 0 without contact).
     height : float
-        m, height h0 of the plate (or of the free apex) above the clamp.
+        m, height h0 of the sheet's mid-surface under the plate (or at the
+        free apex) above the clamp plane: what the membrane theory solves.
+    plate_height : float
+        m, the plate's height above the sheet's undeformed top surface, as a
+        rail or a position sensor on the plate sees it: h0 - (h - h_c) / 2,
+        with h_c = h / (l1 l2) the incompressible thickness where the plate
+        rests on the sheet (docs/physics.md, "The plate height").
     stretch0 : float
-        l0, the uniform equibiaxial stretch of the contact disc (or the pole).
+        l0, the uniform equibiaxial stretch of the contact disc (or the pole);
+        with friction the pole's; for a bonded disc l1 at its edge.
     contact_radius, contact_radius_deformed : float
         m, xG (reference) and rhoG = l0 xG (deformed) of the contact disc.
     volume : float
@@ -84,6 +91,7 @@ class Equilibrium:
     volume: float
     lifted: bool
     in_contact: bool
+    plate_height: float = 0.0
     stable: bool = True
     branch: str = "unique"
     iterations: int = 0
@@ -260,6 +268,7 @@ class Membrane:
                                   f"force {force!r} N")
         return Equilibrium(
             pressure=float(pressure), force=float(force), height=float(height),
+            plate_height=float(height - self._thinning(shot)),
             stretch0=1.0 + shot.delta,
             contact_radius=shot.x_g * r0 if in_contact else 0.0,
             contact_radius_deformed=rho_g * r0 if in_contact else 0.0,
@@ -268,6 +277,25 @@ class Membrane:
             _shot=(shot.pressure, shot.delta, shot.rho_g, shot.omr),
             iterations=st.iterations, integrations=st.integrations, rk_steps=st.rk_steps,
             rk_rejected=st.rk_rejected, residual=shot.residual)
+
+    def _thinning(self, shot):
+        """(h - h_c) / 2, m: how far the sheet's top surface under the plate
+        lies below where the mid-surface's height puts it, with h_c = h / (l1
+        l2) the incompressible thickness where the plate rests. The flat
+        plate touches the sheet's thickest point: a frictionless disc is
+        uniform (l1 = l2 = l0); a sliding one varies monotonically from the
+        pole to its edge, so the thicker of the two; a bonded disc's sheet
+        is unstrained (no offset); a free apex, the pole."""
+        if self._bonded:
+            return 0.0
+        l1l2 = (1.0 + shot.delta) ** 2
+        if isinstance(self.contact, SlidingFriction) and shot.rho_g > 0.0:
+            y = np.zeros(N_STATE)
+            code, x_g = edge_state(self._contact, shot.pressure, shot.delta, shot.rho_g,
+                                   shot.omr, self._mat, self.rtol, np.zeros(N_STATS), y)[:2]
+            if code == S.OK and x_g < 1.0:
+                l1l2 = min(l1l2, (1.0 + y[Y_E1]) * (1.0 + y[Y_DISP] / x_g))
+        return 0.5 * self.thickness * (1.0 - 1.0 / l1l2)
 
     def _past_locking(self, l0):
         """True if the stretch the locking is checked at lies past Gent's

@@ -23,6 +23,16 @@ class StackState:
     def total_height(self):
         return sum(self.heights)
 
+    @property
+    def plate_heights(self):
+        return [eq.plate_height for eq in self.stages]
+
+    @property
+    def total_plate_height(self):
+        """What the rail sees: the stages' plate heights (each above its
+        sheet's undeformed top surface), summed."""
+        return sum(self.plate_heights)
+
 
 class Stack:
     """N actuators stacked vertically.
