@@ -111,7 +111,11 @@ def membrane_check(s, y, params, mat, theta_max=math.pi):
     return CONTINUE
 
 
-@njit(cache=True, inline="always")
+# (the disc's right-hand side and check are called, not inlined: the
+# integrator inlines its right-hand side at each of its six stages, and a
+# second copy of every law's tension there would double the kernels'
+# compile time, for a problem only friction solves integrate)
+@njit(cache=True)
 def friction_disc_rhs(r, y, params, mat, out, row):
     """The contact disc sliding over the plate, over the deformed radius r.
 
@@ -140,7 +144,7 @@ def friction_disc_rhs(r, y, params, mat, out, row):
     out[row, Y_VOLUME] = 1.0  # the disc carries r itself there, for a stop's caller
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def friction_disc_check(r, y, mat):
     """Stop codes for the disc: past the clamp (x >= 1) or without tension
     (inward sliding sheds it towards the edge) is no disc of an equilibrium."""

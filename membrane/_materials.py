@@ -139,7 +139,10 @@ def yeoh_tensions(b2, b3, e1, e2):
 OGDEN_EXPM1_BELOW = 0.5
 
 
-@njit(cache=True, inline="always")
+# (called, not inlined: its loop and two branches per term, copied into each
+# of the integrator's inlined stages, doubled the kernels' compile time;
+# the call costs little beside its four transcendental calls per term)
+@njit(cache=True)
 def ogden_tensions(mat, e1, e2):
     """Ogden, W = sum mu_i / alpha_i (l1^a + l2^a + l3^a - 3), a = alpha_i.
 
