@@ -10,13 +10,12 @@ table's pressure, as the plant's force does there (effects.PlateFriction).
 The sense switches when the measured height has moved SWITCH_M the other way
 from its last extreme, so sensor noise does not flip it every tick.
 """
-import numpy as np
-
-from membrane import Membrane, SlidingFriction
+from membrane import SlidingFriction
 from membrane import tables as tb
 from membrane.tables import Table
 
 from .interpolant import ForceController
+from .plant import with_contact
 
 SWITCH_M = 0.2e-3  # measured travel that counts as a reversal (assumed: above the sensor noise)
 GRID = {"h_count": 81, "f_count": 41}  # a coarser grid than the default table: the branch
@@ -26,8 +25,7 @@ GRID = {"h_count": 81, "f_count": 41}  # a coarser grid than the default table: 
 def branch_controller(membrane, mu, sliding, frictionless, log=print):
     """The ForceController of one friction branch, on the frictionless
     controller's height and force ranges."""
-    m = Membrane(membrane.radius, membrane.thickness, membrane.material, rtol=membrane.rtol,
-                 contact=SlidingFriction(mu, sliding))
+    m = with_contact(membrane, SlidingFriction(mu, sliding))
     h_max, f_max = frictionless.h_range[1], frictionless.f_range[1]
     log(f"making the {sliding} friction table (mu = {mu:g}) for the feed-forward")
     frame, spec, _, _ = tb.generate(m, h_max=h_max, f_max=f_max, progress=False, **GRID)

@@ -17,7 +17,8 @@ class FrictionlessPlant:
         return eq.force
 
 
-def _with_contact(membrane, contact):
+def with_contact(membrane, contact):
+    """The same sheet with another contact law."""
     return Membrane(membrane.radius, membrane.thickness, membrane.material, rtol=membrane.rtol,
                     contact=contact)
 
@@ -32,7 +33,7 @@ class FrictionPlant:
 
     def __init__(self, membrane, mu, stick_m):
         self.stick_m = stick_m
-        self.branches = {s: FrictionlessPlant(_with_contact(membrane, SlidingFriction(mu, name)))
+        self.branches = {s: FrictionlessPlant(with_contact(membrane, SlidingFriction(mu, name)))
                          for s, name in ((1, "outward"), (-1, "inward"))}
         self.frictionless = FrictionlessPlant(membrane)
         self.sense = 1

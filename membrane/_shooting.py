@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from . import _status as S
-from ._contact import edge_state
+from ._contact import FRICTIONLESS, edge_state
 from ._equations import N_STATE, P_CONTACT_X, P_PRESSURE, PROBLEM_MEMBRANE, \
     PROBLEM_MEMBRANE_FOLDING, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA, Y_VOLUME
 from ._rk45 import N_STATS, OK, STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, STOPPED, integrate
@@ -412,7 +412,7 @@ def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, 
     again = solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res)
     if again == S.OK:
         return again
-    if int(contact[0]) != 0:  # (not frictionless: see solve_pressure_by_load)
+    if int(contact[0]) != FRICTIONLESS:  # (see solve_pressure_by_load)
         again = solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res)
         if again == S.OK:
             return again

@@ -284,12 +284,14 @@ class Membrane:
         l2) the incompressible thickness where the plate rests. The flat
         plate touches the sheet's thickest point: a frictionless disc is
         uniform (l1 = l2 = l0); a sliding one varies monotonically from the
-        pole to its edge, so the thicker of the two; a bonded disc's sheet
+        pole to its edge: thickest at the pole sliding outward, and sliding
+        inward the thicker of the pole and the edge; a bonded disc's sheet
         is unstrained (no offset); a free apex, the pole."""
         if self._bonded:
             return 0.0
         l1l2 = (1.0 + shot.delta) ** 2
-        if isinstance(self.contact, SlidingFriction) and shot.rho_g > 0.0:
+        if isinstance(self.contact, SlidingFriction) and self.contact.sliding == "inward" \
+                and shot.rho_g > 0.0:  # (outward, the stretch grows towards the edge)
             y = np.zeros(N_STATE)
             code, x_g = edge_state(self._contact, shot.pressure, shot.delta, shot.rho_g,
                                    shot.omr, self._mat, self.rtol, np.zeros(N_STATS), y)[:2]
