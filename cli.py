@@ -187,6 +187,7 @@ def equilibrium_json(eq):
         "lifted": bool(eq.lifted),
         "material": eq.membrane.material.spec(),
         "contact": eq.membrane.contact.describe(),
+        "warnings": eq.warnings,
     }
 
 
@@ -206,7 +207,7 @@ def equilibrium_summary(eq, membrane):
         f"{'in contact' if eq.in_contact else 'no contact'}; {eq.branch}",
         f"solver       {eq.iterations} iterations, {eq.integrations} integrations, "
         f"{eq.rk_steps} RK steps, residual {eq.residual:.2e}",
-    ]
+    ] + [f"warning      {w}" for w in eq.warnings]
     return "\n".join(lines)
 
 
@@ -336,6 +337,11 @@ def cmd_table_info(args):
     print(f"nodes         {meta['rows']} ({counts})")
     print(f"made          {meta['created_utc']} by version {meta['package_version']}, "
           f"commit {meta['source_commit'] or 'unknown'}, in {meta['generation_seconds']} s")
+    thick = meta.get("thick_sheet")
+    if thick:
+        print(f"thick sheet   {thick['unreliable_nodes']} of {thick['solved_nodes']} solved nodes "
+              f"({100 * thick['fraction_unreliable']:.1f} %) where membrane theory is "
+              f"unreliable: {thick['criterion']}")
     print(f"content hash  sha256 {meta['content_sha256']} (checked)")
     if meta.get("metadata_sha256"):
         print(f"metadata hash sha256 {meta['metadata_sha256']} (checked)")
@@ -530,6 +536,56 @@ def cmd_stack(args):
     return 0
 
 
+# ---------------------------------------------------------------- crosscheck
+def _force_from_args(args):
+    from membrane import GRAVITY
+    force, mass = _nonneg(args, "force_n"), _nonneg(args, "mass_g")
+    if force is not None and mass is not None:
+        raise UsageError("give --force-n or --mass-g, not both")
+    if force is None and mass is None:
+        raise UsageError("give --force-n or --mass-g")
+    return force if mass is None else mass * 1e-3 * GRAVITY
+
+
+def cmd_crosscheck(args):
+    """The state by membrane theory and by a solid FE model (felupe, optional)."""
+    pressure = _positive(args, "pressure_kpa")
+    if pressure is None:
+        raise UsageError("--pressure-kpa is required")
+    force = _force_from_args(args)
+    if force == 0.0:
+        raise UsageError("--force-n/--mass-g: the cross-check needs a load > 0 (the plate "
+                         "must touch the sheet)")
+    n = args.elements_through_thickness
+    if not 2 <= n <= 32:
+        raise UsageError(f"--elements-through-thickness {n}: an integer from 2 to 32 (the "
+                         "check also solves n/2)")
+    m = membrane_from_args(args)
+    from membrane import solid_fe
+    solid_fe.require_felupe()  # before any solve: the install hint, exit 2
+    eq, fine, coarse = solid_fe.crosscheck(m, pressure * 1e3, force, n)
+    out = solid_fe.crosscheck_json(eq, fine, coarse)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    conv = out["convergence"]
+    print(f"membrane     r0 = {m.radius * 1e3:g} mm, h = {m.thickness * 1e3:g} mm, "
+          f"{m.material.describe()}; {pressure:g} kPa, {force:.4g} N")
+    print(f"{'':13}{'solid FE':>12}{'membrane':>12}{'difference':>12}")
+    for label, fe, mem, rel in (
+            ("mid-surface", out["fe_mid_height_mm"], out["membrane_height_mm"],
+             out["relative_difference_mid"]),
+            ("plate", out["fe_plate_height_mm"], out["membrane_plate_height_mm"],
+             out["relative_difference_plate"])):
+        print(f"{label:13}{fe:>9.4f} mm{mem:>9.4f} mm{100 * rel:>+11.2f}%")
+    print(f"mesh         {fine.elements_through_thickness} x {fine.elements_radial} quad9 "
+          f"(through x radial); halved: mid {100 * conv['mid_height_change']:.2f} %, plate "
+          f"{100 * conv['plate_height_change']:.2f} % change")
+    for w in out["warnings"]:
+        print(f"warning      {w}")
+    return 0
+
+
 # ---------------------------------------------------------------- figures
 def cmd_figures(args):
     from controller.replay import run_replay
@@ -697,6 +753,17 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="one JSON object")
     add_membrane_options(p)
     p.set_defaults(func=cmd_stack)
+
+    p = sub.add_parser("crosscheck", help="the same state by a solid FE model (felupe, "
+                       "optional: pip install -e \".[fe]\")")
+    p.add_argument("--pressure-kpa", type=float, help="inflation pressure p0")
+    p.add_argument("--force-n", type=float, help="force F on the plate")
+    p.add_argument("--mass-g", type=float, help="load mass m (F = m * 9.81 m/s^2)")
+    p.add_argument("--elements-through-thickness", type=int, default=8,
+                   help="quad9 elements through the sheet (8); the check also solves half")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_membrane_options(p)
+    p.set_defaults(func=cmd_crosscheck)
 
     p = sub.add_parser("figures", help="the paper's figures and docs/validation.md")
     p.add_argument("--out", default="docs/figures", help="figure folder (docs/figures)")

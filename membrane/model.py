@@ -23,6 +23,7 @@ from .errors import InvalidInputError, NoEquilibriumError, SolverError, Unreacha
 from .limits import LENGTH_RANGE, MODULUS_RANGE, PROFILE_POINTS_MAX, check_nondimensional, \
     in_range
 from .materials import Material, MooneyRivlin
+from .validity import warnings_for
 
 DEFAULT_RADIUS = 0.015  # m, the paper's membrane
 DEFAULT_THICKNESS = 0.002  # m
@@ -80,6 +81,10 @@ class Equilibrium:
         Root-finder evaluations, RK45 integrations, accepted and rejected steps.
     residual : float
         rho(r0)/r0 - 1 at the returned shot (the shooting condition).
+    warnings : list of str
+        Why not to trust this state on this sheet, if anything: empty unless
+        it lies where the solid FE map finds membrane theory unreliable
+        (:mod:`membrane.validity`).
     """
 
     pressure: float
@@ -101,6 +106,10 @@ class Equilibrium:
     residual: float = 0.0
     membrane: "Membrane" = field(default=None, repr=False, compare=False)
     _shot: tuple = field(default=None, repr=False, compare=False)
+
+    @property
+    def warnings(self):
+        return list(warnings_for(self))
 
     def profile(self, n=201):
         """Deformed shape as a DataFrame, from the pole to the clamp.
@@ -287,17 +296,40 @@ class Membrane:
         pole to its edge: thickest at the pole sliding outward, and sliding
         inward the thicker of the pole and the edge; a bonded disc's sheet
         is unstrained (no offset); a free apex, the pole."""
+        return self._thinning_at(shot.pressure, shot.delta, shot.rho_g, shot.omr)
+
+    def _thinning_at(self, pressure_nd, delta, rho_g, omr):
+        """_thinning from a shot's non-dimensional pressure, delta = l0 - 1,
+        deformed contact radius / r0 and 1 - rho_g."""
         if self._bonded:
             return 0.0
-        l1l2 = (1.0 + shot.delta) ** 2
+        l1l2 = (1.0 + delta) ** 2
         if isinstance(self.contact, SlidingFriction) and self.contact.sliding == "inward" \
-                and shot.rho_g > 0.0:  # (outward, the stretch grows towards the edge)
+                and rho_g > 0.0:  # (outward, the stretch grows towards the edge)
             y = np.zeros(N_STATE)
-            code, x_g = edge_state(self._contact, shot.pressure, shot.delta, shot.rho_g,
-                                   shot.omr, self._mat, self.rtol, np.zeros(N_STATS), y)[:2]
+            code, x_g = edge_state(self._contact, pressure_nd, delta, rho_g, omr, self._mat,
+                                   self.rtol, np.zeros(N_STATS), y)[:2]
             if code == S.OK and x_g < 1.0:
                 l1l2 = min(l1l2, (1.0 + y[Y_E1]) * (1.0 + y[Y_DISP] / x_g))
         return 0.5 * self.thickness * (1.0 - 1.0 / l1l2)
+
+    def plate_offsets(self, pressure_nd, delta, rho_g):
+        """Mid-surface height minus plate height (m) for arrays of table
+        nodes (non-dimensional pressure, l0 - 1, rhoG / r0); NaN where delta
+        is NaN (a node without an equilibrium)."""
+        pressure_nd, delta, rho_g = (np.asarray(a, dtype=float).ravel()
+                                     for a in (pressure_nd, delta, rho_g))
+        out = np.full(delta.shape, np.nan)
+        good = np.isfinite(delta)
+        if self._bonded:
+            out[good] = 0.0
+            return out
+        l0 = 1.0 + delta[good]
+        out[good] = 0.5 * self.thickness * (1.0 - 1.0 / (l0 * l0))
+        if isinstance(self.contact, SlidingFriction) and self.contact.sliding == "inward":
+            for i in np.flatnonzero(good & (rho_g > 0.0)):
+                out[i] = self._thinning_at(pressure_nd[i], delta[i], rho_g[i], 1.0 - rho_g[i])
+        return out
 
     def _past_locking(self, l0):
         """True if the stretch the locking is checked at lies past Gent's

@@ -109,3 +109,23 @@ def test_the_checker_sees_an_upward_import(tmp_path):
     bad.write_text("import math\nfrom controller import ForceController\n")
     found = [(t, layer(t)) for _, t, _ in imports("membrane.bad", str(bad))]
     assert ("controller", 2) in found and layer("membrane.bad") == 0
+
+
+def test_gpl_solid_fe_stays_in_its_module():
+    """felupe and tensortrax (GPL-3.0-or-later, the optional fe extra) are
+    imported by membrane/solid_fe.py alone, and it by no module of the model
+    that the rest imports: the cross-check command, the map script and their
+    tests reach it; nothing else does."""
+    gpl = ("felupe", "tensortrax")
+    takers, users = [], []
+    for module, path in sources():
+        for line, target, _ in imports(module, path):
+            if target.split(".")[0] in gpl:
+                takers.append(module)
+            if target == "membrane.solid_fe" or (target == "membrane" and module == "cli"
+                                                  and "solid_fe" in open(path).read()):
+                users.append(module)
+    assert set(takers) == {"membrane.solid_fe"}
+    assert set(users) <= {"cli", "reports.validity_map"}
+    init = open(os.path.join(ROOT, "membrane", "__init__.py")).read()
+    assert "solid_fe" not in init
