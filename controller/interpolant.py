@@ -25,9 +25,21 @@ class ForceController:
     clamp : bool
         Queries outside the grid raise OutOfTableError by default; with
         clamp=True they are clamped to the grid's edge and logged (warning).
+    height : "mid-surface" or "plate"
+        What the queried height is: the sheet's mid-surface h0 (the table's
+        axis, the default), or the plate's height above the undeformed top
+        surface, as a rail or a position sensor on the plate reads it
+        (Equilibrium.plate_height). A plate height is turned into h0 by the
+        fixed point h0 = h_plate + offset(h0, F), the offset interpolated
+        from the table's plate-height column (it changes by < 0.1 mm per mm
+        of h0, so the iteration contracts by > 10x a step).
     """
 
-    def __init__(self, table, clamp=False):
+    HEIGHTS = ("mid-surface", "plate")
+    PLATE_TOL = 1e-12  # m, the fixed point's step at which it stops
+    PLATE_ITERATIONS = 30
+
+    def __init__(self, table, clamp=False, height="mid-surface"):
         meta = table.metadata
         if meta.get("kind") != "inverse":
             raise TableMismatch(f"{table.path or 'table'}: kind {meta.get('kind')!r}; the "
@@ -55,6 +67,17 @@ class ForceController:
                                1.0 if forces[0] == 0.0 else 0.0])
         self._coeff = _interp.bicubic_coefficients(p, dF, dh)
         self._first = _interp.first_cell_coefficients(p, dF, dh)
+        if height not in self.HEIGHTS:
+            raise TableMismatch(f"height = {height!r}: one of {', '.join(self.HEIGHTS)}")
+        self.height = height
+        self.query_range = self.h_range
+        if height == "plate":
+            offset = table.values("height_m") - table.values("plate_height_m")
+            self._off_coeff = _interp.bicubic_coefficients(offset, dF, dh)
+            self._off_first = _interp.first_cell_coefficients(offset, dF, dh)
+            # plate heights every force's column reaches
+            top = table.values("plate_height_m")[:, -1]
+            self.query_range = (self.h_range[0], float(np.min(top)))
 
     # ------------------------------------------------------------ queries
     def _check(self, name, value, lo, hi, unit):
@@ -70,8 +93,25 @@ class ForceController:
         log.warning("clamped %s = %r %s to the table edge %r", name, value, unit, clamped)
         return clamped
 
+    def mid_surface(self, plate_height, force):
+        """h0 (m) of the state whose plate is at plate_height (m) under
+        force (N), both inside the table (scalars)."""
+        h = plate_height
+        for _ in range(self.PLATE_ITERATIONS):
+            h_new = plate_height + _interp.evaluate(self._off_coeff, self._off_first, self._grid,
+                                                    min(h, self.h_range[1]), force)
+            if abs(h_new - h) <= self.PLATE_TOL:
+                return h_new
+            h = h_new
+        raise OutOfTableError(f"plate height {plate_height!r} m at {force!r} N: the "
+                              "mid-surface height did not settle (the table's plate column "
+                              "is not a contraction there)")
+
     def pressure(self, height, force):
-        """p0 in Pa for height h0 (m) and force F (N); scalars or arrays."""
+        """p0 in Pa for height (m: h0, or the plate's height with
+        height="plate") and force F (N); scalars or arrays."""
+        if self.height == "plate":
+            return self._pressure_at_plate(height, force)
         if isinstance(height, _SCALARS) and isinstance(force, _SCALARS):
             h = self._check("height", float(height), *self.h_range, "m")
             f = self._check("force", float(force), *self.f_range, "N")
@@ -86,6 +126,17 @@ class ForceController:
         out = np.empty(hs.size)
         _interp.evaluate_many(self._coeff, self._first, self._grid, hs, fs, out)
         return out.reshape(shape)
+
+    def _pressure_at_plate(self, height, force):
+        hs, fs = np.broadcast_arrays(np.asarray(height, dtype=float),
+                                     np.asarray(force, dtype=float))
+        out = np.empty(hs.shape)
+        for i, (hp, f) in enumerate(zip(hs.ravel(), fs.ravel())):
+            hp = self._check("plate height", float(hp), *self.query_range, "m")
+            f = self._check("force", float(f), *self.f_range, "N")
+            h = min(self.mid_surface(hp, f), self.h_range[1])
+            out.flat[i] = _interp.evaluate(self._coeff, self._first, self._grid, h, f)
+        return float(out) if out.ndim == 0 else out
 
     def _check_array(self, name, values, lo, hi, unit):
         bad = ~((values >= lo) & (values <= hi))

@@ -17,6 +17,32 @@ class FrictionlessPlant:
         return eq.force
 
 
+class PlateHeightPlant:
+    """The frictionless plant driven by the plate's height (a scene's
+    [control] height = "plate"): the state whose plate sits at h_plate at
+    pressure p, by the fixed point h0 = h_plate + (h0 - plate_height)(h0) on
+    the model's own states, warm from the last tick (2 to 3 solves a tick)."""
+
+    TOL = 1e-12  # m
+    ITERATIONS = 30
+
+    def __init__(self, membrane):
+        self.inner = FrictionlessPlant(membrane)
+        self.offset = 0.0
+
+    def force(self, h_plate, p):
+        h = h_plate + self.offset
+        for _ in range(self.ITERATIONS):
+            eq = self.inner.membrane.force_for(h, p, guess=self.inner.guess)
+            self.inner.guess = eq if eq.in_contact else None
+            self.offset = eq.height - eq.plate_height
+            if abs(h_plate + self.offset - h) <= self.TOL:
+                return eq.force
+            h = h_plate + self.offset
+        raise NoEquilibriumError(f"plate height {h_plate!r} m at {p!r} Pa: the mid-surface "
+                                 "height did not settle")
+
+
 def with_contact(membrane, contact):
     """The same sheet with another contact law."""
     return Membrane(membrane.radius, membrane.thickness, membrane.material, rtol=membrane.rtol,

@@ -34,7 +34,7 @@ from .errors import SceneError, Terminated
 from .interpolant import ForceController
 from .law import OpenLoop
 from .link import open_regulator
-from .plant import FrictionlessPlant
+from .plant import FrictionlessPlant, PlateHeightPlant
 from .loop import ControlLoop, DriverPort
 from .profile import K8P
 from .scene import scene_membrane
@@ -183,7 +183,7 @@ class ReplayWorld:
         self.membrane, self.built = membrane, built
         self.t_pts, self.h_pts = t_pts, h_pts
         self.ticks, self.force_n, self.rows = ticks, force_n, rows
-        self.h_lo, self.h_hi = fc.h_range
+        self.h_lo, self.h_hi = fc.query_range  # the heights the controller takes
         self.height_noise = _at(built, "height_sensor")
         self.force_noise = _at(built, "force_sensor")
         self.supply_noise = _at(built, "supply")
@@ -216,9 +216,12 @@ class ReplayWorld:
             self.rows[c].append(v)
 
 
-def scene_plant(effects, membrane):
+def scene_plant(effects, membrane, height="mid-surface"):
     """A fresh plant as a scene's effects call for it: the membrane as it is,
-    or with friction at the plate (plate_friction)."""
+    or with friction at the plate (plate_friction); driven by the plate's
+    height with height = "plate"."""
+    if height == "plate":  # (the scene refuses it with plate_friction)
+        return PlateHeightPlant(membrane)
     for name, params in effects.items():
         if EFFECTS[name].stage == "plant":
             return EFFECTS[name].plant(params, membrane)
@@ -243,7 +246,7 @@ def _tick_times(scene, period, n_tick):
 def run_replay(scene, log=print):
     """Run a scene; returns (time series DataFrame, summary dict)."""
     membrane = scene_membrane(scene)
-    fc = ForceController(scene_table(scene, membrane, log))
+    fc = ForceController(scene_table(scene, membrane, log), height=scene["control"]["height"])
     _fits_the_table(scene, fc)
     fx = scene["effects"]
     built = build_effects(scene)
@@ -261,7 +264,7 @@ def run_replay(scene, log=print):
     try:
         for F in scene["targets"]["force_n"]:
             world = ReplayWorld(membrane, fc, built, t_pts, h_pts, ticks, F, rows,
-                                scene_plant(fx, membrane))
+                                scene_plant(fx, membrane, scene["control"]["height"]))
             if feed is not fc:
                 feed.reset()
             law = OpenLoop(feed, chain, F)
@@ -360,6 +363,7 @@ def summarise(frame, scene):
                         "pressure_min_pa": float(g.pressure_pa.min()),
                         "pressure_max_pa": float(g.pressure_pa.max()), "stages": per})
     return {"scene": scene["run"]["name"], "effects": sorted(scene["effects"]),
+            "height": scene["control"]["height"],
             "seed": scene["run"]["seed"], "rate_hz": scene["run"]["rate_hz"],
             "trials": scene["run"]["trials"], "targets": targets}
 

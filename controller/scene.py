@@ -14,7 +14,10 @@ Every effect is off unless the scene names it (see controller/effects.py).
     [targets]      force_n = [1.0, 2.0] (required)
     [effects.NAME] parameters of each effect switched on
     [control]      friction_feedforward (false): with effects.plate_friction, feed forward
-                   from two tables, one per sense of sliding, picked by the plate's motion
+                   from two tables, one per sense of sliding, picked by the plate's motion;
+                   height ("mid-surface" | "plate"): what the trajectory's heights and the
+                   height sensor mean, the sheet's mid-surface h0 (the default) or the
+                   plate's height above the undeformed top surface (a rail's reading)
 """
 import math
 import re
@@ -35,7 +38,7 @@ _SECTIONS = {
                  "material": str, "table": str},
     "trajectory": {"h_start_mm": float, "h_turn_mm": float, "trial_s": float, "points": list},
     "targets": {"force_n": list},
-    "control": {"friction_feedforward": bool},
+    "control": {"friction_feedforward": bool, "height": str},
 }
 REQUIRED = ("run.name", "targets.force_n")
 DEFAULTS = {
@@ -44,8 +47,9 @@ DEFAULTS = {
     "membrane": {"radius_mm": 15.0, "thickness_mm": 2.0, "c1": 8045.0, "c2": 5015.0},
     "trajectory": {"h_start_mm": 5.0, "h_turn_mm": 15.0, "trial_s": 120.0},
     "targets": {},
-    "control": {"friction_feedforward": False},
+    "control": {"friction_feedforward": False, "height": "mid-surface"},
 }
+HEIGHTS = ("mid-surface", "plate")
 
 
 def _typed(key, value, kind):
@@ -172,6 +176,13 @@ def parse_scene(text, source="scene"):
     if scene["control"]["friction_feedforward"] and "plate_friction" not in scene["effects"]:
         raise SceneError("control.friction_feedforward: needs effects.plate_friction (the "
                          "friction coefficient the feed-forward's tables are made with)")
+    if scene["control"]["height"] not in HEIGHTS:
+        raise SceneError(f"control.height = {scene['control']['height']!r}: one of "
+                         f"{', '.join(repr(h) for h in HEIGHTS)}")
+    if scene["control"]["height"] == "plate" and "plate_friction" in scene["effects"]:
+        raise SceneError("control.height = \"plate\" with effects.plate_friction: a sliding "
+                         "disc's plate height is not modelled in the replay (use the "
+                         "mid-surface height)")
     ticks = scene_ticks(scene)
     if ticks > MAX_TICKS:
         raise SceneError(f"the scene runs {ticks:.3g} ticks (targets x (settle_s + trials x "

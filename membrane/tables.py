@@ -39,19 +39,24 @@ from .errors import InvalidInputError, MembraneError, SolverError
 from .contact import BondedDisc, SlidingFriction, contact_from_metadata
 from .materials import material_from_metadata
 from .model import Membrane
+from .validity import table_summary
 
 FORMAT = "membrane-table"
-FORMAT_VERSION = 2  # 2: the metadata carries its own hash (metadata_sha256)
-READABLE_VERSIONS = (1, 2)  # version 1 files: the data are checked, the metadata cannot be
+FORMAT_VERSION = 3  # 2: the metadata carries its own hash; 3: a plate-height column
+# version 1 files: the data are checked, the metadata cannot be; versions 1
+# and 2 gain the plate-height column on loading (from stretch0, as written)
+READABLE_VERSIONS = (1, 2, 3)
 METADATA_KEY = b"membrane_table"
 STATUS_NAMES = ("ok", "not_lifted", "unreachable", "failed")
 COLUMNS = ("height_m", "force_n", "pressure_pa", "stretch0", "contact_radius_m",
-           "contact_radius_deformed_m", "volume_m3", "status", "iterations")
+           "contact_radius_deformed_m", "volume_m3", "plate_height_m", "status", "iterations")
 # non-dimensional tables: lengths / r0, pressure P = p r0 / (2 h C1),
 # force f = F / (2 h C1 r0), volume / r0^3
 NONDIM_COLUMNS = ("height_nd", "force_nd", "pressure_nd", "stretch0", "contact_radius_nd",
-                  "contact_radius_deformed_nd", "volume_nd", "status", "iterations")
-FLOAT_COLUMNS = 7
+                  "contact_radius_deformed_nd", "volume_nd", "plate_height_nd", "status",
+                  "iterations")
+FLOAT_COLUMNS = 8
+PLATE_COLUMN = 7  # its index: versions 1 and 2 had the columns without it
 DEFAULT_CHUNK_COLUMNS = 8
 DEFAULT_INVERSE = dict(h_max=0.020, h_count=201, f_max=4.0, f_count=161)
 DEFAULT_FORWARD = dict(p_max=15e3, p_count=151, f_max=4.0, f_count=161)
@@ -336,20 +341,42 @@ def _frame(out, status, forces, inner, kind, nondim, membrane):
     nd["contact"] = np.where(no_contact & ~bad, 0.0, nd["contact"])
     nd["contact_deformed"] = np.where(no_contact & ~bad, 0.0, nd["contact_deformed"])
     status_col = pd.Categorical.from_codes(st, categories=list(STATUS_NAMES))
+    nd["plate"] = nd["height"] - _plate_offsets_nd(membrane, nd["pressure"], nd["stretch0"],
+                                                   nd["contact_deformed"], nd["height"])
     if nondim:
         data = [nd["height"], nd["force"], nd["pressure"], nd["stretch0"], nd["contact"],
-                nd["contact_deformed"], nd["volume"]]
+                nd["contact_deformed"], nd["volume"], nd["plate"]]
         names = NONDIM_COLUMNS
     else:
         r0 = membrane.radius
         data = [nd["height"] * r0, nd["force"] * membrane.force_scale,
                 nd["pressure"] * membrane.pressure_scale, nd["stretch0"], nd["contact"] * r0,
-                nd["contact_deformed"] * r0, nd["volume"] * r0 ** 3]
+                nd["contact_deformed"] * r0, nd["volume"] * r0 ** 3, nd["plate"] * r0]
         names = COLUMNS
     frame = pd.DataFrame({n: d for n, d in zip(names[:FLOAT_COLUMNS], data)})
     frame["status"] = status_col
     frame["iterations"] = iterations
     return frame
+
+
+def _plate_offsets_nd(membrane, pressure_nd, stretch0, rho_g_nd, height_nd):
+    """Mid-surface minus plate height / r0 at each node (0 where not lifted:
+    the flat sheet's top surface is where it started)."""
+    off = membrane.plate_offsets(pressure_nd, np.asarray(stretch0) - 1.0, rho_g_nd)
+    return np.where(np.asarray(height_nd) > 0.0, off / membrane.radius, 0.0)
+
+
+def with_plate_column(frame, membrane, nondim):
+    """A version 1 or 2 frame with the plate-height column inserted."""
+    names = NONDIM_COLUMNS if nondim else COLUMNS
+    r0 = 1.0 if nondim else membrane.radius
+    p_scale = 1.0 if nondim else membrane.pressure_scale
+    plate = frame[names[0]] - r0 * _plate_offsets_nd(
+        membrane, frame[names[2]].to_numpy() / p_scale, frame["stretch0"].to_numpy(),
+        frame[names[5]].to_numpy() / r0, frame[names[0]].to_numpy())
+    out = frame.copy()
+    out.insert(PLATE_COLUMN, names[PLATE_COLUMN], plate.to_numpy(np.float64))
+    return out
 
 
 def _bonded_rest(st, pressure, height, force, kind, membrane):
@@ -375,7 +402,8 @@ def content_hash(frame):
     """SHA-256 of the table's content: column names, float bytes (little
     endian), status names and iteration counts, in row order."""
     h = hashlib.sha256()
-    for name in frame.columns[:FLOAT_COLUMNS]:
+    floats = FLOAT_COLUMNS - (frame.columns[PLATE_COLUMN] == "status")  # a version 1, 2 frame
+    for name in frame.columns[:floats]:
         h.update(name.encode())
         h.update(np.ascontiguousarray(frame[name].to_numpy(np.float64)).astype("<f8").tobytes())
     h.update(b"status")
@@ -421,6 +449,8 @@ def write_table(frame, spec, path, seconds=None):
         "format": FORMAT, "format_version": FORMAT_VERSION,
         "columns": list(frame.columns), "rows": int(len(frame)),
         "status_counts": status_counts(frame),
+        "thick_sheet": table_summary(frame, spec["membrane"]["radius_m"],
+                                     spec["membrane"]["thickness_m"], spec["nondimensional"]),
         "package_version": __version__, "source_commit": _source_commit(),
         "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "generation_seconds": None if seconds is None else round(seconds, 3),
@@ -528,9 +558,12 @@ def load_table(path, membrane=None):
         raise TableError(f"{path}: not a readable Parquet file (damaged or truncated): "
                          f"{type(exc).__name__}: {exc}") from None
     expected = list(NONDIM_COLUMNS if meta["nondimensional"] else COLUMNS)
+    old = meta["format_version"] < 3
+    if old:
+        expected.pop(PLATE_COLUMN)
     if list(frame.columns) != expected:
         raise TableError(f"{path}: columns {list(frame.columns)}, expected {expected}")
-    for name in expected[:FLOAT_COLUMNS]:
+    for name in expected[:FLOAT_COLUMNS - old]:
         if frame[name].dtype != np.float64:
             raise TableError(f"{path}: column {name} has dtype {frame[name].dtype}, not float64")
     if not set(frame["status"].astype(str)) <= set(STATUS_NAMES):
@@ -542,10 +575,19 @@ def load_table(path, membrane=None):
     if digest != meta.get("content_sha256"):
         raise TableError(f"{path}: content hash {digest[:12]}... does not match the recorded "
                          f"{str(meta.get('content_sha256'))[:12]}...: the data were changed")
+    if old:
+        frame = with_plate_column(frame, membrane_from_metadata(meta), meta["nondimensional"])
+        mm = meta["membrane"]
+        meta = dict(meta, thick_sheet=dict(table_summary(frame, mm["radius_m"], mm["thickness_m"],
+                                                         meta["nondimensional"]),
+                                           computed_on_loading=True))
     if meta["nondimensional"]:
         if membrane is not None:
-            return Table(_rescale(path, frame, meta, membrane), _rescaled_meta(meta, membrane),
-                         path)
+            rescaled, new_meta = _rescale(path, frame, meta, membrane), _rescaled_meta(meta,
+                                                                                     membrane)
+            new_meta["thick_sheet"] = table_summary(rescaled, membrane.radius,
+                                                    membrane.thickness, nondim=False)
+            return Table(rescaled, new_meta, path)
         return Table(frame, meta, path)
     if membrane is not None:
         _require_membrane(path, meta, membrane)
@@ -611,7 +653,9 @@ def _rescale(path, frame, meta, membrane):
     })
     out["status"] = frame["status"]
     out["iterations"] = frame["iterations"]
-    return out
+    # the plate's offset is h (1 - 1/l0^2) / 2: it scales with this sheet's
+    # h/r0, not the table's
+    return with_plate_column(out, membrane, nondim=False)
 
 
 def _rescaled_meta(meta, membrane):
