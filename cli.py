@@ -594,7 +594,7 @@ def cmd_figures(args):
     from reports.figures import FIGURES, make_figures
     check_outputs(folder_outputs("--out", args.out, FIGURES) + [("--doc", args.doc, False)])
     summaries = {}
-    for name in ("exp2_ideal", "exp2_paper"):
+    for name in ("exp2_ideal", "exp2_paper", "exp2_closed_loop"):
         scene = load_scene(scene_path(f"{name}.toml"))
         if args.quick:
             scene["run"]["trials"] = 1

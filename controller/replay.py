@@ -32,7 +32,7 @@ from membrane.io import atomic_write, save_figure
 from .effects import EFFECTS, effect_rng
 from .errors import SceneError, Terminated
 from .interpolant import ForceController
-from .law import OpenLoop
+from .law import ClosedLoop, OpenLoop, default_gains
 from .link import open_regulator
 from .plant import FrictionlessPlant, PlateHeightPlant
 from .loop import ControlLoop, DriverPort
@@ -228,6 +228,31 @@ def scene_plant(effects, membrane, height="mid-surface"):
     return FrictionlessPlant(membrane)
 
 
+def scene_law(scene, feed, fc, chain, force_n, profile, h_pts, period):
+    """The scene's control law for one target: open loop, or closed loop
+    with the scene's gains or ones derived at the operating point (the
+    trajectory's middle height, the target force; law.default_gains) from
+    the table, the regulator's lag and one tick of measurement delay."""
+    c = scene["control"]
+    if c["mode"] == "open-loop":
+        return OpenLoop(feed, chain, force_n)
+    kp, ki = c.get("kp_pa_per_n"), c.get("ki_pa_per_n_s")
+    if kp is None or ki is None:
+        lo, hi = fc.query_range
+        h_op = min(max(0.5 * (min(h_pts) + max(h_pts)), lo), hi)
+        kp_d, ki_d = default_gains(fc, h_op, force_n, profile.response_time_s, period)
+        kp = kp_d if kp is None else kp
+        ki = ki_d if ki is None else ki
+    return ClosedLoop(feed, chain, force_n, kp, ki, c.get("force_filter_hz"))
+
+
+def law_record(law):
+    if law is None or isinstance(law, OpenLoop):
+        return {"mode": "open-loop"}
+    return {"mode": "closed-loop", "kp_pa_per_n": law.kp, "ki_pa_per_n_s": law.ki,
+            "force_filter_hz": law.filter_hz, "integrator_held_ticks": law.held}
+
+
 def _tick_times(scene, period, n_tick):
     """(times, ticks) of one target's run: settling (ticks None), then every
     trial's ticks as (trial, time within the trial)."""
@@ -257,6 +282,7 @@ def run_replay(scene, log=print):
     n_tick = int(math.floor(t_pts[-1] / period + 1e-9)) + 1
     times, ticks = _tick_times(scene, period, n_tick)
     rows = {c: [] for c in COLUMNS}
+    control = {}  # per target: the law and its gains
     feed = fc
     if scene["control"]["friction_feedforward"]:
         from .friction_ff import FrictionFeedForward
@@ -267,7 +293,8 @@ def run_replay(scene, log=print):
                                 scene_plant(fx, membrane, scene["control"]["height"]))
             if feed is not fc:
                 feed.reset()
-            law = OpenLoop(feed, chain, F)
+            law = scene_law(scene, feed, fc, chain, F, profile, h_pts, period)
+            control[F] = law  # recorded in the summary after the run
             if scene["run"]["regulator"] == "pty":
                 with pty_regulator(profile, reg_effects) as driver:
                     ControlLoop(law, DriverPort(driver), world, clock=time.perf_counter).run(
@@ -279,12 +306,12 @@ def run_replay(scene, log=print):
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: the loop has vented already
         frame = _frame(rows)
         try:
-            summary = summarise(frame, scene) if len(frame) else None
+            summary = summarise(frame, scene, control) if len(frame) else None
         except (KeyError, ValueError, IndexError):  # too few ticks to summarise
             summary = None
         raise ReplayStopped(frame, summary, isinstance(exc, Terminated)) from None
     frame = _frame(rows)
-    return frame, summarise(frame, scene)
+    return frame, summarise(frame, scene, control)
 
 
 def _frame(rows):
@@ -341,15 +368,16 @@ def pty_regulator(profile, reg_effects):
             proc.wait()
 
 
-def summarise(frame, scene):
+def summarise(frame, scene, control=None):
     """Errors per target, stage and trial (fractions), and hysteresis: the
     largest gap between the unloading and loading force at equal displacement,
     over the trials, as a fraction of the target."""
     targets = []
     for F, g in frame.groupby("force_target_n", observed=True):
         rel = (g.force_measured_n - F).abs() / F
+        rel_exerted = (g.force_exerted_n - F).abs() / F
         per = []
-        hyst = 0.0
+        hyst = hyst_exerted = 0.0
         for trial, gt in g.groupby("trial"):
             for stage, gs in gt.groupby("stage", observed=True):
                 r = (gs.force_measured_n - F).abs() / F
@@ -358,12 +386,17 @@ def summarise(frame, scene):
                             "pressure_min_pa": float(gs.pressure_pa.min()),
                             "pressure_max_pa": float(gs.pressure_pa.max())})
             hyst = max(hyst, _hysteresis(gt) / F)
+            hyst_exerted = max(hyst_exerted, _hysteresis(gt, "force_exerted_n") / F)
         targets.append({"force_n": float(F), "mean_rel_error": float(rel.mean()),
                         "max_rel_error": float(rel.max()), "hysteresis": float(hyst),
+                        "exerted_mean_rel_error": float(rel_exerted.mean()),
+                        "exerted_max_rel_error": float(rel_exerted.max()),
+                        "exerted_hysteresis": float(hyst_exerted),
+                        "control": law_record((control or {}).get(float(F))),
                         "pressure_min_pa": float(g.pressure_pa.min()),
                         "pressure_max_pa": float(g.pressure_pa.max()), "stages": per})
     return {"scene": scene["run"]["name"], "effects": sorted(scene["effects"]),
-            "height": scene["control"]["height"],
+            "height": scene["control"]["height"], "mode": scene["control"]["mode"],
             "seed": scene["run"]["seed"], "rate_hz": scene["run"]["rate_hz"],
             "trials": scene["run"]["trials"], "targets": targets}
 
@@ -371,7 +404,7 @@ def summarise(frame, scene):
 HYSTERESIS_BINS = 50  # height bins over the overlap of the two stages
 
 
-def _hysteresis(g):
+def _hysteresis(g, column="force_measured_n"):
     """Largest gap between the unloading and the loading force at equal
     displacement: the mean measured force of each stage in HYSTERESIS_BINS
     height bins (so that sensor noise does not pose as hysteresis), then the
@@ -389,7 +422,7 @@ def _hysteresis(g):
     def binned(stage):
         idx = np.clip(np.digitize(stage.height_m, edges) - 1, 0, HYSTERESIS_BINS - 1)
         inside = (stage.height_m >= lo) & (stage.height_m <= hi)
-        sums = np.bincount(idx[inside], weights=stage.force_measured_n[inside],
+        sums = np.bincount(idx[inside], weights=stage[column][inside],
                            minlength=HYSTERESIS_BINS)
         counts = np.bincount(idx[inside], minlength=HYSTERESIS_BINS)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -401,7 +434,7 @@ def _hysteresis(g):
 
 def summary_table(summary):
     lines = [f"scene {summary['scene']}: effects {', '.join(summary['effects']) or 'none'}; "
-             f"{summary['trials']} trials at {summary['rate_hz']:g} Hz",
+             f"{summary['trials']} trials at {summary['rate_hz']:g} Hz; {summary['mode']}",
              f"{'target':>8} {'trial':>5} {'stage':>10} {'mean err':>9} {'max err':>9} "
              f"{'p range kPa':>14}"]
     for t in summary["targets"]:
@@ -410,7 +443,18 @@ def summary_table(summary):
                          f"{s['mean_rel_error'] * 100:8.2f}% {s['max_rel_error'] * 100:8.2f}% "
                          f"{s['pressure_min_pa'] / 1e3:6.2f}-{s['pressure_max_pa'] / 1e3:<6.2f}")
         lines.append(f"{t['force_n']:7.2f}N   all        all {t['mean_rel_error'] * 100:8.2f}% "
-                     f"{t['max_rel_error'] * 100:8.2f}%  hysteresis {t['hysteresis'] * 100:.2f}%")
+                     f"{t['max_rel_error'] * 100:8.2f}%  hysteresis {t['hysteresis'] * 100:.2f}%"
+                     " (measured force)")
+        lines.append(f"{'':8} {'':5} {'exerted':>10} {t['exerted_mean_rel_error'] * 100:8.2f}% "
+                     f"{t['exerted_max_rel_error'] * 100:8.2f}%  hysteresis "
+                     f"{t['exerted_hysteresis'] * 100:.2f}% (the force the membrane exerts)")
+        c = t.get("control") or {}
+        if c.get("mode") == "closed-loop":
+            filt = c["force_filter_hz"]
+            lines.append(f"{'':8} closed loop: kp {c['kp_pa_per_n']:.4g} Pa/N, ki "
+                         f"{c['ki_pa_per_n_s']:.4g} Pa/(N s), force filter "
+                         f"{'none' if filt is None else f'{filt:g} Hz'}, integrator held "
+                         f"{c['integrator_held_ticks']} ticks")
     return "\n".join(lines)
 
 

@@ -17,7 +17,11 @@ Every effect is off unless the scene names it (see controller/effects.py).
                    from two tables, one per sense of sliding, picked by the plate's motion;
                    height ("mid-surface" | "plate"): what the trajectory's heights and the
                    height sensor mean, the sheet's mid-surface h0 (the default) or the
-                   plate's height above the undeformed top surface (a rail's reading)
+                   plate's height above the undeformed top surface (a rail's reading);
+                   mode ("open-loop" | "closed-loop": the table's feed-forward plus a PI
+                   correction on the measured force), kp_pa_per_n, ki_pa_per_n_s (default:
+                   derived from the table's slope and the regulator's lag, law.default_gains),
+                   force_filter_hz (default: no filter)
 """
 import math
 import re
@@ -38,7 +42,8 @@ _SECTIONS = {
                  "material": str, "table": str},
     "trajectory": {"h_start_mm": float, "h_turn_mm": float, "trial_s": float, "points": list},
     "targets": {"force_n": list},
-    "control": {"friction_feedforward": bool, "height": str},
+    "control": {"friction_feedforward": bool, "height": str, "mode": str,
+                "kp_pa_per_n": float, "ki_pa_per_n_s": float, "force_filter_hz": float},
 }
 REQUIRED = ("run.name", "targets.force_n")
 DEFAULTS = {
@@ -47,9 +52,11 @@ DEFAULTS = {
     "membrane": {"radius_mm": 15.0, "thickness_mm": 2.0, "c1": 8045.0, "c2": 5015.0},
     "trajectory": {"h_start_mm": 5.0, "h_turn_mm": 15.0, "trial_s": 120.0},
     "targets": {},
-    "control": {"friction_feedforward": False, "height": "mid-surface"},
+    "control": {"friction_feedforward": False, "height": "mid-surface", "mode": "open-loop"},
 }
 HEIGHTS = ("mid-surface", "plate")
+MODES = ("open-loop", "closed-loop")
+CLOSED_LOOP_KEYS = ("kp_pa_per_n", "ki_pa_per_n_s", "force_filter_hz")
 
 
 def _typed(key, value, kind):
@@ -176,6 +183,16 @@ def parse_scene(text, source="scene"):
     if scene["control"]["friction_feedforward"] and "plate_friction" not in scene["effects"]:
         raise SceneError("control.friction_feedforward: needs effects.plate_friction (the "
                          "friction coefficient the feed-forward's tables are made with)")
+    control = scene["control"]
+    if control["mode"] not in MODES:
+        raise SceneError(f"control.mode = {control['mode']!r}: one of "
+                         f"{', '.join(repr(m) for m in MODES)}")
+    for key in CLOSED_LOOP_KEYS:
+        if key in control and control["mode"] != "closed-loop":
+            raise SceneError(f"control.{key}: only with control.mode = \"closed-loop\"")
+        if key in control and not control[key] >= (0.0 if key != "force_filter_hz" else 1e-300):
+            raise SceneError(f"control.{key} = {control[key]!r}: must be "
+                             + (">= 0" if key != "force_filter_hz" else "> 0"))
     if scene["control"]["height"] not in HEIGHTS:
         raise SceneError(f"control.height = {scene['control']['height']!r}: one of "
                          f"{', '.join(repr(h) for h in HEIGHTS)}")
