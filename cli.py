@@ -444,10 +444,26 @@ def cmd_stream(args):
         controller.pressure(lo, force)
     except OutOfTableError as exc:
         raise UsageError(f"--force-n {force!r}: {exc}") from None
-    chain = SetpointChain.for_profile(K8P, ceiling_pa=ceiling * 1e3, rate_kpa_s=rate_limit)
+    if args.protocol == "ascii" and (args.unit_id is not None or args.device_profile):
+        raise UsageError("--unit-id and --device-profile are for --protocol modbus")
+    device = None
+    if args.protocol == "modbus":
+        from controller.device_profile import load_profile
+        from controller.errors import InvalidSetting
+        try:
+            device = load_profile(args.device_profile)
+        except InvalidSetting as exc:
+            raise UsageError(f"--device-profile: {exc}") from None
+        if args.unit_id is not None and not 1 <= args.unit_id <= 247:
+            raise UsageError(f"--unit-id {args.unit_id}: 1 to 247")
     try:
-        with open_regulator(args.port, profile=K8P, timeout_s=timeout * 1e-3,
-                            retries=args.retries) as driver:
+        with open_regulator(args.port, args.protocol, profile=K8P, timeout_s=timeout * 1e-3,
+                            retries=args.retries, unit_id=args.unit_id,
+                            device_profile=device) as driver:
+            # the chain for the device as the link reaches it (through a module:
+            # its counts and scaling)
+            chain = SetpointChain.for_profile(driver.profile, ceiling_pa=ceiling * 1e3,
+                                              rate_kpa_s=rate_limit)
             identity = driver.identify()
             report = run_stream(driver, controller, chain, heights, force, rate_hz=rate,
                                 log_path=args.log)
@@ -722,6 +738,12 @@ def build_parser():
                        description="Stream p0 = f(h0(t), F) to a regulator at a fixed rate, "
                                    "read the pressure back, log every tick.")
     p.add_argument("--port", required=True, help="serial device, pty path or pyserial URL")
+    p.add_argument("--protocol", choices=("ascii", "modbus"), default="ascii",
+                   help="ascii (the serial bridge, default) or modbus (Modbus RTU to an "
+                        "analogue-output module driving the K8P)")
+    p.add_argument("--unit-id", type=int, help="modbus: the module's unit id (the profile's)")
+    p.add_argument("--device-profile", metavar="FILE.toml",
+                   help="modbus: the module's register map (default devices/generic_ao.toml)")
     p.add_argument("--force-n", type=float, help="force to hold")
     p.add_argument("--heights", metavar="FILE", help="CSV with t_s, height_mm")
     p.add_argument("--scene", metavar="FILE", help="or a replay scene: one trial of its "

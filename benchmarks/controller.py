@@ -8,6 +8,11 @@
   regulator in its own process (target < 1 % missed deadlines at 1 kHz),
   beside the same loop with a do-nothing driver (the baseline: what the
   timing loop alone misses on this machine).
+- The Modbus RTU path in the same run: pymodbus's server for the simulated
+  analogue-output module (its RS-485 line timed at the device profile's
+  baud), streaming at 100 Hz, then the highest rate of a ladder that keeps
+  < 1 % missed deadlines, beside what the line's bit time allows in theory
+  (DeviceProfile.exchange_time_s: one write and one read a tick).
 
     python benchmarks/controller.py
 """
@@ -32,6 +37,11 @@ from _timing import per_call  # noqa: E402
 
 
 class NullDriver:
+    profile = None
+
+    def wire_value(self, p):
+        return float(p)
+
     def set_pressure(self, p):
         return p
 
@@ -41,7 +51,7 @@ class NullDriver:
 
 def stream_once(driver, fc, rate, seconds):
     heights = HeightSource([0.0, seconds / 2, seconds], [0.005, 0.015, 0.005])
-    chain = SetpointChain.for_profile(K8P)
+    chain = SetpointChain.for_profile(getattr(driver, "profile", None) or K8P)
     return run_stream(driver, fc, chain, heights, 1.0, rate_hz=rate, vent_at_end=False)
 
 
@@ -79,6 +89,45 @@ def main():
                       f"{real.max_lateness_s * 1e3:.2f} ms over); baseline without I/O: "
                       f"{base.late} late ({base.late_fraction * 100:.2f} %)"
                       + (" (target < 1 %)" if rate == 1000.0 else ""))
+    finally:
+        sim.terminate()
+        sim.wait()
+    modbus(fc)
+
+
+MODBUS_RATES = (25.0, 50.0, 75.0, 100.0, 125.0, 150.0, 200.0, 300.0)
+
+
+def modbus(fc):
+    from controller.device_profile import load_profile
+    from controller.link import open_regulator
+    device = load_profile()
+    floor = device.exchange_time_s()
+    print(f"modbus: {device.name}, {device.baud} baud; the line's floor per tick (write and "
+          f"read one register, 31 bytes and four frame silences) {floor * 1e3:.2f} ms, so at "
+          f"most {1.0 / floor:.0f} Hz in theory")
+    sim = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "regulator-sim",
+                            "--protocol", "modbus", "--ideal"], stdout=subprocess.PIPE,
+                           text=True)
+    try:
+        port = sim.stdout.readline().strip()
+        with open_regulator(port, "modbus", timeout_s=0.05) as driver:
+            driver.identify()
+            best = None
+            for rate in MODBUS_RATES:
+                base = stream_once(NullDriver(), fc, rate, 5.0)
+                real = stream_once(driver, fc, rate, 5.0)
+                ok = real.late_fraction < 0.01
+                best = rate if ok else best
+                print(f"modbus streaming {rate:g} Hz over the pseudo-terminal line: {real.late} "
+                      f"of {real.ticks} ticks late ({real.late_fraction * 100:.2f} %, worst "
+                      f"{real.max_lateness_s * 1e3:.2f} ms over); baseline without I/O "
+                      f"{base.late_fraction * 100:.2f} %")
+                if not ok and rate > 100.0:
+                    break
+            print(f"modbus: highest rate with < 1 % missed deadlines: "
+                  f"{'none of the ladder' if best is None else f'{best:g} Hz'} (theory "
+                  f"{1.0 / floor:.0f} Hz at {device.baud} baud)")
     finally:
         sim.terminate()
         sim.wait()

@@ -3,30 +3,46 @@
     with open_regulator("/dev/ttyUSB0") as driver:        # the ASCII bridge
         driver.set_pressure(5e3)
 
+    with open_regulator("/dev/ttyUSB0", "modbus", unit_id=3) as driver:  # an RS-485 module
+
 The port is anything pyserial opens (a device path, a pseudo-terminal's
 path, ``socket://HOST:PORT``). A protocol is a function (port, profile,
-timeout_s, retries) -> RegulatorDriver registered in PROTOCOLS; adding one
-(Modbus RTU) is a codec or driver plus one entry here.
+timeout_s, retries, **options) -> RegulatorDriver registered in PROTOCOLS:
+ascii (the serial bridge's wire format, controller/codec.py) and modbus
+(Modbus RTU to an analogue-output module, controller/modbus.py; options
+unit_id and device_profile, a DeviceProfile or a TOML path).
 """
 from .codec import Codec
 from .driver import K8PDriver
-from .errors import ControllerError
+from .errors import ControllerError, InvalidSetting
 from .profile import K8P
 from .transport import SerialTransport
 
 
-def _ascii(port, profile, timeout_s, retries):
+def _ascii(port, profile, timeout_s, retries, **options):
+    if options:
+        raise InvalidSetting(f"the ascii protocol takes no {', '.join(sorted(options))}")
     transport = SerialTransport(port)
     return K8PDriver(Codec(transport, timeout_s=timeout_s, retries=retries), profile,
                      transport=transport)
 
 
-PROTOCOLS = {"ascii": _ascii}
+def _modbus(port, profile, timeout_s, retries, unit_id=None, device_profile=None):
+    from .device_profile import DeviceProfile, load_profile
+    from .modbus import ModbusDriver
+    device = device_profile if isinstance(device_profile, DeviceProfile) \
+        else load_profile(device_profile)
+    return ModbusDriver(port, device, timeout_s=timeout_s, retries=retries, unit_id=unit_id,
+                        base_profile=profile)
 
 
-def open_regulator(port, protocol="ascii", profile=K8P, timeout_s=0.05, retries=2):
+PROTOCOLS = {"ascii": _ascii, "modbus": _modbus}
+
+
+def open_regulator(port, protocol="ascii", profile=K8P, timeout_s=0.05, retries=2, **options):
     """A driver for the regulator on port, speaking protocol (see PROTOCOLS)."""
     if protocol not in PROTOCOLS:
         raise ControllerError(f"protocol {protocol!r}: unknown; known: "
                               f"{', '.join(sorted(PROTOCOLS))}")
-    return PROTOCOLS[protocol](port, profile, timeout_s, retries)
+    options = {k: v for k, v in options.items() if v is not None}
+    return PROTOCOLS[protocol](port, profile, timeout_s, retries, **options)

@@ -24,11 +24,18 @@ class SimUsageError(ValueError):
 def add_arguments(p):
     p.add_argument("--port", default="pty",
                    help="'pty' (a new pseudo-terminal, default) or socket://HOST:PORT")
+    p.add_argument("--protocol", choices=("ascii", "modbus"), default="ascii",
+                   help="ascii (the serial bridge's wire format, default) or modbus (an RTU "
+                        "analogue-output module with the K8P behind it, pymodbus's server)")
+    p.add_argument("--device-profile", metavar="FILE.toml",
+                   help="modbus: the module's register map (default devices/generic_ao.toml)")
+    p.add_argument("--unit-id", type=int, help="modbus: the module's unit id (the profile's)")
     p.add_argument("--ideal", action="store_true", help="no device effects: output = command")
     p.add_argument("--effects", help="comma list of lag,dead_band,hysteresis,repeatability")
     p.add_argument("--seed", type=int, default=0, help="repeatability noise seed (0)")
-    p.add_argument("--watchdog-s", type=float, default=0.5, help="vent after this long without "
-                                                                 "a valid setpoint (0.5)")
+    p.add_argument("--watchdog-s", type=float, default=None,
+                   help="vent after this long without a valid setpoint (0.5; modbus: the "
+                        "module's watchdog, the profile's)")
     p.add_argument("--time-constant-s", type=float, help="override the profile's response time")
     p.add_argument("--dead-band-pa", type=float, help="override the profile's dead band")
     p.add_argument("--hysteresis-pa", type=float, help="override the profile's hysteresis")
@@ -61,6 +68,8 @@ def build_server(args):
         if value is not None and value < 0:
             raise SimUsageError(f"--{name.replace('_', '-')} {value}: must be >= 0")
     watchdog = _number(args, "watchdog_s", positive=True)
+    if args.protocol == "ascii" and (args.device_profile or args.unit_id is not None):
+        raise SimUsageError("--device-profile and --unit-id are for --protocol modbus")
     if args.seed < 0:
         raise SimUsageError(f"--seed {args.seed}: must be >= 0")
     profile = K8P
@@ -70,15 +79,39 @@ def build_server(args):
         value = _number(args, flag, positive=flag == "time_constant_s")
         if value is not None:
             profile = dataclasses.replace(profile, **{field: value})
-    return RegulatorServer(RegulatorModel(profile, effects, seed=args.seed), watchdog_s=watchdog,
+    model = RegulatorModel(profile, effects, seed=args.seed)
+    if args.protocol == "modbus":
+        return _modbus_module(args, model, watchdog)
+    return RegulatorServer(model, watchdog_s=0.5 if watchdog is None else watchdog,
                            garble_after=args.garble_after, stall_after=args.stall_after,
                            exit_after=args.exit_after)
+
+
+def _modbus_module(args, model, watchdog):
+    from .device_profile import load_profile
+    from .errors import InvalidSetting
+    from .modbus import regulator_profile
+    from .modbus_sim import build_module
+    try:
+        device = load_profile(args.device_profile)
+    except InvalidSetting as exc:
+        raise SimUsageError(f"--device-profile: {exc}") from None
+    if args.unit_id is not None and not 1 <= args.unit_id <= 247:
+        raise SimUsageError(f"--unit-id {args.unit_id}: 1 to 247")
+    # the K8P behind the module: its range is the module's scaling
+    model.profile = dataclasses.replace(model.profile,
+                                        full_scale_pa=regulator_profile(device).full_scale_pa)
+    return build_module(model, device, unit_id=args.unit_id, watchdog_s=watchdog,
+                        garble_after=args.garble_after, stall_after=args.stall_after,
+                        exit_after=args.exit_after)
 
 
 def run(args):
     """Serve until interrupted; returns the exit status."""
     server = build_server(args)
     signal.signal(signal.SIGTERM, lambda *a: sys.exit(0))
+    if args.protocol == "modbus":
+        return _run_modbus(server, args.port)
     if args.port == "pty":
         master, slave, path = open_pty()
         print(path, flush=True)
@@ -102,6 +135,25 @@ def run(args):
         serve()
     except KeyboardInterrupt:
         pass
+    return 0
+
+
+def _run_modbus(module, port):
+    from .modbus_sim import serve
+    if port != "pty":
+        host, _, number = port[len("socket://"):].rpartition(":") if port.startswith(
+            "socket://") else ("", "", "x")
+        try:
+            if not 0 <= int(number) <= 65535:
+                raise ValueError
+        except ValueError:
+            raise SimUsageError(f"--port {port!r}: 'pty' or socket://HOST:PORT") from None
+    try:
+        serve(module, port, announce=lambda url: print(url, flush=True))
+    except KeyboardInterrupt:
+        pass
+    except OSError as exc:
+        raise SimUsageError(f"--port {port!r}: cannot serve there: {exc}") from None
     return 0
 
 

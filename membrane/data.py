@@ -22,7 +22,7 @@ def is_checkout():
 
 
 def shipped(kind, name=""):
-    """Path of a shipped data file (kind: 'tables' or 'scenes')."""
+    """Path of a shipped data file (kind: 'tables', 'scenes' or 'devices')."""
     base = SOURCE_ROOT if is_checkout() else PACKAGE_DATA
     return os.path.join(base, kind, name)
 
