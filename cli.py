@@ -602,6 +602,82 @@ def cmd_crosscheck(args):
     return 0
 
 
+# ---------------------------------------------------------------- design
+EXIT_NO_DESIGN = 1  # valid input, but no design meets it
+
+
+def _mm_range(args, name, default_m):
+    text = getattr(args, name)
+    flag = "--" + name.replace("_", "-")
+    if text is None:
+        return default_m
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"{flag} {text!r}: two numbers A,B in mm") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise UsageError(f"{flag} {text!r}: need 0 < A < B (an empty or negative range)")
+    return lo * 1e-3, hi * 1e-3
+
+
+def cmd_design(args):
+    from membrane.design import DEFAULT_MAX_STRETCH, DEFAULT_RADIUS_RANGE, \
+        DEFAULT_THICKNESS_RANGE, design
+    force = _force_from_args(args)
+    if force == 0.0:
+        raise UsageError("--force-n/--mass-g: the load must be > 0")
+    stroke = _positive(args, "stroke_mm")
+    p_max = _positive(args, "p_max_kpa")
+    if stroke is None or p_max is None:
+        raise UsageError("--stroke-mm and --p-max-kpa are required")
+    limit = DEFAULT_MAX_STRETCH if args.max_stretch is None else args.max_stretch
+    if not (math.isfinite(limit) and limit > 1.0):
+        raise UsageError(f"--max-stretch {limit!r}: must be a finite number > 1")
+    radii = _mm_range(args, "radius_mm_range", DEFAULT_RADIUS_RANGE)
+    thicknesses = _mm_range(args, "thickness_mm_range", DEFAULT_THICKNESS_RANGE)
+    if args.plot:
+        if not args.plot.lower().endswith(".png"):
+            raise UsageError(f"--plot {args.plot!r}: the file must end in .png")
+        check_outputs([("--plot", args.plot, False)])
+    material = material_from_args(args)
+    result = design(force, stroke * 1e-3, p_max * 1e3, material=material, radius_range=radii,
+                    thickness_range=thicknesses, max_stretch=limit)
+    if args.plot:
+        from reports.design_plot import design_plot
+        design_plot(result, args.plot)
+    if result.best is None:
+        miss = result.nearest_miss
+        text = (f"cli.py design: no design among {result.evaluated} lifts {force:.4g} N by "
+                f"{stroke:g} mm within {p_max:g} kPa and a stretch of {result.inputs['max_stretch']:g}")
+        if miss is not None:
+            need = (f"p_min {miss['p_min_kpa']:.4g} kPa" if miss["reason"] == "p_min above budget"
+                    else f"{miss['pressure_kpa']:.4g} kPa" if miss["reason"] == "pressure budget"
+                    else f"a stretch of {miss['max_stretch']:.3g}")
+            text += (f"; the nearest miss, r0 = {miss['radius_mm']:.3g} mm and h = "
+                     f"{miss['thickness_mm']:.3g} mm, would need {need} ({miss['reason']})")
+        print(text, file=sys.stderr)
+        if args.json:
+            print(json.dumps({"best": None, "feasible": [], "evaluated": result.evaluated,
+                              "nearest_miss": miss}))
+        return EXIT_NO_DESIGN
+    if args.json:
+        print(json.dumps({"best": result.best,
+                          "feasible": result.feasible.to_dict(orient="records"),
+                          "evaluated": result.evaluated}))
+        return 0
+    b = result.best
+    print(f"best design   r0 = {b['radius_mm']:.4g} mm, h = {b['thickness_mm']:.4g} mm "
+          f"({material.describe()})")
+    print(f"              reaches {stroke:g} mm under {force:.4g} N at {b['pressure_kpa']:.4g} kPa "
+          f"(budget {p_max:g}); p_min {b['p_min_kpa']:.4g} kPa; largest stretch "
+          f"{b['max_stretch']:.3g} (limit {result.inputs['max_stretch']:g})")
+    counts = result.table.reason.value_counts()
+    print(f"evaluated     {result.evaluated} designs: " + ", ".join(
+        f"{k} {int(v)}" for k, v in counts.items()) + "; every feasible one confirmed by a "
+        "direct solve")
+    return 0
+
+
 # ---------------------------------------------------------------- figures
 def cmd_figures(args):
     from controller.replay import run_replay
@@ -786,6 +862,27 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_membrane_options(p)
     p.set_defaults(func=cmd_crosscheck)
+
+    p = sub.add_parser("design", help="the membrane (radius, thickness) for a load, a "
+                       "stroke and a pressure budget")
+    p.add_argument("--force-n", type=float, help="the load F")
+    p.add_argument("--mass-g", type=float, help="or its mass m (F = m * 9.81 m/s^2)")
+    p.add_argument("--stroke-mm", type=float, help="the height the load must be lifted by")
+    p.add_argument("--p-max-kpa", type=float, help="the pressure budget (the regulator's)")
+    p.add_argument("--radius-mm-range", metavar="A,B", help="candidate radii (5,50)")
+    p.add_argument("--thickness-mm-range", metavar="A,B", help="candidate thicknesses (0.5,5)")
+    p.add_argument("--max-stretch", type=float, default=None,
+                   help="largest principal stretch allowed anywhere in the sheet (3, assumed: "
+                        "docs/design.md)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE.png", help="the design space, by reason")
+    g = p.add_argument_group("material (default: the paper's Ecoflex 00-50)")
+    g.add_argument("--c1", type=float, default=None, help="Mooney-Rivlin C1 in Pa (8045)")
+    g.add_argument("--c2", type=float, default=None, help="Mooney-Rivlin C2 in Pa (5015)")
+    g.add_argument("--material", metavar="SPEC", default=None, help="any law (as for solve)")
+    g.add_argument("--material-file", metavar="FILE.toml", default=None,
+                   help="a [material] table (as cli.py fit --out writes)")
+    p.set_defaults(func=cmd_design)
 
     p = sub.add_parser("figures", help="the paper's figures and docs/validation.md")
     p.add_argument("--out", default="docs/figures", help="figure folder (docs/figures)")

@@ -73,7 +73,7 @@ def test_friction_aware_feed_forward_removes_most_of_the_hysteresis():
 @pytest.mark.parametrize("extra, words", [
     ("[control]\nfriction_feedforward = true\n", "needs effects.plate_friction"),
     ("[control]\nfriction_feedforward = 1\n", "must be bool"),
-    ("[control]\nmode = 'open-loop'\n", "control.mode: unknown key"),
+    ("[control]\nsmoothing = 'on'\n", "control.smoothing: unknown key"),
     ("[effects.plate_friction]\nmu = -0.2\n", "effects.plate_friction.mu = -0.2"),
     ("[effects.plate_friction]\nstick_m = 0\n", "stick_m = 0.0"),
     ("[effects.plate_friction]\nsense = 1\n", "unknown parameter"),

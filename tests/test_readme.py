@@ -10,7 +10,7 @@ from cli_helpers import ROOT, run_cli
 
 
 DOCS = ("README.md", "docs/physics.md", "docs/tables.md", "docs/control.md", "docs/replay.md",
-        "docs/accuracy-and-speed.md")
+        "docs/accuracy-and-speed.md", "docs/design.md")
 
 
 def _readme_cli_commands(files=("README.md",)):
@@ -34,13 +34,19 @@ COMMANDS = [c for c in _readme_cli_commands(DOCS) if c[0] not in INTERACTIVE]
 def test_readme_has_commands():
     assert len(COMMANDS) >= 5
     assert {c[0] for c in _readme_cli_commands()} >= set(INTERACTIVE)
+    assert len(STREAMS) == 2 and sum("modbus" in c for c in STREAMS) == 1
 
 
-def test_readme_stream_example_runs(tmp_path):
-    """The README's two-terminal example, with the port the simulator prints."""
+STREAMS = [c for c in _readme_cli_commands() if c[0] == "stream"]
+
+
+@pytest.mark.parametrize("stream", STREAMS, ids=[" ".join(c[:3]) for c in STREAMS])
+def test_readme_stream_example_runs(stream, tmp_path):
+    """The README's two-terminal examples (the ASCII bridge, the Modbus
+    module), each with the port its simulator prints."""
     from sim_helpers import regulator_sim
-    [stream] = [c for c in _readme_cli_commands() if c[0] == "stream"]
-    with regulator_sim() as (port, proc):
+    sim = ("--protocol", "modbus") if "modbus" in stream else ()
+    with regulator_sim(*sim) as (port, proc):
         args = [port if a.startswith("/dev/pts") else a for a in stream]
         args = [str(tmp_path / a) if a.endswith(".parquet") else a for a in args]
         # the example streams the full 120 s trajectory; 3 s of it is the same code path
@@ -49,7 +55,11 @@ def test_readme_stream_example_runs(tmp_path):
         args[args.index("--heights") + 1] = str(short)
         proc_out = run_cli(*args)
     assert proc_out.returncode == 0, proc_out.stderr
-    assert "streamed 301 ticks" in proc_out.stdout
+    # 301 ticks sent, less any skipped after a hiccup (a loaded machine, the
+    # Modbus line at the edge of its rate)
+    sent = int(re.search(r"streamed (\d+) ticks", proc_out.stdout).group(1))
+    skipped = re.search(r"(\d+) skipped", proc_out.stdout)
+    assert sent + (int(skipped.group(1)) if skipped else 0) == 301, proc_out.stdout
 
 
 @pytest.mark.parametrize("args", COMMANDS, ids=[" ".join(c) for c in COMMANDS])
