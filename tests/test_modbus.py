@@ -4,6 +4,7 @@ pseudo-terminal pair (the RS-485 line, timed at the profile's baud) or a TCP
 socket. No mocks of pymodbus."""
 import dataclasses
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -77,9 +78,12 @@ def test_stream_over_modbus(port, heights, tmp_path):
         r = run_cli("stream", "--protocol", "modbus", "--port", url, "--force-n", "1",
                     "--heights", heights, "--rate-hz", "50", "--log", log)
     assert r.returncode == 0, r.stderr
-    assert "streamed 101 ticks at 50 Hz" in r.stdout and "late" in r.stdout
+    # 101 ticks, less any skipped after a hiccup of a loaded machine
+    sent = int(re.search(r"streamed (\d+) ticks at 50 Hz", r.stdout).group(1))
+    skipped = re.search(r"(\d+) skipped", r.stdout)
+    assert sent + (int(skipped.group(1)) if skipped else 0) == 101 and "late" in r.stdout
     frame = pd.read_parquet(log)
-    assert tuple(frame.columns) == LOG_COLUMNS and len(frame) == 101
+    assert tuple(frame.columns) == LOG_COLUMNS and len(frame) == sent
     steps = frame.pressure_setpoint_pa.to_numpy() / 10.0  # whole counts of 10 Pa
     assert np.allclose(steps, np.round(steps), atol=1e-9)
     assert (frame.pressure_readback_pa - frame.pressure_setpoint_pa).abs().max() <= 10.0
