@@ -283,7 +283,7 @@ def cmd_table(args):
     for flag, value in counts.items():
         if value < 2:
             raise UsageError(f"{flag} {value}: need at least 2 nodes")
-    grid.update(f_max=_positive(args, "f_max_n"), f_count=args.f_count)
+    grid.update(f_max=_positive(args, "f_max_n"), f_count=args.f_count, f_grading=args.f_grading)
     nodes = args.f_count * (args.h_count if args.kind == "inverse" else args.p_count)
     if nodes > tables.NODES_MAX and not args.allow_large:
         from membrane.limits import duration
@@ -792,6 +792,9 @@ def build_parser():
                    help="allow more than 20 million nodes (memory is still checked)")
     p.add_argument("--f-max-n", type=float, default=4.0, help="largest force (4)")
     p.add_argument("--f-count", type=int, default=161, help="forces (161)")
+    p.add_argument("--f-grading", choices=("quadratic", "uniform"), default="quadratic",
+                   help="force nodes: quadratic, F_k = F_max (k/(n-1))^2, dense towards 0 "
+                        "(default), or uniform")
     p.add_argument("--out", metavar="FILE", help="output (default tables/default.parquet)")
     p.add_argument("--nondim", action="store_true",
                    help="store P = p r0/(2 h C1), F/(2 h C1 r0), h0/r0 (one C2/C1 serves all)")

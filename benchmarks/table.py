@@ -63,6 +63,21 @@ def main():
     print(f"ratio, one-worker time per node / one integration: "
           f"{one_worker / nodes / t_int:.2f} (target <= 3); integrations per solved node: "
           f"{ok.iterations.mean():.2f}")
+    # the default's force axis is graded towards 0; the uniform one, in the same run
+    uniform = min(tb.generate(m, workers=1, progress=False, f_grading="uniform")[2]
+                  for _ in range(2))
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        sizes = {}
+        for grading in ("quadratic", "uniform"):
+            f, spec = tb.generate(m, workers=workers, progress=False, f_grading=grading)[:2]
+            path = os.path.join(tmp, f"{grading}.parquet")
+            tb.write_table(f, spec, path)
+            sizes[grading] = os.path.getsize(path)
+    print(f"graded against uniform force axis: one-worker time {one_worker:.2f} s against "
+          f"{uniform:.2f} s ({one_worker / uniform:.2f}x), file {sizes['quadratic'] / 1e6:.2f} MB "
+          f"against {sizes['uniform'] / 1e6:.2f} MB ({sizes['quadratic'] / sizes['uniform']:.2f}x; "
+          f"target: both within 1.5x)")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,8 @@
 """Compiled bicubic Hermite evaluation on a uniform grid.
 
+The force coordinate is F itself (a uniform force axis) or u = sqrt(F /
+F_max) (the quadratic graded axis, uniform in u): the caller maps F to it.
+
 coeff[j, i, m, n] holds, for the cell [F_j, F_j+1] x [h_i, h_i+1], the
 coefficients of p = sum_mn c_mn a^m b^n with a, b in [0, 1] the local
 coordinates along force and height. grid = (F0, dF, nF, h0, dh, nh).
@@ -42,12 +45,13 @@ def _patch(c, j, i, a, b):
 
 
 @njit(cache=True, inline="always")
-def _first_cell(first, i, a, b):
+def _first_cell(first, i, a, b, mode):
     p0 = first[i, 0, 0] + b * (first[i, 0, 1] + b * (first[i, 0, 2] + b * first[i, 0, 3]))
     amp = first[i, 1, 0] + b * (first[i, 1, 1] + b * (first[i, 1, 2] + b * first[i, 1, 3]))
     rise = first[i, 2, 0] + b * (first[i, 2, 1] + b * (first[i, 2, 2] + b * first[i, 2, 3]))
-    xlogx = a * math.log(a) if a > 0.0 else 0.0
-    return p0 - amp * xlogx + rise * a
+    x = a if mode == 1.0 else a * a  # F / F1: the axis is F, or u = sqrt(F / F_max)
+    xlogx = x * math.log(x) if x > 0.0 else 0.0
+    return p0 - amp * xlogx + rise * x
 
 
 @njit(cache=True, inline="always")
@@ -55,7 +59,7 @@ def _value(coeff, first, grid, h, f):
     j, a = _cell(f, grid[0], grid[1], int(grid[2]))
     i, b = _cell(h, grid[3], grid[4], int(grid[5]))
     if j == 0 and grid[6] != 0.0:
-        return _first_cell(first, i, a, b)
+        return _first_cell(first, i, a, b, grid[6])
     return _patch(coeff, j, i, a, b)
 
 
@@ -108,13 +112,16 @@ def _hermite_rows(v, dv, dh):
     return data @ _A.T
 
 
-def first_cell_coefficients(p, dF, dh):
-    """first[i, k] (k = P0, A, B; 4 coefficients in b each) for the F log F cell."""
+def first_cell_coefficients(p, dF, dh, graded=False):
+    """first[i, k] (k = P0, A, B; 4 coefficients in b each) for the F log F
+    cell. graded: the force axis is u = sqrt(F / F_max), dF its step; then
+    F1 dp/dF at the cell's end is du dp/du / 2 (dF/du = 2 F / u there)."""
     p_h, p_f, p_fh = _slopes(p, dF, dh)
+    end = 0.5 if graded else 1.0
     rise = p[1] - p[0]
-    amp = rise - dF * p_f[1]
+    amp = rise - end * dF * p_f[1]
     rise_h = p_h[1] - p_h[0]
-    amp_h = rise_h - dF * p_fh[1]
+    amp_h = rise_h - end * dF * p_fh[1]
     return np.ascontiguousarray(np.stack([_hermite_rows(p[0], p_h[0], dh),
                                           _hermite_rows(amp, amp_h, dh),
                                           _hermite_rows(rise, rise_h, dh)], axis=1))

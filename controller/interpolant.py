@@ -36,6 +36,7 @@ class ForceController:
     """
 
     HEIGHTS = ("mid-surface", "plate")
+    GRADINGS = ("uniform", "quadratic")
     PLATE_TOL = 1e-12  # m, the fixed point's step at which it stops
     PLATE_ITERATIONS = 30
 
@@ -60,13 +61,22 @@ class ForceController:
         self.clamped = 0  # queries clamped so far
         self.h_range = (float(heights[0]), float(heights[-1]))
         self.f_range = (float(forces[0]), float(forces[-1]))
-        dF = (forces[-1] - forces[0]) / (forces.size - 1)
+        self.grading = meta.get("grid", {}).get("force", {}).get("grading", "uniform")
+        if self.grading not in self.GRADINGS:
+            raise TableMismatch(f"{table.path or 'table'}: force grading {self.grading!r}: "
+                                f"the interpolant knows {', '.join(self.GRADINGS)}")
+        self._f_max = float(forces[-1])
+        axis = self._axis(forces)  # the force coordinate the grid is uniform in
+        _uniform(table, "force" if self.grading == "uniform" else "sqrt(force)", axis)
+        _uniform(table, "height", heights)
+        dF = (axis[-1] - axis[0]) / (axis.size - 1)
         dh = (heights[-1] - heights[0]) / (heights.size - 1)
-        # grid[6] = 1: the first force cell takes the F log F form (the grid starts at F = 0)
-        self._grid = np.array([forces[0], dF, forces.size, heights[0], dh, heights.size,
-                               1.0 if forces[0] == 0.0 else 0.0])
+        # grid[6]: the first force cell takes the F log F form (the grid starts at
+        # F = 0), in F (1) or in u = sqrt(F / F_max) (2)
+        first = 0.0 if forces[0] != 0.0 else (1.0 if self.grading == "uniform" else 2.0)
+        self._grid = np.array([axis[0], dF, forces.size, heights[0], dh, heights.size, first])
         self._coeff = _interp.bicubic_coefficients(p, dF, dh)
-        self._first = _interp.first_cell_coefficients(p, dF, dh)
+        self._first = _interp.first_cell_coefficients(p, dF, dh, graded=first == 2.0)
         if height not in self.HEIGHTS:
             raise TableMismatch(f"height = {height!r}: one of {', '.join(self.HEIGHTS)}")
         self.height = height
@@ -74,10 +84,19 @@ class ForceController:
         if height == "plate":
             offset = table.values("height_m") - table.values("plate_height_m")
             self._off_coeff = _interp.bicubic_coefficients(offset, dF, dh)
-            self._off_first = _interp.first_cell_coefficients(offset, dF, dh)
+            self._off_first = _interp.first_cell_coefficients(offset, dF, dh,
+                                                              graded=first == 2.0)
             # plate heights every force's column reaches
             top = table.values("plate_height_m")[:, -1]
             self.query_range = (self.h_range[0], float(np.min(top)))
+
+    def _axis(self, force):
+        """The grid's force coordinate: F, or u = sqrt(F / F_max) (graded)."""
+        if self.grading == "uniform":
+            return force
+        if isinstance(force, _SCALARS):
+            return math.sqrt(force / self._f_max)
+        return np.sqrt(np.asarray(force) / self._f_max)
 
     # ------------------------------------------------------------ queries
     def _check(self, name, value, lo, hi, unit):
@@ -99,7 +118,7 @@ class ForceController:
         h = plate_height
         for _ in range(self.PLATE_ITERATIONS):
             h_new = plate_height + _interp.evaluate(self._off_coeff, self._off_first, self._grid,
-                                                    min(h, self.h_range[1]), force)
+                                                    min(h, self.h_range[1]), self._axis(force))
             if abs(h_new - h) <= self.PLATE_TOL:
                 return h_new
             h = h_new
@@ -115,7 +134,7 @@ class ForceController:
         if isinstance(height, _SCALARS) and isinstance(force, _SCALARS):
             h = self._check("height", float(height), *self.h_range, "m")
             f = self._check("force", float(force), *self.f_range, "N")
-            return _interp.evaluate(self._coeff, self._first, self._grid, h, f)
+            return _interp.evaluate(self._coeff, self._first, self._grid, h, self._axis(f))
         hs, fs = np.broadcast_arrays(np.asarray(height, dtype=float),
                                      np.asarray(force, dtype=float))
         shape = hs.shape
@@ -124,7 +143,8 @@ class ForceController:
         hs = self._check_array("height", hs, *self.h_range, "m")
         fs = self._check_array("force", fs, *self.f_range, "N")
         out = np.empty(hs.size)
-        _interp.evaluate_many(self._coeff, self._first, self._grid, hs, fs, out)
+        _interp.evaluate_many(self._coeff, self._first, self._grid, hs,
+                              np.ascontiguousarray(self._axis(fs)), out)
         return out.reshape(shape)
 
     def _pressure_at_plate(self, height, force):
@@ -135,7 +155,7 @@ class ForceController:
             hp = self._check("plate height", float(hp), *self.query_range, "m")
             f = self._check("force", float(f), *self.f_range, "N")
             h = min(self.mid_surface(hp, f), self.h_range[1])
-            out.flat[i] = _interp.evaluate(self._coeff, self._first, self._grid, h, f)
+            out.flat[i] = _interp.evaluate(self._coeff, self._first, self._grid, h, self._axis(f))
         return float(out) if out.ndim == 0 else out
 
     def _check_array(self, name, values, lo, hi, unit):
@@ -152,3 +172,12 @@ class ForceController:
         log.warning("clamped %d %s queries to the table [%g, %g] %s", int(bad.sum()), name,
                     lo, hi, unit)
         return np.clip(values, lo, hi)
+
+
+def _uniform(table, name, values):
+    """The grid must be uniform in the coordinate the lookup assumes."""
+    step = np.diff(values)
+    if not np.allclose(step, step[0], rtol=1e-9, atol=1e-15 * abs(values[-1])):
+        raise TableMismatch(f"{table.path or 'table'}: its {name} axis is not uniform (steps "
+                            f"{step.min():.6g} to {step.max():.6g}): not a grid the interpolant "
+                            "understands")

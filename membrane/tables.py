@@ -58,6 +58,11 @@ NONDIM_COLUMNS = ("height_nd", "force_nd", "pressure_nd", "stretch0", "contact_r
 FLOAT_COLUMNS = 8
 PLATE_COLUMN = 7  # its index: versions 1 and 2 had the columns without it
 DEFAULT_CHUNK_COLUMNS = 8
+# the force axis: uniform, or graded towards F = 0 as F_k = F_max (k/(n-1))^2,
+# whose inverse u = sqrt(F / F_max) is uniform (so a lookup stays O(1)); near
+# F = 0 p rises like F log(1/F), and the graded axis puts nodes there
+GRADINGS = ("uniform", "quadratic")
+DEFAULT_F_GRADING = "quadratic"
 DEFAULT_INVERSE = dict(h_max=0.020, h_count=201, f_max=4.0, f_count=161)
 DEFAULT_FORWARD = dict(p_max=15e3, p_count=151, f_max=4.0, f_count=161)
 ROOT = SOURCE_ROOT
@@ -146,12 +151,17 @@ def _checked_range(kind, spec, membrane):
                  spec["f_count"] * spec[name[0] + "_count"] * BYTES_PER_NODE)
 
 
-def table_spec(membrane, kind="inverse", nondim=False, **grid):
-    """The full description of a table to generate (what metadata records)."""
+def table_spec(membrane, kind="inverse", nondim=False, f_grading=DEFAULT_F_GRADING,
+               **grid):
+    """The full description of a table to generate (what metadata records).
+    f_grading: 'quadratic' (the default: nodes graded towards F = 0) or
+    'uniform'."""
     defaults = DEFAULT_INVERSE if kind == "inverse" else DEFAULT_FORWARD
     spec = dict(defaults)
     spec.update({k: v for k, v in grid.items() if v is not None})
     _checked_grid(kind, spec)
+    if f_grading not in GRADINGS:
+        raise InvalidInputError(f"f_grading = {f_grading!r}: one of {', '.join(GRADINGS)}")
     _checked_range(kind, spec, membrane)
     inner = ("height", spec["h_max"], spec["h_count"], "m") if kind == "inverse" else \
         ("pressure", spec["p_max"], spec["p_count"], "Pa")
@@ -160,7 +170,7 @@ def table_spec(membrane, kind="inverse", nondim=False, **grid):
         "nondimensional": bool(nondim),
         "membrane": membrane_metadata(membrane),
         "grid": {"force": {"min": 0.0, "max": float(spec["f_max"]), "count": int(spec["f_count"]),
-                           "unit": "N"},
+                           "unit": "N", "grading": f_grading},
                  "inner": {"name": inner[0], "min": 0.0, "max": float(inner[1]),
                            "count": int(inner[2]), "unit": inner[3]}},
         "solver": {"rtol": membrane.rtol, "method": "Dormand-Prince 5(4) shooting, "
@@ -181,9 +191,23 @@ def _inner_scale(kind, membrane):
     return membrane.radius if kind == "inverse" else membrane.pressure_scale
 
 
+
+
+def force_axis(force_grid):
+    """The force nodes of a metadata grid entry (no 'grading': uniform, as
+    every table before the graded axis)."""
+    grading = force_grid.get("grading", "uniform")
+    u = np.linspace(0.0, 1.0, force_grid["count"])
+    if grading == "uniform":
+        return force_grid["max"] * u
+    if grading == "quadratic":
+        return force_grid["max"] * u * u
+    raise InvalidInputError(f"force grading {grading!r}: one of {', '.join(GRADINGS)}")
+
+
 def _si_axes(spec):
     g = spec["grid"]
-    return (np.linspace(0.0, g["force"]["max"], g["force"]["count"]),
+    return (force_axis(g["force"]),
             np.linspace(0.0, g["inner"]["max"], g["inner"]["count"]))
 
 
@@ -509,6 +533,9 @@ def _check_structure(meta):
     m = meta["membrane"]
     number(m["radius_m"])
     number(m["thickness_m"])
+    if meta["grid"]["force"].get("grading", "uniform") not in GRADINGS:
+        raise ValueError(f"force grading {meta['grid']['force']['grading']!r} is not one of "
+                         f"{GRADINGS}")
     for axis in ("force", "inner"):
         g = meta["grid"][axis]
         number(g["max"])

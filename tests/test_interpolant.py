@@ -30,43 +30,69 @@ def test_reproduces_the_nodes(fc, table):
 
 
 def _errors(fc, table, n, f_lo, f_hi, seed):
+    """Max relative errors in p0 and in the force that p0 produces, at n
+    seeded random off-grid points: h0 uniform in 0.5 to 20 mm, F
+    log-uniform in [f_lo, f_hi]."""
     m = tb.membrane_from_metadata(table.metadata)
     rng = np.random.default_rng(seed)
     p_err, f_err = [], []
     for _ in range(n):
-        h, F = rng.uniform(0.0005, 0.020), rng.uniform(f_lo, f_hi)
+        h, F = rng.uniform(0.0005, 0.020), math.exp(rng.uniform(math.log(f_lo), math.log(f_hi)))
         p = fc.pressure(h, F)
         p_err.append(abs(p / m.pressure_for(h, F).pressure - 1))
         f_err.append(abs(m.force_for(h, p).force - F) / F)
     return max(p_err), max(f_err)
 
 
-# Off-grid errors by force region, 60 seeded random points each (h0 in 0.5 to
-# 20 mm). Measured (README): F >= 0.1 N: 1.6e-6 in p0, 4.1e-5 in the force it
-# makes; 0.025 to 0.1 N: 4.0e-3 and 9.8e-3; the first force cell (F < 0.025 N):
-# 4.9e-2 and 1.7e-1, where at low pressure p(h, F) rises far faster than any
-# cubic in F can follow (dp/dF is unbounded at F = 0; the cell uses an
-# F log F form, which halves the error; a force grid graded towards 0 is the
-# real cure). Bounds: the measured maxima with a margin of 2 to 5.
-@pytest.mark.parametrize("f_lo, f_hi, seed, p_bound, f_bound", [
-    (0.1, 4.0, 5, 1e-5, 2e-4),
-    (0.025, 0.1, 4, 1e-2, 3e-2),
-    (0.0005, 0.025, 3, 0.1, 0.4),
-])
-def test_off_grid_error(fc, table, f_lo, f_hi, seed, p_bound, f_bound):
+# Off-grid errors by force decade on the default table (its force axis graded
+# towards 0, F_k = 4 N (k/160)^2), 60 seeded random points each. The target
+# (issue 16): <= 1e-3 in the force p0 produces from 0.01 N to 4 N. Measured
+# (docs/control.md): 0.01-0.1 N 6e-5, 0.1-1 N 2e-6, 1-4 N 2e-7 in the force.
+@pytest.mark.parametrize("f_lo, f_hi, seed", [(0.01, 0.1, 3), (0.1, 1.0, 4), (1.0, 4.0, 5)])
+def test_off_grid_error(fc, table, f_lo, f_hi, seed):
     p_err, f_err = _errors(fc, table, 60, f_lo, f_hi, seed)
-    assert p_err < p_bound and f_err < f_bound, (p_err, f_err)
+    assert f_err <= 1e-3 and p_err <= 1e-3, (p_err, f_err)
+
+
+@pytest.mark.slow
+def test_the_uniform_axis_stays_available_and_is_what_the_grading_cures(tmp_path):
+    """The same table on a uniform force axis: still a valid table and
+    interpolant, exact at its nodes, but errs by percents below 0.025 N
+    (dp/dF is unbounded at F = 0), where the graded one holds 1e-3."""
+    from membrane import Membrane
+    frame, spec = tb.generate(Membrane(), kind="inverse", f_grading="uniform")[:2]
+    tb.write_table(frame, spec, tmp_path / "u.parquet")
+    uniform = load_table(tmp_path / "u.parquet")
+    assert uniform.metadata["grid"]["force"]["grading"] == "uniform"
+    fu = ForceController(uniform)
+    forces, heights = uniform.axes()
+    np.testing.assert_allclose(np.diff(forces), forces[1])
+    _, f_err = _errors(fu, uniform, 30, 0.01, 0.025, 3)
+    assert f_err > 1e-2
+
+
+def test_refuses_a_grid_it_does_not_understand(table):
+    from controller.errors import TableMismatch
+    from membrane.tables import Table
+    meta = dict(table.metadata, grid=dict(table.metadata["grid"]))
+    meta["grid"]["force"] = dict(meta["grid"]["force"], grading="cubic")
+    with pytest.raises(TableMismatch, match="grading 'cubic'"):
+        ForceController(Table(table.frame, meta))
+    meta["grid"]["force"] = dict(meta["grid"]["force"], grading="uniform")  # says uniform, is not
+    with pytest.raises(TableMismatch, match="not uniform"):
+        ForceController(Table(table.frame, meta))
 
 
 def test_first_cell_is_continuous_with_the_next(fc):
     """The F log F cell meets the bicubic ones at F1 in value (to rounding)
     and in slope (one-sided differences over 1e-6 F1 agree to 1e-3)."""
     from controller import _interp
+    assert fc.grading == "quadratic" and fc._grid[6] == 2.0
     for i in (3, 60, 150):
         for b in (0.0, 0.37, 1.0):
-            edge = _interp._first_cell(fc._first, i, 1.0, b)
+            edge = _interp._first_cell(fc._first, i, 1.0, b, fc._grid[6])
             assert edge == pytest.approx(_interp._patch(fc._coeff, 1, i, 0.0, b), rel=1e-12)
-    f1 = fc.f_range[1] / (fc._grid[2] - 1)
+    f1 = fc.f_range[1] / (fc._grid[2] - 1) ** 2
     for h in (0.002, 0.009, 0.017):
         at = fc.pressure(h, f1)
         eps = 1e-6 * f1

@@ -103,7 +103,9 @@ def test_metadata(small):
     pd.testing.assert_frame_equal(table.frame, frame)
     forces, heights = table.axes()
     np.testing.assert_allclose(heights, np.linspace(0, 0.02, 21), rtol=1e-14)
-    np.testing.assert_allclose(forces, np.linspace(0, 4, 9), rtol=1e-14)
+    # the force axis graded towards 0 (the default), recorded in the metadata
+    assert meta["grid"]["force"]["grading"] == "quadratic"
+    np.testing.assert_allclose(forces, 4.0 * np.linspace(0, 1, 9) ** 2, rtol=1e-14)
     assert table.values("pressure_pa").shape == (9, 21)
 
 
