@@ -448,14 +448,12 @@ def cmd_stream(args):
         raise UsageError("--unit-id and --device-profile are for --protocol modbus")
     device = None
     if args.protocol == "modbus":
-        from controller.device_profile import load_profile
+        from controller.device_profile import profile_for_options
         from controller.errors import InvalidSetting
         try:
-            device = load_profile(args.device_profile)
+            device = profile_for_options(args.device_profile, args.unit_id)[0]
         except InvalidSetting as exc:
-            raise UsageError(f"--device-profile: {exc}") from None
-        if args.unit_id is not None and not 1 <= args.unit_id <= 247:
-            raise UsageError(f"--unit-id {args.unit_id}: 1 to 247")
+            raise UsageError(str(exc)) from None
     try:
         with open_regulator(args.port, args.protocol, profile=K8P, timeout_s=timeout * 1e-3,
                             retries=args.retries, unit_id=args.unit_id,

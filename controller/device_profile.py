@@ -188,3 +188,15 @@ def load_profile(path=None):
 
 
 DEFAULT_PROFILE = "generic_ao.toml"
+
+
+def profile_for_options(path, unit_id):
+    """The --device-profile FILE and --unit-id N of a command line, checked:
+    (DeviceProfile, unit id or None); InvalidSetting naming the flag."""
+    try:
+        device = load_profile(path)
+    except InvalidSetting as exc:
+        raise InvalidSetting(f"--device-profile: {exc}") from None
+    if unit_id is not None and not 1 <= unit_id <= 247:
+        raise InvalidSetting(f"--unit-id {unit_id}: 1 to 247")
+    return device, unit_id

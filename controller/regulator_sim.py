@@ -88,16 +88,14 @@ def build_server(args):
 
 
 def _modbus_module(args, model, watchdog):
-    from .device_profile import load_profile
+    from .device_profile import profile_for_options
     from .errors import InvalidSetting
     from .modbus import regulator_profile
     from .modbus_sim import build_module
     try:
-        device = load_profile(args.device_profile)
+        device = profile_for_options(args.device_profile, args.unit_id)[0]
     except InvalidSetting as exc:
-        raise SimUsageError(f"--device-profile: {exc}") from None
-    if args.unit_id is not None and not 1 <= args.unit_id <= 247:
-        raise SimUsageError(f"--unit-id {args.unit_id}: 1 to 247")
+        raise SimUsageError(str(exc)) from None
     # the K8P behind the module: its range is the module's scaling
     model.profile = dataclasses.replace(model.profile,
                                         full_scale_pa=regulator_profile(device).full_scale_pa)
