@@ -314,7 +314,11 @@ def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
                     done = True
                     break
                 r = res[K.R_RESIDUAL]
+                if slope == 0.0 or not math.isfinite(slope):
+                    break  # a flat or broken secant: the bracketed search takes over
                 du = -r / slope
+                if du == 0.0 or not math.isfinite(du):
+                    break
                 u += du
                 K.shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
                 if res[K.R_SHOT_STATUS] != S.OK:

@@ -596,7 +596,11 @@ def load_table(path, membrane=None):
     if not set(frame["status"].astype(str)) <= set(STATUS_NAMES):
         raise TableError(f"{path}: unknown status values in column status")
     frame["status"] = pd.Categorical(frame["status"].astype(str), categories=list(STATUS_NAMES))
-    frame["iterations"] = frame["iterations"].astype(np.int64)
+    try:
+        frame["iterations"] = frame["iterations"].astype(np.int64)
+    except (ValueError, TypeError, OverflowError) as exc:  # a null or a non-integer read back
+        raise TableError(f"{path}: column iterations is damaged ({type(exc).__name__}: "
+                         f"{exc})") from None
     _check_grid(path, frame, meta)
     digest = content_hash(frame)
     if digest != meta.get("content_sha256"):
