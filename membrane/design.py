@@ -92,19 +92,20 @@ class DesignGrid:
                     P[i, j], L[i, j] = eq.pressure / ps, largest_stretch(eq)
                 except MembraneError:
                     break  # out of reach from here up: NaN on
+        self.P_end = P.copy()  # the pressure at H itself
         # the path's running maxima: what reaching H asks on the way
         self.P = np.fmax.accumulate(P, axis=1)
         self.L = np.fmax.accumulate(L, axis=1)
         self.P[np.isnan(P)] = np.nan
         self.L[np.isnan(L)] = np.nan
 
-    def __call__(self, H, f):
+    def __call__(self, H, f, grids=None):
         """(P_path, Lambda) at arrays of (H, f), bilinear in (H, log f); NaN
-        outside or beyond reach."""
+        outside or beyond reach. grids: other arrays of the same grid."""
         from scipy.interpolate import RegularGridInterpolator
         pts = np.column_stack([np.log(f), H])
         out = []
-        for grid in (self.P, self.L):
+        for grid in (self.P, self.L) if grids is None else grids:
             interp = RegularGridInterpolator((self.logf, self.H), grid, bounds_error=False,
                                              fill_value=np.nan)
             out.append(interp(pts))
@@ -180,11 +181,21 @@ def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANG
     f = force / (2.0 * tt * modulus * rr)
     grid = design_grid(material, (H.min(), H.max()), (f.min(), f.max()))
     P, L = grid(H.ravel(), f.ravel())
+    # where the path's pressure rises all the way (no hump below the stroke on
+    # the grid), one direct solve at the stroke confirms its pressure
+    rising = np.zeros(P.shape, dtype=bool)
+    rows = grid.P_end >= grid.P * (1.0 - 1e-12)
+    for k, (Hk, fk) in enumerate(zip(H.ravel(), f.ravel())):
+        i = np.searchsorted(grid.logf, math.log(fk))
+        j = np.searchsorted(grid.H, Hk)
+        rising[k] = bool(rows[max(i - 1, 0):i + 1, :j + 1].all())
     p_need = P.reshape(rr.shape) * 2.0 * tt * modulus / rr
     stretch = L.reshape(rr.shape)
     p_min = force / (np.pi * rr ** 2)
     table = _classify(rr, tt, p_need, p_min, stretch, p_max, limit)
+    table["rising"] = rising
     result = _choose(table, force, stroke, p_max, limit, material)
+    del table["rising"]  # the grid's hint, not a result
     result.evaluated = int(table.shape[0])
     result.inputs = {"force_n": force, "stroke_mm": stroke * 1e3, "p_max_kpa": p_max * 1e-3,
                      "max_stretch": limit, "material": material.spec()}
@@ -203,16 +214,17 @@ def _classify(rr, tt, p_need, p_min, stretch, p_max, limit):
                          "max_stretch": stretch.ravel(), "reason": reason.ravel()})
 
 
-def confirm(radius, thickness, material, force, stroke, p_max, limit):
+def confirm(radius, thickness, material, force, stroke, p_max, limit, rising=False):
     """A direct solve of one design: (pressure Pa on the path, largest
-    stretch, p_min, reason). The path's pressure: the largest of a few
-    states up to the stroke (where p(h0) turns, the hump)."""
+    stretch, p_min, reason). The path's pressure: the largest of five states
+    up to the stroke (where p(h0) turns, the hump), or with rising (the grid
+    shows p(h0) rising all the way there) the state at the stroke."""
     m = Membrane(radius, thickness, material)
     p_min = m.p_min(force)
     if p_min > p_max:
         return math.nan, math.nan, p_min, "p_min above budget"
     try:
-        heights = np.linspace(0.0, stroke, 6)[1:]
+        heights = [stroke] if rising else np.linspace(0.0, stroke, 6)[1:]
         states = [m.pressure_for(h, force) for h in heights]
     except MembraneError:
         return math.nan, math.nan, p_min, "no equilibrium"
@@ -234,7 +246,7 @@ def _choose(table, force, stroke, p_max, limit, material):
     feasible_rows = []
     for row in table[table.reason == "feasible"].itertuples():
         p, s, pm, why = confirm(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, material, force,
-                                stroke, p_max, limit)
+                                stroke, p_max, limit, rising=row.rising)
         if why == "feasible":
             feasible_rows.append(_record(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, p, pm, s))
         else:  # the grid was optimistic here: the direct solve decides
