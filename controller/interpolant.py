@@ -75,17 +75,14 @@ class ForceController:
         # F = 0), in F (1) or in u = sqrt(F / F_max) (2)
         first = 0.0 if forces[0] != 0.0 else (1.0 if self.grading == "uniform" else 2.0)
         self._grid = np.array([axis[0], dF, forces.size, heights[0], dh, heights.size, first])
-        self._coeff = _interp.bicubic_coefficients(p, dF, dh)
-        self._first = _interp.first_cell_coefficients(p, dF, dh, graded=first == 2.0)
+        self._coeff, self._first = _surface(p, dF, dh, first == 2.0)
         if height not in self.HEIGHTS:
             raise TableMismatch(f"height = {height!r}: one of {', '.join(self.HEIGHTS)}")
         self.height = height
         self.query_range = self.h_range
         if height == "plate":
             offset = table.values("height_m") - table.values("plate_height_m")
-            self._off_coeff = _interp.bicubic_coefficients(offset, dF, dh)
-            self._off_first = _interp.first_cell_coefficients(offset, dF, dh,
-                                                              graded=first == 2.0)
+            self._off_coeff, self._off_first = _surface(offset, dF, dh, first == 2.0)
             # plate heights every force's column reaches
             top = table.values("plate_height_m")[:, -1]
             self.query_range = (self.h_range[0], float(np.min(top)))
@@ -172,6 +169,13 @@ class ForceController:
         log.warning("clamped %d %s queries to the table [%g, %g] %s", int(bad.sum()), name,
                     lo, hi, unit)
         return np.clip(values, lo, hi)
+
+
+def _surface(values, dF, dh, graded):
+    """The interpolant's coefficients of one column of node values: the
+    bicubic cells and the F log F first cell."""
+    return (_interp.bicubic_coefficients(values, dF, dh),
+            _interp.first_cell_coefficients(values, dF, dh, graded=graded))
 
 
 def _uniform(table, name, values):
