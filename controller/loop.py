@@ -105,29 +105,40 @@ class ControlLoop:
                         self.skipped += 1
                         continue
                     wait_until(start + t, self.clock)
-                    if (self.max_gap_s is not None and last_sent is not None
-                            and self.clock() - last_sent > self.max_gap_s):
-                        raise Stalled(
-                            f"the controller stalled for {self.clock() - last_sent:.3f} s "
-                            f"(before the tick at t = {t:.3f} s), longer than the regulator's "
-                            f"{self.max_gap_s:g} s watchdog: it has vented, and the stream "
-                            "stops rather than re-pressurise the rig unannounced")
+                    self._check_gap(last_sent, self.clock(), t, "before")
                 if _pending_signal is not None:
                     _raise_pending()
                 height, force = self.world.observe(k, t)
                 command = self.law.command(t, height, force)
                 sent = self._wire(command)
+                writing = self.clock() if self.clock is not None else None
                 pressure = self.port.apply(sent, t)
                 if self.clock is not None:
-                    last_sent = self.clock()
-                    lateness = last_sent - (start + t + period)
+                    done = self.clock()
+                    lateness = done - (start + t + period)
                 self.world.respond(k, t, sent, pressure, lateness)
                 self.ticks_done += 1
+                if self.clock is not None:
+                    # A stall inside the write (a stopped process, a hung link)
+                    # shows only here: the command may have reached a regulator
+                    # that had vented meanwhile, so it counts like a gap before.
+                    self._check_gap(writing if last_sent is None else last_sent, done, t,
+                                    "during")
+                    # the command left no earlier than this: the next gap counts from it
+                    last_sent = writing
             completed = True
         finally:
             if vent_at_end or not completed:
                 self.vented = self._vent()
         return self.ticks_done
+
+    def _check_gap(self, since, now, t, where):
+        if self.max_gap_s is None or since is None or now - since <= self.max_gap_s:
+            return
+        raise Stalled(
+            f"the controller stalled for {now - since:.3f} s ({where} the tick at "
+            f"t = {t:.3f} s), longer than the regulator's {self.max_gap_s:g} s watchdog: "
+            "it has vented, and the stream stops rather than re-pressurise the rig unannounced")
 
     def _vent(self):
         try:

@@ -2,6 +2,7 @@
 logged (an exception of any kind, Ctrl-C), in-process and over a real
 pseudo-terminal."""
 import math
+import time
 
 import numpy as np
 import pandas as pd
@@ -9,6 +10,7 @@ import pytest
 
 from controller import (K8P, ControlLoop, ForceController, HeightSource, OpenLoop,
                         RegulatorModel, SetpointChain, open_regulator, run_stream)
+from controller.errors import Stalled
 from controller.replay import InProcessRegulator
 from membrane import load_table
 from membrane import tables as tb
@@ -127,3 +129,43 @@ def test_ctrl_c_during_a_stream_vents_and_logs(tmp_path, law):
     assert len(frame) == 25  # ticks at 0.00 .. 0.48 s
     np.testing.assert_allclose(frame.t_s, np.arange(25) / 50)
     assert frame.pressure_readback_pa.iloc[-1] > 5e3
+
+
+class StallingPort:
+    """An in-process regulator whose write at tick `stall_at` takes `stall_s`
+    on the loop's clock: a process stopped, or a link hung, mid-exchange."""
+
+    def __init__(self, stall_at, stall_s):
+        self.inner, self.stall_at, self.stall_s = _port(), stall_at, stall_s
+        self.offset, self.writes = 0.0, 0
+
+    def clock(self):
+        return time.perf_counter() + self.offset
+
+    def apply(self, command, t):
+        if self.writes == self.stall_at:
+            self.offset += self.stall_s
+        self.writes += 1
+        return self.inner.apply(command, t)
+
+    def vent(self):
+        self.inner.vent()
+
+
+def test_a_stall_inside_a_write_stops_the_loop(law):
+    """The stall the before-tick check cannot see (it begins after the check):
+    the regulator's watchdog vented meanwhile, so the loop stops with Stalled
+    after logging the tick that was sent, and vents."""
+    port, world = StallingPort(stall_at=3, stall_s=1.0), World()
+    loop = ControlLoop(law, port, world, clock=port.clock, max_gap_s=0.5)
+    with pytest.raises(Stalled, match="during the tick at t = 0.030 s"):
+        loop.run([0.01 * k for k in range(10)], 0.01)
+    assert loop.ticks_done == 4 and len(world.logged) == 4
+    assert loop.vented and port.inner.model.vented
+
+
+def test_a_stall_shorter_than_the_watchdog_is_skipped_not_stopped(law):
+    port, world = StallingPort(stall_at=3, stall_s=0.2), World()
+    loop = ControlLoop(law, port, world, clock=port.clock, max_gap_s=0.5)
+    assert loop.run([0.01 * k for k in range(40)], 0.01) == 40 - loop.skipped
+    assert 15 <= loop.skipped <= 21  # the 0.2 s of ticks that had gone by
