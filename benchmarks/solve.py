@@ -9,7 +9,12 @@ to 8x ours) whose error against an rtol = 1e-13 reference is still no larger
 than ours; both errors are printed. Both routes run in the same process, so
 the ratios do not depend on how loaded this shared machine is.
 
-    python benchmarks/solve.py            # about a minute
+Then the working range of issue 16 (300 random states): integrations and
+time per cold and per warm load-control solve, with the cold-start surface
+and with the bracketed search alone, against the tighter scipy route that
+issue names, with every route's largest h0 error.
+
+    python benchmarks/solve.py            # about two minutes
     python benchmarks/solve.py --quick    # fewer repetitions
 
 Then one row per material law: each law fitted (membrane.fitting, relative
@@ -30,7 +35,7 @@ from scipy.optimize import brentq
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from membrane import DEFAULT_RTOL, Membrane, MembraneError, MooneyRivlin  # noqa: E402
+from membrane import DEFAULT_RTOL, Membrane, MembraneError, MooneyRivlin, cold_start  # noqa: E402
 from membrane.fitting import fit, nominal_stress  # noqa: E402
 from _timing import per_call  # noqa: E402
 
@@ -63,7 +68,7 @@ def _curled(x, y, P, a):
 _curled.terminal = True
 
 
-def scipy_shot(l0, P, rho_g, a, rtol):
+def scipy_shot(l0, P, rho_g, a, rtol, atol=None):
     xg = rho_g / l0
     if xg >= X_POLE:
         x0, th0 = xg, 0.0
@@ -71,20 +76,20 @@ def scipy_shot(l0, P, rho_g, a, rtol):
         x0 = X_POLE
         th0 = math.asin(min(1.0, P * l0 * (x0 ** 2 - xg ** 2) / (2 * x0 * _t1(l0, l0, a))))
     sol = solve_ivp(_rhs, (x0, 1.0), [l0, l0, th0, 0.0, 0.0], method="RK45", args=(P, a),
-                    rtol=rtol, atol=rtol * 1e-3, events=_curled)
+                    rtol=rtol, atol=rtol * 1e-3 if atol is None else atol, events=_curled)
     if sol.status != 0:
         return -1.0, math.nan
     return sol.y[1, -1] - 1.0, sol.y[3, -1]
 
 
-def scipy_load(P, f, a, rtol):
+def scipy_load(P, f, a, rtol, atol=None, xtol=1e-13):
     rho_g = math.sqrt(f / (math.pi * P)) if f > 0 else 0.0
     lo = max(1.0, rho_g) + 1e-6
     hi = 1.5
-    while scipy_shot(hi, P, rho_g, a, rtol)[0] < 0:
-        hi *= 1.5
-    l0 = brentq(lambda l: scipy_shot(l, P, rho_g, a, rtol)[0], lo, hi, xtol=1e-13)
-    return l0, scipy_shot(l0, P, rho_g, a, rtol)[1]
+    while scipy_shot(hi, P, rho_g, a, rtol, atol)[0] < 0:
+        lo, hi = hi, hi * 1.5
+    l0 = brentq(lambda l: scipy_shot(l, P, rho_g, a, rtol, atol)[0], lo, hi, xtol=xtol)
+    return l0, scipy_shot(l0, P, rho_g, a, rtol, atol)[1]
 
 
 def scipy_pressure_at_stretch(l0, f, a, rtol):
@@ -119,6 +124,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     reps = 20 if args.quick else 200
     m = Membrane()
+    m.prepare_cold_start()  # built once here, not in the middle of a timing
     ref = Membrane(rtol=1e-13)
     a = m.material.ratio
     rtol = DEFAULT_RTOL
@@ -168,7 +174,81 @@ def main(argv=None):
               f"{sp / cold:9.0f}x {sp / warm:9.0f}x {e_nb:10.1e} {e_sp:10.1e}")
     one = per_call(lambda: m.solve(p, F, guess=near), reps)
     print(f"forward solve (warm-started load control): {one * 1e6:.0f} us")
+    working_range(args.quick)
     law_rows(max(reps // 20, 2))
+
+
+# ------------------------------------------- the working range (issue 16)
+# the scipy route issue 16 names: tighter than the equal-accuracy one above
+ISSUE_SCIPY = {"rtol": 1e-8, "atol": 1e-10, "xtol": 1e-12}
+WARM_STEP = 1e-3  # a warm solve starts from the state 0.1 % lower in pressure
+
+
+def working_states(m, n, seed=16):
+    """n states drawn over the working range: F log-uniform on 0.05 to 4 N,
+    p uniform on (p_min, 15 kPa]."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        F = math.exp(rng.uniform(math.log(0.05), math.log(4.0)))
+        p = rng.uniform(m.p_min(F), 15e3)
+        if p > m.p_min(F) * (1 + 1e-6):
+            out.append((p, F))
+    return out
+
+
+def _route(m, states, near, refs, reps):
+    """Mean integrations, mean seconds and largest relative h0 error (against
+    refs) of cold and of warm solves over the states."""
+    cold = [m.solve(p, F) for p, F in states]
+    warm = [m.solve(p, F, guess=g) for (p, F), g in zip(states, near)]
+    t_cold = per_call(lambda: [m.solve(p, F) for p, F in states], reps) / len(states)
+    t_warm = per_call(lambda: [m.solve(p, F, guess=g) for (p, F), g in zip(states, near)],
+                      reps) / len(states)
+    err = lambda eqs: max(abs(e.height / r - 1) for e, r in zip(eqs, refs))  # noqa: E731
+    return ({"it": np.mean([e.integrations for e in cold]), "t": t_cold, "err": err(cold)},
+            {"it": np.mean([e.integrations for e in warm]), "t": t_warm, "err": err(warm)})
+
+
+def working_range(quick):
+    """Integrations and time per load-control solve over the working range,
+    cold and warm, with the cold-start surface and without (the bracketed
+    search), against issue 16's scipy route on the same states."""
+    m = Membrane()
+    n = 60 if quick else 300
+    states = working_states(m, n)
+    near = [m.solve(p * (1 - WARM_STEP), F) for p, F in states]
+    ref = Membrane(rtol=1e-13)
+    refs = [ref.solve(p, F).height for p, F in states]
+    reps = 1 if quick else 3
+    with cold_start.disabled():
+        old = _route(m, states, near, refs, reps)
+    t = per_call(lambda: cold_start.build_for(m), 1, 1)
+    m.prepare_cold_start()
+    new = _route(m, states, near, refs, reps)
+    a = m.material.ratio
+    sub = states[:: max(1, n // (10 if quick else 40))]
+    t_sp = per_call(lambda: [scipy_load(p / m.pressure_scale, F / m.force_scale, a,
+                                        **ISSUE_SCIPY) for p, F in sub], 1, 1) / len(sub)
+    e_sp = max(abs(scipy_load(p / m.pressure_scale, F / m.force_scale, a, **ISSUE_SCIPY)[1]
+                   * m.radius / ref.solve(p, F).height - 1) for p, F in sub)
+    print(f"\nworking range: {n} states, F log-uniform 0.05-4 N, p uniform (p_min, 15 kPa]; "
+          f"warm = from the state {WARM_STEP:.1%} lower in pressure; h0 error against rtol "
+          f"1e-13. scipy route (issue 16): solve_ivp RK45 rtol {ISSUE_SCIPY['rtol']:g} atol "
+          f"{ISSUE_SCIPY['atol']:g}, brentq xtol {ISSUE_SCIPY['xtol']:g} from l0 = 1.5 "
+          f"expanding, {len(sub)} of the states: {t_sp * 1e3:.1f} ms per solve, h0 error "
+          f"up to {e_sp:.1e}")
+    print(f"cold-start surface: built in {t:.2f} s (once per material and process; the "
+          "default material's is shipped)")
+    print(f"{'route':28s} {'integrations':>12s} {'per solve':>10s} {'vs scipy':>9s} "
+          f"{'h0 error':>9s}")
+    for name, (c, w) in (("bracketed (no surface)", old), ("cold-start surface", new)):
+        for kind, r in (("cold", c), ("warm", w)):
+            print(f"{name + ', ' + kind:28s} {r['it']:12.2f} {r['t'] * 1e6:8.0f}us "
+                  f"{t_sp / r['t']:8.0f}x {r['err']:9.1e}")
+    saved = old[0]["t"] - new[0]["t"]
+    if saved > 0:
+        print(f"the surface pays for its build after {t / saved:.0f} cold solves")
 
 
 LAW_STATES = [(p, F) for p in (4e3, 8e3, 12e3) for F in (0.2, 1.0, 2.0)]
@@ -189,6 +269,7 @@ def ecoflex_in_each_law():
 def _mode_times(m, reps):
     """Mean seconds per solve over LAW_STATES in each mode (cold, and load
     control warm from a state 1 % away), and the mean integrations."""
+    m.prepare_cold_start()
     states = []
     for p, F in LAW_STATES:
         eq = m.solve(p, F)

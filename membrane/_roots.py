@@ -136,8 +136,15 @@ def search_start(sr, x0, step, sign, x_min, x_max, clamp_max, xtol, rtol, max_pr
 def search_start_bracket(sr, lo, rlo, hi, rhi, sign, xtol, rtol, max_proposals):
     """Start a search from a known bracket (residuals rlo, rhi of opposite sign),
     the last evaluation being at hi."""
+    search_start_bracket_at(sr, lo, rlo, hi, rhi, hi, sign, xtol, rtol, max_proposals)
+
+
+@njit(cache=True)
+def search_start_bracket_at(sr, lo, rlo, hi, rhi, last, sign, xtol, rtol, max_proposals):
+    """search_start_bracket with the last evaluation at `last` (lo, hi or
+    elsewhere): a root Brent finds at once is re-evaluated unless it is there."""
     search_start(sr, hi, 0.0, sign, lo, hi, False, xtol, rtol, max_proposals)
-    sr[SR_LAST] = hi
+    sr[SR_LAST] = last
     _begin_brent(sr, lo, sign * rlo, hi, sign * rhi)
 
 

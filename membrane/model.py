@@ -10,8 +10,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from . import _cold_start as C
 from . import _shooting as K
 from . import _status as S
+from . import cold_start
 from ._contact import X_POLE, disc_profile, edge_state, flat_contact
 from ._equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
 from ._materials import tension
@@ -173,6 +175,7 @@ class Membrane:
         self.contact.check(self.radius)
         self._contact = self.contact.parameters(self.radius)
         self._bonded = isinstance(self.contact, BondedDisc)
+        self._key = cold_start.key_of(self._mat, self._contact)  # the cold-start surface's
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
         turns = self.material.may_have_limit_point
         self._guess_shift = None  # (log P, shift of log(l0 - 1)) nodes, or None
@@ -376,6 +379,17 @@ class Membrane:
         the path and returns the stable, smallest-stretch state."""
         return self._scan
 
+    def _make_surface(self):
+        return cold_start.build_for(self)
+
+    def prepare_cold_start(self):
+        """Build this material's cold-start surface now rather than after
+        cold_start.BUILD_AFTER cold solves (about 0.5 s, once per process
+        and material): cold load-control solves then start from it. No-op
+        for laws whose free path has a limit point (they scan)."""
+        if not self._scan:
+            cold_start.prepare(self._key, self._make_surface)
+
     def _cold_guess(self, P, omr):
         """l0 - 1 to start a cold load-control search from: the material's
         guess, shifted by how far it missed the free path at this pressure
@@ -473,14 +487,29 @@ class Membrane:
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load_scan(P, f, mat, contact, rtol, st, r))
         else:
-            # a cold start from the material's fitted guess takes the coarse
-            # first bracket step (measured over 300 random working-range
-            # solves: 5.95 integrations on average, against 6.20 with the fine
-            # step a neighbouring state warrants)
-            code, stats, res = _attempt(
-                lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
-                                           self._cold_guess(P, omr), False, st, r),
-                warm)
+            surf = cold_start.surface_for(self._key, self._make_surface, count=warm is None)
+            if surf is not None:
+                # Newton from the material's cold-start surface (issue 16);
+                # a guess moves the surface's start by the change from it
+                near = (cold_start.start_near(guess, self.radius, self.pressure_scale)
+                        if warm is not None else (math.nan,) * 3)
+                cold = self._cold_guess(P, omr)
+                code, stats, res = _attempt(
+                    lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
+                                                       cold, math.nan, math.nan, math.nan,
+                                                       st, r),
+                    None if warm is None else
+                    lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
+                                                       cold, *near, st, r))
+            else:
+                # a cold start from the material's fitted guess takes the
+                # coarse first bracket step (measured over 300 random working-
+                # range solves: 5.95 integrations on average, against 6.20
+                # with the fine step a neighbouring state warrants)
+                code, stats, res = _attempt(
+                    lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
+                                               self._cold_guess(P, omr), False, st, r),
+                    warm)
         if code != S.OK:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
         branch = "unique"

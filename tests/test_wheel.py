@@ -66,8 +66,11 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     env["MEMBRANE_ACTUATOR_DATA"] = str(tmp_path / "userdata")
     where = _run([str(py), "-c", "import membrane, controller, reports, cli; "
                   "from membrane.data import default_table_path as d; "
-                  "print(membrane.__file__); print(d())"], cwd=work, env=env).stdout.split()
+                  "from membrane import cold_start as c; "
+                  "print(membrane.__file__); print(d()); print(c._shipped()[1].size)"],
+                 cwd=work, env=env).stdout.split()
     assert where[0].startswith(site) and where[1].startswith(site), where
+    assert int(where[2]) > 10000  # the cold-start surface is shipped and read
     shipped = where[1]
     before = _tree(site)
     exe = str(venv / "bin" / "membrane-actuator")

@@ -1,0 +1,24 @@
+"""Regenerate the shipped cold-start surface of the default membrane
+(membrane/cold_start_default.npz: Ecoflex 00-50 on a frictionless plate).
+
+    python -m reports.cold_start [--out FILE]     # about 1 s
+"""
+import argparse
+import sys
+
+from membrane import cold_start
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=cold_start.SHIPPED, help="where to write it "
+                    "(default: the shipped file)")
+    args = ap.parse_args(argv)
+    solved, n = cold_start.write_default(args.out)
+    print(f"wrote {args.out}: {solved} of {n} nodes solved (the rest are heavy loads, "
+          "whose path may turn: they keep the bracketed search)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""Issue 16, part 1: load control from the cold-start surface. The same
+answers as the bracketed search (both against a tight reference), in about
+two shots instead of six, and the bracketed search wherever the surface is
+wrong, absent or off its range."""
+import math
+
+import numpy as np
+import pytest
+
+from membrane import Membrane, MooneyRivlin, cold_start
+from membrane import _cold_start as C
+from membrane import _shooting as K
+from membrane import _status as S
+from membrane._results import buffers
+
+M = Membrane()
+REF = Membrane(rtol=1e-13)
+# h0 at the default rtol 1e-9 is good to about 1e-9 relative
+# (tests/test_accuracy.py); the root tolerance in u (0.1 rtol, the same as
+# the bracketed search's) adds at most about dlog(h0)/du * 1e-10 to that
+REL = 2 * M.rtol
+
+
+def working_states(n, seed):
+    """States over issue 16's working range (as benchmarks/solve.py draws them)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        F = math.exp(rng.uniform(math.log(0.05), math.log(4.0)))
+        p = rng.uniform(M.p_min(F), 15e3)
+        if p > M.p_min(F) * (1 + 1e-6):
+            out.append((p, F))
+    return out
+
+
+STATES = working_states(60, seed=160)
+
+
+@pytest.fixture(scope="module")
+def bracketed():
+    with cold_start.disabled():
+        return [M.solve(p, F) for p, F in STATES]
+
+
+def test_the_shipped_surface_serves_the_default_membrane():
+    assert cold_start.surface_for(M._key, None, count=False) is not None
+    assert cold_start.surface_for(Membrane(radius=0.02, thickness=0.001)._key, None,
+                                  count=False) is not None  # any radius, thickness
+    other = Membrane(material=MooneyRivlin(8045.0, 3000.0))
+    assert cold_start.surface_for(other._key, None, count=False) is None  # not shipped
+
+
+def test_same_answers_as_the_bracketed_search(bracketed):
+    for (p, F), old in zip(STATES, bracketed):
+        new = M.solve(p, F)
+        ref = REF.solve(p, F)
+        assert new.height == pytest.approx(ref.height, rel=REL), (p, F)
+        assert old.height == pytest.approx(ref.height, rel=REL), (p, F)
+        assert new.stretch0 == pytest.approx(old.stretch0, rel=REL), (p, F)
+
+
+def test_about_two_shots_per_solve_cold_and_warm(bracketed):
+    """Issue 16's targets, counted (not timed): at most 3 integrations per
+    cold solve on average over the working range (measured: 2.0 with the
+    surface, 6.1 without), and warm from a state 0.1 % away in pressure."""
+    cold = [M.solve(p, F).integrations for p, F in STATES]
+    warm = [M.solve(p, F, guess=M.solve(p * 0.999, F)).integrations for p, F in STATES]
+    assert np.mean(cold) <= 2.3, np.bincount(cold)
+    assert np.mean(warm) <= 2.2, np.bincount(warm)
+    assert np.mean([e.integrations for e in bracketed]) >= 5.0  # what the surface saves
+
+
+def _kernel_solve(surf, p, F, membrane=M):
+    P = p / membrane.pressure_scale
+    area = math.pi * membrane.radius ** 2 * p
+    rho_g = math.sqrt(F / area)
+    omr = (area - F) / area / (1.0 + rho_g)
+    stats, res = buffers()
+    code = C.solve_load_surface(P, rho_g, omr, membrane._mat, membrane._contact,
+                                membrane.rtol, surf, 0.1, math.nan, math.nan, math.nan,
+                                stats, res)
+    return code, 1.0 + res[K.R_DELTA], stats[K.ST_INTEGRATIONS]
+
+
+def _damaged(how):
+    surf = cold_start.surface_for(M._key, None, count=False).copy()
+    n = int(surf[C.SF_NA] * surf[C.SF_NB])
+    g, s, c = (slice(C.SF_HEAD + k * n, C.SF_HEAD + (k + 1) * n) for k in range(3))
+    if how == "start far too high":
+        surf[g] += 1.5
+    elif how == "start a little low":
+        surf[g] -= 0.2
+    elif how == "slope ten times too steep":
+        surf[s] += math.log(10.0)
+    elif how == "curvature of the wrong sign":
+        surf[c] *= -3.0
+    elif how == "no nodes":
+        surf[g] = math.nan
+    return surf
+
+
+@pytest.mark.parametrize("how", ["start far too high", "start a little low",
+                                 "slope ten times too steep", "curvature of the wrong sign",
+                                 "no nodes"])
+def test_a_wrong_surface_costs_shots_never_the_answer(bracketed, how):
+    surf = _damaged(how)
+    shots = []
+    for (p, F), old in list(zip(STATES, bracketed))[::4]:
+        code, l0, n = _kernel_solve(surf, p, F)
+        assert code == S.OK, (how, p, F)
+        assert l0 == pytest.approx(old.stretch0, rel=REL), (how, p, F)
+        shots.append(n)
+    if how != "curvature of the wrong sign":  # (a small term: costs little)
+        assert np.mean(shots) > 2.3  # it did cost shots (the damage was real)
+
+
+def test_off_the_surface_the_bracketed_search_answers():
+    """A small thick sheet at 20 Pa: P = 1.2e-3, below the surface's 2.5e-3."""
+    small = Membrane(radius=0.005, thickness=0.005)
+    P = 20.0 / small.pressure_scale
+    out = np.empty(3)
+    surf = cold_start.surface_for(small._key, None, count=False)
+    assert not C.surface_read(surf, P, 0.5, out)
+    new = small.solve(20.0, 1e-3)
+    with cold_start.disabled():
+        old = small.solve(20.0, 1e-3)
+    assert new.stretch0 == old.stretch0 and new.integrations == old.integrations
+
+
+def test_another_material_builds_its_surface_after_enough_cold_solves(monkeypatch):
+    """Not shipped: the bracketed search until BUILD_AFTER cold solves, then
+    the material's own surface, with the same answers."""
+    mat = MooneyRivlin(9000.0, 3000.0)  # (C2/C1 = 1/3: no limit point to scan for)
+    m = Membrane(material=mat)
+    assert not m._scan
+    monkeypatch.setattr(cold_start, "BUILD_AFTER", 3)
+    monkeypatch.setitem(cold_start._COLD_SOLVES, m._key, 0)
+    cold_start._SURFACES.pop(m._key, None)
+    states = STATES[:12]
+    first = [m.solve(p, F) for p, F in states[:2]]
+    assert m._key not in cold_start._SURFACES
+    later = [m.solve(p, F) for p, F in states]  # the first of these builds it
+    assert m._key in cold_start._SURFACES
+    assert np.mean([e.integrations for e in later[1:]]) <= 2.5
+    with cold_start.disabled():
+        old = [m.solve(p, F) for p, F in states]
+    for a, b in zip(first + later[2:], old[:2] + old[2:]):
+        assert a.stretch0 == pytest.approx(b.stretch0, rel=REL)
+    cold_start._SURFACES.pop(m._key, None)
+
+
+def test_the_shipped_surface_is_current():
+    """A fresh build agrees with the shipped file (a change to the equations
+    that moves the roots shows here; the shipped file would only be slower,
+    since it only starts the search, but it should be regenerated:
+    python -m reports.cold_start)."""
+    fresh = cold_start.build_for(M)
+    shipped = cold_start.surface_for(M._key, None, count=False)
+    assert fresh.shape == shipped.shape
+    assert np.array_equal(np.isnan(fresh), np.isnan(shipped))
+    ok = ~np.isnan(fresh)
+    # the nodes are roots to 0.1 rtol in u and slopes from central differences
+    # of residuals good to rtol: 1e-6 is far above their noise and far below
+    # the interpolation's own error
+    np.testing.assert_allclose(fresh[ok], shipped[ok], rtol=0, atol=1e-6)
+
+
+def test_the_shipped_file_is_written_whole(tmp_path):
+    out = tmp_path / "s.npz"
+    solved, n = cold_start.write_default(str(out))
+    assert 0.9 * n < solved < n and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
+    with np.load(out) as z:
+        assert np.array_equal(z["mat"], M._mat)
+
+
+@pytest.mark.nojit
+def test_the_surface_route_runs_as_plain_python():
+    """The same kernels without numba (NUMBA_DISABLE_JIT=1 in the nojit run)."""
+    for p, F in STATES[:3]:
+        new = M.solve(p, F)
+        with cold_start.disabled():
+            old = M.solve(p, F)
+        assert new.stretch0 == pytest.approx(old.stretch0, rel=REL)
+        assert new.integrations < old.integrations
