@@ -28,6 +28,7 @@ import math
 import os
 import platform
 import sys
+import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -82,12 +83,15 @@ def scipy_shot(l0, P, rho_g, a, rtol, atol=None):
     return sol.y[1, -1] - 1.0, sol.y[3, -1]
 
 
-def scipy_load(P, f, a, rtol, atol=None, xtol=1e-13):
+def scipy_load(P, f, a, rtol, atol=None, xtol=1e-13, raise_lo=False):
+    """l0 and h0 by brentq on l0 over [1 + 1e-6, hi], hi from 1.5 expanding
+    by 1.5 until the residual is positive; raise_lo: a hi that fell short
+    becomes the low end (a narrower bracket, one or two fewer shots)."""
     rho_g = math.sqrt(f / (math.pi * P)) if f > 0 else 0.0
     lo = max(1.0, rho_g) + 1e-6
     hi = 1.5
     while scipy_shot(hi, P, rho_g, a, rtol, atol)[0] < 0:
-        lo, hi = hi, hi * 1.5
+        lo, hi = (hi if raise_lo else lo), hi * 1.5
     l0 = brentq(lambda l: scipy_shot(l, P, rho_g, a, rtol, atol)[0], lo, hi, xtol=xtol)
     return l0, scipy_shot(l0, P, rho_g, a, rtol, atol)[1]
 
@@ -227,25 +231,33 @@ def working_range(quick):
     m.prepare_cold_start()
     new = _route(m, states, near, refs, reps)
     a = m.material.ratio
-    sub = states[:: max(1, n // (10 if quick else 40))]
-    t_sp = per_call(lambda: [scipy_load(p / m.pressure_scale, F / m.force_scale, a,
-                                        **ISSUE_SCIPY) for p, F in sub], 1, 1) / len(sub)
-    e_sp = max(abs(scipy_load(p / m.pressure_scale, F / m.force_scale, a, **ISSUE_SCIPY)[1]
-                   * m.radius / ref.solve(p, F).height - 1) for p, F in sub)
+    sub = states  # the same states: the ratio is of like with like
+
+    def scipy_pass(raise_lo):
+        """(seconds per solve, largest h0 error): one pass over the states
+        (about 5 s; a pass averages the machine's noise over 300 solves)"""
+        t = time.perf_counter()
+        hs = [scipy_load(p / m.pressure_scale, F / m.force_scale, a, raise_lo=raise_lo,
+                         **ISSUE_SCIPY)[1] * m.radius for p, F in sub]
+        t = (time.perf_counter() - t) / len(sub)
+        return t, max(abs(h / r - 1) for h, r in zip(hs, refs))
+    (t_sp, e_sp), (t_sp_narrow, _) = scipy_pass(False), scipy_pass(True)
     print(f"\nworking range: {n} states, F log-uniform 0.05-4 N, p uniform (p_min, 15 kPa]; "
           f"warm = from the state {WARM_STEP:.1%} lower in pressure; h0 error against rtol "
           f"1e-13. scipy route (issue 16): solve_ivp RK45 rtol {ISSUE_SCIPY['rtol']:g} atol "
           f"{ISSUE_SCIPY['atol']:g}, brentq xtol {ISSUE_SCIPY['xtol']:g} from l0 = 1.5 "
-          f"expanding, {len(sub)} of the states: {t_sp * 1e3:.1f} ms per solve, h0 error "
-          f"up to {e_sp:.1e}")
+          f"expanding, on the same states: {t_sp * 1e3:.1f} ms per solve, h0 error up "
+          f"to {e_sp:.1e}")
     print(f"cold-start surface: built in {t:.2f} s (once per material and process; the "
           "default material's is shipped)")
+    print(f"(with the low end raised as the bracket expands, scipy takes "
+          f"{t_sp_narrow * 1e3:.1f} ms: the last column)")
     print(f"{'route':28s} {'integrations':>12s} {'per solve':>10s} {'vs scipy':>9s} "
-          f"{'h0 error':>9s}")
+          f"{'h0 error':>9s} {'vs narrower':>11s}")
     for name, (c, w) in (("bracketed (no surface)", old), ("cold-start surface", new)):
         for kind, r in (("cold", c), ("warm", w)):
             print(f"{name + ', ' + kind:28s} {r['it']:12.2f} {r['t'] * 1e6:8.0f}us "
-                  f"{t_sp / r['t']:8.0f}x {r['err']:9.1e}")
+                  f"{t_sp / r['t']:8.0f}x {r['err']:9.1e} {t_sp_narrow / r['t']:10.0f}x")
     saved = old[0]["t"] - new[0]["t"]
     if saved > 0:
         print(f"the surface pays for its build after {t / saved:.0f} cold solves")

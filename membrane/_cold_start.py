@@ -128,20 +128,23 @@ def surface_read(surf, P, omr, out):
 
 
 @njit(cache=True)
-def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, delta_cold, u_near, P_near,
-                       omr_near, stats, res):
+def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold, u_near,
+                       P_near, omr_near, stats, res):
     """Load control at (P, rhoG) as solve_load, started from the surface.
 
     u_near (finite): the root of a nearby state (P_near, omr_near), moved by
     the surface's change between the two (its error varies slowly, so the
     difference is far better than either reading). Off the surface the
-    search starts from delta_cold (or from the near root) as solve_load."""
+    search starts from the near root, or cold from delta_cold (NaN: the
+    material's fitted guess, from its coefficients `guess`), as solve_load."""
     out = np.empty(3)
     near = math.isfinite(u_near)
     if not surface_read(surf, P, omr, out):
         if near:
             return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), True, stats,
                               res)
+        if not math.isfinite(delta_cold):
+            delta_cold = stretch_guess(P, omr, guess)
         return solve_load(P, rhoG, omr, mat, contact, rtol, delta_cold, False, stats, res)
     u0, slope, curv = out[0], out[1], out[2]
     if near and surface_read(surf, P_near, omr_near, out):

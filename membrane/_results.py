@@ -28,30 +28,23 @@ class Shot(NamedTuple):
     shot_status: int
 
 
-class SolveStats(NamedTuple):
-    iterations: int
-    integrations: int
-    rk_steps: int
-    rk_rejected: int
-
-
 def buffers():
     """Fresh (stats, res) arrays for one compiled solve."""
     return np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
 
 
 def read_shot(res):
+    v = res.tolist()  # (one conversion to Python floats: this runs on every solve)
     return Shot(
-        residual=float(res[K.R_RESIDUAL]), height=float(res[K.R_HEIGHT]),
-        volume=float(res[K.R_VOLUME]), pressure=float(res[K.R_P]),
-        delta=float(res[K.R_DELTA]), rho_g=float(res[K.R_RHOG]), omr=float(res[K.R_OMR]),
-        x_g=float(res[K.R_XG]), peak_pressure=float(res[K.R_PEAK_P]),
-        n_roots=int(res[K.R_N_ROOTS]), first_max=float(res[K.R_FIRST_MAX]), inner=float(res[K.R_INNER]),
-        shot_status=int(res[K.R_SHOT_STATUS]))
+        residual=v[K.R_RESIDUAL], height=v[K.R_HEIGHT], volume=v[K.R_VOLUME],
+        pressure=v[K.R_P], delta=v[K.R_DELTA], rho_g=v[K.R_RHOG], omr=v[K.R_OMR],
+        x_g=v[K.R_XG], peak_pressure=v[K.R_PEAK_P], n_roots=int(v[K.R_N_ROOTS]),
+        first_max=v[K.R_FIRST_MAX], inner=v[K.R_INNER], shot_status=int(v[K.R_SHOT_STATUS]))
 
 
-def read_stats(stats):
-    return SolveStats(iterations=int(stats[K.ST_ITERATIONS]),
-                      integrations=int(stats[K.ST_INTEGRATIONS]),
-                      rk_steps=int(stats[K.ST_RK_ACCEPTED]),
-                      rk_rejected=int(stats[K.ST_RK_REJECTED]))
+def stats_counts(stats):
+    """(iterations, integrations, rk_steps, rk_rejected) as ints, without
+    the named tuple (every solve reads them)."""
+    v = stats.tolist()
+    return (int(v[K.ST_ITERATIONS]), int(v[K.ST_INTEGRATIONS]), int(v[K.ST_RK_ACCEPTED]),
+            int(v[K.ST_RK_REJECTED]))

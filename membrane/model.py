@@ -5,7 +5,7 @@ compiled kernel from :mod:`membrane._shooting`, turn its status code into an
 exception or its result into an :class:`Equilibrium`.
 """
 import math
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 import pandas as pd
@@ -17,13 +17,13 @@ from . import cold_start
 from ._contact import X_POLE, disc_profile, edge_state, flat_contact
 from ._equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
 from ._materials import tension
-from ._results import buffers, read_shot, read_stats
+from ._results import buffers, read_shot, stats_counts
 from ._rk45 import N_STATS
 from ._windows import multi_root_windows
 from .contact import BondedDisc, ContactLaw, Frictionless, SlidingFriction
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
-from .limits import LENGTH_RANGE, MODULUS_RANGE, PROFILE_POINTS_MAX, check_nondimensional, \
-    in_range
+from .limits import LENGTH_RANGE, MODULUS_RANGE, P_MAX, PROFILE_POINTS_MAX, \
+    check_nondimensional, in_range
 from .materials import Material, MooneyRivlin
 from .validity import warnings_for
 
@@ -127,6 +127,23 @@ class Equilibrium:
             raise InvalidInputError(f"profile n = {n}: need at least 4 points and at most "
                                     f"{PROFILE_POINTS_MAX} (each is a step of the integrator)")
         return self.membrane._profile(self, n)
+
+
+_EQ_DEFAULTS = {f.name: f.default for f in fields(Equilibrium)
+                if f.default is not MISSING}
+EQ_NAMES = frozenset(f.name for f in fields(Equilibrium))
+
+
+def _new_equilibrium(**values):
+    """Equilibrium(**values) for the hot path: a frozen dataclass's __init__
+    sets each field through object.__setattr__, 2.4 us of a 45 us solve;
+    this fills the instance's dict at once (the same object: tests compare;
+    its one caller passes only field names, which tests/test_cold_start.py
+    checks against EQ_NAMES)."""
+    eq = object.__new__(Equilibrium)
+    eq.__dict__.update(_EQ_DEFAULTS)
+    eq.__dict__.update(values)
+    return eq
 
 
 class Membrane:
@@ -253,9 +270,10 @@ class Membrane:
             membrane=self)
 
     def _equilibrium(self, res, stats, pressure=None, force=None, branch="unique",
-                     in_contact=None, unreachable=False):
+                     in_contact=None, unreachable=False, shot=None):
         r0 = self.radius
-        shot, st = read_shot(res), read_stats(stats)
+        shot = read_shot(res) if shot is None else shot
+        iterations, integrations, rk_steps, rk_rejected = stats_counts(stats)
         if pressure is None:
             pressure = shot.pressure * self.pressure_scale
         if force is None:
@@ -273,12 +291,14 @@ class Membrane:
                       f"sheet would be stretched to {1.0 + shot.delta:.6g} at its {where}, past "
                       f"its locking (I1 - 3 >= jm from stretch {self._limit:.6g}): no state of "
                       "this material")
-        for name, value in (("height", height), ("pressure", pressure), ("force", force),
-                            ("volume", shot.volume)):
-            if not math.isfinite(value):
-                raise SolverError(f"non-finite {name} at pressure {pressure!r} Pa, "
-                                  f"force {force!r} N")
-        return Equilibrium(
+        if not (math.isfinite(height) and math.isfinite(pressure) and math.isfinite(force)
+                and math.isfinite(shot.volume)):
+            for name, value in (("height", height), ("pressure", pressure), ("force", force),
+                                ("volume", shot.volume)):
+                if not math.isfinite(value):
+                    raise SolverError(f"non-finite {name} at pressure {pressure!r} Pa, "
+                                      f"force {force!r} N")
+        return _new_equilibrium(
             pressure=float(pressure), force=float(force), height=float(height),
             plate_height=float(height - self._thinning(shot)),
             stretch0=1.0 + shot.delta,
@@ -287,8 +307,8 @@ class Membrane:
             volume=shot.volume * r0 ** 3, lifted=height > 0.0,
             in_contact=bool(in_contact), stable=True, branch=branch, membrane=self,
             _shot=(shot.pressure, shot.delta, shot.rho_g, shot.omr),
-            iterations=st.iterations, integrations=st.integrations, rk_steps=st.rk_steps,
-            rk_rejected=st.rk_rejected, residual=shot.residual)
+            iterations=iterations, integrations=integrations, rk_steps=rk_steps,
+            rk_rejected=rk_rejected, residual=shot.residual)
 
     def _thinning(self, shot):
         """(h - h_c) / 2, m: how far the sheet's top surface under the plate
@@ -384,7 +404,7 @@ class Membrane:
 
     def prepare_cold_start(self):
         """Build this material's cold-start surface now rather than after
-        cold_start.BUILD_AFTER cold solves (about 0.5 s, once per process
+        cold_start.BUILD_AFTER cold solves (about 1 s, once per process
         and material): cold load-control solves then start from it. No-op
         for laws whose free path has a limit point (they scan)."""
         if not self._scan:
@@ -449,12 +469,14 @@ class Membrane:
             return self._flat(p, F, in_contact=F > 0.0)
         P = p / self.pressure_scale
         f = F / self.force_scale
-        check_nondimensional(self, P=P, what=f"pressure {p!r} Pa, force {F!r} N")
+        if not P <= P_MAX:  # (the check itself only when it may refuse: every solve passes)
+            check_nondimensional(self, P=P, what=f"pressure {p!r} Pa, force {F!r} N")
         q = F / area_p  # rhoG^2
         rhoG = math.sqrt(q)
         omr = (area_p - F) / area_p / (1.0 + rhoG)  # 1 - rhoG without cancellation
         mat, contact, rtol = self._mat, self._contact, self.rtol
-        heavy = not self._scan and f > 0.0 and f >= self.heavy_load()
+        heavy = not self._scan and f > 0.0 and f >= (
+            self._heavy if self._heavy is not None else self.heavy_load())
         multi = self._scan or heavy  # a pressure may hold several states: say which this is
         windows = self._window_table() if heavy else None
         code = None
@@ -493,14 +515,15 @@ class Membrane:
                 # a guess moves the surface's start by the change from it
                 near = (cold_start.start_near(guess, self.radius, self.pressure_scale)
                         if warm is not None else (math.nan,) * 3)
-                cold = self._cold_guess(P, omr)
+                # (the kernel makes the fitted guess itself when it has no shift)
+                cold = math.nan if self._guess_shift is None else self._cold_guess(P, omr)
                 code, stats, res = _attempt(
                     lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
-                                                       cold, math.nan, math.nan, math.nan,
-                                                       st, r),
+                                                       self._guess, cold, math.nan, math.nan,
+                                                       math.nan, st, r),
                     None if warm is None else
                     lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
-                                                       cold, *near, st, r))
+                                                       self._guess, cold, *near, st, r))
             else:
                 # a cold start from the material's fitted guess takes the
                 # coarse first bracket step (measured over 300 random working-
@@ -529,7 +552,7 @@ class Membrane:
         elif multi and n_roots > 1:
             branch = (f"stable (smaller stretch) of {n_roots} equilibria at this "
                       "pressure; the others are unstable under pressure control")
-        eq = self._equilibrium(res, stats, pressure=p, force=F, branch=branch)
+        eq = self._equilibrium(res, stats, pressure=p, force=F, branch=branch, shot=shot)
         if self._bonded and not eq.lifted:
             return self._flat(p, F, in_contact=True)
         return eq

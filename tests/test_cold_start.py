@@ -77,8 +77,8 @@ def _kernel_solve(surf, p, F, membrane=M):
     omr = (area - F) / area / (1.0 + rho_g)
     stats, res = buffers()
     code = C.solve_load_surface(P, rho_g, omr, membrane._mat, membrane._contact,
-                                membrane.rtol, surf, 0.1, math.nan, math.nan, math.nan,
-                                stats, res)
+                                membrane.rtol, surf, membrane._guess, math.nan, math.nan,
+                                math.nan, math.nan, stats, res)
     return code, 1.0 + res[K.R_DELTA], stats[K.ST_INTEGRATIONS]
 
 
@@ -182,3 +182,17 @@ def test_the_surface_route_runs_as_plain_python():
             old = M.solve(p, F)
         assert new.stretch0 == pytest.approx(old.stretch0, rel=REL)
         assert new.integrations < old.integrations
+
+
+def test_the_fast_equilibrium_is_the_dataclass():
+    """model._new_equilibrium (the hot path's constructor) builds the same
+    frozen object as Equilibrium(...): equal, same repr and hash, frozen."""
+    import dataclasses
+
+    from membrane.model import EQ_NAMES, Equilibrium
+    eq = M.solve(8e3, 1.0)
+    assert set(eq.__dict__) == EQ_NAMES
+    same = Equilibrium(**{f.name: getattr(eq, f.name) for f in dataclasses.fields(eq)})
+    assert same == eq and repr(same) == repr(eq) and hash(same) == hash(eq)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        eq.height = 1.0
