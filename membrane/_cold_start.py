@@ -25,8 +25,12 @@ l0 - 1 and the slope vanish like b) and c = (d2R/du2) / (dR/du), the
 residual's curvature, which lets each step use a quadratic model of R(u):
 a step then leaves an error of about e^2 times the curvature's own error
 rather than e^2 times the curvature (measured: 2.5 shots per cold solve
-without it, see docs/accuracy-and-speed.md). NaN marks a node left out (a heavy
-load, whose path may turn, or a node without an equilibrium).
+without it, see docs/accuracy-and-speed.md). NaN marks a node without a root. Under
+a heavy load (one whose path turns) a node's root is whichever the
+bracketed search found; the surface is read only for states with one
+equilibrium (a light load, or a heavy one outside every window of three),
+where any root the search converges to is that one, so a node on another
+branch costs shots, never the answer.
 """
 import math
 
@@ -209,11 +213,10 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, slope, curv, stats, res):
 
 
 @njit(cache=True)
-def build_surface(mat, contact, rtol, guess, heavy, a0, da, n1, da2, na, nb, surf, stats,
-                  res):
+def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stats, res):
     """Fill surf (the layout above) with roots, slopes and curvatures solved
-    at every node lighter than `heavy` (f = pi P rhoG^2); others stay NaN.
-    Returns the number of nodes solved."""
+    at every node; a node without a root stays NaN. Returns the number of
+    nodes solved."""
     surf[SF_A0] = a0
     surf[SF_DA] = da
     surf[SF_N1] = n1
@@ -228,8 +231,6 @@ def build_surface(mat, contact, rtol, guess, heavy, a0, da, n1, da2, na, nb, sur
         for j in range(nb):
             b = max(j / (nb - 1.0), B_FLOOR)
             rhoG = 1.0 - b
-            if math.pi * P * rhoG * rhoG >= heavy:
-                continue
             code = solve_load(P, rhoG, b, mat, contact, rtol, stretch_guess(P, b, guess),
                               False, stats, res)
             if code != S.OK:

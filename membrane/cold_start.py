@@ -11,7 +11,8 @@ sweep, a Monte Carlo, a benchmark), or at once through
 :meth:`membrane.Membrane.prepare_cold_start`; a one-off solve never waits
 for it. Either way the answer agrees to the root tolerance (the surface only
 moves where the search starts). Laws whose free path has a limit point keep
-their own scan and use no surface.
+their own scan and use no surface; under a heavy load only states outside
+every window of three equilibria use it.
 """
 import math
 import os
@@ -46,16 +47,15 @@ _COLD_SOLVES = {}  # same key -> cold solves so far without a surface
 _SHIPPED = []  # [(key, surface)] once read, [] before; [None] if unreadable
 
 
-def build(mat, contact, guess, heavy):
-    """A new surface for kernel parameters (mat, contact), the material's
-    cold-guess coefficients and its heavy load (nodes at or above it are
-    left out). Returns (surface, nodes solved)."""
+def build(mat, contact, guess):
+    """A new surface for kernel parameters (mat, contact) and the material's
+    cold-guess coefficients. Returns (surface, nodes solved)."""
     a0, a1 = LOG_P_RANGE
     n1 = int(round((LOG_P_BREAK - a0) / LOG_P_STEPS[0])) + 1
     na = n1 + int(round((a1 - LOG_P_BREAK) / LOG_P_STEPS[1]))
     surf = np.empty(C.SF_HEAD + 3 * na * B_NODES)
     stats, res = buffers()
-    solved = C.build_surface(mat, contact, BUILD_RTOL, guess, heavy, a0, LOG_P_STEPS[0], n1,
+    solved = C.build_surface(mat, contact, BUILD_RTOL, guess, a0, LOG_P_STEPS[0], n1,
                              LOG_P_STEPS[1], na, B_NODES, surf, stats, res)
     return surf, solved
 
@@ -63,7 +63,7 @@ def build(mat, contact, guess, heavy):
 def build_for(membrane):
     """A new surface for a Membrane's material and contact law (timed by the
     benchmarks; Membrane.prepare_cold_start keeps one)."""
-    return build(membrane._mat, membrane._contact, membrane._guess, membrane.heavy_load())[0]
+    return build(membrane._mat, membrane._contact, membrane._guess)[0]
 
 
 class disabled:
@@ -148,7 +148,7 @@ def write_default(path=SHIPPED):
     temporary file, so that no half-written file ever has the final name)."""
     from .model import Membrane
     m = Membrane()
-    surf, solved = build(m._mat, m._contact, m._guess, m.heavy_load())
+    surf, solved = build(m._mat, m._contact, m._guess)
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".npz")
     os.close(fd)
     try:

@@ -410,6 +410,33 @@ class Membrane:
         if not self._scan:
             cold_start.prepare(self._key, self._make_surface)
 
+    def _unique_root(self, P, rhoG, omr, guess, warm):
+        """Load control where the state has one equilibrium: Newton from the
+        material's cold-start surface (issue 16) if it has one, a guess
+        moving the surface's start by the change from it; else the
+        bracketed search from the fitted guess (or the guess's stretch)."""
+        mat, contact, rtol = self._mat, self._contact, self.rtol
+        surf = cold_start.surface_for(self._key, self._make_surface, count=warm is None)
+        if surf is None:
+            # a cold start from the material's fitted guess takes the coarse
+            # first bracket step (measured over 300 random working-range
+            # solves: 5.95 integrations on average, against 6.20 with the
+            # fine step a neighbouring state warrants)
+            return _attempt(lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
+                                                       self._cold_guess(P, omr), False, st, r),
+                            warm)
+        near = (cold_start.start_near(guess, self.radius, self.pressure_scale)
+                if warm is not None else (math.nan,) * 3)
+        # (the kernel makes the fitted guess itself when the law has no shift)
+        cold = math.nan if self._guess_shift is None else self._cold_guess(P, omr)
+        return _attempt(
+            lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
+                                               self._guess, cold, math.nan, math.nan, math.nan,
+                                               st, r),
+            None if warm is None else
+            lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
+                                               self._guess, cold, *near, st, r))
+
     def _cold_guess(self, P, omr):
         """l0 - 1 to start a cold load-control search from: the material's
         guess, shifted by how far it missed the free path at this pressure
@@ -487,10 +514,7 @@ class Membrane:
         if heavy and windows.single_root(P, f):
             # a heavy load, but a pressure outside every window where its path
             # holds more than one equilibrium: the fast search finds the one
-            code, stats, res = _attempt(
-                lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
-                                           self._cold_guess(P, omr), False, st, r),
-                warm)
+            code, stats, res = self._unique_root(P, rhoG, omr, guess, warm)
         elif heavy and windows.hump_top(f) is not None:
             # inside or next to a window: down from the top of the hump to
             # the smallest-stretch root, then one shot at the valley's
@@ -509,30 +533,7 @@ class Membrane:
             code, stats, res = _attempt(
                 lambda st, r: K.solve_load_scan(P, f, mat, contact, rtol, st, r))
         else:
-            surf = cold_start.surface_for(self._key, self._make_surface, count=warm is None)
-            if surf is not None:
-                # Newton from the material's cold-start surface (issue 16);
-                # a guess moves the surface's start by the change from it
-                near = (cold_start.start_near(guess, self.radius, self.pressure_scale)
-                        if warm is not None else (math.nan,) * 3)
-                # (the kernel makes the fitted guess itself when it has no shift)
-                cold = math.nan if self._guess_shift is None else self._cold_guess(P, omr)
-                code, stats, res = _attempt(
-                    lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
-                                                       self._guess, cold, math.nan, math.nan,
-                                                       math.nan, st, r),
-                    None if warm is None else
-                    lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
-                                                       self._guess, cold, *near, st, r))
-            else:
-                # a cold start from the material's fitted guess takes the
-                # coarse first bracket step (measured over 300 random working-
-                # range solves: 5.95 integrations on average, against 6.20
-                # with the fine step a neighbouring state warrants)
-                code, stats, res = _attempt(
-                    lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
-                                               self._cold_guess(P, omr), False, st, r),
-                    warm)
+            code, stats, res = self._unique_root(P, rhoG, omr, guess, warm)
         if code != S.OK:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
         branch = "unique"

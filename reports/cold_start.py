@@ -15,8 +15,8 @@ def main(argv=None):
                     "(default: the shipped file)")
     args = ap.parse_args(argv)
     solved, n = cold_start.write_default(args.out)
-    print(f"wrote {args.out}: {solved} of {n} nodes solved (the rest are heavy loads, "
-          "whose path may turn: they keep the bracketed search)")
+    print(f"wrote {args.out}: {solved} of {n} nodes solved (the rest have no equilibrium "
+          "with stretches up to 20)")
     return 0
 
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from membrane import Membrane, MooneyRivlin, cold_start
+from membrane import Membrane, MooneyRivlin, Yeoh, cold_start
 from membrane import _cold_start as C
 from membrane import _shooting as K
 from membrane import _status as S
@@ -168,7 +168,7 @@ def test_the_shipped_surface_is_current():
 def test_the_shipped_file_is_written_whole(tmp_path):
     out = tmp_path / "s.npz"
     solved, n = cold_start.write_default(str(out))
-    assert 0.9 * n < solved < n and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
+    assert solved > 0.9 * n and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
     with np.load(out) as z:
         assert np.array_equal(z["mat"], M._mat)
 
@@ -196,3 +196,29 @@ def test_the_fast_equilibrium_is_the_dataclass():
     assert same == eq and repr(same) == repr(eq) and hash(same) == hash(eq)
     with pytest.raises(dataclasses.FrozenInstanceError):
         eq.height = 1.0
+
+
+def test_a_law_with_heavy_loads_keeps_its_stable_root():
+    """Ecoflex in Yeoh's form (benchmarks/solve.py's fit): its path turns
+    under loads from 0.9 N, so most working-range states are heavy. Those
+    with one equilibrium start from the surface (nodes there may hold any
+    branch's root), those inside a window of three keep the march down from
+    the hump: every answer is the bracketed route's, the stable root."""
+    m = Membrane(material=Yeoh(13871.83, -1132.581, 125.8357))
+    assert not m._scan and m.heavy_load() * m.force_scale < 1.0
+    m.prepare_cold_start()
+    states = working_states(60, seed=161)
+    new = [m.solve(p, F) for p, F in states]
+    with cold_start.disabled():
+        old = [m.solve(p, F) for p, F in states]
+    heavy = 0
+    for (p, F), a, b in zip(states, new, old):
+        assert a.stretch0 == pytest.approx(b.stretch0, rel=REL), (p, F)
+        assert a.branch == b.branch
+        heavy += F >= m.heavy_load() * m.force_scale
+    assert heavy >= 15  # (F is log-uniform: about 40 % of states)
+    # the states the surface serves: every one outside the windows (the path
+    # following inside them takes tens to hundreds of shots either way)
+    fast = [(a.integrations, b.integrations) for a, b in zip(new, old) if b.integrations <= 12]
+    assert len(fast) >= 30 and np.mean([a for a, _ in fast]) <= 3.0, fast
+    cold_start._SURFACES.pop(m._key, None)
