@@ -188,19 +188,6 @@ ISSUE_SCIPY = {"rtol": 1e-8, "atol": 1e-10, "xtol": 1e-12}
 WARM_STEP = 1e-3  # a warm solve starts from the state 0.1 % lower in pressure
 
 
-def working_states(m, n, seed=16):
-    """n states drawn over the working range: F log-uniform on 0.05 to 4 N,
-    p uniform on (p_min, 15 kPa]."""
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        F = math.exp(rng.uniform(math.log(0.05), math.log(4.0)))
-        p = rng.uniform(m.p_min(F), 15e3)
-        if p > m.p_min(F) * (1 + 1e-6):
-            out.append((p, F))
-    return out
-
-
 def _route(m, states, near, refs, reps):
     """Mean integrations, mean seconds and largest relative h0 error (against
     refs) of cold and of warm solves over the states."""
@@ -220,7 +207,7 @@ def working_range(quick):
     search), against issue 16's scipy route on the same states."""
     m = Membrane()
     n = 60 if quick else 300
-    states = working_states(m, n)
+    states = cold_start.working_states(m, n)
     near = [m.solve(p * (1 - WARM_STEP), F) for p, F in states]
     ref = Membrane(rtol=1e-13)
     refs = [ref.solve(p, F).height for p, F in states]

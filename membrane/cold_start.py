@@ -143,6 +143,20 @@ def start_near(guess, radius, pressure_scale):
             (area_p - F) / area_p / (1.0 + rho_g))
 
 
+def working_states(membrane, n, seed=16):
+    """n (pressure Pa, force N) states drawn over the working range issue 16
+    measures the surface on (benchmarks/solve.py, tests/test_cold_start.py):
+    F log-uniform on 0.05 to 4 N, p uniform on (p_min, 15 kPa]."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        F = math.exp(rng.uniform(math.log(0.05), math.log(4.0)))
+        p = rng.uniform(membrane.p_min(F), 15e3)
+        if p > membrane.p_min(F) * (1 + 1e-6):
+            out.append((p, F))
+    return out
+
+
 def write_default(path=SHIPPED):
     """Build the default membrane's surface and write it to path (through a
     temporary file, so that no half-written file ever has the final name)."""

@@ -22,15 +22,7 @@ REL = 2 * M.rtol
 
 
 def working_states(n, seed):
-    """States over issue 16's working range (as benchmarks/solve.py draws them)."""
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        F = math.exp(rng.uniform(math.log(0.05), math.log(4.0)))
-        p = rng.uniform(M.p_min(F), 15e3)
-        if p > M.p_min(F) * (1 + 1e-6):
-            out.append((p, F))
-    return out
+    return cold_start.working_states(M, n, seed)
 
 
 STATES = working_states(60, seed=160)
