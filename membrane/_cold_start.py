@@ -41,7 +41,7 @@ from . import _status as S
 from ._roots import N_SEARCH, search_accept, search_start_bracket_at, search_wants
 from ._shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_DELTA,
                         R_RESIDUAL, R_SHOT_STATUS, ROOT_XTOL, ST_ITERATIONS, converged, finish,
-                        settled, shoot, solve_load, stretch_guess)
+                        settled_at, shoot, solve_load, stretch_guess)
 
 SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
 SF_HEAD = 6
@@ -201,11 +201,16 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, slope, curv, stats, res):
     if math.isfinite(lo) and math.isfinite(hi):  # a bracket: Brent inside it
         sr = np.empty(N_SEARCH)
         search_start_bracket_at(sr, lo, r_lo, hi, r_hi, last, 1.0, tol, BRENT_RTOL, BRENT_MAX)
+        u_prev = last
+        r_prev = res[R_RESIDUAL] if res[R_SHOT_STATUS] == S.OK else math.nan
         while search_wants(sr):
             stats[ST_ITERATIONS] += 1
-            shoot(P, math.exp(sr[1]), rhoG, omr, mat, contact, rtol, stats, res)
-            if settled(res, rtol):
+            u = sr[1]
+            shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
+            if settled_at(res, rtol, u, u_prev, r_prev):
                 return S.OK
+            if res[R_SHOT_STATUS] == S.OK:
+                u_prev, r_prev = u, res[R_RESIDUAL]
             search_accept(sr, res[R_RESIDUAL])
         return finish(sr, converged(res, rtol))
     start = min(max(u if math.isfinite(u) else u0, LOG_DELTA_MIN), LOG_DELTA_MAX)

@@ -171,6 +171,19 @@ def settled(res, rtol):
 
 
 @njit(cache=True)
+def settled_at(res, rtol, u, u_prev, r_prev):
+    """settled, and the root no further than the root tolerance in u by the
+    slope from the previous shot (u_prev, r_prev; NaN: none yet). A residual
+    at the noise alone is not enough where dR/du is small against the
+    residual's scale (a light load on a wide annulus, l0 - 1 ~ 1e-4): there
+    such a shot was measured 2e-7 off in u, h0 1e-8 off at rtol 1e-9."""
+    if not settled(res, rtol):
+        return False
+    slope = (res[R_RESIDUAL] - r_prev) / (u - u_prev)
+    return slope > 0.0 and abs(res[R_RESIDUAL]) <= ROOT_XTOL * rtol * slope
+
+
+@njit(cache=True)
 def converged(res, rtol):
     """True if the last shot is a genuine, resolved zero of the residual.
 
@@ -255,11 +268,15 @@ def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res,
     increasing. Returns a status; res holds the root's shot. problem:
     PROBLEM_MEMBRANE_FOLDING lets the meridian turn past pi (heavy loads)."""
     sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
+    u_prev, r_prev = math.nan, math.nan
     while search_wants(sr):
         stats[ST_ITERATIONS] += 1
-        shoot(P, math.exp(sr[1]), rhoG, omr, mat, contact, rtol, stats, res, problem)
-        if settled(res, rtol):
+        u = sr[1]
+        shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res, problem)
+        if settled_at(res, rtol, u, u_prev, r_prev):
             return S.OK
+        if res[R_SHOT_STATUS] == S.OK:
+            u_prev, r_prev = u, res[R_RESIDUAL]
         search_accept(sr, res[R_RESIDUAL])
     return finish(sr, converged(res, rtol))
 
@@ -312,15 +329,21 @@ def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, r
         step *= 2.0
     sr = np.empty(N_SEARCH)
     search_start_bracket(sr, u_lo, r_lo, u_hi, r_hi, 1.0, ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
+    u_prev, r_prev = math.nan, math.nan
+    done = False
     while search_wants(sr):
         stats[ST_ITERATIONS] += 1
-        shoot(P, math.exp(sr[1]), rhoG, omr, mat, contact, rtol, stats, res,
+        u = sr[1]
+        shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res,
               PROBLEM_MEMBRANE_FOLDING)
-        if settled(res, rtol):
+        if settled_at(res, rtol, u, u_prev, r_prev):
+            done = True
             break
+        if res[R_SHOT_STATUS] == S.OK:
+            u_prev, r_prev = u, res[R_RESIDUAL]
         search_accept(sr, res[R_RESIDUAL])
     res[R_N_ROOTS] = n_roots
-    if settled(res, rtol):
+    if done:
         return S.OK
     return finish(sr, converged(res, rtol))
 
@@ -482,11 +505,15 @@ def _stretch_at_contact(f, v, u0, warm, mat, contact, rtol, stats, res):
     xG = 1 / sqrt(1 + exp(v)) holds load f: u = log(l0 - 1), R(u) increasing
     (more stretch and less pressure both open the meridian). Returns a status."""
     sr = start(u0, warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
+    u_prev, r_prev = math.nan, math.nan
     while search_wants(sr):
-        pressure_shot(f, math.exp(sr[1]), v, mat, contact, rtol, stats, res,
+        u = sr[1]
+        pressure_shot(f, math.exp(u), v, mat, contact, rtol, stats, res,
                       PROBLEM_MEMBRANE_FOLDING)
-        if settled(res, rtol):
+        if settled_at(res, rtol, u, u_prev, r_prev):
             return S.OK
+        if res[R_SHOT_STATUS] == S.OK:
+            u_prev, r_prev = u, res[R_RESIDUAL]
         search_accept(sr, res[R_RESIDUAL])
     return finish(sr, converged(res, rtol))
 

@@ -310,10 +310,13 @@ def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
             for _ in range(NEWTON_MAX):
                 if res[K.R_SHOT_STATUS] != S.OK:
                     break
-                if K.settled(res, rtol):
+                r = res[K.R_RESIDUAL]
+                # at the noise, and within the root tolerance by the secant
+                # (the noise alone can leave u far off where dR/du is small)
+                if K.settled(res, rtol) and slope > 0.0 and \
+                        abs(r) <= K.ROOT_XTOL * rtol * slope:
                     done = True
                     break
-                r = res[K.R_RESIDUAL]
                 if slope == 0.0 or not math.isfinite(slope):
                     break  # a flat or broken secant: the bracketed search takes over
                 du = -r / slope

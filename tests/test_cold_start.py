@@ -6,8 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from membrane import Membrane, MooneyRivlin, Yeoh, cold_start
+from membrane import Membrane, MembraneError, MooneyRivlin, Yeoh, cold_start
 from membrane import _cold_start as C
 from membrane import _shooting as K
 from membrane import _status as S
@@ -214,3 +216,39 @@ def test_a_law_with_heavy_loads_keeps_its_stable_root():
     fast = [(a.integrations, b.integrations) for a, b in zip(new, old) if b.integrations <= 12]
     assert len(fast) >= 30 and np.mean([a for a, _ in fast]) <= 3.0, fast
     cold_start._SURFACES.pop(m._key, None)
+
+
+@settings(max_examples=80, deadline=None)
+@given(radius=st.floats(0.005, 0.05), thickness=st.floats(0.0005, 0.005),
+       excess=st.floats(1e-9, 30.0), force=st.floats(1e-6, 8.0))
+def test_any_sheet_and_state_the_bracketed_answer(radius, thickness, excess, force):
+    """Any radius and thickness of the default silicone (one surface serves
+    them all, non-dimensionally), any load, from a billionth above p_min to
+    thirty times it: the surface's answer is the bracketed search's root and
+    as accurate as the default rtol promises, or both refuse the state
+    alike. (This found the bracketed search stopping on a residual "at the
+    noise" where dR/du is small against the residual's scale, a light load on
+    a wide annulus, up to 2e-7 off in u and h0 1e-8 off; it now stops there
+    only within the root tolerance by the slope, _shooting.settled_at.)"""
+    m = Membrane(radius=radius, thickness=thickness)
+    p = m.p_min(force) * (1.0 + excess)
+
+    def outcome():
+        try:
+            return m.solve(p, force)
+        except MembraneError as exc:
+            return type(exc)
+    new = outcome()
+    with cold_start.disabled():
+        old = outcome()
+    if isinstance(old, type) or isinstance(new, type):
+        assert new is old
+        return
+    assert new.stretch0 == pytest.approx(old.stretch0, rel=REL)
+    assert new.height == pytest.approx(old.height, rel=REL)
+    assert new.branch == old.branch
+    # against the reference, the integration's own error: a few rtol at the
+    # extremes drawn here (4.1 rtol measured at f = 64, P = 20.6, 1.6 % above
+    # p_min, scaling with rtol: the RK45's, not the root's)
+    ref = Membrane(radius=radius, thickness=thickness, rtol=1e-13).solve(p, force)
+    assert new.height == pytest.approx(ref.height, rel=10 * M.rtol)
