@@ -9,8 +9,9 @@ a solve reads its start and its slope from the surface by bicubic
 interpolation, takes a Newton step with the surface's slope, then secant
 steps, and stops where Brent would: the step it would take next is below
 the same root tolerance. (Not on a residual at the integration's noise
-alone, as the bracketed search may: where dR/du is small against the
-residual's scale, such a shot can still be 1e-8 off in u, measured.) Any doubt (a curled shot, a step leaving the bracket the shots have
+alone: where dR/du is small against the residual's scale such a shot was
+measured 2e-7 off in u; the bracketed searches now check the same with the
+slope from their last shot, _shooting.settled_at.) Any doubt (a curled shot, a step leaving the bracket the shots have
 found, a step longer than the surface can be that wrong) hands over to the
 bracketed search with what the shots found so far.
 
