@@ -4,16 +4,18 @@ A bracket-then-Brent search from a rough guess spends about six shots per
 cold solve. The root of a load-control solve, u = log(l0 - 1), is a smooth
 function of (log P, 1 - rhoG) for one material's dimensionless parameters,
 and so is the residual's slope dR/du there. Both are tabulated once per
-material on a grid (the cold-start surface, built by :func:`build_surface`);
-a solve reads its start and its slope from the surface by bicubic
-interpolation, takes a Newton step with the surface's slope, then secant
-steps, and stops where Brent would: the step it would take next is below
+material on a grid (the cold-start surface, built by :func:`build_surface`),
+with the residual's curvature; a solve reads its start, slope and curvature
+from the surface by bicubic interpolation, takes a Newton step on the
+quadratic model of R(u), then the same with the slope from its last two
+shots, and stops where Brent would: the step it would take next is below
 the same root tolerance. (Not on a residual at the integration's noise
 alone: where dR/du is small against the residual's scale such a shot was
 measured 2e-7 off in u; the bracketed searches now check the same with the
-slope from their last shot, _shooting.settled_at.) Any doubt (a curled shot, a step leaving the bracket the shots have
-found, a step longer than the surface can be that wrong) hands over to the
-bracketed search with what the shots found so far.
+slope from their last shot, _shooting.settled_at.) Any doubt (a curled
+shot, a step leaving the bracket the shots have found, a step longer than
+the surface can be that wrong) hands over to the bracketed search with what
+the shots found so far.
 
 Surface layout (one flat array, numba's cheapest container):
     [a0, da, n1, da2, na, nb, g (na * nb, row-major in a), s, c (the same)]
@@ -39,10 +41,11 @@ import numpy as np
 from numba import njit
 
 from . import _status as S
-from ._roots import N_SEARCH, search_accept, search_start_bracket_at, search_wants
+from ._equations import PROBLEM_MEMBRANE
+from ._roots import N_SEARCH, search_start_bracket_at
 from ._shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_DELTA,
                         R_RESIDUAL, R_SHOT_STATUS, ROOT_XTOL, ST_ITERATIONS, converged, finish,
-                        settled_at, shoot, solve_load, stretch_guess)
+                        run_load_search, shoot, solve_load, stretch_guess)
 
 SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
 SF_HEAD = 6
@@ -202,17 +205,10 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, slope, curv, stats, res):
     if math.isfinite(lo) and math.isfinite(hi):  # a bracket: Brent inside it
         sr = np.empty(N_SEARCH)
         search_start_bracket_at(sr, lo, r_lo, hi, r_hi, last, 1.0, tol, BRENT_RTOL, BRENT_MAX)
-        u_prev = last
-        r_prev = res[R_RESIDUAL] if res[R_SHOT_STATUS] == S.OK else math.nan
-        while search_wants(sr):
-            stats[ST_ITERATIONS] += 1
-            u = sr[1]
-            shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
-            if settled_at(res, rtol, u, u_prev, r_prev):
-                return S.OK
-            if res[R_SHOT_STATUS] == S.OK:
-                u_prev, r_prev = u, res[R_RESIDUAL]
-            search_accept(sr, res[R_RESIDUAL])
+        r_last = res[R_RESIDUAL] if res[R_SHOT_STATUS] == S.OK else math.nan
+        if run_load_search(sr, P, rhoG, omr, mat, contact, rtol, last, r_last, stats, res,
+                           PROBLEM_MEMBRANE):
+            return S.OK
         return finish(sr, converged(res, rtol))
     start = min(max(u if math.isfinite(u) else u0, LOG_DELTA_MIN), LOG_DELTA_MAX)
     return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(start), True, stats, res)

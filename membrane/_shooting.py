@@ -268,17 +268,29 @@ def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res,
     increasing. Returns a status; res holds the root's shot. problem:
     PROBLEM_MEMBRANE_FOLDING lets the meridian turn past pi (heavy loads)."""
     sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
-    u_prev, r_prev = math.nan, math.nan
+    if run_load_search(sr, P, rhoG, omr, mat, contact, rtol, math.nan, math.nan, stats, res,
+                       problem):
+        return S.OK
+    return finish(sr, converged(res, rtol))
+
+
+@njit(cache=True)
+def run_load_search(sr, P, rhoG, omr, mat, contact, rtol, u_prev, r_prev, stats, res,
+                    problem):
+    """Shoot a load-control search sr over u = log(l0 - 1) to its end.
+    (u_prev, r_prev): the last OK shot before it (NaN: none), for the slope
+    settled_at needs. True if a shot settled at the root (res holds it);
+    False when the search ended otherwise (finish(sr, ...) says how)."""
     while search_wants(sr):
         stats[ST_ITERATIONS] += 1
         u = sr[1]
         shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res, problem)
         if settled_at(res, rtol, u, u_prev, r_prev):
-            return S.OK
+            return True
         if res[R_SHOT_STATUS] == S.OK:
             u_prev, r_prev = u, res[R_RESIDUAL]
         search_accept(sr, res[R_RESIDUAL])
-    return finish(sr, converged(res, rtol))
+    return False
 
 
 # first step down in u from the top of the hump (measured: the stable root
@@ -329,19 +341,8 @@ def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, r
         step *= 2.0
     sr = np.empty(N_SEARCH)
     search_start_bracket(sr, u_lo, r_lo, u_hi, r_hi, 1.0, ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
-    u_prev, r_prev = math.nan, math.nan
-    done = False
-    while search_wants(sr):
-        stats[ST_ITERATIONS] += 1
-        u = sr[1]
-        shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res,
-              PROBLEM_MEMBRANE_FOLDING)
-        if settled_at(res, rtol, u, u_prev, r_prev):
-            done = True
-            break
-        if res[R_SHOT_STATUS] == S.OK:
-            u_prev, r_prev = u, res[R_RESIDUAL]
-        search_accept(sr, res[R_RESIDUAL])
+    done = run_load_search(sr, P, rhoG, omr, mat, contact, rtol, math.nan, math.nan, stats,
+                           res, PROBLEM_MEMBRANE_FOLDING)
     res[R_N_ROOTS] = n_roots
     if done:
         return S.OK

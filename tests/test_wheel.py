@@ -64,6 +64,12 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
     env["MEMBRANE_ACTUATOR_DATA"] = str(tmp_path / "userdata")
+    # the kernels as plain Python: what this test is for is the installed
+    # package (its data, its entry point, that it writes nothing into the
+    # installation), and compiling every kernel afresh for a new install path
+    # was about two of this suite's fifteen minutes; the same code compiled
+    # runs in every other test, and the nojit subset runs it as Python too
+    env["NUMBA_DISABLE_JIT"] = "1"
     where = _run([str(py), "-c", "import membrane, controller, reports, cli; "
                   "from membrane.data import default_table_path as d; "
                   "from membrane import cold_start as c; "
