@@ -67,15 +67,6 @@ def _lagrange_at(x, z0, z1, z2, z3, w):
 
 
 @njit(cache=True)
-def _lagrange(t, w):
-    """Cubic Lagrange weights for nodes -1, 0, 1, 2 at t (in [0, 1] inside)."""
-    w[0] = -t * (t - 1.0) * (t - 2.0) / 6.0
-    w[1] = (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0
-    w[2] = -(t + 1.0) * t * (t - 2.0) / 2.0
-    w[3] = (t + 1.0) * t * (t - 1.0) / 6.0
-
-
-@njit(cache=True)
 def node_a(surf, i):
     """log P at node i of the surface's first axis."""
     n1 = surf[SF_N1]
@@ -111,7 +102,7 @@ def surface_read(surf, P, omr, out):
     wb = np.empty(4)
     _lagrange_at(a, node_a(surf, i - 1), node_a(surf, i), node_a(surf, i + 1),
                  node_a(surf, i + 2), wa)
-    _lagrange(y - j, wb)
+    _lagrange_at(y, j - 1.0, float(j), j + 1.0, j + 2.0, wb)  # (b's nodes, in index units)
     g = 0.0
     s = 0.0
     c = 0.0

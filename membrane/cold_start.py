@@ -132,15 +132,11 @@ def prepare(key, make):
     return surf
 
 
-def start_near(guess, radius, pressure_scale):
-    """(u, P, 1 - rhoG) of a nearby lifted Equilibrium (read with this
-    membrane's scales, 1 - rhoG without cancellation), for the surface's
-    warm start."""
-    p, F = guess.pressure, guess.force
-    area_p = math.pi * radius ** 2 * p
-    rho_g = math.sqrt(F / area_p)
-    return (math.log(guess.stretch0 - 1.0), p / pressure_scale,
-            (area_p - F) / area_p / (1.0 + rho_g))
+def start_near(guess):
+    """(u, P, 1 - rhoG) of a nearby lifted Equilibrium, for the surface's
+    warm start: its own shot's non-dimensional state."""
+    P, delta, _, omr = guess._shot
+    return math.log(delta), P, omr
 
 
 def working_states(membrane, n, seed=16):

@@ -34,14 +34,7 @@ def in_range(name, value, bounds, unit):
 
 def check_nondimensional(membrane, P=None, f=None, H=None, what=""):
     """Refuse a pressure, load or height so far beyond the membrane's scales
-    that no equilibrium with contact stretches up to 20 can hold it. what:
-    the state, or a callable that says it (only called for a message)."""
-    if not ((P is None or P <= P_MAX) and (f is None or f <= F_MAX)
-            and (H is None or H <= H_MAX)):
-        _refuse(membrane, P, f, H, what() if callable(what) else what)
-
-
-def _refuse(membrane, P, f, H, what):
+    that no equilibrium with contact stretches up to 20 can hold it."""
     if P is not None and P > P_MAX:
         raise NoEquilibriumError(
             f"{what}: the pressure is {P:.3g} times the membrane's scale 2 h C1 / r0 = "

@@ -425,8 +425,7 @@ class Membrane:
             return _attempt(lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
                                                        self._cold_guess(P, omr), False, st, r),
                             warm)
-        near = (cold_start.start_near(guess, self.radius, self.pressure_scale)
-                if warm is not None else (math.nan,) * 3)
+        near = cold_start.start_near(guess) if warm is not None else (math.nan,) * 3
         # (the kernel makes the fitted guess itself when the law has no shift)
         cold = math.nan if self._guess_shift is None else self._cold_guess(P, omr)
         return _attempt(
