@@ -5,20 +5,36 @@ cold solve. The root of a load-control solve, u = log(l0 - 1), is a smooth
 function of (log P, 1 - rhoG) for one material's dimensionless parameters,
 and so is the residual's slope dR/du there. Both are tabulated once per
 material on a grid (the cold-start surface, built by :func:`build_surface`),
-with the residual's curvature; a solve reads its start, slope and curvature
-from the surface by bicubic interpolation, takes a Newton step on the
-quadratic model of R(u), then the same with the slope from its last two
-shots, and stops where Brent would: the step it would take next is below
-the same root tolerance. (Not on a residual at the integration's noise
-alone: where dR/du is small against the residual's scale such a shot was
-measured 2e-7 off in u; the bracketed searches now check the same with the
-slope from their last shot, _shooting.settled_at.) Any doubt (a curled
-shot, a step leaving the bracket the shots have found, a step longer than
-the surface can be that wrong) hands over to the bracketed search with what
-the shots found so far.
+with the residual's curvature and the log-derivatives in u of the shot's
+outputs h0, V and w = 1 - xG; a solve reads its start, slope and curvature
+from the surface by bicubic interpolation and takes a Newton step on the
+quadratic model of R(u).
+
+One shot is then enough when that step is short: the step's own error is
+the slope's relative error times the step (plus the curvature's times its
+square), and the outputs at the root are the shot's moved along their
+log-derivatives by the step, with an error of the derivatives' error times
+the step (plus the second-order term). The read estimates its errors (how
+much a stencil moved by one node changes it: at least twice the error of a
+smooth layer), and :func:`accept_linear` takes the first shot, moved to the
+root, when both bounds are within the root tolerance the bracketed search
+stops at. The answer is then an extrapolation of one shot by at most about
+1e-6 in u, not a shot at the root itself; tests/test_cold_start.py checks
+it against a fresh shot there and against the bracketed search.
+
+Otherwise the solve goes on with the slope from its last two shots and
+stops where Brent would: the step it would take next is below the same
+root tolerance. (Not on a residual at the integration's noise alone: where
+dR/du is small against the residual's scale such a shot was measured 2e-7
+off in u; the bracketed searches now check the same with the slope from
+their last shot, _shooting.settled_at.) Any doubt (a curled shot, a step
+leaving the bracket the shots have found, a step longer than the surface
+can be that wrong) hands over to the bracketed search with what the shots
+found so far.
 
 Surface layout (one flat array, numba's cheapest container):
-    [a0, da, n1, da2, na, nb, g (na * nb, row-major in a), s, c (the same)]
+    [a0, da, n1, da2, na, nb, d2, then six layers of na * nb nodes
+     (row-major in a): g, s, c, lh, lv, lw]
 with a = log P on nodes a0 + i da up to node n1 - 1 and da2 apart from
 there (finer where the path steepens: measured, the start's error at
 p = 6 to 15 kPa was 20 times that below with one spacing), and b = 1 - rhoG
@@ -28,12 +44,22 @@ l0 - 1 and the slope vanish like b) and c = (d2R/du2) / (dR/du), the
 residual's curvature, which lets each step use a quadratic model of R(u):
 a step then leaves an error of about e^2 times the curvature's own error
 rather than e^2 times the curvature (measured: 2.5 shots per cold solve
-without it, see docs/accuracy-and-speed.md). NaN marks a node without a root. Under
-a heavy load (one whose path turns) a node's root is whichever the
-bracketed search found; the surface is read only for states with one
-equilibrium (a light load, or a heavy one outside every window of three),
-where any root the search converges to is that one, so a node on another
-branch costs shots, never the answer.
+without it, see docs/accuracy-and-speed.md); lh, lv, lw = d log(h0, V, w)
+/ du, and d2 the largest |d2 log(h0, V, w) / du2| over the nodes (for the
+outputs' second-order term). The derivatives are fourth-order central
+differences of shots 1e-3 and 2e-3 either side of each node's root. NaN
+marks a node without a root. Under a heavy load (one whose path turns) a
+node's root is whichever the bracketed search found; the surface is read
+only for states with one equilibrium (a light load, or a heavy one outside
+every window of three), where any root the search converges to is that
+one, so a node on another branch costs shots, never the answer.
+
+What the surface's errors cost: a wrong start or curvature costs shots; so
+does noise at the slope's or a derivative's nodes (the read's estimate sees
+it). The estimate cannot see a slope or derivative layer wrong by the same
+factor everywhere: a one-shot answer rests on those layers to first order
+in its step. A surface is only ever built by build_surface for the key it is
+used with, and the shipped one is checked against a fresh build.
 """
 import math
 
@@ -44,17 +70,32 @@ from . import _status as S
 from ._equations import PROBLEM_MEMBRANE
 from ._roots import N_SEARCH, search_start_bracket_at
 from ._shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_DELTA,
-                        R_RESIDUAL, R_SHOT_STATUS, ROOT_XTOL, ST_ITERATIONS, converged, finish,
-                        run_load_search, shoot, solve_load, stretch_guess)
+                        R_HEIGHT, R_RESIDUAL, R_SHOT_STATUS, R_VOLUME, R_W, R_XG, ROOT_XTOL,
+                        ST_ITERATIONS, converged, finish, run_load_search, shoot, solve_load,
+                        stretch_guess)
 
-SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
-SF_HEAD = 6
+SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB, SF_D2 = range(7)
+SF_HEAD = 7
+# the layers, each na * nb nodes (see the module's docstring)
+L_G, L_S, L_C, L_LH, L_LV, L_LW = range(6)
+N_LAYERS = 6
+# what surface_read fills: the start, the slope and the curvature, their
+# estimated errors, the log-derivatives of h0, V and w and their
+# largest estimated error
+O_U, O_SLOPE, O_CURV, O_SLOPE_ERR, O_CURV_ERR, O_LH, O_LV, O_LW, O_DERIV_ERR = range(9)
+N_READ = 9
 NEWTON_MAX = 6  # Newton and secant shots before the bracketed search takes over
 # a step in u longer than this means the start was far off (the surface is
 # good to about 1e-3): bracket instead of trusting the slope
 NEWTON_STEP_MAX = 0.5
-SLOPE_STEP = 1e-3  # central difference in u for the slope nodes (see build_surface)
+SLOPE_STEP = 1e-3  # difference step in u for the derivative nodes (see build_surface)
 B_FLOOR = 1e-9  # the b = 0 column is solved at this b (the limit is reached long before)
+# A floor under the read's error estimates of the slope and the derivatives
+# (relative): the nodes' fourth-order differences of values good to about
+# BUILD_RTOL (1e-9) over steps of SLOPE_STEP carry about 1.5 rtol / SLOPE_STEP
+# = 1.5e-6 of integration noise, which the stencils' disagreement sees only
+# where it happens to differ between neighbours. Derived, not measured.
+NODE_NOISE = 1.5e-6
 
 
 @njit(cache=True)
@@ -85,9 +126,39 @@ def _cell_a(surf, a):
 
 
 @njit(cache=True)
+def _stencil(surf, layer, i, j, wa, wb):
+    """The 4 x 4 Lagrange sum of one layer around cell (i, j); NaN if the
+    stencil holds a left-out node."""
+    nb = int(surf[SF_NB])
+    base = SF_HEAD + layer * int(surf[SF_NA]) * nb
+    v = 0.0
+    for p in range(4):
+        row = base + (i - 1 + p) * nb + (j - 1)
+        for q in range(4):
+            v += wa[p] * wb[q] * surf[row + q]
+    return v
+
+
+@njit(cache=True)
+def _weights_a(surf, a, i, w):
+    _lagrange_at(a, node_a(surf, i - 1), node_a(surf, i), node_a(surf, i + 1),
+                 node_a(surf, i + 2), w)
+
+
+@njit(cache=True)
 def surface_read(surf, P, omr, out):
-    """(u, dR/du, curvature) at (P, 1 - rhoG = omr) into out[0:3]. Returns False
-    if the point is off the surface or its stencil holds a left-out node."""
+    """Fill out (N_READ, the O_ fields) at (P, 1 - rhoG = omr). Returns False
+    if the point is off the surface or the start's stencil holds a left-out
+    node.
+
+    The error estimates (O_SLOPE_ERR of log dR/du, O_CURV_ERR, O_DERIV_ERR the largest of
+    the log-derivatives') are the change when the stencil moves one node
+    along each axis, summed over the two. For a smooth layer the moved
+    cubic's error less the first's is 4 x (x - 1) (x - 2) h^4 f4 / 24 against
+    the first's own (x + 1) x (x - 1) (x - 2) h^4 f4 / 24 (cell coordinate x
+    in [0, 1], f4 the fourth derivative), so the change is at least twice the
+    read's error anywhere in the cell; a noisy node shows as a change too.
+    NaN estimates are made infinite (the read is then only a start)."""
     if not (P > 0.0 and omr > 0.0 and omr <= 1.0):
         return False
     na, nb = int(surf[SF_NA]), int(surf[SF_NB])
@@ -100,29 +171,38 @@ def surface_read(surf, P, omr, out):
     j = min(max(int(math.floor(y)), 1), nb - 3)
     wa = np.empty(4)
     wb = np.empty(4)
-    _lagrange_at(a, node_a(surf, i - 1), node_a(surf, i), node_a(surf, i + 1),
-                 node_a(surf, i + 2), wa)
+    _weights_a(surf, a, i, wa)
     _lagrange_at(y, j - 1.0, float(j), j + 1.0, j + 2.0, wb)  # (b's nodes, in index units)
-    g = 0.0
-    s = 0.0
-    c = 0.0
-    n = na * nb
-    for p in range(4):
-        for q in range(4):
-            k = SF_HEAD + (i - 1 + p) * nb + (j - 1 + q)
-            gv = surf[k]
-            sv = surf[k + n]
-            cv = surf[k + 2 * n]
-            if not (math.isfinite(gv) and math.isfinite(sv) and math.isfinite(cv)):
-                return False
-            w = wa[p] * wb[q]
-            g += w * gv
-            s += w * sv
-            c += w * cv
+    g = _stencil(surf, L_G, i, j, wa, wb)
+    s = _stencil(surf, L_S, i, j, wa, wb)
+    c = _stencil(surf, L_C, i, j, wa, wb)
+    if not (math.isfinite(g) and math.isfinite(s) and math.isfinite(c)):
+        return False
     lb = math.log(omr)
-    out[0] = g + lb
-    out[1] = math.exp(s + lb)
-    out[2] = c
+    out[O_U] = g + lb
+    out[O_SLOPE] = math.exp(s + lb)
+    out[O_CURV] = c
+    # the moved stencils: one node on along each axis (back at the far end)
+    i2 = i + 1 if i + 1 <= na - 3 else i - 1
+    j2 = j + 1 if j + 1 <= nb - 3 else j - 1
+    wa2 = np.empty(4)
+    wb2 = np.empty(4)
+    _weights_a(surf, a, i2, wa2)
+    _lagrange_at(y, j2 - 1.0, float(j2), j2 + 1.0, j2 + 2.0, wb2)
+    err = (abs(_stencil(surf, L_S, i2, j, wa2, wb) - s)
+           + abs(_stencil(surf, L_S, i, j2, wa, wb2) - s))
+    out[O_SLOPE_ERR] = err if math.isfinite(err) else math.inf
+    err = (abs(_stencil(surf, L_C, i2, j, wa2, wb) - c)
+           + abs(_stencil(surf, L_C, i, j2, wa, wb2) - c))
+    out[O_CURV_ERR] = err if math.isfinite(err) else math.inf
+    worst = 0.0
+    for k in range(3):
+        v = _stencil(surf, L_LH + k, i, j, wa, wb)
+        out[O_LH + k] = v
+        e = (abs(_stencil(surf, L_LH + k, i2, j, wa2, wb) - v)
+             + abs(_stencil(surf, L_LH + k, i, j2, wa, wb2) - v))
+        worst = max(worst, e) if math.isfinite(e) else math.inf
+    out[O_DERIV_ERR] = worst
     return True
 
 
@@ -136,30 +216,66 @@ def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold
     difference is far better than either reading). Off the surface the
     search starts from the near root, or cold from delta_cold (NaN: the
     material's fitted guess, from its coefficients `guess`), as solve_load."""
-    out = np.empty(3)
+    read = np.empty(N_READ)
     near = math.isfinite(u_near)
-    if not surface_read(surf, P, omr, out):
+    if not surface_read(surf, P, omr, read):
         if near:
             return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), True, stats,
                               res)
         if not math.isfinite(delta_cold):
             delta_cold = stretch_guess(P, omr, guess)
         return solve_load(P, rhoG, omr, mat, contact, rtol, delta_cold, False, stats, res)
-    u0, slope, curv = out[0], out[1], out[2]
-    if near and surface_read(surf, P_near, omr_near, out):
-        u0 = u_near + (u0 - out[0])
-    return newton_load(P, rhoG, omr, mat, contact, rtol, u0, slope, curv, stats, res)
+    u0 = read[O_U]
+    if near:
+        at_near = np.empty(N_READ)
+        if surface_read(surf, P_near, omr_near, at_near):
+            u0 = u_near + (u0 - at_near[O_U])
+    return newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, surf[SF_D2], stats, res)
 
 
 @njit(cache=True)
-def newton_load(P, rhoG, omr, mat, contact, rtol, u0, slope, curv, stats, res):
-    """Newton from u0 with the residual's slope and curvature estimates (a
+def accept_linear(res, u, step, r, read, d2, tol):
+    """Accept the shot at u (residual r) moved by the Newton step `step` of
+    the surface's slope and curvature, if the root and the outputs it gives
+    are within the root tolerance tol of a shot at the root: the outputs h0,
+    V and w moved by their log-derivatives from the surface, the stretch to
+    the root. Bounds (a = |step|):
+      root:    a (e_s + NODE_NOISE) + a^2 (|c| + e_c)  (the slope's error,
+               and the quadratic model's with the whole curvature doubted)
+      outputs: a (e_d + NODE_NOISE) + d2 a^2 / 2       (the log-derivatives'
+               error, and the second-order term by the surface's largest
+               second log-derivative d2)
+    with e_s, e_c, e_d the read's error estimates. Fills res as the root's
+    shot (its residual: the root bound times the slope, signed as the shot's)
+    and returns True; False leaves res as it was."""
+    a = abs(step)
+    root_err = (a * (read[O_SLOPE_ERR] + NODE_NOISE)
+                + a * a * (abs(read[O_CURV]) + read[O_CURV_ERR]))
+    out_err = a * (read[O_DERIV_ERR] + NODE_NOISE) + 0.5 * d2 * a * a
+    if not (root_err <= tol and out_err <= tol):
+        return False
+    res[R_HEIGHT] *= math.exp(read[O_LH] * step)
+    res[R_VOLUME] *= math.exp(read[O_LV] * step)
+    w = res[R_W]
+    w_new = w * math.exp(read[O_LW] * step)
+    res[R_W] = w_new
+    res[R_XG] -= w_new - w  # (x_g = 1 - w, each kept where it is the small one)
+    res[R_DELTA] = math.exp(u + step)
+    res[R_RESIDUAL] = math.copysign(root_err * read[O_SLOPE], r)
+    return True
+
+
+@njit(cache=True)
+def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, d2, stats, res):
+    """Newton from u0 with the surface's slope and curvature (read, a
     quadratic model of R(u)), then the same with the slope from the last two
-    shots; the bracketed search from what was found if a step is in doubt."""
+    shots; the bracketed search from what was found if a step is in doubt.
+    The first shot alone is the answer when its step is short enough for the
+    surface's derivatives to carry it to the root (accept_linear)."""
     tol = ROOT_XTOL * rtol
     lo, r_lo = -math.inf, math.nan
     hi, r_hi = math.inf, math.nan
-    u, s = u0, slope
+    u, s, curv = u0, read[O_SLOPE], read[O_CURV]
     u_prev, r_prev = math.nan, math.nan
     last = math.nan
     for k in range(NEWTON_MAX):
@@ -188,6 +304,10 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, slope, curv, stats, res):
         step = newton / (1.0 + 0.5 * curv * newton) if abs(curv * newton) < 0.5 else newton
         if abs(step) <= tol and converged(res, rtol):
             return S.OK
+        # (the first shot's slope is the surface's, whose error the read
+        # estimates; a later one's is the secant's)
+        if k == 0 and accept_linear(res, u, step, r, read, d2, tol):
+            return S.OK
         u_next = u + step
         if abs(step) > NEWTON_STEP_MAX or not (lo < u_next < hi):
             break
@@ -206,9 +326,22 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, slope, curv, stats, res):
 
 
 @njit(cache=True)
+def _difference(f2m, f1m, f1p, f2p, h):
+    """The fourth-order central first difference (error h^4 f5 / 30)."""
+    return (8.0 * (f1p - f1m) - (f2p - f2m)) / (12.0 * h)
+
+
+@njit(cache=True)
+def _second_difference(f2m, f1m, f0, f1p, f2p, h):
+    """The fourth-order central second difference."""
+    return (16.0 * (f1p + f1m) - (f2p + f2m) - 30.0 * f0) / (12.0 * h * h)
+
+
+@njit(cache=True)
 def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stats, res):
-    """Fill surf (the layout above) with roots, slopes and curvatures solved
-    at every node; a node without a root stays NaN. Returns the number of
+    """Fill surf (the layout above) with roots, slopes, curvatures and the
+    outputs' log-derivatives solved at every node; a node without a root
+    (or with a shot that fails around it) stays NaN. Returns the number of
     nodes solved."""
     surf[SF_A0] = a0
     surf[SF_DA] = da
@@ -218,7 +351,10 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
     surf[SF_NB] = nb
     n = na * nb
     surf[SF_HEAD:] = math.nan
+    d2 = 0.0
     solved = 0
+    # shots at u + m SLOPE_STEP, m = -2, -1, 0 (the root), 1, 2: residual, h0, V, w
+    rv = np.empty((5, 4))
     for i in range(na):
         P = math.exp(node_a(surf, i))
         for j in range(nb):
@@ -229,20 +365,39 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
             if code != S.OK:
                 continue
             u = math.log(res[R_DELTA])
-            shoot(P, math.exp(u + SLOPE_STEP), rhoG, b, mat, contact, rtol, stats, res)
-            r_up = res[R_RESIDUAL]
-            ok_up = res[R_SHOT_STATUS] == S.OK
-            shoot(P, math.exp(u - SLOPE_STEP), rhoG, b, mat, contact, rtol, stats, res)
-            r_dn = res[R_RESIDUAL]
-            slope = (r_up - r_dn) / (2.0 * SLOPE_STEP)
-            if not (ok_up and res[R_SHOT_STATUS] == S.OK and slope > 0.0):
+            rv[2, 0] = 0.0  # R = 0 at the root, to the root tolerance (see below)
+            rv[2, 1] = res[R_HEIGHT]
+            rv[2, 2] = res[R_VOLUME]
+            rv[2, 3] = res[R_W]
+            good = True
+            for m in (0, 1, 3, 4):
+                shoot(P, math.exp(u + (m - 2) * SLOPE_STEP), rhoG, b, mat, contact, rtol,
+                      stats, res)
+                if res[R_SHOT_STATUS] != S.OK:
+                    good = False
+                    break
+                rv[m, 0] = res[R_RESIDUAL]
+                rv[m, 1] = res[R_HEIGHT]
+                rv[m, 2] = res[R_VOLUME]
+                rv[m, 3] = res[R_W]
+            if not good or not (rv[:, 1:] > 0.0).all():
                 continue
-            # R(u) = 0 at the root to the root tolerance, so the central
-            # second difference needs no third shot
-            curv = (r_up + r_dn) / (SLOPE_STEP * SLOPE_STEP) / slope
+            slope = _difference(rv[0, 0], rv[1, 0], rv[3, 0], rv[4, 0], SLOPE_STEP)
+            if not slope > 0.0:
+                continue
+            # (the root's own residual, left out as 0, would add 2.5 R / (h^2
+            # dR/du) to the curvature: at most 2.5e-4 at the root tolerance)
+            curv = _second_difference(rv[0, 0], rv[1, 0], 0.0, rv[3, 0], rv[4, 0],
+                                      SLOPE_STEP) / slope
             k = SF_HEAD + i * nb + j
-            surf[k] = u - math.log(b)
-            surf[k + n] = math.log(slope) - math.log(b)
-            surf[k + 2 * n] = curv
+            surf[k + L_G * n] = u - math.log(b)
+            surf[k + L_S * n] = math.log(slope) - math.log(b)
+            surf[k + L_C * n] = curv
+            for q in range(3):
+                lf = np.log(rv[:, 1 + q])
+                surf[k + (L_LH + q) * n] = _difference(lf[0], lf[1], lf[3], lf[4], SLOPE_STEP)
+                d2 = max(d2, abs(_second_difference(lf[0], lf[1], lf[2], lf[3], lf[4],
+                                                    SLOPE_STEP)))
             solved += 1
+    surf[SF_D2] = d2
     return solved

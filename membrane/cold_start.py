@@ -9,14 +9,18 @@ Any other material's is built in a process (a 130 x 51 grid, about 1 s)
 once that material has had BUILD_AFTER cold load-control solves there (a
 sweep, a Monte Carlo, a benchmark), or at once through
 :meth:`membrane.Membrane.prepare_cold_start`; a one-off solve never waits
-for it. Either way the answer agrees to the root tolerance (the surface only
-moves where the search starts). Laws whose free path has a limit point keep
+for it. Either way the answer agrees with the bracketed search's to the
+root tolerance: the surface moves where the search starts and, when its
+first shot lands close enough, carries that shot to the root along the
+surface's derivatives (membrane/_cold_start.py says how close, and what that
+rests on). Laws whose free path has a limit point keep
 their own scan and use no surface; under a heavy load only states outside
 every window of three equilibria use it.
 """
 import math
 import os
 import tempfile
+import zipfile
 
 import numpy as np
 
@@ -33,8 +37,9 @@ LOG_P_BREAK = 0.4
 LOG_P_STEPS = (0.1, 0.04)
 B_NODES = 51  # nodes in b = 1 - rhoG over [0, 1]
 # the surface is built at this rtol whatever the Membrane's: it gives a start,
-# a slope and a curvature, good to about 1e-6 by interpolation, far coarser
-# than any rtol
+# a slope, a curvature and the outputs' derivatives, good to about 1e-6 by
+# interpolation, far coarser than any rtol (a one-shot answer's bounds count
+# the nodes' own noise at this rtol, _cold_start.NODE_NOISE)
 BUILD_RTOL = 1e-9
 # cold solves of one material in a process before its surface is built. The
 # build costs about what 12 000 cold solves save (1 s against 4 shots of
@@ -53,7 +58,7 @@ def build(mat, contact, guess):
     a0, a1 = LOG_P_RANGE
     n1 = int(round((LOG_P_BREAK - a0) / LOG_P_STEPS[0])) + 1
     na = n1 + int(round((a1 - LOG_P_BREAK) / LOG_P_STEPS[1]))
-    surf = np.empty(C.SF_HEAD + 3 * na * B_NODES)
+    surf = np.empty(C.SF_HEAD + C.N_LAYERS * na * B_NODES)
     stats, res = buffers()
     solved = C.build_surface(mat, contact, BUILD_RTOL, guess, a0, LOG_P_STEPS[0], n1,
                              LOG_P_STEPS[1], na, B_NODES, surf, stats, res)
@@ -98,9 +103,13 @@ def _shipped():
     if not _SHIPPED:
         try:
             with np.load(SHIPPED) as z:
-                _SHIPPED.append((key_of(z["mat"], z["contact"]), np.array(z["surface"])))
-        except (OSError, KeyError, ValueError):  # missing or damaged: build instead
-            _SHIPPED.append(None)
+                surf = np.array(z["surface"], dtype=float)
+                key = key_of(z["mat"], z["contact"])
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+            surf = None  # missing or damaged: build instead
+        if surf is not None and not fits_layout(surf):  # an older layout: likewise
+            surf = None
+        _SHIPPED.append(None if surf is None else (key, surf))
     return _SHIPPED[0]
 
 
@@ -170,6 +179,16 @@ def write_default(path=SHIPPED):
         if os.path.exists(tmp):
             os.unlink(tmp)
     return solved, nodes(surf)
+
+
+def fits_layout(surf):
+    """True if surf is a surface of this code's layout (its length matches
+    its header's grid and the number of layers)."""
+    if surf.ndim != 1 or surf.size < C.SF_HEAD:
+        return False
+    na, nb = surf[C.SF_NA], surf[C.SF_NB]
+    return (na >= 4 and nb >= 4 and na == int(na) and nb == int(nb)
+            and surf.size == C.SF_HEAD + C.N_LAYERS * int(na) * int(nb))
 
 
 def nodes(surf):

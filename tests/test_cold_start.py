@@ -53,15 +53,69 @@ def test_same_answers_as_the_bracketed_search(bracketed):
         assert new.stretch0 == pytest.approx(old.stretch0, rel=REL), (p, F)
 
 
-def test_about_two_shots_per_solve_cold_and_warm(bracketed):
+def test_about_one_shot_per_solve_cold_and_warm(bracketed):
     """Issue 16's targets, counted (not timed): at most 3 integrations per
-    cold solve on average over the working range (measured: 2.0 with the
-    surface, 6.1 without), and warm from a state 0.1 % away in pressure."""
+    cold solve on average over the working range and at most 1.5 per warm
+    one (from a state 0.1 % away in pressure). Measured over 300 states:
+    1.13 cold and 1.00 warm with the surface, 6.1 and 4.9 without."""
     cold = [M.solve(p, F).integrations for p, F in STATES]
     warm = [M.solve(p, F, guess=M.solve(p * 0.999, F)).integrations for p, F in STATES]
-    assert np.mean(cold) <= 2.3, np.bincount(cold)
-    assert np.mean(warm) <= 2.2, np.bincount(warm)
+    assert np.mean(cold) <= 1.4, np.bincount(cold)
+    assert np.mean(warm) <= 1.1, np.bincount(warm)
     assert np.mean([e.integrations for e in bracketed]) >= 5.0  # what the surface saves
+
+
+def _central(values, h):
+    """Fourth-order central first difference of values at -2h, -h, h, 2h."""
+    f2m, f1m, f1p, f2p = values
+    return (8.0 * (f1p - f1m) - (f2p - f2m)) / (12.0 * h)
+
+
+def test_the_reads_error_estimates_bound_its_errors():
+    """At random working-range states the surface's log slope and outputs'
+    log-derivatives are within the read's own error estimates of the same
+    derivatives measured by shots around the root at rtol 1e-11 (an
+    independent measurement: other shots, a tighter rtol, no interpolation).
+    Measured over 200 states: the estimate is 1.2 to 30 times the error."""
+    surf = cold_start.surface_for(M._key, None, count=False)
+    h = 1e-3
+    for p, F in working_states(40, seed=1601):
+        P, delta, rho_g, omr = M.solve(p, F)._shot
+        u = math.log(delta)
+        read = np.empty(C.N_READ)
+        assert C.surface_read(surf, P, omr, read)
+        rows = []
+        for k in (-2, -1, 1, 2):
+            stats, res = buffers()
+            K.shoot(P, math.exp(u + k * h), rho_g, omr, M._mat, M._contact, 1e-11, stats, res)
+            rows.append([res[K.R_RESIDUAL], math.log(res[K.R_HEIGHT]),
+                         math.log(res[K.R_VOLUME]), math.log(res[K.R_W])])
+        d = _central(np.array(rows), h)
+        assert abs(math.log(read[C.O_SLOPE] / d[0])) <= read[C.O_SLOPE_ERR], (p, F)
+        for k, o in enumerate((C.O_LH, C.O_LV, C.O_LW)):
+            assert abs(read[o] - d[1 + k]) <= read[C.O_DERIV_ERR], (p, F, k)
+
+
+def test_a_one_shot_answer_is_the_shot_at_its_root():
+    """An answer taken from one shot (its outputs moved along the surface's
+    log-derivatives to the root the surface's slope puts it at) against a
+    fresh shot at that root: the same height, volume and contact radius to
+    the integration's rtol, and a residual resolved as a root's."""
+    one = 0
+    for p, F in STATES:
+        eq = M.solve(p, F)
+        if eq.integrations != 1:
+            continue
+        one += 1
+        P, delta, rho_g, omr = eq._shot
+        stats, res = buffers()
+        K.shoot(P, delta, rho_g, omr, M._mat, M._contact, M.rtol, stats, res)
+        assert K.converged(res, M.rtol), (p, F)
+        r0 = M.radius
+        assert eq.height == pytest.approx(res[K.R_HEIGHT] * r0, rel=REL), (p, F)
+        assert eq.volume == pytest.approx(res[K.R_VOLUME] * r0 ** 3, rel=REL), (p, F)
+        assert eq.contact_radius == pytest.approx(res[K.R_XG] * r0, rel=REL), (p, F)
+    assert one >= 0.7 * len(STATES)
 
 
 def _kernel_solve(surf, p, F, membrane=M):
@@ -73,46 +127,57 @@ def _kernel_solve(surf, p, F, membrane=M):
     code = C.solve_load_surface(P, rho_g, omr, membrane._mat, membrane._contact,
                                 membrane.rtol, surf, membrane._guess, math.nan, math.nan,
                                 math.nan, math.nan, stats, res)
-    return code, 1.0 + res[K.R_DELTA], stats[K.ST_INTEGRATIONS]
+    return code, 1.0 + res[K.R_DELTA], stats[K.ST_INTEGRATIONS], res[K.R_HEIGHT]
 
 
 def _damaged(how):
     surf = cold_start.surface_for(M._key, None, count=False).copy()
     n = int(surf[C.SF_NA] * surf[C.SF_NB])
-    g, s, c = (slice(C.SF_HEAD + k * n, C.SF_HEAD + (k + 1) * n) for k in range(3))
+    g, s, c, lh = (slice(C.SF_HEAD + k * n, C.SF_HEAD + (k + 1) * n)
+                   for k in (C.L_G, C.L_S, C.L_C, C.L_LH))
+    noise = np.random.default_rng(16).normal(0.0, 0.05, n)
     if how == "start far too high":
         surf[g] += 1.5
     elif how == "start a little low":
         surf[g] -= 0.2
-    elif how == "slope ten times too steep":
-        surf[s] += math.log(10.0)
+    elif how == "slope noisy at its nodes":
+        surf[s] += noise
     elif how == "curvature of the wrong sign":
         surf[c] *= -3.0
+    elif how == "height's derivative noisy at its nodes":
+        surf[lh] += noise
     elif how == "no nodes":
         surf[g] = math.nan
     return surf
 
 
 @pytest.mark.parametrize("how", ["start far too high", "start a little low",
-                                 "slope ten times too steep", "curvature of the wrong sign",
-                                 "no nodes"])
+                                 "slope noisy at its nodes", "curvature of the wrong sign",
+                                 "height's derivative noisy at its nodes", "no nodes"])
 def test_a_wrong_surface_costs_shots_never_the_answer(bracketed, how):
+    """Damage the read can see (its start and curvature enter only through
+    shots and bounds; noise at the slope's or a derivative's nodes shows in
+    its error estimates). A uniformly wrong slope or derivative layer it
+    cannot see: a one-shot answer rests on them to first order in its step
+    (docs/accuracy-and-speed.md), which is why the shipped file is checked
+    against a fresh build and read only for its own key and layout."""
     surf = _damaged(how)
     shots = []
     for (p, F), old in list(zip(STATES, bracketed))[::4]:
-        code, l0, n = _kernel_solve(surf, p, F)
+        code, l0, n, h0 = _kernel_solve(surf, p, F)
         assert code == S.OK, (how, p, F)
         assert l0 == pytest.approx(old.stretch0, rel=REL), (how, p, F)
+        assert h0 * M.radius == pytest.approx(old.height, rel=REL), (how, p, F)
         shots.append(n)
     if how != "curvature of the wrong sign":  # (a small term: costs little)
-        assert np.mean(shots) > 2.3  # it did cost shots (the damage was real)
+        assert np.mean(shots) > 1.5  # it did cost shots (the damage was real)
 
 
 def test_off_the_surface_the_bracketed_search_answers():
     """A small thick sheet at 20 Pa: P = 1.2e-3, below the surface's 2.5e-3."""
     small = Membrane(radius=0.005, thickness=0.005)
     P = 20.0 / small.pressure_scale
-    out = np.empty(3)
+    out = np.empty(C.N_READ)
     surf = cold_start.surface_for(small._key, None, count=False)
     assert not C.surface_read(surf, P, 0.5, out)
     new = small.solve(20.0, 1e-3)
