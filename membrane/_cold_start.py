@@ -33,8 +33,8 @@ can be that wrong) hands over to the bracketed search with what the shots
 found so far.
 
 Surface layout (one flat array, numba's cheapest container):
-    [a0, da, n1, da2, na, nb, d2, then six layers of na * nb nodes
-     (row-major in a): g, s, c, lh, lv, lw]
+    [a0, da, n1, da2, na, nb, then seven layers of na * nb nodes
+     (row-major in a): g, s, c, lh, lv, lw, d2]
 with a = log P on nodes a0 + i da up to node n1 - 1 and da2 apart from
 there (finer where the path steepens: measured, the start's error at
 p = 6 to 15 kPa was 20 times that below with one spacing), and b = 1 - rhoG
@@ -45,8 +45,8 @@ residual's curvature, which lets each step use a quadratic model of R(u):
 a step then leaves an error of about e^2 times the curvature's own error
 rather than e^2 times the curvature (measured: 2.5 shots per cold solve
 without it, see docs/accuracy-and-speed.md); lh, lv, lw = d log(h0, V, w)
-/ du, and d2 the largest |d2 log(h0, V, w) / du2| over the nodes (for the
-outputs' second-order term). The derivatives are fourth-order central
+/ du, and d2 the largest of |d2 log(h0, V, w) / du2| (for the outputs'
+second-order term). The derivatives are fourth-order central
 differences of shots 1e-3 and 2e-3 either side of each node's root. NaN
 marks a node without a root. Under a heavy load (one whose path turns) a
 node's root is whichever the bracketed search found; the surface is read
@@ -74,16 +74,17 @@ from ._shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_D
                         ST_ITERATIONS, converged, finish, run_load_search, shoot, solve_load,
                         stretch_guess)
 
-SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB, SF_D2 = range(7)
-SF_HEAD = 7
+SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
+SF_HEAD = 6
 # the layers, each na * nb nodes (see the module's docstring)
-L_G, L_S, L_C, L_LH, L_LV, L_LW = range(6)
-N_LAYERS = 6
+L_G, L_S, L_C, L_LH, L_LV, L_LW, L_D2 = range(7)
+N_LAYERS = 7
 # what surface_read fills: the start, the slope and the curvature, their
 # estimated errors, the log-derivatives of h0, V and w and their
-# largest estimated error
-O_U, O_SLOPE, O_CURV, O_SLOPE_ERR, O_CURV_ERR, O_LH, O_LV, O_LW, O_DERIV_ERR = range(9)
-N_READ = 9
+# largest estimated error, and the largest second log-derivative of the
+# three over the stencil's nodes
+O_U, O_SLOPE, O_CURV, O_SLOPE_ERR, O_CURV_ERR, O_LH, O_LV, O_LW, O_DERIV_ERR, O_D2 = range(10)
+N_READ = 10
 NEWTON_MAX = 6  # Newton and secant shots before the bracketed search takes over
 # a step in u longer than this means the start was far off (the surface is
 # good to about 1e-3): bracket instead of trusting the slope
@@ -203,6 +204,15 @@ def surface_read(surf, P, omr, out):
              + abs(_stencil(surf, L_LH + k, i, j2, wa, wb2) - v))
         worst = max(worst, e) if math.isfinite(e) else math.inf
     out[O_DERIV_ERR] = worst
+    # the second log-derivatives: the largest over the stencil's nodes (a
+    # bound over the cell, not an interpolation)
+    base = SF_HEAD + L_D2 * na * nb
+    d2 = 0.0
+    for p in range(4):
+        for q in range(4):
+            v = surf[base + (i - 1 + p) * nb + (j - 1 + q)]
+            d2 = max(d2, v) if math.isfinite(v) else math.inf
+    out[O_D2] = d2
     return True
 
 
@@ -230,11 +240,11 @@ def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold
         at_near = np.empty(N_READ)
         if surface_read(surf, P_near, omr_near, at_near):
             u0 = u_near + (u0 - at_near[O_U])
-    return newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, surf[SF_D2], stats, res)
+    return newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res)
 
 
 @njit(cache=True)
-def accept_linear(res, u, step, r, read, d2, tol):
+def accept_linear(res, u, step, r, read, tol):
     """Accept the shot at u (residual r) moved by the Newton step `step` of
     the surface's slope and curvature, if the root and the outputs it gives
     are within the root tolerance tol of a shot at the root: the outputs h0,
@@ -243,15 +253,15 @@ def accept_linear(res, u, step, r, read, d2, tol):
       root:    a (e_s + NODE_NOISE) + a^2 (|c| + e_c)  (the slope's error,
                and the quadratic model's with the whole curvature doubted)
       outputs: a (e_d + NODE_NOISE) + d2 a^2 / 2       (the log-derivatives'
-               error, and the second-order term by the surface's largest
-               second log-derivative d2)
+               error, and the second-order term by the largest second
+               log-derivative d2 at the stencil's nodes)
     with e_s, e_c, e_d the read's error estimates. Fills res as the root's
     shot (its residual: the root bound times the slope, signed as the shot's)
     and returns True; False leaves res as it was."""
     a = abs(step)
     root_err = (a * (read[O_SLOPE_ERR] + NODE_NOISE)
                 + a * a * (abs(read[O_CURV]) + read[O_CURV_ERR]))
-    out_err = a * (read[O_DERIV_ERR] + NODE_NOISE) + 0.5 * d2 * a * a
+    out_err = a * (read[O_DERIV_ERR] + NODE_NOISE) + 0.5 * read[O_D2] * a * a
     if not (root_err <= tol and out_err <= tol):
         return False
     res[R_HEIGHT] *= math.exp(read[O_LH] * step)
@@ -266,7 +276,7 @@ def accept_linear(res, u, step, r, read, d2, tol):
 
 
 @njit(cache=True)
-def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, d2, stats, res):
+def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
     """Newton from u0 with the surface's slope and curvature (read, a
     quadratic model of R(u)), then the same with the slope from the last two
     shots; the bracketed search from what was found if a step is in doubt.
@@ -306,7 +316,7 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, d2, stats, res):
             return S.OK
         # (the first shot's slope is the surface's, whose error the read
         # estimates; a later one's is the secant's)
-        if k == 0 and accept_linear(res, u, step, r, read, d2, tol):
+        if k == 0 and accept_linear(res, u, step, r, read, tol):
             return S.OK
         u_next = u + step
         if abs(step) > NEWTON_STEP_MAX or not (lo < u_next < hi):
@@ -351,7 +361,6 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
     surf[SF_NB] = nb
     n = na * nb
     surf[SF_HEAD:] = math.nan
-    d2 = 0.0
     solved = 0
     # shots at u + m SLOPE_STEP, m = -2, -1, 0 (the root), 1, 2: residual, h0, V, w
     rv = np.empty((5, 4))
@@ -393,11 +402,12 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
             surf[k + L_G * n] = u - math.log(b)
             surf[k + L_S * n] = math.log(slope) - math.log(b)
             surf[k + L_C * n] = curv
+            d2 = 0.0
             for q in range(3):
                 lf = np.log(rv[:, 1 + q])
                 surf[k + (L_LH + q) * n] = _difference(lf[0], lf[1], lf[3], lf[4], SLOPE_STEP)
                 d2 = max(d2, abs(_second_difference(lf[0], lf[1], lf[2], lf[3], lf[4],
                                                     SLOPE_STEP)))
+            surf[k + L_D2 * n] = d2
             solved += 1
-    surf[SF_D2] = d2
     return solved
