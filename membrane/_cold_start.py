@@ -67,12 +67,13 @@ import numpy as np
 from numba import njit
 
 from . import _status as S
-from ._equations import PROBLEM_MEMBRANE
+from ._equations import PROBLEM_MEMBRANE, PROBLEM_MEMBRANE_FOLDING
 from ._roots import N_SEARCH, search_start_bracket_at
 from ._shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_DELTA,
-                        R_HEIGHT, R_RESIDUAL, R_SHOT_STATUS, R_VOLUME, R_W, R_XG, ROOT_XTOL,
-                        ST_ITERATIONS, converged, finish, run_load_search, shoot, solve_load,
-                        stretch_guess)
+                        R_HEIGHT, R_N_ROOTS, R_RESIDUAL, R_SHOT_STATUS, R_VOLUME, R_W, R_XG,
+                        ROOT_XTOL,
+                        ST_ITERATIONS, converged, finish, march_below, run_load_search, shoot,
+                        solve_load, solve_load_below, stretch_guess, valley_roots)
 
 SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
 SF_HEAD = 6
@@ -275,24 +276,30 @@ def accept_linear(res, u, step, r, read, tol):
     return True
 
 
+# what _newton leaves in its `found` array when it hands over
+F_LO, F_R_LO, F_HI, F_R_HI, F_LAST, F_U = range(6)
+HANDED_OVER = -1  # _newton's code when it stopped without an answer
+
+
 @njit(cache=True)
-def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
+def _newton(P, rhoG, omr, mat, contact, rtol, u0, read, hi, r_hi, problem, linear, stats,
+            res, found):
     """Newton from u0 with the surface's slope and curvature (read, a
     quadratic model of R(u)), then the same with the slope from the last two
-    shots; the bracketed search from what was found if a step is in doubt.
-    The first shot alone is the answer when its step is short enough for the
-    surface's derivatives to carry it to the root (accept_linear)."""
+    shots, inside the bracket the shots find (hi, r_hi: a shot above the
+    root already, or inf, NaN). Returns OK with the root's shot in res, or
+    HANDED_OVER with the bracket so far, the last shot and the last point in
+    found. linear: the first shot alone may be the answer (accept_linear)."""
     tol = ROOT_XTOL * rtol
     lo, r_lo = -math.inf, math.nan
-    hi, r_hi = math.inf, math.nan
     u, s, curv = u0, read[O_SLOPE], read[O_CURV]
     u_prev, r_prev = math.nan, math.nan
     last = math.nan
     for k in range(NEWTON_MAX):
-        if not (LOG_DELTA_MIN < u < LOG_DELTA_MAX):
+        if not (LOG_DELTA_MIN < u < LOG_DELTA_MAX and lo < u < hi):
             break
         stats[ST_ITERATIONS] += 1
-        shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
+        shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res, problem)
         last = u
         r = res[R_RESIDUAL]
         if not math.isfinite(r):
@@ -316,23 +323,89 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
             return S.OK
         # (the first shot's slope is the surface's, whose error the read
         # estimates; a later one's is the secant's)
-        if k == 0 and accept_linear(res, u, step, r, read, tol):
+        if linear and k == 0 and accept_linear(res, u, step, r, read, tol):
             return S.OK
         u_next = u + step
         if abs(step) > NEWTON_STEP_MAX or not (lo < u_next < hi):
             break
         u_prev, r_prev = u, r
         u = u_next
-    if math.isfinite(lo) and math.isfinite(hi):  # a bracket: Brent inside it
-        sr = np.empty(N_SEARCH)
-        search_start_bracket_at(sr, lo, r_lo, hi, r_hi, last, 1.0, tol, BRENT_RTOL, BRENT_MAX)
-        r_last = res[R_RESIDUAL] if res[R_SHOT_STATUS] == S.OK else math.nan
-        if run_load_search(sr, P, rhoG, omr, mat, contact, rtol, last, r_last, stats, res,
-                           PROBLEM_MEMBRANE):
-            return S.OK
-        return finish(sr, converged(res, rtol))
+    found[F_LO] = lo
+    found[F_R_LO] = r_lo
+    found[F_HI] = hi
+    found[F_R_HI] = r_hi
+    found[F_LAST] = last
+    found[F_U] = u
+    return HANDED_OVER
+
+
+@njit(cache=True)
+def _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, problem):
+    """Brent inside the bracket _newton found, from its last shot."""
+    tol = ROOT_XTOL * rtol
+    last = found[F_LAST]
+    sr = np.empty(N_SEARCH)
+    search_start_bracket_at(sr, found[F_LO], found[F_R_LO], found[F_HI], found[F_R_HI], last,
+                            1.0, tol, BRENT_RTOL, BRENT_MAX)
+    r_last = res[R_RESIDUAL] if res[R_SHOT_STATUS] == S.OK else math.nan
+    if run_load_search(sr, P, rhoG, omr, mat, contact, rtol, last, r_last, stats, res,
+                       problem):
+        return S.OK
+    return finish(sr, converged(res, rtol))
+
+
+@njit(cache=True)
+def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
+    """Load control by _newton from the surface's start; if a step is in
+    doubt, Brent inside the bracket its shots found, or the bracketed search
+    from its last point."""
+    found = np.empty(6)
+    code = _newton(P, rhoG, omr, mat, contact, rtol, u0, read, math.inf, math.nan,
+                   PROBLEM_MEMBRANE, True, stats, res, found)
+    if code != HANDED_OVER:
+        return code
+    if math.isfinite(found[F_LO]) and math.isfinite(found[F_HI]):
+        return _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
+    u = found[F_U]
     start = min(max(u if math.isfinite(u) else u0, LOG_DELTA_MIN), LOG_DELTA_MAX)
     return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(start), True, stats, res)
+
+
+@njit(cache=True)
+def solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, surf, stats,
+                             res):
+    """_shooting.solve_load_below (the smallest-stretch root under a heavy
+    load, inside or next to a window of three equilibria), its march and
+    Brent replaced by _newton from the surface's start where the surface
+    reads one below the hump's top u_top.
+
+    R < 0 below the smallest root and > 0 from it up to u_top (see
+    solve_load_below), so every bracket below u_top holds that root and no
+    other: a node holding another branch's root costs shots, never the
+    answer. No one-shot answer here (a window's nodes may mix branches, whose
+    derivatives are not this root's); if the shots find no bracket, the
+    march down from the lowest shot above the root."""
+    read = np.empty(N_READ)
+    if not (surface_read(surf, P, omr, read) and read[O_U] < u_top):
+        return solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, res)
+    n_roots = valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res)
+    stats[ST_ITERATIONS] += 1
+    shoot(P, math.exp(u_top), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE_FOLDING)
+    r_top = res[R_RESIDUAL]
+    if not (res[R_SHOT_STATUS] == S.OK and r_top > 0.0):
+        return S.UNRESOLVED
+    found = np.empty(6)
+    code = _newton(P, rhoG, omr, mat, contact, rtol, read[O_U], read, u_top, r_top,
+                   PROBLEM_MEMBRANE_FOLDING, False, stats, res, found)
+    if code == HANDED_OVER:
+        if math.isfinite(found[F_LO]):
+            code = _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res,
+                             PROBLEM_MEMBRANE_FOLDING)
+        else:
+            code = march_below(P, rhoG, omr, found[F_HI], found[F_R_HI], mat, contact, rtol,
+                               stats, res)
+    res[R_N_ROOTS] = n_roots
+    return code
 
 
 @njit(cache=True)

@@ -314,16 +314,32 @@ def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, r
     res[R_N_ROOTS]: 3 if R < 0 at u_valley, the stretch at the path's
     valley (P above the valley's pressure: the unstable and the stiffened
     states exist too), else 1."""
-    stats[ST_ITERATIONS] += 1
-    shoot(P, math.exp(u_valley), rhoG, omr, mat, contact, rtol, stats, res,
-          PROBLEM_MEMBRANE_FOLDING)
-    n_roots = 3.0 if res[R_SHOT_STATUS] == S.OK and res[R_RESIDUAL] < 0.0 else 1.0
+    n_roots = valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res)
     stats[ST_ITERATIONS] += 1
     shoot(P, math.exp(u_top), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE_FOLDING)
     r_hi = res[R_RESIDUAL]
     if not (res[R_SHOT_STATUS] == S.OK and r_hi > 0.0):
         return S.UNRESOLVED
-    u_hi = u_top
+    code = march_below(P, rhoG, omr, u_top, r_hi, mat, contact, rtol, stats, res)
+    res[R_N_ROOTS] = n_roots
+    return code
+
+
+@njit(cache=True)
+def valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res):
+    """3.0 if R < 0 at the path's valley stretch u_valley (the pressure
+    holds three states), else 1.0: one shot (solve_load_below)."""
+    stats[ST_ITERATIONS] += 1
+    shoot(P, math.exp(u_valley), rhoG, omr, mat, contact, rtol, stats, res,
+          PROBLEM_MEMBRANE_FOLDING)
+    return 3.0 if res[R_SHOT_STATUS] == S.OK and res[R_RESIDUAL] < 0.0 else 1.0
+
+
+@njit(cache=True)
+def march_below(P, rhoG, omr, u_hi, r_hi, mat, contact, rtol, stats, res):
+    """From a shot (u_hi, r_hi > 0) between the smallest-stretch root and the
+    hump's top, down in doubling steps to a shot below the root, then Brent
+    in that bracket (solve_load_below)."""
     step = HUMP_STEP
     while True:
         u_lo = u_hi - step
@@ -341,10 +357,8 @@ def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, r
         step *= 2.0
     sr = np.empty(N_SEARCH)
     search_start_bracket(sr, u_lo, r_lo, u_hi, r_hi, 1.0, ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
-    done = run_load_search(sr, P, rhoG, omr, mat, contact, rtol, math.nan, math.nan, stats,
-                           res, PROBLEM_MEMBRANE_FOLDING)
-    res[R_N_ROOTS] = n_roots
-    if done:
+    if run_load_search(sr, P, rhoG, omr, mat, contact, rtol, math.nan, math.nan, stats, res,
+                       PROBLEM_MEMBRANE_FOLDING):
         return S.OK
     return finish(sr, converged(res, rtol))
 

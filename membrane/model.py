@@ -82,7 +82,10 @@ class Equilibrium:
     iterations, integrations, rk_steps, rk_rejected : int
         Root-finder evaluations, RK45 integrations, accepted and rejected steps.
     residual : float
-        rho(r0)/r0 - 1 at the returned shot (the shooting condition).
+        rho(r0)/r0 - 1 at the returned shot (the shooting condition); for
+        an answer moved to its root from one shot (the cold-start surface,
+        membrane/_cold_start.py), the bound on it there, with the shot's
+        sign.
     warnings : list of str
         Why not to trust this state on this sheet, if anything: empty unless
         it lies where the solid FE map finds membrane theory unreliable
@@ -404,7 +407,7 @@ class Membrane:
 
     def prepare_cold_start(self):
         """Build this material's cold-start surface now rather than after
-        cold_start.BUILD_AFTER cold solves (about 1 s, once per process
+        cold_start.BUILD_AFTER cold solves (about 1.3 s, once per process
         and material): cold load-control solves then start from it. No-op
         for laws whose free path has a limit point (they scan)."""
         if not self._scan:
@@ -518,10 +521,14 @@ class Membrane:
             # inside or next to a window: down from the top of the hump to
             # the smallest-stretch root, then one shot at the valley's
             # stretch says whether the pressure holds three states
+            # (from the cold-start surface's start where it has one)
             u_top, u_valley = windows.hump_top(f), windows.valley(f)
+            surf = cold_start.surface_for(self._key, self._make_surface, count=warm is None)
             code, stats, res = _attempt(
-                lambda st, r: K.solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact,
-                                                 rtol, st, r))
+                (lambda st, r: K.solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact,
+                                                  rtol, st, r)) if surf is None else
+                (lambda st, r: C.solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat,
+                                                          contact, rtol, surf, st, r)))
         if heavy:
             if code != S.OK:  # inside a window, at its top, or unsure: follow the path
                 p_stop = windows.top(f)

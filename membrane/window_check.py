@@ -5,7 +5,8 @@
 For laws whose path turns under working loads (a Yeoh fit of Ecoflex 00-50,
 Gent jm = 40 and 17.7), random heavy states in and around the windows of
 membrane/_windows.py: Membrane.solve (the fast search, the march down from
-the hump's top, or the path, as it picks) against the path solve along the
+the hump's top or Newton from the material's cold-start surface below it,
+or the path, as it picks; --no-surface: without the surface) against the path solve along the
 contact radius called directly (_shooting.solve_load_by_contact, a second
 method). Where they differ, the height scan of pressure_for (unique at each
 height) says which returned the smallest-stretch state. Prints, per law, the
@@ -36,8 +37,10 @@ def _first_crossing_height(m, p, F):
     return math.inf
 
 
-def check(material, n, rng):
+def check(material, n, rng, surface=True):
     m = Membrane(material=material)
+    if surface:  # (what a process has after BUILD_AFTER cold solves of the material)
+        m.prepare_cold_start()
     w = m._window_table()
     compared, its, disagree = 0, [], []
     for _ in range(n):
@@ -68,10 +71,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--states", type=int, default=300, help="random draws per law")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--no-surface", action="store_true",
+                    help="without the material's cold-start surface (the march down from "
+                    "the hump's top alone)")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     for material in LAWS:
-        compared, its, disagree = check(material, args.states, rng)
+        compared, its, disagree = check(material, args.states, rng, not args.no_surface)
         print(f"{material.spec()}: {compared} states, {len(disagree)} disagree; integrations "
               f"median {np.median(its):.0f}, mean {its.mean():.1f}, over 100 in "
               f"{(its > 100).sum()}")

@@ -280,8 +280,10 @@ def test_a_law_with_heavy_loads_keeps_its_stable_root():
     """Ecoflex in Yeoh's form (benchmarks/solve.py's fit): its path turns
     under loads from 0.9 N, so most working-range states are heavy. Those
     with one equilibrium start from the surface (nodes there may hold any
-    branch's root), those inside a window of three keep the march down from
-    the hump: every answer is the bracketed route's, the stable root."""
+    branch's root); those inside a window of three take Newton from the
+    surface's start below the hump's top, inside the bracket that holds
+    only the smallest-stretch root, where the march down from the hump
+    took Brent: every answer is the bracketed route's, the stable root."""
     m = Membrane(material=Yeoh(13871.83, -1132.581, 125.8357))
     assert not m._scan and m.heavy_load() * m.force_scale < 1.0
     m.prepare_cold_start()
@@ -299,6 +301,40 @@ def test_a_law_with_heavy_loads_keeps_its_stable_root():
     # following inside them takes tens to hundreds of shots either way)
     fast = [(a.integrations, b.integrations) for a, b in zip(new, old) if b.integrations <= 12]
     assert len(fast) >= 30 and np.mean([a for a, _ in fast]) <= 3.0, fast
+    cold_start._SURFACES.pop(m._key, None)
+
+
+def test_inside_a_window_newton_below_the_hump_finds_the_stable_root():
+    """The same Yeoh fit, on states drawn inside its windows of three
+    equilibria (as membrane.window_check draws them): Newton from the
+    surface's start below the hump's top returns the march's root and
+    branch, in fewer shots (measured: 5.9 against 8.9 on these 25 states;
+    python -m membrane.window_check, 203 Yeoh states: median 9 to 5)."""
+    m = Membrane(material=Yeoh(13871.83, -1132.581, 125.8357))
+    m.prepare_cold_start()
+    w = m._window_table()
+    rng = np.random.default_rng(1603)
+    states = []
+    while len(states) < 25:
+        i = int(rng.integers(1, w.loads.size))
+        if math.isnan(w.lows[i]) or math.isnan(w.lows[i - 1]):
+            continue
+        f = math.exp(rng.uniform(math.log(w.loads[i - 1]), math.log(w.loads[i])))
+        lo, hi = max(w.lows[i], w.lows[i - 1]), min(w.highs[i], w.highs[i - 1])
+        if not lo < hi or w.hump_top(f) is None:
+            continue
+        p, F = rng.uniform(lo, hi) * f * m.pressure_scale, f * m.force_scale
+        if m.p_min(F) * 1.001 < p < 60e3:  # (a heavy window can reach below p_min)
+            states.append((p, F))
+    new = [m.solve(p, F) for p, F in states]
+    with cold_start.disabled():
+        old = [m.solve(p, F) for p, F in states]
+    for (p, F), a, b in zip(states, new, old):
+        assert a.stretch0 == pytest.approx(b.stretch0, rel=REL), (p, F)
+        assert a.branch == b.branch, (p, F)
+    short = [(a.integrations, b.integrations) for a, b in zip(new, old) if b.integrations <= 20]
+    assert len(short) >= 10, short
+    assert np.mean([a for a, _ in short]) < np.mean([b for _, b in short]) - 2, short
     cold_start._SURFACES.pop(m._key, None)
 
 

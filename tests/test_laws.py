@@ -338,14 +338,17 @@ def test_forward_table_past_the_turning_load_keeps_the_stable_branch(tmp_path):
         assert eq.height == pytest.approx(row["height_m"], rel=1e-6, abs=1e-9), dict(row)
 
 
-def test_march_inside_windows_agrees_with_the_path_solve():
+@pytest.mark.parametrize("surface", [False, True])
+def test_march_inside_windows_agrees_with_the_path_solve(surface):
     """Load control on random heavy states in and around a Yeoh fit's
     windows against the path solve called directly (a second method), as
     `python -m membrane.window_check` does: every disagreement must be one
     where the height scan shows load control returned the smallest-stretch
-    state, and most states take a short search."""
+    state, and most states take a short search. With the material's
+    cold-start surface, Newton from its start below the hump's top replaces
+    the march where it can."""
     from membrane.window_check import check
-    compared, its, disagree = check(YEOH_ECOFLEX, 60, np.random.default_rng(5))
+    compared, its, disagree = check(YEOH_ECOFLEX, 60, np.random.default_rng(5), surface)
     assert compared >= 30
     assert all(row[-1] == "solve right" for row in disagree), disagree
     assert np.median(its) < 20  # the march, not the path (about 400)
