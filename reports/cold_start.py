@@ -1,7 +1,7 @@
 """Regenerate the shipped cold-start surface of the default membrane
 (membrane/cold_start_default.npz: Ecoflex 00-50 on a frictionless plate).
 
-    python -m reports.cold_start [--out FILE]     # about 1 s
+    python -m reports.cold_start [--out FILE]     # about 1.5 s
 """
 import argparse
 import sys
