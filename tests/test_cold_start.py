@@ -243,6 +243,27 @@ def test_the_shipped_surface_is_current():
     np.testing.assert_allclose(fresh[ok], shipped[ok], rtol=0, atol=1e-6)
 
 
+def test_a_surface_of_another_layout_is_not_read(tmp_path, monkeypatch):
+    """A shipped file of an older layout (three layers, before the one-shot
+    answers) or a damaged one is treated as absent, not read with this
+    code's layout (its reads would run past its end)."""
+    surf = cold_start.surface_for(M._key, None, count=False)
+    assert cold_start.fits_layout(surf)
+    n = cold_start.nodes(surf)
+    old = surf[:C.SF_HEAD + 3 * n]
+    assert not cold_start.fits_layout(old)
+    for name, data in (("old.npz", old), ("bad.npz", None)):
+        path = tmp_path / name
+        if data is None:
+            path.write_bytes(b"PK\x03\x04 not a zip")
+        else:
+            np.savez(path, mat=M._mat, contact=M._contact, surface=data)
+        monkeypatch.setattr(cold_start, "SHIPPED", str(path))
+        monkeypatch.setattr(cold_start, "_SHIPPED", [])
+        monkeypatch.setattr(cold_start, "_SURFACES", {})
+        assert cold_start.surface_for(M._key, None, count=False) is None, name
+
+
 def test_the_shipped_file_is_written_whole(tmp_path):
     out = tmp_path / "s.npz"
     solved, n = cold_start.write_default(str(out))
