@@ -73,7 +73,8 @@ from ._shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_D
                         R_HEIGHT, R_N_ROOTS, R_RESIDUAL, R_SHOT_STATUS, R_VOLUME, R_W, R_XG,
                         ROOT_XTOL,
                         ST_ITERATIONS, converged, finish, march_below, run_load_search, shoot,
-                        solve_load, solve_load_below, stretch_guess, valley_roots)
+                        solve_load, solve_load_below, stretch_guess, top_residual,
+                        valley_roots)
 
 SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
 SF_HEAD = 6
@@ -142,6 +143,16 @@ def _stencil(surf, layer, i, j, wa, wb):
 
 
 @njit(cache=True)
+def _moved_change(surf, layer, v, i, j, i2, j2, wa, wb, wa2, wb2):
+    """How much the layer's read v at stencil (i, j) changes with the stencil
+    moved to (i2, j) and to (i, j2), summed: surface_read's error estimate
+    (infinite where a moved stencil holds a left-out node)."""
+    e = (abs(_stencil(surf, layer, i2, j, wa2, wb) - v)
+         + abs(_stencil(surf, layer, i, j2, wa, wb2) - v))
+    return e if math.isfinite(e) else math.inf
+
+
+@njit(cache=True)
 def _weights_a(surf, a, i, w):
     _lagrange_at(a, node_a(surf, i - 1), node_a(surf, i), node_a(surf, i + 1),
                  node_a(surf, i + 2), w)
@@ -191,19 +202,13 @@ def surface_read(surf, P, omr, out):
     wb2 = np.empty(4)
     _weights_a(surf, a, i2, wa2)
     _lagrange_at(y, j2 - 1.0, float(j2), j2 + 1.0, j2 + 2.0, wb2)
-    err = (abs(_stencil(surf, L_S, i2, j, wa2, wb) - s)
-           + abs(_stencil(surf, L_S, i, j2, wa, wb2) - s))
-    out[O_SLOPE_ERR] = err if math.isfinite(err) else math.inf
-    err = (abs(_stencil(surf, L_C, i2, j, wa2, wb) - c)
-           + abs(_stencil(surf, L_C, i, j2, wa, wb2) - c))
-    out[O_CURV_ERR] = err if math.isfinite(err) else math.inf
+    out[O_SLOPE_ERR] = _moved_change(surf, L_S, s, i, j, i2, j2, wa, wb, wa2, wb2)
+    out[O_CURV_ERR] = _moved_change(surf, L_C, c, i, j, i2, j2, wa, wb, wa2, wb2)
     worst = 0.0
     for k in range(3):
         v = _stencil(surf, L_LH + k, i, j, wa, wb)
         out[O_LH + k] = v
-        e = (abs(_stencil(surf, L_LH + k, i2, j, wa2, wb) - v)
-             + abs(_stencil(surf, L_LH + k, i, j2, wa, wb2) - v))
-        worst = max(worst, e) if math.isfinite(e) else math.inf
+        worst = max(worst, _moved_change(surf, L_LH + k, v, i, j, i2, j2, wa, wb, wa2, wb2))
     out[O_DERIV_ERR] = worst
     # the second log-derivatives: the largest over the stencil's nodes (a
     # bound over the cell, not an interpolation)
@@ -389,10 +394,8 @@ def solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, 
     if not (surface_read(surf, P, omr, read) and read[O_U] < u_top):
         return solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, res)
     n_roots = valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res)
-    stats[ST_ITERATIONS] += 1
-    shoot(P, math.exp(u_top), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE_FOLDING)
-    r_top = res[R_RESIDUAL]
-    if not (res[R_SHOT_STATUS] == S.OK and r_top > 0.0):
+    r_top = top_residual(P, rhoG, omr, u_top, mat, contact, rtol, stats, res)
+    if not r_top > 0.0:
         return S.UNRESOLVED
     found = np.empty(6)
     code = _newton(P, rhoG, omr, mat, contact, rtol, read[O_U], read, u_top, r_top,
@@ -418,6 +421,15 @@ def _difference(f2m, f1m, f1p, f2p, h):
 def _second_difference(f2m, f1m, f0, f1p, f2p, h):
     """The fourth-order central second difference."""
     return (16.0 * (f1p + f1m) - (f2p + f2m) - 30.0 * f0) / (12.0 * h * h)
+
+
+@njit(cache=True)
+def _record(rv, m, res):
+    """Row m of build_surface's shots: the shot's residual, h0, V and w."""
+    rv[m, 0] = res[R_RESIDUAL]
+    rv[m, 1] = res[R_HEIGHT]
+    rv[m, 2] = res[R_VOLUME]
+    rv[m, 3] = res[R_W]
 
 
 @njit(cache=True)
@@ -447,10 +459,8 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
             if code != S.OK:
                 continue
             u = math.log(res[R_DELTA])
+            _record(rv, 2, res)
             rv[2, 0] = 0.0  # R = 0 at the root, to the root tolerance (see below)
-            rv[2, 1] = res[R_HEIGHT]
-            rv[2, 2] = res[R_VOLUME]
-            rv[2, 3] = res[R_W]
             good = True
             for m in (0, 1, 3, 4):
                 shoot(P, math.exp(u + (m - 2) * SLOPE_STEP), rhoG, b, mat, contact, rtol,
@@ -458,10 +468,7 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
                 if res[R_SHOT_STATUS] != S.OK:
                     good = False
                     break
-                rv[m, 0] = res[R_RESIDUAL]
-                rv[m, 1] = res[R_HEIGHT]
-                rv[m, 2] = res[R_VOLUME]
-                rv[m, 3] = res[R_W]
+                _record(rv, m, res)
             if not good or not (rv[:, 1:] > 0.0).all():
                 continue
             slope = _difference(rv[0, 0], rv[1, 0], rv[3, 0], rv[4, 0], SLOPE_STEP)

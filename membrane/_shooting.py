@@ -315,10 +315,8 @@ def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, r
     valley (P above the valley's pressure: the unstable and the stiffened
     states exist too), else 1."""
     n_roots = valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res)
-    stats[ST_ITERATIONS] += 1
-    shoot(P, math.exp(u_top), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE_FOLDING)
-    r_hi = res[R_RESIDUAL]
-    if not (res[R_SHOT_STATUS] == S.OK and r_hi > 0.0):
+    r_hi = top_residual(P, rhoG, omr, u_top, mat, contact, rtol, stats, res)
+    if not r_hi > 0.0:
         return S.UNRESOLVED
     code = march_below(P, rhoG, omr, u_top, r_hi, mat, contact, rtol, stats, res)
     res[R_N_ROOTS] = n_roots
@@ -333,6 +331,15 @@ def valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res):
     shoot(P, math.exp(u_valley), rhoG, omr, mat, contact, rtol, stats, res,
           PROBLEM_MEMBRANE_FOLDING)
     return 3.0 if res[R_SHOT_STATUS] == S.OK and res[R_RESIDUAL] < 0.0 else 1.0
+
+
+@njit(cache=True)
+def top_residual(P, rhoG, omr, u_top, mat, contact, rtol, stats, res):
+    """R at the hump's top stretch u_top: one shot; NaN if it did not
+    complete (solve_load_below goes on only if it is positive)."""
+    stats[ST_ITERATIONS] += 1
+    shoot(P, math.exp(u_top), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE_FOLDING)
+    return res[R_RESIDUAL] if res[R_SHOT_STATUS] == S.OK else math.nan
 
 
 @njit(cache=True)
