@@ -32,7 +32,8 @@ sys.path.insert(0, ROOT)
 from controller import (K8P, Codec, ForceController, HeightSource, K8PDriver,  # noqa: E402
                         SerialTransport, SetpointChain, run_stream)
 from membrane import load_table  # noqa: E402
-from membrane.tables import DEFAULT_TABLE  # noqa: E402
+DEFAULT_TABLE = os.path.join(ROOT, "tables", "default.parquet")
+PROFILE = os.path.join(ROOT, "devices", "generic_ao.toml")
 from _timing import per_call  # noqa: E402
 
 
@@ -99,9 +100,9 @@ MODBUS_RATES = (25.0, 50.0, 75.0, 100.0, 125.0, 150.0, 200.0, 300.0)
 
 
 def modbus(fc):
-    from controller.device_profile import load_profile
-    from controller.link import open_regulator
-    device = load_profile()
+    from controller.link.register_map import load_profile
+    from controller.link.protocols import open_regulator
+    device = load_profile(PROFILE)
     floor = device.exchange_time_s()
     print(f"modbus: {device.name}, {device.baud} baud; the line's floor per tick (write and "
           f"read one register, 31 bytes and four frame silences) {floor * 1e3:.2f} ms, so at "
@@ -111,7 +112,7 @@ def modbus(fc):
                            text=True)
     try:
         port = sim.stdout.readline().strip()
-        with open_regulator(port, "modbus", timeout_s=0.05) as driver:
+        with open_regulator(port, "modbus", device_profile=PROFILE, timeout_s=0.05) as driver:
             driver.identify()
             best = None
             for rate in MODBUS_RATES:

@@ -19,7 +19,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 from membrane import GRAVITY, Membrane, MooneyRivlin  # noqa: E402
-from membrane.design import DesignGrid, largest_stretch  # noqa: E402
+from membrane.applications.design import DesignGrid, largest_stretch  # noqa: E402
 
 N = 20_000
 DIRECT = 100

@@ -17,7 +17,7 @@ issue names, with every route's largest h0 error.
     python benchmarks/solve.py            # about two minutes
     python benchmarks/solve.py --quick    # fewer repetitions
 
-Then one row per material law: each law fitted (membrane.fitting, relative
+Then one row per material law: each law fitted (membrane.applications.fitting, relative
 weighting) to the uniaxial and equibiaxial curves of the paper's Ecoflex
 00-50 Mooney-Rivlin constants up to stretch 3 (the same silicone in each
 law's form), timed over nine working-range states (p 4, 8, 12 kPa x F 0.2,
@@ -37,7 +37,7 @@ from scipy.optimize import brentq
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from membrane import DEFAULT_RTOL, Membrane, MembraneError, MooneyRivlin, cold_start  # noqa: E402
-from membrane.fitting import fit, nominal_stress  # noqa: E402
+from membrane.applications.fitting import fit, nominal_stress  # noqa: E402
 from _timing import per_call  # noqa: E402
 
 X_POLE = 1e-5

@@ -9,7 +9,6 @@ this shared machine is.
 
     python benchmarks/table.py
 """
-import math
 import os
 import platform
 import sys
@@ -19,7 +18,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from membrane import Membrane  # noqa: E402
-from membrane import _shooting as K  # noqa: E402
+from membrane.kernels import shooting as K  # noqa: E402
 from membrane import tables as tb  # noqa: E402
 
 

@@ -1,39 +1,31 @@
 """Force control of the membrane through a proportional regulator.
 
-Layers, each importing only those above it (docs/architecture.md): the
-control law (interpolant.py, setpoints.py, law.py, loop.py), the device link
-(transport -> codec -> driver, link.py's factory, the simulated device) and
-the replay of Experiment 2 (scene.py, effects.py, replay.py).
-
-The names below load their module on first use (PEP 562), so that the
-command line can register the simulator's options without importing the
-whole package.
+Three subpackages, each importing only those before it (docs/architecture.md):
+``control`` (the table's interpolant, the setpoint chain, open and closed
+loop, the one control loop), ``link`` (transports, codecs, drivers, the
+protocol registry, device profiles, streaming and the simulated devices) and
+``replay`` (scenes, effects, plants, the replay of Experiment 2). The names
+below load their module on first use.
 """
-import importlib
+from membrane.exports import lazy_exports
 
 _WHERE = {
-    "Codec": "codec", "K8PDriver": "driver", "RegulatorDriver": "driver",
     "ControllerError": "errors", "DeviceError": "errors", "DeviceTimeout": "errors",
     "GarbledReply": "errors", "OutOfTableError": "errors", "PortVanished": "errors",
     "ProtocolError": "errors", "SceneError": "errors", "StreamAborted": "errors",
-    "TableMismatch": "errors", "ForceController": "interpolant", "OpenLoop": "law",
-    "PROTOCOLS": "link", "open_regulator": "link", "ControlLoop": "loop", "DriverPort": "loop",
-    "K8P": "profile", "RegulatorProfile": "profile", "DeviceRange": "setpoints",
-    "Quantiser": "setpoints", "RateLimiter": "setpoints", "SafetyCeiling": "setpoints",
-    "SetpointChain": "setpoints", "ALL_EFFECTS": "simulator", "AsciiFrontEnd": "simulator",
-    "RegulatorModel": "simulator", "RegulatorServer": "simulator", "HeightSource": "stream",
-    "StreamReport": "stream", "run_stream": "stream", "SerialTransport": "transport",
+    "TableMismatch": "errors",
+    "ForceController": "control.interpolant", "OpenLoop": "control.law",
+    "ClosedLoop": "control.law", "ControlLoop": "control.loop", "DriverPort": "control.loop",
+    "K8P": "control.datasheet", "RegulatorProfile": "control.datasheet",
+    "DeviceRange": "control.setpoints", "Quantiser": "control.setpoints",
+    "RateLimiter": "control.setpoints", "SafetyCeiling": "control.setpoints",
+    "SetpointChain": "control.setpoints",
+    "Codec": "link.ascii_codec", "K8PDriver": "link.driver", "RegulatorDriver": "link.driver",
+    "PROTOCOLS": "link.protocols", "open_regulator": "link.protocols",
+    "HeightSource": "link.stream", "StreamReport": "link.stream", "run_stream": "link.stream",
+    "SerialTransport": "link.transport", "DeviceProfile": "link.register_map",
+    "ALL_EFFECTS": "link.sim.regulator", "RegulatorModel": "link.sim.regulator",
+    "AsciiFrontEnd": "link.sim.ascii_server", "RegulatorServer": "link.sim.ascii_server",
+    "run_replay": "replay.run", "load_scene": "replay.scene", "parse_scene": "replay.scene",
 }
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name):
-    if name in _WHERE:
-        value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _WHERE)

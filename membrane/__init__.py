@@ -5,20 +5,22 @@ Public API::
     from membrane import Membrane, MooneyRivlin
     eq = Membrane().solve(pressure=5e3, force=0.981)
     eq.height, eq.contact_radius, eq.profile(201)
+
+The names below load their module on first use (PEP 562), so that importing
+one part of the package (the material laws, say) does not import the rest.
 """
-from .errors import (InvalidInputError, MembraneError, NoEquilibriumError, SolverError,
-                     UnreachableError)
-from .contact import BondedDisc, Frictionless, SlidingFriction
-from .materials import Gent, MooneyRivlin, NeoHookean, Ogden, Yeoh
-from .model import DEFAULT_RADIUS, DEFAULT_RTOL, DEFAULT_THICKNESS, GRAVITY, Equilibrium, Membrane
-from .tables import Table, TableError, load_table
+from ._version import __version__
+from .exports import lazy_exports
 
-__version__ = "0.1.0"
-
-__all__ = [
-    "Membrane", "Equilibrium", "MooneyRivlin", "NeoHookean", "Gent", "Yeoh", "Ogden",
-    "Frictionless", "SlidingFriction", "BondedDisc",
-    "MembraneError", "InvalidInputError", "NoEquilibriumError", "UnreachableError",
-    "SolverError", "Table", "TableError", "load_table", "DEFAULT_RADIUS", "DEFAULT_THICKNESS", "DEFAULT_RTOL", "GRAVITY",
-    "__version__",
-]
+_WHERE = {
+    "MembraneError": "errors", "InvalidInputError": "errors",
+    "NoEquilibriumError": "errors", "SolverError": "errors", "UnreachableError": "errors",
+    "Frictionless": "contact", "SlidingFriction": "contact", "BondedDisc": "contact",
+    "MooneyRivlin": "materials", "NeoHookean": "materials", "Gent": "materials",
+    "Yeoh": "materials", "Ogden": "materials",
+    "Membrane": "model", "Equilibrium": "model", "DEFAULT_RADIUS": "model",
+    "DEFAULT_THICKNESS": "model", "DEFAULT_RTOL": "model", "GRAVITY": "model",
+    "Table": "tables", "TableError": "tables", "load_table": "tables",
+}
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _WHERE)
+__all__ = __all__ + ["__version__"]

@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _shooting as K
+from .kernels import shooting as K
 
 
 class Shot(NamedTuple):

@@ -12,7 +12,7 @@ search a state needs:
 - otherwise, the stretch at the top of the hump (interpolated between the
   two loads) lies above the smallest-stretch root whenever the pressure is
   not right at the top: load control marches down from it
-  (_shooting.solve_load_below), and follows the whole path only where that
+  (kernels.shooting.solve_load_below), and follows the whole path only where that
   fails.
 """
 import math
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _shooting as K
+from .kernels import shooting as K
 from ._results import buffers
 
 WINDOW_LOADS = 2.0 ** (np.arange(-8, 49) / 4.0)  # 0.25 to 4096, a factor 2^(1/4) apart

@@ -2,11 +2,11 @@
 
 A law is a small frozen object with a ``name``, the kernels' parameter array
 (:meth:`parameters`: ``[law id, non-dimensional parameters...]``, see
-:mod:`membrane._contact`) and a metadata form for tables. The shooting only
+:mod:`membrane.kernels.contact`) and a metadata form for tables. The shooting only
 calls the compiled ``edge_state`` and ``flat_contact`` of its law, and the
 profile its compiled ``disc_profile``.
 
-Adding a law is an id and a branch in _contact.py plus a class here
+Adding a law is an id and a branch in kernels/contact.py plus a class here
 registered in ``CONTACTS``.
 """
 import math
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._contact import BONDED_DISC, FRICTIONLESS, SLIDING_FRICTION
+from .kernels.contact import BONDED_DISC, FRICTIONLESS, SLIDING_FRICTION
 from .errors import InvalidInputError
 
 SLIDING_SENSES = ("outward", "inward")

@@ -27,10 +27,3 @@ def atomic_write(path, write, suffix=""):
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-
-
-def save_figure(fig, path, dpi=110):
-    """A matplotlib figure to PNG, atomically, then closed."""
-    import matplotlib.pyplot as plt
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"), suffix=".png")
-    plt.close(fig)

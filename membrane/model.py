@@ -1,24 +1,26 @@
 """The membrane model's Python API (SI units in and out).
 
 Thin wrappers: validate, scale to the non-dimensional problem, call one
-compiled kernel from :mod:`membrane._shooting`, turn its status code into an
-exception or its result into an :class:`Equilibrium`.
+compiled kernel from :mod:`membrane.kernels.shooting`, turn its status code
+into an exception or its result into an :class:`Equilibrium`.
 """
+from __future__ import annotations
+
 import math
 from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 import pandas as pd
 
-from . import _cold_start as C
-from . import _shooting as K
-from . import _status as S
+from .kernels import cold_start as C
+from .kernels import shooting as K
+from .kernels import status as S
 from . import cold_start
-from ._contact import X_POLE, disc_profile, edge_state, flat_contact
-from ._equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
-from ._materials import tension
+from .kernels.contact import X_POLE, disc_profile, edge_state, flat_contact
+from .kernels.equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
+from .kernels.materials import tension
 from ._results import buffers, read_shot, stats_counts
-from ._rk45 import N_STATS
+from .kernels.rk45 import N_STATS
 from ._windows import multi_root_windows
 from .contact import BondedDisc, ContactLaw, Frictionless, SlidingFriction
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
@@ -84,8 +86,8 @@ class Equilibrium:
     residual : float
         rho(r0)/r0 - 1 at the returned shot (the shooting condition); for
         an answer moved to its root from one shot (the cold-start surface,
-        membrane/_cold_start.py), the bound on it there, with the shot's
-        sign.
+        membrane/kernels/cold_start.py), the bound on it there, with the
+        shot's sign.
     warnings : list of str
         Why not to trust this state on this sheet, if anything: empty unless
         it lies where the solid FE map finds membrane theory unreliable
@@ -109,14 +111,14 @@ class Equilibrium:
     rk_steps: int = 0
     rk_rejected: int = 0
     residual: float = 0.0
-    membrane: "Membrane" = field(default=None, repr=False, compare=False)
+    membrane: Membrane = field(default=None, repr=False, compare=False)
     _shot: tuple = field(default=None, repr=False, compare=False)
 
     @property
-    def warnings(self):
+    def warnings(self) -> list[str]:
         return list(warnings_for(self))
 
-    def profile(self, n=201):
+    def profile(self, n: int = 201) -> pd.DataFrame:
         """Deformed shape as a DataFrame, from the pole to the clamp.
 
         Columns: x (reference radius, m), rho, eta (deformed radius and
@@ -139,10 +141,10 @@ EQ_NAMES = frozenset(f.name for f in fields(Equilibrium))
 
 def _new_equilibrium(**values):
     """Equilibrium(**values) for the hot path: a frozen dataclass's __init__
-    sets each field through object.__setattr__, 2.4 us of a 45 us solve;
-    this fills the instance's dict at once (the same object: tests compare;
-    its one caller passes only field names, which tests/test_cold_start.py
-    checks against EQ_NAMES)."""
+    sets each field through object.__setattr__, a measurable share of a
+    one-shot solve (docs/accuracy-and-speed.md); this fills the instance's
+    dict at once (the same object: tests compare; its one caller passes only
+    field names, which tests/test_cold_start.py checks against EQ_NAMES)."""
     eq = object.__new__(Equilibrium)
     eq.__dict__.update(_EQ_DEFAULTS)
     eq.__dict__.update(values)
@@ -167,8 +169,9 @@ class Membrane:
         relative; see the accuracy tests and ``cli.py bench``).
     """
 
-    def __init__(self, radius=DEFAULT_RADIUS, thickness=DEFAULT_THICKNESS, material=None,
-                 rtol=DEFAULT_RTOL, contact=None):
+    def __init__(self, radius: float = DEFAULT_RADIUS, thickness: float = DEFAULT_THICKNESS,
+                 material: Material | None = None, rtol: float = DEFAULT_RTOL,
+                 contact: ContactLaw | None = None):
         self.radius = _finite_nonneg("radius", radius, "m")
         self.thickness = _finite_nonneg("thickness", thickness, "m")
         if self.radius == 0.0 or self.thickness == 0.0:
@@ -217,14 +220,19 @@ class Membrane:
         return (f"Membrane(radius={self.radius!r}, thickness={self.thickness!r}, "
                 f"material={self.material!r}, rtol={self.rtol!r}, contact={self.contact!r})")
 
+    def with_contact(self, contact: ContactLaw) -> Membrane:
+        """The same sheet (radius, thickness, material, rtol) with another contact law."""
+        return Membrane(self.radius, self.thickness, self.material, rtol=self.rtol,
+                        contact=contact)
+
     # ------------------------------------------------------------ helpers
-    def p_min(self, force):
+    def p_min(self, force: float) -> float:
         """Pressure below which a load is not lifted: F / (pi r0^2), Pa.
         (A bonded disc lifts only from lift_pressure(F), above it.)"""
         force = _finite_nonneg("force", force, "N")
         return force / (math.pi * self.radius ** 2)
 
-    def lift_pressure(self, force):
+    def lift_pressure(self, force: float) -> float:
         """Pressure (Pa) from which the load is lifted above the clamp plane:
         p_min for a loose plate; for a bonded disc the pressure at which the
         free disc's height is 0 (below it the disc would hang below the
@@ -396,7 +404,7 @@ class Membrane:
                           f"residual {shot.residual!r}){jump}")
 
     @property
-    def has_limit_point(self):
+    def has_limit_point(self) -> bool:
         """True if this material's free-inflation path P(l0) turns (found by
         sampling it once per law and parameters): load control then follows
         the path and returns the stable, smallest-stretch state."""
@@ -405,7 +413,7 @@ class Membrane:
     def _make_surface(self):
         return cold_start.build_for(self)
 
-    def prepare_cold_start(self):
+    def prepare_cold_start(self) -> None:
         """Build this material's cold-start surface now rather than after
         cold_start.BUILD_AFTER cold solves (about 1.3 s, once per process
         and material): cold load-control solves then start from it. No-op
@@ -415,16 +423,15 @@ class Membrane:
 
     def _unique_root(self, P, rhoG, omr, guess, warm):
         """Load control where the state has one equilibrium: Newton from the
-        material's cold-start surface (issue 16) if it has one, a guess
+        material's cold-start surface if it has one, a guess
         moving the surface's start by the change from it; else the
         bracketed search from the fitted guess (or the guess's stretch)."""
         mat, contact, rtol = self._mat, self._contact, self.rtol
         surf = cold_start.surface_for(self._key, self._make_surface, count=warm is None)
         if surf is None:
             # a cold start from the material's fitted guess takes the coarse
-            # first bracket step (measured over 300 random working-range
-            # solves: 5.95 integrations on average, against 6.20 with the
-            # fine step a neighbouring state warrants)
+            # first bracket step: the fine one suits a neighbouring state's
+            # guess, not a fitted one (docs/accuracy-and-speed.md)
             return _attempt(lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
                                                        self._cold_guess(P, omr), False, st, r),
                             warm)
@@ -450,7 +457,7 @@ class Membrane:
         return min(max(delta * math.exp(shift), 1e-14), 5.0)
 
     # ------------------------------------------------------------ heavy loads
-    def heavy_load(self):
+    def heavy_load(self) -> float:
         """The non-dimensional load f = F / (2 h C1 r0) from which the
         pressure along the equilibrium path stops rising monotonically (a
         pressure then holds three equilibria), for this material and contact
@@ -483,7 +490,8 @@ class Membrane:
         return self._windows
 
     # ------------------------------------------------------------ load control
-    def solve(self, pressure, force=0.0, guess=None):
+    def solve(self, pressure: float, force: float = 0.0,
+              guess: Equilibrium | None = None) -> Equilibrium:
         """Equilibrium under pressure p (Pa) with a load F (N) on the plate.
 
         p <= p_min = F / (pi r0^2) leaves the load resting on a flat membrane
@@ -565,7 +573,8 @@ class Membrane:
         return eq
 
     # --------------------------------------------------------- inverse modes
-    def pressure_for(self, height, force=0.0, guess=None):
+    def pressure_for(self, height: float, force: float = 0.0,
+                     guess: Equilibrium | None = None) -> Equilibrium:
         """Pressure (Pa) that holds a load F (N) with the plate at height h (m).
 
         guess: a nearby lifted Equilibrium to start from (continuation)."""
@@ -599,7 +608,8 @@ class Membrane:
             self._raise(code, res, f"height {h!r} m, force {F!r} N")
         return self._equilibrium(res, stats, force=F, unreachable=True)
 
-    def force_for(self, height, pressure, guess=None):
+    def force_for(self, height: float, pressure: float,
+                  guess: Equilibrium | None = None) -> Equilibrium:
         """Force (N) on a plate held at height h (m) under pressure p (Pa).
 
         If the freely inflated membrane stays at or below the plate there is

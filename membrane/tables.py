@@ -7,12 +7,14 @@ Two kinds, both on a rectangular grid with force as the outer axis:
 
 Every node is solved directly to the solver tolerance (continuation along each
 column of fixed force only supplies the starting point, see
-:mod:`membrane._table`). Generation runs in chunks of columns with a
+:mod:`membrane.kernels.tables`). Generation runs in chunks of columns with a
 checkpoint folder, so a killed run resumes without losing a finished chunk and
 produces a table identical to an uninterrupted run. Files are written
 atomically and carry their own description and a content hash, which
 :func:`load_table` checks.
 """
+from __future__ import annotations
+
 import datetime
 import hashlib
 import json
@@ -29,10 +31,10 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from . import _status as S
-from . import _table as T
+from .kernels import status as S
+from .kernels import tables as T
 from .checkpoint import MARKER, Checkpoint
-from .data import SOURCE_ROOT, default_table_output, default_table_path, is_checkout  # noqa: F401
+from ._version import __version__
 from .io import atomic_write
 from .limits import F_MAX, H_MAX, P_MAX, check_memory
 from .errors import InvalidInputError, MembraneError, SolverError
@@ -65,8 +67,10 @@ GRADINGS = ("uniform", "quadratic")
 DEFAULT_F_GRADING = "quadratic"
 DEFAULT_INVERSE = dict(h_max=0.020, h_count=201, f_max=4.0, f_count=161)
 DEFAULT_FORWARD = dict(p_max=15e3, p_count=151, f_max=4.0, f_count=161)
-ROOT = SOURCE_ROOT
-DEFAULT_TABLE = default_table_path()  # see membrane/data.py: never inside an installation
+# the source tree this package runs from, for a table's provenance (the git
+# commit that made it); None when installed from a wheel
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FROM_CHECKOUT = os.path.exists(os.path.join(ROOT, "pyproject.toml"))
 
 
 class TableError(MembraneError):
@@ -82,23 +86,23 @@ class Table:
     path: str = ""
 
     @property
-    def kind(self):
+    def kind(self) -> str:
         return self.metadata["kind"]
 
     @property
-    def shape(self):
+    def shape(self) -> tuple[int, int]:
         """(number of forces, number of heights or pressures)."""
         g = self.metadata["grid"]
         return g["force"]["count"], g["inner"]["count"]
 
-    def axes(self):
+    def axes(self) -> tuple[np.ndarray, np.ndarray]:
         """(forces, inner axis values) as 1-D arrays in the frame's units."""
         col_f, col_i = self.frame.columns[1], self.frame.columns[0 if self.kind == "inverse" else 2]
         n_f, n_i = self.shape
         return (self.frame[col_f].to_numpy()[::n_i].copy(),
                 self.frame[col_i].to_numpy()[:n_i].copy())
 
-    def values(self, column):
+    def values(self, column: str) -> np.ndarray:
         """A column as a (force, inner) 2-D array."""
         return self.frame[column].to_numpy().reshape(self.shape)
 
@@ -300,7 +304,7 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
 
 
 def node_status_index(codes, kind, sticks=False):
-    """Index into STATUS_NAMES of the kernels' node codes (_status.py): a
+    """Index into STATUS_NAMES of the kernels' node codes (kernels/status.py): a
     height out of reach is 'unreachable' in an inverse table; every other
     failure (and any in a forward table) is 'failed'. sticks (friction at
     the plate): a node whose search found no state above the smallest
@@ -451,7 +455,7 @@ def status_counts(frame):
 
 
 def _source_commit():
-    if not is_checkout():
+    if not FROM_CHECKOUT:
         return None
     try:
         out = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True,
@@ -465,9 +469,9 @@ def _source_commit():
         return None
 
 
-def write_table(frame, spec, path, seconds=None):
+def write_table(frame: pd.DataFrame, spec: dict, path: str | os.PathLike,
+                seconds: float | None = None) -> dict:
     """Write the frame and its metadata to a Parquet file, atomically."""
-    from . import __version__
     meta = dict(spec)
     meta.update({
         "format": FORMAT, "format_version": FORMAT_VERSION,
@@ -567,7 +571,7 @@ def _check_grid(path, frame, meta):
                          "describes")
 
 
-def load_table(path, membrane=None):
+def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Table:
     """Load and check a table; returns a :class:`Table`.
 
     Refuses, with a TableError naming the problem, a file that is not

@@ -3,7 +3,7 @@
 Membrane theory carries the load by in-plane tension alone. Near p_min the
 free ring between the contact edge and the clamp is narrow, and there the
 sheet's bending stiffness carries much of the load: the solid FE map
-(``python -m reports.validity_map``, docs/validity_map.csv, the validity map
+(``python -m membrane_actuator.reports.validity_map``, docs/validity_map.csv, the validity map
 in docs/validation.md) finds the membrane's height wrong by up to a factor
 of 25. How narrow is too narrow does not scale with the thickness alone: in
 thicknesses, the ring that first agrees to 5 % is about 9.5 h on a sheet

@@ -20,3 +20,7 @@ JIT_DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") == "1"
 def ecoflex():
     from membrane import Membrane
     return Membrane()
+
+# the shipped default table, which the lower floors never find on their own
+# (the command line resolves it; a test names it)
+DEFAULT_TABLE = os.path.join(ROOT, "tables", "default.parquet")

@@ -1,5 +1,6 @@
 """`python cli.py solve` as a user runs it: real processes."""
 import math
+import sys
 
 import pandas as pd
 import pytest
@@ -91,15 +92,16 @@ def test_limit_point_message():
 def test_an_escaping_exception_is_one_line_and_exit_3(monkeypatch, capsys):
     """The last guard: a bug (here a command that raises) names the command,
     says 'internal error', exit status 3; the traceback only under --debug."""
-    import cli
+    from membrane_actuator.cli import main, stack
 
     def broken(args):
         raise RuntimeError("a bug")
-    monkeypatch.setattr(cli, "cmd_stack", broken)
-    assert cli.main(["stack", "--masses-g", "100", "--pressure-kpa", "5"]) == 3
+    monkeypatch.setattr(stack, "run", broken)
+    monkeypatch.setattr(sys, "argv", ["cli.py"])  # the program name the user typed
+    assert main(["stack", "--masses-g", "100", "--pressure-kpa", "5"]) == 3
     err = capsys.readouterr().err
     assert err.strip() == ("cli.py stack: internal error: RuntimeError: a bug (--debug shows "
                            "the traceback)")
-    assert cli.main(["stack", "--masses-g", "100", "--pressure-kpa", "5", "--debug"]) == 3
+    assert main(["stack", "--masses-g", "100", "--pressure-kpa", "5", "--debug"]) == 3
     err = capsys.readouterr().err
     assert "Traceback" in err and "RuntimeError: a bug" in err

@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 from cli_helpers import ROOT
-from controller import replay as rp
+from controller.replay import run as rp
 from controller.errors import InvalidSetting
-from controller.law import ClosedLoop, OpenLoop, default_gains
-from controller.scene import SceneError, load_scene, parse_scene
-from controller.setpoints import DeviceRange, Quantiser, SafetyCeiling, SetpointChain
+from controller.control.law import ClosedLoop, OpenLoop, default_gains
+from controller.replay.scene import SceneError, load_scene, parse_scene
+from controller.control.setpoints import DeviceRange, SafetyCeiling, SetpointChain
 from membrane import Membrane
+from conftest import DEFAULT_TABLE
 
 
 class Flat:
@@ -107,7 +108,7 @@ def test_the_law_sees_only_measured_forces(monkeypatch):
     text = ('[run]\nname = "s"\nrate_hz = 10\ntrials = 1\nsettle_s = 1\n[trajectory]\n'
             'trial_s = 10\n[targets]\nforce_n = [1.0]\n[control]\nmode = "closed-loop"\n'
             '[effects.force_noise]\nsigma_n = 0.01\n')
-    frame, summary = rp.run_replay(parse_scene(text), log=lambda m: None)
+    frame, summary = rp.run_replay(parse_scene(text), log=lambda m: None, table=DEFAULT_TABLE)
     logged = np.array(seen[-len(frame):])
     assert np.isnan(logged[0])  # the first logged tick: nothing measured yet
     np.testing.assert_array_equal(logged[1:], frame.force_measured_n.to_numpy()[:-1])
@@ -122,9 +123,9 @@ def test_closed_loop_against_open_loop_on_the_paper_scene():
     third (measured 0.22 at 1 N and 2 N), its mean and max errors fall, the
     max by less than the issue's third: the pressure noise the scene adds
     after the regulator (docs/control.md, Closed loop) stays."""
-    open_ = rp.run_replay(load_scene(f"{ROOT}/scenes/exp2_paper.toml"), log=lambda m: None)[1]
+    open_ = rp.run_replay(load_scene(f"{ROOT}/scenes/exp2_paper.toml"), log=lambda m: None, table=DEFAULT_TABLE)[1]
     closed = rp.run_replay(load_scene(f"{ROOT}/scenes/exp2_closed_loop.toml"),
-                           log=lambda m: None)[1]
+                           log=lambda m: None, table=DEFAULT_TABLE)[1]
     assert closed["mode"] == "closed-loop" and open_["mode"] == "open-loop"
     assert closed["effects"] == open_["effects"]
     for a, b in zip(open_["targets"], closed["targets"]):
@@ -138,8 +139,8 @@ def test_closed_loop_against_open_loop_on_the_paper_scene():
 def test_open_loop_is_unchanged_by_the_mode_key():
     base = ('[run]\nname = "s"\nrate_hz = 10\ntrials = 1\nsettle_s = 1\n[trajectory]\n'
             'trial_s = 6\n[targets]\nforce_n = [1.0]\n')
-    a = rp.run_replay(parse_scene(base), log=lambda m: None)[0]
-    b = rp.run_replay(parse_scene(base + '[control]\nmode = "open-loop"\n'), log=lambda m: None)[0]
+    a = rp.run_replay(parse_scene(base), log=lambda m: None, table=DEFAULT_TABLE)[0]
+    b = rp.run_replay(parse_scene(base + '[control]\nmode = "open-loop"\n'), log=lambda m: None, table=DEFAULT_TABLE)[0]
     np.testing.assert_array_equal(a.pressure_setpoint_pa, b.pressure_setpoint_pa)
     assert isinstance(rp.scene_law(parse_scene(base), None, None, None, 1.0, None, [0.005],
                                    0.1), OpenLoop)

@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from controller import K8P, Codec, DeviceError, DeviceTimeout, GarbledReply, K8PDriver
-from controller.codec import MAX_FRAME, Decoder, encode, parse
+from controller.link.ascii_codec import MAX_FRAME, Decoder, encode, parse
 
 pytestmark = pytest.mark.nojit
 

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from membrane import Membrane, MembraneError, MooneyRivlin, Yeoh, cold_start
-from membrane import _cold_start as C
-from membrane import _shooting as K
-from membrane import _status as S
+from membrane.kernels import cold_start as C
+from membrane.kernels import shooting as K
+from membrane.kernels import status as S
 from membrane._results import buffers
 
 M = Membrane()
@@ -231,7 +231,7 @@ def test_the_shipped_surface_is_current():
     """A fresh build agrees with the shipped file (a change to the equations
     that moves the roots shows here; the shipped file would only be slower,
     since it only starts the search, but it should be regenerated:
-    python -m reports.cold_start)."""
+    python -m membrane_actuator.reports.cold_start)."""
     fresh = cold_start.build_for(M)
     shipped = cold_start.surface_for(M._key, None, count=False)
     assert fresh.shape == shipped.shape
@@ -266,7 +266,7 @@ def test_a_surface_of_another_layout_is_not_read(tmp_path, monkeypatch):
 
 def test_the_shipped_file_is_written_whole(tmp_path):
     out = tmp_path / "s.npz"
-    solved, n = cold_start.write_default(str(out))
+    solved, n = cold_start.write_default(Membrane(), str(out))
     assert solved > 0.9 * n and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
     with np.load(out) as z:
         assert np.array_equal(z["mat"], M._mat)
@@ -327,10 +327,10 @@ def test_a_law_with_heavy_loads_keeps_its_stable_root():
 
 def test_inside_a_window_newton_below_the_hump_finds_the_stable_root():
     """The same Yeoh fit, on states drawn inside its windows of three
-    equilibria (as membrane.window_check draws them): Newton from the
+    equilibria (as membrane.verification.window_check draws them): Newton from the
     surface's start below the hump's top returns the march's root and
     branch, in fewer shots (measured: 5.9 against 8.9 on these 25 states;
-    python -m membrane.window_check, 203 Yeoh states: median 9 to 5)."""
+    python -m membrane.verification.window_check, 203 Yeoh states: median 9 to 5)."""
     m = Membrane(material=Yeoh(13871.83, -1132.581, 125.8357))
     m.prepare_cold_start()
     w = m._window_table()
@@ -370,7 +370,7 @@ def test_any_sheet_and_state_the_bracketed_answer(radius, thickness, excess, for
     alike. (This found the bracketed search stopping on a residual "at the
     noise" where dR/du is small against the residual's scale, a light load on
     a wide annulus, up to 2e-7 off in u and h0 1e-8 off; it now stops there
-    only within the root tolerance by the slope, _shooting.settled_at.)"""
+    only within the root tolerance by the slope, kernels.shooting.settled_at.)"""
     m = Membrane(radius=radius, thickness=thickness)
     p = m.p_min(force) * (1.0 + excess)
 

@@ -173,12 +173,12 @@ A = 5015 / 8045
 @pytest.mark.parametrize("rc_mm, p, F", [(5.0, 8e3, 1.0), (5.0, 12e3, 0.5), (3.0, 5e3, 0.3),
                                          (8.0, 6e3, 2.0)])
 def test_bonded_disc_against_the_energy_minimisation(rc_mm, p, F):
-    """The shooting's bonded disc against reports/energy_oracle's frusta with
+    """The shooting's bonded disc against membrane/verification/energy_oracle's frusta with
     the disc's nodes held at rho = x and at one free height (a second method
     sharing no code): the gap is the oracle's O(dx^2) discretisation, so it
     shrinks about fourfold per halving of the mesh (measured 2e-5, 4e-6,
     7e-7 at 100, 200, 400 elements for the first case)."""
-    from reports import energy_oracle as oracle
+    from membrane.verification import energy_oracle as oracle
     m = Membrane(contact=BondedDisc(rc_mm * 1e-3))
     eq = m.solve(p, F)
     P, f = p / m.pressure_scale, F / m.force_scale

@@ -1,4 +1,4 @@
-"""cli.py design and membrane.design: the smallest membrane for a load, a
+"""cli.py design and membrane.applications.design: the smallest membrane for a load, a
 stroke and a pressure budget (issue 15), checked by direct solves."""
 import json
 import math
@@ -7,7 +7,7 @@ import pytest
 
 from cli_helpers import run_cli
 from membrane import GRAVITY, Membrane
-from membrane.design import DEFAULT_MAX_STRETCH, confirm, design, largest_stretch
+from membrane.applications.design import DEFAULT_MAX_STRETCH, confirm, design, largest_stretch
 
 LOAD = 0.2 * GRAVITY  # 200 g
 STROKE = 0.015

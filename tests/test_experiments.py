@@ -7,7 +7,7 @@ import pytest
 
 from cli_helpers import run_cli
 from membrane import GRAVITY, Membrane
-from membrane.stack import Stack
+from membrane.applications.stack import Stack
 
 
 def test_stack_json_matches_direct_solves():
@@ -64,7 +64,7 @@ def test_figures_and_validation_report(tmp_path):
 
 
 def test_accuracy_report(tmp_path):
-    from reports.accuracy import report
+    from membrane_actuator.reports.accuracy import report
     solver_rows, table_rows, text = report(str(tmp_path), quick=True)
     by_rtol = {}
     for r in solver_rows:

@@ -116,7 +116,7 @@ def test_unwritable_outputs_are_refused_before_the_run(tmp_path, command):
 
 @pytest.mark.parametrize("name", ["../../x", "/tmp/abs", "a/b", "..", ""])
 def test_a_scene_name_is_a_name_not_a_path(name):
-    from controller.scene import SceneError, parse_scene
+    from controller.replay.scene import SceneError, parse_scene
     with pytest.raises(SceneError, match="run.name"):
         parse_scene(f'[run]\nname = "{name}"\n[targets]\nforce_n = [1.0]\n')
 

@@ -1,4 +1,4 @@
-"""cli.py fit and membrane.fitting: known parameters recovered from synthetic
+"""cli.py fit and membrane.applications.fitting: known parameters recovered from synthetic
 data with seeded noise, for each law and data type; warnings where a bound
 is active or a parameter undetermined; bad data refused in one line.
 
@@ -13,9 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from membrane import Gent, Membrane, MooneyRivlin, NeoHookean, Ogden, Yeoh
+from membrane import Gent, Membrane, MooneyRivlin, NeoHookean, NoEquilibriumError, Ogden, Yeoh
 from membrane.errors import InvalidInputError
-from membrane.fitting import check_data, fit, nominal_stress
+from membrane.applications.fitting import check_data, fit, nominal_stress
 from membrane.materials import read_material_file
 
 from cli_helpers import run_cli
@@ -205,7 +205,7 @@ def test_real_ecoflex_0030_data():
     a Gent fit near the jm the literature reports for Ecoflex 00-30 (about
     40), a better fit than Mooney-Rivlin, which wants a negative C2 and says so."""
     from cli_helpers import ROOT
-    from membrane.fitting import read_data
+    from membrane.applications.fitting import read_data
     import os
     data = [("uniaxial", read_data("uniaxial", os.path.join(ROOT, "examples",
                                                             "ecoflex0030_uniaxial.csv")))]
@@ -223,14 +223,19 @@ def test_shipped_material_file_is_the_fit_of_the_shipped_data():
     """examples/ecoflex0030_gent.toml (the README's example) is what
     `cli.py fit --law gent` makes of examples/ecoflex0030_uniaxial.csv."""
     from cli_helpers import ROOT
-    from membrane.fitting import read_data
+    from membrane.applications.fitting import read_data
     import os
     data = [("uniaxial", read_data("uniaxial", os.path.join(ROOT, "examples",
                                                             "ecoflex0030_uniaxial.csv")))]
     shipped = read_material_file(os.path.join(ROOT, "examples", "ecoflex0030_gent.toml"))
-    fresh = fit("gent", data).material
-    assert shipped.mu == pytest.approx(fresh.mu, rel=1e-8)
-    assert shipped.jm == pytest.approx(fresh.jm, rel=1e-8)
+    fresh = fit("gent", data)
+    # within 1e-5 of each parameter's standard error: the data determine jm
+    # only to +-6, so the cost is flat along it and the optimiser's last
+    # digits (xtol 1e-12) move with the numpy and scipy builds (1.5e-7 of a
+    # standard error between two of them), while any real change to the fit
+    # moves the answer by a good part of one
+    for key in ("mu", "jm"):
+        assert abs(getattr(shipped, key) - fresh.parameters[key]) <= 1e-5 * fresh.stderr[key]
 
 
 INFLATION_LAWS = [
@@ -255,7 +260,7 @@ def test_inflation_fit_recovers_each_law(law, material, truth, terms):
         for h in np.linspace(0.002, 0.02, 12):
             try:
                 eq = m.pressure_for(h, force)
-            except Exception:
+            except NoEquilibriumError:  # a height this load cannot reach: no data point
                 continue
             rows.append((eq.pressure * (1 + 0.002 * rng.standard_normal()), force, h))
     cols = list(zip(*rows))

@@ -4,10 +4,11 @@ and the friction-aware feed-forward."""
 import pytest
 
 from controller.errors import SceneError
-from controller.plant import FrictionPlant
-from controller.replay import run_replay
-from controller.scene import parse_scene
+from controller.replay.plant import FrictionPlant
+from controller.replay.run import run_replay
+from controller.replay.scene import parse_scene
 from membrane import Membrane, SlidingFriction
+from conftest import DEFAULT_TABLE
 
 SHORT = """
 [run]
@@ -28,7 +29,7 @@ mu = {mu}
 
 
 def _hysteresis(mu, extra=""):
-    _, summary = run_replay(parse_scene(SHORT.format(mu=mu) + extra), log=lambda m: None)
+    _, summary = run_replay(parse_scene(SHORT.format(mu=mu) + extra), log=lambda m: None, table=DEFAULT_TABLE)
     return {t["force_n"]: t["hysteresis"] for t in summary["targets"]}, summary
 
 

@@ -1,12 +1,11 @@
 """Hard cases of issue 2: each asserts numbers, not just the absence of errors."""
 import math
 
-import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from membrane import Membrane, MooneyRivlin, NeoHookean, NoEquilibriumError
+from membrane import Membrane, NeoHookean, NoEquilibriumError
 
 F_100G = 0.1 * 9.81
 

@@ -10,11 +10,12 @@ from hypothesis import strategies as st
 from controller import ForceController, OutOfTableError
 from membrane import load_table
 from membrane import tables as tb
+from conftest import DEFAULT_TABLE
 
 
 @pytest.fixture(scope="module")
 def table():
-    return load_table(tb.DEFAULT_TABLE)
+    return load_table(DEFAULT_TABLE)
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +87,7 @@ def test_refuses_a_grid_it_does_not_understand(table):
 def test_first_cell_is_continuous_with_the_next(fc):
     """The F log F cell meets the bicubic ones at F1 in value (to rounding)
     and in slope (one-sided differences over 1e-6 F1 agree to 1e-3)."""
-    from controller import _interp
+    from controller.kernels import interpolant as _interp
     assert fc.grading == "quadratic" and fc._grid[6] == 2.0
     for i in (3, 60, 150):
         for b in (0.0, 0.37, 1.0):
@@ -103,7 +104,7 @@ def test_first_cell_is_continuous_with_the_next(fc):
 
 @given(st.floats(0.0, 4.0))
 def test_monotone_along_height(force):
-    fc = ForceController(load_table(tb.DEFAULT_TABLE))
+    fc = ForceController(load_table(DEFAULT_TABLE))
     h = np.linspace(0.0, 0.020, 4001)
     p = fc.pressure(h, np.full_like(h, force))
     assert (np.diff(p) >= 0).all()

@@ -7,7 +7,7 @@
   tolerance in all three modes (a different kernel, the same energy);
 - Yeoh (c1, 0, 0) is neo-Hookean exactly; Gent tends to neo-Hookean as
   jm -> infinity, with a gap O(X / jm) (X = I1 - 3);
-- the energy-minimisation oracle (reports/energy_oracle.py) with each law's
+- the energy-minimisation oracle (membrane/verification/energy_oracle.py) with each law's
   plain-Python energy.
 """
 import math
@@ -16,10 +16,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from membrane import Gent, Membrane, MooneyRivlin, NeoHookean, NoEquilibriumError, Ogden, \
+from membrane import Gent, Membrane, NeoHookean, NoEquilibriumError, Ogden, \
     UnreachableError, Yeoh
-from membrane._materials import tensions
-from reports import energy_oracle as oracle
+from membrane.kernels.materials import tensions
+from membrane.verification import energy_oracle as oracle
 
 H, R = 0.002, 0.02  # a thin sphere: thickness and reference radius, m
 
@@ -69,7 +69,7 @@ def test_ogden_tension_continuous_where_its_formula_switches(alpha):
     from exponentials above: across the switch the tension moves only by
     its slope times the step, to a few ulps (not a jump of the expm1's
     lost digits)."""
-    from membrane._materials import OGDEN_EXPM1_BELOW
+    from membrane.kernels.materials import OGDEN_EXPM1_BELOW
     mat = Ogden((math.copysign(10e3, alpha),), (alpha,)).parameters()  # mu alpha > 0
     l_switch = math.exp(OGDEN_EXPM1_BELOW / (3.0 * abs(alpha)))  # equibiaxial: exponent 3 a ln l
     lo, hi = l_switch * (1 - 1e-13), l_switch * (1 + 1e-13)
@@ -242,9 +242,9 @@ def test_gent_table_controller_and_replay_end_to_end(tmp_path):
     scene naming the material and the table (ideal scene: the force error is
     the interpolation error only)."""
     from cli_helpers import run_cli
-    from controller.interpolant import ForceController
-    from controller.replay import run_replay
-    from controller.scene import parse_scene
+    from controller.control.interpolant import ForceController
+    from controller.replay.run import run_replay
+    from controller.replay.scene import parse_scene
     from membrane import load_table
     spec = "gent:mu=16000,jm=40"
     table = tmp_path / "gent.parquet"
@@ -342,12 +342,12 @@ def test_forward_table_past_the_turning_load_keeps_the_stable_branch(tmp_path):
 def test_march_inside_windows_agrees_with_the_path_solve(surface):
     """Load control on random heavy states in and around a Yeoh fit's
     windows against the path solve called directly (a second method), as
-    `python -m membrane.window_check` does: every disagreement must be one
+    `python -m membrane.verification.window_check` does: every disagreement must be one
     where the height scan shows load control returned the smallest-stretch
     state, and most states take a short search. With the material's
     cold-start surface, Newton from its start below the hump's top replaces
     the march where it can."""
-    from membrane.window_check import check
+    from membrane.verification.window_check import check
     compared, its, disagree = check(YEOH_ECOFLEX, 60, np.random.default_rng(5), surface)
     assert compared >= 30
     assert all(row[-1] == "solve right" for row in disagree), disagree

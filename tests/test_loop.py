@@ -11,10 +11,10 @@ import pytest
 from controller import (K8P, ControlLoop, ForceController, HeightSource, OpenLoop,
                         RegulatorModel, SetpointChain, open_regulator, run_stream)
 from controller.errors import Stalled
-from controller.replay import InProcessRegulator
+from controller.replay.run import InProcessRegulator
 from membrane import load_table
-from membrane import tables as tb
 from sim_helpers import regulator_sim
+from conftest import DEFAULT_TABLE
 
 
 class World:
@@ -35,7 +35,7 @@ class World:
 
 @pytest.fixture(scope="module")
 def law():
-    fc = ForceController(load_table(tb.DEFAULT_TABLE))
+    fc = ForceController(load_table(DEFAULT_TABLE))
     return OpenLoop(fc, SetpointChain.for_profile(K8P), 1.0)
 
 
@@ -60,7 +60,7 @@ class SwallowingWorld(World):
 
     def observe(self, k, t):
         if k == 3:
-            from controller.loop import note_signal
+            from controller.control.loop import note_signal
             note_signal(KeyboardInterrupt)  # what cli.py's handler records before raising
         return super().observe(k, t)
 
@@ -72,7 +72,7 @@ def test_a_lost_signal_is_raised_at_the_next_tick(law):
         loop.run([0.1 * k for k in range(10)], 0.1)
     assert loop.ticks_done == 4  # tick 3 ran; the lost signal stopped tick 4
     assert port.model.vented
-    from controller import loop as loop_module
+    from controller.control import loop as loop_module
     assert loop_module._pending_signal is None  # consumed
 
 

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from cli_helpers import run_cli
-from controller.scene import SceneError, parse_scene, scene_membrane
+from controller.replay.scene import SceneError, parse_scene, scene_membrane
 from membrane import Gent, Membrane, MooneyRivlin, NeoHookean, Ogden, Yeoh
 from membrane.materials import parse_material
 

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from membrane import MooneyRivlin, NeoHookean
-from membrane._materials import tension, tensions
+from membrane.kernels.materials import tension, tensions
 from membrane.errors import InvalidInputError
 
 pytestmark = pytest.mark.nojit

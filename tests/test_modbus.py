@@ -15,10 +15,10 @@ import pandas as pd
 import pytest
 
 from cli_helpers import ROOT, run_cli
-from controller.device_profile import load_profile, parse_profile
+from controller.link.register_map import load_profile, parse_profile
 from controller.errors import DeviceError, DeviceTimeout, InvalidSetting
-from controller.link import open_regulator
-from controller.stream import LOG_COLUMNS
+from controller.link.protocols import open_regulator
+from controller.link.stream import LOG_COLUMNS
 from sim_helpers import regulator_sim
 
 PROFILE = os.path.join(ROOT, "devices", "generic_ao.toml")
@@ -33,7 +33,7 @@ def heights(tmp_path):
 
 # ------------------------------------------------------------- the profile
 def test_profile_scalings():
-    p = load_profile()
+    p = load_profile(PROFILE)
     assert p.unit_id == 1 and p.baud == 115200 and p.has_input
     assert p.resolution_pa == pytest.approx(10.0)  # 1 mV of 10 V over 100 kPa
     for pressure in (0.0, 123.456, 5000.0, 99999.99, 100e3):
@@ -94,7 +94,7 @@ def test_driver_api_and_the_module_watchdog():
     than the module's watchdog (0.5 s), the module sets its safe output and
     the K8P vents."""
     with regulator_sim("--protocol", "modbus", "--ideal") as (url, proc):
-        with open_regulator(url, "modbus", timeout_s=0.2) as d:
+        with open_regulator(url, "modbus", device_profile=PROFILE, timeout_s=0.2) as d:
             assert "unit 1" in d.identify()
             assert d.set_pressure(5000.0) == pytest.approx(5000.0)
             assert d.read_pressure() == pytest.approx(5000.0)
@@ -109,11 +109,11 @@ def test_driver_api_and_the_module_watchdog():
 
 def test_exception_response_and_a_silent_unit():
     with regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0") as (url, _):
-        bad = dataclasses.replace(load_profile(), out_register=100)
+        bad = dataclasses.replace(load_profile(PROFILE), out_register=100)
         with open_regulator(url, "modbus", device_profile=bad, timeout_s=0.2) as d:
             with pytest.raises(DeviceError, match="illegal data address"):
                 d.set_pressure(1000.0)
-        with open_regulator(url, "modbus", unit_id=9, timeout_s=0.05, retries=0) as d:
+        with open_regulator(url, "modbus", device_profile=PROFILE, unit_id=9, timeout_s=0.05, retries=0) as d:
             with pytest.raises(DeviceTimeout, match="unit 9"):
                 d.set_pressure(1000.0)
 
@@ -151,7 +151,7 @@ def test_sigterm_vents_through_the_module(heights, tmp_path):
         out, err = proc.communicate(timeout=30)
         assert proc.returncode == 143, err
         assert "vented the regulator" in err
-        with open_regulator(url, "modbus", timeout_s=0.2) as d:
+        with open_regulator(url, "modbus", device_profile=PROFILE, timeout_s=0.2) as d:
             assert d.read_pressure() == 0.0
 
 

@@ -1,6 +1,6 @@
 """The shooting solution against an independent energy minimisation.
 
-reports/energy_oracle.py discretises the membrane as conical frusta and
+membrane/verification/energy_oracle.py discretises the membrane as conical frusta and
 minimises the total potential with L-BFGS-B; it shares no code with the ODE
 path. Its error is O(dx^2) in h0 (dx = 1/n of the radius, so about 2.5e-5 at
 n = 200 times a shape constant of order one: the bound used is 1e-4) and
@@ -9,7 +9,7 @@ finer meshes; there the test checks that the gap closes as the mesh refines.
 """
 import pytest
 
-from reports import energy_oracle as oracle
+from membrane.verification import energy_oracle as oracle
 
 A = 5015 / 8045
 N = 200

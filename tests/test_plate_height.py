@@ -7,7 +7,8 @@ import pytest
 
 from cli_helpers import ROOT
 from membrane import BondedDisc, Membrane, SlidingFriction
-from membrane.stack import Stack
+from membrane.applications.stack import Stack
+from conftest import DEFAULT_TABLE
 
 # The issue's solid FE runs (felupe, nearly incompressible Mooney-Rivlin, 8
 # elements through the thickness): mid-surface and plate heights, mm. Where
@@ -129,7 +130,7 @@ def test_controller_driven_by_the_plate_height():
     plate heights of direct solves it gives their pressures to the
     interpolant's accuracy, and its fixed point finds their h0; the default
     (mid-surface) controller fed the same plate heights is off by the offset."""
-    from controller.interpolant import ForceController
+    from controller.control.interpolant import ForceController
     from membrane import load_table
     table = load_table(os.path.join(ROOT, "tables", "default.parquet"))
     plate, mid = ForceController(table, height="plate"), ForceController(table)
@@ -152,16 +153,16 @@ def test_replay_driven_by_the_plate_height():
     [control] height = "plate" the exerted force keeps the interpolant's
     accuracy; read as mid-surface heights the same trajectory errs by the
     thinning offset's share of the pressure."""
-    from controller import replay as rp
-    from controller.scene import parse_scene
+    from controller.replay import run as rp
+    from controller.replay.scene import parse_scene
     short = ('[run]\nname = "p"\nrate_hz = 5\ntrials = 1\nsettle_s = 1\n[trajectory]\n'
              'trial_s = 20\n[targets]\nforce_n = [1.0]\n')
     _, good = rp.run_replay(parse_scene(short + '[control]\nheight = "plate"\n'),
-                            log=lambda m: None)
+                            log=lambda m: None, table=DEFAULT_TABLE)
     assert good["height"] == "plate"
     assert good["targets"][0]["max_rel_error"] < 5e-3
     world = rp.scene_plant({}, Membrane(), "plate")
-    fc = rp.ForceController(rp.scene_table(parse_scene(short), Membrane(), lambda m: None))
+    fc = rp.ForceController(rp.scene_table(parse_scene(short), Membrane(), DEFAULT_TABLE))
     # the mid-surface controller at a plate height: the force it gets
     p = fc.pressure(0.012, 1.0)
     assert abs(world.force(0.012, p) - 1.0) > 0.01

@@ -7,8 +7,9 @@ import pandas as pd
 import pytest
 
 from cli_helpers import ROOT, run_cli
-from controller import replay as rp
-from controller.scene import SceneError, load_scene, parse_scene
+from controller.replay import run as rp
+from controller.replay.scene import SceneError, load_scene, parse_scene
+from conftest import DEFAULT_TABLE
 
 SHORT = """
 [run]
@@ -24,7 +25,7 @@ force_n = [1.0]
 
 
 def _run(extra=""):
-    return rp.run_replay(parse_scene(SHORT + extra), log=lambda m: None)
+    return rp.run_replay(parse_scene(SHORT + extra), log=lambda m: None, table=DEFAULT_TABLE)
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,7 @@ def test_ideal_scene_error_is_the_interpolation_error():
     """scenes/exp2_ideal.toml: no effects, so the force error is only the
     interpolant's; at 1 N and 2 N it is far inside the 0.5 % bound."""
     frame, summary = rp.run_replay(load_scene(os.path.join(ROOT, "scenes", "exp2_ideal.toml")),
-                                   log=lambda m: None)
+                                   log=lambda m: None, table=DEFAULT_TABLE)
     assert summary["effects"] == []
     assert len(summary["targets"]) == 2
     for t in summary["targets"]:
@@ -171,21 +172,28 @@ def test_replay_over_a_pseudo_terminal():
     """regulator = "pty": the simulator as its own process, real time."""
     text = SHORT.replace('trials = 1', 'trials = 1\nregulator = "pty"').replace(
         "settle_s = 3", "settle_s = 0.5").replace("trial_s = 30", "trial_s = 2")
-    frame, summary = rp.run_replay(parse_scene(text), log=lambda m: None)
+    frame, summary = rp.run_replay(parse_scene(text), log=lambda m: None, table=DEFAULT_TABLE)
     assert len(frame) == 21
     np.testing.assert_allclose(frame.pressure_pa, frame.pressure_setpoint_pa, atol=1e-3)
     assert summary["targets"][0]["max_rel_error"] < 0.005
 
 
 def test_default_table_is_made_when_missing(tmp_path, monkeypatch):
+    """The command line's default table (membrane_actuator.shipped), made
+    first when a checkout has lost it; a replay given no table refuses."""
     from membrane import tables as tb
+    from membrane_actuator import shipped
     missing = tmp_path / "default.parquet"
-    monkeypatch.setattr(tb, "DEFAULT_TABLE", str(missing))
+    monkeypatch.setattr(shipped, "default_table_path", lambda: str(missing))
     monkeypatch.setattr(tb, "DEFAULT_INVERSE", dict(h_max=0.020, h_count=41, f_max=2.0,
                                                     f_count=21))
     said = []
-    rp.run_replay(parse_scene(SHORT.replace("trial_s = 30", "trial_s = 4")), log=said.append)
+    scene = parse_scene(SHORT.replace("trial_s = 30", "trial_s = 4"))
+    assert shipped.default_table(log=said.append) == str(missing)
     assert missing.exists() and "making the default table" in said[0]
+    rp.run_replay(scene, log=said.append, table=str(missing))
+    with pytest.raises(SceneError, match="names no table"):
+        rp.run_replay(scene, log=said.append)
 
 
 def test_every_effect_declares_its_stage():
@@ -194,8 +202,8 @@ def test_every_effect_declares_its_stage():
     plant, a draw)."""
     import dataclasses
 
-    from controller.effects import EFFECTS, STAGES
-    from controller.profile import K8P
+    from controller.replay.effects import EFFECTS, STAGES
+    from controller.control.datasheet import K8P
     fields = {f.name for f in dataclasses.fields(K8P)}
     for name, cls in EFFECTS.items():
         assert cls.stage in STAGES, name

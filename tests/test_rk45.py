@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy.integrate import RK45
 
-from membrane import _rk45 as R
-from membrane._equations import PROBLEM_DECAY, PROBLEM_OSCILLATOR
+from membrane.kernels import rk45 as R
+from membrane.kernels.equations import PROBLEM_DECAY, PROBLEM_OSCILLATOR
 
 pytestmark = pytest.mark.nojit
 
@@ -47,7 +47,7 @@ def _fixed_step_error(h):
     y_new = np.empty(2)
     err = np.empty(2)
     n = int(round(1.0 / h))
-    from membrane._equations import rhs
+    from membrane.kernels.equations import rhs
     rhs(PROBLEM_OSCILLATOR, 0.0, y, params, mat, k, 0)
     x = 0.0
     for _ in range(n):

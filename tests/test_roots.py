@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from membrane._roots import N_BRENT, brent_accept, brent_propose, brent_start
+from membrane.kernels.roots import N_BRENT, brent_accept, brent_propose, brent_start
 
 pytestmark = pytest.mark.nojit
 
@@ -51,7 +51,7 @@ def test_jump_converges_to_the_discontinuity():
 
 def _run_search(func, x0, sign, x_min=-50.0, x_max=50.0, clamp=False, max_proposals=200):
     """Drive the bracket-and-Brent search over func; (final action, x, evaluations)."""
-    from membrane._roots import (N_SEARCH, search_accept, search_next, search_start,
+    from membrane.kernels.roots import (N_SEARCH, search_accept, search_next, search_start,
                                  search_wants)
     sr = np.empty(N_SEARCH)
     search_start(sr, x0, 0.5, sign, x_min, x_max, clamp, 1e-12, 8.9e-16, max_proposals)
@@ -69,7 +69,7 @@ def _run_search(func, x0, sign, x_min=-50.0, x_max=50.0, clamp=False, max_propos
 def test_search_finds_the_root_from_either_side(sign, x0):
     """Increasing and decreasing residuals, starting below or above the root:
     the same root, to the tolerance, as brentq on the function itself."""
-    from membrane._roots import SEARCH_DONE
+    from membrane.kernels.roots import SEARCH_DONE
     root = math.log(3.0)
     action, x, n = _run_search(lambda x: sign * (math.exp(x) - 3.0), x0, sign)
     assert action == SEARCH_DONE
@@ -78,7 +78,7 @@ def test_search_finds_the_root_from_either_side(sign, x0):
 
 
 def test_search_reports_why_it_stopped():
-    from membrane._roots import (SEARCH_ABOVE, SEARCH_BELOW, SEARCH_CAPPED, SEARCH_DONE,
+    from membrane.kernels.roots import (SEARCH_ABOVE, SEARCH_BELOW, SEARCH_CAPPED, SEARCH_DONE,
                                  SEARCH_EXHAUSTED)
     assert _run_search(lambda x: -1.0, 0.0, 1.0, x_max=10.0)[0] == SEARCH_ABOVE
     assert _run_search(lambda x: 1.0, 0.0, 1.0, x_min=-10.0)[0] == SEARCH_BELOW

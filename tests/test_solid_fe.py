@@ -13,7 +13,7 @@ from cli_helpers import ROOT, run_cli, run_json
 from membrane import GRAVITY, Membrane
 
 felupe = pytest.importorskip("felupe", reason='felupe not installed: pip install -e ".[fe]"')
-from membrane.solid_fe import crosscheck, solve_solid  # noqa: E402
+from membrane.applications.solid_fe import crosscheck, solve_solid  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import pytest
 from cli_helpers import run_cli
 from controller import K8P, ForceController, K8PDriver, SetpointChain
 from membrane import load_table
-from membrane import tables as tb
 from sim_helpers import regulator_sim
+from conftest import DEFAULT_TABLE
 
 
 @pytest.fixture()
@@ -31,7 +31,7 @@ def test_stream_end_to_end(heights, tmp_path):
     np.testing.assert_allclose(frame.t_s, np.arange(201) / 100.0)
     np.testing.assert_allclose(frame.height_m[[0, 100, 200]], [0.005, 0.015, 0.005])
     # the setpoints are the chain applied to the interpolant, and read back (ideal device)
-    fc = ForceController(load_table(tb.DEFAULT_TABLE))
+    fc = ForceController(load_table(DEFAULT_TABLE))
     chain = SetpointChain.for_profile(K8P)
     # logged as sent: the wire's 3 decimals, rounded down (issue 10: never above the chain)
     wire = K8PDriver(None, K8P).wire_value

@@ -17,6 +17,7 @@ import pytest
 from cli_helpers import ROOT, run_cli
 from membrane import Membrane, MooneyRivlin, TableError, load_table
 from membrane import tables as tb
+from conftest import DEFAULT_TABLE
 
 SMALL = dict(h_max=0.020, h_count=21, f_max=4.0, f_count=9)
 NODE_TOL = 1e-9  # |h(p0, F) - h0| / r0, the table's promise
@@ -55,7 +56,7 @@ def test_flat_row_and_statuses(small):
 
 
 def test_default_table_random_nodes_against_direct_solves():
-    path = tb.DEFAULT_TABLE
+    path = DEFAULT_TABLE
     table = load_table(path)
     meta = table.metadata
     assert meta["kind"] == "inverse" and table.shape == (161, 201)

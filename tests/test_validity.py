@@ -1,7 +1,7 @@
 """Where membrane theory fails on a thick sheet: the warnings and the map they rest on.
 
 The threshold (membrane.validity.RING_SCALE) is read off the solid FE map,
-docs/validity_map.csv (python -m reports.validity_map). These tests check
+docs/validity_map.csv (python -m membrane_actuator.reports.validity_map). These tests check
 the committed map against the code: that the map's membrane states are
 today's, that the threshold covers every case the map finds unreliable,
 and that the warning fires exactly where the threshold says.
@@ -9,7 +9,6 @@ and that the warning fires exactly where the threshold says.
 import json
 import os
 
-import numpy as np
 import pandas as pd
 import pytest
 
@@ -55,7 +54,7 @@ def test_the_threshold_covers_every_unreliable_mapped_case(fe_map):
     """Every mapped case off by more than RELIABLE_ERROR has a ring below
     RING_SCALE sqrt(h r0); and the threshold is not so wide that it warns on
     most reliable cases (it is read off the map, not padded)."""
-    from reports.validity_map import measured_ring_scale
+    from membrane_actuator.reports.validity_map import measured_ring_scale
     assert fe_map.fe_ok.all()
     bad = fe_map.rel_diff_mid.abs() > RELIABLE_ERROR
     assert bad.sum() >= 20 and (~bad).sum() >= 20  # the map spans both regions

@@ -1,11 +1,13 @@
 """The built wheel works on its own: installed (not editable) into a fresh
 virtual environment, run from another folder, it solves, reads its shipped
-table, replays a short scene, and writes nothing into the installation."""
+table, replays a short scene, and writes nothing into the installation. It
+installs three top-level names, no generic one."""
 import os
 import shutil
 import subprocess
 import sys
 import sysconfig
+import zipfile
 
 import pytest
 
@@ -33,6 +35,12 @@ def _run(args, **kw):
     return proc
 
 
+def _version():
+    """The one version source, read as setuptools reads it (no import)."""
+    text = open(os.path.join(ROOT, "membrane", "_version.py")).read()
+    return text.split('__version__ = "')[1].split('"')[0]
+
+
 def _tree(folder):
     return sorted(os.path.relpath(os.path.join(d, f), folder)
                   for d, _, files in os.walk(folder) for f in files)
@@ -49,6 +57,9 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
           "-w", str(dist), str(source)], cwd=tmp_path)
     [wheel] = list(dist.glob("membrane_actuator-*.whl"))
+    with zipfile.ZipFile(wheel) as z:
+        tops = {n.split("/")[0] for n in z.namelist() if ".dist-info/" not in n}
+    assert tops == {"membrane", "controller", "membrane_actuator"}, tops
     venv = tmp_path / "fresh"
     _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])
     py = venv / "bin" / "python"
@@ -70,8 +81,8 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     # was about two of this suite's fifteen minutes; the same code compiled
     # runs in every other test, and the nojit subset runs it as Python too
     env["NUMBA_DISABLE_JIT"] = "1"
-    where = _run([str(py), "-c", "import membrane, controller, reports, cli; "
-                  "from membrane.data import default_table_path as d; "
+    where = _run([str(py), "-c", "import membrane, controller, membrane_actuator; "
+                  "from membrane_actuator.shipped import default_table_path as d; "
                   "from membrane import cold_start as c; "
                   "print(membrane.__file__); print(d()); print(c._shipped()[1].size)"],
                  cwd=work, env=env).stdout.split()
@@ -82,13 +93,18 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     exe = str(venv / "bin" / "membrane-actuator")
     out = _run([exe, "solve", "--pressure-kpa", "5", "--mass-g", "100"], cwd=work, env=env)
     assert "5.01195 mm" in out.stdout
+    out = _run([exe, "--version"], cwd=work, env=env)
+    assert out.stdout.strip() == f"membrane-actuator {_version()}"
+    bad = subprocess.run([exe, "solve", "--pressure-kpa", "-1", "--mass-g", "1"], cwd=work,
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and bad.stderr.startswith("membrane-actuator solve: error: ")
     out = _run([exe, "table-info", shipped], cwd=work, env=env)
     assert "(checked)" in out.stdout and "201" in out.stdout
     (work / "short.toml").write_text(SHORT_SCENE)
     out = _run([exe, "replay", "--scene", "short.toml", "--out", "out"], cwd=work, env=env)
     assert "hysteresis" in out.stdout and (work / "out" / "summary.json").exists()
     # the shipped scene by default, through the same entry point as cli.py
-    out = _run([str(py), "-c", "from membrane.data import scene_path; "
+    out = _run([str(py), "-c", "from membrane_actuator.shipped import scene_path; "
                 "print(scene_path('exp2_paper.toml'))"], cwd=work, env=env)
     assert os.path.exists(out.stdout.strip())
     after = [f for f in _tree(site) if "__pycache__" not in f]

@@ -1,0 +1,45 @@
+"""Regulator profiles as data, with the source of every number.
+
+The simulated regulator is modelled on the Camozzi K8P proportional micro
+pressure regulator named in the source paper (Experiment 2). The paper gives
+no figures for it and no K8P datasheet was at hand, so every number below is
+marked as assumed: typical of proportional micro regulators, to be replaced
+by the datasheet's values. A real K8P takes an analogue command (0-10 V or
+4-20 mA); this package drives it through a serial-to-analogue bridge that
+speaks the wire format in controller/link/ascii_codec.py (see the README).
+"""
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class RegulatorProfile:
+    name: str
+    full_scale_pa: float  # output range 0 .. full scale
+    resolution_pa: float  # smallest command step
+    response_time_s: float  # first-order time constant of the output
+    dead_band_pa: float  # no correction while |command - output| is below this
+    hysteresis_pa: float  # width of the command play (backlash)
+    repeatability_pa: float  # standard deviation of the settled output, per new command
+    watchdog_s: float  # no valid command for this long: vent to 0
+    sources: dict = field(default_factory=dict, compare=False)
+
+
+K8P = RegulatorProfile(
+    name="Camozzi K8P (simulated)",
+    full_scale_pa=100e3,
+    resolution_pa=100e3 / 4096,
+    response_time_s=0.030,
+    dead_band_pa=100.0,
+    hysteresis_pa=200.0,
+    repeatability_pa=50.0,
+    watchdog_s=0.5,
+    sources={
+        "full_scale_pa": "assumed: a 0-1 bar model (the experiments stay below 20 kPa)",
+        "resolution_pa": "assumed: a 12-bit command through the serial-to-analogue bridge",
+        "response_time_s": "assumed: typical of proportional micro regulators",
+        "dead_band_pa": "assumed: 0.1 % of full scale",
+        "hysteresis_pa": "assumed: 0.2 % of full scale",
+        "repeatability_pa": "assumed: 0.05 % of full scale (one standard deviation)",
+        "watchdog_s": "this package's choice for the simulator and the bridge",
+    },
+)

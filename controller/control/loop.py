@@ -1,0 +1,148 @@
+"""The control loop that streaming and the replay share.
+
+Every tick: the world is observed (measured height and force), the control
+law gives a command, the regulator port applies it and answers with a
+pressure, and the world responds (logs the tick; in a replay the plant, the
+membrane model, turns that pressure into a force). Time comes from an
+injected clock: None runs on simulated time as fast as the ticks compute;
+a real clock paces every tick to its time and measures how late it ends.
+
+However the loop ends (done, a device fault, any exception, Ctrl-C), the
+regulator is vented in a ``finally`` and what was logged stays logged; the
+loop records whether the vent went through.
+
+On a real clock a tick is never sent for a time already past: after a
+hiccup the loop skips the ticks whose period has gone by (counted in
+``skipped``) and carries on from the present; after a stall longer than
+``max_gap_s`` (the regulator's watchdog, which has vented it meanwhile) it
+stops with Stalled rather than re-pressurise the rig unannounced.
+"""
+import math
+import time
+
+from ..errors import Stalled
+
+SPIN_S = 0.001  # the last millisecond before a tick is waited by spinning, not sleeping
+
+# A signal the command line's handlers have seen (an exception class), raised
+# again at the next tick: the handler's own raise can be lost when it lands
+# inside a C callback (numba loading or compiling a kernel prints "Exception
+# ignored" and carries on), and a lost Ctrl-C must not leave a stream running.
+_pending_signal = None
+
+
+def note_signal(exc_type):
+    """Record that a signal asked for exc_type (KeyboardInterrupt, Terminated)."""
+    global _pending_signal
+    _pending_signal = exc_type
+
+
+def _raise_pending():
+    global _pending_signal
+    exc_type, _pending_signal = _pending_signal, None
+    if exc_type is not None:
+        raise exc_type()
+
+
+def wait_until(target, clock):
+    remaining = target - clock()
+    if remaining > SPIN_S:
+        time.sleep(remaining - SPIN_S)
+    while clock() < target:
+        pass
+
+
+class DriverPort:
+    """A regulator driver as a loop's port: apply = one SET exchange, whose
+    reply is the pressure read back."""
+
+    def __init__(self, driver):
+        self.driver = driver
+
+    def wire_value(self, command):
+        """The command exactly as the link carries it (what is logged)."""
+        return self.driver.wire_value(command)
+
+    def apply(self, command, t):
+        return self.driver.set_pressure(command)
+
+    def vent(self):
+        self.driver.vent()
+
+
+class ControlLoop:
+    """law: command(t, h, f) -> Pa; port: apply(command, t) -> Pa and vent()
+    (and optionally wire_value(command): the command as its link carries it);
+    world: observe(k, t) -> (height_m, force_measured_n) and
+    respond(k, t, command, pressure, lateness_s); clock: None or a callable
+    in seconds (time.perf_counter)."""
+
+    def __init__(self, law, port, world, clock=None, vent_errors=(Exception,), max_gap_s=None):
+        self.law, self.port, self.world, self.clock = law, port, world, clock
+        self.vent_errors = vent_errors
+        self.max_gap_s = max_gap_s
+        # what the link will carry (and so what is logged): a port may round
+        self._wire = getattr(port, "wire_value", float)
+        self.ticks_done = 0  # ticks sent (the log's rows)
+        self.skipped = 0  # ticks whose time had passed before they could be sent
+        self.vented = None
+
+    def run(self, times, period, vent_at_end=True):
+        """Run the ticks at the given times (s); period: the tick length a
+        tick must end within to be on time. Returns the number of ticks done.
+        A loop that does not complete always vents; vent_at_end=False keeps
+        the last command applied after a complete run (benchmarks)."""
+        start = None
+        last_sent = None
+        completed = False
+        try:
+            for k, t in enumerate(times):
+                lateness = math.nan
+                if self.clock is not None:
+                    if start is None:
+                        start = self.clock() - t
+                    if self.clock() > start + t + period:  # its time has gone by: never sent
+                        self.skipped += 1
+                        continue
+                    wait_until(start + t, self.clock)
+                    self._check_gap(last_sent, self.clock(), t, "before")
+                if _pending_signal is not None:
+                    _raise_pending()
+                height, force = self.world.observe(k, t)
+                command = self.law.command(t, height, force)
+                sent = self._wire(command)
+                writing = self.clock() if self.clock is not None else None
+                pressure = self.port.apply(sent, t)
+                if self.clock is not None:
+                    done = self.clock()
+                    lateness = done - (start + t + period)
+                self.world.respond(k, t, sent, pressure, lateness)
+                self.ticks_done += 1
+                if self.clock is not None:
+                    # A stall inside the write (a stopped process, a hung link)
+                    # shows only here: the command may have reached a regulator
+                    # that had vented meanwhile, so it counts like a gap before.
+                    self._check_gap(writing if last_sent is None else last_sent, done, t,
+                                    "during")
+                    # the command left no earlier than this: the next gap counts from it
+                    last_sent = writing
+            completed = True
+        finally:
+            if vent_at_end or not completed:
+                self.vented = self._vent()
+        return self.ticks_done
+
+    def _check_gap(self, since, now, t, where):
+        if self.max_gap_s is None or since is None or now - since <= self.max_gap_s:
+            return
+        raise Stalled(
+            f"the controller stalled for {now - since:.3f} s ({where} the tick at "
+            f"t = {t:.3f} s), longer than the regulator's {self.max_gap_s:g} s watchdog: "
+            "it has vented, and the stream stops rather than re-pressurise the rig unannounced")
+
+    def _vent(self):
+        try:
+            self.port.vent()
+            return True
+        except self.vent_errors:
+            return False

@@ -1,0 +1,140 @@
+"""From a wanted pressure to the command a regulator may receive.
+
+An explicit chain, each stage a small object testable alone:
+
+    SafetyCeiling -> DeviceRange -> RateLimiter -> Quantiser
+
+Every stage returns the value it lets through and counts how often it had to
+change one (``limited``). The quantiser never rounds above the ceiling, so
+no command above it is ever produced.
+"""
+import math
+
+from ..errors import InvalidSetting
+
+
+class _Stage:
+    limited = 0
+
+    def reset(self):
+        self.limited = 0
+
+
+def _finite(value, what):
+    if not math.isfinite(value):
+        raise InvalidSetting(f"{what}: setpoint {value!r} Pa is not a finite number")
+    return value
+
+
+class SafetyCeiling(_Stage):
+    """No command above max_pa (default 20 kPa), whatever is asked."""
+
+    def __init__(self, max_pa=20e3):
+        if not (math.isfinite(max_pa) and max_pa > 0):
+            raise InvalidSetting(f"safety ceiling {max_pa!r} Pa: must be finite and > 0")
+        self.max_pa = float(max_pa)
+
+    def __call__(self, p, t):
+        _finite(p, "safety ceiling")
+        if p > self.max_pa:
+            self.limited += 1
+            return self.max_pa
+        return p
+
+
+class DeviceRange(_Stage):
+    """Clip to what the device can produce, [min_pa, max_pa]."""
+
+    def __init__(self, min_pa, max_pa):
+        if not (math.isfinite(min_pa) and math.isfinite(max_pa) and min_pa < max_pa):
+            raise InvalidSetting(f"device range [{min_pa!r}, {max_pa!r}] Pa: must be finite, min < max")
+        self.min_pa, self.max_pa = float(min_pa), float(max_pa)
+
+    def __call__(self, p, t):
+        _finite(p, "device range")
+        if p < self.min_pa or p > self.max_pa:
+            self.limited += 1
+            return min(max(p, self.min_pa), self.max_pa)
+        return p
+
+
+class RateLimiter(_Stage):
+    """At most rate_pa_s Pa per second of change between successive commands.
+
+    The first command passes unchanged unless `initial` (the regulator's state,
+    e.g. 0 after a vent) is given.
+    """
+
+    def __init__(self, rate_pa_s, initial=None):
+        if not (math.isfinite(rate_pa_s) and rate_pa_s > 0):
+            raise InvalidSetting(f"rate limit {rate_pa_s!r} Pa/s: must be finite and > 0")
+        self.rate = float(rate_pa_s)
+        self.initial = initial
+        self.reset()
+
+    def reset(self):
+        self.limited = 0
+        self._last = self.initial
+        self._t = None
+
+    def __call__(self, p, t):
+        _finite(p, "rate limiter")
+        if self._last is None:
+            out = p
+        else:
+            dt = 0.0 if self._t is None else max(t - self._t, 0.0)
+            step = self.rate * dt
+            out = min(max(p, self._last - step), self._last + step)
+            if out != p:
+                self.limited += 1
+        self._last, self._t = out, t
+        return out
+
+
+class Quantiser(_Stage):
+    """Round to the device resolution (step_pa), never above `ceiling`."""
+
+    def __init__(self, step_pa, ceiling=math.inf):
+        if not (math.isfinite(step_pa) and step_pa > 0):
+            raise InvalidSetting(f"resolution {step_pa!r} Pa: must be finite and > 0")
+        self.step = float(step_pa)
+        self.ceiling = float(ceiling)
+
+    def __call__(self, p, t):
+        _finite(p, "quantiser")
+        q = round(p / self.step) * self.step
+        while q > self.ceiling:
+            q -= self.step
+        if q != p:
+            self.limited += 1
+        return q
+
+
+class SetpointChain:
+    """The stages in order; call with (pressure Pa, time s) -> command Pa."""
+
+    def __init__(self, stages):
+        self.stages = list(stages)
+
+    def __call__(self, p, t):
+        for stage in self.stages:
+            p = stage(p, t)
+        return p
+
+    def reset(self):
+        for stage in self.stages:
+            stage.reset()
+
+    def limited(self):
+        return {type(s).__name__: s.limited for s in self.stages}
+
+    @classmethod
+    def for_profile(cls, profile, ceiling_pa=20e3, rate_kpa_s=None):
+        """The standard chain for a regulator profile: ceiling, the device's
+        range, an optional rate limit, its resolution (never above either)."""
+        top = min(ceiling_pa, profile.full_scale_pa)
+        stages = [SafetyCeiling(ceiling_pa), DeviceRange(0.0, profile.full_scale_pa)]
+        if rate_kpa_s is not None:
+            stages.append(RateLimiter(rate_kpa_s * 1e3))
+        stages.append(Quantiser(profile.resolution_pa, ceiling=top))
+        return cls(stages)

@@ -1,0 +1,100 @@
+"""Regulator drivers: the typed interface the control loop talks to, and the
+K8P driver behind its serial bridge.
+
+A driver knows commands and units, not bytes. :class:`RegulatorDriver` is the
+interface every protocol implements (identify, set_pressure, read_pressure,
+vent, close); :class:`K8PDriver` implements it over any codec with
+``request(cmd, arg) -> fields`` (controller/link/ascii_codec.py is the ASCII one). A
+second protocol (Modbus RTU to an analogue-output module) is a codec or a
+driver of its own plus an entry in controller.link.PROTOCOLS.
+"""
+import math
+
+from ..errors import GarbledReply, InvalidSetting
+
+
+class RegulatorDriver:
+    """What a control loop needs of a pressure regulator (pressures in Pa)."""
+
+    profile = None  # the controller.control.datasheet.RegulatorProfile it drives
+
+    def identify(self):
+        """A one-line identity string of the device."""
+        raise NotImplementedError
+
+    def wire_value(self, pressure_pa):
+        """The command as the link will carry it: never above pressure_pa
+        (a ceiling is kept to the letter), and what a log records."""
+        return float(pressure_pa)
+
+    def set_pressure(self, pressure_pa):
+        """Command a pressure; returns the output pressure read back."""
+        raise NotImplementedError
+
+    def read_pressure(self):
+        raise NotImplementedError
+
+    def vent(self):
+        """Command 0 Pa and release the output (the safe state)."""
+        raise NotImplementedError
+
+    def close(self):
+        """Release the link (the transport); the driver is unusable after."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class K8PDriver(RegulatorDriver):
+    def __init__(self, codec, profile, transport=None):
+        self.codec = codec
+        self.profile = profile
+        self.transport = transport  # closed with the driver, if given
+
+    def _value(self, fields, cmd):
+        try:
+            value = float(fields[0])
+        except (IndexError, ValueError):
+            raise GarbledReply(f"{cmd}: reply {fields!r} carries no number") from None
+        if not math.isfinite(value):
+            raise GarbledReply(f"{cmd}: reply value {value!r} is not finite")
+        return value
+
+    def identify(self):
+        fields = self.codec.request("ID")
+        return ":".join(fields)
+
+    WIRE_DECIMALS = 3  # SET:<pa> carries mPa
+
+    def wire_value(self, pressure_pa):
+        """Rounded down to the wire's 3 decimals, so that the value sent is
+        never above the one asked for (a ceiling of 219.7266 Pa sends
+        219.726, not 219.727)."""
+        scale = 10 ** self.WIRE_DECIMALS
+        k = math.floor(pressure_pa * scale)
+        while k > 0 and float(f"{k / scale:.{self.WIRE_DECIMALS}f}") > pressure_pa:
+            k -= 1  # the product or the decimal rounded up
+        return float(f"{max(k, 0) / scale:.{self.WIRE_DECIMALS}f}")
+
+    def set_pressure(self, pressure_pa):
+        """Command a pressure (Pa, already through the setpoint chain); returns
+        the regulator's output pressure read back in the same exchange. The
+        value sent is wire_value(pressure_pa)."""
+        if not (math.isfinite(pressure_pa) and 0.0 <= pressure_pa <= self.profile.full_scale_pa):
+            raise InvalidSetting(f"set_pressure({pressure_pa!r} Pa): outside the device range "
+                             f"[0, {self.profile.full_scale_pa:g}] Pa")
+        sent = self.wire_value(pressure_pa)
+        return self._value(self.codec.request("SET", f"{sent:.{self.WIRE_DECIMALS}f}"), "SET")
+
+    def read_pressure(self):
+        return self._value(self.codec.request("GET"), "GET")
+
+    def vent(self):
+        self.codec.request("VENT")
+
+    def close(self):
+        if self.transport is not None:
+            self.transport.close()

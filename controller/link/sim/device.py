@@ -1,0 +1,63 @@
+"""The simulated regulator as a device, apart from any wire format: the
+regulator model (regulator.RegulatorModel), its watchdog and the device-level
+faults. A protocol front end (ascii_server.AsciiFrontEnd, or the Modbus
+module in modbus_module.py) decodes requests and calls these methods."""
+import math
+import time
+
+
+class SimulatedDevice:
+    """stall_after N requests: no more replies; exit_after N: the device
+    stops (its port vanishes). watchdog_s: no valid setpoint for this long
+    vents the output (default: the profile's)."""
+
+    def __init__(self, model, watchdog_s=None, stall_after=None, exit_after=None,
+                 clock=time.monotonic):
+        self.model = model
+        self.watchdog_s = model.profile.watchdog_s if watchdog_s is None else watchdog_s
+        self.stall_after = stall_after
+        self.exit_after = exit_after
+        self.clock = clock
+        self.requests = 0
+        self.watchdog_vents = 0
+        self.disconnects = 0
+        self._last_valid = None
+        self.stopped = False
+
+    def admit(self):
+        """Count one request; False if a fault says to stay silent."""
+        self.requests += 1
+        if self.exit_after is not None and self.requests > self.exit_after:
+            self.stopped = True
+            return False
+        return self.stall_after is None or self.requests <= self.stall_after
+
+    def watchdog(self):
+        now = self.clock()
+        if (self._last_valid is not None and not self.model.vented
+                and now - self._last_valid > self.watchdog_s):
+            self.model.vent(now)
+            self.watchdog_vents += 1
+
+    def identify(self):
+        p = self.model.profile
+        return f"K8P-SIM,{p.full_scale_pa:g},{p.resolution_pa:.6g}"
+
+    def set(self, value):
+        """The output pressure after commanding value Pa; None if out of range."""
+        now = self.clock()
+        if not (math.isfinite(value) and 0.0 <= value <= self.model.profile.full_scale_pa):
+            return None
+        self._last_valid = now
+        return self.model.set(value, now)
+
+    def get(self):
+        return self.model.read(self.clock())
+
+    def vent(self):
+        self.model.vent(self.clock())
+
+    def disconnected(self):
+        """The client's link went away: vent, as a bridge would."""
+        self.disconnects += 1
+        self.vent()

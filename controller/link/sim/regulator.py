@@ -1,0 +1,84 @@
+"""A simulated proportional pressure regulator (modelled on the Camozzi K8P):
+the device physics, usable in-process (the replay) or behind a wire
+(device.SimulatedDevice adds the watchdog and faults; ascii_server and
+modbus_module put it on a real port)."""
+import math
+
+import numpy as np
+
+from ...errors import InvalidSetting
+
+ALL_EFFECTS = ("lag", "dead_band", "hysteresis", "repeatability")
+
+
+class RegulatorModel:
+    """Output pressure of the regulator over time.
+
+    effects: the subset of ALL_EFFECTS to simulate (none: the output equals
+    the command at once). lag: first order, time constant response_time_s;
+    dead_band: no correction while |target - output| <= dead_band_pa;
+    hysteresis: the command acts through a play of width hysteresis_pa;
+    repeatability: each new command settles with an offset drawn from
+    N(0, repeatability_pa) (seeded; drawn only when the effect is on).
+    """
+
+    def __init__(self, profile, effects=ALL_EFFECTS, seed=0):
+        unknown = set(effects) - set(ALL_EFFECTS)
+        if unknown:
+            raise InvalidSetting(f"unknown regulator effects {sorted(unknown)}; known: {ALL_EFFECTS}")
+        self.profile = profile
+        self.effects = frozenset(effects)
+        self.rng = np.random.default_rng(seed) if "repeatability" in self.effects else None
+        self.output = 0.0
+        self.command = 0.0
+        self._played = 0.0  # the command after the hysteresis play
+        self._target = 0.0
+        self._t = None
+        self.vented = True
+
+    def _advance(self, t):
+        if self._t is None:
+            self._t = t
+        dt = max(t - self._t, 0.0)
+        self._t = t
+        err = self.output - self._target
+        if "lag" not in self.effects:
+            new = 0.0
+        else:
+            new = err * math.exp(-dt / self.profile.response_time_s)
+        if "dead_band" in self.effects and not self.vented:
+            db = self.profile.dead_band_pa
+            if abs(err) <= db:
+                new = err  # inside the dead band: no correction
+            elif abs(new) < db:
+                new = math.copysign(db, err)  # correction stops at the band's edge
+        self.output = self._target + new
+
+    def set(self, pressure_pa, t):
+        self._advance(t)
+        self.command = pressure_pa
+        self.vented = False
+        played = pressure_pa
+        if "hysteresis" in self.effects:
+            half = 0.5 * self.profile.hysteresis_pa
+            played = min(max(self._played, pressure_pa - half), pressure_pa + half)
+        self._played = played
+        offset = self.rng.normal(0.0, self.profile.repeatability_pa) if self.rng is not None \
+            else 0.0
+        self._target = min(max(played + offset, 0.0), self.profile.full_scale_pa)
+        if "lag" not in self.effects and "dead_band" not in self.effects:
+            self.output = self._target
+        return self.read(t)
+
+    def read(self, t):
+        self._advance(t)
+        return self.output
+
+    def vent(self, t):
+        self._advance(t)
+        self.command = 0.0
+        self._played = 0.0
+        self._target = 0.0
+        self.vented = True
+        if "lag" not in self.effects:
+            self.output = 0.0

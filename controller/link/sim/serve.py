@@ -1,0 +1,140 @@
+"""A simulated regulator on a port, as its own process: what the command
+line's ``regulator-sim`` serves, and the replay's regulator over a
+pseudo-terminal (``python -m controller.link.sim SETTINGS_JSON``).
+
+It prints the port as the first line of standard output, then serves until
+interrupted (SIGINT or SIGTERM).
+"""
+from __future__ import annotations
+
+import dataclasses
+import signal
+import sys
+
+from ...control.datasheet import K8P
+from ...errors import InvalidSetting
+from .ascii_server import RegulatorServer, listen_socket, open_pty, serve_pty, serve_socket
+from .regulator import ALL_EFFECTS, RegulatorModel
+
+PROTOCOLS = ("ascii", "modbus")
+ASCII_WATCHDOG_S = 0.5  # the serial bridge's watchdog: this package's choice
+
+
+@dataclasses.dataclass(frozen=True)
+class SimSettings:
+    """What a simulated regulator is: its port ("pty" or socket://HOST:PORT),
+    protocol, the regulator effects it simulates and their seed, overrides of
+    the K8P profile's figures, its watchdog (None: the protocol's), injected
+    faults (after N requests: garble, stall, exit) and, for modbus, the
+    module's register map (a TOML path) and unit id."""
+
+    port: str = "pty"
+    protocol: str = "ascii"
+    effects: tuple = ALL_EFFECTS
+    seed: int = 0
+    watchdog_s: float | None = None
+    time_constant_s: float | None = None
+    dead_band_pa: float | None = None
+    hysteresis_pa: float | None = None
+    garble_after: int | None = None
+    stall_after: int | None = None
+    exit_after: int | None = None
+    device_profile: str | None = None
+    unit_id: int | None = None
+
+
+def regulator_model(settings: SimSettings) -> RegulatorModel:
+    """The K8P model with the settings' effects and profile overrides."""
+    profile = K8P
+    for name, field in (("time_constant_s", "response_time_s"),
+                        ("dead_band_pa", "dead_band_pa"), ("hysteresis_pa", "hysteresis_pa")):
+        value = getattr(settings, name)
+        if value is not None:
+            profile = dataclasses.replace(profile, **{field: value})
+    return RegulatorModel(profile, tuple(settings.effects), seed=settings.seed)
+
+
+def build_server(settings: SimSettings):
+    """The device behind its protocol's front end, ready to serve."""
+    if settings.protocol not in PROTOCOLS:
+        raise InvalidSetting(f"protocol {settings.protocol!r}: one of {', '.join(PROTOCOLS)}")
+    model = regulator_model(settings)
+    if settings.protocol == "modbus":
+        return _modbus_module(settings, model)
+    return RegulatorServer(model, watchdog_s=(ASCII_WATCHDOG_S if settings.watchdog_s is None
+                                              else settings.watchdog_s),
+                           garble_after=settings.garble_after, stall_after=settings.stall_after,
+                           exit_after=settings.exit_after)
+
+
+def _modbus_module(settings, model):
+    from ..modbus_driver import regulator_profile
+    from ..register_map import load_profile
+    from .modbus_module import build_module
+    if settings.device_profile is None:
+        raise InvalidSetting("the modbus module needs a device profile (its register map)")
+    device = load_profile(settings.device_profile)
+    # the K8P behind the module: its range is the module's scaling
+    model.profile = dataclasses.replace(model.profile,
+                                        full_scale_pa=regulator_profile(device).full_scale_pa)
+    return build_module(model, device, unit_id=settings.unit_id, watchdog_s=settings.watchdog_s,
+                        garble_after=settings.garble_after, stall_after=settings.stall_after,
+                        exit_after=settings.exit_after)
+
+
+def socket_address(port: str) -> tuple[str, int]:
+    """(host, port number) of socket://HOST:PORT; InvalidSetting otherwise."""
+    host, _, number = port[len("socket://"):].rpartition(":")
+    try:
+        value = int(number)
+    except ValueError:
+        value = -1
+    if not port.startswith("socket://") or not 0 <= value <= 65535:
+        raise InvalidSetting(f"port {port!r}: 'pty' or socket://HOST:PORT (a port number from "
+                             "0 to 65535; a separate process cannot serve loop://, use "
+                             "controller.RegulatorServer in-process)")
+    return host or "127.0.0.1", value
+
+
+def run(settings: SimSettings, announce=lambda line: print(line, flush=True)) -> int:
+    """Build the server and serve it until interrupted (see serve)."""
+    return serve(build_server(settings), settings.port, settings.protocol, announce)
+
+
+def serve(server, port: str, protocol: str = "ascii",
+          announce=lambda line: print(line, flush=True)) -> int:
+    """Serve until interrupted; announce(port) first. Returns the exit status;
+    raises InvalidSetting for a port it cannot serve on."""
+    signal.signal(signal.SIGTERM, lambda *a: sys.exit(0))
+    if protocol == "modbus":
+        return _run_modbus(server, port, announce)
+    if port == "pty":
+        master, slave, path = open_pty()
+        announce(path)
+        serving = lambda: serve_pty(server, master, slave)  # noqa: E731
+    else:
+        host, number = socket_address(port)
+        try:
+            sock, url = listen_socket(host, number)
+        except (OSError, OverflowError) as exc:
+            raise InvalidSetting(f"port {port!r}: cannot listen there: {exc}") from None
+        announce(url)
+        serving = lambda: serve_socket(server, sock)  # noqa: E731
+    try:
+        serving()
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+def _run_modbus(module, port, announce):
+    from .modbus_module import serve as serve_module
+    if port != "pty":
+        socket_address(port)
+    try:
+        serve_module(module, port, announce=announce)
+    except KeyboardInterrupt:
+        pass
+    except OSError as exc:
+        raise InvalidSetting(f"port {port!r}: cannot serve there: {exc}") from None
+    return 0

@@ -1,0 +1,154 @@
+"""Streaming setpoints at a fixed control rate, with logging and fault handling."""
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import serial
+
+from membrane.io import atomic_write
+
+from ..errors import (InvalidSetting, ProtocolError, Stalled, StreamAborted,  # noqa: F401
+                     StreamStopped, Terminated)
+from ..control.law import OpenLoop
+from ..control.loop import SPIN_S, ControlLoop, DriverPort  # noqa: F401
+
+LOG_COLUMNS = ("t_s", "height_m", "force_target_n", "pressure_setpoint_pa",
+               "pressure_readback_pa", "late")
+MAX_RATE_HZ = 1000.0
+DEVICE_FAULTS = (ProtocolError, serial.SerialException, OSError)
+
+
+class HeightSource:
+    """Plate height over time, linear between the points of a trajectory."""
+
+    def __init__(self, t_s, height_m):
+        t = np.asarray(t_s, dtype=float)
+        h = np.asarray(height_m, dtype=float)
+        if t.ndim != 1 or t.size < 2 or t.shape != h.shape:
+            raise InvalidSetting("a height trajectory needs at least two (t_s, height) points")
+        if not (np.isfinite(t).all() and np.isfinite(h).all()):
+            raise InvalidSetting("the height trajectory has NaN or infinite values")
+        if t[0] != 0.0 or not (np.diff(t) > 0).all():
+            raise InvalidSetting("t_s must start at 0 and increase strictly")
+        if (h < 0).any():
+            raise InvalidSetting(f"negative height {h.min()!r} m in the trajectory")
+        self.t, self.h = t, h
+        self.duration = float(t[-1])
+
+    def __call__(self, t):
+        return float(np.interp(t, self.t, self.h))
+
+    @classmethod
+    def from_csv(cls, path):
+        try:
+            frame = pd.read_csv(path)
+        except (OSError, ValueError) as exc:
+            raise InvalidSetting(f"{path}: cannot read the heights CSV: {exc}") from None
+        missing = {"t_s", "height_mm"} - set(frame.columns)
+        if missing:
+            raise InvalidSetting(f"{path}: missing column(s) {sorted(missing)}; need t_s, height_mm")
+        try:
+            return cls(frame["t_s"].to_numpy(float), frame["height_mm"].to_numpy(float) * 1e-3)
+        except ValueError as exc:
+            raise InvalidSetting(f"{path}: {exc}") from None
+
+
+@dataclass
+class StreamReport:
+    ticks: int
+    late: int
+    rate_hz: float
+    max_lateness_s: float
+    limited: dict = field(default_factory=dict)
+    log: pd.DataFrame = None
+    skipped: int = 0  # ticks not sent because their time had gone by (counted in late)
+
+    @property
+    def late_fraction(self):
+        return self.late / self.ticks if self.ticks else 0.0
+
+
+class _StreamWorld:
+    """What a stream observes (the height trajectory; no force sensor) and
+    logs (every tick sent, with its lateness)."""
+
+    def __init__(self, heights, force_n, n):
+        self.heights, self.force_n = heights, force_n
+        self.rows = {name: np.zeros(n, dtype=bool if name == "late" else float)
+                     for name in LOG_COLUMNS}
+        self.n = 0  # rows logged
+        self.late = 0
+        self.worst = 0.0
+        self._h = 0.0
+
+    def observe(self, k, t):
+        self._h = self.heights(t)
+        return self._h, math.nan
+
+    def respond(self, k, t, command, pressure, lateness):
+        is_late = lateness > 0.0
+        self.late += is_late
+        self.worst = max(self.worst, lateness)
+        for name, value in zip(LOG_COLUMNS, (t, self._h, self.force_n, command, pressure,
+                                             is_late)):
+            self.rows[name][self.n] = value
+        self.n += 1
+
+    def log(self, path):
+        frame = pd.DataFrame({name: self.rows[name][:self.n] for name in LOG_COLUMNS})
+        if path:
+            atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False),
+                         suffix=".parquet")
+        return frame
+
+
+def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,
+               vent_at_end=True, clock=time.perf_counter, max_gap_s=None):
+    """Stream p0 = controller.pressure(h(t), F) through the setpoint chain to
+    the driver at rate_hz for the trajectory's duration; log every tick sent.
+
+    A tick is late when its exchange ends after its period; a tick whose
+    period has already gone by (a hiccup) is skipped, never sent late, and
+    counted late. However the stream ends the regulator is vented (a complete
+    run keeps its last command only with vent_at_end=False) and the ticks so
+    far are logged. A device fault, or a stall longer than max_gap_s
+    (default: the regulator's watchdog), raises StreamAborted; Ctrl-C or
+    SIGTERM raise StreamStopped (a KeyboardInterrupt) saying what was done.
+    """
+    if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
+        raise InvalidSetting(f"rate {rate_hz!r} Hz: must be in (0, {MAX_RATE_HZ:g}]")
+    period = 1.0 / rate_hz
+    n = int(math.floor(heights.duration * rate_hz + 1e-9)) + 1
+    law = OpenLoop(controller, chain, force_n)
+    law.reset()
+    world = _StreamWorld(heights, force_n, n)
+    if max_gap_s is None and getattr(driver, "profile", None) is not None:
+        max_gap_s = driver.profile.watchdog_s
+    loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS,
+                       max_gap_s=max_gap_s)
+
+    def done():
+        return (f"{'vented the regulator' if loop.vented else 'could not vent'}; "
+                f"{world.n} ticks logged")
+    try:
+        loop.run((k * period for k in range(n)), period, vent_at_end=vent_at_end)
+    except DEVICE_FAULTS + (Stalled,) as exc:
+        world.log(log_path)
+        k = loop.ticks_done + loop.skipped
+        raise StreamAborted(f"stopped at tick {k} (t = {k * period:.3f} s): {exc}; "
+                            f"{done()}") from None
+    except KeyboardInterrupt as exc:
+        world.log(log_path)
+        terminated = isinstance(exc, Terminated)
+        raise StreamStopped(f"{'terminated (SIGTERM)' if terminated else 'interrupted (Ctrl-C)'}"
+                            f" at t = {(loop.ticks_done + loop.skipped) * period:.3f} s; "
+                            f"{done()}", world.n, loop.vented, terminated) from None
+    except BaseException:
+        world.log(log_path)
+        raise
+    frame = world.log(log_path)
+    return StreamReport(ticks=world.n, late=int(world.late) + loop.skipped, rate_hz=rate_hz,
+                        max_lateness_s=max(world.worst, 0.0), limited=law.limited(), log=frame,
+                        skipped=loop.skipped)

@@ -1,0 +1,52 @@
+"""Transport: the byte pipe, through pyserial.
+
+The controller opens a port exactly as it would open /dev/ttyUSB0:
+``serial.serial_for_url(url)`` takes a device path (a real port or the
+simulator's pseudo-terminal) or a pyserial URL (``socket://127.0.0.1:PORT``,
+``loop://``).
+"""
+import serial
+
+from ..errors import PortVanished
+
+
+class SerialTransport:
+    def __init__(self, url, baudrate=115200):
+        self.url = url
+        try:
+            self.port = serial.serial_for_url(url, baudrate=baudrate, timeout=0,
+                                              write_timeout=1.0)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise PortVanished(f"cannot open port {url!r}: {exc}") from None
+
+    def write(self, data):
+        try:
+            self.port.write(data)
+        except (serial.SerialException, OSError) as exc:
+            raise PortVanished(f"port {self.url!r} vanished while writing: {exc}") from None
+
+    def read_available(self, timeout_s):
+        """Bytes that arrive within timeout_s (returns as soon as any do)."""
+        try:
+            self.port.timeout = max(timeout_s, 0.0)
+            first = self.port.read(1)
+            if not first:
+                return b""
+            waiting = self.port.in_waiting
+            return first + (self.port.read(waiting) if waiting else b"")
+        except (serial.SerialException, OSError, TypeError) as exc:
+            # pyserial reports a vanished pseudo-terminal as a read of no bytes
+            # "device reports readiness to read but returned no data"
+            raise PortVanished(f"port {self.url!r} vanished while reading: {exc}") from None
+
+    def close(self):
+        try:
+            self.port.close()
+        except (serial.SerialException, OSError):
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

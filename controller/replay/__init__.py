@@ -1,0 +1,10 @@
+"""The replay of the paper's Experiment 2 from a TOML scene: scenes, effects
+by stage, the membrane as the plant, the run and its summary."""
+from membrane.exports import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "run_replay": "run", "write_outputs": "run", "trajectory": "run", "ReplayStopped": "run",
+    "InProcessRegulator": "run", "pty_regulator": "run", "summarise": "summary",
+    "summary_table": "summary", "load_scene": "scene", "parse_scene": "scene",
+    "scene_membrane": "scene", "EFFECTS": "effects",
+})

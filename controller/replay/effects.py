@@ -1,0 +1,185 @@
+"""Effects a scene can switch on. An effect that is not named is not built:
+no object, no random generator, no draws, no cost.
+
+Each effect has its own random generator, seeded from the scene's seed and
+the effect's name, so switching one effect on never changes another's draws.
+Parameters are SI; defaults are assumptions stated beside each.
+
+Every effect declares the stage of the loop it acts at (``stage``, one of
+STAGES) and lives in the one registry EFFECTS; the replay asks the registry
+what acts where. Adding an effect is a class here with its stage: a
+regulator property (``profile_field``: the profile value its parameter
+replaces), a setpoint-chain stage (``chain_stage``), or a random draw
+(``__init__(params, rng)`` and ``__call__``) at a sensor, the supply or the
+link.
+"""
+import math
+import zlib
+
+import numpy as np
+
+
+def effect_rng(seed, name):
+    """The random generator of one effect (only ever made for named effects)."""
+    return np.random.default_rng([int(seed), zlib.crc32(name.encode())])
+
+
+STAGES = (
+    "regulator",  # the regulator's own behaviour (its profile)
+    "command",  # the setpoint chain, before the regulator
+    "link",  # when a command takes effect
+    "supply",  # the regulated output pressure
+    "height_sensor",  # the plate height the controller sees
+    "force_sensor",  # the force the sensor reads
+    "plant",  # how the membrane responds (the force it exerts)
+)
+
+
+class Effect:
+    params = {}  # name -> (default, unit, note)
+    positive = ()  # parameters that must be > 0 (not only >= 0)
+    stage = None
+    profile_field = None  # regulator effects: (profile field, parameter)
+
+    @classmethod
+    def check(cls, name, given, error):
+        extra = set(given) - set(cls.params)
+        if extra:
+            raise error(f"effects.{name}.{sorted(extra)[0]}: unknown parameter; known: "
+                        f"{', '.join(sorted(cls.params)) or 'none'}")
+        out = {}
+        for key, (default, unit, _) in cls.params.items():
+            value = given.get(key, default)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise error(f"effects.{name}.{key} = {value!r}: must be a number ({unit})")
+            value = float(value)
+            if not math.isfinite(value) or value < 0:
+                raise error(f"effects.{name}.{key} = {value!r} {unit}: must be finite and >= 0")
+            if key in cls.positive and value == 0:
+                raise error(f"effects.{name}.{key} = {value!r} {unit}: must be > 0 (leave the "
+                            "effect out for none)")
+            out[key] = value
+        return out
+
+
+class Lag(Effect):
+    """Regulator response lag, first order."""
+    stage = "regulator"
+    profile_field = ("response_time_s", "time_constant_s")
+    params = {"time_constant_s": (0.030, "s", "assumed, as the K8P profile")}
+    positive = ("time_constant_s",)
+
+
+class DeadBand(Effect):
+    """Regulator dead band: no correction while |command - output| is below it."""
+    stage = "regulator"
+    profile_field = ("dead_band_pa", "width_pa")
+    params = {"width_pa": (100.0, "Pa", "assumed, as the K8P profile")}
+
+
+class Hysteresis(Effect):
+    """Regulator hysteresis: the command acts through a play of this width."""
+    stage = "regulator"
+    profile_field = ("hysteresis_pa", "width_pa")
+    params = {"width_pa": (200.0, "Pa", "assumed, as the K8P profile")}
+
+
+class Resolution(Effect):
+    """Regulator command resolution (quantisation)."""
+    params = {"step_pa": (100e3 / 4096, "Pa", "assumed, 12 bits of 100 kPa")}
+    positive = ("step_pa",)
+    stage = "command"
+
+    @staticmethod
+    def chain_stage(params, ceiling_pa):
+        from ..control.setpoints import Quantiser
+        return Quantiser(params["step_pa"], ceiling=ceiling_pa)
+
+
+class SupplyNoise(Effect):
+    """Supply pressure ripple (sinusoid) and noise on the regulated output."""
+    stage = "supply"
+    params = {"sigma_pa": (20.0, "Pa", "assumed"), "ripple_pa": (0.0, "Pa", "assumed"),
+              "ripple_hz": (2.0, "Hz", "assumed, compressor cycling")}
+    positive = ("ripple_hz",)
+
+    def __init__(self, p, rng):
+        self.p, self.rng = p, rng
+
+    def __call__(self, t):
+        ripple = self.p["ripple_pa"] * math.sin(2 * math.pi * self.p["ripple_hz"] * t)
+        return ripple + self.rng.normal(0.0, self.p["sigma_pa"])
+
+
+class SerialLatency(Effect):
+    """Delay between sending a command and the regulator applying it."""
+    stage = "link"
+    params = {"mean_s": (0.002, "s", "assumed"), "jitter_s": (0.001, "s", "assumed")}
+
+    def __init__(self, p, rng):
+        self.p, self.rng = p, rng
+
+    def __call__(self):
+        return max(0.0, self.rng.normal(self.p["mean_s"], self.p["jitter_s"]))
+
+
+class PositionNoise(Effect):
+    """Noise of the plate height the controller sees (NDI Aurora-like)."""
+    stage = "height_sensor"
+    params = {"sigma_m": (0.1e-3, "m", "assumed: of the order of an Aurora's 0.5 mm RMS, "
+                                         "filtered")}
+
+    def __init__(self, p, rng):
+        self.p, self.rng = p, rng
+
+    def __call__(self):
+        return self.rng.normal(0.0, self.p["sigma_m"])
+
+
+class ForceNoise(Effect):
+    """Noise of the force sensor (IIT FT17-like)."""
+    stage = "force_sensor"
+    params = {"sigma_n": (0.02, "N", "assumed")}
+
+    def __init__(self, p, rng):
+        self.p, self.rng = p, rng
+
+    def __call__(self):
+        return self.rng.normal(0.0, self.p["sigma_n"])
+
+
+class PlateFriction(Effect):
+    """Coulomb friction between the sheet and the plate.
+
+    The plant's force comes from the full-slip branch of the present sense
+    of sliding of the contact disc: outward while the plate rises (the disc
+    is stretched further as the pressure climbs under a nearly constant
+    load), inward while it falls. At a reversal the disc first sticks and
+    then slides the other way: the force passes from the old branch to the
+    new one linearly over stick_m of plate travel (the passage rule, assumed:
+    partial sticking is not modelled). Where a branch has no full-slip state
+    (outward friction holding a wide contact disc: it sticks), the force of
+    the frictionless plate stands in for it (assumed: the sticking disc's
+    force lies between the branches)."""
+    stage = "plant"
+    params = {
+        "mu": (0.15, "-", "assumed: silicone on a smooth plate with a lubricant film; dry "
+                          "silicone on acrylic or aluminium gives 0.5 and more, soap or oil "
+                          "films 0.05 to 0.3"),
+        "stick_m": (0.3e-3, "m", "assumed: a sheet-thickness fraction of plate travel for the "
+                                 "disc to shear from one sense of slip to the other"),
+    }
+    positive = ("stick_m",)
+
+    @staticmethod
+    def plant(params, membrane):
+        from .plant import FrictionPlant
+        return FrictionPlant(membrane, params["mu"], params["stick_m"])
+
+
+EFFECTS = {
+    "lag": Lag, "dead_band": DeadBand, "hysteresis": Hysteresis, "resolution": Resolution,
+    "supply_noise": SupplyNoise, "serial_latency": SerialLatency,
+    "position_noise": PositionNoise, "force_noise": ForceNoise, "plate_friction": PlateFriction,
+}
+RANDOM_EFFECTS = tuple(name for name, cls in EFFECTS.items() if "__init__" in cls.__dict__)

@@ -1,0 +1,275 @@
+"""Scenes: TOML descriptions of an Experiment 2 replay.
+
+Every key is checked; a malformed scene raises SceneError naming the key.
+Every effect is off unless the scene names it (see controller/replay/effects.py).
+
+    [run]          name (required), seed (0), rate_hz (20), trials (5), regulator ("in-process" | "pty"),
+                   settle_s (5: the controller holds the start height this long, unlogged,
+                   before a target's first trial, as an operator waits for the regulator)
+    [membrane]     radius_mm, thickness_mm, c1, c2 (default: the Ecoflex membrane), or
+                   material = "SPEC" (any registered law, e.g. "neo-hookean:c1=8045")
+                   table (the controller's table; the command line's default is the
+                   shipped tables/default.parquet, made first if missing)
+    [trajectory]   h_start_mm (5), h_turn_mm (15), trial_s (120): unload h_start -> h_turn,
+                   then load back; or points = [[t_s, h_mm], ...] (stage by rising/falling)
+    [targets]      force_n = [1.0, 2.0] (required)
+    [effects.NAME] parameters of each effect switched on
+    [control]      friction_feedforward (false): with effects.plate_friction, feed forward
+                   from two tables, one per sense of sliding, picked by the plate's motion;
+                   height ("mid-surface" | "plate"): what the trajectory's heights and the
+                   height sensor mean, the sheet's mid-surface h0 (the default) or the
+                   plate's height above the undeformed top surface (a rail's reading);
+                   mode ("open-loop" | "closed-loop": the table's feed-forward plus a PI
+                   correction on the measured force), kp_pa_per_n, ki_pa_per_n_s (default:
+                   derived from the table's slope and the regulator's lag, law.default_gains),
+                   force_filter_hz (default: no filter)
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+
+from membrane import Membrane, MembraneError, MooneyRivlin
+from membrane.materials import parse_material
+
+from .effects import EFFECTS
+from ..errors import SceneError  # noqa: F401
+
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
+_SECTIONS = {
+    "run": {"name": str, "seed": int, "rate_hz": float, "trials": int, "regulator": str,
+            "settle_s": float},
+    "membrane": {"radius_mm": float, "thickness_mm": float, "c1": float, "c2": float,
+                 "material": str, "table": str},
+    "trajectory": {"h_start_mm": float, "h_turn_mm": float, "trial_s": float, "points": list},
+    "targets": {"force_n": list},
+    "control": {"friction_feedforward": bool, "height": str, "mode": str,
+                "kp_pa_per_n": float, "ki_pa_per_n_s": float, "force_filter_hz": float},
+}
+REQUIRED = ("run.name", "targets.force_n")
+DEFAULTS = {
+    "run": {"seed": 0, "rate_hz": 20.0, "trials": 5, "regulator": "in-process",
+            "settle_s": 5.0},
+    "membrane": {"radius_mm": 15.0, "thickness_mm": 2.0, "c1": 8045.0, "c2": 5015.0},
+    "trajectory": {"h_start_mm": 5.0, "h_turn_mm": 15.0, "trial_s": 120.0},
+    "targets": {},
+    "control": {"friction_feedforward": False, "height": "mid-surface", "mode": "open-loop"},
+}
+HEIGHTS = ("mid-surface", "plate")
+MODES = ("open-loop", "closed-loop")
+CLOSED_LOOP_KEYS = ("kp_pa_per_n", "ki_pa_per_n_s", "force_filter_hz")
+
+
+def _typed(key, value, kind):
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if kind is int and isinstance(value, bool):
+        raise SceneError(f"{key} = {value!r}: must be an integer")
+    if not isinstance(value, kind):
+        raise SceneError(f"{key} = {value!r}: must be {kind.__name__}")
+    if kind is float and not math.isfinite(value):
+        raise SceneError(f"{key} = {value!r}: must be finite")
+    return value
+
+
+def _positive(key, value):
+    if value <= 0:
+        raise SceneError(f"{key} = {value!r}: must be > 0")
+    return value
+
+
+def parse_scene(text: str, source: str = "scene") -> dict:
+    """A validated scene dict from TOML text."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{source}: not valid TOML: {exc}") from None
+    scene = _sections(raw, source)
+    _check_run(scene["run"])
+    _check_membrane(scene["membrane"], raw.get("membrane", {}))
+    _check_trajectory(scene["trajectory"], scene["run"])
+    _check_targets(scene["targets"])
+    scene["effects"] = _effects(raw.get("effects", {}), scene["run"])
+    _check_control(scene["control"], scene["effects"])
+    ticks = scene_ticks(scene)
+    if ticks > MAX_TICKS:
+        raise SceneError(f"the scene runs {ticks:.3g} ticks (targets x (settle_s + trials x "
+                         f"trial_s) x rate_hz), above the {MAX_TICKS:g} a replay may run "
+                         "(about 25 min); shorten run.trials, run.settle_s or the trajectory")
+    return scene
+
+
+def _sections(raw, source):
+    """Every known section with its defaults, each key typed; unknown
+    sections or keys and missing required keys refused."""
+    unknown = set(raw) - set(_SECTIONS) - {"effects"}
+    if unknown:
+        raise SceneError(f"{source}: unknown section(s) {sorted(unknown)}")
+    scene = {}
+    for section, fields in _SECTIONS.items():
+        given = raw.get(section, {})
+        if not isinstance(given, dict):
+            raise SceneError(f"{section}: must be a table")
+        extra = set(given) - set(fields)
+        if extra:
+            raise SceneError(f"{section}.{sorted(extra)[0]}: unknown key")
+        merged = dict(DEFAULTS.get(section, {}))
+        for key, value in given.items():
+            merged[key] = _typed(f"{section}.{key}", value, fields[key])
+        scene[section] = merged
+    for key in REQUIRED:
+        section, name = key.split(".")
+        if name not in scene[section]:
+            raise SceneError(f"{key}: missing (every scene must give it)")
+    return scene
+
+
+def _check_run(run):
+    if not NAME.fullmatch(run["name"]) or run["name"] in (".", ".."):
+        raise SceneError(f"run.name = {run['name']!r}: a name, not a path (letters, digits, "
+                         "'.', '_' and '-'; it names the folder under out/)")
+    _positive("run.rate_hz", run["rate_hz"])
+    if run["rate_hz"] > 1000:
+        raise SceneError(f"run.rate_hz = {run['rate_hz']!r}: at most 1000")
+    _positive("run.trials", run["trials"])
+    if run["seed"] < 0:
+        raise SceneError(f"run.seed = {run['seed']!r}: must be >= 0 (it seeds the effects' "
+                         "random generators)")
+    if run["settle_s"] < 0:
+        raise SceneError(f"run.settle_s = {run['settle_s']!r}: a negative duration")
+    if run["regulator"] not in ("in-process", "pty"):
+        raise SceneError(f"run.regulator = {run['regulator']!r}: 'in-process' or 'pty'")
+
+
+def _check_membrane(membrane, given):
+    if "material" in given:
+        if {"c1", "c2"} & set(given):
+            raise SceneError("membrane.material: give it or membrane.c1/c2, not both")
+        try:
+            parse_material(given["material"])
+        except MembraneError as exc:
+            raise SceneError(f"membrane.material: {exc}") from None
+    for key in ("radius_mm", "thickness_mm", "c1"):
+        _positive(f"membrane.{key}", membrane[key])
+    if membrane["c2"] < 0:
+        raise SceneError(f"membrane.c2 = {membrane['c2']!r}: must be >= 0")
+
+
+def _check_trajectory(traj, run):
+    if "points" in traj:
+        traj["points"] = _points(traj["points"], run)
+        return
+    _positive("trajectory.trial_s", traj["trial_s"])
+    if traj["trial_s"] < 2.0 / run["rate_hz"]:
+        raise SceneError(f"trajectory.trial_s = {traj['trial_s']!r}: shorter than two "
+                         f"ticks at run.rate_hz = {run['rate_hz']!r}")
+    for key in ("h_start_mm", "h_turn_mm"):
+        if traj[key] < 0:
+            raise SceneError(f"trajectory.{key} = {traj[key]!r}: must be >= 0")
+    if traj["h_start_mm"] == traj["h_turn_mm"]:
+        raise SceneError("trajectory: h_start_mm and h_turn_mm must differ")
+
+
+def _points(pts, run):
+    """trajectory.points as (t_s, h_mm) float pairs, checked."""
+    if len(pts) < 2 or not all(isinstance(p, list) and len(p) == 2 for p in pts):
+        raise SceneError("trajectory.points: a list of at least two [t_s, h_mm] pairs")
+    try:
+        pts = [(float(t), float(h)) for t, h in pts]
+    except (TypeError, ValueError):
+        raise SceneError("trajectory.points: every pair must hold two numbers") from None
+    if not all(math.isfinite(t) for t, _ in pts):
+        raise SceneError("trajectory.points: times must be finite numbers")
+    if pts[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(pts, pts[1:])):
+        raise SceneError("trajectory.points: times must start at 0 and increase")
+    if any(h < 0 or not math.isfinite(h) for _, h in pts):
+        raise SceneError("trajectory.points: heights must be finite and >= 0")
+    if pts[-1][0] < 1.0 / run["rate_hz"]:
+        raise SceneError(f"trajectory.points: they last {pts[-1][0]!r} s, less than one "
+                         f"tick at run.rate_hz = {run['rate_hz']!r}")
+    return pts
+
+
+def _check_targets(targets):
+    forces = targets["force_n"]
+    if not forces:
+        raise SceneError("targets.force_n: at least one force")
+    for k, f in enumerate(forces):
+        f = _typed(f"targets.force_n[{k}]", f, float)
+        if f <= 0:
+            raise SceneError(f"targets.force_n[{k}] = {f!r}: must be > 0")
+    targets["force_n"] = [float(f) for f in forces]
+
+
+def _effects(effects, run):
+    """The [effects.NAME] sections, each checked by its effect."""
+    if not isinstance(effects, dict):
+        raise SceneError("effects: must be a table of [effects.NAME] sections")
+    if run["regulator"] == "pty" and "serial_latency" in effects:
+        raise SceneError("effects.serial_latency: over a pseudo-terminal the latency is the "
+                         "real link's; it cannot be simulated there (use regulator = "
+                         "\"in-process\")")
+    checked = {}
+    for name, params in effects.items():
+        if name not in EFFECTS:
+            raise SceneError(f"effects.{name}: unknown effect; known: {', '.join(sorted(EFFECTS))}")
+        if not isinstance(params, dict):
+            raise SceneError(f"effects.{name}: must be a table of parameters")
+        checked[name] = EFFECTS[name].check(name, params, SceneError)
+    return checked
+
+
+def _check_control(control, effects):
+    if control["friction_feedforward"] and "plate_friction" not in effects:
+        raise SceneError("control.friction_feedforward: needs effects.plate_friction (the "
+                         "friction coefficient the feed-forward's tables are made with)")
+    if control["mode"] not in MODES:
+        raise SceneError(f"control.mode = {control['mode']!r}: one of "
+                         f"{', '.join(repr(m) for m in MODES)}")
+    for key in CLOSED_LOOP_KEYS:
+        if key in control and control["mode"] != "closed-loop":
+            raise SceneError(f"control.{key}: only with control.mode = \"closed-loop\"")
+        if key in control and not control[key] >= (0.0 if key != "force_filter_hz" else 1e-300):
+            raise SceneError(f"control.{key} = {control[key]!r}: must be "
+                             + (">= 0" if key != "force_filter_hz" else "> 0"))
+    if control["height"] not in HEIGHTS:
+        raise SceneError(f"control.height = {control['height']!r}: one of "
+                         f"{', '.join(repr(h) for h in HEIGHTS)}")
+    if control["height"] == "plate" and "plate_friction" in effects:
+        raise SceneError("control.height = \"plate\" with effects.plate_friction: a sliding "
+                         "disc's plate height is not modelled in the replay (use the "
+                         "mid-surface height)")
+
+
+MAX_TICKS = 5e6  # a documented limit: each tick solves the plant once (~0.3 ms)
+
+
+def scene_ticks(scene: dict) -> float:
+    """How many control ticks the scene runs, all targets together."""
+    traj = scene["trajectory"]
+    trial_s = traj["points"][-1][0] if "points" in traj else traj["trial_s"]
+    run = scene["run"]
+    return len(scene["targets"]["force_n"]) * (run["settle_s"] + run["trials"] * trial_s) \
+        * run["rate_hz"]
+
+
+def scene_membrane(scene: dict) -> Membrane:
+    """The scene's membrane, through the material interface."""
+    m = scene["membrane"]
+    material = parse_material(m["material"]) if "material" in m else \
+        MooneyRivlin(m["c1"], m["c2"])
+    return Membrane(m["radius_mm"] * 1e-3, m["thickness_mm"] * 1e-3, material)
+
+
+def load_scene(path: str | os.PathLike) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            text = fh.read().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{path}: cannot read the scene: {exc}") from None
+    scene = parse_scene(text, source=str(path))
+    scene["source"] = str(path)
+    return scene

@@ -1,0 +1,3 @@
+"""The package's version, in one place: pyproject.toml reads it from here
+(setuptools' dynamic version), and so do tables' metadata and --version."""
+__version__ = "0.1.0"

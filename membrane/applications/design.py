@@ -1,0 +1,310 @@
+"""Design: the membrane (radius and thickness) for a load, a stroke and a
+pressure budget.
+
+The question engineers bring first: which sheet lifts this load by this
+stroke within the regulator's pressure, without stretching the silicone past
+what it survives? The non-dimensional form makes it cheap. With H = h0/r0,
+f = F / (2 h M r0) and P = p r0 / (2 h M) (M the law's modulus scale, C1 for
+Mooney-Rivlin), one grid over (H, f) per material's dimensionless
+parameters serves every radius, thickness and modulus: a design (r0, h)
+needs
+
+    p = (2 h M / r0) * P_path(S / r0, F / (2 h M r0)),
+
+where P_path(H, f) is the largest pressure on the way from the flat state to
+height H (the running maximum along H: where heavy loads make p(h0) turn,
+the path's hump, not the end, is what the regulator must supply), and its
+largest stretch anywhere in the sheet, Lambda(H, f) (the meridian's l1 in
+the free ring exceeds the contact disc's l0: 2.47 against 2.10 at 15 kPa,
+2 N), is read off the same grid. Every design reported is confirmed by a
+direct solve and profile, not only by the grid.
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..contact import Frictionless
+from ..errors import InvalidInputError, MembraneError
+from ..materials import MooneyRivlin
+from ..model import Membrane
+
+DEFAULT_RADIUS_RANGE = (0.005, 0.050)  # m
+DEFAULT_THICKNESS_RANGE = (0.0005, 0.005)  # m
+# assumed: the largest principal stretch a design may reach. Ecoflex 00-50's
+# elongation at break is 980 % (Smooth-On's datasheet), a stretch of 10.8,
+# but a sheet cycled thousands of times survives far less; 3 (200 % strain),
+# under a third of the break, is the working limit assumed here for every law
+# unless --max-stretch says otherwise (Gent's own locking stretch, where
+# lower, wins)
+DEFAULT_MAX_STRETCH = 3.0
+RADII = 46  # candidate radii, log-spaced over the range
+THICKNESSES = 37  # candidate thicknesses, log-spaced
+GRID_H = 48  # non-dimensional grid: heights H = h0/r0
+GRID_F = 40  # and loads f, log-spaced
+PROFILE_POINTS = 161  # for a state's largest stretch
+REASONS = ("feasible", "p_min above budget", "pressure budget", "stretch limit",
+           "no equilibrium")
+COLUMNS = ("radius_mm", "thickness_mm", "pressure_kpa", "p_min_kpa", "max_stretch", "reason")
+
+
+@dataclass
+class DesignResult:
+    """best: the chosen design (dict with the JSON keys) or None; feasible: a
+    DataFrame of the confirmed feasible candidates (COLUMNS[:5]); table: every
+    candidate with its grid estimate and reason; evaluated: how many."""
+    best: dict
+    feasible: pd.DataFrame
+    table: pd.DataFrame
+    evaluated: int
+    nearest_miss: dict = None
+    inputs: dict = field(default_factory=dict)
+
+
+def largest_stretch(eq, n=PROFILE_POINTS):
+    """The largest principal stretch anywhere in the sheet at this state."""
+    if not eq.lifted:
+        return 1.0
+    pr = eq.profile(n)
+    return float(max(pr.l1.max(), pr.l2.max(), eq.stretch0))
+
+
+class DesignGrid:
+    """P_path(H, f) and Lambda(H, f) on a grid, for one material's
+    dimensionless parameters (made on a reference sheet, used for all)."""
+
+    def __init__(self, material, h_range, f_range, n_h=GRID_H, n_f=GRID_F):
+        self.ref = Membrane(0.015, 0.002, material)
+        self.H = np.linspace(0.0, h_range[1] * 1.02, n_h)
+        self.logf = np.linspace(math.log(f_range[0] / 1.05), math.log(f_range[1] * 1.05), n_f)
+        P = np.full((n_f, n_h), np.nan)
+        L = np.full((n_f, n_h), np.nan)
+        r0, ps, fs = self.ref.radius, self.ref.pressure_scale, self.ref.force_scale
+        for i, lf in enumerate(self.logf):
+            force = math.exp(lf) * fs
+            for j, H in enumerate(self.H):
+                if H == 0.0:
+                    P[i, j], L[i, j] = self.ref.p_min(force) / ps, 1.0
+                    continue
+                try:
+                    eq = self.ref.pressure_for(H * r0, force)
+                    P[i, j], L[i, j] = eq.pressure / ps, largest_stretch(eq)
+                except MembraneError:
+                    break  # out of reach from here up: NaN on
+        self.P_end = P.copy()  # the pressure at H itself
+        # the path's running maxima: what reaching H asks on the way
+        self.P = np.fmax.accumulate(P, axis=1)
+        self.L = np.fmax.accumulate(L, axis=1)
+        self.P[np.isnan(P)] = np.nan
+        self.L[np.isnan(L)] = np.nan
+
+    def __call__(self, H, f, grids=None):
+        """(P_path, Lambda) at arrays of (H, f), bilinear in (H, log f); NaN
+        outside or beyond reach. grids: other arrays of the same grid."""
+        from scipy.interpolate import RegularGridInterpolator
+        pts = np.column_stack([np.log(f), H])
+        out = []
+        for grid in (self.P, self.L) if grids is None else grids:
+            interp = RegularGridInterpolator((self.logf, self.H), grid, bounds_error=False,
+                                             fill_value=np.nan)
+            out.append(interp(pts))
+        return out
+
+
+_GRIDS = {}  # (material, H and f bounds) -> DesignGrid: a budget or limit changes no node
+_GRIDS_MAX = 16
+
+
+def design_grid(material, h_range, f_range):
+    """A DesignGrid covering the ranges, made once per material and ranges in
+    a process (a few seconds each)."""
+    key = (material.spec(), round(h_range[1], 12), round(f_range[0], 12), round(f_range[1], 12))
+    if key not in _GRIDS:
+        if len(_GRIDS) >= _GRIDS_MAX:
+            _GRIDS.pop(next(iter(_GRIDS)))
+        _GRIDS[key] = DesignGrid(material, h_range, f_range)
+    return _GRIDS[key]
+
+
+def _check(name, value, unit):
+    if value is None or not (isinstance(value, (int, float)) and math.isfinite(value)
+                             and value > 0.0):
+        raise InvalidInputError(f"{name} = {value!r} {unit}: must be a finite number > 0")
+    return float(value)
+
+
+def _check_range(name, rng, unit):
+    lo, hi = rng
+    _check(f"{name} low end", lo, unit)
+    _check(f"{name} high end", hi, unit)
+    if not lo < hi:
+        raise InvalidInputError(f"{name} = ({lo!r}, {hi!r}) {unit}: an empty range (low < high)")
+    return float(lo), float(hi)
+
+
+def material_stretch_limit(material, max_stretch):
+    """The design's stretch limit: the given one, or a Gent sheet's locking
+    (equibiaxial) if that is lower."""
+    limit = max_stretch
+    lock = getattr(material, "limit_stretch", None)
+    if lock is not None:
+        limit = min(limit, lock)
+    return limit
+
+
+def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANGE,
+           thickness_range=DEFAULT_THICKNESS_RANGE, max_stretch=DEFAULT_MAX_STRETCH,
+           contact=None, radii=RADII, thicknesses=THICKNESSES):
+    """The smallest-radius membrane (ties: the thinner) that lifts force (N)
+    by at least stroke (m) at a pressure <= p_max (Pa) with no stretch above
+    max_stretch, among radii and thicknesses log-spaced over the ranges (m);
+    the radius of the best is then refined by bisection on direct solves."""
+    force = _check("force", force, "N")
+    stroke = _check("stroke", stroke, "m")
+    p_max = _check("pressure budget", p_max, "Pa")
+    max_stretch = _check("max stretch", max_stretch, "")
+    if max_stretch <= 1.0:
+        raise InvalidInputError(f"max stretch = {max_stretch!r}: must be > 1")
+    r_lo, r_hi = _check_range("radius range", radius_range, "m")
+    t_lo, t_hi = _check_range("thickness range", thickness_range, "m")
+    material = MooneyRivlin() if material is None else material
+    if contact is not None and not isinstance(contact, Frictionless):
+        raise InvalidInputError(f"design assumes a frictionless plate, not {contact.describe()}")
+    limit = material_stretch_limit(material, max_stretch)
+    R = np.geomspace(r_lo, r_hi, radii)
+    T = np.geomspace(t_lo, t_hi, thicknesses)
+    rr, tt = np.meshgrid(R, T, indexing="ij")
+    ref = Membrane(0.015, 0.002, material)
+    modulus = ref.tension_scale / (2.0 * ref.thickness)  # M: tension scale = 2 h M
+    H = stroke / rr
+    f = force / (2.0 * tt * modulus * rr)
+    grid = design_grid(material, (H.min(), H.max()), (f.min(), f.max()))
+    P, L = grid(H.ravel(), f.ravel())
+    # where the path's pressure rises all the way (no hump below the stroke on
+    # the grid), one direct solve at the stroke confirms its pressure
+    rising = np.zeros(P.shape, dtype=bool)
+    rows = grid.P_end >= grid.P * (1.0 - 1e-12)
+    for k, (Hk, fk) in enumerate(zip(H.ravel(), f.ravel())):
+        i = np.searchsorted(grid.logf, math.log(fk))
+        j = np.searchsorted(grid.H, Hk)
+        rising[k] = bool(rows[max(i - 1, 0):i + 1, :j + 1].all())
+    p_need = P.reshape(rr.shape) * 2.0 * tt * modulus / rr
+    stretch = L.reshape(rr.shape)
+    p_min = force / (np.pi * rr ** 2)
+    table = _classify(rr, tt, p_need, p_min, stretch, p_max, limit)
+    table["rising"] = rising
+    result = _choose(table, force, stroke, p_max, limit, material)
+    del table["rising"]  # the grid's hint, not a result
+    result.evaluated = int(table.shape[0])
+    result.inputs = {"force_n": force, "stroke_mm": stroke * 1e3, "p_max_kpa": p_max * 1e-3,
+                     "max_stretch": limit, "material": material.spec()}
+    return result
+
+
+def _classify(rr, tt, p_need, p_min, stretch, p_max, limit):
+    reason = np.full(rr.shape, "feasible", dtype=object)
+    reason[np.isnan(p_need) | np.isnan(stretch)] = "no equilibrium"
+    ok = reason == "feasible"
+    reason[ok & (stretch > limit)] = "stretch limit"
+    reason[ok & (p_need > p_max)] = "pressure budget"
+    reason[p_min > p_max] = "p_min above budget"
+    return pd.DataFrame({"radius_mm": rr.ravel() * 1e3, "thickness_mm": tt.ravel() * 1e3,
+                         "pressure_kpa": p_need.ravel() * 1e-3, "p_min_kpa": p_min.ravel() * 1e-3,
+                         "max_stretch": stretch.ravel(), "reason": reason.ravel()})
+
+
+def confirm(radius, thickness, material, force, stroke, p_max, limit, rising=False):
+    """A direct solve of one design: (pressure Pa on the path, largest
+    stretch, p_min, reason). The path's pressure: the largest of five states
+    up to the stroke (where p(h0) turns, the hump), or with rising (the grid
+    shows p(h0) rising all the way there) the state at the stroke."""
+    m = Membrane(radius, thickness, material)
+    p_min = m.p_min(force)
+    if p_min > p_max:
+        return math.nan, math.nan, p_min, "p_min above budget"
+    try:
+        heights = [stroke] if rising else np.linspace(0.0, stroke, 6)[1:]
+        states = [m.pressure_for(h, force) for h in heights]
+    except MembraneError:
+        return math.nan, math.nan, p_min, "no equilibrium"
+    p_path = max(eq.pressure for eq in states)
+    stretch = largest_stretch(states[-1])
+    if p_path > p_max:
+        return p_path, stretch, p_min, "pressure budget"
+    if stretch > limit:
+        return p_path, stretch, p_min, "stretch limit"
+    return p_path, stretch, p_min, "feasible"
+
+
+def _record(radius, thickness, p, p_min, stretch):
+    return {"radius_mm": radius * 1e3, "thickness_mm": thickness * 1e3, "pressure_kpa": p * 1e-3,
+            "p_min_kpa": p_min * 1e-3, "max_stretch": stretch}
+
+
+def _choose(table, force, stroke, p_max, limit, material):
+    feasible_rows = []
+    for row in table[table.reason == "feasible"].itertuples():
+        p, s, pm, why = confirm(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, material, force,
+                                stroke, p_max, limit, rising=row.rising)
+        if why == "feasible":
+            feasible_rows.append(_record(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, p, pm, s))
+        else:  # the grid was optimistic here: the direct solve decides
+            table.loc[row.Index, ["pressure_kpa", "max_stretch", "reason"]] = \
+                [p * 1e-3, s, why]
+    feasible = pd.DataFrame(feasible_rows, columns=list(COLUMNS[:5]))
+    if feasible.empty:
+        return DesignResult(None, feasible, table, 0, nearest_miss=_nearest_miss(table, p_max,
+                                                                              limit))
+    best = _refine(feasible, table, force, stroke, p_max, limit, material)
+    return DesignResult(best, feasible, table, 0)
+
+
+def _refine(feasible, table, force, stroke, p_max, limit, material):
+    """The best grid design's radius, refined by bisection on direct solves
+    between the next smaller grid radius (infeasible at that thickness) and
+    it, for every thickness whose smallest feasible grid radius is within
+    one grid step of the overall smallest; the smallest refined radius wins,
+    ties to the thinner sheet."""
+    radii = np.sort(table.radius_mm.unique()) * 1e-3
+    by_t = feasible.groupby("thickness_mm").radius_mm.min() * 1e-3
+    r_best = by_t.min()
+    k_best = int(np.searchsorted(radii, r_best - 1e-12))
+    candidates = by_t[by_t <= radii[min(k_best + 1, len(radii) - 1)] * (1 + 1e-9)]
+    best = None
+    for t_mm, r in sorted(candidates.items()):
+        t = t_mm * 1e-3
+        k = int(np.searchsorted(radii, r - 1e-12))
+        lo = radii[k - 1] if k > 0 else None
+        hi = r
+        if lo is not None:
+            for _ in range(12):  # 1/4096 of a grid step
+                mid = math.sqrt(lo * hi)
+                if confirm(mid, t, material, force, stroke, p_max, limit)[3] == "feasible":
+                    hi = mid
+                else:
+                    lo = mid
+        p, s, pm, why = confirm(hi, t, material, force, stroke, p_max, limit)
+        rec = _record(hi, t, p, pm, s)
+        if best is None or rec["radius_mm"] < best["radius_mm"] * (1 - 1e-9):
+            best = rec
+    return best
+
+
+def _nearest_miss(table, p_max, limit):
+    """The infeasible candidate closest to feasible: the least excess of
+    pressure over the budget or of stretch over the limit (relative)."""
+    t = table[table.reason.isin(["pressure budget", "stretch limit", "p_min above budget"])]
+    if t.empty:
+        return None
+    need = np.where(t.reason == "p_min above budget", t.p_min_kpa, t.pressure_kpa)
+    excess_p = need / (p_max * 1e-3) - 1.0
+    excess_s = np.where(t.reason == "stretch limit", t.max_stretch / limit - 1.0, 0.0)
+    score = np.maximum(np.nan_to_num(excess_p, nan=np.inf), excess_s)
+    row = t.iloc[int(np.argmin(score))]
+    return {"radius_mm": float(row.radius_mm), "thickness_mm": float(row.thickness_mm),
+            "reason": row.reason, "pressure_kpa": float(row.pressure_kpa),
+            "p_min_kpa": float(row.p_min_kpa), "max_stretch": float(row.max_stretch)}
+
+
+__all__ = ["design", "DesignResult", "DesignGrid", "largest_stretch", "DEFAULT_MAX_STRETCH"]

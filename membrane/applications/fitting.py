@@ -1,0 +1,323 @@
+"""Material constants from a user's own test data (``cli.py fit``).
+
+Data sets, each a DataFrame:
+
+- homogeneous tests with columns ``stretch, stress_pa`` (nominal stress: force
+  over undeformed area, as testing machines export it), incompressible:
+  ``uniaxial`` (l1 = l, l2 = l3 = l^-1/2), ``equibiaxial`` (l1 = l2 = l) and
+  ``planar`` (pure shear: l1 = l, l2 = 1). With the plane-stress energy
+  w(l1, l2) of the material interface (l3 = 1/(l1 l2) eliminated, sigma3 = 0)
+  the nominal stress is P = modulus * dw/dl1 at (l, l2) in all three: for
+  uniaxial, dw/dl2 vanishes at l2 = l^-1/2 by symmetry, so no lateral load.
+- ``inflation``: columns ``pressure_pa, force_n, height_m``, the actuator
+  measured directly (h0 against p under a load, the paper's Experiment 1),
+  for a membrane of given radius and thickness. The forward model is the
+  membrane solver: the pressure that holds each load at its height
+  (``Membrane.pressure_for``), warm-started along the data sorted by load and
+  height, so every residual is in Pa like the tests'.
+
+The fit is scipy.optimize.least_squares inside each law's admissible bounds.
+Weighting "relative" (the default) divides each residual by the larger of
+the data's |value| and 1 % of the data set's largest |value|, so the
+small-strain region, where stresses are small but the modulus is decided,
+counts as much as the large stretches; "absolute" fits the stress in Pa.
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InvalidInputError, MembraneError
+from ..materials import NeoHookean, law_factory
+from ..materials.law import i1_excess
+
+HOMOGENEOUS = ("uniaxial", "equibiaxial", "planar")
+KINDS = HOMOGENEOUS + ("inflation",)
+COLUMNS = {k: ("stretch", "stress_pa") for k in HOMOGENEOUS}
+COLUMNS["inflation"] = ("pressure_pa", "force_n", "height_m")
+WEIGHTINGS = ("relative", "absolute")
+RELATIVE_FLOOR = 0.01  # of a data set's largest |value|: the relative weighting's floor
+STDERR_WARN = 0.5  # relative standard error above which a parameter is "not determined"
+BAD_RESIDUAL = 10.0  # relative residual of a point the forward model cannot solve
+
+
+@dataclass
+class FitResult:
+    """What ``fit`` found. parameters and stderr are keyed by the law's spec
+    keys (moduli in Pa); r2 and rms_pa are of the unweighted residuals in Pa
+    over every point; curves holds, per data set, the data and the fit."""
+
+    law: str
+    material: object
+    parameters: dict
+    stderr: dict
+    r2: float
+    rms_pa: float
+    n_points: int
+    warnings: list = field(default_factory=list)
+    curves: dict = field(default_factory=dict)
+
+    def to_json(self):
+        return {"law": self.law, "parameters": self.parameters, "stderr": self.stderr,
+                "r2": self.r2, "rms_pa": self.rms_pa, "n_points": self.n_points,
+                "warnings": list(self.warnings)}
+
+
+# --------------------------------------------------------------- data
+def check_data(kind, frame, source="data"):
+    """The data set's columns as float arrays, checked: one InvalidInputError
+    naming the file and the offending value otherwise."""
+    if kind not in KINDS:
+        raise InvalidInputError(f"{source}: unknown data kind {kind!r} (one of {', '.join(KINDS)})")
+    need = COLUMNS[kind]
+    missing = [c for c in need if c not in frame.columns]
+    if missing:
+        raise InvalidInputError(f"{source}: missing column(s) {', '.join(missing)}; a {kind} "
+                                f"file has columns {','.join(need)}")
+    out = {}
+    for c in need:
+        values = pd.to_numeric(frame[c], errors="coerce").to_numpy(float)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise InvalidInputError(f"{source}: row {bad[0] + 1}, {c} = {frame[c].iloc[bad[0]]!r}: "
+                                    "not a finite number")
+        out[c] = values
+    checks = {"stretch": ("> 0", lambda v: v > 0), "pressure_pa": (">= 0", lambda v: v >= 0),
+              "force_n": (">= 0", lambda v: v >= 0), "height_m": (">= 0", lambda v: v >= 0)}
+    for c, (rule, ok) in checks.items():
+        if c in out:
+            bad = np.flatnonzero(~ok(out[c]))
+            if bad.size:
+                raise InvalidInputError(f"{source}: row {bad[0] + 1}, {c} = {float(out[c][bad[0]])!r}: "
+                                        f"must be {rule}")
+    if not len(out[need[0]]):
+        raise InvalidInputError(f"{source}: no rows")
+    return out
+
+
+def read_data(kind, path):
+    """A data set from a CSV file (columns as in COLUMNS[kind])."""
+    try:
+        frame = pd.read_csv(path, comment="#", skipinitialspace=True)
+    except FileNotFoundError:
+        raise InvalidInputError(f"--{kind} {str(path)!r}: no such file") from None
+    except (OSError, ValueError, pd.errors.ParserError) as exc:
+        raise InvalidInputError(f"--{kind} {str(path)!r}: not a readable CSV ({exc})") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    return check_data(kind, frame, f"--{kind} {str(path)!r}")
+
+
+def homogeneous_stretches(kind, stretch):
+    """(l1, l2) of a homogeneous test at stretch l."""
+    if kind == "uniaxial":
+        return stretch, stretch ** -0.5
+    if kind == "equibiaxial":
+        return stretch, stretch
+    return stretch, np.ones_like(stretch)
+
+
+def nominal_stress(material, kind, stretch):
+    """The law's nominal stress (Pa) of a homogeneous test at stretch l."""
+    l1, l2 = homogeneous_stretches(kind, np.asarray(stretch, float))
+    return material.modulus * np.asarray(material.reduced_energy(l1, l2)[1], float)
+
+
+# --------------------------------------------------------------- fit
+def _i1_excess(kind, stretch):
+    return i1_excess(*homogeneous_stretches(kind, stretch))
+
+
+class _Model:
+    """The residuals of every data set for a parameter vector."""
+
+    def __init__(self, data, weighting, geometry):
+        self.data = data
+        self.weighting = weighting
+        self.geometry = geometry
+        self.observed = np.concatenate([self._observed(k, d) for k, d in data])
+        scales = []
+        for kind, d in data:
+            y = self._observed(kind, d)
+            floor = RELATIVE_FLOOR * max(np.max(np.abs(y)), 1e-300)
+            scales.append(np.maximum(np.abs(y), floor) if weighting == "relative"
+                          else np.ones_like(y))
+        self.scale = np.concatenate(scales)
+        self._guesses = {}
+
+    @staticmethod
+    def _observed(kind, d):
+        return d["pressure_pa"] if kind == "inflation" else d["stress_pa"]
+
+    def predict(self, material, kind, d):
+        if kind != "inflation":
+            return nominal_stress(material, kind, d["stretch"])
+        return self._inflation(material, d)
+
+    def _inflation(self, material, d):
+        from ..model import Membrane
+        radius, thickness = self.geometry
+        membrane = Membrane(radius, thickness, material)
+        order = np.lexsort((d["height_m"], d["force_n"]))
+        out = np.full(len(order), np.nan)
+        prev = None
+        for i in order:
+            try:
+                eq = membrane.pressure_for(d["height_m"][i], d["force_n"][i], guess=prev)
+            except MembraneError:
+                prev = None
+                continue
+            out[i] = eq.pressure
+            prev = eq if eq.lifted else None
+        return out
+
+    def predictions(self, material):
+        return np.concatenate([self.predict(material, k, d) for k, d in self.data])
+
+    def residuals(self, material):
+        r = (self.predictions(material) - self.observed) / self.scale
+        bad = ~np.isfinite(r)
+        if bad.any():  # a point the law cannot reach: a large, finite penalty
+            r[bad] = BAD_RESIDUAL * (1.0 if self.weighting == "relative" else np.max(self.scale))
+        return r
+
+
+def _neo_hookean_c1(data, geometry):
+    """The least-squares c1 of a neo-Hookean law (its stress is linear in c1)."""
+    num = den = 0.0
+    unit = NeoHookean(1.0)
+    for kind, d in data:
+        if kind == "inflation":
+            continue
+        s = nominal_stress(unit, kind, d["stretch"])
+        num += float(np.dot(s, d["stress_pa"]))
+        den += float(np.dot(s, s))
+    if den > 0.0 and num > 0.0:
+        return num / den
+    # inflation only: scale the paper's Ecoflex modulus by the pressures
+    model = _Model([(k, d) for k, d in data if k == "inflation"], "relative", geometry)
+    predicted = model.predictions(NeoHookean(8045.0))
+    ok = np.isfinite(predicted) & (predicted > 0)
+    if not ok.any():
+        return 8045.0
+    return 8045.0 * float(np.median(model.observed[ok] / predicted[ok]))
+
+
+def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=None):
+    """Fit law (one of membrane.materials.law_names()) to data: a list of
+    (kind, arrays) pairs as check_data returns them. max_stretch: use
+    homogeneous points up to this stretch only. terms: Ogden terms (1 to 3).
+    geometry: (radius, thickness) in m of the membrane the inflation data come
+    from (default: the paper's). Returns a FitResult; raises InvalidInputError
+    on unusable input."""
+    from scipy.optimize import least_squares
+
+    from ..model import DEFAULT_RADIUS, DEFAULT_THICKNESS
+    factory = law_factory(law, f"law {law!r}")
+    if weighting not in WEIGHTINGS:
+        raise InvalidInputError(f"weighting {weighting!r}: one of {', '.join(WEIGHTINGS)}")
+    if not data:
+        raise InvalidInputError("no data: give at least one data set")
+    geometry = geometry or (DEFAULT_RADIUS, DEFAULT_THICKNESS)
+    data = _within_stretch(data, max_stretch)
+    i1_max = max([float(np.max(_i1_excess(k, d["stretch"]))) for k, d in data
+                  if k != "inflation"] + [0.0])
+    spec = factory.fit_space(terms=terms, i1_max=i1_max)
+    n_points = sum(len(next(iter(d.values()))) for _, d in data)
+    n_par = len(spec.keys)
+    if n_points < n_par + 1:
+        raise InvalidInputError(f"{n_points} data point(s) for the {n_par} parameter(s) of "
+                                f"{law}: need at least {n_par + 1}")
+    model = _Model(data, weighting, geometry)
+    c1 = _neo_hookean_c1(data, geometry)
+    x0 = np.clip(spec.start(c1), np.array(spec.lower) + 1e-12 * c1, np.array(spec.upper))
+    x0 = np.where(np.isfinite(x0), x0, 1.0)
+    # parameters on their own scales: moduli by c1, the dimensionless as they are
+    x_scale = np.array([1.0 if k in spec.dimensionless else c1 for k in spec.keys])
+
+    def residuals(v):
+        return model.residuals(spec.build(v))
+
+    sol = least_squares(residuals, x0, bounds=(spec.lower, spec.upper), x_scale=x_scale,
+                        method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+    material = spec.build(sol.x)
+    warnings = []
+    if not sol.success:
+        warnings.append(f"the optimiser stopped without converging: {sol.message}")
+    predicted = model.predictions(material)
+    absolute = predicted - model.observed
+    if not np.isfinite(absolute).all():
+        n_bad = int((~np.isfinite(absolute)).sum())
+        warnings.append(f"{n_bad} inflation point(s) have no equilibrium with the fitted "
+                        "constants; they count as a large residual")
+        absolute = np.where(np.isfinite(absolute), absolute, 0.0)
+    ss_res = float(np.sum(absolute ** 2))
+    ss_tot = float(np.sum((model.observed - model.observed.mean()) ** 2))
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan")
+    stderr = _stderr(sol, n_points)
+    warnings += _parameter_warnings(spec, sol.x, stderr, x_scale)
+    curves = {}
+    offset = 0
+    for kind, d in data:
+        n = len(next(iter(d.values())))
+        curves.setdefault(kind, []).append({**d, "fit": predicted[offset:offset + n]})
+        offset += n
+    return FitResult(
+        law=law, material=material,
+        parameters={k: float(v) for k, v in zip(spec.keys, sol.x)},
+        stderr={k: float(v) for k, v in zip(spec.keys, stderr)},
+        r2=r2, rms_pa=math.sqrt(ss_res / n_points), n_points=n_points, warnings=warnings,
+        curves=curves)
+
+
+def _within_stretch(data, max_stretch):
+    """The data sets with homogeneous points above max_stretch left out (a
+    set left empty is dropped); inflation data are kept whole."""
+    if max_stretch is None:
+        return data
+    if not (math.isfinite(max_stretch) and max_stretch > 1.0):
+        raise InvalidInputError(f"max stretch {max_stretch!r}: must be a number > 1")
+    kept = []
+    for kind, d in data:
+        if kind != "inflation":
+            mask = d["stretch"] <= max_stretch
+            d = {k: v[mask] for k, v in d.items()}
+            if not mask.any():
+                continue
+        kept.append((kind, d))
+    return kept
+
+
+def _parameter_warnings(spec, x, stderr, x_scale):
+    """A parameter at one of its bounds is constrained there, not fitted; one
+    whose standard error is large against it is not determined."""
+    warnings = []
+    for i, key in enumerate(spec.keys):
+        at_bound = False
+        for bound, word in ((spec.lower[i], "lower"), (spec.upper[i], "upper")):
+            if math.isfinite(bound) and abs(x[i] - bound) <= 1e-6 * max(abs(bound), x_scale[i]):
+                hint = f" ({spec.bound_hints[key]})" if key in spec.bound_hints else ""
+                warnings.append(f"{key} = {x[i]:.6g} sits at its {word} bound {bound:g}"
+                                f"{hint}: the law is constrained there, not fitted")
+                at_bound = True
+        rel = stderr[i] / abs(x[i]) if x[i] != 0 else math.inf
+        if not at_bound and (not math.isfinite(stderr[i]) or rel > STDERR_WARN):
+            warnings.append(f"{key} is not determined by the data (standard error "
+                            f"{stderr[i]:.3g} against {x[i]:.6g})")
+    return warnings
+
+
+def _stderr(sol, n_points):
+    """Standard errors from the Jacobian at the solution: s^2 (J^T J)^-1 with
+    s^2 the weighted residual variance (Gauss-Newton linearisation), by the
+    singular values of J so that a combination the data cannot see (Mooney-
+    Rivlin's C1 and C2 in planar tension, where only C1 + C2 enters) gets an
+    enormous error rather than the zero a pseudo-inverse would give it."""
+    j = sol.jac
+    dof = max(n_points - j.shape[1], 1)
+    s2 = 2.0 * sol.cost / dof
+    _, sv, vt = np.linalg.svd(j, full_matrices=False)
+    floor = max(sv.max(initial=0.0), 1e-300) * 1e-15
+    inv = 1.0 / np.maximum(sv, floor) ** 2
+    var = (vt.T ** 2) @ inv * s2
+    return np.sqrt(var)

@@ -1,0 +1,212 @@
+"""Compiled contact laws: how the sheet meets the plate, and where the free
+region's integration starts.
+
+A law is selected by an integer id in ``contact[0]``; its parameters follow
+in ``contact[1:]`` (the same scheme as the materials in materials.py). The
+shooting asks a law for two things only:
+
+- :func:`edge_state`: given the pressure P, the contact stretch 1 + delta
+  (the shooting unknown) and the contact radius rhoG = sqrt(f / (pi P))
+  (with 1 - rhoG given exactly), the state at which the free region begins,
+  its reference abscissa xG and the free annulus w = 1 - xG;
+- :func:`flat_contact`: the reference and deformed contact radius of the
+  flat (not lifted) state under a load.
+
+Adding a law (friction at the plate, a bonded disc) is an id, a branch in
+each of these and a class in membrane/contact.py.
+"""
+import math
+
+from numba import njit
+
+import numpy as np
+
+from . import status as S
+from .equations import N_STATE, P_PRESSURE, P_SLIDING_MU, PROBLEM_DISC_FRICTION, Y_DISP, \
+    Y_E1, Y_HEIGHT, Y_THETA, Y_VOLUME
+from .materials import tension, tensions
+from .rk45 import OK, STOPPED, integrate
+
+FRICTIONLESS = 0  # contact = [FRICTIONLESS]
+SLIDING_FRICTION = 1  # contact = [SLIDING_FRICTION, s mu], s = +1 sliding outward, -1 inward
+BONDED_DISC = 2  # contact = [BONDED_DISC, Rc / r0]
+ATOL_DISC = 1e-3  # the disc's absolute tolerances, in rtol times the strain (and radius)
+
+X_POLE = 1e-5  # free inflation starts this far (in r0) off the singular pole, from the series
+
+
+@njit(cache=True)
+def frictionless_start(P, delta, xG, mat, y):
+    """Initial free-region state of a frictionless plate; returns s0 = x0 - xG.
+
+    The frictionless disc under contact pressure p is stretched uniformly and
+    equibiaxially, so with a contact disc wider than X_POLE the free region
+    starts at its edge: theta = 0, l1 = l2 = l0. Otherwise (free inflation,
+    or a contact disc too small to resolve) it starts at x = X_POLE from the
+    leading terms of the series about the pole: l1 = l2 = l0 + O(x^2), and
+    theta from the vertical force balance 2 pi rho T1 sin(theta) =
+    p pi (rho^2 - rhoG^2), with h and V the integrals of that series.
+    """
+    l0 = 1.0 + delta
+    y[Y_E1] = delta
+    if xG >= X_POLE:
+        y[Y_DISP] = xG * delta  # rhoG - xG
+        y[Y_THETA] = 0.0
+        y[Y_HEIGHT] = 0.0
+        y[Y_VOLUME] = 0.0
+        return 0.0
+    t0 = tension(mat, delta, delta)[0]
+    xs = X_POLE
+    xg2 = xG * xG
+    y[Y_DISP] = xs * delta
+    y[Y_THETA] = math.asin(min(1.0, P * l0 * (xs * xs - xg2) / (2.0 * xs * t0)))
+    log_term = xg2 * math.log(xs / xG) if xG > 0.0 else 0.0
+    y[Y_HEIGHT] = P * l0 * l0 / (2.0 * t0) * (0.5 * (xs * xs - xg2) - log_term)
+    y[Y_VOLUME] = (math.pi * P * l0 ** 4 / (2.0 * t0)
+                   * (0.25 * (xs ** 4 - xg2 * xg2) - 0.5 * xg2 * (xs * xs - xg2)))
+    return xs - xG
+
+
+@njit(cache=True)
+def friction_disc(P, delta, rhoG, smu, mat, rtol, r_out, y_out, y, rk):
+    """Integrate the sliding contact disc (equations.friction_disc_rhs) from
+    the pole to its edge rho = rhoG; y gets the state there, y_out the states
+    at the deformed radii r_out (increasing, inside the disc). Returns the
+    integrator's status.
+
+    It starts at r_s = X_POLE l0 from the series about the pole: by symmetry
+    l1 = l2 = l0 there, and with t1 = t2 at r = 0 the balance dt1/dr =
+    (t2 - t1)/r + s mu P fixes the first-order terms e1 = delta + a r, e2 =
+    delta + a r / 2 with a = 2 s mu P / (3 dt1/dl1) (dt1/dl2 cancels at the
+    equibiaxial point, where dt2/dl1 = dt1/dl2); the neglected terms are
+    O(r_s^2) = 1e-10."""
+    l0 = 1.0 + delta
+    r_s = X_POLE * l0
+    d11 = tensions(mat, delta, delta)[1]
+    a = 2.0 * smu * P / (3.0 * d11)
+    e2 = delta + 0.5 * a * r_s
+    y[Y_E1] = delta + a * r_s
+    y[Y_DISP] = r_s * e2 / (1.0 + e2)  # r - x with x = r / l2
+    y[Y_THETA] = 0.0
+    y[Y_HEIGHT] = 0.0
+    y[Y_VOLUME] = r_s  # the disc problem carries r in this slot
+    params = np.empty(2)
+    params[P_PRESSURE] = P
+    params[P_SLIDING_MU] = smu
+    strain = min(delta, 1.0)
+    atol = np.empty(N_STATE)
+    atol[:] = rtol * ATOL_DISC
+    atol[Y_VOLUME] = rtol
+    atol[Y_E1] = rtol * strain
+    atol[Y_DISP] = rtol * strain * rhoG
+    return integrate(PROBLEM_DISC_FRICTION, r_s, rhoG, y, params, mat, rtol, atol, r_out,
+                     y_out, rk)
+
+
+@njit(cache=True)
+def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
+    """(status, xG, w, s0): the free region runs from x = xG + s0 to the clamp,
+    w = 1 - xG wide, from the state written into y. rk accumulates the
+    integrator's counts of a contact region that must be integrated.
+    CURLED: no state of this law has this shooting variable; its residual
+    side is that of too little tension (rho(1) < 1)."""
+    law = int(contact[0])
+    l0 = 1.0 + delta
+    if law == FRICTIONLESS or (law == SLIDING_FRICTION and rhoG < X_POLE * l0):
+        # (a disc narrower than X_POLE: its friction moves the tension by
+        # mu P rhoG < 1e-5 mu P over a load f = pi P rhoG^2 < 3e-10 P: no
+        # effect on the free region the tolerance sees)
+        xG = rhoG / l0
+        w = (delta + omr) / l0  # 1 - xG without cancellation
+        return S.OK, xG, w, frictionless_start(P, delta, xG, mat, y)
+    if law == SLIDING_FRICTION:
+        code = friction_disc(P, delta, rhoG, contact[1], mat, rtol, np.empty(0),
+                             np.empty((0, N_STATE)), y, rk)
+        r = y[Y_VOLUME]
+        y[Y_VOLUME] = 0.0
+        if code == STOPPED and r - y[Y_DISP] >= 1.0:
+            # the disc reached the clamp before its edge rho = rhoG: no free
+            # region, and rho(1) - 1 (a step's linear correction back to x =
+            # 1, rho' = l1) is the residual, continuous with a free annulus
+            # shrinking to nothing
+            x = r - y[Y_DISP]
+            y[Y_DISP] = r - (x - 1.0) * (1.0 + y[Y_E1]) - 1.0
+            return S.OK, 1.0, 0.0, 0.0
+        if code != OK:
+            return S.CURLED, math.nan, math.nan, 0.0
+        d = y[Y_DISP]
+        xG = rhoG - d
+        return S.OK, xG, omr + d, 0.0  # w = 1 - rhoG + d without cancellation
+    if law == BONDED_DISC:
+        # the disc's edge: unstrained hoop (l2 = 1), l1 = 1 + delta the
+        # unknown, theta from the disc's vertical balance p pi Rc^2 = F +
+        # 2 pi Rc T1 sin(theta), i.e. sin(theta) = P (Rc^2 - rhoG^2) / (2 Rc t1)
+        rc = contact[1]
+        t1 = tension(mat, delta, 0.0)[0]
+        if not t1 > 0.0:
+            return S.CURLED, math.nan, math.nan, 0.0
+        sin_theta = P * (rc - rhoG) * (rc + rhoG) / (2.0 * rc * t1)
+        if abs(sin_theta) >= 1.0:
+            return S.CURLED, math.nan, math.nan, 0.0
+        y[Y_E1] = delta
+        y[Y_DISP] = 0.0
+        y[Y_THETA] = math.asin(sin_theta)
+        y[Y_HEIGHT] = 0.0
+        y[Y_VOLUME] = 0.0
+        return S.OK, rc, 1.0 - rc, 0.0
+    return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
+
+
+@njit(cache=True)
+def flat_contact(contact, f):
+    """(xG, rhoG) of the flat state under load f: the plate rests on the whole
+    sheet (or, without a load, touches nothing); a bonded disc is its own
+    contact, loaded or not."""
+    if int(contact[0]) == BONDED_DISC:
+        return contact[1], contact[1]
+    if f > 0.0:
+        return 1.0, 1.0
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def disc_profile(contact, P, delta, rhoG, omr, mat, rtol, n):
+    """(x, e1, e2) at n reference radii of the contact region, from the pole
+    up to (not including) its edge; empty where the law has none to show (a
+    disc narrower than X_POLE). The region is flat, at the plate's height."""
+    law = int(contact[0])
+    l0 = 1.0 + delta
+    x = np.empty(n)
+    e1 = np.empty(n)
+    e2 = np.empty(n)
+    if law == BONDED_DISC:
+        rc = contact[1]
+        for i in range(n):
+            x[i] = rc * i / n
+        e1[:] = 0.0
+        e2[:] = 0.0
+        return x, e1, e2
+    xG = rhoG / l0
+    if law == FRICTIONLESS or xG < X_POLE or n < 2:
+        for i in range(n):
+            x[i] = xG * i / n
+        e1[:] = delta
+        e2[:] = delta
+        return x, e1, e2
+    # sliding friction: the disc's own integration, sampled evenly in r
+    r_s = X_POLE * l0
+    r_out = np.empty(n - 1)
+    for i in range(n - 1):
+        r_out[i] = r_s + (rhoG - r_s) * (i + 1) / n
+    y_out = np.empty((n - 1, N_STATE))
+    y = np.empty(N_STATE)
+    friction_disc(P, delta, rhoG, contact[1], mat, rtol, r_out, y_out, y, np.zeros(4))
+    x[0] = 0.0
+    e1[0] = delta
+    e2[0] = delta
+    for i in range(n - 1):
+        xi = r_out[i] - y_out[i, Y_DISP]
+        x[i + 1] = xi
+        e1[i + 1] = y_out[i, Y_E1]
+        e2[i + 1] = y_out[i, Y_DISP] / xi
+    return x, e1, e2

@@ -1,0 +1,5 @@
+"""The command line, one module a command (main.py builds the parser and
+maps how a command ends to its exit status; options.py holds what they share)."""
+from .main import main
+
+__all__ = ["main"]

@@ -1,0 +1,128 @@
+"""The command line's entry point: the parser, --version, and how a command
+ends (exit statuses, one line on stderr, no traceback without --debug).
+
+Each command is a module of this package with NAME, HELP, DESCRIPTION,
+EXAMPLES, add_arguments(parser) and run(args) -> exit status.
+"""
+import argparse
+import os
+import signal
+import sys
+import traceback
+
+from . import (bench, crosscheck, design, figures, fit, regulator_sim, replay, solve, stack,
+               stream, table, table_info)
+from .errors import (EXIT_DEVICE, EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM, EXIT_USAGE,
+                     DeviceFault, UsageError)
+from .options import HelpFormatter
+
+COMMANDS = (solve, table, table_info, replay, stream, regulator_sim, stack, crosscheck, design,
+            fit, figures, bench)
+TAGLINE = ("Inflation of a clamped elastic membrane under a rigid load: solve it, tabulate "
+           "it, and control the force it exerts through a pressure regulator.")
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, status 2 (argparse's own contract)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def program_name(argv0=None):
+    """The program as the user typed it: cli.py, membrane-actuator, or
+    python -m membrane_actuator."""
+    name = os.path.basename(argv0 if argv0 is not None else sys.argv[0])
+    return "python -m membrane_actuator" if name in ("__main__.py", "-m", "") else name
+
+
+def version():
+    from membrane import __version__
+    return __version__
+
+
+class _Version(argparse.Action):
+    """--version without importing the model until it is asked for."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"{parser.prog} {version()}")
+        parser.exit(0)
+
+
+def build_parser(prog=None):
+    prog = prog or program_name()
+    epilog = "commands' own help: " + f"{prog} COMMAND --help; every exit status: docs/cli.md"
+    parser = Parser(prog=prog, description=TAGLINE, epilog=epilog,
+                    formatter_class=HelpFormatter)
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
+    debug = "on an internal error, print the traceback"
+    parser.add_argument("--debug", action="store_true", help=debug)
+    common = argparse.ArgumentParser(add_help=False)  # --debug after the command's name too
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=debug)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser,
+                                metavar="COMMAND")
+    for module in COMMANDS:
+        examples = "\n".join(f"  {prog} {line}" for line in module.EXAMPLES.strip().splitlines())
+        p = sub.add_parser(module.NAME, help=module.HELP, description=module.DESCRIPTION,
+                           epilog="examples:\n" + examples, parents=[common],
+                           formatter_class=HelpFormatter)
+        module.add_arguments(p)
+        p.set_defaults(run=module.run)
+    return parser
+
+
+def _on_sigterm(signum, frame):
+    from controller.control.loop import note_signal
+    from controller.errors import Terminated  # every `finally` runs: vents, logs, children
+    note_signal(Terminated)  # raised again at the next tick if this raise is lost
+    raise Terminated()
+
+
+def _on_sigint(signum, frame):
+    from controller.control.loop import note_signal
+    note_signal(KeyboardInterrupt)  # raised again at the next tick if this raise is lost
+    raise KeyboardInterrupt
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    name = args.prog_name = f"{parser.prog} {args.command}"
+    if args.command != "regulator-sim":  # the simulator sets its own
+        signal.signal(signal.SIGTERM, _on_sigterm)
+        signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        return _run(args, name)
+    finally:
+        if "controller.control.loop" in sys.modules:  # a signal handled here is not
+            sys.modules["controller.control.loop"].note_signal(None)  # pending for a later loop
+
+
+def _run(args, name):
+    from controller.errors import ControllerError, ProtocolError, Terminated
+    from membrane import MembraneError
+    try:
+        return args.run(args)
+    except (DeviceFault, ProtocolError) as exc:
+        print(f"{name}: device fault: {exc}", file=sys.stderr)
+        return EXIT_DEVICE
+    except (UsageError, MembraneError, OSError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except ControllerError as exc:
+        bad_input = isinstance(exc, ValueError)
+        print(f"{name}: {'error' if bad_input else 'device fault'}: {exc}", file=sys.stderr)
+        return EXIT_USAGE if bad_input else EXIT_DEVICE
+    except Terminated:
+        print(f"{name}: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted (Ctrl-C)", file=sys.stderr)
+        return EXIT_SIGINT
+    except Exception as exc:  # the last guard: one line, the traceback only on request
+        if args.debug:
+            traceback.print_exc()
+        print(f"{name}: internal error: {type(exc).__name__}: {exc}"
+              + ("" if args.debug else " (--debug shows the traceback)"), file=sys.stderr)
+        return EXIT_INTERNAL

@@ -1,0 +1,68 @@
+"""``regulator-sim``: a simulated K8P on a port, for ``stream`` (and tests)."""
+from .errors import UsageError
+from .options import add_link_options, device_profile_from_args, integer, number, regulator_effects
+
+NAME = "regulator-sim"
+HELP = "run a simulated K8P regulator on a port"
+DESCRIPTION = ("Serve a simulated Camozzi K8P behind the serial bridge's ASCII protocol, or "
+               "(--protocol modbus) behind an RS-485 analogue-output module on pymodbus's own "
+               "RTU server. Prints the port as the first line of standard output, then serves "
+               "until interrupted.")
+EXAMPLES = """
+regulator-sim
+regulator-sim --ideal --port socket://127.0.0.1:5020
+regulator-sim --protocol modbus --effects lag,dead_band
+"""
+
+
+def add_arguments(p):
+    p.add_argument("--port", default="pty",
+                   help="'pty' (a new pseudo-terminal) or socket://HOST:PORT")
+    add_link_options(p)
+    p.add_argument("--ideal", action="store_true", help="no device effects: output = command")
+    p.add_argument("--effects", help="comma list of lag,dead_band,hysteresis,repeatability "
+                                     "(default: all of them)")
+    p.add_argument("--seed", type=int, default=0, help="repeatability noise seed")
+    p.add_argument("--watchdog-s", type=float, default=None,
+                   help="vent after this long without a valid setpoint (default: 0.5; modbus: "
+                        "the module's watchdog, the profile's)")
+    p.add_argument("--time-constant-s", type=float, help="override the profile's response time")
+    p.add_argument("--dead-band-pa", type=float, help="override the profile's dead band")
+    p.add_argument("--hysteresis-pa", type=float, help="override the profile's hysteresis")
+    g = p.add_argument_group("faults, for tests of a controller's error handling")
+    g.add_argument("--garble-after", type=int, help="corrupt replies after N requests")
+    g.add_argument("--stall-after", type=int, help="stop replying after N requests")
+    g.add_argument("--exit-after", type=int, help="quit after N requests")
+
+
+def settings_from_args(args):
+    from controller.link.sim.regulator import ALL_EFFECTS
+    from controller.link.sim.serve import SimSettings
+    effects = () if args.ideal else ALL_EFFECTS
+    if args.effects is not None:
+        effects = regulator_effects(args.effects)
+    faults = {name: integer(args, name, 0, 2 ** 62, "must be >= 0")
+              for name in ("garble_after", "stall_after", "exit_after")}
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must be >= 0")
+    # a time constant of 0 would divide by zero: no lag is --effects without lag
+    overrides = {name: number(args, name, positive=name == "time_constant_s")
+                 for name in ("time_constant_s", "dead_band_pa", "hysteresis_pa")}
+    device, unit_id = device_profile_from_args(args)
+    return SimSettings(port=args.port, protocol=args.protocol, effects=tuple(effects),
+                       seed=args.seed, watchdog_s=number(args, "watchdog_s", positive=True),
+                       device_profile=device, unit_id=unit_id, **faults, **overrides)
+
+
+def run(args):
+    from controller.errors import InvalidSetting
+    from controller.link.sim.serve import build_server, serve
+    settings = settings_from_args(args)  # every option checked before a port is opened
+    try:
+        server = build_server(settings)
+    except InvalidSetting as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        return serve(server, settings.port, settings.protocol)
+    except InvalidSetting as exc:  # the port: it cannot be served on
+        raise UsageError(f"--{exc}") from None

@@ -1,0 +1,78 @@
+"""``replay``: the paper's Experiment 2 from a scene, with its figures."""
+import os
+import sys
+
+from .errors import EXIT_SIGINT, EXIT_SIGTERM, UsageError
+from .options import check_outputs, folder_outputs
+
+NAME = "replay"
+HELP = "replay the paper's Experiment 2 from a scene"
+DESCRIPTION = ("Replay Experiment 2 from a TOML scene: the plate moves along the scene's "
+               "trajectory while the controller holds each target force through a simulated "
+               "regulator and sensors; prints the force errors and hysteresis and writes the "
+               "time series, summary.json and three figures. With no scene, the paper-like "
+               "scenes/exp2_paper.toml.")
+EXAMPLES = """
+replay
+replay --scene scenes/exp2_ideal.toml
+replay --scene scenes/exp2_closed_loop.toml --out out/closed
+"""
+DATA_OUTPUTS = ("timeseries.parquet", "summary.json")
+
+
+def add_arguments(p):
+    p.add_argument("--scene", metavar="FILE", help="scene (default: scenes/exp2_paper.toml)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/<the scene's name>)")
+
+
+def load(path):
+    """A scene file (default: the shipped paper-like one), or UsageError."""
+    from controller.errors import SceneError
+    from controller.replay import load_scene
+    from membrane_actuator.shipped import DEFAULT_SCENE_NAME, scene_path
+    try:
+        return load_scene(path or scene_path(DEFAULT_SCENE_NAME))
+    except SceneError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def table_for(scene, log):
+    """The scene's table, or the shipped default table (made first if missing)."""
+    from controller.replay import scene_membrane
+    from membrane_actuator.shipped import default_table
+    return scene["membrane"].get("table") or default_table(scene_membrane(scene), log)
+
+
+def write_run(frame, summary, out):
+    from controller.replay import write_outputs
+    from membrane_actuator.reports.replay_plots import replay_figures
+    write_outputs(frame, summary, out)
+    replay_figures(frame, out)
+
+
+def run(args):
+    from controller.replay import ReplayStopped, run_replay, summary_table
+    from membrane_actuator.reports.replay_plots import FIGURES
+    scene = load(args.scene)
+    out = args.out or os.path.join("out", scene["run"]["name"])
+    check_outputs(folder_outputs("--out", out, DATA_OUTPUTS + FIGURES),
+                  inputs=(scene.get("source"), scene["membrane"].get("table")))
+
+    def log(msg):
+        print(msg, file=sys.stderr)
+    try:
+        frame, summary = run_replay(scene, log=log, table=table_for(scene, log))
+    except FileNotFoundError as exc:
+        raise UsageError(str(exc)) from None
+    except ReplayStopped as stop:
+        if stop.summary is not None:
+            write_run(stop.frame, stop.summary, out)
+        print(f"{args.prog_name}: {'terminated (SIGTERM)' if stop.terminated else 'interrupted'}"
+              f" after {len(stop.frame)} ticks; the regulator vented"
+              + (f"; the ticks so far in {out}" if stop.summary is not None else ""),
+              file=sys.stderr)
+        return EXIT_SIGTERM if stop.terminated else EXIT_SIGINT
+    write_run(frame, summary, out)
+    print(summary_table(summary))
+    print(f"wrote {out}/{', '.join(DATA_OUTPUTS + FIGURES)}")
+    return 0

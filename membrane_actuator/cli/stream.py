@@ -1,0 +1,165 @@
+"""``stream``: force-control setpoints to a regulator, at a fixed rate."""
+import sys
+
+from .errors import EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
+from .options import (add_link_options, check_outputs, device_profile_from_args, ends_with,
+                      integer, number)
+
+NAME = "stream"
+HELP = "stream force-control setpoints to a regulator"
+DESCRIPTION = ("Stream p0 = f(h0(t), F) to a regulator at a fixed rate, following a plate "
+               "trajectory (a CSV of heights, or one trial of a replay scene's), read the "
+               "pressure back and log every tick. Every way out leaves the regulator vented.")
+EXAMPLES = """
+stream --port /dev/pts/3 --force-n 1 --heights examples/exp2_heights.csv --log run.parquet
+stream --protocol modbus --port /dev/pts/4 --force-n 1 --heights examples/exp2_heights.csv
+stream --port socket://127.0.0.1:5020 --scene scenes/exp2_ideal.toml --rate-hz 50
+"""
+RATE_HZ = (0.01, 1000.0)
+TIMEOUT_MS = (0.1, 60e3)  # a reply later than a minute is no reply
+RATE_LIMIT_KPA_S = (1e-6, 1e9)
+RETRIES = (0, 100)
+STREAM_MAX_S = 24 * 3600.0  # a documented limit on a stream's length; --allow-long lifts it
+LOG_BYTES_PER_TICK = 64
+
+
+def add_arguments(p):
+    p.add_argument("--port", required=True, help="serial device, pty path or pyserial URL")
+    add_link_options(p)
+    p.add_argument("--force-n", type=float, help="force to hold")
+    p.add_argument("--heights", metavar="FILE", help="CSV with t_s, height_mm")
+    p.add_argument("--scene", metavar="FILE", help="or a replay scene: one trial of its "
+                                                   "trajectory (and its first target force)")
+    p.add_argument("--log", metavar="FILE.parquet", help="tick log (Parquet)")
+    p.add_argument("--rate-hz", type=float, default=100.0, help="control rate, at most 1000")
+    p.add_argument("--table", default=None,
+                   help="(h0, F) table (default: tables/default.parquet)")
+    p.add_argument("--ceiling-kpa", type=float, default=20.0, help="safety ceiling")
+    p.add_argument("--rate-limit-kpa-s", type=float, default=None, help="setpoint rate limit")
+    p.add_argument("--timeout-ms", type=float, default=50.0, help="reply timeout")
+    p.add_argument("--retries", type=int, default=2, help="retries per request")
+    p.add_argument("--clamp", action="store_true",
+                   help="clamp heights outside the table (logged) instead of refusing")
+    p.add_argument("--allow-long", action="store_true",
+                   help="allow a trajectory longer than 24 h (memory is still checked)")
+
+
+def _scene_and_force(args):
+    """(scene or None, force N): the force from --force-n or the scene's first target."""
+    force = number(args, "force_n")
+    if (args.heights is None) == (args.scene is None):
+        raise UsageError("give exactly one of --heights FILE and --scene FILE")
+    scene = None
+    if args.scene is not None:
+        from controller.errors import SceneError
+        from controller.replay import load_scene
+        try:
+            scene = load_scene(args.scene)
+        except SceneError as exc:
+            raise UsageError(str(exc)) from None
+        if force is None:
+            force = scene["targets"]["force_n"][0]
+    if force is None:
+        raise UsageError("--force-n is required (or a --scene with targets)")
+    return scene, force
+
+
+def _heights(args, scene):
+    """The plate's trajectory: --heights, or one trial of the scene's."""
+    from controller import HeightSource
+    try:
+        if scene is None:
+            return HeightSource.from_csv(args.heights)
+        from controller.replay import trajectory
+        return HeightSource(*trajectory(scene))
+    except ValueError as exc:
+        raise UsageError(f"--{'scene' if scene is not None else 'heights'}: {exc}") from None
+
+
+def _check_length(args, heights, rate):
+    from membrane.limits import check_memory, duration
+    if heights.duration > STREAM_MAX_S and not args.allow_long:
+        raise UsageError(f"the trajectory lasts {duration(heights.duration)}: longer than the "
+                         f"{duration(STREAM_MAX_S)} a stream may run without --allow-long")
+    ticks = heights.duration * rate
+    try:
+        check_memory(f"a log of {ticks:.3g} ticks", ticks * LOG_BYTES_PER_TICK)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _controller(args, table, heights, force):
+    """The table's ForceController, checked to cover the trajectory and the force."""
+    from controller import ForceController, OutOfTableError
+    from controller.errors import TableMismatch
+    from membrane import load_table
+    try:
+        controller = ForceController(load_table(table), clamp=args.clamp)
+    except TableMismatch as exc:
+        raise UsageError(f"--table: {exc}") from None
+    lo, hi = controller.h_range
+    if not args.clamp and (heights.h.min() < lo or heights.h.max() > hi):
+        raise UsageError(f"--heights {args.heights or args.scene!r}: heights "
+                         f"{heights.h.min() * 1e3:g} to {heights.h.max() * 1e3:g} mm leave the "
+                         f"table's {lo * 1e3:g} to {hi * 1e3:g} mm (use --clamp to clamp, "
+                         "logged)")
+    try:
+        controller.pressure(lo, force)
+    except OutOfTableError as exc:
+        raise UsageError(f"--force-n {force!r}: {exc}") from None
+    return controller
+
+
+def run(args):
+    from controller import K8P
+    from membrane_actuator.shipped import default_table_path
+    scene, force = _scene_and_force(args)
+    rate = number(args, "rate_hz", positive=True, bounds=RATE_HZ)
+    ceiling = number(args, "ceiling_kpa", positive=True, bounds=(1e-6, K8P.full_scale_pa * 1e-3))
+    rate_limit = number(args, "rate_limit_kpa_s", positive=True, bounds=RATE_LIMIT_KPA_S)
+    timeout = number(args, "timeout_ms", positive=True, bounds=TIMEOUT_MS)
+    integer(args, "retries", *RETRIES)
+    table = args.table or default_table_path()
+    if args.log:
+        ends_with("--log", args.log, ".parquet")
+        check_outputs([("--log", args.log, False)], inputs=(table, args.heights, args.scene))
+    heights = _heights(args, scene)
+    _check_length(args, heights, rate)
+    controller = _controller(args, table, heights, force)
+    device, unit_id = device_profile_from_args(args)
+    report, identity = _stream(args, controller, heights, force, dict(
+        rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
+        device=device, unit_id=unit_id))
+    if report is None:
+        return identity  # stopped by a signal: its exit status
+    limited = ", ".join(f"{k} {v}" for k, v in report.limited.items() if v) or "none"
+    print(f"streamed {report.ticks} ticks at {rate:g} Hz to {identity.split(',')[0]} on "
+          f"{args.port}: {report.late} late ({report.late_fraction * 100:.2f} %"
+          + (f", {report.skipped} skipped after a hiccup" if report.skipped else "") + "), worst "
+          f"{report.max_lateness_s * 1e3:.2f} ms over; limited: {limited}"
+          + (f"; log {args.log}" if args.log else ""))
+    return 0
+
+
+def _stream(args, controller, heights, force, how):
+    """(report, regulator identity), or (None, exit status) if a signal stopped it."""
+    from controller import K8P, SetpointChain, StreamAborted, open_regulator, run_stream
+    from controller.errors import ProtocolError, StreamStopped
+    try:
+        with open_regulator(args.port, args.protocol, profile=K8P, timeout_s=how["timeout_s"],
+                            retries=args.retries, unit_id=how["unit_id"],
+                            device_profile=how["device"]) as driver:
+            # the chain for the device as the link reaches it (through a module:
+            # its counts and scaling)
+            chain = SetpointChain.for_profile(driver.profile, ceiling_pa=how["ceiling_pa"],
+                                              rate_kpa_s=how["rate_limit"])
+            identity = driver.identify()
+            report = run_stream(driver, controller, chain, heights, force,
+                                rate_hz=how["rate"], log_path=args.log)
+    except (StreamAborted, ProtocolError) as exc:
+        raise DeviceFault(str(exc)) from None
+    except StreamStopped as exc:
+        print(f"{args.prog_name}: {exc}" + (f"; log {args.log}" if args.log else ""),
+              file=sys.stderr)
+        return None, EXIT_SIGTERM if exc.terminated else EXIT_SIGINT
+    return report, identity

@@ -1,0 +1,17 @@
+"""Figures to PNG, for every report and command that draws one: matplotlib
+without a screen (Agg), imported only when a figure is made."""
+from membrane.io import atomic_write
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no display needed)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def save_figure(fig, path, dpi=110):
+    """A matplotlib figure to PNG, atomically, then closed."""
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"), suffix=".png")
+    pyplot().close(fig)

@@ -1,0 +1,90 @@
+"""The command line as a package: every command's help has a description, its
+defaults said one way and a runnable example; --version prints the one
+version; the program is named as the user typed it; the entry point at the
+root stays thin."""
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from cli_helpers import ROOT, run_cli
+
+pytestmark = pytest.mark.nojit
+
+
+def _version():
+    text = open(os.path.join(ROOT, "membrane", "_version.py")).read()
+    return re.search(r'__version__ = "([^"]+)"', text).group(1)
+
+
+def _subparsers(parser):
+    import argparse
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_every_command_has_a_description_and_examples():
+    from membrane_actuator.cli.main import COMMANDS, build_parser
+    subs = _subparsers(build_parser("membrane-actuator"))
+    assert set(subs) == {m.NAME for m in COMMANDS}
+    for name, p in subs.items():
+        text = p.format_help()
+        assert p.description and len(p.description) > 40, name
+        examples = text.split("examples:\n", 1)[1].strip().splitlines()
+        assert examples and all(line.strip().startswith(f"membrane-actuator {name}")
+                                for line in examples), (name, examples)
+        # no reStructuredText markup
+        assert "``" not in text and ":mod:" not in text and ":func:" not in text, name
+
+
+def test_examples_parse():
+    """Each example is a valid command line for its command (parsed, not run)."""
+    import shlex
+
+    from membrane_actuator.cli.main import COMMANDS, build_parser
+    parser = build_parser("cli.py")
+    for module in COMMANDS:
+        for line in module.EXAMPLES.strip().splitlines():
+            args = parser.parse_args(shlex.split(line))
+            assert args.command == module.NAME, line
+
+
+def test_defaults_are_shown_the_same_way():
+    from membrane_actuator.cli.main import build_parser
+    text = _subparsers(build_parser("x"))["stream"].format_help()
+    text = " ".join(text.split())
+    assert "(default: 100)" in text and "(default: 20)" in text  # --rate-hz, --ceiling-kpa
+    assert "(default: 50)" in text and "(default: 2)" in text  # --timeout-ms, --retries
+
+
+def test_version_and_program_name():
+    out = run_cli("--version")
+    assert out.returncode == 0 and out.stdout.strip() == f"cli.py {_version()}"
+    out = subprocess.run([sys.executable, "-m", "membrane_actuator", "--version"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == f"python -m membrane_actuator {_version()}"
+    bad = run_cli("solve", "--pressure-kpa", "-1", "--mass-g", "1")
+    assert bad.returncode == 2 and bad.stderr.startswith("cli.py solve: error: --pressure-kpa")
+
+
+def test_the_house_stays_small():
+    """cli.py is a few lines; no module of the command line is over 300."""
+    assert len(open(os.path.join(ROOT, "cli.py")).read().splitlines()) <= 10
+    folder = os.path.join(ROOT, "membrane_actuator", "cli")
+    long = {f: n for f in os.listdir(folder) if f.endswith(".py")
+            for n in [len(open(os.path.join(folder, f)).read().splitlines())] if n > 300}
+    assert not long
+
+
+def test_help_imports_no_model():
+    """Building the parser and printing help imports no compiler, pandas or
+    pymodbus: `--help` answers at once."""
+    code = ("import sys; from membrane_actuator.cli.main import build_parser; "
+            "p = build_parser('x'); p.format_help(); "
+            "print(sorted(m for m in ('numba', 'pandas', 'pymodbus', 'matplotlib', 'scipy') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
