@@ -24,13 +24,25 @@ def _heights(tmp_path, seconds=20.0):
 
 
 @pytest.fixture(scope="module", autouse=True)
-def compiled(tmp_path_factory):
+def startup_s(tmp_path_factory):
     """One short stream first, so that the kernels are compiled and cached and
-    the timed streams below are streaming when their signals arrive."""
+    the timed streams below are streaming when their signals arrive; returns
+    how long that warm start took here, which the tests wait for (a loaded
+    machine takes longer to import and load the kernels)."""
     tmp = tmp_path_factory.mktemp("warm")
     with regulator_sim("--ideal") as (port, sim):
         assert run_cli("stream", "--port", port, "--force-n", 1, "--heights",
                        _heights(tmp, seconds=0.2)).returncode == 0
+        t0 = time.monotonic()
+        assert run_cli("stream", "--port", port, "--force-n", 1, "--heights",
+                       _heights(tmp, seconds=0.2)).returncode == 0
+    return time.monotonic() - t0
+
+
+def _until_streaming(startup_s):
+    """Long enough for a stream started now to be streaming: twice a warm
+    start, and at least the 2 s these tests were written with."""
+    time.sleep(max(2.0, 2.0 * startup_s))
 
 
 def _start_stream(port, heights, log, *extra):
@@ -42,11 +54,11 @@ def _start_stream(port, heights, log, *extra):
 
 @pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
                                                (signal.SIGTERM, 143, "terminated")])
-def test_a_signal_vents_logs_and_exits_with_its_status(tmp_path, sig, status, word):
+def test_a_signal_vents_logs_and_exits_with_its_status(tmp_path, sig, status, word, startup_s):
     log = tmp_path / "log.parquet"
     with regulator_sim("--ideal", "--watchdog-s", 60) as (port, sim):
         proc = _start_stream(port, _heights(tmp_path), log)
-        time.sleep(2.0)  # loads the kernels, then streams (the trajectory is 20 s)
+        _until_streaming(startup_s)  # loads the kernels, then streams (the trajectory is 20 s)
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=30)
@@ -65,13 +77,13 @@ def _stop_for(proc, seconds):
     proc.send_signal(signal.SIGCONT)
 
 
-def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path):
+def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path, startup_s):
     """Stopped for 1.5 s against the regulator's 0.5 s watchdog: the simulator
     vented meanwhile, so the stream stops with exit 1 instead of re-pressurising."""
     log = tmp_path / "log.parquet"
     with regulator_sim("--ideal") as (port, sim):
         proc = _start_stream(port, _heights(tmp_path), log)
-        time.sleep(2.0)
+        _until_streaming(startup_s)
         assert proc.poll() is None, proc.communicate()
         _stop_for(proc, 1.5)
         out, err = proc.communicate(timeout=30)
@@ -84,11 +96,11 @@ def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path):
     assert gaps.max() < 0.011  # nothing was sent for the past before it stopped
 
 
-def test_a_short_hiccup_skips_to_the_present(tmp_path):
+def test_a_short_hiccup_skips_to_the_present(tmp_path, startup_s):
     log = tmp_path / "log.parquet"
     with regulator_sim("--ideal") as (port, sim):
         proc = _start_stream(port, _heights(tmp_path, seconds=8.0), log)
-        time.sleep(2.0)
+        _until_streaming(startup_s)
         assert proc.poll() is None, proc.communicate()
         _stop_for(proc, 0.25)  # half the watchdog
         out, err = proc.communicate(timeout=60)
