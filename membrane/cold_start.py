@@ -99,17 +99,28 @@ def key_of(mat, contact):
 
 
 def _shipped():
+    """(key, surface, heavy load or None) of the shipped file, read once; None
+    if it is missing, damaged or of another layout."""
     if not _SHIPPED:
         try:
             with np.load(SHIPPED) as z:
                 surf = np.array(z["surface"], dtype=float)
                 key = key_of(z["mat"], z["contact"])
+                heavy = float(z["heavy_load"]) if "heavy_load" in z.files else None
         except (OSError, KeyError, ValueError, zipfile.BadZipFile):
             surf = None  # missing or damaged: build instead
         if surf is not None and not fits_layout(surf):  # an older layout: likewise
             surf = None
-        _SHIPPED.append(None if surf is None else (key, surf))
+        _SHIPPED.append(None if surf is None else (key, surf, heavy))
     return _SHIPPED[0]
+
+
+def shipped_heavy_load(key):
+    """The shipped membrane's turning load (Membrane.heavy_load) if key is
+    its key, else None: a default solve need not scan (and compile) the
+    path's kernels to learn that its load is light."""
+    shipped = _shipped()
+    return shipped[2] if shipped is not None and shipped[0] == key else None
 
 
 def surface_for(key, make, count=True):
@@ -166,11 +177,12 @@ def write_default(membrane, path=SHIPPED):
     temporary file, so that no half-written file ever has the final name)."""
     m = membrane
     surf, solved = build(m._mat, m._contact, m._guess)
+    heavy = m.heavy_load()
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".npz")
     os.close(fd)
     try:
         np.savez(tmp, mat=np.asarray(m._mat, float), contact=np.asarray(m._contact, float),
-                 surface=surf)
+                 surface=surf, heavy_load=heavy)
         os.chmod(tmp, 0o644)  # mkstemp's 0600 is for secrets, not shipped data
         os.replace(tmp, path)
     finally:

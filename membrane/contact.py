@@ -12,9 +12,9 @@ registered in ``CONTACTS``.
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
-from .kernels.contact import BONDED_DISC, FRICTIONLESS, SLIDING_FRICTION
+from .kernels.contact import (BONDED_DISC, FRICTIONLESS, SLIDING_FRICTION, BondedDiscParameters,
+                              FrictionlessParameters, SlidingFrictionParameters)
 from .errors import InvalidInputError
 
 SLIDING_SENSES = ("outward", "inward")
@@ -24,7 +24,8 @@ class ContactLaw:
     name = ""
 
     def parameters(self, radius):
-        """The kernels' array for a sheet of reference radius ``radius`` (m)."""
+        """The kernels' parameters for a sheet of reference radius ``radius``
+        (m): a named tuple (law id, ...) whose type selects the law's code."""
         raise NotImplementedError
 
     def metadata(self):
@@ -46,7 +47,7 @@ class Frictionless(ContactLaw):
     name = "frictionless"
 
     def parameters(self, radius=None):
-        return np.array([float(FRICTIONLESS)])
+        return FrictionlessParameters(float(FRICTIONLESS))
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ class SlidingFriction(ContactLaw):
         return 1.0 if self.sliding == "outward" else -1.0
 
     def parameters(self, radius=None):
-        return np.array([float(SLIDING_FRICTION), self.sign * self.mu])
+        return SlidingFrictionParameters(float(SLIDING_FRICTION), self.sign * self.mu)
 
     def metadata(self):
         return {"law": self.name, "mu": self.mu, "sliding": self.sliding}
@@ -126,7 +127,7 @@ class BondedDisc(ContactLaw):
                                     f"than the membrane's radius {radius!r} m")
 
     def parameters(self, radius):
-        return np.array([float(BONDED_DISC), self.radius / radius])
+        return BondedDiscParameters(float(BONDED_DISC), self.radius / radius)
 
     def metadata(self):
         return {"law": self.name, "radius_m": self.radius}

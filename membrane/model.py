@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import MISSING, dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 from .kernels import cold_start as C
+from .kernels import integrator
 from .kernels import shooting as K
 from .kernels import status as S
 from . import cold_start
@@ -195,6 +199,7 @@ class Membrane:
                 f"rtol = {rtol!r}: must lie in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g}]")
         self.rtol = rtol
         self._mat = self.material.parameters()
+        integrator.ensure(self._mat)  # the law's integrator, by symbol, before any kernel runs
         self.contact.check(self.radius)
         self._contact = self.contact.parameters(self.radius)
         self._bonded = isinstance(self.contact, BondedDisc)
@@ -250,7 +255,7 @@ class Membrane:
             q = 1.0 / (1.0 + math.exp(z))
             rho_g = math.sqrt(q)
             code = K.solve_load(P, rho_g, (1.0 - q) / (1.0 + rho_g), self._mat, self._contact,
-                                self.rtol, 0.1, False, stats, res)
+                                self.rtol, 0.1, False, stats, res, K.PROBLEM_MEMBRANE)
             if code != S.OK:
                 self._raise(code, res, f"the lift-off pressure of force {F!r} N")
             return res[K.R_HEIGHT]
@@ -433,7 +438,8 @@ class Membrane:
             # first bracket step: the fine one suits a neighbouring state's
             # guess, not a fitted one (docs/accuracy-and-speed.md)
             return _attempt(lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
-                                                       self._cold_guess(P, omr), False, st, r),
+                                                       self._cold_guess(P, omr), False, st, r,
+                                                       K.PROBLEM_MEMBRANE),
                             warm)
         near = cold_start.start_near(guess) if warm is not None else (math.nan,) * 3
         # (the kernel makes the fitted guess itself when the law has no shift)
@@ -476,7 +482,9 @@ class Membrane:
         if self._heavy is None:  # per instance too: a solve asks every time
             key = (tuple(self._mat), tuple(self._contact))
             if key not in _HEAVY:
-                _HEAVY[key] = _first_turning_load(self._mat, self._contact)
+                known = cold_start.shipped_heavy_load(self._key)  # the default membrane's
+                _HEAVY[key] = _first_turning_load(self._mat, self._contact) if known is None \
+                    else known
             self._heavy = _HEAVY[key]
         return self._heavy
 
@@ -520,7 +528,7 @@ class Membrane:
         warm = None
         if _is_warm(guess):
             warm = lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,  # noqa: E731
-                                              guess.stretch0 - 1.0, True, st, r)
+                                              guess.stretch0 - 1.0, True, st, r, K.PROBLEM_MEMBRANE)
         if heavy and windows.single_root(P, f):
             # a heavy load, but a pressure outside every window where its path
             # holds more than one equilibrium: the fast search finds the one
@@ -678,6 +686,7 @@ class Membrane:
             x = np.linspace(0.0, r0, n)
             one = np.ones(n)
             zero = np.zeros(n)
+            import pandas as pd  # (only a profile needs it: a solve does not import it)
             return pd.DataFrame({"x": x, "rho": x, "eta": zero, "l1": one, "l2": one,
                                  "T1": zero, "T2": zero, "theta": zero})
         P, delta, rhoG, omr = eq._shot
@@ -691,7 +700,7 @@ class Membrane:
         out_y = np.zeros((out_s.size, N_STATE))
         stats, res = buffers()
         code = K.shoot_to(P, delta, rhoG, omr, self._mat, self._contact, self.rtol, out_s, out_y,
-                          stats, res)
+                          stats, res, K.PROBLEM_MEMBRANE)
         if code != S.OK:
             raise SolverError(f"profile integration failed at pressure {eq.pressure!r} Pa")
         h0 = read_shot(res).height
@@ -708,6 +717,7 @@ class Membrane:
         theta = np.concatenate((theta_c, y_all[:, Y_THETA]))
         t1 = np.array([tension(self._mat, a, b)[0] for a, b in zip(e1, e2)])
         t2 = np.array([tension(self._mat, b, a)[0] for a, b in zip(e1, e2)])
+        import pandas as pd
         return pd.DataFrame({
             "x": x * r0, "rho": x * (1.0 + e2) * r0, "eta": eta * r0,
             "l1": 1.0 + e1, "l2": 1.0 + e2,

@@ -258,9 +258,12 @@ def test_the_doc_table_names_the_files_the_registries_live_in():
             home = _module_file(entry)
             assert home in rows[kind] or os.path.dirname(home) + "/" in rows[kind], \
                 f"{kind} {entry.__name__}: defined in {home}, which the row does not name"
-    # a law's kernel branch: its id is one the kernel module dispatches on
+    # a law's kernel branch: its id is one the kernel module dispatches on,
+    # its parameters' type one the integrator has a wrapper for
+    from membrane.kernels.integrator import WRAPPERS
     kernel = open(os.path.join(ROOT, "membrane", "kernels", "materials.py")).read()
     for cls in MATERIALS.values():
         for m in cls.example():
             code = int(m.parameters()[0])
             assert re.search(rf"^[A-Z_]+ = {code}\b", kernel, re.M), cls.name
+            assert type(m.parameters()) in WRAPPERS, cls.name

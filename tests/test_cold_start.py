@@ -87,7 +87,8 @@ def test_the_reads_error_estimates_bound_its_errors():
         rows = []
         for k in (-2, -1, 1, 2):
             stats, res = buffers()
-            K.shoot(P, math.exp(u + k * h), rho_g, omr, M._mat, M._contact, 1e-11, stats, res)
+            K.shoot(P, math.exp(u + k * h), rho_g, omr, M._mat, M._contact, 1e-11, stats, res,
+                    K.PROBLEM_MEMBRANE)
             rows.append([res[K.R_RESIDUAL], math.log(res[K.R_HEIGHT]),
                          math.log(res[K.R_VOLUME]), math.log(res[K.R_W])])
         d = _central(np.array(rows), h)
@@ -109,7 +110,7 @@ def test_a_one_shot_answer_is_the_shot_at_its_root():
         one += 1
         P, delta, rho_g, omr = eq._shot
         stats, res = buffers()
-        K.shoot(P, delta, rho_g, omr, M._mat, M._contact, M.rtol, stats, res)
+        K.shoot(P, delta, rho_g, omr, M._mat, M._contact, M.rtol, stats, res, K.PROBLEM_MEMBRANE)
         assert K.converged(res, M.rtol), (p, F)
         r0 = M.radius
         assert eq.height == pytest.approx(res[K.R_HEIGHT] * r0, rel=REL), (p, F)
@@ -241,6 +242,16 @@ def test_the_shipped_surface_is_current():
     # of residuals good to rtol: 1e-6 is far above their noise and far below
     # the interpolation's own error
     np.testing.assert_allclose(fresh[ok], shipped[ok], rtol=0, atol=1e-6)
+
+
+def test_the_shipped_turning_load_is_the_scans():
+    """The default membrane's heavy load ships beside its surface (a default
+    solve then compiles no path scan); it is what the scan finds."""
+    from membrane import model
+    shipped = cold_start.shipped_heavy_load(M._key)
+    assert shipped is not None and math.isfinite(shipped)
+    assert shipped == model._first_turning_load(M._mat, M._contact)
+    assert cold_start.shipped_heavy_load(Membrane(material=MooneyRivlin(8045, 0))._key) is None
 
 
 def test_a_surface_of_another_layout_is_not_read(tmp_path, monkeypatch):

@@ -6,5 +6,5 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "run_replay": "run", "write_outputs": "run", "trajectory": "run", "ReplayStopped": "run",
     "InProcessRegulator": "run", "pty_regulator": "run", "summarise": "summary",
     "summary_table": "summary", "load_scene": "scene", "parse_scene": "scene",
-    "scene_membrane": "scene", "EFFECTS": "effects",
+    "scene_membrane": "scene", "scene_material": "scene", "EFFECTS": "effects",
 })

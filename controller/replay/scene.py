@@ -256,12 +256,16 @@ def scene_ticks(scene: dict) -> float:
         * run["rate_hz"]
 
 
+def scene_material(scene: dict):
+    """The scene's material law: membrane.material, or Mooney-Rivlin's c1, c2."""
+    m = scene["membrane"]
+    return parse_material(m["material"]) if "material" in m else MooneyRivlin(m["c1"], m["c2"])
+
+
 def scene_membrane(scene: dict) -> Membrane:
     """The scene's membrane, through the material interface."""
     m = scene["membrane"]
-    material = parse_material(m["material"]) if "material" in m else \
-        MooneyRivlin(m["c1"], m["c2"])
-    return Membrane(m["radius_mm"] * 1e-3, m["thickness_mm"] * 1e-3, material)
+    return Membrane(m["radius_mm"] * 1e-3, m["thickness_mm"] * 1e-3, scene_material(scene))
 
 
 def load_scene(path: str | os.PathLike) -> dict:

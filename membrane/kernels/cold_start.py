@@ -48,11 +48,12 @@ from .shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_DE
                         ST_ITERATIONS, converged, finish, march_below, run_load_search, shoot,
                         solve_load, solve_load_below, stretch_guess, top_residual,
                         valley_roots)
+from .flags import FALSE, TRUE
 
 SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
 SF_HEAD = 6
 # the layers, each na * nb nodes (see the module's docstring)
-L_G, L_S, L_C, L_LH, L_LV, L_LW, L_D2 = range(7)
+L_G, L_S, L_C, L_LH, L_LV, L_LW, L_D2 = (np.int64(k) for k in range(7))  # typed: flags.py
 N_LAYERS = 7
 # what surface_read fills: the start, the slope and the curvature, their
 # estimated errors, the log-derivatives of h0, V and w and their
@@ -95,7 +96,7 @@ def node_a(surf, i):
 @njit(cache=True)
 def _cell_a(surf, a):
     """The fractional node index of log P = a (piecewise linear in a)."""
-    a_break = node_a(surf, surf[SF_N1] - 1.0)
+    a_break = node_a(surf, int(surf[SF_N1]) - 1)
     if a < a_break:
         return (a - surf[SF_A0]) / surf[SF_DA]
     return surf[SF_N1] - 1.0 + (a - a_break) / surf[SF_DA2]
@@ -209,11 +210,12 @@ def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold
     near = math.isfinite(u_near)
     if not surface_read(surf, P, omr, read):
         if near:
-            return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), True, stats,
-                              res)
+            return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), TRUE, stats,
+                              res, PROBLEM_MEMBRANE)
         if not math.isfinite(delta_cold):
             delta_cold = stretch_guess(P, omr, guess)
-        return solve_load(P, rhoG, omr, mat, contact, rtol, delta_cold, False, stats, res)
+        return solve_load(P, rhoG, omr, mat, contact, rtol, delta_cold, FALSE, stats, res,
+                          PROBLEM_MEMBRANE)
     u0 = read[O_U]
     if near:
         at_near = np.empty(N_READ)
@@ -259,7 +261,7 @@ F_LO, F_R_LO, F_HI, F_R_HI, F_LAST, F_U = range(6)
 HANDED_OVER = -1  # _newton's code when it stopped without an answer
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _newton(P, rhoG, omr, mat, contact, rtol, u0, read, hi, r_hi, problem, linear, stats,
             res, found):
     """Newton from u0 with the surface's slope and curvature (read, a
@@ -317,7 +319,7 @@ def _newton(P, rhoG, omr, mat, contact, rtol, u0, read, hi, r_hi, problem, linea
     return HANDED_OVER
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, problem):
     """Brent inside the bracket _newton found, from its last shot."""
     tol = ROOT_XTOL * rtol
@@ -332,21 +334,22 @@ def _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, problem):
     return finish(sr, converged(res, rtol))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
     """Load control by _newton from the surface's start; if a step is in
     doubt, Brent inside the bracket its shots found, or the bracketed search
     from its last point."""
     found = np.empty(6)
     code = _newton(P, rhoG, omr, mat, contact, rtol, u0, read, math.inf, math.nan,
-                   PROBLEM_MEMBRANE, True, stats, res, found)
+                   PROBLEM_MEMBRANE, TRUE, stats, res, found)
     if code != HANDED_OVER:
         return code
     if math.isfinite(found[F_LO]) and math.isfinite(found[F_HI]):
         return _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
     u = found[F_U]
     start = min(max(u if math.isfinite(u) else u0, LOG_DELTA_MIN), LOG_DELTA_MAX)
-    return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(start), True, stats, res)
+    return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(start), TRUE, stats, res,
+                      PROBLEM_MEMBRANE)
 
 
 @njit(cache=True)
@@ -372,7 +375,7 @@ def solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, 
         return S.UNRESOLVED
     found = np.empty(6)
     code = _newton(P, rhoG, omr, mat, contact, rtol, read[O_U], read, u_top, r_top,
-                   PROBLEM_MEMBRANE_FOLDING, False, stats, res, found)
+                   PROBLEM_MEMBRANE_FOLDING, FALSE, stats, res, found)
     if code == HANDED_OVER:
         if math.isfinite(found[F_LO]):
             code = _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res,
@@ -428,7 +431,7 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
             b = max(j / (nb - 1.0), B_FLOOR)
             rhoG = 1.0 - b
             code = solve_load(P, rhoG, b, mat, contact, rtol, stretch_guess(P, b, guess),
-                              False, stats, res)
+                              FALSE, stats, res, PROBLEM_MEMBRANE)
             if code != S.OK:
                 continue
             u = math.log(res[R_DELTA])
@@ -437,7 +440,7 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
             good = True
             for m in (0, 1, 3, 4):
                 shoot(P, math.exp(u + (m - 2) * SLOPE_STEP), rhoG, b, mat, contact, rtol,
-                      stats, res)
+                      stats, res, PROBLEM_MEMBRANE)
                 if res[R_SHOT_STATUS] != S.OK:
                     good = False
                     break

@@ -1,9 +1,12 @@
 """Compiled contact laws: how the sheet meets the plate, and where the free
 region's integration starts.
 
-A law is selected by an integer id in ``contact[0]``; its parameters follow
-in ``contact[1:]`` (the same scheme as the materials in materials.py). The
-shooting asks a law for two things only:
+A law's parameters are a named tuple ``(law id, parameters...)``, one tuple
+type per law; compiled, :func:`edge_state`, :func:`flat_contact` and
+:func:`disc_profile` select the law by that type, so that a frictionless
+solve compiles no friction disc (the same scheme as the materials in
+materials.py; from Python, and for a plain array, by the id). The shooting
+asks a law for two things only:
 
 - :func:`edge_state`: given the pressure P, the contact stretch 1 + delta
   (the shooting unknown) and the contact radius rhoG = sqrt(f / (pi P))
@@ -12,24 +15,30 @@ shooting asks a law for two things only:
 - :func:`flat_contact`: the reference and deformed contact radius of the
   flat (not lifted) state under a load.
 
-Adding a law (friction at the plate, a bonded disc) is an id, a branch in
-each of these and a class in membrane/contact.py.
+Adding a law (friction at the plate, a bonded disc) is an id, its
+parameter type, its functions here and their entries in the dispatches, and
+a class in membrane/contact.py.
 """
 import math
-
-from numba import njit
+from collections import namedtuple
 
 import numpy as np
+from numba import njit, types
+from numba.extending import overload
 
 from . import status as S
 from .equations import N_STATE, P_PRESSURE, P_SLIDING_MU, PROBLEM_DISC_FRICTION, Y_DISP, \
     Y_E1, Y_HEIGHT, Y_THETA, Y_VOLUME
 from .materials import tension, tensions
-from .rk45 import OK, STOPPED, integrate
+from .integrator import integrate_law
+from .rk45 import OK, STOPPED
 
 FRICTIONLESS = 0  # contact = [FRICTIONLESS]
 SLIDING_FRICTION = 1  # contact = [SLIDING_FRICTION, s mu], s = +1 sliding outward, -1 inward
 BONDED_DISC = 2  # contact = [BONDED_DISC, Rc / r0]
+FrictionlessParameters = namedtuple("FrictionlessParameters", ["law"])
+SlidingFrictionParameters = namedtuple("SlidingFrictionParameters", ["law", "signed_mu"])
+BondedDiscParameters = namedtuple("BondedDiscParameters", ["law", "disc_radius"])
 ATOL_DISC = 1e-3  # the disc's absolute tolerances, in rtol times the strain (and radius)
 
 X_POLE = 1e-5  # free inflation starts this far (in r0) off the singular pole, from the series
@@ -99,11 +108,67 @@ def friction_disc(P, delta, rhoG, smu, mat, rtol, r_out, y_out, y, rk):
     atol[Y_VOLUME] = rtol
     atol[Y_E1] = rtol * strain
     atol[Y_DISP] = rtol * strain * rhoG
-    return integrate(PROBLEM_DISC_FRICTION, r_s, rhoG, y, params, mat, rtol, atol, r_out,
+    return integrate_law(PROBLEM_DISC_FRICTION, r_s, rhoG, y, params, mat, rtol, atol, r_out,
                      y_out, rk)
 
 
 @njit(cache=True)
+def frictionless_edge(P, delta, rhoG, omr, mat, y):
+    """edge_state() of a frictionless plate (and of a friction disc too narrow
+    to matter)."""
+    l0 = 1.0 + delta
+    xG = rhoG / l0
+    w = (delta + omr) / l0  # 1 - xG without cancellation
+    return S.OK, xG, w, frictionless_start(P, delta, xG, mat, y)
+
+
+@njit(cache=True)
+def sliding_edge(smu, P, delta, rhoG, omr, mat, rtol, rk, y):
+    """edge_state() of a plate with Coulomb friction s mu = smu, full slip."""
+    if rhoG < X_POLE * (1.0 + delta):
+        # (a disc narrower than X_POLE: its friction moves the tension by
+        # mu P rhoG < 1e-5 mu P over a load f = pi P rhoG^2 < 3e-10 P: no
+        # effect on the free region the tolerance sees)
+        return frictionless_edge(P, delta, rhoG, omr, mat, y)
+    code = friction_disc(P, delta, rhoG, smu, mat, rtol, np.empty(0), np.empty((0, N_STATE)), y,
+                         rk)
+    r = y[Y_VOLUME]
+    y[Y_VOLUME] = 0.0
+    if code == STOPPED and r - y[Y_DISP] >= 1.0:
+        # the disc reached the clamp before its edge rho = rhoG: no free
+        # region, and rho(1) - 1 (a step's linear correction back to x =
+        # 1, rho' = l1) is the residual, continuous with a free annulus
+        # shrinking to nothing
+        x = r - y[Y_DISP]
+        y[Y_DISP] = r - (x - 1.0) * (1.0 + y[Y_E1]) - 1.0
+        return S.OK, 1.0, 0.0, 0.0
+    if code != OK:
+        return S.CURLED, math.nan, math.nan, 0.0
+    d = y[Y_DISP]
+    xG = rhoG - d
+    return S.OK, xG, omr + d, 0.0  # w = 1 - rhoG + d without cancellation
+
+
+@njit(cache=True)
+def bonded_edge(rc, P, delta, rhoG, mat, y):
+    """edge_state() of a rigid disc of radius rc bonded to the sheet."""
+    # the disc's edge: unstrained hoop (l2 = 1), l1 = 1 + delta the
+    # unknown, theta from the disc's vertical balance p pi Rc^2 = F +
+    # 2 pi Rc T1 sin(theta), i.e. sin(theta) = P (Rc^2 - rhoG^2) / (2 Rc t1)
+    t1 = tension(mat, delta, 0.0)[0]
+    if not t1 > 0.0:
+        return S.CURLED, math.nan, math.nan, 0.0
+    sin_theta = P * (rc - rhoG) * (rc + rhoG) / (2.0 * rc * t1)
+    if abs(sin_theta) >= 1.0:
+        return S.CURLED, math.nan, math.nan, 0.0
+    y[Y_E1] = delta
+    y[Y_DISP] = 0.0
+    y[Y_THETA] = math.asin(sin_theta)
+    y[Y_HEIGHT] = 0.0
+    y[Y_VOLUME] = 0.0
+    return S.OK, rc, 1.0 - rc, 0.0
+
+
 def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
     """(status, xG, w, s0): the free region runs from x = xG + s0 to the clamp,
     w = 1 - xG wide, from the state written into y. rk accumulates the
@@ -111,50 +176,50 @@ def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
     CURLED: no state of this law has this shooting variable; its residual
     side is that of too little tension (rho(1) < 1)."""
     law = int(contact[0])
-    l0 = 1.0 + delta
-    if law == FRICTIONLESS or (law == SLIDING_FRICTION and rhoG < X_POLE * l0):
-        # (a disc narrower than X_POLE: its friction moves the tension by
-        # mu P rhoG < 1e-5 mu P over a load f = pi P rhoG^2 < 3e-10 P: no
-        # effect on the free region the tolerance sees)
-        xG = rhoG / l0
-        w = (delta + omr) / l0  # 1 - xG without cancellation
-        return S.OK, xG, w, frictionless_start(P, delta, xG, mat, y)
+    if law == FRICTIONLESS:
+        return frictionless_edge(P, delta, rhoG, omr, mat, y)
     if law == SLIDING_FRICTION:
-        code = friction_disc(P, delta, rhoG, contact[1], mat, rtol, np.empty(0),
-                             np.empty((0, N_STATE)), y, rk)
-        r = y[Y_VOLUME]
-        y[Y_VOLUME] = 0.0
-        if code == STOPPED and r - y[Y_DISP] >= 1.0:
-            # the disc reached the clamp before its edge rho = rhoG: no free
-            # region, and rho(1) - 1 (a step's linear correction back to x =
-            # 1, rho' = l1) is the residual, continuous with a free annulus
-            # shrinking to nothing
-            x = r - y[Y_DISP]
-            y[Y_DISP] = r - (x - 1.0) * (1.0 + y[Y_E1]) - 1.0
-            return S.OK, 1.0, 0.0, 0.0
-        if code != OK:
-            return S.CURLED, math.nan, math.nan, 0.0
-        d = y[Y_DISP]
-        xG = rhoG - d
-        return S.OK, xG, omr + d, 0.0  # w = 1 - rhoG + d without cancellation
+        return sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
     if law == BONDED_DISC:
-        # the disc's edge: unstrained hoop (l2 = 1), l1 = 1 + delta the
-        # unknown, theta from the disc's vertical balance p pi Rc^2 = F +
-        # 2 pi Rc T1 sin(theta), i.e. sin(theta) = P (Rc^2 - rhoG^2) / (2 Rc t1)
-        rc = contact[1]
-        t1 = tension(mat, delta, 0.0)[0]
-        if not t1 > 0.0:
-            return S.CURLED, math.nan, math.nan, 0.0
-        sin_theta = P * (rc - rhoG) * (rc + rhoG) / (2.0 * rc * t1)
-        if abs(sin_theta) >= 1.0:
-            return S.CURLED, math.nan, math.nan, 0.0
-        y[Y_E1] = delta
-        y[Y_DISP] = 0.0
-        y[Y_THETA] = math.asin(sin_theta)
-        y[Y_HEIGHT] = 0.0
-        y[Y_VOLUME] = 0.0
-        return S.OK, rc, 1.0 - rc, 0.0
+        return bonded_edge(contact[1], P, delta, rhoG, mat, y)
     return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
+
+
+@njit(cache=True)
+def edge_state_by_id(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
+    """edge_state() of a plain array [law id, ...], the law chosen at run time."""
+    law = int(contact[0])
+    if law == FRICTIONLESS:
+        return frictionless_edge(P, delta, rhoG, omr, mat, y)
+    if law == SLIDING_FRICTION:
+        return sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
+    if law == BONDED_DISC:
+        return bonded_edge(contact[1], P, delta, rhoG, mat, y)
+    return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
+
+
+def _law_of(contact):
+    """The parameter type's class, or None for an array (dispatch by id)."""
+    return getattr(contact, "instance_class", None) \
+        if isinstance(contact, types.BaseNamedTuple) else None
+
+
+@overload(edge_state)
+def _edge_state_compiled(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
+    law = _law_of(contact)
+    if law is FrictionlessParameters:
+        return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
+            frictionless_edge(P, delta, rhoG, omr, mat, y)
+    if law is SlidingFrictionParameters:
+        return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
+            sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
+    if law is BondedDiscParameters:
+        return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
+            bonded_edge(contact[1], P, delta, rhoG, mat, y)
+    if isinstance(contact, types.Array):
+        return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
+            edge_state_by_id(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
+    return None
 
 
 @njit(cache=True)
@@ -163,44 +228,42 @@ def flat_contact(contact, f):
     sheet (or, without a load, touches nothing); a bonded disc is its own
     contact, loaded or not."""
     if int(contact[0]) == BONDED_DISC:
-        return contact[1], contact[1]
+        return contact[-1], contact[-1]
     if f > 0.0:
         return 1.0, 1.0
     return 0.0, 0.0
 
 
 @njit(cache=True)
-def disc_profile(contact, P, delta, rhoG, omr, mat, rtol, n):
-    """(x, e1, e2) at n reference radii of the contact region, from the pole
-    up to (not including) its edge; empty where the law has none to show (a
-    disc narrower than X_POLE). The region is flat, at the plate's height."""
-    law = int(contact[0])
-    l0 = 1.0 + delta
+def _disc_points(xG, delta, n):
+    """A uniformly stretched disc of reference radius xG sampled at n radii."""
     x = np.empty(n)
     e1 = np.empty(n)
     e2 = np.empty(n)
-    if law == BONDED_DISC:
-        rc = contact[1]
-        for i in range(n):
-            x[i] = rc * i / n
-        e1[:] = 0.0
-        e2[:] = 0.0
-        return x, e1, e2
+    for i in range(n):
+        x[i] = xG * i / n
+    e1[:] = delta
+    e2[:] = delta
+    return x, e1, e2
+
+
+@njit(cache=True)
+def _friction_disc_points(smu, P, delta, rhoG, mat, rtol, n):
+    """The sliding disc's own integration, sampled evenly in r."""
+    l0 = 1.0 + delta
     xG = rhoG / l0
-    if law == FRICTIONLESS or xG < X_POLE or n < 2:
-        for i in range(n):
-            x[i] = xG * i / n
-        e1[:] = delta
-        e2[:] = delta
-        return x, e1, e2
-    # sliding friction: the disc's own integration, sampled evenly in r
+    if xG < X_POLE or n < 2:
+        return _disc_points(xG, delta, n)
+    x = np.empty(n)
+    e1 = np.empty(n)
+    e2 = np.empty(n)
     r_s = X_POLE * l0
     r_out = np.empty(n - 1)
     for i in range(n - 1):
         r_out[i] = r_s + (rhoG - r_s) * (i + 1) / n
     y_out = np.empty((n - 1, N_STATE))
     y = np.empty(N_STATE)
-    friction_disc(P, delta, rhoG, contact[1], mat, rtol, r_out, y_out, y, np.zeros(4))
+    friction_disc(P, delta, rhoG, smu, mat, rtol, r_out, y_out, y, np.zeros(4))
     x[0] = 0.0
     e1[0] = delta
     e2[0] = delta
@@ -210,3 +273,15 @@ def disc_profile(contact, P, delta, rhoG, omr, mat, rtol, n):
         e1[i + 1] = y_out[i, Y_E1]
         e2[i + 1] = y_out[i, Y_DISP] / xi
     return x, e1, e2
+
+
+def disc_profile(contact, P, delta, rhoG, omr, mat, rtol, n):
+    """(x, e1, e2) at n reference radii of the contact region, from the pole
+    up to (not including) its edge; empty where the law has none to show (a
+    disc narrower than X_POLE). The region is flat, at the plate's height."""
+    law = int(contact[0])
+    if law == BONDED_DISC:
+        return _disc_points(contact[1], 0.0, n)
+    if law == SLIDING_FRICTION:
+        return _friction_disc_points(contact[1], P, delta, rhoG, mat, rtol, n)
+    return _disc_points(rhoG / (1.0 + delta), delta, n)

@@ -29,22 +29,23 @@ integrator can be checked without the membrane.
 """
 import math
 
+import numpy as np
 from numba import njit
 
 from .materials import tension, tensions
 
-PROBLEM_MEMBRANE = 0
+PROBLEM_MEMBRANE = np.int64(0)
 # The same equations with a meridian allowed to turn past pi (the sheet bulging
 # out beyond the clamp and back, as a heavy load's thin annulus does); it stops
 # only where the state stops being a membrane (rho <= 0, l1 <= 0, no tension)
 # or the meridian has turned full circle. Only the searches for heavy loads use
 # it, so every other solve keeps its curl test.
-PROBLEM_MEMBRANE_FOLDING = 3
+PROBLEM_MEMBRANE_FOLDING = np.int64(3)
 # The contact disc under a plate with Coulomb friction, integrated
 # from the pole outward over the deformed radius r (see friction_disc_rhs).
-PROBLEM_DISC_FRICTION = 4
-PROBLEM_DECAY = 1  # y' = -k y, params = [k]
-PROBLEM_OSCILLATOR = 2  # y0' = y1, y1' = -w^2 y0, params = [w]
+PROBLEM_DISC_FRICTION = np.int64(4)
+PROBLEM_DECAY = np.int64(1)  # y' = -k y, params = [k]
+PROBLEM_OSCILLATOR = np.int64(2)  # y0' = y1, y1' = -w^2 y0, params = [w]
 
 # membrane parameter layout
 P_PRESSURE = 0
@@ -111,10 +112,9 @@ def membrane_check(s, y, params, mat, theta_max=math.pi):
     return CONTINUE
 
 
-# (the disc's right-hand side and check are called, not inlined: the
-# integrator inlines its right-hand side at each of its six stages, and a
-# second copy of every law's tension there would double the kernels'
-# compile time, for a problem only friction solves integrate)
+# (the disc's right-hand side and check are called, not inlined into rhs and
+# check: a second copy of the law's tension there would grow the integrator,
+# for a problem only friction solves integrate)
 @njit(cache=True)
 def friction_disc_rhs(r, y, params, mat, out, row):
     """The contact disc sliding over the plate, over the deformed radius r.
@@ -159,9 +159,11 @@ def friction_disc_check(r, y, mat):
     return CONTINUE
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rhs(problem, s, y, params, mat, out, row):
-    """y' of the selected problem into out[row] (out is 2-D)."""
+    """y' of the selected problem into out[row] (out is 2-D). Called, not
+    inlined, by the integrator's seven stages: one copy compiles in a third
+    of the time, for a call a stage."""
     if problem == PROBLEM_MEMBRANE or problem == PROBLEM_MEMBRANE_FOLDING:
         membrane_rhs(s, y, params, mat, out, row)
     elif problem == PROBLEM_DISC_FRICTION:

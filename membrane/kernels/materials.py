@@ -1,17 +1,24 @@
 """Compiled material laws: membrane tension and its derivatives.
 
-Every law is selected by an integer id stored in ``mat[0]``; its non-dimensional
-parameters follow in ``mat[1:]``. Tensions are per unit *deformed* length and
-scaled by ``2 h C1`` (``C1`` = the law's reference modulus), so that the
-equations in :mod:`membrane.kernels.equations` are the same for every law.
+A law's kernel parameters are a named tuple of floats, ``(law id,
+dimensionless parameters...)``, one tuple type per law (MooneyRivlinParameters
+...). Compiled, :func:`tension` and :func:`tensions` select the law by that
+type, so that a kernel compiled for one law holds that law's code alone (a
+Mooney-Rivlin solve compiles no Gent, Yeoh or Ogden); run as Python (and for
+a plain array ``[law id, ...]``) they select it by the id. Tensions are per
+unit *deformed* length and scaled by ``2 h C1`` (``C1`` = the law's
+reference modulus), so that the equations in
+:mod:`membrane.kernels.equations` are the same for every law.
 
-Adding a law (Gent, Yeoh, Ogden) means adding an id, a branch in
-:func:`tension` and a Python class in :mod:`membrane.materials`; the
+Adding a law means an id, its parameter type and its branch in both
+dispatches here, and a Python class in :mod:`membrane.materials`; the
 integrator and the shooting never change.
 """
 import math
+from collections import namedtuple
 
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 MOONEY_RIVLIN = 0  # mat = [MOONEY_RIVLIN, C2/C1]; neo-Hookean is C2/C1 = 0
 GENT = 1  # mat = [GENT, jm]; scale mu / 2
@@ -19,6 +26,12 @@ GENT_LOCK_MARGIN = 1e-3  # relative room to the locking below which g = jm / (jm
 YEOH = 2  # mat = [YEOH, c2/c1, c3/c1]; scale c1
 OGDEN = 3  # mat = [OGDEN, n, k1, alpha1, k2, alpha2, k3, alpha3], k_i = mu_i / (2 M),
 # M = sum mu_i alpha_i / 4 the scale; unused terms have k = 0
+
+MooneyRivlinParameters = namedtuple("MooneyRivlinParameters", ["law", "c2_over_c1"])
+GentParameters = namedtuple("GentParameters", ["law", "jm"])
+YeohParameters = namedtuple("YeohParameters", ["law", "c2_over_c1", "c3_over_c1"])
+OgdenParameters = namedtuple("OgdenParameters", ["law", "terms", "k1", "alpha1", "k2", "alpha2",
+                                                 "k3", "alpha3"])
 
 
 @njit(cache=True, inline="always")
@@ -184,11 +197,9 @@ def ogden_tensions(mat, e1, e2):
     return t1, d1, d2, t2
 
 
-@njit(cache=True, inline="always")
-def tensions(mat, e1, e2):
-    """Meridian tension with its derivatives, and the hoop tension:
-    (t1, dt1/dl1, dt1/dl2, t2) at stretches (1 + e1, 1 + e2). The right-hand
-    side's path: one call, shared work."""
+@njit(cache=True)
+def tensions_by_id(mat, e1, e2):
+    """tensions() of a plain array [law id, ...]: every law, chosen at run time."""
     law = int(mat[0])
     if law == MOONEY_RIVLIN:
         return mooney_rivlin_tensions(mat[1], e1, e2)
@@ -202,15 +213,77 @@ def tensions(mat, e1, e2):
     return nan, nan, nan, nan
 
 
-@njit(cache=True, inline="always")
-def tension(mat, e1, e2):
-    """Tension t1 at stretches (1 + e1, 1 + e2), and dt1/dl1, dt1/dl2, for the law in ``mat``.
-
-    An unknown id gives NaN, which the integrator reports as a non-finite
-    state (status code), never as a silent number.
-    """
+def tensions(mat, e1, e2):
+    """Meridian tension with its derivatives, and the hoop tension:
+    (t1, dt1/dl1, dt1/dl2, t2) at stretches (1 + e1, 1 + e2). The right-hand
+    side's path: one call, shared work. An unknown id gives NaN, which the
+    integrator reports as a non-finite state (status code), never as a
+    silent number. (Compiled, the overload below chooses by the parameters'
+    type; from Python, this chooses by the id, compiling the one law.)"""
     law = int(mat[0])
     if law == MOONEY_RIVLIN:
+        return mooney_rivlin_tensions(mat[1], e1, e2)
+    if law == GENT:
+        return gent_tensions(mat[1], e1, e2)
+    if law == YEOH:
+        return yeoh_tensions(mat[1], mat[2], e1, e2)
+    if law == OGDEN:
+        return ogden_tensions(mat, e1, e2)
+    nan = float("nan")
+    return nan, nan, nan, nan
+
+
+@njit(cache=True)
+def tension_by_id(mat, e1, e2):
+    """tension() of a plain array [law id, ...], the law chosen at run time."""
+    if int(mat[0]) == MOONEY_RIVLIN:
+        return mooney_rivlin_tension(mat[1], e1, e2)
+    t1, d1, d2, _ = tensions_by_id(mat, e1, e2)
+    return t1, d1, d2
+
+
+def tension(mat, e1, e2):
+    """Tension t1 at stretches (1 + e1, 1 + e2), and dt1/dl1, dt1/dl2, for the
+    law in ``mat`` (compiled: the overload below, by the parameters' type)."""
+    if int(mat[0]) == MOONEY_RIVLIN:
         return mooney_rivlin_tension(mat[1], e1, e2)
     t1, d1, d2, _ = tensions(mat, e1, e2)
     return t1, d1, d2
+
+
+def _law_of(mat):
+    """The parameter type's class, or None for an array (dispatch by id)."""
+    return getattr(mat, "instance_class", None) if isinstance(mat, types.BaseNamedTuple) \
+        else None
+
+
+@overload(tensions)
+def _tensions_compiled(mat, e1, e2):
+    law = _law_of(mat)
+    if law is MooneyRivlinParameters:
+        return lambda mat, e1, e2: mooney_rivlin_tensions(mat[1], e1, e2)
+    if law is GentParameters:
+        return lambda mat, e1, e2: gent_tensions(mat[1], e1, e2)
+    if law is YeohParameters:
+        return lambda mat, e1, e2: yeoh_tensions(mat[1], mat[2], e1, e2)
+    if law is OgdenParameters:
+        return lambda mat, e1, e2: ogden_tensions(mat, e1, e2)
+    if isinstance(mat, types.Array):
+        return lambda mat, e1, e2: tensions_by_id(mat, e1, e2)
+    return None
+
+
+@overload(tension)
+def _tension_compiled(mat, e1, e2):
+    law = _law_of(mat)
+    if law is MooneyRivlinParameters:
+        return lambda mat, e1, e2: mooney_rivlin_tension(mat[1], e1, e2)
+    if isinstance(mat, types.Array):
+        return lambda mat, e1, e2: tension_by_id(mat, e1, e2)
+    if law is None:
+        return None
+
+    def impl(mat, e1, e2):
+        t1, d1, d2, _ = tensions(mat, e1, e2)
+        return t1, d1, d2
+    return impl

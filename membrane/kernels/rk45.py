@@ -54,6 +54,9 @@ STATS_REJECTED = 1
 STATS_FEV = 2
 STATS_STOP_CODE = 3
 N_STATS = 4
+# the stage rows as typed integers: a literal row would compile one right-hand
+# side per stage (flags.py)
+ROWS = tuple(np.int64(k) for k in range(7))
 
 
 @njit(cache=True, inline="always")
@@ -68,24 +71,24 @@ def dp_step(problem, x, y, h, params, mat, k, tmp, y_new, err):
     n = y.shape[0]
     for i in range(n):
         tmp[i] = y[i] + h * A21 * k[0, i]
-    rhs(problem, x + C2 * h, tmp, params, mat, k, 1)
+    rhs(problem, x + C2 * h, tmp, params, mat, k, ROWS[1])
     for i in range(n):
         tmp[i] = y[i] + h * (A31 * k[0, i] + A32 * k[1, i])
-    rhs(problem, x + C3 * h, tmp, params, mat, k, 2)
+    rhs(problem, x + C3 * h, tmp, params, mat, k, ROWS[2])
     for i in range(n):
         tmp[i] = y[i] + h * (A41 * k[0, i] + A42 * k[1, i] + A43 * k[2, i])
-    rhs(problem, x + C4 * h, tmp, params, mat, k, 3)
+    rhs(problem, x + C4 * h, tmp, params, mat, k, ROWS[3])
     for i in range(n):
         tmp[i] = y[i] + h * (A51 * k[0, i] + A52 * k[1, i] + A53 * k[2, i] + A54 * k[3, i])
-    rhs(problem, x + C5 * h, tmp, params, mat, k, 4)
+    rhs(problem, x + C5 * h, tmp, params, mat, k, ROWS[4])
     for i in range(n):
         tmp[i] = y[i] + h * (A61 * k[0, i] + A62 * k[1, i] + A63 * k[2, i]
                              + A64 * k[3, i] + A65 * k[4, i])
-    rhs(problem, x + h, tmp, params, mat, k, 5)
+    rhs(problem, x + h, tmp, params, mat, k, ROWS[5])
     for i in range(n):
         y_new[i] = y[i] + h * (B1 * k[0, i] + B3 * k[2, i] + B4 * k[3, i]
                                + B5 * k[4, i] + B6 * k[5, i])
-    rhs(problem, x + h, y_new, params, mat, k, 6)
+    rhs(problem, x + h, y_new, params, mat, k, ROWS[6])
     for i in range(n):
         err[i] = h * (E1 * k[0, i] + E3 * k[2, i] + E4 * k[3, i] + E5 * k[4, i]
                       + E6 * k[5, i] + E7 * k[6, i])
@@ -145,7 +148,7 @@ def initial_step(problem, x0, y0, k, span, params, mat, rtol, atol, stats):
     y1 = np.empty(n)
     for i in range(n):
         y1[i] = y0[i] + h0 * f0[i]
-    rhs(problem, x0 + h0, y1, params, mat, k, 1)
+    rhs(problem, x0 + h0, y1, params, mat, k, ROWS[1])
     stats[STATS_FEV] += 1
     f1 = np.empty(n)
     for i in range(n):
@@ -173,7 +176,7 @@ def integrate(problem, x0, x1, y, params, mat, rtol, atol, out_x, out_y, stats):
     tmp = np.empty(n)
     y_new = np.empty(n)
     err = np.empty(n)
-    rhs(problem, x0, y, params, mat, k, 0)
+    rhs(problem, x0, y, params, mat, k, ROWS[0])
     stats[STATS_FEV] += 1
     h = initial_step(problem, x0, y, k, x1 - x0, params, mat, rtol, atol, stats)
     x = x0
@@ -213,7 +216,8 @@ def integrate(problem, x0, x1, y, params, mat, rtol, atol, out_x, out_y, stats):
             y[i] = y_new[i]
             k[0, i] = k[6, i]
         while j_out < n_out and out_x[j_out] <= x:
-            out_y[j_out, :] = y
+            for i in range(n):  # (element by element: a row assignment compiles its
+                out_y[j_out, i] = y[i]  # shape-mismatch message, string formatting and all)
             j_out += 1
         code = check(problem, x, y, params, mat)
         if code != CONTINUE:

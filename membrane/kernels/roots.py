@@ -11,6 +11,8 @@ import math
 
 from numba import njit
 
+from .flags import FALSE
+
 # state layout
 X_PRE, X_CUR, X_BLK, F_PRE, F_CUR, F_BLK, S_PRE, S_CUR, X_TOL, R_TOL = range(10)
 N_BRENT = 10
@@ -143,7 +145,7 @@ def search_start_bracket(sr, lo, rlo, hi, rhi, sign, xtol, rtol, max_proposals):
 def search_start_bracket_at(sr, lo, rlo, hi, rhi, last, sign, xtol, rtol, max_proposals):
     """search_start_bracket with the last evaluation at `last` (lo, hi or
     elsewhere): a root Brent finds at once is re-evaluated unless it is there."""
-    search_start(sr, hi, 0.0, sign, lo, hi, False, xtol, rtol, max_proposals)
+    search_start(sr, hi, 0.0, sign, lo, hi, FALSE, xtol, rtol, max_proposals)
     sr[SR_LAST] = last
     _begin_brent(sr, lo, sign * rlo, hi, sign * rhi)
 

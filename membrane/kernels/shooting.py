@@ -35,10 +35,12 @@ from . import status as S
 from .contact import FRICTIONLESS, edge_state
 from .equations import N_STATE, P_CONTACT_X, P_PRESSURE, PROBLEM_MEMBRANE, \
     PROBLEM_MEMBRANE_FOLDING, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA, Y_VOLUME
-from .rk45 import N_STATS, OK, STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, STOPPED, integrate
+from .integrator import integrate_law
+from .rk45 import N_STATS, OK, STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, STOPPED
 from .roots import (N_SEARCH, SEARCH_ABOVE, SEARCH_BELOW, SEARCH_CAPPED, SEARCH_DONE,
                      search_accept, search_bracketed, search_start, search_start_bracket,
                      search_wants)
+from .flags import FALSE, TRUE
 
 L0_MAX = 20.0  # largest contact (or pole) stretch searched
 DELTA_MIN = 1e-15  # smallest l0 - 1 searched: below it l0 is 1 to double precision
@@ -90,8 +92,7 @@ N_RESULT = 16
 
 
 @njit(cache=True)
-def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res,
-             problem=PROBLEM_MEMBRANE):
+def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res, problem):
     """Integrate the free region for contact stretch 1 + delta and contact
     radius rhoG (omr = 1 - rhoG, given exactly). Fills res; returns a status
     (OK, CURLED, INTEGRATION_FAILED or UNKNOWN_LAW)."""
@@ -130,7 +131,7 @@ def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res,
     atol[Y_HEIGHT] = rtol * w * ATOL_ANGLE
     atol[Y_VOLUME] = rtol * w * ATOL_ANGLE
     if w > 0.0:
-        code = integrate(problem, s0, w, y, params, mat, rtol, atol, out_s, out_y, rk)
+        code = integrate_law(problem, s0, w, y, params, mat, rtol, atol, out_s, out_y, rk)
     else:  # (a contact disc over the whole sheet: no free region to integrate)
         code = OK
     stats[ST_INTEGRATIONS] += 1
@@ -153,7 +154,15 @@ def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res,
     return int(res[R_SHOT_STATUS])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def copy_into(dst, src):
+    """dst[:] = src element by element (an array assignment compiles its
+    shape-mismatch message, string formatting and all)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@njit(cache=True, inline="always")
 def residual_scale(res):
     """The size rho(1) - 1 is measured against for the last shot: the free
     annulus or the strain, whichever is larger (a thin annulus just above
@@ -161,7 +170,7 @@ def residual_scale(res):
     return min(1.0, max(res[R_W], min(res[R_DELTA], 1.0)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def settled(res, rtol):
     """True if the last shot's residual is already below the integration's own
     noise: a root search may stop there without closing its bracket."""
@@ -170,7 +179,7 @@ def settled(res, rtol):
     return abs(res[R_RESIDUAL]) <= RESIDUAL_STOP * rtol * residual_scale(res)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def settled_at(res, rtol, u, u_prev, r_prev):
     """settled, and the root no further than the root tolerance in u by the
     slope from the previous shot (u_prev, r_prev; NaN: none yet). A residual
@@ -183,7 +192,7 @@ def settled_at(res, rtol, u, u_prev, r_prev):
     return slope > 0.0 and abs(res[R_RESIDUAL]) <= ROOT_XTOL * rtol * slope
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def converged(res, rtol):
     """True if the last shot is a genuine, resolved zero of the residual.
 
@@ -196,7 +205,7 @@ def converged(res, rtol):
 
 
 @njit(cache=True)
-def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, problem=PROBLEM_MEMBRANE):
+def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, problem):
     empty_s = np.empty(0)
     empty_y = np.empty((0, N_STATE))
     return shoot_to(P, delta, rhoG, omr, mat, contact, rtol, empty_s, empty_y, stats, res,
@@ -262,12 +271,11 @@ def height_stretch_guess(H):
 
 # ---------------------------------------------------------------- load control
 @njit(cache=True)
-def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res,
-               problem=PROBLEM_MEMBRANE):
+def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res, problem):
     """Contact stretch for load control at (P, rhoG): u = log(l0 - 1), R(u)
     increasing. Returns a status; res holds the root's shot. problem:
     PROBLEM_MEMBRANE_FOLDING lets the meridian turn past pi (heavy loads)."""
-    sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
+    sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, FALSE, rtol)
     if run_load_search(sr, P, rhoG, omr, mat, contact, rtol, math.nan, math.nan, stats, res,
                        problem):
         return S.OK
@@ -372,7 +380,7 @@ def march_below(P, rhoG, omr, u_hi, r_hi, mat, contact, rtol, stats, res):
 
 # ------------------------------------------------------- pressure at a stretch
 @njit(cache=True)
-def pressure_shot(f, delta, v, mat, contact, rtol, stats, res, problem=PROBLEM_MEMBRANE):
+def pressure_shot(f, delta, v, mat, contact, rtol, stats, res, problem):
     """Shot at contact stretch 1 + delta with the pressure given by v.
 
     f = 0: P = exp(v). f > 0: P = P_lo (1 + exp(v)) with P_lo = f / (pi l0^2),
@@ -413,10 +421,10 @@ def solve_pressure_at_stretch(f, delta, v_guess, warm, mat, contact, rtol, stats
     the bracketing too was measured to cost the outer height search more
     shots (its log-height residual then carries the inner noise).
     """
-    sr = start(v_guess, warm, -1.0, LOG_E_MIN, V_MAX, False, rtol)
+    sr = start(v_guess, warm, -1.0, LOG_E_MIN, V_MAX, FALSE, rtol)
     while search_wants(sr):
         res[R_INNER] = sr[1]
-        pressure_shot(f, delta, sr[1], mat, contact, rtol, stats, res)
+        pressure_shot(f, delta, sr[1], mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
         if search_bracketed(sr) and settled(res, rtol):
             return S.OK
         search_accept(sr, res[R_RESIDUAL])
@@ -461,7 +469,7 @@ def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, 
         again = solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res)
         if again == S.OK:
             return again
-    res[:] = first  # none found it: say what the first search found (out of reach, ...)
+    copy_into(res, first)  # none found it: say what the first search found (out of reach, ...)
     return code
 
 
@@ -479,7 +487,7 @@ def _load_control_residual(P, q, h_log, h_target, delta, warm, mat, contact, rto
     rhoG = math.sqrt(q)
     omr = (1.0 - q) / (1.0 + rhoG)
     guess = delta if warm else max(min(h_target * h_target, 1.0), 1e-12)
-    code = solve_load(P, rhoG, omr, mat, contact, rtol, guess, warm, stats, res)
+    code = solve_load(P, rhoG, omr, mat, contact, rtol, guess, warm, stats, res, PROBLEM_MEMBRANE)
     if code == S.OK and res[R_HEIGHT] > 0.0:
         return S.OK, math.log(res[R_HEIGHT]) - h_log
     if code == S.OK or code == S.UNRESOLVED:
@@ -501,7 +509,7 @@ def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
     over a wide disc, so the state curls on both sides of the root)."""
     p_min = f / math.pi
     h_log = math.log(h_target)
-    sr = start(0.0, False, 1.0, Z_MIN, V_MAX, False, rtol)
+    sr = start(0.0, FALSE, 1.0, Z_MIN, V_MAX, FALSE, rtol)
     delta = 0.0
     warm = False
     r = math.inf
@@ -526,7 +534,7 @@ def _stretch_at_contact(f, v, u0, warm, mat, contact, rtol, stats, res):
     """The contact stretch at which the reference contact radius
     xG = 1 / sqrt(1 + exp(v)) holds load f: u = log(l0 - 1), R(u) increasing
     (more stretch and less pressure both open the meridian). Returns a status."""
-    sr = start(u0, warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
+    sr = start(u0, warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, FALSE, rtol)
     u_prev, r_prev = math.nan, math.nan
     while search_wants(sr):
         u = sr[1]
@@ -551,7 +559,7 @@ def solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res):
     res[R_INNER] holds the root's v.
     """
     h_log = math.log(h_target)
-    sr = start(0.0, False, 1.0, LOG_E_MIN, V_MAX, False, rtol)
+    sr = start(0.0, FALSE, 1.0, LOG_E_MIN, V_MAX, FALSE, rtol)
     u = math.log(height_stretch_guess(h_target))
     inner_warm = False
     r = math.inf
@@ -580,7 +588,7 @@ def solve_pressure_by_stretch(f, h_target, mat, contact, rtol, delta_guess, v_gu
     the last one. Returns a status.
     """
     h_log = math.log(h_target)
-    sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, False, rtol)
+    sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, FALSE, rtol)
     v = v_guess if warm else pressure_guess(f, delta_guess)
     inner_warm = warm
     r = math.inf
@@ -601,7 +609,7 @@ def solve_pressure_by_stretch(f, h_target, mat, contact, rtol, delta_guess, v_gu
 @njit(cache=True)
 def _scan_pressure(f, u, v, mat, contact, rtol, stats, res):
     """P on the equilibrium path at contact stretch 1 + exp(u); NaN if none."""
-    code = solve_pressure_at_stretch(f, math.exp(u), v, True, mat, contact, rtol, stats, res)
+    code = solve_pressure_at_stretch(f, math.exp(u), v, TRUE, mat, contact, rtol, stats, res)
     if code != S.OK:
         return math.nan
     return res[R_P]
@@ -672,7 +680,7 @@ def _scan_root(P, f, lo_u, hi_u, mat, contact, rtol, stats, res):
             return S.INTEGRATION_FAILED
         v = res[R_INNER]
         search_accept(sr, g)
-    return finish(sr, True)
+    return finish(sr, TRUE)
 
 
 @njit(cache=True)
@@ -730,7 +738,8 @@ def solve_load_scan(P, f, mat, contact, rtol, stats, res):
     # final shot exactly at the requested pressure, from the converged stretch
     rhoG = math.sqrt(f / (math.pi * P)) if f > 0.0 else 0.0
     omr = (1.0 - f / (math.pi * P)) / (1.0 + rhoG)
-    code = solve_load(P, rhoG, omr, mat, contact, rtol, res[R_DELTA], True, stats, res)
+    code = solve_load(P, rhoG, omr, mat, contact, rtol, res[R_DELTA], TRUE, stats, res,
+                      PROBLEM_MEMBRANE)
     res[R_N_ROOTS] = max(n_roots, 1)
     res[R_PEAK_P] = peak
     res[R_FIRST_MAX] = first_maximum(ps)
@@ -756,7 +765,8 @@ def first_maximum(ps):
 def solve_load_any(P, rhoG, omr, f, mat, contact, rtol, delta_guess, warm, scan, stats, res):
     if scan:
         return solve_load_scan(P, f, mat, contact, rtol, stats, res)
-    return solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res)
+    return solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res,
+                      PROBLEM_MEMBRANE)
 
 
 @njit(cache=True)
@@ -785,7 +795,7 @@ def solve_force(P, h_target, mat, contact, rtol, scan, t_guess, delta_guess, war
     again = solve_force_by_load(P, h_target, mat, contact, rtol, stats, res)
     if again == S.OK or again == S.NO_CONTACT:
         return again
-    res[:] = first
+    copy_into(res, first)
     return code
 
 
@@ -864,14 +874,14 @@ def solve_force_by_radius(P, h_target, mat, contact, rtol, scan, t_guess, delta_
     holds the root's t.
     """
     h_log = math.log(h_target)
-    sr = start(min(t_guess, 0.0), warm, 1.0, LOG_DELTA_MIN, 0.0, True, rtol)
+    sr = start(min(t_guess, 0.0), warm, 1.0, LOG_DELTA_MIN, 0.0, TRUE, rtol)
     delta = delta_guess
     r = math.inf
     while search_wants(sr):
         t = sr[1]
         rhoG = 1.0 - math.exp(t)
         code = solve_load_any(P, rhoG, math.exp(t), math.pi * P * rhoG * rhoG, mat, contact, rtol,
-                              delta, True, scan, stats, res)
+                              delta, TRUE, scan, stats, res)
         if code == S.OK and res[R_HEIGHT] <= 0.0:
             code = S.INTEGRATION_FAILED
         if code != S.OK:
@@ -937,19 +947,19 @@ def golden_path_extreme(f, a, b, u, sign, mat, contact, rtol, stats, res):
     gr = 0.5 * (math.sqrt(5.0) - 1.0)
     c = b - gr * (b - a)
     d = a + gr * (b - a)
-    pc = path_pressure(f, c, u, True, mat, contact, rtol, stats, res)
-    pd = path_pressure(f, d, u, True, mat, contact, rtol, stats, res)
+    pc = path_pressure(f, c, u, TRUE, mat, contact, rtol, stats, res)
+    pd = path_pressure(f, d, u, TRUE, mat, contact, rtol, stats, res)
     for _ in range(GOLDEN_ITERS // 2):  # the extreme to 1e-4 of the interval: enough to compare
         if sign * pc > sign * pd:
             b, d, pd = d, c, pc
             c = b - gr * (b - a)
-            pc = path_pressure(f, c, u, True, mat, contact, rtol, stats, res)
+            pc = path_pressure(f, c, u, TRUE, mat, contact, rtol, stats, res)
         else:
             a, c, pc = c, d, pd
             d = a + gr * (b - a)
-            pd = path_pressure(f, d, u, True, mat, contact, rtol, stats, res)
+            pd = path_pressure(f, d, u, TRUE, mat, contact, rtol, stats, res)
     v = c if sign * pc > sign * pd else d
-    return v, path_pressure(f, v, u, True, mat, contact, rtol, stats, res)
+    return v, path_pressure(f, v, u, TRUE, mat, contact, rtol, stats, res)
 
 
 @njit(cache=True)
@@ -995,26 +1005,26 @@ def solve_load_by_contact(P, f, mat, contact, rtol, stats, res, p_stop=math.inf)
                 n_roots = 3
                 res[R_N_ROOTS] = n_roots
                 first = k
-    g_lo = path_pressure(f, lo, us[first - 1], True, mat, contact, rtol, stats, res) - P
-    g_hi = path_pressure(f, hi, us[first - 1], True, mat, contact, rtol, stats, res) - P
+    g_lo = path_pressure(f, lo, us[first - 1], TRUE, mat, contact, rtol, stats, res) - P
+    g_hi = path_pressure(f, hi, us[first - 1], TRUE, mat, contact, rtol, stats, res) - P
     if not (math.isfinite(g_lo) and math.isfinite(g_hi)):
         return S.INTEGRATION_FAILED
     u = math.log(res[R_DELTA])
     sr = np.empty(N_SEARCH)
     search_start_bracket(sr, lo, g_lo, hi, g_hi, 1.0, ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
     while search_wants(sr):
-        g = path_pressure(f, sr[1], u, True, mat, contact, rtol, stats, res) - P
+        g = path_pressure(f, sr[1], u, TRUE, mat, contact, rtol, stats, res) - P
         if not math.isfinite(g):
             return S.INTEGRATION_FAILED
         u = math.log(res[R_DELTA])
         search_accept(sr, g)
-    code = finish(sr, True)
+    code = finish(sr, TRUE)
     if code != S.OK:
         return code
     rhoG = math.sqrt(f / (math.pi * P))
     omr = (1.0 - f / (math.pi * P)) / (1.0 + rhoG)
     delta = res[R_DELTA]
-    code = solve_load(P, rhoG, omr, mat, contact, rtol, delta, True, stats, res,
+    code = solve_load(P, rhoG, omr, mat, contact, rtol, delta, TRUE, stats, res,
                       PROBLEM_MEMBRANE_FOLDING)
     res[R_N_ROOTS] = max(n_roots, 1)
     res[R_PEAK_P] = peak
@@ -1048,7 +1058,7 @@ def solve_force_by_load_control(P, h_target, delta_free, mat, contact, rtol, sta
     delta_free: the free disc's stretch at P, the first inner start (the
     search begins at a light load, f = pi P / 21, and walks in from there)."""
     h_log = math.log(h_target)
-    sr = start(3.0, False, 1.0, -Y_LOAD_MAX, Y_LOAD_MAX, False, rtol)
+    sr = start(3.0, FALSE, 1.0, -Y_LOAD_MAX, Y_LOAD_MAX, FALSE, rtol)
     delta = delta_free
     warm = True
     r = math.inf
@@ -1077,7 +1087,7 @@ def solve_force_by_load(P, h_target, mat, contact, rtol, stats, res):
     still positive: the free membrane stays below the plate (NO_CONTACT)."""
     z_max = math.log(math.pi * P * L0_MAX * L0_MAX)
     z0 = math.log(math.pi * P)
-    sr = start(z0 - 1.0, False, 1.0, z_max - 690.0, z_max, False, rtol)
+    sr = start(z0 - 1.0, FALSE, 1.0, z_max - 690.0, z_max, FALSE, rtol)
     r = math.inf
     while search_wants(sr):
         f = math.exp(sr[1])

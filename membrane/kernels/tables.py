@@ -22,6 +22,7 @@ from numba import njit, prange
 from . import shooting as K
 from . import status as S
 from .contact import flat_contact
+from .flags import FALSE, TRUE
 
 # node status: a code of status.py (OK, NOT_LIFTED, NO_EQUILIBRIUM for a
 # height out of reach, or the failure code of the node's solve)
@@ -50,7 +51,7 @@ FD_STEP = 1e-6  # finite-difference step in the log variables for a fresh Jacobi
 @njit(cache=True)
 def _inverse_shot(f, u, v, mat, contact, rtol, stats, res):
     """The solver's pressure_shot, with the stretch as u = log(l0 - 1)."""
-    return K.pressure_shot(f, math.exp(u), v, mat, contact, rtol, stats, res)
+    return K.pressure_shot(f, math.exp(u), v, mat, contact, rtol, stats, res, K.PROBLEM_MEMBRANE)
 
 
 @njit(cache=True)
@@ -198,9 +199,9 @@ def inverse_seeds(forces, h, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_
         if n_hist >= 1 and f > 0.0:  # the pressure variable changes form at f = 0
             u = _extrapolate(fs, us, n_hist, f)
             v = _extrapolate(fs, vs, n_hist, f)
-            done, u, v = _newton_node(f, h, u, v, jac, False, mat, contact, rtol, stats, res)
+            done, u, v = _newton_node(f, h, u, v, jac, FALSE, mat, contact, rtol, stats, res)
         if not done:
-            code, u, v = _robust_node(f, h, K.height_stretch_guess(h), 0.0, False, mat, contact,
+            code, u, v = _robust_node(f, h, K.height_stretch_guess(h), 0.0, FALSE, mat, contact,
                                       rtol, stats, res, jac)
             seed_code[j] = code
             if code != S.OK:
@@ -209,7 +210,9 @@ def inverse_seeds(forces, h, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_
         seed_code[j] = S.OK
         seed_u[j] = u
         seed_v[j] = v
-        seed_jac[j, :, :] = jac
+        for a in range(jac.shape[0]):  # (element by element, as shooting.copy_into)
+            for b in range(jac.shape[1]):
+                seed_jac[j, a, b] = jac[a, b]
         if f > 0.0:
             fs[n_hist] = f
             us[n_hist] = u
@@ -248,7 +251,7 @@ def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, contact
         elif n_hist >= 1 and have_jac:
             u = _extrapolate(s_hist, u_hist, n_hist, s)
             v = _extrapolate(s_hist, v_hist, n_hist, s)
-            done, u, v = _newton_node(f, h, u, v, jac, True, mat, contact, rtol, stats, res)
+            done, u, v = _newton_node(f, h, u, v, jac, TRUE, mat, contact, rtol, stats, res)
         seeded = True
         if not done:
             if n_hist >= 1:
@@ -306,7 +309,7 @@ def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
         done = False
         if n_hist >= 1 and slope != 0.0:
             u = _extrapolate(s_hist, u_hist, n_hist, s)
-            K.shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
+            K.shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res, K.PROBLEM_MEMBRANE)
             for _ in range(NEWTON_MAX):
                 if res[K.R_SHOT_STATUS] != S.OK:
                     break
@@ -323,14 +326,16 @@ def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
                 if du == 0.0 or not math.isfinite(du):
                     break
                 u += du
-                K.shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res)
+                K.shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res,
+                        K.PROBLEM_MEMBRANE)
                 if res[K.R_SHOT_STATUS] != S.OK:
                     break
                 slope = (res[K.R_RESIDUAL] - r) / du  # secant
         if not done:
             d0 = math.exp(_extrapolate(s_hist, u_hist, n_hist, s)) if n_hist >= 1 else \
                 K.stretch_guess(P, omr, guess)
-            code = K.solve_load(P, rhoG, omr, mat, contact, rtol, d0, True, stats, res)
+            code = K.solve_load(P, rhoG, omr, mat, contact, rtol, d0, TRUE, stats, res,
+                                K.PROBLEM_MEMBRANE)
             if code != S.OK:
                 _fail(out, i)
                 status[i] = code
@@ -338,9 +343,10 @@ def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
                 continue
             u = math.log(res[K.R_DELTA])
             keep = res.copy()
-            K.shoot(P, math.exp(u + FD_STEP), rhoG, omr, mat, contact, rtol, stats, res)
+            K.shoot(P, math.exp(u + FD_STEP), rhoG, omr, mat, contact, rtol, stats, res,
+                    K.PROBLEM_MEMBRANE)
             slope = (res[K.R_RESIDUAL] - keep[K.R_RESIDUAL]) / FD_STEP
-            res[:] = keep
+            K.copy_into(res, keep)
         _record(out, i, res, stats[K.ST_INTEGRATIONS] - shots0)
         status[i] = S.OK
         s_hist[n_hist] = s

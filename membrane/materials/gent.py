@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..kernels.materials import GENT, GENT_LOCK_MARGIN
+from ..kernels.materials import GENT, GENT_LOCK_MARGIN, GentParameters
 from .law import (MODULUS_MIN, MPA, FitSpace, Material, i1_excess, i1_excess_derivatives,
                   modulus, register)
 
@@ -52,8 +52,8 @@ class Gent(Material):
     def modulus(self) -> float:
         return self.mu / 2.0
 
-    def parameters(self) -> np.ndarray:
-        return np.array([float(GENT), self.jm])
+    def parameters(self) -> GentParameters:
+        return GentParameters(float(GENT), self.jm)
 
     @property
     def limit_stretch(self) -> float:

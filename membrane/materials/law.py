@@ -115,7 +115,9 @@ class Material:
     dimensionless_labels: ClassVar[dict] = {}  # display names of the dimensionless parameters
     limit_stretch = None  # no finite limit (Gent overrides)
 
-    def parameters(self) -> np.ndarray:
+    def parameters(self) -> tuple:
+        """The kernels' parameters, a named tuple of floats (law id, ...)
+        whose type selects the law's compiled code."""
         raise NotImplementedError
 
     @property

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.materials import MOONEY_RIVLIN
+from ..kernels.materials import MOONEY_RIVLIN, MooneyRivlinParameters
 from .law import (ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, ECOFLEX_GUESS, MODULUS_MIN, MPA, FitSpace,
                   Material, check_modulus, register, register_alias, take)
 
@@ -64,9 +64,9 @@ class MooneyRivlin(Material):
     def may_have_limit_point(self) -> bool:
         return self.ratio < LIMIT_POINT_RATIO
 
-    def parameters(self) -> np.ndarray:
-        """The kernels' parameter array: [law id, C2/C1]."""
-        return np.array([float(MOONEY_RIVLIN), self.ratio])
+    def parameters(self) -> MooneyRivlinParameters:
+        """The kernels' parameters: (law id, C2/C1)."""
+        return MooneyRivlinParameters(float(MOONEY_RIVLIN), self.ratio)
 
     def dimensionless(self) -> dict:
         return {"c2_over_c1": self.ratio}

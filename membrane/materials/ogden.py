@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..kernels.materials import OGDEN
+from ..kernels.materials import OGDEN, OgdenParameters
 from .law import MODULUS_MIN, MPA, FitSpace, Material, register, take
 
 ALPHA_RANGE = (0.05, 30.0)  # |alpha_i| a fitted Ogden term may take
@@ -57,12 +57,12 @@ class Ogden(Material):
     def modulus(self) -> float:
         return sum(m * a for m, a in zip(self.mu, self.alpha)) / 4.0
 
-    def parameters(self) -> np.ndarray:
+    def parameters(self) -> OgdenParameters:
         out = np.zeros(8)
         out[0], out[1] = float(OGDEN), len(self.mu)
         for i, (m, a) in enumerate(zip(self.mu, self.alpha)):
             out[2 + 2 * i], out[3 + 2 * i] = m / (2.0 * self.modulus), a
-        return out
+        return OgdenParameters(*(float(v) for v in out))
 
     def dimensionless(self) -> dict:
         d = {}

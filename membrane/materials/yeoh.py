@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..kernels.materials import YEOH
+from ..kernels.materials import YEOH, YeohParameters
 from .law import (MODULUS_MIN, MPA, FitSpace, Material, i1_excess, i1_excess_derivatives,
                   modulus, register)
 
@@ -50,8 +50,8 @@ class Yeoh(Material):
     def modulus(self) -> float:
         return self.c1
 
-    def parameters(self) -> np.ndarray:
-        return np.array([float(YEOH), self.c2 / self.c1, self.c3 / self.c1])
+    def parameters(self) -> YeohParameters:
+        return YeohParameters(float(YEOH), self.c2 / self.c1, self.c3 / self.c1)
 
     def dimensionless(self) -> dict:
         return {"c2_over_c1": self.c2 / self.c1, "c3_over_c1": self.c3 / self.c1}

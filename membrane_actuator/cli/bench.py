@@ -1,5 +1,5 @@
 """``bench``: what accuracy costs in time, as a report folder."""
-from .options import check_outputs, folder_outputs
+from .options import announce_compile, check_outputs, folder_outputs
 
 NAME = "bench"
 HELP = "what accuracy costs in time (report folder)"
@@ -20,6 +20,8 @@ def add_arguments(p):
 
 
 def run(args):
+    from membrane import MooneyRivlin
+    announce_compile(args, MooneyRivlin())
     from membrane_actuator.reports.accuracy import OUTPUTS, report
     check_outputs(folder_outputs("--out", args.out, OUTPUTS))
     report(args.out, quick=args.quick)

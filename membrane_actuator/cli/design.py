@@ -5,8 +5,8 @@ import math
 import sys
 
 from .errors import EXIT_NO_DESIGN, UsageError
-from .options import (add_json, add_load, add_material_options, check_outputs, ends_with, flag,
-                      force_from_args, material_from_args, number)
+from .options import (add_json, add_load, add_material_options, announce_compile, check_outputs,
+                      ends_with, flag, force_from_args, material_from_args, number)
 
 NAME = "design"
 HELP = "the membrane (radius, thickness) for a load, a stroke and a pressure budget"
@@ -75,6 +75,7 @@ def run(args):
         ends_with("--plot", args.plot, ".png")
         check_outputs([("--plot", args.plot, False)])
     material = material_from_args(args)
+    announce_compile(args, material)
     result = design(force, stroke * 1e-3, p_max * 1e3, material=material, radius_range=radii,
                     thickness_range=thicknesses, max_stretch=limit)
     if args.plot:

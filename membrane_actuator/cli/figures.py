@@ -1,7 +1,7 @@
 """``figures``: the paper's figures from the model, and docs/validation.md."""
 import sys
 
-from .options import check_outputs, folder_outputs
+from .options import announce_compile, check_outputs, folder_outputs
 
 NAME = "figures"
 HELP = "the paper's figures and docs/validation.md"
@@ -23,6 +23,8 @@ def add_arguments(p):
 
 
 def run(args):
+    from membrane import MooneyRivlin
+    announce_compile(args, MooneyRivlin())
     from controller.replay import load_scene, run_replay
     from membrane_actuator.reports.figures import FIGURES, make_figures
     from membrane_actuator.shipped import default_table, scene_path

@@ -68,7 +68,7 @@ def build_parser(prog=None):
                            epilog="examples:\n" + examples, parents=[common],
                            formatter_class=HelpFormatter)
         module.add_arguments(p)
-        p.set_defaults(run=module.run)
+        p.set_defaults(run=module.run, compile_s=getattr(module, "COMPILE_S", 20))
     return parser
 
 

@@ -7,6 +7,7 @@ imports the model at module level: building the parser stays cheap.
 import argparse
 import math
 import os
+import sys
 
 from .errors import UsageError
 
@@ -192,7 +193,19 @@ def membrane_from_args(args):
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     if not (math.isfinite(rtol) and RTOL_BOUNDS[0] <= rtol <= RTOL_BOUNDS[1]):
         raise UsageError(f"--rtol {rtol!r}: must lie in [{RTOL_BOUNDS[0]:g}, {RTOL_BOUNDS[1]:g}]")
+    announce_compile(args, material, contact, r0 * 1e-3)
     return Membrane(r0 * 1e-3, h * 1e-3, material, rtol=rtol, contact=contact)
+
+
+def announce_compile(args, material, contact=None, radius=0.015):
+    """One line on stderr when the solver's kernels for this material and
+    contact law are not compiled for this processor yet (a new install, a
+    new law): the wait that follows is said, once. The estimate is the
+    command's (COMPILE_S: benchmarks/startup.py, on 2 cores)."""
+    from membrane.compiled import solver_cached
+    if not solver_cached(material, contact, radius):
+        print(f"{args.prog_name}: compiling the solver for this processor, once: about "
+              f"{args.compile_s:g} s", file=sys.stderr, flush=True)
 
 
 def add_link_options(p):

@@ -3,7 +3,7 @@ import os
 import sys
 
 from .errors import EXIT_SIGINT, EXIT_SIGTERM, UsageError
-from .options import check_outputs, folder_outputs
+from .options import announce_compile, check_outputs, folder_outputs
 
 NAME = "replay"
 HELP = "replay the paper's Experiment 2 from a scene"
@@ -18,6 +18,7 @@ replay --scene scenes/exp2_ideal.toml
 replay --scene scenes/exp2_closed_loop.toml --out out/closed
 """
 DATA_OUTPUTS = ("timeseries.parquet", "summary.json")
+COMPILE_S = 30  # from an empty cache (benchmarks/startup.py)
 
 
 def add_arguments(p):
@@ -60,6 +61,8 @@ def run(args):
 
     def log(msg):
         print(msg, file=sys.stderr)
+    from controller.replay import scene_material
+    announce_compile(args, scene_material(scene))
     try:
         frame, summary = run_replay(scene, log=log, table=table_for(scene, log))
     except FileNotFoundError as exc:

@@ -18,6 +18,7 @@ solve --height-mm 10 --pressure-kpa 9 --profile shape.csv
 solve --material gent:mu=14332,jm=50 --pressure-kpa 3 --force-n 0.5
 """
 PROFILE_POINTS_MIN = 4
+COMPILE_S = 20  # from an empty cache, on 2 cores (benchmarks/startup.py)
 
 
 def add_arguments(p):

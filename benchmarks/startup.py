@@ -1,0 +1,101 @@
+"""Time to first result: each command as a new user meets it, in a fresh
+process whose NUMBA_CACHE_DIR is an empty folder, against the same command
+run again warm (the cache it just made) in the same run.
+
+Prints, per row, the process's CPU seconds (user + sys of the child, from
+the operating system's own accounting) and its wall seconds, cold and warm.
+"then" rows start from the cache the solve row left (a user's second
+command): what each further mode costs to compile on top of it.
+
+    python benchmarks/startup.py            # about 4 minutes on 2 cores
+"""
+import os
+import platform
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CLI = [sys.executable, os.path.join(ROOT, "cli.py")]
+TARGETS = {"solve": 20.0, "replay": 40.0, "then": 10.0, "warm solve": 1.0}  # CPU s (issue 24)
+
+
+def run(args, cache, cwd, stdin=None):
+    """(CPU s, wall s) of one command, checked to succeed."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, input=stdin,
+                          timeout=1800)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(args[1:])} failed:\n{proc.stdout}\n{proc.stderr}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return cpu, wall
+
+
+def stream(cache, work):
+    """A one-second stream to the simulated regulator (started warm, so that
+    only the stream's own compile is timed)."""
+    heights = os.path.join(work, "heights.csv")
+    with open(heights, "w") as fh:
+        fh.write("t_s,height_mm\n0,5\n1,6\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    sim = subprocess.Popen(CLI + ["regulator-sim", "--ideal"], stdout=subprocess.PIPE, text=True,
+                           env=env, cwd=work)
+    try:
+        port = sim.stdout.readline().strip()
+        return run(CLI + ["stream", "--port", port, "--force-n", "1", "--heights", heights],
+                   cache, work)
+    finally:
+        sim.terminate()
+        sim.wait(timeout=10)
+
+
+def main():
+    work = tempfile.mkdtemp(prefix="startup-")
+    rows = []
+    try:
+        solve = ["solve", "--pressure-kpa", "5", "--mass-g", "100"]
+        cache = os.path.join(work, "cache-solve")
+        os.mkdir(cache)
+        cold = run(CLI + solve, cache, work)
+        warm = run(CLI + solve, cache, work)
+        rows.append(("cli.py " + " ".join(solve), "solve", cold, warm))
+        then = [("inverse solve", CLI + ["solve", "--height-mm", "10", "--force-n", "1"]),
+                ("table", CLI + ["table", "--h-count", "51", "--f-count", "41", "--out",
+                                 os.path.join(work, "t.parquet")]),
+                ("design", CLI + ["design", "--mass-g", "200", "--stroke-mm", "15",
+                                  "--p-max-kpa", "15"])]
+        for name, args in then:
+            cold_then = run(args, cache, work)
+            rows.append((f"then {name}", "then", cold_then, run(args, cache, work)))
+        rows.append(("then stream (1 s at 100 Hz)", "then", stream(cache, work),
+                     stream(cache, work)))
+        replay = ["replay", "--scene", os.path.join(ROOT, "scenes", "exp2_ideal.toml"), "--out",
+                  os.path.join(work, "out")]
+        cache = os.path.join(work, "cache-replay")
+        os.mkdir(cache)
+        cold = run(CLI + replay, cache, work)
+        rows.append(("cli.py replay --scene exp2_ideal (empty cache)", "replay", cold,
+                     run(CLI + replay, cache, work)))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    print(f"# {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"{time.strftime('%Y-%m-%d')}; CPU = user + sys of the process")
+    print(f"{'first command on an empty cache':52} {'cold CPU':>9} {'cold wall':>10} "
+          f"{'warm CPU':>9} {'warm wall':>10} {'target':>8}")
+    for label, kind, (c_cpu, c_wall), (w_cpu, w_wall) in rows:
+        print(f"{label:52} {c_cpu:8.1f}s {c_wall:9.1f}s {w_cpu:8.2f}s {w_wall:9.2f}s "
+              f"{TARGETS[kind]:7.0f}s")
+    w_cpu = rows[0][3][0]
+    print(f"{'warm solve (the first row, run again)':52} {'':9} {'':10} {w_cpu:8.2f}s "
+          f"{rows[0][3][1]:9.2f}s {TARGETS['warm solve']:7.1f}s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,31 @@
+"""Whether compiled kernels are in numba's cache for this processor yet: a
+command about to compile for half a minute says so first."""
+import numpy as np
+
+
+def in_cache(kernel, *args) -> bool:
+    """True if kernel (a numba dispatcher) has these arguments' signature in
+    its on-disk cache for this processor; also True when that cannot be told
+    (plain Python under NUMBA_DISABLE_JIT, or numba's cache layout changed):
+    the question only decides whether to print a line."""
+    try:
+        import numba
+        signature = tuple(numba.typeof(a) for a in args)
+        index = kernel._cache._cache_file._load_index()
+        magic = kernel.targetctx.codegen().magic_tuple()
+        return any(key[0] == signature and key[1] == magic for key in index)
+    except Exception:  # noqa: BLE001 (any failure means: cannot tell)
+        return True
+
+
+def solver_cached(material, contact=None, radius=0.015) -> bool:
+    """True if the shooting of this material on this contact law (default:
+    a frictionless plate), the core of every solve, is compiled for this
+    processor already. Asked before a Membrane is made: making one may
+    compile (a law whose free path is scanned for a limit point)."""
+    from .contact import Frictionless
+    from .kernels import shooting
+    buffer = np.empty(1)
+    contact = Frictionless() if contact is None else contact
+    return in_cache(shooting.shoot, 0.0, 0.0, 0.0, 0.0, material.parameters(),
+                    contact.parameters(radius), 0.0, buffer, buffer, shooting.PROBLEM_MEMBRANE)
