@@ -3,11 +3,12 @@ process whose NUMBA_CACHE_DIR is an empty folder, against the same command
 run again warm (the cache it just made) in the same run.
 
 Prints, per row, the process's CPU seconds (user + sys of the child, from
-the operating system's own accounting) and its wall seconds, cold and warm.
+the operating system's own accounting) and its wall seconds, cold and warm,
+and their difference, what compiling costs the command.
 "then" rows start from the cache the solve row left (a user's second
 command): what each further mode costs to compile on top of it.
 
-    python benchmarks/startup.py            # about 4 minutes on 2 cores
+    python benchmarks/startup.py            # about 5 minutes on 2 cores
 """
 import os
 import platform
@@ -20,7 +21,8 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLI = [sys.executable, os.path.join(ROOT, "cli.py")]
-TARGETS = {"solve": 20.0, "replay": 40.0, "then": 10.0, "warm solve": 1.0}  # CPU s (issue 24)
+TARGETS = {"solve": 20.0, "replay": 40.0, "then": 10.0, "warm solve": 1.0,  # CPU s (issue 24)
+           "readme": None}
 
 
 def run(args, cache, cwd, stdin=None):
@@ -83,18 +85,27 @@ def main():
         cold = run(CLI + replay, cache, work)
         rows.append(("cli.py replay --scene exp2_ideal (empty cache)", "replay", cold,
                      run(CLI + replay, cache, work)))
+        readme = ["replay", "--out", os.path.join(work, "out-paper")]  # the README's set-up
+        cache = os.path.join(work, "cache-readme")
+        os.mkdir(cache)
+        cold = run(CLI + readme, cache, work)
+        rows.append(("cli.py replay (exp2_paper, empty cache)", "readme", cold,
+                     run(CLI + readme, cache, work)))
     finally:
         shutil.rmtree(work, ignore_errors=True)
     print(f"# {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{time.strftime('%Y-%m-%d')}; CPU = user + sys of the process")
     print(f"{'first command on an empty cache':52} {'cold CPU':>9} {'cold wall':>10} "
-          f"{'warm CPU':>9} {'warm wall':>10} {'target':>8}")
+          f"{'warm CPU':>9} {'warm wall':>10} {'compiling':>10} {'target':>8}")
     for label, kind, (c_cpu, c_wall), (w_cpu, w_wall) in rows:
+        target = "" if TARGETS[kind] is None else f"{TARGETS[kind]:7.0f}s"
         print(f"{label:52} {c_cpu:8.1f}s {c_wall:9.1f}s {w_cpu:8.2f}s {w_wall:9.2f}s "
-              f"{TARGETS[kind]:7.0f}s")
+              f"{c_cpu - w_cpu:9.1f}s {target:>8}")
     w_cpu = rows[0][3][0]
     print(f"{'warm solve (the first row, run again)':52} {'':9} {'':10} {w_cpu:8.2f}s "
-          f"{rows[0][3][1]:9.2f}s {TARGETS['warm solve']:7.1f}s")
+          f"{rows[0][3][1]:9.2f}s {'':10} {TARGETS['warm solve']:7.1f}s")
+    print("compiling = cold CPU - warm CPU; targets are of the cold CPU (the warm solve's: "
+          "its CPU)")
 
 
 if __name__ == "__main__":

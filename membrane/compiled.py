@@ -25,7 +25,9 @@ def solver_cached(material, contact=None, radius=0.015) -> bool:
     compile (a law whose free path is scanned for a limit point)."""
     from .contact import Frictionless
     from .kernels import shooting
+    from .model import kernel_parameters
     buffer = np.empty(1)
     contact = Frictionless() if contact is None else contact
-    return in_cache(shooting.shoot, 0.0, 0.0, 0.0, 0.0, material.parameters(),
-                    contact.parameters(radius), 0.0, buffer, buffer, shooting.PROBLEM_MEMBRANE)
+    mat, law = kernel_parameters(material.parameters(), contact.parameters(radius))
+    return in_cache(shooting.shoot, 0.0, 0.0, 0.0, 0.0, mat, law, 0.0, buffer, buffer,
+                    shooting.PROBLEM_MEMBRANE)

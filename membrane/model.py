@@ -20,9 +20,10 @@ from .kernels import integrator
 from .kernels import shooting as K
 from .kernels import status as S
 from . import cold_start
-from .kernels.contact import X_POLE, disc_profile, edge_state, flat_contact
+from .kernels.contact import (X_POLE, FrictionlessParameters, disc_profile, edge_state,
+                              flat_contact)
 from .kernels.equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
-from .kernels.materials import tension
+from .kernels.materials import MooneyRivlinParameters, tension
 from ._results import buffers, read_shot, stats_counts
 from .kernels.rk45 import N_STATS
 from ._windows import multi_root_windows
@@ -42,6 +43,19 @@ GRAVITY = 9.81  # m/s^2, as in the paper (F = m g)
 # as the free state (load 0): the search on the load cannot close there
 BONDED_FREE_MATCH = 1e3
 NEGLIGIBLE_LOAD = 1e-150  # f = F / (2 h C1 r0) below which a load changes no digit
+
+
+def kernel_parameters(mat, contact):
+    """The kernels' form of a material's and a contact law's parameters. The
+    default pairing, Mooney-Rivlin on a frictionless plate (the paper's, and
+    every default), keeps its named tuples, whose types select kernels
+    compiled for it alone; any other passes plain arrays, which share one
+    compile choosing the law at run time: a compile of its own for every
+    pairing would multiply what a user trying laws, and the test suite,
+    wait for (docs/accuracy-and-speed.md, "Time to first result")."""
+    if isinstance(mat, MooneyRivlinParameters) and isinstance(contact, FrictionlessParameters):
+        return mat, contact
+    return np.asarray(mat, dtype=float), np.asarray(contact, dtype=float)
 
 
 def _finite_nonneg(name, value, unit):
@@ -198,10 +212,10 @@ class Membrane:
             raise InvalidInputError(
                 f"rtol = {rtol!r}: must lie in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g}]")
         self.rtol = rtol
-        self._mat = self.material.parameters()
-        integrator.ensure(self._mat)  # the law's integrator, by symbol, before any kernel runs
         self.contact.check(self.radius)
-        self._contact = self.contact.parameters(self.radius)
+        self._mat, self._contact = kernel_parameters(self.material.parameters(),
+                                                     self.contact.parameters(self.radius))
+        integrator.ensure(self._mat)  # the law's integrator, by symbol, before any kernel runs
         self._bonded = isinstance(self.contact, BondedDisc)
         self._key = cold_start.key_of(self._mat, self._contact)  # the cold-start surface's
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)

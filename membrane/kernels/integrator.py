@@ -15,6 +15,7 @@ the intrinsic calls it while a caller compiles. Run as plain Python
 (NUMBA_DISABLE_JIT=1), :func:`integrate_law` is :func:`rk45.integrate`.
 """
 import llvmlite.binding as llvm
+import numpy as np
 from llvmlite import ir
 from numba import carray, cfunc, config, njit, types
 from numba.core import cgutils
@@ -23,13 +24,15 @@ from numba.extending import intrinsic
 
 from .materials import (GentParameters, MooneyRivlinParameters, OgdenParameters,
                         YeohParameters)
+from . import cache
 from .rk45 import N_STATS, integrate
 
-ABI = 1  # the C function's argument list below; a change renames its symbols
+ABI = 2  # the C function's argument list below (cache.py keeps callers' caches in step)
 _PTR = types.CPointer(types.float64)
-# (problem, x0, x1, y, n, params, n_params, mat, rtol, atol, out_x, n_out, out_y, stats)
+# (problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol, out_x, n_out, out_y, stats)
 C_SIGNATURE = types.int64(types.int64, types.float64, types.float64, _PTR, types.intp, _PTR,
-                          types.intp, _PTR, types.float64, _PTR, _PTR, types.intp, _PTR, _PTR)
+                          types.intp, _PTR, types.intp, types.float64, _PTR, _PTR, types.intp,
+                          _PTR, _PTR)
 
 
 @njit(cache=True, inline="always")
@@ -42,49 +45,63 @@ def _run(problem, x0, x1, y_p, n, params_p, n_params, mat, rtol, atol_p, out_x_p
 
 
 # one wrapper a law: the C function's body, decorated on first use (ensure)
-def _integrate_mooney_rivlin(problem, x0, x1, y, n, params, n_params, mat, rtol, atol, out_x,
-                             n_out, out_y, stats):
+def _integrate_mooney_rivlin(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
+                             out_x, n_out, out_y, stats):
     return _run(problem, x0, x1, y, n, params, n_params,
                 MooneyRivlinParameters(mat[0], mat[1]), rtol, atol, out_x, n_out, out_y, stats)
 
 
-def _integrate_gent(problem, x0, x1, y, n, params, n_params, mat, rtol, atol, out_x, n_out,
-                    out_y, stats):
+def _integrate_gent(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
+                    out_x, n_out, out_y, stats):
     return _run(problem, x0, x1, y, n, params, n_params, GentParameters(mat[0], mat[1]), rtol,
                 atol, out_x, n_out, out_y, stats)
 
 
-def _integrate_yeoh(problem, x0, x1, y, n, params, n_params, mat, rtol, atol, out_x, n_out,
-                    out_y, stats):
+def _integrate_yeoh(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
+                    out_x, n_out, out_y, stats):
     return _run(problem, x0, x1, y, n, params, n_params,
                 YeohParameters(mat[0], mat[1], mat[2]), rtol, atol, out_x, n_out, out_y, stats)
 
 
-def _integrate_ogden(problem, x0, x1, y, n, params, n_params, mat, rtol, atol, out_x, n_out,
-                     out_y, stats):
+def _integrate_ogden(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
+                     out_x, n_out, out_y, stats):
     return _run(problem, x0, x1, y, n, params, n_params,
                 OgdenParameters(mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6], mat[7]),
                 rtol, atol, out_x, n_out, out_y, stats)
 
 
+def _integrate_any(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
+                   out_x, n_out, out_y, stats):
+    """Every law at once, chosen by the id in a plain array (the shared compile)."""
+    return _run(problem, x0, x1, y, n, params, n_params, carray(mat, (n_mat,)), rtol, atol, out_x,
+                n_out, out_y, stats)
+
+
+ANY = "any"  # the key of the plain array's integrator
 WRAPPERS = {MooneyRivlinParameters: _integrate_mooney_rivlin, GentParameters: _integrate_gent,
-            YeohParameters: _integrate_yeoh, OgdenParameters: _integrate_ogden}
+            YeohParameters: _integrate_yeoh, OgdenParameters: _integrate_ogden,
+            ANY: _integrate_any}
 _COMPILED = {}  # parameter type -> its compiled C function
 
 
 def symbol(law):
-    return f"membrane_integrate_{law.__name__}_v{ABI}"
+    return f"membrane_integrate_{law if law == ANY else law.__name__}_v{ABI}"
 
 
 def ensure(mat):
     """Compile (or load from the cache) the integrator of mat's law and
-    register its symbol; mat: kernel parameters or their type. A no-op run
-    as plain Python."""
-    law = mat if isinstance(mat, type) else type(mat)
+    register its symbol; mat: kernel parameters (a named tuple, or a plain
+    array for the shared compile), or their type. A no-op run as plain
+    Python."""
+    if isinstance(mat, (type, str)):
+        law = mat
+    else:
+        law = ANY if isinstance(mat, np.ndarray) else type(mat)
     if config.DISABLE_JIT or law in _COMPILED:
         return
+    cache.check_once(integrate)  # (before any caller of the symbols is loaded)
     if law not in WRAPPERS:
-        raise TypeError(f"no integrator for kernel parameters of type {law.__name__}")
+        raise TypeError(f"no integrator for kernel parameters of type {law}")
     compiled = cfunc(C_SIGNATURE, cache=True)(WRAPPERS[law])
     llvm.add_symbol(symbol(law), compiled.address)
     _COMPILED[law] = compiled
@@ -92,11 +109,11 @@ def ensure(mat):
 
 def _integrate_law(typingctx, problem, x0, x1, y, params, mat, rtol, atol, out_x, out_y,
                    stats):
-    law = getattr(mat, "instance_class", None)
+    law = ANY if isinstance(mat, types.Array) else getattr(mat, "instance_class", None)
     if law not in WRAPPERS:
         raise TypingError(f"integrate_law: kernel parameters of type {mat} have no integrator "
                           "(a law's parameters are its named tuple: Material.parameters())")
-    for arg in (y, params, atol, out_x, out_y, stats):
+    for arg in (y, params, atol, out_x, out_y, stats) + ((mat,) if law == ANY else ()):
         if not (isinstance(arg, types.Array) and arg.layout == "C"):
             raise TypingError(f"integrate_law: {arg} is not a C-contiguous array")
     ensure(law)
@@ -107,18 +124,24 @@ def _integrate_law(typingctx, problem, x0, x1, y, params, mat, rtol, atol, out_x
         arrays = [context.make_array(sig.args[i])(context, builder, args[i])
                   for i in (3, 4, 7, 8, 9, 10)]
         y_a, p_a, at_a, ox_a, oy_a, st_a = arrays
-        slot = cgutils.alloca_once_value(builder, mat_v)  # the tuple's floats, in a row
         double_p = ir.PointerType(ir.DoubleType())
         i64, double = ir.IntType(64), ir.DoubleType()
+        if law == ANY:
+            mat_a = context.make_array(sig.args[5])(context, builder, mat_v)
+            mat_ptr, n_mat = mat_a.data, builder.extract_value(mat_a.shape, 0)
+        else:
+            slot = cgutils.alloca_once_value(builder, mat_v)  # the tuple's floats, in a row
+            mat_ptr = builder.bitcast(slot, double_p)
+            n_mat = ir.Constant(i64, len(mat))
         fnty = ir.FunctionType(i64, [i64, double, double, double_p, i64, double_p, i64,
-                                     double_p, double, double_p, double_p, i64, double_p,
+                                     double_p, i64, double, double_p, double_p, i64, double_p,
                                      double_p])
         fn = cgutils.get_or_insert_function(builder.module, fnty, symbol(law))
         return builder.call(fn, [problem_v, x0_v, x1_v, y_a.data,
                                  builder.extract_value(y_a.shape, 0), p_a.data,
-                                 builder.extract_value(p_a.shape, 0),
-                                 builder.bitcast(slot, double_p), rtol_v, at_a.data, ox_a.data,
-                                 builder.extract_value(ox_a.shape, 0), oy_a.data, st_a.data])
+                                 builder.extract_value(p_a.shape, 0), mat_ptr, n_mat, rtol_v,
+                                 at_a.data, ox_a.data, builder.extract_value(ox_a.shape, 0),
+                                 oy_a.data, st_a.data])
     return signature, codegen
 
 

@@ -198,11 +198,11 @@ def ogden_tensions(mat, e1, e2):
 
 
 @njit(cache=True)
-def tensions_by_id(mat, e1, e2):
-    """tensions() of a plain array [law id, ...]: every law, chosen at run time."""
+def other_tensions(mat, e1, e2):
+    """tensions_by_id() of every law but Mooney-Rivlin's, called rather than
+    inlined: inlined at the integrator's stages, the three laws tripled its
+    compile time."""
     law = int(mat[0])
-    if law == MOONEY_RIVLIN:
-        return mooney_rivlin_tensions(mat[1], e1, e2)
     if law == GENT:
         return gent_tensions(mat[1], e1, e2)
     if law == YEOH:
@@ -211,6 +211,14 @@ def tensions_by_id(mat, e1, e2):
         return ogden_tensions(mat, e1, e2)
     nan = float("nan")
     return nan, nan, nan, nan
+
+
+@njit(cache=True, inline="always")
+def tensions_by_id(mat, e1, e2):
+    """tensions() of a plain array [law id, ...]: every law, chosen at run time."""
+    if int(mat[0]) == MOONEY_RIVLIN:
+        return mooney_rivlin_tensions(mat[1], e1, e2)
+    return other_tensions(mat, e1, e2)
 
 
 def tensions(mat, e1, e2):
@@ -233,7 +241,7 @@ def tensions(mat, e1, e2):
     return nan, nan, nan, nan
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tension_by_id(mat, e1, e2):
     """tension() of a plain array [law id, ...], the law chosen at run time."""
     if int(mat[0]) == MOONEY_RIVLIN:

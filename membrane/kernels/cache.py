@@ -1,0 +1,58 @@
+"""One stamp for every kernel's numba cache.
+
+numba checks a cached function against its own file alone, yet a kernel's
+compiled code holds copies of the kernels it calls, and calls the
+integrator's C functions by name (integrator.py): after an edit to one
+kernel file, the others' cached code is stale (a crash, where a C function's
+arguments changed). So the caches are kept for one state of the whole
+folder: the first kernel use of a process (integrator.ensure) compares a
+hash of every kernel source with the one stored beside the caches, and
+removes the folder's cache files if they differ. An installed package never
+sees it change; a checkout being edited recompiles once per edit.
+"""
+import glob
+import hashlib
+import os
+import tempfile
+
+MARKER = "membrane-kernels.sha256"
+_CHECKED = []
+
+
+def sources_hash():
+    folder = os.path.dirname(os.path.abspath(__file__))
+    digest = hashlib.sha256()
+    for path in sorted(glob.glob(os.path.join(folder, "*.py"))):
+        with open(path, "rb") as fh:
+            digest.update(os.path.basename(path).encode() + b"\0" + fh.read())
+    return digest.hexdigest()
+
+
+def check_once(kernel):
+    """Make the kernels' cache folder (kernel's, a dispatcher of this folder)
+    agree with the sources, once a process."""
+    if _CHECKED:
+        return
+    _CHECKED.append(True)
+    try:
+        folder = kernel._cache._cache_path
+    except AttributeError:  # plain Python (NUMBA_DISABLE_JIT) or another numba
+        return
+    marker = os.path.join(folder, MARKER)
+    now = sources_hash()
+    try:
+        with open(marker) as fh:
+            if fh.read().strip() == now:
+                return
+    except OSError:
+        pass
+    try:
+        for path in glob.glob(os.path.join(folder, "*.nb[ic]")):
+            os.unlink(path)
+        os.makedirs(folder, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(now + "\n")
+        os.replace(tmp, marker)
+    except OSError:  # a read-only cache folder: numba keeps its own stamps there
+        pass
