@@ -151,6 +151,19 @@ class Equilibrium:
                                     f"{PROFILE_POINTS_MAX} (each is a step of the integrator)")
         return self.membrane._profile(self, n)
 
+    def largest_stretch(self, n: int = 201) -> float:
+        """The largest principal stretch anywhere in the sheet (meridian or
+        hoop, contact disc or free ring), over the profile's n points: what a
+        silicone's working limit is checked against. 1.0 when flat."""
+        if not self.lifted:
+            return 1.0
+        n = int(n)
+        if not 4 <= n <= PROFILE_POINTS_MAX:
+            raise InvalidInputError(f"largest_stretch n = {n}: need at least 4 points and at "
+                                    f"most {PROFILE_POINTS_MAX}")
+        _, e1, e2, _, _ = self.membrane._shape(self, n)
+        return float(max((1.0 + e1).max(), (1.0 + e2).max(), self.stretch0))
+
 
 _EQ_DEFAULTS = {f.name: f.default for f in fields(Equilibrium)
                 if f.default is not MISSING}
@@ -696,13 +709,29 @@ class Membrane:
     # ---------------------------------------------------------------- shape
     def _profile(self, eq, n):
         r0 = self.radius
+        import pandas as pd  # (only a profile needs it: a solve does not import it)
         if eq._shot is None:  # flat
             x = np.linspace(0.0, r0, n)
             one = np.ones(n)
             zero = np.zeros(n)
-            import pandas as pd  # (only a profile needs it: a solve does not import it)
             return pd.DataFrame({"x": x, "rho": x, "eta": zero, "l1": one, "l2": one,
                                  "T1": zero, "T2": zero, "theta": zero})
+        x, e1, e2, eta, theta = self._shape(eq, n)
+        t1 = np.array([tension(self._mat, a, b)[0] for a, b in zip(e1, e2)])
+        t2 = np.array([tension(self._mat, b, a)[0] for a, b in zip(e1, e2)])
+        return pd.DataFrame({
+            "x": x * r0, "rho": x * (1.0 + e2) * r0, "eta": eta * r0,
+            "l1": 1.0 + e1, "l2": 1.0 + e2,
+            "T1": t1 * self.tension_scale, "T2": t2 * self.tension_scale, "theta": theta,
+        })
+
+    def _shape(self, eq, n):
+        """(x, e1, e2, eta, theta), non-dimensional, from the pole to the
+        clamp: the profile's geometry and strains without its tensions."""
+        if eq._shot is None:  # flat
+            x = np.linspace(0.0, 1.0, n)
+            zero = np.zeros(n)
+            return x, zero, zero, zero, zero
         P, delta, rhoG, omr = eq._shot
         y0 = np.zeros(N_STATE)
         _, xG, w, s0 = edge_state(self._contact, P, delta, rhoG, omr, self._mat, self.rtol,
@@ -729,14 +758,7 @@ class Membrane:
         e2 = np.concatenate((e2_c, y_all[:, Y_DISP] / x_free))
         eta = np.concatenate((eta_c, h0 - y_all[:, Y_HEIGHT]))
         theta = np.concatenate((theta_c, y_all[:, Y_THETA]))
-        t1 = np.array([tension(self._mat, a, b)[0] for a, b in zip(e1, e2)])
-        t2 = np.array([tension(self._mat, b, a)[0] for a, b in zip(e1, e2)])
-        import pandas as pd
-        return pd.DataFrame({
-            "x": x * r0, "rho": x * (1.0 + e2) * r0, "eta": eta * r0,
-            "l1": 1.0 + e1, "l2": 1.0 + e2,
-            "T1": t1 * self.tension_scale, "T2": t2 * self.tension_scale, "theta": theta,
-        })
+        return x, e1, e2, eta, theta
 
 
 _HEAVY = {}  # (material, contact) parameters -> heavy_load()

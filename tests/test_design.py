@@ -105,3 +105,15 @@ def test_cli_bad_input(args, needle):
     r = run_cli("design", *args)
     assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_largest_stretch_is_the_profiles_largest():
+    """Equilibrium.largest_stretch (strains only, no tensions, no frame)
+    against the full profile's l1 and l2 at the same points: the same
+    numbers, and a flat sheet's 1."""
+    m = Membrane(0.015, 0.002)
+    for eq in (m.solve(8e3, 0.5), m.pressure_for(0.012, 1.0), m.solve(6e3, 0.0)):
+        pr = eq.profile(161)
+        assert eq.largest_stretch(161) == max(pr.l1.max(), pr.l2.max(), eq.stretch0)
+        assert eq.largest_stretch(161) > 1.2
+    assert m.solve(100.0, 5.0).largest_stretch() == 1.0  # below p_min: flat

@@ -64,10 +64,7 @@ class DesignResult:
 
 def largest_stretch(eq, n=PROFILE_POINTS):
     """The largest principal stretch anywhere in the sheet at this state."""
-    if not eq.lifted:
-        return 1.0
-    pr = eq.profile(n)
-    return float(max(pr.l1.max(), pr.l2.max(), eq.stretch0))
+    return eq.largest_stretch(n)
 
 
 class DesignGrid:
