@@ -28,7 +28,9 @@ def _readme_cli_commands(files=("README.md",)):
 # regulator-sim serves until interrupted and stream needs it running (two
 # terminals): tests/test_stream.py runs that pair as processes instead
 INTERACTIVE = ("regulator-sim", "stream")
-COMMANDS = [c for c in _readme_cli_commands(DOCS) if c[0] not in INTERACTIVE]
+# a command that two pages both show runs once
+COMMANDS = [list(c) for c in dict.fromkeys(tuple(c) for c in _readme_cli_commands(DOCS)
+                                           if c[0] not in INTERACTIVE)]
 
 
 def test_readme_has_commands():
