@@ -58,6 +58,32 @@ def stream(cache, work):
         sim.wait(timeout=10)
 
 
+FLOOR = """import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def one(x):
+    return x[0] + 1.0
+
+
+one(np.zeros(2))
+"""
+
+
+def numba_floor(work):
+    """(cold, warm) of the least a numba program costs: import numpy and
+    numba, and call one cached @njit function of an array. A warm command
+    cannot go below its warm figure (numba loads its typing registries, and
+    with them scipy.linalg for its BLAS check, at the first call)."""
+    script = os.path.join(work, "numba_floor.py")
+    with open(script, "w") as fh:
+        fh.write(FLOOR)
+    cache = os.path.join(work, "cache-floor")
+    os.mkdir(cache)
+    return run([sys.executable, script], cache, work), run([sys.executable, script], cache, work)
+
+
 def main():
     work = tempfile.mkdtemp(prefix="startup-")
     rows = []
@@ -91,6 +117,7 @@ def main():
         cold = run(CLI + readme, cache, work)
         rows.append(("cli.py replay (exp2_paper, empty cache)", "readme", cold,
                      run(CLI + readme, cache, work)))
+        floor = numba_floor(work)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     print(f"# {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
@@ -104,6 +131,8 @@ def main():
     w_cpu = rows[0][3][0]
     print(f"{'warm solve (the first row, run again)':52} {'':9} {'':10} {w_cpu:8.2f}s "
           f"{rows[0][3][1]:9.2f}s {'':10} {TARGETS['warm solve']:7.1f}s")
+    print(f"{'numba alone: one cached @njit call (the floor)':52} {floor[0][0]:8.1f}s "
+          f"{floor[0][1]:9.1f}s {floor[1][0]:8.2f}s {floor[1][1]:9.2f}s")
     print("compiling = cold CPU - warm CPU; targets are of the cold CPU (the warm solve's: "
           "its CPU)")
 

@@ -28,9 +28,23 @@ def _readme_cli_commands(files=("README.md",)):
 # regulator-sim serves until interrupted and stream needs it running (two
 # terminals): tests/test_stream.py runs that pair as processes instead
 INTERACTIVE = ("regulator-sim", "stream")
-# a command that two pages both show runs once
-COMMANDS = [list(c) for c in dict.fromkeys(tuple(c) for c in _readme_cli_commands(DOCS)
-                                           if c[0] not in INTERACTIVE)]
+
+
+def _as_run(command):
+    """What the test runs of a command: a replay's --out is replaced by a
+    temporary folder, so two replays differing only there are one run."""
+    c = list(command)
+    if c[0] == "replay" and "--out" in c:
+        del c[c.index("--out"):c.index("--out") + 2]
+    return tuple(c)
+
+
+# a command that two pages both show (or show with another --out) runs once
+_FIRST = {}
+for _c in _readme_cli_commands(DOCS):
+    if _c[0] not in INTERACTIVE:
+        _FIRST.setdefault(_as_run(_c), _c)
+COMMANDS = list(_FIRST.values())
 
 
 def test_readme_has_commands():
