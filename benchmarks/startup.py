@@ -58,7 +58,9 @@ def stream(cache, work):
         sim.wait(timeout=10)
 
 
-FLOOR = """import numpy as np
+FLOOR = """import os
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the commands set it
+import numpy as np
 from numba import njit
 
 

@@ -18,6 +18,8 @@ from .options import HelpFormatter
 
 COMMANDS = (solve, table, table_info, replay, stream, regulator_sim, stack, crosscheck, design,
             fit, figures, bench)
+# the solid FE cross-check's sparse and dense linear algebra may use BLAS threads
+MANY_THREADS = ("crosscheck",)
 TAGLINE = ("Inflation of a clamped elastic membrane under a rigid load: solve it, tabulate "
            "it, and control the force it exerts through a pressure regulator.")
 
@@ -89,6 +91,10 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     name = args.prog_name = f"{parser.prog} {args.command}"
+    if args.command not in MANY_THREADS and "numpy" not in sys.modules:
+        # the commands' numerics are scalar kernels: OpenBLAS's thread pool,
+        # started when numpy loads, only spins (0.3 s of CPU per command)
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if args.command != "regulator-sim":  # the simulator sets its own
         signal.signal(signal.SIGTERM, _on_sigterm)
         signal.signal(signal.SIGINT, _on_sigint)
