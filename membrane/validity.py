@@ -52,8 +52,8 @@ def warnings_for(eq):
                 f"{ring:.2g} sheet thicknesses wide, narrower than {limit:.2g} "
                 f"({RING_SCALE:g} sqrt(h r0)): bending, which membrane theory ignores, "
                 f"carries load there, and on the solid FE map rings this narrow can be off "
-                f"by more than {100 * RELIABLE_ERROR:g} % (docs/validation.md; check this "
-                "state with cli.py crosscheck)",)
+                f"by more than {100 * RELIABLE_ERROR:g} % (check this state against a solid "
+                "model: membrane-actuator crosscheck with the same options)",)
     return ()
 
 

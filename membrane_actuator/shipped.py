@@ -3,7 +3,7 @@ profiles) and the user's own data live. The lower floors never guess a
 file: they take paths, and the commands and reports resolve them here.
 
 In a checkout (an editable install included) the data are the folders
-``tables/``, ``scenes/`` and ``devices/`` beside the packages. An installed
+``tables/``, ``scenes/``, ``examples/`` and ``devices/`` beside the packages. An installed
 wheel carries them as package data under ``membrane_actuator/data/`` and
 never writes there: what the package makes for the user (a regenerated default table)
 goes to the per-user data folder, ``$MEMBRANE_ACTUATOR_DATA`` if set, else
@@ -17,6 +17,18 @@ PACKAGE_DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 DEFAULT_TABLE_NAME = "default.parquet"
 DEFAULT_SCENE_NAME = "exp2_paper.toml"
 DEFAULT_DEVICE_PROFILE = "generic_ao.toml"
+# what ships, by folder, and the extensions a name may leave out
+KINDS = {"scenes": (".toml",), "tables": (".parquet",), "examples": (".csv", ".toml"),
+         "devices": (".toml",)}
+# a line for the files whose own first lines do not describe them
+DESCRIPTIONS = {
+    "default.parquet": "the controller's table: (h0, F) -> p for the paper's Ecoflex 00-50 "
+                       "membrane, 0-20 mm x 0-4 N, 201 x 161 nodes",
+    "ecoflex0030_gent.toml": "Ecoflex 00-30 in Gent's form, fitted to ecoflex0030_uniaxial: "
+                             "a --material-file",
+    "exp2_heights.csv": "Experiment 2's plate trajectory, 5 -> 15 -> 5 mm (t_s, height_mm), "
+                        "for stream --heights",
+}
 
 
 def is_checkout():
@@ -25,7 +37,7 @@ def is_checkout():
 
 
 def shipped(kind, name=""):
-    """Path of a shipped data file (kind: 'tables', 'scenes' or 'devices')."""
+    """Path of a shipped data file (kind: a key of KINDS)."""
     base = SOURCE_ROOT if is_checkout() else PACKAGE_DATA
     return os.path.join(base, kind, name)
 
@@ -92,7 +104,60 @@ def default_table(membrane=None, log=print):
         from membrane import Membrane
         from membrane import tables as tb
         path = writable(path)
-        log(f"making the default table {path} first (python cli.py table)")
+        log(f"making the default table {path} first (the table command)")
         frame, spec, seconds, _ = tb.generate(membrane or Membrane())
         tb.write_table(frame, spec, path, seconds)
     return path
+
+
+def find(value, *kinds):
+    """A data file the user named: value itself where a file of that path
+    exists; else, for a bare name (``exp2_ideal``, ``exp2_ideal.toml``) or a
+    path under a kind's own folder as the docs write them
+    (``scenes/exp2_ideal.toml``), the shipped file of that name among kinds;
+    else value unchanged, for the reader to say it does not exist."""
+    if value is None or os.path.exists(value):
+        return value
+    folder, base = os.path.split(os.path.normpath(str(value)))
+    stem, ext = os.path.splitext(base)
+    for kind in kinds:
+        if folder not in ("", kind):
+            continue
+        for suffix in KINDS[kind]:
+            if ext not in ("", suffix):
+                continue
+            name = stem + suffix
+            path = default_table_path() if (kind, name) == ("tables", DEFAULT_TABLE_NAME) \
+                else shipped(kind, name)
+            if os.path.isfile(path):
+                return path
+    return value
+
+
+def describe(path):
+    """One line about a shipped file: its leading comment's first sentence."""
+    name = os.path.basename(path)
+    if name in DESCRIPTIONS:
+        return DESCRIPTIONS[name]
+    words = []
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            if not line.startswith("#"):
+                break
+            words += line.lstrip("#").split()
+    text = " ".join(words)
+    if ". " in text:
+        text = text[:text.index(". ")]
+    text = text.rstrip(".")
+    return text if len(text) <= 90 else text[:87].rsplit(" ", 1)[0] + " ..."
+
+
+def listing():
+    """[(kind, name, path)] of every shipped data file, by kind and name."""
+    rows = []
+    for kind, suffixes in KINDS.items():
+        folder = shipped(kind)
+        names = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
+        rows += [(kind, os.path.splitext(n)[0], os.path.join(folder, n)) for n in names
+                 if n.endswith(suffixes)]
+    return rows

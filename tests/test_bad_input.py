@@ -59,7 +59,7 @@ CASES = [
       "{tables}/fw.parquet"], "kind 'forward'"),
     (["stream", "--port", "/dev/null", "--scene", "{scene:[trajectory]\ntrial_s = 5e-324\n"
       "[targets]\nforce_n = [1.0]\n}"], "trajectory.trial_s"),
-    (["replay", "--scene", "{scene:[targets]\nforce_n = [5.0]\n}"], "python cli.py table"),
+    (["replay", "--scene", "{scene:[targets]\nforce_n = [5.0]\n}"], "membrane-actuator table"),
     (["replay", "--scene", "{scene:[targets]\nforce_n = [1.0]\n[effects.resolution]\n"
       "step_pa = 0\n}"], "step_pa"),
     (["replay", "--scene", "{scene:seed = -1\n[targets]\nforce_n = [1.0]\n"

@@ -97,4 +97,4 @@ def test_without_felupe_the_command_says_how_to_install_it():
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 2, r.stderr
-    assert 'pip install -e ".[fe]"' in r.stderr and "Traceback" not in r.stderr
+    assert 'pip install "membrane-actuator[fe]"' in r.stderr and "Traceback" not in r.stderr

@@ -2,6 +2,7 @@
 virtual environment, run from another folder, it solves, reads its shipped
 table, replays a short scene, and writes nothing into the installation. It
 installs three top-level names, no generic one."""
+import json
 import os
 import shutil
 import subprocess
@@ -107,5 +108,18 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     out = _run([str(py), "-c", "from membrane_actuator.shipped import scene_path; "
                 "print(scene_path('exp2_paper.toml'))"], cwd=work, env=env)
     assert os.path.exists(out.stdout.strip())
+    # shipped data by name, from the installation (tests/test_data.py: the same in a checkout)
+    out = _run([exe, "data", "--json"], cwd=work, env=env)
+    listed = {(r["kind"], r["name"]): r["path"] for r in json.loads(out.stdout)}
+    assert ("examples", "ecoflex0030_uniaxial") in listed and ("scenes", "exp2_ideal") in listed
+    assert all(p.startswith(site) for p in listed.values()), listed
+    out = _run([exe, "table-info", "default"], cwd=work, env=env)
+    assert "(checked)" in out.stdout
+    out = _run([exe, "fit", "--law", "gent", "--uniaxial", "ecoflex0030_uniaxial"], cwd=work,
+               env=env)
+    assert "r2 = 0.98" in out.stdout
+    out = _run([str(py), "-c", "from membrane_actuator.shipped import find; "
+                "print(find('scenes/exp2_ideal.toml', 'scenes'))"], cwd=work, env=env)
+    assert out.stdout.strip() == listed[("scenes", "exp2_ideal")]
     after = [f for f in _tree(site) if "__pycache__" not in f]
     assert after == [f for f in before if "__pycache__" not in f]  # nothing written there

@@ -122,8 +122,8 @@ def _fits_the_table(scene, fc):
             name = scene["membrane"].get("table") or "the default table"
             raise SceneError(
                 f"targets.force_n[{k}] = {F!r} N: outside {name}'s forces [{lo:g}, {hi:g}] N; "
-                f"make a table that reaches it (python cli.py table --f-max-n {F:g} --out "
-                f"tables/to-{F:g}n.parquet, with the scene's membrane options) and name it in "
+                f"make a table that reaches it (membrane-actuator table --f-max-n {F:g} --out "
+                f"to-{F:g}n.parquet, with the scene's membrane options) and name it in "
                 "[membrane] table")
 
 

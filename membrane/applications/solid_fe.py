@@ -29,7 +29,8 @@ import scipy.sparse.linalg
 
 from ..errors import InvalidInputError, MembraneError, SolverError
 
-INSTALL_HINT = 'pip install -e ".[fe]" (felupe, GPL-3.0-or-later, an optional extra)'
+INSTALL_HINT = ('pip install "membrane-actuator[fe]" (felupe, GPL-3.0-or-later, an optional '
+                'extra; in a checkout: pip install -e ".[fe]")')
 # near incompressibility by a bulk modulus of this many shear moduli: the
 # volume then changes by ~p/K ~ 1e-5 at these pressures, far below the
 # height differences the cross-check looks for

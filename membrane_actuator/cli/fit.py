@@ -4,6 +4,7 @@ import math
 import os
 
 from .errors import UsageError
+from .data_files import data_file
 from .options import LawNames, add_json, check_outputs, number
 
 NAME = "fit"
@@ -27,9 +28,9 @@ def add_arguments(p):
     p.add_argument("--law", required=True, choices=LawNames(), metavar="LAW",
                    help="the material law: %(choices)s")
     for kind, what in KINDS:
-        p.add_argument(f"--{kind}", metavar="CSV", action="append",
+        p.add_argument(f"--{kind}", metavar="CSV", action="append", type=data_file("examples"),
                        help=f"{what}: columns stretch,stress_pa (repeatable)")
-    p.add_argument("--inflation", metavar="CSV", action="append",
+    p.add_argument("--inflation", metavar="CSV", action="append", type=data_file("examples"),
                    help="inflation of the membrane: columns pressure_pa,force_n,height_m")
     p.add_argument("--weighting", choices=("relative", "absolute"), default="relative",
                    help="residuals relative to the data (small strains count) or in Pa")

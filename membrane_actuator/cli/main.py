@@ -10,14 +10,14 @@ import signal
 import sys
 import traceback
 
-from . import (bench, crosscheck, design, figures, fit, regulator_sim, replay, solve, stack,
+from . import (bench, crosscheck, data, design, figures, fit, regulator_sim, replay, solve, stack,
                stream, table, table_info)
 from .errors import (EXIT_DEVICE, EXIT_INTERNAL, EXIT_SIGINT, EXIT_SIGTERM, EXIT_USAGE,
                      DeviceFault, UsageError)
 from .options import HelpFormatter
 
 COMMANDS = (solve, table, table_info, replay, stream, regulator_sim, stack, crosscheck, design,
-            fit, figures, bench)
+            fit, figures, bench, data)
 # the solid FE cross-check's sparse and dense linear algebra may use BLAS threads
 MANY_THREADS = ("crosscheck",)
 TAGLINE = ("Inflation of a clamped elastic membrane under a rigid load: solve it, tabulate "
@@ -126,6 +126,9 @@ def _run(args, name):
     except KeyboardInterrupt:
         print(f"{name}: interrupted (Ctrl-C)", file=sys.stderr)
         return EXIT_SIGINT
+    except BrokenPipeError:  # the reader went away (| head): nothing more to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as exc:  # the last guard: one line, the traceback only on request
         if args.debug:
             traceback.print_exc()

@@ -9,6 +9,7 @@ import math
 import os
 import sys
 
+from .data_files import data_file
 from .errors import UsageError
 
 ECOFLEX_00_50 = "the paper's Ecoflex 00-50: C1 = 8045 Pa, C2 = 5015 Pa"
@@ -114,6 +115,7 @@ def add_material_options(p, title=f"material (default: {ECOFLEX_00_50})"):
                    help="any registered law as LAW:KEY=VALUE,..., moduli in Pa, e.g. "
                         "gent:mu=14332,jm=50 (docs/cli.md lists the laws and their keys)")
     g.add_argument("--material-file", metavar="FILE.toml", default=None,
+                   type=data_file("examples"),
                    help="a [material] table with law = \"...\" and the same keys (what fit "
                         "--out writes)")
     return g
@@ -213,7 +215,7 @@ def add_link_options(p):
     p.add_argument("--protocol", choices=("ascii", "modbus"), default="ascii",
                    help="ascii (the serial bridge's wire format) or modbus (Modbus RTU to an "
                         "analogue-output module driving the K8P)")
-    p.add_argument("--device-profile", metavar="FILE.toml",
+    p.add_argument("--device-profile", metavar="FILE.toml", type=data_file("devices"),
                    help="modbus: the module's register map (default: devices/generic_ao.toml)")
     p.add_argument("--unit-id", type=int, help="modbus: the module's unit id (default: the "
                                                "profile's)")

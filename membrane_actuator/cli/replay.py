@@ -3,6 +3,7 @@ import os
 import sys
 
 from .errors import EXIT_SIGINT, EXIT_SIGTERM, UsageError
+from .data_files import data_file
 from .options import announce_compile, check_outputs, folder_outputs
 
 NAME = "replay"
@@ -22,7 +23,8 @@ COMPILE_S = 30  # from an empty cache (benchmarks/startup.py)
 
 
 def add_arguments(p):
-    p.add_argument("--scene", metavar="FILE", help="scene (default: scenes/exp2_paper.toml)")
+    p.add_argument("--scene", metavar="FILE", type=data_file("scenes"),
+                   help="scene, a file or a shipped name (default: exp2_paper)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<the scene's name>)")
 
 
@@ -38,10 +40,12 @@ def load(path):
 
 
 def table_for(scene, log):
-    """The scene's table, or the shipped default table (made first if missing)."""
+    """The scene's table (a file or a shipped name), or the shipped default
+    table (made first if missing)."""
     from controller.replay import scene_membrane
-    from membrane_actuator.shipped import default_table
-    return scene["membrane"].get("table") or default_table(scene_membrane(scene), log)
+    from membrane_actuator.shipped import default_table, find
+    named = scene["membrane"].get("table")
+    return find(named, "tables") if named else default_table(scene_membrane(scene), log)
 
 
 def write_run(frame, summary, out):

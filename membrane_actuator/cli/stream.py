@@ -2,8 +2,9 @@
 import sys
 
 from .errors import EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
-from .options import (add_link_options, check_outputs, device_profile_from_args, ends_with,
-                      integer, number)
+from .data_files import data_file
+from .options import (add_link_options, check_outputs, device_profile_from_args,
+                      ends_with, integer, number)
 
 NAME = "stream"
 HELP = "stream force-control setpoints to a regulator"
@@ -27,12 +28,13 @@ def add_arguments(p):
     p.add_argument("--port", required=True, help="serial device, pty path or pyserial URL")
     add_link_options(p)
     p.add_argument("--force-n", type=float, help="force to hold")
-    p.add_argument("--heights", metavar="FILE", help="CSV with t_s, height_mm")
-    p.add_argument("--scene", metavar="FILE", help="or a replay scene: one trial of its "
+    p.add_argument("--heights", metavar="FILE", type=data_file("examples"),
+                   help="CSV with t_s, height_mm")
+    p.add_argument("--scene", metavar="FILE", type=data_file("scenes"), help="or a replay scene: one trial of its "
                                                    "trajectory (and its first target force)")
     p.add_argument("--log", metavar="FILE.parquet", help="tick log (Parquet)")
     p.add_argument("--rate-hz", type=float, default=100.0, help="control rate, at most 1000")
-    p.add_argument("--table", default=None,
+    p.add_argument("--table", default=None, type=data_file("tables"),
                    help="(h0, F) table (default: tables/default.parquet)")
     p.add_argument("--ceiling-kpa", type=float, default=20.0, help="safety ceiling")
     p.add_argument("--rate-limit-kpa-s", type=float, default=None, help="setpoint rate limit")

@@ -1,6 +1,7 @@
 """``table-info``: what a table holds, its metadata checked."""
 import json
 
+from .data_files import data_file
 from .options import add_json
 
 NAME = "table-info"
@@ -15,7 +16,9 @@ table-info tables/default.parquet --json
 
 
 def add_arguments(p):
-    p.add_argument("file", help="a table file (.parquet) written by the table command")
+    p.add_argument("file", type=data_file("tables"),
+                   help="a table file (.parquet) written by the table command, or a shipped "
+                        "name (default)")
     add_json(p, "the metadata as JSON")
 
 

@@ -1,0 +1,40 @@
+"""``data``: what ships with the package, by name."""
+import json
+
+from .options import add_json
+
+NAME = "data"
+HELP = "list the shipped scenes, tables, examples and device profiles"
+DESCRIPTION = ("List the data that ship with the package, one line each: replay scenes, the "
+               "controller's table, example test data and material files, Modbus device "
+               "profiles. Every option that reads such a file (--scene, --table, --heights, "
+               "fit's data, --material-file, --device-profile) also takes its name.")
+EXAMPLES = """
+data
+data --json
+"""
+HEADINGS = {"scenes": "scenes (replay --scene, stream --scene)",
+            "tables": "tables (table-info, stream --table, a scene's membrane.table)",
+            "examples": "examples (fit's data, --material-file, stream --heights)",
+            "devices": "device profiles (--device-profile)"}
+
+
+def add_arguments(p):
+    add_json(p, "a list of {kind, name, path, description}")
+
+
+def run(args):
+    from membrane_actuator.shipped import describe, listing
+    rows = [{"kind": kind, "name": name, "path": path, "description": describe(path)}
+            for kind, name, path in listing()]
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    width = max(len(r["name"]) for r in rows)
+    kind = None
+    for r in rows:
+        if r["kind"] != kind:
+            kind = r["kind"]
+            print(("\n" if r is not rows[0] else "") + HEADINGS[kind])
+        print(f"  {r['name']:{width}}  {r['description']}")
+    return 0
