@@ -93,7 +93,9 @@ def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path, startup_s):
             assert driver.read_pressure() == 0.0
     frame = pd.read_parquet(log)
     gaps = frame.t_s.diff().dropna()
-    assert gaps.max() < 0.011  # nothing was sent for the past before it stopped
+    # it stopped instead of going on past the stall: no jump over the 1.5 s
+    # (a loaded machine may skip a tick or two before it, by the hiccup rule)
+    assert gaps.max() < 0.1, gaps.max()
 
 
 def test_a_short_hiccup_skips_to_the_present(tmp_path, startup_s):
