@@ -9,7 +9,7 @@ import pytest
 from cli_helpers import ROOT, run_cli
 
 
-DOCS = ("README.md", "docs/physics.md", "docs/tables.md", "docs/control.md", "docs/replay.md",
+DOCS = ("README.md", "docs/guide.md", "docs/physics.md", "docs/tables.md", "docs/control.md", "docs/replay.md",
         "docs/accuracy-and-speed.md", "docs/design.md")
 
 
@@ -49,16 +49,16 @@ COMMANDS = list(_FIRST.values())
 
 def test_readme_has_commands():
     assert len(COMMANDS) >= 5
-    assert {c[0] for c in _readme_cli_commands()} >= set(INTERACTIVE)
+    assert {c[0] for c in _readme_cli_commands(("docs/guide.md",))} >= set(INTERACTIVE)
     assert len(STREAMS) == 2 and sum("modbus" in c for c in STREAMS) == 1
 
 
-STREAMS = [c for c in _readme_cli_commands() if c[0] == "stream"]
+STREAMS = [c for c in _readme_cli_commands(("docs/guide.md",)) if c[0] == "stream"]
 
 
 @pytest.mark.parametrize("stream", STREAMS, ids=[" ".join(c[:3]) for c in STREAMS])
 def test_readme_stream_example_runs(stream, tmp_path):
-    """The README's two-terminal examples (the ASCII bridge, the Modbus
+    """The guide's two-terminal examples (the ASCII bridge, the Modbus
     module), each with the port its simulator prints."""
     from sim_helpers import regulator_sim
     sim = ("--protocol", "modbus") if "modbus" in stream else ()
@@ -111,3 +111,37 @@ def test_readme_command_runs(args, tmp_path, monkeypatch):
 def test_main_command_prints_what_the_readme_says():
     proc = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 100)
     assert "5.01195 mm" in proc.stdout and "1.1341333" in proc.stdout
+
+
+def test_readme_is_a_first_page():
+    """At most 6,000 bytes, the sections a first page needs, no issue
+    numbers, no path outside the repository, and a LICENSE beside it."""
+    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    assert len(text.encode()) <= 6000
+    headings = re.findall(r"^## (.+)$", text, flags=re.M)
+    assert headings == ["Install", "Quick start", "The commands people run most", "Tests",
+                        "Speed", "Limits", "Documentation", "License and citation"], headings
+    assert not re.search(r"\bissues? \d", text) and "../" not in text
+    assert "Python 3.11" in text and "Modelling the inflation of an elastic membrane" in text
+    assert os.path.exists(os.path.join(ROOT, "LICENSE"))
+    for link in re.findall(r"\]\(([^)#]+)\)", text):  # every link into the repository resolves
+        assert os.path.exists(os.path.join(ROOT, link)), link
+
+
+def test_readme_quick_start_runs_and_prints_what_it_says(tmp_path, monkeypatch, capsys):
+    """The Python quick start, run as written in an empty folder: it writes
+    its figure and prints the numbers the text after it quotes."""
+    import matplotlib
+    matplotlib.use("Agg")
+    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    [code] = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert 8 <= len(code.strip().splitlines()) <= 16
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert (tmp_path / "shape.png").stat().st_size > 5000
+    h0, radius = re.search(r"h0 = ([\d.]+) mm, contact radius ([\d.]+) mm", out).groups()
+    pressure = re.search(r"^(\d+) Pa$", out, flags=re.M).group(1)
+    said = text.split("```python", 1)[1].split("```", 2)[1]
+    assert f"h0 = {h0} mm" in said and f"contact radius of {radius} mm" in said
+    assert f"{pressure} Pa" in said

@@ -6,7 +6,7 @@ no figures for it and no K8P datasheet was at hand, so every number below is
 marked as assumed: typical of proportional micro regulators, to be replaced
 by the datasheet's values. A real K8P takes an analogue command (0-10 V or
 4-20 mA); this package drives it through a serial-to-analogue bridge that
-speaks the wire format in controller/link/ascii_codec.py (see the README).
+speaks the wire format in controller/link/ascii_codec.py (docs/control.md).
 """
 from dataclasses import dataclass, field
 

@@ -165,7 +165,7 @@ def report(out, quick=False):
                      f"{r['p0_rel_error']:.1e} | {r['solve_s'] * 1e6:.0f} us | {r['rk_steps']} |")
     lines += ["", "![solver](solver_pareto.png)", "", "## Tables", "",
               "Off-grid points with F >= 0.1 N and h0 from 0.5 to 20 mm (below 0.1 N see the "
-              "README's interpolation table).", "",
+              "graded force axis in docs/control.md).", "",
               "| points per axis | nodes | generation | file | max p0 error | median p0 error "
               "| max force error |", "|---|---|---|---|---|---|---|"]
     for r in table_rows:
