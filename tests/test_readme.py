@@ -20,8 +20,10 @@ def _readme_cli_commands(files=("README.md",)):
     for block in blocks:
         for line in block.splitlines():
             line = line.split("#")[0].strip()
-            if line.startswith("python cli.py"):
+            if line.startswith("python cli.py"):  # in a checkout
                 commands.append(shlex.split(line)[2:])
+            elif line.startswith("membrane-actuator "):  # the console script: the same program
+                commands.append(shlex.split(line)[1:])
     return commands
 
 
@@ -32,14 +34,22 @@ INTERACTIVE = ("regulator-sim", "stream")
 
 def _as_run(command):
     """What the test runs of a command: a replay's --out is replaced by a
-    temporary folder, so two replays differing only there are one run."""
+    temporary folder, and a shipped file is the same file by name or by
+    path, so two commands differing only there are one run."""
+    from membrane_actuator.shipped import KINDS, find
     c = list(command)
     if c[0] == "replay" and "--out" in c:
         del c[c.index("--out"):c.index("--out") + 2]
-    return tuple(c)
+    def same_file(a):
+        if os.path.isfile(os.path.join(ROOT, a)):
+            return os.path.realpath(os.path.join(ROOT, a))
+        found = find(a, *KINDS)
+        return os.path.realpath(found) if found != a else a
+    return tuple(same_file(a) for a in c)
 
 
-# a command that two pages both show (or show with another --out) runs once
+# a command that two pages both show (or show with another --out, or names a
+# shipped file another way) runs once
 _FIRST = {}
 for _c in _readme_cli_commands(DOCS):
     if _c[0] not in INTERACTIVE:
@@ -104,7 +114,7 @@ def test_readme_command_runs(args, tmp_path, monkeypatch):
                 args[args.index("--out") + 1] = str(tmp_path / "replay")
             else:
                 args += ["--out", str(tmp_path / "replay")]
-    proc = run_cli(*args)
+    proc = run_cli(*args, cwd=tmp_path)  # from a folder of its own, as a wheel user runs them
     assert proc.returncode == 0, proc.stderr
 
 

@@ -13,6 +13,7 @@ import zipfile
 import pytest
 
 from conftest import JIT_DISABLED, ROOT
+from test_readme import _readme_cli_commands
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(JIT_DISABLED, reason="builds and installs; JIT run only")]
@@ -121,5 +122,12 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     out = _run([str(py), "-c", "from membrane_actuator.shipped import find; "
                 "print(find('scenes/exp2_ideal.toml', 'scenes'))"], cwd=work, env=env)
     assert out.stdout.strip() == listed[("scenes", "exp2_ideal")]
+    # the README's commands as written, in this empty folder; a replay and a
+    # design take minutes as plain Python, so those two run compiled from an
+    # empty folder in tests/test_readme.py, and here only their data resolve
+    readme = [c for c in _readme_cli_commands() if c[0] not in ("replay", "design")]
+    assert len(readme) >= 3
+    for command in readme:
+        _run([exe, *command], cwd=work, env=env)
     after = [f for f in _tree(site) if "__pycache__" not in f]
     assert after == [f for f in before if "__pycache__" not in f]  # nothing written there
