@@ -136,6 +136,40 @@ class Equilibrium:
     def warnings(self) -> list[str]:
         return list(warnings_for(self))
 
+    def __repr__(self) -> str:
+        state = ", ".join(w for w, on in (("lifted", self.lifted), ("in contact", self.in_contact))
+                          if on) or "flat, no contact"
+        return (f"Equilibrium(p={self.pressure:.6g} Pa, F={self.force:.6g} N, "
+                f"h0={self.height * 1e3:.6g} mm, l0={self.stretch0:.6g}, "
+                f"contact radius={self.contact_radius * 1e3:.4g} mm, "
+                f"V={self.volume * 1e9:.5g} mm^3, {state}, {_first_clause(self.branch)})")
+
+    def to_dict(self) -> dict:
+        """The public fields and the warnings, as plain Python values (what
+        ``json.dumps`` takes; SI units, the fields' names).
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> d = Membrane().solve(5e3, 0.981).to_dict()
+        >>> round(d["height"] * 1e3, 3), d["lifted"], d["branch"]
+        (5.012, True, 'unique')
+        """
+        out = {}
+        for f in fields(self):
+            if f.name.startswith("_") or f.name == "membrane":
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, (bool, np.bool_)):
+                value = bool(value)
+            elif isinstance(value, (int, np.integer)):
+                value = int(value)
+            elif isinstance(value, (float, np.floating)):
+                value = float(value)
+            out[f.name] = value
+        out["warnings"] = self.warnings
+        return out
+
     def profile(self, n: int = 201) -> pd.DataFrame:
         """Deformed shape as a DataFrame, from the pole to the clamp.
 
@@ -163,6 +197,12 @@ class Equilibrium:
                                     f"most {PROFILE_POINTS_MAX}")
         _, e1, e2, _, _ = self.membrane._shape(self, n)
         return float(max((1.0 + e1).max(), (1.0 + e2).max(), self.stretch0))
+
+
+def _first_clause(text, most=56):
+    """A branch's description up to its first ':' or ';', at most most characters."""
+    short = text.split(";")[0].split(":")[0].strip()
+    return short if len(short) <= most else short[:most - 3].rsplit(" ", 1)[0] + " ..."
 
 
 _EQ_DEFAULTS = {f.name: f.default for f in fields(Equilibrium)
@@ -251,6 +291,45 @@ class Membrane:
     def __repr__(self):
         return (f"Membrane(radius={self.radius!r}, thickness={self.thickness!r}, "
                 f"material={self.material!r}, rtol={self.rtol!r}, contact={self.contact!r})")
+
+    def sweep(self, pressure=None, force=None, height=None) -> pd.DataFrame:
+        """Many states at once: two of pressure (Pa), force (N) and height
+        (m), scalars or arrays that broadcast, solved for the third.
+
+        Parameters
+        ----------
+        pressure, force, height : float or array_like, two of them
+            (pressure, force): the height, as :meth:`solve`; (height, force):
+            the pressure, as :meth:`pressure_for` (each state started from
+            the one before); (height, pressure): the force, as
+            :meth:`force_for`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per state, in C order of the broadcast shape: pressure_pa,
+            force_n, height_m, plate_height_m, stretch0, contact_radius_m
+            (reference), volume_m3 and status (ok, not_lifted, unreachable,
+            failed). A state without an equilibrium is a row with its status
+            and NaN values.
+
+        Raises
+        ------
+        InvalidInputError
+            Not two of the three, shapes that do not broadcast, or a value
+            that is not a finite number >= 0 (named with its index).
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> frame = Membrane().sweep(pressure=[4e3, 8e3], force=[[0.5], [1.0], [2.0]])
+        >>> frame.shape
+        (6, 8)
+        >>> [round(h * 1e3, 2) for h in frame.height_m[:2]]
+        [5.43, 10.28]
+        """
+        from .sweep import sweep
+        return sweep(self, pressure=pressure, force=force, height=height)
 
     def with_contact(self, contact: ContactLaw) -> Membrane:
         """The same sheet (radius, thickness, material, rtol) with another contact law."""

@@ -85,6 +85,28 @@ class Table:
     metadata: dict
     path: str = ""
 
+    def _summary(self) -> list[tuple[str, str]]:
+        from .materials import material_from_metadata
+        meta, m, g = self.metadata, self.metadata["membrane"], self.metadata["grid"]
+        inner = g["inner"]
+        return [("kind", meta["kind"] + (" (non-dimensional)" if meta.get("nondimensional")
+                                         else "")),
+                ("membrane", f"r0 = {m['radius_m'] * 1e3:g} mm, h = {m['thickness_m'] * 1e3:g} "
+                             f"mm, {material_from_metadata(m).describe()}"),
+                ("grid", f"{g['force']['count']} forces 0-{g['force']['max']:g} N x "
+                         f"{inner['count']} {inner['name']}s 0-{inner['max']:g} {inner['unit']}"),
+                ("path", self.path or "(in memory)")]
+
+    def __repr__(self) -> str:
+        return "Table(" + ", ".join(v for _, v in self._summary()) + ")"
+
+    def _repr_html_(self) -> str:
+        import html
+        rows = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>"
+                       for k, v in self._summary())
+        return f"<table><caption>membrane.Table</caption>{rows}</table>"
+
     @property
     def kind(self) -> str:
         return self.metadata["kind"]

@@ -155,3 +155,13 @@ def test_readme_quick_start_runs_and_prints_what_it_says(tmp_path, monkeypatch, 
     said = text.split("```python", 1)[1].split("```", 2)[1]
     assert f"h0 = {h0} mm" in said and f"contact radius of {radius} mm" in said
     assert f"{pressure} Pa" in said
+
+
+def test_the_guides_python_runs(monkeypatch):
+    """docs/guide.md's Python, from the checkout's root (its table path)."""
+    text = open(os.path.join(ROOT, "docs", "guide.md"), encoding="utf-8").read()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks
+    monkeypatch.chdir(ROOT)
+    for code in blocks:
+        exec(compile(code, "docs/guide.md", "exec"), {})

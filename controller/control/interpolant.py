@@ -46,6 +46,11 @@ class ForceController:
     PLATE_TOL = 1e-12  # m, the fixed point's step at which it stops
     PLATE_ITERATIONS = 30
 
+    def __repr__(self) -> str:
+        return (f"ForceController(heights {self.h_range[0] * 1e3:g}-{self.h_range[1] * 1e3:g} mm "
+                f"({self.height}), forces {self.f_range[0]:g}-{self.f_range[1]:g} N "
+                f"({self.grading}), clamp={self.clamp}, table={self.table.path or '(in memory)'!r})")
+
     def __init__(self, table: Table, clamp: bool = False, height: str = "mid-surface"):
         meta = table.metadata
         if meta.get("kind") != "inverse":

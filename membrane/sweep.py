@@ -1,0 +1,94 @@
+"""Many states at once, as a table: what a notebook wants from the model.
+
+Membrane.sweep takes two of pressure, force and height (scalars or arrays
+that broadcast, SI units) and returns a pandas DataFrame, one row per
+state in C order of the broadcast shape. A state without an equilibrium is
+a row with its status and NaN values, not an exception; a value that is not
+a number, negative or infinite is refused before any solve, naming it.
+"""
+import math
+
+import numpy as np
+
+from .errors import InvalidInputError, NoEquilibriumError, SolverError
+
+# the two given quantities -> the method that solves for the third
+MODES = {("pressure", "force"): "solve", ("height", "force"): "pressure_for",
+         ("height", "pressure"): "force_for"}
+COLUMNS = ("pressure_pa", "force_n", "height_m", "plate_height_m", "stretch0",
+           "contact_radius_m", "volume_m3", "status")
+STATUSES = ("ok", "not_lifted", "unreachable", "failed")  # as a table's nodes
+
+
+def _checked(name, value):
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name} = {value!r}: not numbers") from None
+    bad = ~(np.isfinite(array) & (array >= 0.0))
+    if bad.any():
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = f"[{', '.join(map(str, index))}]" if array.ndim else ""
+        raise InvalidInputError(f"{name}{where} = {float(array[index])!r}: must be finite and >= 0")
+    return array
+
+
+def sweep(membrane, pressure=None, force=None, height=None):
+    """The states of membrane at every combination of two broadcast inputs:
+    (pressure, force) solves for the height, (height, force) for the
+    pressure, (height, pressure) for the force. pressure_for starts each
+    state from the one before it (continuation). Load control starts each
+    from the cold-start surface, one integration, as solve does. force_for
+    starts cold too: its warm Newton stops on the shooting residual and was
+    seen to leave 1.3e-8 of the force (at 10.1 kPa, 10 mm) where the cold
+    search leaves 2e-10, against a solve at rtol 1e-13."""
+    given = {k: v for k, v in (("height", height), ("pressure", pressure), ("force", force))
+             if v is not None}
+    mode = MODES.get(tuple(given))
+    if mode is None:
+        raise InvalidInputError(f"sweep: give two of pressure, force and height, not "
+                                f"{', '.join(given) or 'none'}")
+    arrays = {k: _checked(k, v) for k, v in given.items()}
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
+    except ValueError:
+        raise InvalidInputError("sweep: " + " and ".join(f"{k} of shape {a.shape}" for k, a in
+                                                         arrays.items()) +
+                                " do not broadcast") from None
+    flat = [np.broadcast_to(a, shape).ravel() for a in arrays.values()]
+    solve = getattr(membrane, mode)
+    rows, guess = [], None
+    for values in zip(*flat):
+        try:
+            eq = solve(*values, guess=guess) if mode == "pressure_for" else solve(*values)
+        except NoEquilibriumError:
+            rows.append(_missing(mode, values, "unreachable"))
+            guess = None
+            continue
+        except SolverError:
+            rows.append(_missing(mode, values, "failed"))
+            guess = None
+            continue
+        rows.append(_row(eq))
+        guess = eq if eq.lifted else None
+    import pandas as pd
+    frame = pd.DataFrame(rows, columns=list(COLUMNS))
+    frame["status"] = pd.Categorical(frame["status"], categories=list(STATUSES))
+    return frame
+
+
+def _row(eq):
+    return (eq.pressure, eq.force, eq.height, eq.plate_height, eq.stretch0,
+            eq.contact_radius, eq.volume, "ok" if eq.lifted else "not_lifted")
+
+
+def _missing(mode, values, status):
+    """The given inputs in their columns, NaN for the rest."""
+    named = dict(zip(_names(mode), values))
+    nan = math.nan
+    return (named.get("pressure", nan), named.get("force", nan), named.get("height", nan),
+            nan, nan, nan, nan, status)
+
+
+def _names(mode):
+    return next(key for key, m in MODES.items() if m == mode)

@@ -1,0 +1,120 @@
+"""The model in a notebook: Membrane.sweep over broadcast arrays, compact
+reprs, Equilibrium.to_dict, and the docstrings' examples run as doctests."""
+import dataclasses
+import doctest
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import DEFAULT_TABLE
+from membrane import (BondedDisc, Gent, InvalidInputError, Membrane, MooneyRivlin, Ogden,
+                      SlidingFriction, Yeoh, load_table)
+
+# two answers to the same root, one reached from a neighbour, agree to the
+# solver's tolerance (rtol 1e-9 on the shooting residual); 10 rtol leaves
+# room for the conditioning of the inverse modes' two nested unknowns
+REL = 10 * Membrane().rtol
+
+
+def test_sweep_broadcasts_to_the_solves_it_stands_for():
+    m = Membrane()
+    frame = m.sweep(pressure=[4e3, 8e3], force=[[0.5], [1.0], [2.0]])
+    assert list(frame.columns) == ["pressure_pa", "force_n", "height_m", "plate_height_m",
+                                   "stretch0", "contact_radius_m", "volume_m3", "status"]
+    assert len(frame) == 6
+    for row, (F, p) in zip(frame.itertuples(), [(F, p) for F in (0.5, 1.0, 2.0)
+                                                for p in (4e3, 8e3)]):
+        eq = m.solve(p, F)  # load control starts cold, as solve does: the same numbers
+        assert (row.pressure_pa, row.force_n) == (p, F)
+        assert (row.height_m, row.plate_height_m, row.stretch0, row.contact_radius_m,
+                row.volume_m3) == (eq.height, eq.plate_height, eq.stretch0, eq.contact_radius,
+                                   eq.volume)
+        assert row.status == "ok"
+
+
+@pytest.mark.parametrize("mode, given, solve", [
+    ("pressure_for", dict(height=np.linspace(0.004, 0.018, 8), force=1.0),
+     lambda m, h, F: m.pressure_for(h, F).pressure),
+    ("force_for", dict(height=0.01, pressure=np.linspace(5e3, 14e3, 8)),
+     lambda m, h, p: m.force_for(h, p).force),
+])
+def test_inverse_sweeps_agree_with_one_solve_a_state(mode, given, solve):
+    m = Membrane()
+    frame = m.sweep(**given)
+    column = "pressure_pa" if mode == "pressure_for" else "force_n"
+    h, other = np.broadcast_arrays(*given.values())
+    for value, hk, ok in zip(frame[column], h, other):
+        assert value == pytest.approx(solve(m, hk, ok), rel=REL)
+    assert (frame.status == "ok").all()
+
+
+def test_a_state_without_an_equilibrium_is_a_row_not_an_exception():
+    m = Membrane(material=Gent(mu=20273, jm=17.7))  # locks near stretch 3.2
+    frame = m.sweep(height=[0.02, 0.04, 0.03], force=0.5)
+    assert list(frame.status) == ["ok", "unreachable", "ok"]
+    lost = frame.iloc[1]
+    assert lost.height_m == 0.04 and lost.force_n == 0.5
+    assert all(math.isnan(lost[c]) for c in ("pressure_pa", "stretch0", "volume_m3"))
+    flat = Membrane().sweep(pressure=100.0, force=[5.0, 8.0])  # below p_min = F / (pi r0^2)
+    assert list(flat.status) == ["not_lifted", "not_lifted"] and (flat.height_m == 0).all()
+
+
+@pytest.mark.nojit
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(pressure=[4e3, -1.0], force=1.0), "pressure[1] = -1.0"),
+    (dict(pressure=4e3, force=[[1.0, float("nan")]]), "force[0, 1] = nan"),
+    (dict(pressure=["a"], force=1.0), "not numbers"),
+    (dict(pressure=4e3), "two of pressure, force and height"),
+    (dict(pressure=4e3, force=1.0, height=0.01), "two of pressure, force and height"),
+    (dict(pressure=[1e3, 2e3], force=[1.0, 2.0, 3.0]), "do not broadcast"),
+])
+def test_bad_sweeps_are_refused_naming_the_value(kwargs, needle):
+    with pytest.raises(InvalidInputError) as info:
+        Membrane().sweep(**kwargs)
+    assert needle in str(info.value)
+
+
+def test_reprs_are_short_and_rounded():
+    m = Membrane()
+    yeoh = Membrane(material=Yeoh(13871.83, -1132.581, 125.8357))
+    states = [m.solve(5e3, 0.981), m.solve(100.0, 5.0), m.force_for(0.02, 3e3),
+              m.pressure_for(0.01, 1.0), yeoh.solve(8e3, 2.0)]
+    for eq in states:
+        text = repr(eq)
+        assert len(text) <= 200 and "\n" not in text, text
+        assert not any(len(digits) > 6 for digits in
+                       __import__("re").findall(r"\d+\.(\d+)", text)), text
+    assert "h0=5.01195 mm" in repr(states[0])
+    table = load_table(DEFAULT_TABLE)
+    assert len(repr(table)) <= 200 and "201 heights" in repr(table)
+    assert "<table>" in table._repr_html_()
+    from controller import ForceController
+    fc = repr(ForceController(table))
+    assert fc.startswith("ForceController(") and len(fc) <= 200 and "0-20 mm" in fc
+    for obj in (MooneyRivlin(), Gent(14332, 50), Ogden(mu=(1e4,), alpha=(2.0,)),
+                SlidingFriction(0.3, "outward"), BondedDisc(0.005), m):
+        assert len(repr(obj)) <= 200
+
+
+def test_to_dict_is_public_and_json():
+    eq = Membrane().solve(5e3, 0.981)
+    d = eq.to_dict()
+    public = {f.name for f in dataclasses.fields(eq)} - {"membrane", "_shot"}
+    assert set(d) == public | {"warnings"}
+    assert json.loads(json.dumps(d)) == d
+    assert d["height"] == eq.height and d["lifted"] is True and isinstance(d["iterations"], int)
+
+
+def test_the_docstrings_examples_run():
+    import membrane.model
+    result = doctest.testmod(membrane.model, optionflags=doctest.ELLIPSIS)
+    assert result.attempted >= 3 and result.failed == 0
+
+
+def test_a_sweep_is_a_frame_with_categorical_status():
+    frame = Membrane().sweep(height=0.01, force=[0.5, 1.0])
+    assert isinstance(frame, pd.DataFrame)
+    assert list(frame.status.cat.categories) == ["ok", "not_lifted", "unreachable", "failed"]
