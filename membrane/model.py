@@ -185,6 +185,13 @@ class Equilibrium:
                                     f"{PROFILE_POINTS_MAX} (each is a step of the integrator)")
         return self.membrane._profile(self, n)
 
+    def plot(self, ax=None, n: int = 201):
+        """Draw this state to scale: the sheet in section, the plate and the
+        clamp, the plate's height marked (:func:`membrane.plotting.plot_profile`).
+        Returns the matplotlib Axes (a new figure's unless ax is given)."""
+        from .plotting import plot_profile
+        return plot_profile(self, ax=ax, n=n)
+
     def largest_stretch(self, n: int = 201) -> float:
         """The largest principal stretch anywhere in the sheet (meridian or
         hoop, contact disc or free ring), over the profile's n points: what a

@@ -118,3 +118,30 @@ def test_a_sweep_is_a_frame_with_categorical_status():
     frame = Membrane().sweep(height=0.01, force=[0.5, 1.0])
     assert isinstance(frame, pd.DataFrame)
     assert list(frame.status.cat.categories) == ["ok", "not_lifted", "unreachable", "failed"]
+
+
+def test_a_state_draws_itself_and_solve_writes_the_figure(tmp_path):
+    """Equilibrium.plot draws the sheet in section across both halves, the
+    plate at its height and the clamp, to scale; solve --plot writes it."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from cli_helpers import run_cli
+    eq = Membrane().solve(5e3, 0.981)
+    ax = eq.plot()
+    assert ax.get_aspect() == 1.0  # to scale
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels == ["sheet", "clamp", "plate"]
+    plate = [p for p in ax.patches if p.get_label() == "plate"][0]
+    top = eq.membrane.thickness / 2 * 1e3  # the undeformed top surface
+    assert plate.get_y() == pytest.approx(top + eq.plate_height * 1e3)
+    assert plate.get_width() > 2 * eq.contact_radius_deformed * 1e3
+    sheet = [p for p in ax.patches if p.get_label() == "sheet"][0].get_xy()  # the right half
+    # reaches the clamp, its outer surface within half a thickness (1 mm) of r0
+    assert sheet[:, 0].max() == pytest.approx(15.0, abs=top + 0.01)
+    assert sheet[:, 1].max() == pytest.approx(eq.height * 1e3 + top, rel=0.05)
+    out = tmp_path / "state.png"
+    proc = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 100, "--plot", out)
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10000
+    bad = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 100, "--plot", tmp_path / "x.pdf")
+    assert bad.returncode == 2 and "--plot" in bad.stderr

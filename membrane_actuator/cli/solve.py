@@ -3,8 +3,8 @@ import json
 import os
 
 from .errors import UsageError
-from .options import (add_json, add_load, add_membrane_options, check_outputs, force_from_args,
-                      membrane_from_args, number)
+from .options import (add_json, add_load, add_membrane_options, check_outputs, ends_with,
+                      force_from_args, membrane_from_args, number)
 
 NAME = "solve"
 HELP = "one equilibrium from two of pressure, force, height"
@@ -15,6 +15,7 @@ EXAMPLES = """
 solve --pressure-kpa 5 --mass-g 100
 solve --height-mm 10 --force-n 1 --json
 solve --height-mm 10 --pressure-kpa 9 --profile shape.csv
+solve --pressure-kpa 8 --force-n 1 --plot state.png
 solve --material gent:mu=14332,jm=50 --pressure-kpa 3 --force-n 0.5
 """
 PROFILE_POINTS_MIN = 4
@@ -27,6 +28,8 @@ def add_arguments(p):
     add_json(p)
     p.add_argument("--profile", metavar="FILE", help="write the deformed shape (.csv or .parquet)")
     p.add_argument("--profile-points", type=int, default=201, help="rows of --profile")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the state: sheet, plate and clamp "
+                                                      "to scale")
 
 
 def equilibrium_json(eq):
@@ -97,6 +100,9 @@ def run(args):
         if os.path.splitext(args.profile)[1].lower() not in (".csv", ".parquet"):
             raise UsageError(f"--profile {args.profile!r}: the file must end in .csv or .parquet")
         check_outputs([("--profile", args.profile, False)])
+    if args.plot:
+        ends_with("--plot", args.plot, ".png")
+        check_outputs([("--plot", args.plot, False)])
     m = membrane_from_args(args)
     if height is None:
         eq = m.solve(pressure * 1e3, force)
@@ -106,5 +112,9 @@ def run(args):
         eq = m.force_for(height * 1e-3, pressure * 1e3)
     if args.profile:
         write_profile(eq.profile(args.profile_points), args.profile)
+    if args.plot:
+        from membrane_actuator.reports.plots import pyplot, save_figure
+        pyplot()
+        save_figure(eq.plot().figure, args.plot)
     print(json.dumps(equilibrium_json(eq)) if args.json else equilibrium_summary(eq, m))
     return 0
