@@ -613,12 +613,41 @@ class Membrane:
     # ------------------------------------------------------------ load control
     def solve(self, pressure: float, force: float = 0.0,
               guess: Equilibrium | None = None) -> Equilibrium:
-        """Equilibrium under pressure p (Pa) with a load F (N) on the plate.
+        """The equilibrium under a pressure with a load on the plate (load control).
 
-        p <= p_min = F / (pi r0^2) leaves the load resting on a flat membrane
-        (lifted False). For a material with a limit point the stable branch
-        (smallest stretch) is returned and ``branch`` says if others exist.
-        guess: a nearby lifted Equilibrium to start from (continuation).
+        Parameters
+        ----------
+        pressure : float
+            Pa, the pressure under the sheet.
+        force : float
+            N, the load on the plate (its weight, for a free plate).
+        guess : Equilibrium, optional
+            A nearby lifted state to start from (continuation); it may only
+            speed the solve up, never change its answer.
+
+        Returns
+        -------
+        Equilibrium
+            Its ``height`` is the plate's h0 (the sheet's mid-surface under
+            it). At p <= p_min = F / (pi r0^2) the load rests on a flat sheet
+            (``lifted`` False). Where a pressure holds several states (a law
+            with a limit point, a heavy load) the stable one of smallest
+            stretch, and ``branch`` says which.
+
+        Raises
+        ------
+        InvalidInputError
+            A value that is not a finite number >= 0, or outside the working
+            bounds.
+        NoEquilibriumError
+            No state of this material holds the load (e.g. past Gent's locking).
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> eq = Membrane().solve(pressure=5e3, force=0.981)
+        >>> round(eq.height * 1e3, 5), round(eq.stretch0, 7)
+        (5.01195, 1.1341333)
         """
         p = _finite_nonneg("pressure", pressure, "Pa")
         F = _finite_nonneg("force", force, "N")
@@ -696,9 +725,37 @@ class Membrane:
     # --------------------------------------------------------- inverse modes
     def pressure_for(self, height: float, force: float = 0.0,
                      guess: Equilibrium | None = None) -> Equilibrium:
-        """Pressure (Pa) that holds a load F (N) with the plate at height h (m).
+        """The state in which a load is held with the plate at a given height:
+        the controller's question.
 
-        guess: a nearby lifted Equilibrium to start from (continuation)."""
+        Parameters
+        ----------
+        height : float
+            m, the plate's h0 (the sheet's mid-surface under it).
+        force : float
+            N, the load on the plate.
+        guess : Equilibrium, optional
+            A nearby lifted state to start from (continuation).
+
+        Returns
+        -------
+        Equilibrium
+            Its ``pressure`` is the pressure that holds it (Pa).
+
+        Raises
+        ------
+        InvalidInputError
+            A value that is not a finite number >= 0, or outside the working
+            bounds.
+        UnreachableError
+            No pressure holds the plate that high under that load.
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> round(Membrane().pressure_for(height=0.010, force=1.0).pressure)
+        9088
+        """
         h = _finite_nonneg("height", height, "m")
         F = _finite_nonneg("force", force, "N")
         if h == 0.0:
@@ -731,11 +788,35 @@ class Membrane:
 
     def force_for(self, height: float, pressure: float,
                   guess: Equilibrium | None = None) -> Equilibrium:
-        """Force (N) on a plate held at height h (m) under pressure p (Pa).
+        """The state of a sheet pressing on a plate held at a given height.
 
-        If the freely inflated membrane stays at or below the plate there is
-        no contact: force 0, in_contact False, height the free apex height.
-        guess: a nearby lifted Equilibrium to start from (continuation).
+        Parameters
+        ----------
+        height : float
+            m, the plate's h0 (the sheet's mid-surface under it).
+        pressure : float
+            Pa, the pressure under the sheet.
+        guess : Equilibrium, optional
+            A nearby lifted state to start from (continuation).
+
+        Returns
+        -------
+        Equilibrium
+            Its ``force`` is the force the sheet exerts on the plate (N). If
+            the freely inflated sheet stays at or below the plate there is no
+            contact: force 0, ``in_contact`` False, ``height`` the free apex's.
+
+        Raises
+        ------
+        InvalidInputError
+            A value that is not a finite number >= 0, or outside the working
+            bounds.
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> round(Membrane().force_for(height=0.010, pressure=9e3).force, 4)
+        0.9621
         """
         h = _finite_nonneg("height", height, "m")
         p = _finite_nonneg("pressure", pressure, "Pa")

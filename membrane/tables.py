@@ -594,14 +594,35 @@ def _check_grid(path, frame, meta):
 
 
 def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Table:
-    """Load and check a table; returns a :class:`Table`.
+    """Load and check a lookup table.
 
-    Refuses, with a TableError naming the problem, a file that is not
-    readable, lacks or mangles its metadata, has other columns, is not the
-    rectangular grid it claims, or whose content hash does not match.
-    membrane: for a non-dimensional table, rescale it to this membrane (its
-    C2/C1 must match); for a dimensional one, require that it was made for
-    this membrane.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A table file written by ``membrane-actuator table`` (Parquet).
+    membrane : Membrane, optional
+        For a non-dimensional table, rescale it to this membrane (its C2/C1
+        must match); for a dimensional one, require that it was made for
+        this membrane.
+
+    Returns
+    -------
+    Table
+        ``frame`` (one row per node) and ``metadata``.
+
+    Raises
+    ------
+    TableError
+        Naming the problem: a file that is not readable, lacks or mangles its
+        metadata, has other columns, is not the rectangular grid it claims,
+        or whose content hash does not match.
+
+    Examples
+    --------
+    >>> from membrane import load_table
+    >>> from membrane_actuator.shipped import find
+    >>> load_table(find("default", "tables")).shape
+    (161, 201)
     """
     path = os.fspath(path)
     meta = read_metadata(path)

@@ -109,9 +109,15 @@ def test_to_dict_is_public_and_json():
 
 
 def test_the_docstrings_examples_run():
+    import controller.control.interpolant
     import membrane.model
-    result = doctest.testmod(membrane.model, optionflags=doctest.ELLIPSIS)
-    assert result.attempted >= 3 and result.failed == 0
+    import membrane.tables
+    attempted = 0
+    for module in (membrane.model, membrane.tables, controller.control.interpolant):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+        assert result.failed == 0, module.__name__
+        attempted += result.attempted
+    assert attempted >= 12
 
 
 def test_a_sweep_is_a_frame_with_categorical_status():

@@ -136,8 +136,33 @@ class ForceController:
 
     def pressure(self, height: float | np.ndarray,
                  force: float | np.ndarray) -> float | np.ndarray:
-        """p0 in Pa for height (m: h0, or the plate's height with
-        height="plate") and force F (N); scalars or arrays."""
+        """The pressure that makes the sheet exert a force at a height.
+
+        Parameters
+        ----------
+        height : float or array_like
+            m: the plate's h0, or the plate's height with height="plate".
+        force : float or array_like
+            N, broadcast against height.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            p0 in Pa, of the broadcast shape.
+
+        Raises
+        ------
+        OutOfTableError
+            A query outside the table's grid (unless clamp=True).
+
+        Examples
+        --------
+        >>> from membrane import load_table
+        >>> from membrane_actuator.shipped import find
+        >>> from controller import ForceController
+        >>> round(ForceController(load_table(find("default", "tables"))).pressure(0.010, 1.0))
+        9088
+        """
         if self.height == "plate":
             return self._pressure_at_plate(height, force)
         if isinstance(height, _SCALARS) and isinstance(force, _SCALARS):
