@@ -165,3 +165,20 @@ def test_the_guides_python_runs(monkeypatch):
     monkeypatch.chdir(ROOT)
     for code in blocks:
         exec(compile(code, "docs/guide.md", "exec"), {})
+
+
+def test_the_tutorial_runs_and_prints_what_it_says(tmp_path, monkeypatch, capsys):
+    """docs/tutorial.md's Python, its blocks in order in one namespace, in
+    an empty folder: fit, solve, table, replay, and the numbers it quotes."""
+    text = open(os.path.join(ROOT, "docs", "tutorial.md"), encoding="utf-8").read()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) == 4
+    monkeypatch.chdir(tmp_path)
+    namespace = {}
+    for code in blocks:
+        exec(compile(code, "docs/tutorial.md", "exec"), namespace)
+    printed = capsys.readouterr().out.splitlines()
+    assert len(printed) == 5
+    for line in printed:
+        assert f"`{line}`" in text, line
+    assert (tmp_path / "mine.parquet").exists()
