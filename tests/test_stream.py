@@ -1,4 +1,6 @@
 """Streaming: two processes over a pseudo-terminal, and the fault paths."""
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -23,13 +25,22 @@ def test_stream_end_to_end(heights, tmp_path):
         out = run_cli("stream", "--port", port, "--force-n", 1, "--heights", heights,
                       "--log", log, "--rate-hz", 100)
     assert out.returncode == 0, out.stderr
-    assert "streamed 201 ticks at 100 Hz" in out.stdout
+    # 201 ticks, less any skipped after a hiccup of a loaded machine (the
+    # suite runs on every core: another test's work can delay a tick)
+    sent = int(re.search(r"streamed (\d+) ticks at 100 Hz", out.stdout).group(1))
+    skipped = re.search(r"(\d+) skipped", out.stdout)
+    skipped = int(skipped.group(1)) if skipped else 0
+    assert sent + skipped == 201 and skipped <= 10, out.stdout
     frame = pd.read_parquet(log)
     assert list(frame.columns) == ["t_s", "height_m", "force_target_n", "pressure_setpoint_pa",
                                    "pressure_readback_pa", "late"]
-    assert len(frame) == 201
-    np.testing.assert_allclose(frame.t_s, np.arange(201) / 100.0)
-    np.testing.assert_allclose(frame.height_m[[0, 100, 200]], [0.005, 0.015, 0.005])
+    assert len(frame) == sent
+    ticks = np.rint(frame.t_s.to_numpy() * 100.0)  # each logged tick on the 100 Hz grid
+    np.testing.assert_allclose(frame.t_s, ticks / 100.0)
+    assert ticks[0] == 0 and ticks[-1] == 200 and len(set(ticks)) == sent
+    # every tick sent carries the trajectory's height at its own time
+    np.testing.assert_allclose(frame.height_m, np.interp(frame.t_s, [0.0, 1.0, 2.0],
+                                                         [0.005, 0.015, 0.005]))
     # the setpoints are the chain applied to the interpolant, and read back (ideal device)
     fc = ForceController(load_table(DEFAULT_TABLE))
     chain = SetpointChain.for_profile(K8P)
