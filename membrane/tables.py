@@ -20,9 +20,7 @@ import hashlib
 import json
 import math
 import os
-import shutil
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 
@@ -294,15 +292,8 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
     out = np.empty((n_f, n_i, T.N_OUT))
     status = np.empty((n_f, n_i), np.int64)
     chunks = [(a, min(a + chunk_columns, n_f)) for a in range(0, n_f, chunk_columns)]
-    if progress is None:
-        progress = sys.stderr.isatty()
-    from tqdm import tqdm
-    # a terminal that reports no size (a fresh pseudo-terminal, a serial
-    # console) would get an invisible bar (tqdm hides bars beyond the last of
-    # zero rows): shutil falls back to 80 x 24
-    size = shutil.get_terminal_size()
-    bar = tqdm(total=n_f * n_i, unit="node", disable=not progress, leave=False,
-               ncols=size.columns, nrows=size.lines)
+    from .progress import bar as progress_bar
+    bar = progress_bar(n_f * n_i, "node", progress)
     reused = 0
     for k, (a, b) in enumerate(chunks):
         done = None

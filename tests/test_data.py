@@ -38,8 +38,9 @@ def test_data_lists_every_shipped_file_once():
 @pytest.mark.parametrize("args, needle", [
     (["table-info", "default"], "(checked)"),
     (["table-info", "tables/default.parquet"], "(checked)"),  # the path the docs write
-    (["fit", "--law", "gent", "--uniaxial", "ecoflex0030_uniaxial"], "r2 = 0.98"),
-    (["fit", "--law", "gent", "--uniaxial", "examples/ecoflex0030_uniaxial.csv"], "r2 = 0.98"),
+    # (fit's data by name and by the docs' path, a replay's scene by name: the
+    # README's and the guide's commands, which tests/test_readme.py runs from
+    # an empty folder)
 ])
 def test_names_work_from_an_empty_folder(tmp_path, args, needle):
     proc = run_cli(*args, cwd=tmp_path)
@@ -47,11 +48,7 @@ def test_names_work_from_an_empty_folder(tmp_path, args, needle):
     assert needle in proc.stdout
 
 
-def test_a_scene_and_a_material_file_by_name(tmp_path):
-    proc = run_cli("replay", "--scene", "exp2_ideal", "--out", tmp_path / "out", cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["scene"] == "exp2_ideal"
+def test_a_material_file_by_name_is_the_shipped_file(tmp_path):
     by_name = run_cli("solve", "--material-file", "ecoflex0030_gent", "--pressure-kpa", 3,
                       "--force-n", 0.5, "--json", cwd=tmp_path)
     by_path = run_cli("solve", "--material-file",

@@ -179,8 +179,10 @@ class ReplayWorld:
     k, or None for the ticks that settle the regulator at the start height:
     nothing is drawn, solved or logged there."""
 
-    def __init__(self, membrane, fc, built, t_pts, h_pts, ticks, force_n, rows, plant=None):
+    def __init__(self, membrane, fc, built, t_pts, h_pts, ticks, force_n, rows, plant=None,
+                 on_tick=None):
         self.membrane, self.built = membrane, built
+        self.on_tick = on_tick  # called once a tick (a progress bar's update)
         self.t_pts, self.h_pts = t_pts, h_pts
         self.ticks, self.force_n, self.rows = ticks, force_n, rows
         self.h_lo, self.h_hi = fc.query_range  # the heights the controller takes
@@ -203,6 +205,8 @@ class ReplayWorld:
         return h_meas, self.force_measured
 
     def respond(self, k, t, command, p, lateness):
+        if self.on_tick is not None:
+            self.on_tick()
         if self._tick is None:
             return
         trial, tl, h, h_meas = self._tick
@@ -261,9 +265,10 @@ def _tick_times(scene, period, n_tick):
     return times, ticks
 
 
-def run_replay(scene, log=print, table=None):
+def run_replay(scene, log=print, table=None, progress=False):
     """Run a scene; returns (time series DataFrame, summary dict). table: the
-    controller's table (a path), if the scene names none or another one."""
+    controller's table (a path), if the scene names none or another one.
+    progress: a bar of ticks on stderr (None: if stderr is a terminal)."""
     membrane = scene_membrane(scene)
     fc = ForceController(scene_table(scene, membrane, table), height=scene["control"]["height"])
     _fits_the_table(scene, fc)
@@ -277,6 +282,8 @@ def run_replay(scene, log=print, table=None):
     times, ticks = _tick_times(scene, period, n_tick)
     rows = {c: [] for c in COLUMNS}
     control = {}  # per target: the law and its gains
+    from membrane.progress import bar as progress_bar
+    ticked = progress_bar(len(times) * len(scene["targets"]["force_n"]), "tick", progress)
     feed = fc
     if scene["control"]["friction_feedforward"]:
         from ..control.friction_feedforward import FrictionFeedForward
@@ -284,7 +291,8 @@ def run_replay(scene, log=print, table=None):
     try:
         for F in scene["targets"]["force_n"]:
             world = ReplayWorld(membrane, fc, built, t_pts, h_pts, ticks, F, rows,
-                                scene_plant(fx, membrane, scene["control"]["height"]))
+                                scene_plant(fx, membrane, scene["control"]["height"]),
+                                on_tick=ticked.update)
             if feed is not fc:
                 feed.reset()
             law = scene_law(scene, feed, fc, chain, F, profile, h_pts, period)
@@ -304,6 +312,8 @@ def run_replay(scene, log=print, table=None):
         except (KeyError, ValueError, IndexError):  # too few ticks to summarise
             summary = None
         raise ReplayStopped(frame, summary, isinstance(exc, Terminated)) from None
+    finally:
+        ticked.close()
     frame = _frame(rows)
     return frame, summarise(frame, scene, control)
 

@@ -71,30 +71,37 @@ class DesignGrid:
     """P_path(H, f) and Lambda(H, f) on a grid, for one material's
     dimensionless parameters (made on a reference sheet, used for all)."""
 
-    def __init__(self, material, h_range, f_range, n_h=GRID_H, n_f=GRID_F):
+    def __init__(self, material, h_range, f_range, n_h=GRID_H, n_f=GRID_F, progress=False):
         self.ref = Membrane(0.015, 0.002, material)
         self.H = np.linspace(0.0, h_range[1] * 1.02, n_h)
         self.logf = np.linspace(math.log(f_range[0] / 1.05), math.log(f_range[1] * 1.05), n_f)
         P = np.full((n_f, n_h), np.nan)
         L = np.full((n_f, n_h), np.nan)
         r0, ps, fs = self.ref.radius, self.ref.pressure_scale, self.ref.force_scale
-        for i, lf in enumerate(self.logf):
-            force = math.exp(lf) * fs
-            for j, H in enumerate(self.H):
-                if H == 0.0:
-                    P[i, j], L[i, j] = self.ref.p_min(force) / ps, 1.0
-                    continue
-                try:
-                    eq = self.ref.pressure_for(H * r0, force)
-                    P[i, j], L[i, j] = eq.pressure / ps, largest_stretch(eq)
-                except MembraneError:
-                    break  # out of reach from here up: NaN on
+        from ..progress import bar
+        with bar(n_f, "load", progress, desc="design grid") as loads:
+            for i, lf in enumerate(self.logf):
+                self._row(i, lf, fs, r0, ps, P, L)
+                loads.update()
         self.P_end = P.copy()  # the pressure at H itself
         # the path's running maxima: what reaching H asks on the way
         self.P = np.fmax.accumulate(P, axis=1)
         self.L = np.fmax.accumulate(L, axis=1)
         self.P[np.isnan(P)] = np.nan
         self.L[np.isnan(L)] = np.nan
+
+    def _row(self, i, lf, fs, r0, ps, P, L):
+        """One load's row of the grid, up the heights until out of reach."""
+        force = math.exp(lf) * fs
+        for j, H in enumerate(self.H):
+            if H == 0.0:
+                P[i, j], L[i, j] = self.ref.p_min(force) / ps, 1.0
+                continue
+            try:
+                eq = self.ref.pressure_for(H * r0, force)
+                P[i, j], L[i, j] = eq.pressure / ps, largest_stretch(eq)
+            except MembraneError:
+                break  # out of reach from here up: NaN on
 
     def __call__(self, H, f, grids=None):
         """(P_path, Lambda) at arrays of (H, f), bilinear in (H, log f); NaN
@@ -113,14 +120,14 @@ _GRIDS = {}  # (material, H and f bounds) -> DesignGrid: a budget or limit chang
 _GRIDS_MAX = 16
 
 
-def design_grid(material, h_range, f_range):
+def design_grid(material, h_range, f_range, progress=False):
     """A DesignGrid covering the ranges, made once per material and ranges in
     a process (a few seconds each)."""
     key = (material.spec(), round(h_range[1], 12), round(f_range[0], 12), round(f_range[1], 12))
     if key not in _GRIDS:
         if len(_GRIDS) >= _GRIDS_MAX:
             _GRIDS.pop(next(iter(_GRIDS)))
-        _GRIDS[key] = DesignGrid(material, h_range, f_range)
+        _GRIDS[key] = DesignGrid(material, h_range, f_range, progress=progress)
     return _GRIDS[key]
 
 
@@ -152,11 +159,13 @@ def material_stretch_limit(material, max_stretch):
 
 def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANGE,
            thickness_range=DEFAULT_THICKNESS_RANGE, max_stretch=DEFAULT_MAX_STRETCH,
-           contact=None, radii=RADII, thicknesses=THICKNESSES):
+           contact=None, radii=RADII, thicknesses=THICKNESSES, progress=False):
     """The smallest-radius membrane (ties: the thinner) that lifts force (N)
     by at least stroke (m) at a pressure <= p_max (Pa) with no stretch above
     max_stretch, among radii and thicknesses log-spaced over the ranges (m);
-    the radius of the best is then refined by bisection on direct solves."""
+    the radius of the best is then refined by bisection on direct solves.
+    progress: bars of the grid's loads and the candidates confirmed, on
+    stderr (None: if stderr is a terminal)."""
     force = _check("force", force, "N")
     stroke = _check("stroke", stroke, "m")
     p_max = _check("pressure budget", p_max, "Pa")
@@ -176,7 +185,7 @@ def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANG
     modulus = ref.tension_scale / (2.0 * ref.thickness)  # M: tension scale = 2 h M
     H = stroke / rr
     f = force / (2.0 * tt * modulus * rr)
-    grid = design_grid(material, (H.min(), H.max()), (f.min(), f.max()))
+    grid = design_grid(material, (H.min(), H.max()), (f.min(), f.max()), progress)
     P, L = grid(H.ravel(), f.ravel())
     # where the path's pressure rises all the way (no hump below the stroke on
     # the grid), one direct solve at the stroke confirms its pressure
@@ -191,7 +200,7 @@ def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANG
     p_min = force / (np.pi * rr ** 2)
     table = _classify(rr, tt, p_need, p_min, stretch, p_max, limit)
     table["rising"] = rising
-    result = _choose(table, force, stroke, p_max, limit, material)
+    result = _choose(table, force, stroke, p_max, limit, material, progress)
     del table["rising"]  # the grid's hint, not a result
     result.evaluated = int(table.shape[0])
     result.inputs = {"force_n": force, "stroke_mm": stroke * 1e3, "p_max_kpa": p_max * 1e-3,
@@ -239,22 +248,31 @@ def _record(radius, thickness, p, p_min, stretch):
             "p_min_kpa": p_min * 1e-3, "max_stretch": stretch}
 
 
-def _choose(table, force, stroke, p_max, limit, material):
+def _choose(table, force, stroke, p_max, limit, material, progress=False):
+    from ..progress import bar
     feasible_rows = []
-    for row in table[table.reason == "feasible"].itertuples():
-        p, s, pm, why = confirm(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, material, force,
-                                stroke, p_max, limit, rising=row.rising)
-        if why == "feasible":
-            feasible_rows.append(_record(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, p, pm, s))
-        else:  # the grid was optimistic here: the direct solve decides
-            table.loc[row.Index, ["pressure_kpa", "max_stretch", "reason"]] = \
-                [p * 1e-3, s, why]
+    candidates = table[table.reason == "feasible"]
+    with bar(len(candidates), "design", progress, desc="confirming") as confirmed:
+        for row in candidates.itertuples():
+            _confirm_row(row, table, force, stroke, p_max, limit, material, feasible_rows)
+            confirmed.update()
     feasible = pd.DataFrame(feasible_rows, columns=list(COLUMNS[:5]))
     if feasible.empty:
         return DesignResult(None, feasible, table, 0, nearest_miss=_nearest_miss(table, p_max,
                                                                               limit))
     best = _refine(feasible, table, force, stroke, p_max, limit, material)
     return DesignResult(best, feasible, table, 0)
+
+
+def _confirm_row(row, table, force, stroke, p_max, limit, material, feasible_rows):
+    """A grid candidate confirmed by a direct solve: into feasible_rows, or
+    its row of the table corrected (the grid was optimistic there)."""
+    p, s, pm, why = confirm(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, material, force,
+                            stroke, p_max, limit, rising=row.rising)
+    if why == "feasible":
+        feasible_rows.append(_record(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, p, pm, s))
+    else:
+        table.loc[row.Index, ["pressure_kpa", "max_stretch", "reason"]] = [p * 1e-3, s, why]
 
 
 def _refine(feasible, table, force, stroke, p_max, limit, material):

@@ -77,7 +77,8 @@ def run(args):
     material = material_from_args(args)
     announce_compile(args, material)
     result = design(force, stroke * 1e-3, p_max * 1e3, material=material, radius_range=radii,
-                    thickness_range=thicknesses, max_stretch=limit)
+                    thickness_range=thicknesses, max_stretch=limit,
+                    progress=False if args.json else None)
     if args.plot:
         from membrane_actuator.reports.design_plot import design_plot
         design_plot(result, args.plot)

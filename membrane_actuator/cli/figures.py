@@ -38,7 +38,8 @@ def run(args):
         if args.quick:
             scene["run"]["trials"] = 1
             scene["trajectory"]["trial_s"] = QUICK_TRIAL_S
-        summaries[name] = run_replay(scene, log=log, table=default_table(log=log))[1]
+        summaries[name] = run_replay(scene, log=log, table=default_table(log=log),
+                                     progress=None)[1]
     make_figures(args.out, args.doc, summaries, quick=args.quick)
     print(f"wrote {args.doc} and the figures in {args.out}")
     return 0

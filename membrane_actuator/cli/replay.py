@@ -68,7 +68,7 @@ def run(args):
     from controller.replay import scene_material
     announce_compile(args, scene_material(scene))
     try:
-        frame, summary = run_replay(scene, log=log, table=table_for(scene, log))
+        frame, summary = run_replay(scene, log=log, table=table_for(scene, log), progress=None)
     except FileNotFoundError as exc:
         raise UsageError(str(exc)) from None
     except ReplayStopped as stop:

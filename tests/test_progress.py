@@ -1,0 +1,55 @@
+"""Long work shows a progress bar (tqdm, on stderr) where a person watches:
+on a terminal, not in a pipe, not under --json."""
+import os
+import pty
+import sys
+
+from cli_helpers import ROOT, run_cli
+
+SHORT_SCENE = """
+[run]
+name = "short"
+rate_hz = 20
+trials = 1
+settle_s = 1
+[trajectory]
+trial_s = 6
+[targets]
+force_n = [1.0]
+"""
+
+
+def _on_a_terminal(*args, cwd=ROOT):
+    """Run cli.py with stdout and stderr a pseudo-terminal; all it wrote."""
+    pid, fd = pty.fork()
+    if pid == 0:  # child
+        os.chdir(cwd)
+        os.execv(sys.executable, [sys.executable, os.path.join(ROOT, "cli.py"), *map(str, args)])
+    chunks = []
+    while True:
+        try:
+            data = os.read(fd, 4096)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0, b"".join(chunks).decode(errors="replace")
+    return b"".join(chunks).decode(errors="replace")
+
+
+def test_replay_shows_its_ticks_on_a_terminal_only(tmp_path):
+    scene = tmp_path / "short.toml"
+    scene.write_text(SHORT_SCENE)
+    shown = _on_a_terminal("replay", "--scene", scene, "--out", tmp_path / "a")
+    assert "tick/s" in shown or "s/tick" in shown  # tqdm's rate field: the bar
+    quiet = run_cli("replay", "--scene", scene, "--out", tmp_path / "b")
+    assert quiet.returncode == 0 and "tick/s" not in quiet.stderr and "%|" not in quiet.stderr
+
+
+def test_design_shows_its_grid_and_confirmations_not_under_json(tmp_path):
+    args = ("design", "--mass-g", 50, "--stroke-mm", 8, "--p-max-kpa", 10)
+    shown = _on_a_terminal(*args)
+    assert "design grid" in shown and "confirming" in shown
+    assert "design grid" not in _on_a_terminal(*args, "--json")  # (in a pipe: test_replay's)
