@@ -1,10 +1,6 @@
 """Long work shows a progress bar (tqdm, on stderr) where a person watches:
 on a terminal, not in a pipe, not under --json."""
-import os
-import pty
-import sys
-
-from cli_helpers import ROOT, run_cli
+from cli_helpers import run_cli, run_on_a_terminal as _on_a_terminal
 
 SHORT_SCENE = """
 [run]
@@ -17,26 +13,6 @@ trial_s = 6
 [targets]
 force_n = [1.0]
 """
-
-
-def _on_a_terminal(*args, cwd=ROOT):
-    """Run cli.py with stdout and stderr a pseudo-terminal; all it wrote."""
-    pid, fd = pty.fork()
-    if pid == 0:  # child
-        os.chdir(cwd)
-        os.execv(sys.executable, [sys.executable, os.path.join(ROOT, "cli.py"), *map(str, args)])
-    chunks = []
-    while True:
-        try:
-            data = os.read(fd, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        chunks.append(data)
-    _, status = os.waitpid(pid, 0)
-    assert os.waitstatus_to_exitcode(status) == 0, b"".join(chunks).decode(errors="replace")
-    return b"".join(chunks).decode(errors="replace")
 
 
 def test_replay_shows_its_ticks_on_a_terminal_only(tmp_path):

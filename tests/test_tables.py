@@ -2,7 +2,6 @@
 import json
 import math
 import os
-import pty
 import signal
 import subprocess
 import sys
@@ -14,7 +13,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from cli_helpers import ROOT, run_cli
+from cli_helpers import ROOT, run_cli, run_on_a_terminal
 from membrane import Membrane, MooneyRivlin, TableError, load_table
 from membrane import tables as tb
 from conftest import DEFAULT_TABLE
@@ -232,22 +231,9 @@ def test_table_info(small, tmp_path):
 def test_progress_bar_only_on_a_terminal(tmp_path):
     quiet = run_cli("table", "--h-count", 11, "--f-count", 5, "--out", tmp_path / "q.parquet")
     assert quiet.returncode == 0 and quiet.stderr == ""
-    pid, fd = pty.fork()
-    if pid == 0:  # child: stdout and stderr are the pseudo-terminal
-        os.chdir(ROOT)
-        os.execv(sys.executable, [sys.executable, "cli.py", "table", "--h-count", "101",
-                                  "--f-count", "41", "--out", str(tmp_path / "t.parquet")])
-    chunks = []
-    while True:
-        try:
-            data = os.read(fd, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        chunks.append(data)
-    os.waitpid(pid, 0)
-    assert b"node/s" in b"".join(chunks)  # tqdm's rate field: the bar, shown on a terminal
+    shown = run_on_a_terminal("table", "--h-count", "101", "--f-count", "41", "--out",
+                              tmp_path / "t.parquet")
+    assert "node/s" in shown  # tqdm's rate field: the bar, shown on a terminal
 
 
 @pytest.mark.nojit
