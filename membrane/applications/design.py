@@ -93,12 +93,13 @@ class DesignGrid:
     def _row(self, i, lf, fs, r0, ps, P, L):
         """One load's row of the grid, up the heights until out of reach."""
         force = math.exp(lf) * fs
+        eq = None
         for j, H in enumerate(self.H):
             if H == 0.0:
                 P[i, j], L[i, j] = self.ref.p_min(force) / ps, 1.0
                 continue
-            try:
-                eq = self.ref.pressure_for(H * r0, force)
+            try:  # each height from the one below it (continuation)
+                eq = self.ref.pressure_for(H * r0, force, guess=eq)
                 P[i, j], L[i, j] = eq.pressure / ps, largest_stretch(eq)
             except MembraneError:
                 break  # out of reach from here up: NaN on
