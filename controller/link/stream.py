@@ -55,6 +55,9 @@ class HeightSource:
             raise InvalidSetting(f"{path}: {exc}") from None
 
 
+STATUS_HZ = 4.0  # a live status line's refresh: readable, and nothing to a tick's budget
+
+
 @dataclass
 class StreamReport:
     ticks: int
@@ -74,8 +77,9 @@ class _StreamWorld:
     """What a stream observes (the height trajectory; no force sensor) and
     logs (every tick sent, with its lateness)."""
 
-    def __init__(self, heights, force_n, n):
+    def __init__(self, heights, force_n, n, status=None, status_every=1):
         self.heights, self.force_n = heights, force_n
+        self.status, self.status_every = status, max(int(status_every), 1)
         self.rows = {name: np.zeros(n, dtype=bool if name == "late" else float)
                      for name in LOG_COLUMNS}
         self.n = 0  # rows logged
@@ -95,6 +99,8 @@ class _StreamWorld:
                                              is_late)):
             self.rows[name][self.n] = value
         self.n += 1
+        if self.status is not None and self.n % self.status_every == 0:
+            self.status(t, self._h, command, pressure, self.late)
 
     def log(self, path):
         frame = pd.DataFrame({name: self.rows[name][:self.n] for name in LOG_COLUMNS})
@@ -105,7 +111,7 @@ class _StreamWorld:
 
 
 def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,
-               vent_at_end=True, clock=time.perf_counter, max_gap_s=None):
+               vent_at_end=True, clock=time.perf_counter, max_gap_s=None, status=None):
     """Stream p0 = controller.pressure(h(t), F) through the setpoint chain to
     the driver at rate_hz for the trajectory's duration; log every tick sent.
 
@@ -116,6 +122,8 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
     far are logged. A device fault, or a stall longer than max_gap_s
     (default: the regulator's watchdog), raises StreamAborted; Ctrl-C or
     SIGTERM raise StreamStopped (a KeyboardInterrupt) saying what was done.
+    status: called as status(t, height, setpoint, readback, late ticks) about
+    four times a second of the stream (a live line for a person watching).
     """
     if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
         raise InvalidSetting(f"rate {rate_hz!r} Hz: must be in (0, {MAX_RATE_HZ:g}]")
@@ -123,7 +131,7 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
     n = int(math.floor(heights.duration * rate_hz + 1e-9)) + 1
     law = OpenLoop(controller, chain, force_n)
     law.reset()
-    world = _StreamWorld(heights, force_n, n)
+    world = _StreamWorld(heights, force_n, n, status, status_every=rate_hz / STATUS_HZ)
     if max_gap_s is None and getattr(driver, "profile", None) is not None:
         max_gap_s = driver.profile.watchdog_s
     loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS,

@@ -15,6 +15,7 @@ EXAMPLES = """
 stream --port /dev/pts/3 --force-n 1 --heights examples/exp2_heights.csv --log run.parquet
 stream --protocol modbus --port /dev/pts/4 --force-n 1 --heights examples/exp2_heights.csv
 stream --port socket://127.0.0.1:5020 --scene scenes/exp2_ideal.toml --rate-hz 50
+stream --port /dev/pts/3 --force-n 1 --heights exp2_heights --plot run.png
 """
 RATE_HZ = (0.01, 1000.0)
 TIMEOUT_MS = (0.1, 60e3)  # a reply later than a minute is no reply
@@ -33,6 +34,8 @@ def add_arguments(p):
     p.add_argument("--scene", metavar="FILE", type=data_file("scenes"), help="or a replay scene: one trial of its "
                                                    "trajectory (and its first target force)")
     p.add_argument("--log", metavar="FILE.parquet", help="tick log (Parquet)")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the log at the end: height, "
+                                                      "setpoint and read-back against time")
     p.add_argument("--rate-hz", type=float, default=100.0, help="control rate, at most 1000")
     p.add_argument("--table", default=None, type=data_file("tables"),
                    help="(h0, F) table (default: tables/default.parquet)")
@@ -125,6 +128,9 @@ def run(args):
     if args.log:
         ends_with("--log", args.log, ".parquet")
         check_outputs([("--log", args.log, False)], inputs=(table, args.heights, args.scene))
+    if args.plot:
+        ends_with("--plot", args.plot, ".png")
+        check_outputs([("--plot", args.plot, False)], inputs=(table, args.heights, args.scene))
     heights = _heights(args, scene)
     _check_length(args, heights, rate)
     controller = _controller(args, table, heights, force)
@@ -140,7 +146,25 @@ def run(args):
           + (f", {report.skipped} skipped after a hiccup" if report.skipped else "") + "), worst "
           f"{report.max_lateness_s * 1e3:.2f} ms over; limited: {limited}"
           + (f"; log {args.log}" if args.log else ""))
+    if args.plot:
+        from membrane_actuator.reports.stream_plot import stream_figure
+        stream_figure(report.log, args.plot, force)
+        print(f"plot         {args.plot}")
     return 0
+
+
+def _status_line():
+    """A live line on stderr for a person watching (a terminal only): the
+    stream's time, height, setpoint and read-back, and the late ticks."""
+    if not sys.stderr.isatty():
+        return None
+
+    def status(t, h, setpoint, readback, late):
+        sys.stderr.write(f"\r  t {t:7.2f} s   h {h * 1e3:6.2f} mm   setpoint "
+                         f"{setpoint * 1e-3:6.3f} kPa   read {readback * 1e-3:6.3f} kPa   "
+                         f"late {late}   ")
+        sys.stderr.flush()
+    return status
 
 
 def _stream(args, controller, heights, force, how):
@@ -156,8 +180,13 @@ def _stream(args, controller, heights, force, how):
             chain = SetpointChain.for_profile(driver.profile, ceiling_pa=how["ceiling_pa"],
                                               rate_kpa_s=how["rate_limit"])
             identity = driver.identify()
-            report = run_stream(driver, controller, chain, heights, force,
-                                rate_hz=how["rate"], log_path=args.log)
+            status = _status_line()
+            try:
+                report = run_stream(driver, controller, chain, heights, force,
+                                    rate_hz=how["rate"], log_path=args.log, status=status)
+            finally:
+                if status is not None:
+                    sys.stderr.write("\n")
     except (StreamAborted, ProtocolError) as exc:
         raise DeviceFault(str(exc)) from None
     except StreamStopped as exc:
