@@ -46,3 +46,12 @@ def test_stream_shows_a_live_line_on_a_terminal_and_draws_its_log(tmp_path):
     assert 5.0 <= min(seen) < 7.0 and 10.0 < max(seen) <= 12.0, seen  # the trajectory, live
     assert "streamed" in shown and (tmp_path / "run.png").read_bytes()[:4] == b"\x89PNG"
     assert quiet.returncode == 0 and "setpoint" not in quiet.stderr  # not in a pipe
+
+
+def test_crosscheck_counts_its_fe_solves_on_a_terminal():
+    import pytest
+    pytest.importorskip("felupe", reason='felupe not installed: pip install -e ".[fe]"')
+    shown = _on_a_terminal("crosscheck", "--pressure-kpa", 8, "--mass-g", 100,
+                           "--elements-through-thickness", 2)
+    assert "solid FE, 2 through" in shown and "solid FE, 1 through" in shown
+    assert "FE solve/s" in shown or "s/FE solve" in shown

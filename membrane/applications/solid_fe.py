@@ -144,6 +144,7 @@ class _Model:
         self.pole_bottom = int(np.where(on_axis & np.isclose(X[:, 0], 0.0))[0][0])
         self.plate_mm, self.pressure_mpa = self.zc0 - h, 0.0  # plate height above the top
         self.solves = 0
+        self.on_solve = None  # called after each Newton solve (a progress bar's update)
 
     def _values(self):
         return [f.values.copy() for f in self.field.fields]
@@ -161,6 +162,8 @@ class _Model:
         res = fem.newtonraphson(items=self.items, x0=self.field, dof1=dof1, dof0=dof0,
                                 ext0=ext0, verbose=0, tol=NEWTON_TOL, maxiter=NEWTON_MAXITER)
         self.solves += 1
+        if self.on_solve is not None:
+            self.on_solve()
         if not res.success or not np.all(np.isfinite(self.field[0].values)):
             raise SolverError("no convergence")
 
@@ -262,10 +265,11 @@ def _plate_root(model, force, guess_mm):
 
 
 def solve_solid(membrane, pressure, force, elements_through_thickness=8, plate_guess=None,
-                radial=None):
+                radial=None, progress=False):
     """The solid model's state at pressure (Pa) under force (N) on a
     frictionless plate. plate_guess (m): where the plate starts (default: the
-    membrane model's plate height)."""
+    membrane model's plate height). progress: a count of the Newton solves on
+    stderr (None: if stderr is a terminal)."""
     fem = require_felupe()
     from ..contact import Frictionless
     if not isinstance(membrane.contact, Frictionless):
@@ -286,10 +290,13 @@ def solve_solid(membrane, pressure, force, elements_through_thickness=8, plate_g
         warnings.simplefilter("ignore", getattr(scipy.sparse.linalg, "MatrixRankWarning",
                                                 RuntimeWarning))
         model = _Model(fem, membrane, n, radial)
-        guess_mm = max(plate_guess * 1e3, 0.0)
-        _ramp(model, guess_mm, pressure * 1e-6)
-        model.solves = 0
-        plate_mm = _plate_root(model, force, guess_mm)
+        from ..progress import bar
+        with bar(None, "FE solve", progress, desc=f"solid FE, {n} through") as solves:
+            model.on_solve = solves.update
+            guess_mm = max(plate_guess * 1e3, 0.0)
+            _ramp(model, guess_mm, pressure * 1e-6)
+            model.solves = 0
+            plate_mm = _plate_root(model, force, guess_mm)
     return SolidState(pressure=pressure, force=model.reaction(),
                       mid_height=model.mid_height_mm() * 1e-3, plate_height=plate_mm * 1e-3,
                       elements_through_thickness=n, elements_radial=radial,
@@ -297,7 +304,7 @@ def solve_solid(membrane, pressure, force, elements_through_thickness=8, plate_g
                       pole_thickness=model.pole_thickness_mm() * 1e-3)
 
 
-def crosscheck(membrane, pressure, force, elements_through_thickness=8):
+def crosscheck(membrane, pressure, force, elements_through_thickness=8, progress=False):
     """The state by membrane theory and by the solid model on two meshes (n
     and n/2 through the thickness, radial elements in proportion): the fine
     mesh's numbers, the membrane's, and how much the mesh halving moved them
@@ -307,10 +314,11 @@ def crosscheck(membrane, pressure, force, elements_through_thickness=8):
         raise InvalidInputError(f"--elements-through-thickness {elements_through_thickness!r}: "
                                 f"an integer from 2 to 32 (the check also solves n/2)")
     eq = membrane.solve(pressure, force)
-    fine = solve_solid(membrane, pressure, force, n, plate_guess=eq.plate_height)
+    fine = solve_solid(membrane, pressure, force, n, plate_guess=eq.plate_height,
+                       progress=progress)
     coarse_n = max(1, n // 2)
     coarse = solve_solid(membrane, pressure, force, coarse_n, plate_guess=fine.plate_height,
-                         radial=max(8, fine.elements_radial * coarse_n // n))
+                         radial=max(8, fine.elements_radial * coarse_n // n), progress=progress)
     return eq, fine, coarse
 
 

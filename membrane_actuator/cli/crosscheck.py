@@ -40,7 +40,8 @@ def run(args):
     m = membrane_from_args(args)
     from membrane.applications import solid_fe
     solid_fe.require_felupe()  # before any solve: the install hint, exit 2
-    eq, fine, coarse = solid_fe.crosscheck(m, pressure * 1e3, force, n)
+    eq, fine, coarse = solid_fe.crosscheck(m, pressure * 1e3, force, n,
+                                           progress=False if args.json else None)
     out = solid_fe.crosscheck_json(eq, fine, coarse)
     if args.json:
         print(json.dumps(out))
