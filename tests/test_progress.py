@@ -55,3 +55,20 @@ def test_crosscheck_counts_its_fe_solves_on_a_terminal():
                            "--elements-through-thickness", 2)
     assert "solid FE, 2 through" in shown and "solid FE, 1 through" in shown
     assert "FE solve/s" in shown or "s/FE solve" in shown
+
+
+def test_a_fit_to_inflation_data_counts_its_evaluations(tmp_path):
+    """Each evaluation of an inflation fit solves the membrane at every data
+    point: its count shows on a terminal; a homogeneous fit shows none."""
+    import numpy as np
+    import pandas as pd
+    from membrane import Membrane
+    m = Membrane()
+    rows = [(p, F, m.solve(p, F).height) for p in (5e3, 8e3, 11e3) for F in (0.2, 1.0)]
+    path = tmp_path / "inflation.csv"
+    pd.DataFrame(np.array(rows), columns=["pressure_pa", "force_n", "height_m"]).to_csv(
+        path, index=False)
+    shown = _on_a_terminal("fit", "--law", "mooney-rivlin", "--inflation", path)
+    assert "fitting" in shown and ("evaluation/s" in shown or "s/evaluation" in shown)
+    assert "fitting" not in _on_a_terminal("fit", "--law", "gent", "--uniaxial",
+                                           "ecoflex0030_uniaxial")

@@ -203,13 +203,18 @@ def _neo_hookean_c1(data, geometry):
     return 8045.0 * float(np.median(model.observed[ok] / predicted[ok]))
 
 
-def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=None):
+def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=None,
+        progress=False):
     """Fit law (one of membrane.materials.law_names()) to data: a list of
     (kind, arrays) pairs as check_data returns them. max_stretch: use
     homogeneous points up to this stretch only. terms: Ogden terms (1 to 3).
     geometry: (radius, thickness) in m of the membrane the inflation data come
     from (default: the paper's). Returns a FitResult; raises InvalidInputError
-    on unusable input."""
+    on unusable input.
+    progress: with inflation data, where each evaluation solves the membrane,
+    a count of the evaluations on stderr (None: if stderr is a terminal); a
+    fit to homogeneous tests alone takes milliseconds and shows none.
+    """
     from scipy.optimize import least_squares
 
     from ..model import DEFAULT_RADIUS, DEFAULT_THICKNESS
@@ -235,11 +240,15 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
     # parameters on their own scales: moduli by c1, the dimensionless as they are
     x_scale = np.array([1.0 if k in spec.dimensionless else c1 for k in spec.keys])
 
-    def residuals(v):
-        return model.residuals(spec.build(v))
+    from ..progress import bar
+    large = any(kind == "inflation" for kind, _ in data)
+    with bar(None, "evaluation", progress if large else False, desc="fitting") as evaluated:
+        def residuals(v):
+            evaluated.update()
+            return model.residuals(spec.build(v))
 
-    sol = least_squares(residuals, x0, bounds=(spec.lower, spec.upper), x_scale=x_scale,
-                        method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+        sol = least_squares(residuals, x0, bounds=(spec.lower, spec.upper), x_scale=x_scale,
+                            method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
     material = spec.build(sol.x)
     warnings = []
     if not sol.success:

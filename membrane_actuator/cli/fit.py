@@ -68,7 +68,8 @@ def run(args):
     check_outputs(outputs, inputs=[path for _, path in sets])
     data = [(kind, read_data(kind, path)) for kind, path in sets]
     result = fit(args.law, data, weighting=args.weighting, max_stretch=args.max_stretch,
-                 terms=args.terms, geometry=(r0 * 1e-3, h * 1e-3))
+                 terms=args.terms, geometry=(r0 * 1e-3, h * 1e-3),
+                 progress=False if args.json else None)
     if args.out:
         _write_material(args, result, sets)
     if args.plot:
