@@ -171,13 +171,27 @@ class Equilibrium:
         return out
 
     def profile(self, n: int = 201) -> pd.DataFrame:
-        """Deformed shape as a DataFrame, from the pole to the clamp.
+        """The deformed shape, from the pole to the clamp.
 
-        Columns: x (reference radius, m), rho, eta (deformed radius and
-        height, m), l1, l2 (meridian and hoop stretch), T1, T2 (tensions, N/m),
-        theta (angle of the meridian below the horizontal, rad).
-        About n rows, shared between the contact disc and the free region in
-        proportion to their reference widths.
+        Parameters
+        ----------
+        n : int
+            About how many rows, shared between the contact disc and the free
+            region in proportion to their reference widths (4 to the limit).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns x (reference radius, m), rho, eta (deformed radius and
+            height, m), l1, l2 (meridian and hoop stretch), T1, T2 (tensions,
+            N/m), theta (angle of the meridian below the horizontal, rad).
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> shape = Membrane().solve(5e3, 0.981).profile(101)
+        >>> round(float(shape.rho.iloc[-1]), 6), round(float(shape.eta.iloc[-1]), 12)  # clamp
+        (0.015, 0.0)
         """
         n = int(n)
         if not 4 <= n <= PROFILE_POINTS_MAX:
@@ -188,14 +202,42 @@ class Equilibrium:
     def plot(self, ax=None, n: int = 201):
         """Draw this state to scale: the sheet in section, the plate and the
         clamp, the plate's height marked (:func:`membrane.plotting.plot_profile`).
-        Returns the matplotlib Axes (a new figure's unless ax is given)."""
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw (default: a new figure's).
+        n : int
+            The profile's points (as :meth:`profile`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
         from .plotting import plot_profile
         return plot_profile(self, ax=ax, n=n)
 
     def largest_stretch(self, n: int = 201) -> float:
         """The largest principal stretch anywhere in the sheet (meridian or
-        hoop, contact disc or free ring), over the profile's n points: what a
-        silicone's working limit is checked against. 1.0 when flat."""
+        hoop, contact disc or free ring): what a silicone's working limit is
+        checked against.
+
+        Parameters
+        ----------
+        n : int
+            The profile's points it is taken over (as :meth:`profile`).
+
+        Returns
+        -------
+        float
+            The stretch; 1.0 when flat.
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> round(Membrane().solve(8e3, 0.5).largest_stretch(), 3)
+        1.407
+        """
         if not self.lifted:
             return 1.0
         n = int(n)
@@ -345,8 +387,25 @@ class Membrane:
 
     # ------------------------------------------------------------ helpers
     def p_min(self, force: float) -> float:
-        """Pressure below which a load is not lifted: F / (pi r0^2), Pa.
-        (A bonded disc lifts only from lift_pressure(F), above it.)"""
+        """The pressure below which a load is not lifted.
+
+        Parameters
+        ----------
+        force : float
+            N, the load.
+
+        Returns
+        -------
+        float
+            F / (pi r0^2) in Pa. (A bonded disc lifts only from
+            :meth:`lift_pressure`, above it.)
+
+        Examples
+        --------
+        >>> from membrane import Membrane
+        >>> round(Membrane().p_min(0.981))
+        1388
+        """
         force = _finite_nonneg("force", force, "N")
         return force / (math.pi * self.radius ** 2)
 

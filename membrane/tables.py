@@ -116,14 +116,39 @@ class Table:
         return g["force"]["count"], g["inner"]["count"]
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
-        """(forces, inner axis values) as 1-D arrays in the frame's units."""
+        """The grid's axes.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            The forces (N) and the inner axis (heights in m for an inverse
+            table, pressures in Pa for a forward one), in the frame's units.
+        """
         col_f, col_i = self.frame.columns[1], self.frame.columns[0 if self.kind == "inverse" else 2]
         n_f, n_i = self.shape
         return (self.frame[col_f].to_numpy()[::n_i].copy(),
                 self.frame[col_i].to_numpy()[:n_i].copy())
 
     def values(self, column: str) -> np.ndarray:
-        """A column as a (force, inner) 2-D array."""
+        """A column of the frame on the grid.
+
+        Parameters
+        ----------
+        column : str
+            A column of the frame, e.g. ``"pressure_pa"``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Of shape :attr:`shape`, (forces, inner axis).
+
+        Examples
+        --------
+        >>> from membrane import load_table
+        >>> from membrane_actuator.shipped import find
+        >>> load_table(find("default", "tables")).values("pressure_pa").shape
+        (161, 201)
+        """
         return self.frame[column].to_numpy().reshape(self.shape)
 
 

@@ -110,10 +110,12 @@ def test_to_dict_is_public_and_json():
 
 def test_the_docstrings_examples_run():
     import controller.control.interpolant
+    import controller.replay.scene
     import membrane.model
     import membrane.tables
     attempted = 0
-    for module in (membrane.model, membrane.tables, controller.control.interpolant):
+    for module in (membrane.model, membrane.tables, controller.control.interpolant,
+                   controller.replay.scene):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0, module.__name__
         attempted += result.attempted

@@ -39,7 +39,32 @@ PROTOCOLS = {"ascii": _ascii, "modbus": _modbus}
 
 
 def open_regulator(port, protocol="ascii", profile=K8P, timeout_s=0.05, retries=2, **options):
-    """A driver for the regulator on port, speaking protocol (see PROTOCOLS)."""
+    """A driver for the regulator on a port.
+
+    Parameters
+    ----------
+    port : str
+        A serial device (/dev/ttyUSB0), a pseudo-terminal, or socket://HOST:PORT.
+    protocol : str
+        A key of PROTOCOLS: "ascii" (the serial bridge) or "modbus" (an
+        analogue-output module, which also needs device_profile).
+    profile : RegulatorProfile
+        The regulator's datasheet figures (default: the K8P's, assumed).
+    timeout_s, retries : float, int
+        A reply's timeout and how often a request is tried again.
+    **options
+        The protocol's own: device_profile, unit_id (Modbus).
+
+    Returns
+    -------
+    RegulatorDriver
+        A context manager; leaving it vents the regulator and closes the port.
+
+    Raises
+    ------
+    ControllerError
+        An unknown protocol, or a port that cannot be opened.
+    """
     if protocol not in PROTOCOLS:
         raise ControllerError(f"protocol {protocol!r}: unknown; known: "
                               f"{', '.join(sorted(PROTOCOLS))}")

@@ -266,9 +266,34 @@ def _tick_times(scene, period, n_tick):
 
 
 def run_replay(scene, log=print, table=None, progress=False):
-    """Run a scene; returns (time series DataFrame, summary dict). table: the
-    controller's table (a path), if the scene names none or another one.
-    progress: a bar of ticks on stderr (None: if stderr is a terminal)."""
+    """Replay a scene: the controller, the simulated regulator and sensors and
+    the membrane model as the plant, tick by tick on simulated time.
+
+    Parameters
+    ----------
+    scene : dict
+        From :func:`parse_scene` or :func:`load_scene`.
+    log : callable
+        Takes one line of progress text (print by default).
+    table : str or os.PathLike, optional
+        The controller's table, if the scene names none or another one.
+    progress : bool or None
+        A bar of ticks on stderr (None: if stderr is a terminal).
+
+    Returns
+    -------
+    (pandas.DataFrame, dict)
+        The time series (one row per logged tick) and the summary (per
+        target: force_n, max_rel_error, mean_rel_error, hysteresis, stages).
+
+    Raises
+    ------
+    SceneError
+        The scene names no table and none is given, or a target the table
+        does not reach.
+    ReplayStopped
+        Ctrl-C or SIGTERM, with the ticks so far.
+    """
     membrane = scene_membrane(scene)
     fc = ForceController(scene_table(scene, membrane, table), height=scene["control"]["height"])
     _fits_the_table(scene, fc)

@@ -82,7 +82,33 @@ def _positive(key, value):
 
 
 def parse_scene(text: str, source: str = "scene") -> dict:
-    """A validated scene dict from TOML text."""
+    """A scene from its TOML text, checked and with its defaults filled in.
+
+    Parameters
+    ----------
+    text : str
+        The scene (docs/replay.md lists every section and key).
+    source : str
+        Named in the messages (a file's path, say).
+
+    Returns
+    -------
+    dict
+        The scene: every section, given or defaulted.
+
+    Raises
+    ------
+    SceneError
+        An unknown section or key, a value of the wrong type or out of range,
+        naming it.
+
+    Examples
+    --------
+    >>> from controller import parse_scene
+    >>> scene = parse_scene('[run]\\nname = "mine"\\n[targets]\\nforce_n = [1.0]\\n')
+    >>> scene["run"]["rate_hz"], scene["trajectory"]["h_turn_mm"]
+    (20.0, 15.0)
+    """
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
