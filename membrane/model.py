@@ -193,11 +193,7 @@ class Equilibrium:
         >>> round(float(shape.rho.iloc[-1]), 6), round(float(shape.eta.iloc[-1]), 12)  # clamp
         (0.015, 0.0)
         """
-        n = int(n)
-        if not 4 <= n <= PROFILE_POINTS_MAX:
-            raise InvalidInputError(f"profile n = {n}: need at least 4 points and at most "
-                                    f"{PROFILE_POINTS_MAX} (each is a step of the integrator)")
-        return self.membrane._profile(self, n)
+        return self.membrane._profile(self, _profile_points("profile", n))
 
     def plot(self, ax=None, n: int = 201):
         """Draw this state to scale: the sheet in section, the plate and the
@@ -240,12 +236,17 @@ class Equilibrium:
         """
         if not self.lifted:
             return 1.0
-        n = int(n)
-        if not 4 <= n <= PROFILE_POINTS_MAX:
-            raise InvalidInputError(f"largest_stretch n = {n}: need at least 4 points and at "
-                                    f"most {PROFILE_POINTS_MAX}")
-        _, e1, e2, _, _ = self.membrane._shape(self, n)
+        _, e1, e2, _, _ = self.membrane._shape(self, _profile_points("largest_stretch", n))
         return float(max((1.0 + e1).max(), (1.0 + e2).max(), self.stretch0))
+
+
+def _profile_points(what, n):
+    """n, the points of a profile, checked."""
+    n = int(n)
+    if not 4 <= n <= PROFILE_POINTS_MAX:
+        raise InvalidInputError(f"{what} n = {n}: need at least 4 points and at most "
+                                f"{PROFILE_POINTS_MAX} (each is a step of the integrator)")
+    return n
 
 
 def _first_clause(text, most=56):
@@ -953,11 +954,8 @@ class Membrane:
 
     def _shape(self, eq, n):
         """(x, e1, e2, eta, theta), non-dimensional, from the pole to the
-        clamp: the profile's geometry and strains without its tensions."""
-        if eq._shot is None:  # flat
-            x = np.linspace(0.0, 1.0, n)
-            zero = np.zeros(n)
-            return x, zero, zero, zero, zero
+        clamp, of a lifted state: the profile's geometry and strains without
+        its tensions."""
         P, delta, rhoG, omr = eq._shot
         y0 = np.zeros(N_STATE)
         _, xG, w, s0 = edge_state(self._contact, P, delta, rhoG, omr, self._mat, self.rtol,

@@ -17,7 +17,6 @@ MODES = {("pressure", "force"): "solve", ("height", "force"): "pressure_for",
          ("height", "pressure"): "force_for"}
 COLUMNS = ("pressure_pa", "force_n", "height_m", "plate_height_m", "stretch0",
            "contact_radius_m", "volume_m3", "status")
-STATUSES = ("ok", "not_lifted", "unreachable", "failed")  # as a table's nodes
 
 
 def _checked(name, value):
@@ -61,34 +60,19 @@ def sweep(membrane, pressure=None, force=None, height=None):
     for values in zip(*flat):
         try:
             eq = solve(*values, guess=guess) if mode == "pressure_for" else solve(*values)
-        except NoEquilibriumError:
-            rows.append(_missing(mode, values, "unreachable"))
+        except (NoEquilibriumError, SolverError) as exc:
+            named = dict(zip(given, values))  # the given inputs in their columns, NaN the rest
+            rows.append(tuple(named.get(k, math.nan) for k in ("pressure", "force", "height"))
+                        + (math.nan,) * 4
+                        + ("unreachable" if isinstance(exc, NoEquilibriumError) else "failed",))
             guess = None
             continue
-        except SolverError:
-            rows.append(_missing(mode, values, "failed"))
-            guess = None
-            continue
-        rows.append(_row(eq))
+        rows.append((eq.pressure, eq.force, eq.height, eq.plate_height, eq.stretch0,
+                     eq.contact_radius, eq.volume, "ok" if eq.lifted else "not_lifted"))
         guess = eq if eq.lifted else None
     import pandas as pd
+
+    from .tables import STATUS_NAMES  # a state's status, as a table's node's
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
-    frame["status"] = pd.Categorical(frame["status"], categories=list(STATUSES))
+    frame["status"] = pd.Categorical(frame["status"], categories=list(STATUS_NAMES))
     return frame
-
-
-def _row(eq):
-    return (eq.pressure, eq.force, eq.height, eq.plate_height, eq.stretch0,
-            eq.contact_radius, eq.volume, "ok" if eq.lifted else "not_lifted")
-
-
-def _missing(mode, values, status):
-    """The given inputs in their columns, NaN for the rest."""
-    named = dict(zip(_names(mode), values))
-    nan = math.nan
-    return (named.get("pressure", nan), named.get("force", nan), named.get("height", nan),
-            nan, nan, nan, nan, status)
-
-
-def _names(mode):
-    return next(key for key, m in MODES.items() if m == mode)

@@ -227,7 +227,9 @@ def tensions(mat, e1, e2):
     side's path: one call, shared work. An unknown id gives NaN, which the
     integrator reports as a non-finite state (status code), never as a
     silent number. (Compiled, the overload below chooses by the parameters'
-    type; from Python, this chooses by the id, compiling the one law.)"""
+    type; from Python, this chooses by the id, compiling the one law, and
+    takes a law's named tuple as well as an array, which tensions_by_id's
+    call of the other laws together could not type.)"""
     law = int(mat[0])
     if law == MOONEY_RIVLIN:
         return mooney_rivlin_tensions(mat[1], e1, e2)
