@@ -174,10 +174,7 @@ def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
     w = 1 - xG wide, from the state written into y. rk accumulates the
     integrator's counts of a contact region that must be integrated.
     CURLED: no state of this law has this shooting variable; its residual
-    side is that of too little tension (rho(1) < 1). Compiled, the overload
-    below chooses by the parameters' type; for a plain array, and from
-    Python, this body chooses by the id (edge_state_by_id is its compiled
-    form)."""
+    side is that of too little tension (rho(1) < 1)."""
     law = int(contact[0])
     if law == FRICTIONLESS:
         return frictionless_edge(P, delta, rhoG, omr, mat, y)
@@ -188,7 +185,17 @@ def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
     return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
 
 
-edge_state_by_id = njit(cache=True)(edge_state)
+@njit(cache=True)
+def edge_state_by_id(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
+    """edge_state() of a plain array [law id, ...], the law chosen at run time."""
+    law = int(contact[0])
+    if law == FRICTIONLESS:
+        return frictionless_edge(P, delta, rhoG, omr, mat, y)
+    if law == SLIDING_FRICTION:
+        return sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
+    if law == BONDED_DISC:
+        return bonded_edge(contact[1], P, delta, rhoG, mat, y)
+    return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
 
 
 def _law_of(contact):
