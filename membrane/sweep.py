@@ -17,6 +17,9 @@ MODES = {("pressure", "force"): "solve", ("height", "force"): "pressure_for",
          ("height", "pressure"): "force_for"}
 COLUMNS = ("pressure_pa", "force_n", "height_m", "plate_height_m", "stretch0",
            "contact_radius_m", "volume_m3", "status")
+# a state's status as a table's node's (membrane.tables.STATUS_NAMES, which is
+# not imported: the tables import the model, whose sweep this is)
+STATUSES = ("ok", "not_lifted", "unreachable", "failed")
 
 
 def _checked(name, value):
@@ -71,8 +74,6 @@ def sweep(membrane, pressure=None, force=None, height=None):
                      eq.contact_radius, eq.volume, "ok" if eq.lifted else "not_lifted"))
         guess = eq if eq.lifted else None
     import pandas as pd
-
-    from .tables import STATUS_NAMES  # a state's status, as a table's node's
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
-    frame["status"] = pd.Categorical(frame["status"], categories=list(STATUS_NAMES))
+    frame["status"] = pd.Categorical(frame["status"], categories=list(STATUSES))
     return frame

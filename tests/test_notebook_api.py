@@ -125,7 +125,9 @@ def test_the_docstrings_examples_run():
 def test_a_sweep_is_a_frame_with_categorical_status():
     frame = Membrane().sweep(height=0.01, force=[0.5, 1.0])
     assert isinstance(frame, pd.DataFrame)
+    from membrane.tables import STATUS_NAMES
     assert list(frame.status.cat.categories) == ["ok", "not_lifted", "unreachable", "failed"]
+    assert list(frame.status.cat.categories) == list(STATUS_NAMES)  # one set of names
 
 
 def test_a_state_draws_itself_and_solve_writes_the_figure(tmp_path):
