@@ -21,21 +21,55 @@ SLIDING_SENSES = ("outward", "inward")
 
 
 class ContactLaw:
+    """Base of the contact laws; the module docstring says what one supplies."""
+
     name = ""
 
     def parameters(self, radius):
-        """The kernels' parameters for a sheet of reference radius ``radius``
-        (m): a named tuple (law id, ...) whose type selects the law's code."""
+        """The kernels' parameters.
+
+        Parameters
+        ----------
+        radius : float
+            The sheet's reference radius in m (laws with a length scale it by
+            this; the others ignore it).
+
+        Returns
+        -------
+        tuple
+            A named tuple of floats ``(law id, ...)`` whose type selects the
+            law's compiled code.
+        """
         raise NotImplementedError
 
     def metadata(self):
+        """The law as a table's metadata (JSON-ready), read back by
+        :func:`contact_from_metadata`.
+
+        Returns
+        -------
+        dict
+            ``law`` (the law's name) and its parameters in SI units.
+        """
         return {"law": self.name}
 
     def describe(self):
+        """One line for people, with the parameters and their units."""
         return self.name
 
     def check(self, radius):
-        """Raise InvalidInputError if the law cannot apply to a sheet of this radius."""
+        """Refuse a sheet this law cannot apply to.
+
+        Parameters
+        ----------
+        radius : float
+            The sheet's reference radius in m.
+
+        Raises
+        ------
+        InvalidInputError
+            If the law cannot apply (a bonded disc as wide as the sheet).
+        """
 
 
 @dataclass(frozen=True)
@@ -88,6 +122,7 @@ class SlidingFriction(ContactLaw):
 
     @property
     def sign(self):
+        """+1 sliding outward, -1 inward: the sign of the shear traction."""
         return 1.0 if self.sliding == "outward" else -1.0
 
     def parameters(self, radius=None):
@@ -105,7 +140,13 @@ class BondedDisc(ContactLaw):
     """A rigid disc of reference radius ``radius`` (m) bonded to the sheet's
     centre carries the load: the sheet under it is unstrained, the free
     annulus starts at its edge with l2 = 1, and the disc's vertical balance
-    p pi Rc^2 = F + 2 pi Rc T1 sin(theta) sets the angle there."""
+    p pi Rc^2 = F + 2 pi Rc T1 sin(theta) sets the angle there.
+
+    Parameters
+    ----------
+    radius : float
+        The disc's radius in m, > 0 and smaller than the sheet's.
+    """
 
     radius: float
     name = "bonded disc"

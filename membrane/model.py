@@ -134,6 +134,9 @@ class Equilibrium:
 
     @property
     def warnings(self) -> list[str]:
+        """Why not to trust this state on this sheet, one sentence each:
+        empty unless it lies where the solid FE map finds membrane theory
+        unreliable (:mod:`membrane.validity`)."""
         return list(warnings_for(self))
 
     def __repr__(self) -> str:
@@ -382,7 +385,24 @@ class Membrane:
         return sweep(self, pressure=pressure, force=force, height=height)
 
     def with_contact(self, contact: ContactLaw) -> Membrane:
-        """The same sheet (radius, thickness, material, rtol) with another contact law."""
+        """The same sheet (radius, thickness, material, rtol) with another contact law.
+
+        Parameters
+        ----------
+        contact : ContactLaw
+            ``Frictionless()``, ``SlidingFriction(mu, sliding)`` or
+            ``BondedDisc(radius)``.
+
+        Returns
+        -------
+        Membrane
+
+        Examples
+        --------
+        >>> from membrane import SlidingFriction
+        >>> Membrane().with_contact(SlidingFriction(0.3)).contact.describe()
+        'sliding friction mu=0.3 outward'
+        """
         return Membrane(self.radius, self.thickness, self.material, rtol=self.rtol,
                         contact=contact)
 
@@ -415,7 +435,18 @@ class Membrane:
         p_min for a loose plate; for a bonded disc the pressure at which the
         free disc's height is 0 (below it the disc would hang below the
         clamp plane: at p_min the whole annulus still rises outward from
-        the disc, since 2 pi rho T1 sin(theta) = p pi rho^2 - F < 0 there)."""
+        the disc, since 2 pi rho T1 sin(theta) = p pi rho^2 - F < 0 there).
+
+        Parameters
+        ----------
+        force : float
+            N, the load, >= 0.
+
+        Returns
+        -------
+        float
+            Pa.
+        """
         F = _finite_nonneg("force", force, "N")
         p_min = self.p_min(F)
         if not self._bonded or F == 0.0:
@@ -526,9 +557,19 @@ class Membrane:
         return 0.5 * self.thickness * (1.0 - 1.0 / l1l2)
 
     def plate_offsets(self, pressure_nd, delta, rho_g):
-        """Mid-surface height minus plate height (m) for arrays of table
-        nodes (non-dimensional pressure, l0 - 1, rhoG / r0); NaN where delta
-        is NaN (a node without an equilibrium)."""
+        """Mid-surface height minus plate height at a table's nodes.
+
+        Parameters
+        ----------
+        pressure_nd, delta, rho_g : array_like
+            The nodes' non-dimensional pressure, l0 - 1 and rhoG / r0; delta
+            is NaN at a node without an equilibrium.
+
+        Returns
+        -------
+        ndarray
+            m, flat; NaN where delta is NaN.
+        """
         pressure_nd, delta, rho_g = (np.asarray(a, dtype=float).ravel()
                                      for a in (pressure_nd, delta, rho_g))
         out = np.full(delta.shape, np.nan)

@@ -77,7 +77,18 @@ class TableError(MembraneError):
 
 @dataclass
 class Table:
-    """A loaded lookup table: ``frame`` (one row per node) and ``metadata``."""
+    """A loaded lookup table (:func:`load_table` makes one from a file).
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame
+        One row per node of the (force, height or pressure) grid.
+    metadata : dict
+        The membrane, the grid, the solver's tolerance and the generator's
+        version, as the file stores them.
+    path : str
+        The file it was read from ("" for a table made in memory).
+    """
 
     frame: pd.DataFrame
     metadata: dict
@@ -107,6 +118,8 @@ class Table:
 
     @property
     def kind(self) -> str:
+        """"inverse" (pressure by force and height) or "forward" (by force
+        and pressure)."""
         return self.metadata["kind"]
 
     @property

@@ -110,16 +110,64 @@ def test_to_dict_is_public_and_json():
 
 def test_the_docstrings_examples_run():
     import controller.control.interpolant
+    import controller.control.setpoints
     import controller.replay.scene
+    import membrane.materials.mooney_rivlin
     import membrane.model
     import membrane.tables
     attempted = 0
-    for module in (membrane.model, membrane.tables, controller.control.interpolant,
+    for module in (membrane.model, membrane.tables, membrane.materials.mooney_rivlin,
+                   controller.control.interpolant, controller.control.setpoints,
                    controller.replay.scene):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0, module.__name__
         attempted += result.attempted
-    assert attempted >= 12
+    assert attempted >= 20
+
+
+def _public_callables():
+    """(name, object, parameter names) for every class and function the two
+    packages export, and every public method and property of the classes
+    (exceptions aside: their message is their documentation)."""
+    import inspect
+
+    import controller
+    import membrane
+    for package in (membrane, controller):
+        for name in package.__all__:
+            obj = getattr(package, name)
+            if inspect.isfunction(obj):
+                yield name, obj, obj
+            elif inspect.isclass(obj) and not issubclass(obj, BaseException):
+                yield name, obj, obj.__init__ if "__init__" in vars(obj) else None
+                for attr, member in vars(obj).items():
+                    if attr.startswith("_"):
+                        continue
+                    if isinstance(member, (staticmethod, classmethod)):
+                        member = member.__func__
+                    if isinstance(member, property) or inspect.isfunction(member):
+                        signed = member.fget if isinstance(member, property) else member
+                        yield f"{name}.{attr}", getattr(obj, attr), signed
+
+
+def test_every_public_name_is_documented_with_its_parameters():
+    """The API reference is made from the docstrings: each public class,
+    function, method and property has one (its own or the base class's that
+    it implements), and it names every parameter the call takes."""
+    import inspect
+    missing = []
+    for name, obj, signed in _public_callables():
+        doc = inspect.getdoc(obj) or ""
+        if not doc.strip():
+            missing.append(f"{name}: no docstring")
+            continue
+        params = [] if signed is None or not callable(signed) else [
+            p for p in inspect.signature(signed).parameters
+            if p not in ("self", "cls") and not p.startswith("_")]
+        unnamed = [p for p in params if p not in doc]
+        if unnamed:
+            missing.append(f"{name}: does not name {', '.join(unnamed)}")
+    assert not missing, "\n".join(missing)
 
 
 def test_a_sweep_is_a_frame_with_categorical_status():

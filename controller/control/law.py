@@ -19,9 +19,15 @@ SATURATING = (SafetyCeiling, DeviceRange, RateLimiter)
 class OpenLoop:
     """p = chain(table(h_measured, F*), t): the paper's Experiment 2.
 
-    controller: a ForceController (the inverse table's interpolant);
-    chain: the SetpointChain every command passes (ceiling, device range,
-    rate limit, resolution); force_n: the force to hold.
+    Parameters
+    ----------
+    controller : ForceController
+        The inverse table's interpolant.
+    chain : SetpointChain
+        What every command passes (ceiling, device range, rate limit,
+        resolution).
+    force_n : float
+        N, the force to hold.
     """
 
     def __init__(self, controller, chain, force_n):
@@ -30,12 +36,30 @@ class OpenLoop:
         self.force_n = float(force_n)
 
     def command(self, t, height_m, force_measured_n=float("nan")):
+        """The command for this tick.
+
+        Parameters
+        ----------
+        t : float
+            s, the tick's time (a clock of the caller's).
+        height_m : float
+            m, the measured plate height.
+        force_measured_n : float
+            N, the measured force; NaN where no force sensor is read.
+
+        Returns
+        -------
+        float
+            Pa, the command, through the setpoint chain.
+        """
         return self.chain(self.controller.pressure(height_m, self.force_n), t)
 
     def reset(self):
+        """Start again (the chain's counts and rate limit)."""
         self.chain.reset()
 
     def limited(self):
+        """How many commands each stage of the chain changed, by stage."""
         return self.chain.limited()
 
 
@@ -73,9 +97,19 @@ class ClosedLoop:
     - force_filter_hz: an optional first-order low-pass on the measured
       force (None: unfiltered), started at the first measurement.
 
-    controller: the ForceController (or a feed-forward with the same
-    pressure(h, F)); chain: the SetpointChain after it; kp in Pa/N, ki in
-    Pa/(N s).
+    Parameters
+    ----------
+    controller : ForceController
+        The feed-forward (or any object with the same ``pressure(h, F)``).
+    chain : SetpointChain
+        What every command passes.
+    force_n : float
+        N, the force to hold.
+    kp, ki : float
+        Pa/N and Pa/(N s), finite and >= 0 (``replay`` derives defaults from
+        the plant: :func:`default_gains`).
+    force_filter_hz : float, optional
+        Hz, the cut-off of the measured force's low-pass.
     """
 
     def __init__(self, controller, chain, force_n, kp, ki, force_filter_hz=None):
@@ -92,6 +126,7 @@ class ClosedLoop:
         self.reset()
 
     def reset(self):
+        """Start again: the integrator, the filter and the chain."""
         self.chain.reset()
         self.integral = 0.0  # Pa
         self.filtered = None  # N, None before the first measurement
@@ -111,6 +146,22 @@ class ClosedLoop:
         return sum(s.limited for s in self.chain.stages if isinstance(s, SATURATING))
 
     def command(self, t, height_m, force_measured_n=float("nan")):
+        """The command for this tick.
+
+        Parameters
+        ----------
+        t : float
+            s, the tick's time (a clock of the caller's).
+        height_m : float
+            m, the measured plate height.
+        force_measured_n : float
+            N, the measured force; NaN where no force sensor is read.
+
+        Returns
+        -------
+        float
+            Pa, the command, through the setpoint chain.
+        """
         p_ff = self.controller.pressure(height_m, self.force_n)
         if math.isnan(force_measured_n):  # nothing measured yet: feed-forward alone
             self._t = t
@@ -134,4 +185,5 @@ class ClosedLoop:
         return out
 
     def limited(self):
+        """How many commands each stage of the chain changed, by stage."""
         return self.chain.limited()

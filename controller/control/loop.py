@@ -54,28 +54,71 @@ def wait_until(target, clock):
 
 class DriverPort:
     """A regulator driver as a loop's port: apply = one SET exchange, whose
-    reply is the pressure read back."""
+    reply is the pressure read back.
+
+    Parameters
+    ----------
+    driver : RegulatorDriver
+        An open driver (:func:`controller.open_regulator`).
+    """
 
     def __init__(self, driver):
         self.driver = driver
 
     def wire_value(self, command):
-        """The command exactly as the link carries it (what is logged)."""
+        """The command exactly as the link carries it (what is logged).
+
+        Parameters
+        ----------
+        command : float
+            Pa.
+
+        Returns
+        -------
+        float
+            Pa, after the link's rounding.
+        """
         return self.driver.wire_value(command)
 
     def apply(self, command, t):
+        """Send one command; the pressure the regulator reads back (Pa).
+
+        Parameters
+        ----------
+        command : float
+            Pa.
+        t : float
+            s, the tick's time (unused by a driver).
+        """
         return self.driver.set_pressure(command)
 
     def vent(self):
+        """Vent the regulator (the driver reads the vent back)."""
         self.driver.vent()
 
 
 class ControlLoop:
-    """law: command(t, h, f) -> Pa; port: apply(command, t) -> Pa and vent()
-    (and optionally wire_value(command): the command as its link carries it);
-    world: observe(k, t) -> (height_m, force_measured_n) and
-    respond(k, t, command, pressure, lateness_s); clock: None or a callable
-    in seconds (time.perf_counter)."""
+    """The tick loop that a stream and a replay share.
+
+    Parameters
+    ----------
+    law : OpenLoop or ClosedLoop
+        ``command(t, h, f) -> Pa``.
+    port : DriverPort or a plant
+        ``apply(command, t) -> Pa`` and ``vent()``, optionally
+        ``wire_value(command)``: the command as its link carries it.
+    world : object
+        ``observe(k, t) -> (height_m, force_measured_n)`` and
+        ``respond(k, t, command, pressure, lateness_s)``.
+    clock : callable, optional
+        Seconds (``time.perf_counter``); None runs on simulated time as fast
+        as the ticks compute.
+    vent_errors : tuple of exception classes
+        The errors on which the loop vents and re-raises.
+    max_gap_s : float, optional
+        s, the longest pause between two sent ticks before the loop stops
+        with ``Stalled`` (the regulator's watchdog).
+    """
 
     def __init__(self, law, port, world, clock=None, vent_errors=(Exception,), max_gap_s=None):
         self.law, self.port, self.world, self.clock = law, port, world, clock
@@ -88,10 +131,23 @@ class ControlLoop:
         self.vented = None
 
     def run(self, times, period, vent_at_end=True):
-        """Run the ticks at the given times (s); period: the tick length a
-        tick must end within to be on time. Returns the number of ticks done.
-        A loop that does not complete always vents; vent_at_end=False keeps
-        the last command applied after a complete run (benchmarks)."""
+        """Run the ticks.
+
+        Parameters
+        ----------
+        times : iterable of float
+            s, each tick's time from the start.
+        period : float
+            s, the time a tick must end within to be on time.
+        vent_at_end : bool
+            Vent after a complete run too; False keeps the last command
+            applied (benchmarks). A loop that does not complete always vents.
+
+        Returns
+        -------
+        int
+            The number of ticks sent.
+        """
         start = None
         last_sent = None
         completed = False

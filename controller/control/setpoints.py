@@ -17,6 +17,8 @@ class _Stage:
     limited = 0
 
     def reset(self):
+        """Forget the past: the count of changed commands (and a rate
+        limiter's last command) start again."""
         self.limited = 0
 
 
@@ -27,7 +29,18 @@ def _finite(value, what):
 
 
 class SafetyCeiling(_Stage):
-    """No command above max_pa (default 20 kPa), whatever is asked."""
+    """No command above max_pa, whatever is asked.
+
+    Parameters
+    ----------
+    max_pa : float
+        Pa, finite and > 0 (default 20 kPa, the paper's working ceiling).
+
+    Examples
+    --------
+    >>> SafetyCeiling(20e3)(25e3, 0.0)
+    20000.0
+    """
 
     def __init__(self, max_pa=20e3):
         if not (math.isfinite(max_pa) and max_pa > 0):
@@ -43,7 +56,13 @@ class SafetyCeiling(_Stage):
 
 
 class DeviceRange(_Stage):
-    """Clip to what the device can produce, [min_pa, max_pa]."""
+    """Clip to what the device can produce, [min_pa, max_pa].
+
+    Parameters
+    ----------
+    min_pa, max_pa : float
+        Pa, finite, min_pa < max_pa.
+    """
 
     def __init__(self, min_pa, max_pa):
         if not (math.isfinite(min_pa) and math.isfinite(max_pa) and min_pa < max_pa):
@@ -61,8 +80,19 @@ class DeviceRange(_Stage):
 class RateLimiter(_Stage):
     """At most rate_pa_s Pa per second of change between successive commands.
 
-    The first command passes unchanged unless `initial` (the regulator's state,
-    e.g. 0 after a vent) is given.
+    Parameters
+    ----------
+    rate_pa_s : float
+        Pa/s, finite and > 0.
+    initial : float, optional
+        Pa, the regulator's state before the first command (0 after a vent);
+        without it the first command passes unchanged.
+
+    Examples
+    --------
+    >>> limit = RateLimiter(1e3, initial=0.0)
+    >>> limit(5e3, 0.0), limit(5e3, 0.5), limit(5e3, 1.0)
+    (0.0, 500.0, 1000.0)
     """
 
     def __init__(self, rate_pa_s, initial=None):
@@ -73,6 +103,7 @@ class RateLimiter(_Stage):
         self.reset()
 
     def reset(self):
+        """Forget the past: the next command is limited from ``initial``."""
         self.limited = 0
         self._last = self.initial
         self._t = None
@@ -92,7 +123,15 @@ class RateLimiter(_Stage):
 
 
 class Quantiser(_Stage):
-    """Round to the device resolution (step_pa), never above `ceiling`."""
+    """Round to the device's resolution, never above a ceiling.
+
+    Parameters
+    ----------
+    step_pa : float
+        Pa, the resolution, finite and > 0.
+    ceiling : float
+        Pa; a command that rounds above it takes the step below.
+    """
 
     def __init__(self, step_pa, ceiling=math.inf):
         if not (math.isfinite(step_pa) and step_pa > 0):
@@ -111,7 +150,22 @@ class Quantiser(_Stage):
 
 
 class SetpointChain:
-    """The stages in order; call with (pressure Pa, time s) -> command Pa."""
+    """The stages in order; call with (pressure Pa, time s) -> command Pa.
+
+    Parameters
+    ----------
+    stages : iterable
+        Callables ``stage(p, t) -> p`` with ``reset()`` and ``limited``
+        (the classes of this module).
+
+    Examples
+    --------
+    >>> chain = SetpointChain([SafetyCeiling(20e3), Quantiser(10.0)])
+    >>> chain(5004.0, 0.0), chain(30e3, 0.1)
+    (5000.0, 20000.0)
+    >>> chain.limited()
+    {'SafetyCeiling': 1, 'Quantiser': 1}
+    """
 
     def __init__(self, stages):
         self.stages = list(stages)
@@ -122,16 +176,32 @@ class SetpointChain:
         return p
 
     def reset(self):
+        """Reset every stage (before a new run)."""
         for stage in self.stages:
             stage.reset()
 
     def limited(self):
+        """How many commands each stage changed, by the stage's class name."""
         return {type(s).__name__: s.limited for s in self.stages}
 
     @classmethod
     def for_profile(cls, profile, ceiling_pa=20e3, rate_kpa_s=None):
-        """The standard chain for a regulator profile: ceiling, the device's
-        range, an optional rate limit, its resolution (never above either)."""
+        """The standard chain for a regulator: the ceiling, the device's range,
+        an optional rate limit and its resolution (never above either).
+
+        Parameters
+        ----------
+        profile : RegulatorProfile
+            The regulator's datasheet figures (``K8P``).
+        ceiling_pa : float
+            Pa, the safety ceiling.
+        rate_kpa_s : float, optional
+            kPa/s, a rate limit; none without it.
+
+        Returns
+        -------
+        SetpointChain
+        """
         top = min(ceiling_pa, profile.full_scale_pa)
         stages = [SafetyCeiling(ceiling_pa), DeviceRange(0.0, profile.full_scale_pa)]
         if rate_kpa_s is not None:

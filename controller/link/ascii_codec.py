@@ -106,9 +106,18 @@ def parse(frame):
 class Codec:
     """Request/response over a transport, with matching, timeouts and retries.
 
-    transport: an object with write(bytes) and read_available(timeout_s) ->
-    bytes (see controller.link.transport). Each request gets a new sequence number;
-    replies with another number (late answers to an earlier try) are dropped.
+    Each request gets a new sequence number; replies with another number
+    (late answers to an earlier try) are dropped.
+
+    Parameters
+    ----------
+    transport : SerialTransport
+        Or any object with ``write(bytes)`` and ``read_available(timeout_s)
+        -> bytes``.
+    timeout_s : float
+        s, how long one try waits for its reply.
+    retries : int
+        Tries after the first before the request fails.
     """
 
     def __init__(self, transport, timeout_s=0.05, retries=2):
@@ -121,7 +130,29 @@ class Codec:
         self.retried = 0
 
     def request(self, cmd, arg=None):
-        """Fields after OK of the matching reply; raises ProtocolError subclasses."""
+        """One request and its matching reply.
+
+        Parameters
+        ----------
+        cmd : str
+            The command (``ID``, ``SET``, ``GET``, ``VENT``).
+        arg : str, optional
+            Its argument (``SET``'s value).
+
+        Returns
+        -------
+        list of str
+            The reply's fields after ``OK``.
+
+        Raises
+        ------
+        DeviceTimeout
+            No matching reply in any try.
+        GarbledReply
+            Only garbled replies.
+        DeviceError
+            The device answered with an error.
+        """
         garbled_before = self.decoder.rejected
         for attempt in range(self.retries + 1):
             self._seq = (self._seq + 1) & 0xFF

@@ -23,15 +23,44 @@ class RegulatorDriver:
         raise NotImplementedError
 
     def wire_value(self, pressure_pa):
-        """The command as the link will carry it: never above pressure_pa
-        (a ceiling is kept to the letter), and what a log records."""
+        """The command as the link will carry it, and what a log records.
+
+        Parameters
+        ----------
+        pressure_pa : float
+            Pa, the command.
+
+        Returns
+        -------
+        float
+            Pa, never above ``pressure_pa`` (a ceiling is kept to the letter).
+        """
         return float(pressure_pa)
 
     def set_pressure(self, pressure_pa):
-        """Command a pressure; returns the output pressure read back."""
+        """Command a pressure.
+
+        Parameters
+        ----------
+        pressure_pa : float
+            Pa, already through the setpoint chain, within the device's range.
+
+        Returns
+        -------
+        float
+            Pa, the output pressure read back.
+
+        Raises
+        ------
+        InvalidSetting
+            Outside the device's range.
+        ProtocolError
+            The device did not answer, or answered garbled.
+        """
         raise NotImplementedError
 
     def read_pressure(self):
+        """The output pressure the device reads back, in Pa."""
         raise NotImplementedError
 
     def vent(self):
@@ -49,6 +78,18 @@ class RegulatorDriver:
 
 
 class K8PDriver(RegulatorDriver):
+    """A Camozzi K8P behind its serial bridge's ASCII protocol.
+
+    Parameters
+    ----------
+    codec : Codec
+        The request/response layer (``request(cmd, arg) -> fields``).
+    profile : RegulatorProfile
+        The regulator's datasheet figures (``K8P``).
+    transport : SerialTransport, optional
+        Closed with the driver, if given.
+    """
+
     def __init__(self, codec, profile, transport=None):
         self.codec = codec
         self.profile = profile
@@ -72,7 +113,18 @@ class K8PDriver(RegulatorDriver):
     def wire_value(self, pressure_pa):
         """Rounded down to the wire's 3 decimals, so that the value sent is
         never above the one asked for (a ceiling of 219.7266 Pa sends
-        219.726, not 219.727)."""
+        219.726, not 219.727).
+
+        Parameters
+        ----------
+        pressure_pa : float
+            Pa.
+
+        Returns
+        -------
+        float
+            Pa, as ``SET`` carries it.
+        """
         scale = 10 ** self.WIRE_DECIMALS
         k = math.floor(pressure_pa * scale)
         while k > 0 and float(f"{k / scale:.{self.WIRE_DECIMALS}f}") > pressure_pa:
@@ -80,9 +132,18 @@ class K8PDriver(RegulatorDriver):
         return float(f"{max(k, 0) / scale:.{self.WIRE_DECIMALS}f}")
 
     def set_pressure(self, pressure_pa):
-        """Command a pressure (Pa, already through the setpoint chain); returns
-        the regulator's output pressure read back in the same exchange. The
-        value sent is wire_value(pressure_pa)."""
+        """Command a pressure; the value sent is ``wire_value(pressure_pa)``.
+
+        Parameters
+        ----------
+        pressure_pa : float
+            Pa, already through the setpoint chain, in [0, full scale].
+
+        Returns
+        -------
+        float
+            Pa, the output pressure read back in the same exchange.
+        """
         if not (math.isfinite(pressure_pa) and 0.0 <= pressure_pa <= self.profile.full_scale_pa):
             raise InvalidSetting(f"set_pressure({pressure_pa!r} Pa): outside the device range "
                              f"[0, {self.profile.full_scale_pa:g}] Pa")

@@ -37,6 +37,35 @@ BAUDS = (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200)
 
 @dataclass(frozen=True)
 class DeviceProfile:
+    """An analogue I/O module's register map and scalings, as a profile file
+    gives them (:func:`load_profile` reads and checks one).
+
+    Attributes
+    ----------
+    name : str
+        The module, for people.
+    unit_id, baud, parity, stopbits, bytesize : int or str
+        The RS-485 line and the module's Modbus address.
+    watchdog_s : float
+        s, the module's own watchdog: with no write for this long it drives
+        its output to ``out_safe_counts``.
+    out_function, out_register : int
+        The function code (6 or 16) and register of the output channel.
+    out_counts_per_volt : float
+        The output's scaling.
+    out_max_counts, out_safe_counts : int
+        The output's largest value and the one that vents the regulator.
+    in_function, in_register : int
+        The analogue input that reads the regulator's monitor output
+        (function 3 or 4; 0: no input).
+    in_counts_per_volt : float
+        The input's scaling.
+    volts_full_scale, pressure_full_scale_pa : float
+        The regulator's command scale: this many volts is this pressure.
+    path : str
+        The file the profile came from.
+    """
+
     name: str
     unit_id: int
     baud: int
@@ -59,20 +88,34 @@ class DeviceProfile:
     # ----------------------------------------------------------- scalings
     def counts_for(self, pressure_pa: float) -> int:
         """Output counts for a pressure, rounded down: never above the asked
-        pressure (a ceiling kept to the letter), never past max_counts."""
+        pressure (a ceiling kept to the letter), never past max_counts.
+
+        Parameters
+        ----------
+        pressure_pa : float
+            Pa.
+
+        Returns
+        -------
+        int
+        """
         volts = pressure_pa / self.pressure_full_scale_pa * self.volts_full_scale
         counts = math.floor(volts * self.out_counts_per_volt + 1e-9)
         return min(max(counts, 0), self.out_max_counts)
 
     def pressure_of_output(self, counts: int) -> float:
+        """The pressure (Pa) that ``counts`` on the output command."""
         return counts / self.out_counts_per_volt / self.volts_full_scale \
             * self.pressure_full_scale_pa
 
     def pressure_of_input(self, counts: int) -> float:
+        """The pressure (Pa) that ``counts`` read on the input mean."""
         return counts / self.in_counts_per_volt / self.volts_full_scale \
             * self.pressure_full_scale_pa
 
     def input_counts(self, pressure_pa: float) -> int:
+        """The input's counts for a monitored pressure ``pressure_pa`` (Pa; what a
+        simulated module serves), clipped to the input's range."""
         volts = pressure_pa / self.pressure_full_scale_pa * self.volts_full_scale
         return int(round(min(max(volts, 0.0), self.volts_full_scale) * self.in_counts_per_volt))
 
@@ -83,6 +126,7 @@ class DeviceProfile:
 
     @property
     def has_input(self) -> bool:
+        """Whether the profile reads the regulator's monitor output back."""
         return self.in_function != 0
 
     def byte_time_s(self) -> float:

@@ -21,7 +21,16 @@ DEVICE_FAULTS = (ProtocolError, serial.SerialException, OSError)
 
 
 class HeightSource:
-    """Plate height over time, linear between the points of a trajectory."""
+    """Plate height over time, linear between the points of a trajectory;
+    call it with a time in s for the height in m.
+
+    Parameters
+    ----------
+    t_s : array_like
+        s, starting at 0 and increasing strictly.
+    height_m : array_like
+        m, >= 0, one per time.
+    """
 
     def __init__(self, t_s, height_m):
         t = np.asarray(t_s, dtype=float)
@@ -42,6 +51,8 @@ class HeightSource:
 
     @classmethod
     def from_csv(cls, path):
+        """The trajectory of a CSV file ``path`` with columns ``t_s`` and
+        ``height_mm`` (as ``stream --heights`` reads it)."""
         try:
             frame = pd.read_csv(path)
         except (OSError, ValueError) as exc:
@@ -60,6 +71,26 @@ STATUS_HZ = 4.0  # a live status line's refresh: readable, and nothing to a tick
 
 @dataclass
 class StreamReport:
+    """What a stream did.
+
+    Attributes
+    ----------
+    ticks : int
+        Ticks the stream was to send.
+    late : int
+        Ticks that ended after their period, or were skipped.
+    rate_hz : float
+        The tick rate.
+    max_lateness_s : float
+        s, the latest a tick ended after its period.
+    limited : dict
+        How many commands each setpoint stage changed, by stage.
+    log : pandas.DataFrame
+        One row per tick sent (the log's columns).
+    skipped : int
+        Ticks not sent because their time had gone by (counted in late).
+    """
+
     ticks: int
     late: int
     rate_hz: float
@@ -70,6 +101,7 @@ class StreamReport:
 
     @property
     def late_fraction(self):
+        """The fraction of ticks that were late (0 for no ticks)."""
         return self.late / self.ticks if self.ticks else 0.0
 
 
@@ -124,6 +156,36 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
     SIGTERM raise StreamStopped (a KeyboardInterrupt) saying what was done.
     status: called as status(t, height, setpoint, readback, late ticks) about
     four times a second of the stream (a live line for a person watching).
+
+    Parameters
+    ----------
+    driver : RegulatorDriver
+        An open driver (:func:`controller.open_regulator`).
+    controller : ForceController
+        The inverse table's interpolant.
+    chain : SetpointChain
+        What every command passes.
+    heights : HeightSource
+        The plate's height over time.
+    force_n : float
+        N, the force to hold.
+    rate_hz : float
+        Ticks per second, in (0, 1000].
+    log_path : str or path, optional
+        Where the log goes (Parquet, written under a temporary name and moved
+        into place).
+    vent_at_end : bool
+        Vent after a complete run too.
+    clock : callable
+        Seconds; the real clock by default.
+    max_gap_s : float, optional
+        s, the longest stall before the stream stops.
+    status : callable, optional
+        The live status line's callback.
+
+    Returns
+    -------
+    StreamReport
     """
     if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
         raise InvalidSetting(f"rate {rate_hz!r} Hz: must be in (0, {MAX_RATE_HZ:g}]")

@@ -11,6 +11,22 @@ from ..errors import PortVanished
 
 
 class SerialTransport:
+    """A pyserial port as the codecs' byte pipe (non-blocking reads).
+
+    Parameters
+    ----------
+    url : str
+        A device path (``/dev/ttyUSB0``, the simulator's pseudo-terminal) or a
+        pyserial URL (``socket://127.0.0.1:PORT``, ``loop://``).
+    baudrate : int
+        The line's baud rate (a pseudo-terminal ignores it).
+
+    Raises
+    ------
+    PortVanished
+        The port cannot be opened.
+    """
+
     def __init__(self, url, baudrate=115200):
         self.url = url
         try:
@@ -20,13 +36,15 @@ class SerialTransport:
             raise PortVanished(f"cannot open port {url!r}: {exc}") from None
 
     def write(self, data):
+        """Write the bytes ``data``; PortVanished if the port has gone."""
         try:
             self.port.write(data)
         except (serial.SerialException, OSError) as exc:
             raise PortVanished(f"port {self.url!r} vanished while writing: {exc}") from None
 
     def read_available(self, timeout_s):
-        """Bytes that arrive within timeout_s (returns as soon as any do)."""
+        """Bytes that arrive within timeout_s (s; returns as soon as any do,
+        b"" if none); PortVanished if the port has gone."""
         try:
             self.port.timeout = max(timeout_s, 0.0)
             first = self.port.read(1)
@@ -40,6 +58,7 @@ class SerialTransport:
             raise PortVanished(f"port {self.url!r} vanished while reading: {exc}") from None
 
     def close(self):
+        """Close the port (closing a vanished one is not an error)."""
         try:
             self.port.close()
         except (serial.SerialException, OSError):

@@ -295,6 +295,24 @@ def scene_membrane(scene: dict) -> Membrane:
 
 
 def load_scene(path: str | os.PathLike) -> dict:
+    """Read and check a scene file (TOML; its keys are in docs/replay.md).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The scene's file (the command line also takes a shipped scene's name:
+        ``membrane-actuator data`` lists them).
+
+    Returns
+    -------
+    dict
+        The scene as :func:`parse_scene` gives it, with ``source``: the path.
+
+    Raises
+    ------
+    SceneError
+        The file cannot be read, or a key or value is wrong (named).
+    """
     try:
         with open(path, "rb") as fh:
             text = fh.read().decode("utf-8")

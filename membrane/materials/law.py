@@ -116,42 +116,120 @@ class Material:
     limit_stretch = None  # no finite limit (Gent overrides)
 
     def parameters(self) -> tuple:
-        """The kernels' parameters, a named tuple of floats (law id, ...)
-        whose type selects the law's compiled code."""
+        """The kernels' parameters.
+
+        Returns
+        -------
+        tuple
+            A named tuple of floats, ``(law id, dimensionless parameters...)``,
+            whose type selects the law's compiled code.
+        """
         raise NotImplementedError
 
     @property
     def modulus(self) -> float:
+        """The small-strain modulus scale in Pa: tensions scale with
+        ``2 h modulus``, and pressures with ``modulus h / r0``."""
         raise NotImplementedError
 
     @property
     def may_have_limit_point(self) -> bool | None:
+        """Whether the pressure-stretch path of free inflation may turn, so
+        that load control needs the scanning solve; None when only a scan of
+        the free path can tell (Membrane does it once)."""
         raise NotImplementedError
 
     def dimensionless(self) -> dict:
+        """The law's dimensionless parameters, by key (one non-dimensional
+        table serves every material with the same ones).
+
+        Returns
+        -------
+        dict
+            ``{key: float}``; keys are named in ``dimensionless_labels``.
+        """
         raise NotImplementedError
 
     def metadata(self) -> dict:
+        """The law as a table's metadata: JSON-ready, and read back by
+        :meth:`from_metadata`.
+
+        Returns
+        -------
+        dict
+            ``material`` (the class name), ``law`` (the spec name), the
+            parameters in SI units and the dimensionless ones.
+        """
         raise NotImplementedError
 
     @classmethod
     def from_metadata(cls, meta: dict) -> Material:
+        """The law from its :meth:`metadata`.
+
+        Parameters
+        ----------
+        meta : dict
+            A table's material metadata.
+
+        Returns
+        -------
+        Material
+        """
         raise NotImplementedError
 
     def spec(self) -> str:
-        """``law:key=value,...`` with every key, exact (17 significant digits)."""
+        """The law as the CLI and scenes write it.
+
+        Returns
+        -------
+        str
+            ``law:key=value,...`` with every key, exact (17 significant
+            digits): :func:`membrane.materials.spec.parse_material` gives the
+            same law back.
+        """
         return f"{self.name}:" + ",".join(f"{k}={getattr(self, k):.17g}" for k in self.spec_keys)
 
     @classmethod
     def from_spec(cls, params: dict) -> Material:
-        """The law from a spec's parameters (all keys required), removing them."""
+        """The law from a spec's parameters.
+
+        Parameters
+        ----------
+        params : dict
+            ``{key: float}`` of the spec; every one of ``spec_keys`` is
+            required, and the ones used are removed (what is left over is the
+            caller's to refuse).
+
+        Returns
+        -------
+        Material
+        """
         return cls(*take(params, cls.name, cls.spec_keys))
 
     def reduced_energy(self, l1, l2):
+        """The strain energy in units of the modulus, in plain numpy, from the
+        energy alone (for oracles, fitting and tests, not the kernels).
+
+        Parameters
+        ----------
+        l1, l2 : float or ndarray
+            Principal in-plane stretches; the third is ``1 / (l1 l2)``.
+
+        Returns
+        -------
+        w, dw_dl1, dw_dl2 : float or ndarray
+            ``W / modulus`` and its derivatives in l1 and l2.
+        """
         raise NotImplementedError
 
     def strain_energy(self, l1, l2):
-        """W(l1, l2) in Pa (J/m^3 of reference volume)."""
+        """The strain energy W in Pa (J/m^3 of reference volume).
+
+        Parameters
+        ----------
+        l1, l2 : float or ndarray
+            Principal in-plane stretches; the third is ``1 / (l1 l2)``.
+        """
         return self.modulus * self.reduced_energy(l1, l2)[0]
 
     def guess_coefficients(self) -> np.ndarray:
@@ -162,21 +240,51 @@ class Material:
 
     @classmethod
     def fit_space(cls, terms: int, i1_max: float) -> FitSpace:
-        """The fit's parameters; terms: Ogden's number of terms, i1_max: the
-        largest I1 - 3 in the homogeneous data (Gent must lock beyond it)."""
+        """What ``membrane-actuator fit`` varies for this law.
+
+        Parameters
+        ----------
+        terms : int
+            Ogden's number of terms (other laws ignore it).
+        i1_max : float
+            The largest I1 - 3 in the homogeneous test data (Gent's Jm must
+            lie beyond it).
+
+        Returns
+        -------
+        FitSpace
+        """
         raise NotImplementedError
 
     def solid_form(self, fem, tm):
-        """(felupe Hyperelastic isochoric material in MPa, small-strain shear
-        modulus in MPa). fem is felupe, tm tensortrax.math: passed in, so that
-        only membrane.applications.solid_fe imports them (GPL, an extra)."""
+        """The law as a felupe material, for the solid FE cross-check.
+
+        Parameters
+        ----------
+        fem : module
+            felupe, passed in so that only
+            ``membrane.applications.solid_fe`` imports it (GPL, the ``fe``
+            extra).
+        tm : module
+            tensortrax.math, likewise.
+
+        Returns
+        -------
+        law, shear_modulus_mpa
+            A felupe ``Hyperelastic`` isochoric material in MPa (felupe's
+            model is in mm, N and MPa) and its small-strain shear modulus in
+            MPa.
+        """
         raise NotImplementedError
 
     def describe(self) -> str:
+        """One line for people, with the parameters and their units."""
         return self.spec()
 
     @classmethod
     def example(cls) -> list:
+        """Instances of the law for the tests that loop over every
+        registered law: the defaults first, then harder cases."""
         raise NotImplementedError
 
 

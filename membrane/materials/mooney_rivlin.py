@@ -80,7 +80,17 @@ class MooneyRivlin(Material):
         return cls(meta["c1_pa"], meta["c2_pa"])
 
     def reduced_energy(self, l1, l2):
-        """w = (I1 - 3) + (C2/C1)(I2 - 3) and dw/dl1, dw/dl2 (l3 = 1/(l1 l2))."""
+        """w = W / C1 = (I1 - 3) + (C2/C1)(I2 - 3), and its derivatives.
+
+        Parameters
+        ----------
+        l1, l2 : float or ndarray
+            Principal in-plane stretches; the third is ``1 / (l1 l2)``.
+
+        Returns
+        -------
+        w, dw_dl1, dw_dl2 : float or ndarray
+        """
         a = self.ratio
         i1 = l1 ** 2 + l2 ** 2 + 1.0 / (l1 ** 2 * l2 ** 2)
         i2 = 1.0 / l1 ** 2 + 1.0 / l2 ** 2 + l1 ** 2 * l2 ** 2
@@ -112,7 +122,22 @@ class MooneyRivlin(Material):
 
 
 def NeoHookean(c1: float = ECOFLEX_00_50_C1) -> MooneyRivlin:
-    """Neo-Hookean solid W = C1 (I1 - 3): Mooney-Rivlin with C2 = 0."""
+    """Neo-Hookean solid W = C1 (I1 - 3): Mooney-Rivlin with C2 = 0.
+
+    Parameters
+    ----------
+    c1 : float
+        C1 in Pa (default: the paper's Ecoflex 00-50).
+
+    Returns
+    -------
+    MooneyRivlin
+
+    Examples
+    --------
+    >>> NeoHookean(8045).describe()
+    'neo-Hookean (C1 = 8045 Pa)'
+    """
     return MooneyRivlin(c1, 0.0)
 
 

@@ -34,9 +34,11 @@ class AsciiFrontEnd:
     # what the serving loops ask of a server
     @property
     def stopped(self):
+        """The device has stopped (the serving loop ends)."""
         return self.device.stopped
 
     def watchdog(self):
+        """Let the device's watchdog look at the time (vents when it bites)."""
         self.device.watchdog()
 
     def disconnected(self):
@@ -44,7 +46,8 @@ class AsciiFrontEnd:
         self.device.disconnected()
 
     def handle(self, seq, fields):
-        """Reply bytes for one valid request frame (or b'' to stay silent)."""
+        """Reply bytes for one valid request frame (or b'' to stay silent):
+        ``seq`` its sequence number, ``fields`` the command and its arguments."""
         if not self.device.admit():
             return b""
         cmd, args = fields[0], fields[1:]
@@ -70,6 +73,8 @@ class AsciiFrontEnd:
         return frame
 
     def feed(self, data):
+        """The reply bytes for the request bytes ``data`` (any split of the
+        stream: a partial frame waits for the rest)."""
         out = b""
         for seq, fields in self.decoder.feed(data):
             out += self.handle(seq, fields)
@@ -81,7 +86,8 @@ def RegulatorServer(model, watchdog_s=None, garble_after=None, stall_after=None,
     """The model behind the ASCII wire protocol, with a watchdog and fault
     injection (for tests of the controller's error handling): garble_after N
     requests, replies fail their checksum; stall_after N, no more replies;
-    exit_after N, the server stops (the port vanishes)."""
+    exit_after N, the server stops (the port vanishes). watchdog_s: vent
+    after this long with no request (None: no watchdog); clock: seconds."""
     device = SimulatedDevice(model, watchdog_s=watchdog_s, stall_after=stall_after,
                              exit_after=exit_after, clock=clock)
     return AsciiFrontEnd(device, garble_after=garble_after)

@@ -14,7 +14,8 @@ ALL_EFFECTS = ("lag", "dead_band", "hysteresis", "repeatability")
 class RegulatorModel:
     """Output pressure of the regulator over time.
 
-    effects: the subset of ALL_EFFECTS to simulate (none: the output equals
+    profile: the RegulatorProfile whose figures the effects use (``K8P``);
+    seed: the repeatability's random seed. effects: the subset of ALL_EFFECTS to simulate (none: the output equals
     the command at once). lag: first order, time constant response_time_s;
     dead_band: no correction while |target - output| <= dead_band_pa;
     hysteresis: the command acts through a play of width hysteresis_pa;
@@ -55,6 +56,7 @@ class RegulatorModel:
         self.output = self._target + new
 
     def set(self, pressure_pa, t):
+        """Command ``pressure_pa`` (Pa) at time ``t`` (s); the output then (Pa)."""
         self._advance(t)
         self.command = pressure_pa
         self.vented = False
@@ -71,10 +73,13 @@ class RegulatorModel:
         return self.read(t)
 
     def read(self, t):
+        """The output pressure (Pa) at time ``t`` (s)."""
         self._advance(t)
         return self.output
 
     def vent(self, t):
+        """Vent at time ``t`` (s): the target goes to 0 (with the lag, the
+        output follows)."""
         self._advance(t)
         self.command = 0.0
         self._played = 0.0
