@@ -33,9 +33,9 @@ def startup_s(tmp_path_factory):
     with regulator_sim("--ideal") as (port, sim):
         assert run_cli("stream", "--port", port, "--force-n", 1, "--heights",
                        _heights(tmp, seconds=0.2)).returncode == 0
-        t0 = time.monotonic()
+        t0 = time.monotonic()  # a fresh interpreter, as the timed streams start
         assert run_cli("stream", "--port", port, "--force-n", 1, "--heights",
-                       _heights(tmp, seconds=0.2)).returncode == 0
+                       _heights(tmp, seconds=0.2), fresh=True).returncode == 0
     return time.monotonic() - t0
 
 
