@@ -31,6 +31,16 @@ class PortVanished(ProtocolError):
     """The port went away (device unplugged, simulator gone)."""
 
 
+class NotVented(ProtocolError):
+    """After a vent, the regulator's output did not read back as safe."""
+
+
+class ReadbackFault(ProtocolError):
+    """The pressure read back departed from the command for longer than the
+    regulator's settling time: the regulator, its supply or the module is
+    not doing what it is told."""
+
+
 class StreamAborted(ControllerError):
     """A device fault stopped the stream (after a vent was attempted)."""
 

@@ -93,6 +93,9 @@ def test_scripted_driver_exchange():
         (encode(2, "SET", "5000.000"), encode(2, "OK", "4990.500")),
         (encode(3, "GET"), encode(3, "OK", "5000.000")),
         (encode(4, "VENT"), encode(4, "OK", "0")),
+        # the vent read back: still falling, then vented
+        (encode(5, "GET"), encode(5, "OK", "2500.000")),
+        (encode(6, "GET"), encode(6, "OK", "40.000")),
     ])
     drv = K8PDriver(Codec(t, timeout_s=0.05), K8P)
     assert drv.identify().startswith("K8P-SIM")
@@ -100,6 +103,19 @@ def test_scripted_driver_exchange():
     assert drv.read_pressure() == 5000.0
     drv.vent()
     t.done()
+
+
+def test_a_vent_that_does_not_read_back_as_vented_is_not_reported_as_one():
+    """VENT acknowledged, but the output stays up (a stuck valve): NotVented,
+    after the regulator's vent time, naming the pressure."""
+    from controller.errors import NotVented
+    script = [(encode(1, "VENT"), encode(1, "OK", "0"))]
+    script += [(encode(k, "GET"), encode(k, "OK", "9980.000")) for k in range(2, 256)]
+    t = ScriptedTransport(script)
+    drv = K8PDriver(Codec(t, timeout_s=0.05), K8P)
+    with pytest.raises(NotVented, match="reads 9980 Pa"):
+        drv.vent()
+    assert K8P.vented_pa == 100.0 and 0.2 < K8P.vent_time_s < 0.5
 
 
 def test_out_of_range_setpoint_is_never_sent():

@@ -8,6 +8,7 @@ by the datasheet's values. A real K8P takes an analogue command (0-10 V or
 4-20 mA); this package drives it through a serial-to-analogue bridge that
 speaks the wire format in controller/link/ascii_codec.py (docs/control.md).
 """
+import math
 from dataclasses import dataclass, field
 
 
@@ -22,6 +23,39 @@ class RegulatorProfile:
     repeatability_pa: float  # standard deviation of the settled output, per new command
     watchdog_s: float  # no valid command for this long: vent to 0
     sources: dict = field(default_factory=dict, compare=False)
+
+    # A first-order output is within 1 % of a step after ln(100) = 4.6 time
+    # constants; 5 is the settling time a readback is given (assumed: the
+    # datasheet's settling time, where one is given, takes its place).
+    SETTLING_TIME_CONSTANTS = 5.0
+
+    @property
+    def settling_time_s(self) -> float:
+        """s, how long the output may take to follow a command."""
+        return self.SETTLING_TIME_CONSTANTS * self.response_time_s
+
+    @property
+    def readback_tolerance_pa(self) -> float:
+        """Pa, how far a settled output may lie from its command: the dead
+        band, half the hysteresis, four standard deviations of
+        repeatability and one step of resolution."""
+        return (self.dead_band_pa + 0.5 * self.hysteresis_pa + 4.0 * self.repeatability_pa
+                + self.resolution_pa)
+
+    @property
+    def vent_time_s(self) -> float:
+        """s, how long a vent may take to read as vented: the first-order
+        fall from full scale to ``vented_pa``, and half as long again."""
+        return 1.5 * self.response_time_s * math.log(max(self.full_scale_pa / self.vented_pa,
+                                                         math.e))
+
+    @property
+    def vented_pa(self) -> float:
+        """Pa, the output below which the regulator reads as vented: its
+        dead band, or one step of resolution if that is coarser (a vented
+        regulator exhausts to 0; its reading is 0 to within its own
+        control band)."""
+        return max(self.dead_band_pa, self.resolution_pa)
 
 
 K8P = RegulatorProfile(

@@ -129,6 +129,7 @@ class ControlLoop:
         self.ticks_done = 0  # ticks sent (the log's rows)
         self.skipped = 0  # ticks whose time had passed before they could be sent
         self.vented = None
+        self.vent_error = None  # why the vent failed, if it did
 
     def run(self, times, period, vent_at_end=True):
         """Run the ticks.
@@ -200,5 +201,6 @@ class ControlLoop:
         try:
             self.port.vent()
             return True
-        except self.vent_errors:
+        except self.vent_errors as exc:
+            self.vent_error = exc
             return False

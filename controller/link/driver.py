@@ -9,8 +9,9 @@ second protocol (Modbus RTU to an analogue-output module) is a codec or a
 driver of its own plus an entry in controller.link.PROTOCOLS.
 """
 import math
+import time
 
-from ..errors import GarbledReply, InvalidSetting
+from ..errors import GarbledReply, InvalidSetting, NotVented
 
 
 class RegulatorDriver:
@@ -64,8 +65,36 @@ class RegulatorDriver:
         raise NotImplementedError
 
     def vent(self):
-        """Command 0 Pa and release the output (the safe state)."""
+        """Command the safe output (0 Pa) and read it back.
+
+        Raises
+        ------
+        NotVented
+            The output did not read as vented (``profile.vented_pa``) within
+            the time a vent takes (``profile.vent_time_s``).
+        ProtocolError
+            The device did not answer.
+        """
         raise NotImplementedError
+
+    VENT_POLL_S = 0.005  # s between readbacks while a vent settles
+    VENT_LINK_S = 0.05  # s the link's exchanges may add to a vent's settling
+
+    def _confirm_vented(self, read, what="the output"):
+        """Poll read() (Pa) until it reads as vented; NotVented if it does not
+        within the regulator's vent time."""
+        limit = self.profile.vented_pa
+        start = time.perf_counter()
+        deadline = start + self.profile.vent_time_s + self.VENT_LINK_S
+        while True:
+            pressure = read()
+            if pressure <= limit:
+                return pressure
+            if time.perf_counter() > deadline:
+                raise NotVented(f"vent: {what} reads {pressure:.6g} Pa "
+                                f"{time.perf_counter() - start:.3f} s after the vent, above the "
+                                f"{limit:.6g} Pa of a vented regulator")
+            time.sleep(self.VENT_POLL_S)
 
     def close(self):
         """Release the link (the transport); the driver is unusable after."""
@@ -154,7 +183,9 @@ class K8PDriver(RegulatorDriver):
         return self._value(self.codec.request("GET"), "GET")
 
     def vent(self):
+        """VENT, then GET until the output reads as vented (NotVented if not)."""
         self.codec.request("VENT")
+        self._confirm_vented(self.read_pressure)
 
     def close(self):
         if self.transport is not None:

@@ -19,7 +19,8 @@ import math
 
 from .register_map import DeviceProfile, load_profile
 from .driver import RegulatorDriver
-from ..errors import DeviceError, DeviceTimeout, GarbledReply, InvalidSetting, PortVanished
+from ..errors import (DeviceError, DeviceTimeout, GarbledReply, InvalidSetting, NotVented,
+                      PortVanished)
 from ..control.datasheet import K8P
 
 # pymodbus logs every failed transaction itself; the driver raises instead
@@ -67,7 +68,9 @@ class ModbusDriver(RegulatorDriver):
                                              stopbits=d.stopbits, bytesize=d.bytesize,
                                              **common)
         if not self.client.connect():
-            raise PortVanished(f"cannot open {port!r} for Modbus RTU")
+            from .transport import IN_USE, port_in_use
+            raise PortVanished(f"cannot open {port!r} for Modbus RTU"
+                               + (f": {IN_USE}" if port_in_use(port) else ""))
 
     def _trace(self, sending, data):
         if not sending:
@@ -146,15 +149,28 @@ class ModbusDriver(RegulatorDriver):
         return self._read_input()
 
     def vent(self):
-        """The safe output. Once more on a failure: a stream stopped inside an
-        exchange (Ctrl-C, SIGTERM) can leave that exchange's reply on the
-        line, which the first try then reads and refuses."""
+        """Write the safe output and read it back: the regulator's monitor
+        pressure until it reads as vented where the profile has an input,
+        else the output register (NotVented if either does not). The write
+        goes once more on a failure: a stream stopped inside an exchange
+        (Ctrl-C, SIGTERM) can leave that exchange's reply on the line, which
+        the first try then reads and refuses."""
         from ..errors import ProtocolError
+        d = self.device
         try:
-            self._write(self.device.out_safe_counts)
+            self._write(d.out_safe_counts)
         except ProtocolError:
             self._drain()
-            self._write(self.device.out_safe_counts)
+            self._write(d.out_safe_counts)
+        if d.has_input:
+            self._confirm_vented(self._read_input, "the regulator's monitor output")
+            return
+        r = self._call(f"read holding register {d.out_register}",
+                       self.client.read_holding_registers, d.out_register, count=1)
+        counts = r.registers[0] if len(r.registers) == 1 else None
+        if counts is None or d.pressure_of_output(counts) > self.profile.vented_pa:
+            raise NotVented(f"vent: output register {d.out_register} reads {counts} counts "
+                            f"after a write of the safe {d.out_safe_counts}")
 
     def _drain(self):
         port = getattr(self.client, "socket", None)

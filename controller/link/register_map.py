@@ -33,6 +33,12 @@ _REQUIRED = {"module": ("unit_id", "baud"), "output": ("register", "counts_per_v
                                                         "max_counts"),
              "regulator": ("volts_full_scale", "pressure_full_scale_kpa")}
 BAUDS = (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200)
+REGISTER_MAX = 65535  # a Modbus register holds 16 bits
+SAFE_COUNTS_MAX = 1
+# The coarsest step a profile may have, as a fraction of the stream's ceiling
+# (assumed: at the paper's 5-10 kPa, 0.5 % of a 20 kPa ceiling is 100 Pa, 1-2 %
+# of the pressure, the size of the force errors the paper reports).
+RESOLUTION_FRACTION = 0.005
 
 
 @dataclass(frozen=True)
@@ -153,6 +159,32 @@ def _typed(where, value, kind):
     return value
 
 
+def _check_scalings(o, i, r, check):
+    """The output's and input's counts against the regulator's scale; the
+    safe counts, checked."""
+    check(0 < o["max_counts"] <= 65535, f"output.max_counts = {o['max_counts']}: 1 to 65535")
+    check(r["volts_full_scale"] > 0 and r["pressure_full_scale_kpa"] > 0,
+          "regulator scalings must be > 0")
+    per_count = r["pressure_full_scale_kpa"] * 1e3 / (r["volts_full_scale"]
+                                                       * o["counts_per_volt"])
+    safe = o.get("safe_counts", 0)
+    # the safe output is what a vent writes and the module's watchdog sets:
+    # it must command no pressure (to within one count, a DAC's zero offset)
+    check(0 <= safe <= SAFE_COUNTS_MAX,
+          f"output.safe_counts = {safe}: commands {safe * per_count * 1e-3:.4g} kPa; the safe "
+          f"output must command 0 Pa (0, or at most {SAFE_COUNTS_MAX} count)")
+    if i and "counts_per_volt" in i:
+        full = r["volts_full_scale"] * i["counts_per_volt"]
+        check(1.0 <= full <= REGISTER_MAX,
+              f"input.counts_per_volt = {i['counts_per_volt']!r}: the regulator's full scale "
+              f"would read {full:.4g} counts, outside the 1 to {REGISTER_MAX} a register holds")
+    check(o["max_counts"] / o["counts_per_volt"] <= r["volts_full_scale"] * (1 + 1e-12),
+          f"output.max_counts / counts_per_volt = "
+          f"{o['max_counts'] / o['counts_per_volt']:g} V exceeds the regulator's "
+          f"{r['volts_full_scale']:g} V")
+    return safe
+
+
 def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
     """A DeviceProfile from a parsed TOML dict; InvalidSetting naming the key."""
     unknown = set(raw) - set(_SCHEMA)
@@ -193,15 +225,7 @@ def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
             check(0 <= d["register"] <= 65535, f"{sec}.register = {d['register']}: 0 to 65535")
         if "counts_per_volt" in d:
             check(d["counts_per_volt"] > 0, f"{sec}.counts_per_volt must be > 0")
-    check(0 < o["max_counts"] <= 65535, f"output.max_counts = {o['max_counts']}: 1 to 65535")
-    safe = o.get("safe_counts", 0)
-    check(0 <= safe <= o["max_counts"], f"output.safe_counts = {safe}: 0 to max_counts")
-    check(r["volts_full_scale"] > 0 and r["pressure_full_scale_kpa"] > 0,
-          "regulator scalings must be > 0")
-    check(o["max_counts"] / o["counts_per_volt"] <= r["volts_full_scale"] * (1 + 1e-12),
-          f"output.max_counts / counts_per_volt = "
-          f"{o['max_counts'] / o['counts_per_volt']:g} V exceeds the regulator's "
-          f"{r['volts_full_scale']:g} V")
+    safe = _check_scalings(o, i, r, check)
     in_fn = i.get("function", 4) if i else 0
     if i:
         check(in_fn in (3, 4), f"input.function = {in_fn}: 3 (holding) or 4 (input registers)")
@@ -216,6 +240,36 @@ def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
         in_counts_per_volt=i.get("counts_per_volt", 1.0),
         volts_full_scale=r["volts_full_scale"],
         pressure_full_scale_pa=r["pressure_full_scale_kpa"] * 1e3, path=source)
+
+
+def check_reach(profile: DeviceProfile, ceiling_pa: float) -> None:
+    """Refuse a profile whose module cannot command the pressures up to the
+    ceiling, or only in steps coarser than RESOLUTION_FRACTION of it (on
+    output or input); InvalidSetting naming the profile's keys.
+
+    Parameters
+    ----------
+    profile : DeviceProfile
+    ceiling_pa : float
+        Pa, the highest pressure the stream may command.
+    """
+    where = profile.path or "device profile"
+    top = profile.pressure_of_output(profile.out_max_counts)
+    if top < ceiling_pa * (1 - 1e-12):
+        raise InvalidSetting(
+            f"{where}: output.max_counts = {profile.out_max_counts} at counts_per_volt = "
+            f"{profile.out_counts_per_volt:g} commands at most {top:.4g} Pa, below the "
+            f"{ceiling_pa:g} Pa ceiling")
+    step = ceiling_pa * RESOLUTION_FRACTION
+    for key, scale, per_count in (
+            ("output", profile.out_counts_per_volt, profile.resolution_pa),
+            ("input", profile.in_counts_per_volt,
+             profile.pressure_of_input(1) if profile.has_input else 0.0)):
+        if per_count > step:
+            raise InvalidSetting(
+                f"{where}: {key}.counts_per_volt = {scale:g} gives {per_count:.4g} Pa "
+                f"per count, coarser than {step:g} Pa ({100 * RESOLUTION_FRACTION:g} % of the "
+                f"{ceiling_pa:g} Pa ceiling)")
 
 
 def load_profile(path: str | os.PathLike) -> DeviceProfile:

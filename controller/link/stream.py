@@ -9,7 +9,7 @@ import serial
 
 from membrane.io import atomic_write
 
-from ..errors import (InvalidSetting, ProtocolError, Stalled, StreamAborted,  # noqa: F401
+from ..errors import (InvalidSetting, ProtocolError, ReadbackFault, Stalled, StreamAborted,  # noqa: F401
                      StreamStopped, Terminated)
 from ..control.law import OpenLoop
 from ..control.loop import SPIN_S, ControlLoop, DriverPort  # noqa: F401
@@ -105,12 +105,57 @@ class StreamReport:
         return self.late / self.ticks if self.ticks else 0.0
 
 
+class ReadbackWatch:
+    """A regulator that does not do what it is told: the pressure read back
+    further than ``tolerance_pa`` from the command, as a first-order output
+    with the regulator's time constant follows it, for longer than
+    ``settle_s`` raises ReadbackFault (the stream vents and stops).
+
+    Parameters
+    ----------
+    tolerance_pa : float
+        Pa, how far a settled output may lie from its command
+        (``RegulatorProfile.readback_tolerance_pa``).
+    settle_s : float
+        s, how long the output may take to follow
+        (``RegulatorProfile.settling_time_s``).
+    time_constant_s : float
+        s, the regulator's first-order response time (0: it follows at once).
+    """
+
+    def __init__(self, tolerance_pa, settle_s, time_constant_s=0.0):
+        self.tolerance, self.settle = float(tolerance_pa), float(settle_s)
+        self.tau = float(time_constant_s)
+        self._followed = 0.0  # Pa, the command as the output follows it (vented: 0)
+        self._t = None
+        self._since = None  # when the readback left the band
+
+    def check(self, t, command, pressure):
+        """One tick at ``t`` (s): ``command`` sent, ``pressure`` read back (Pa)."""
+        dt = 0.0 if self._t is None else max(t - self._t, 0.0)
+        self._t = t
+        follow = 1.0 if self.tau <= 0.0 else -math.expm1(-dt / self.tau)
+        self._followed += follow * (command - self._followed)
+        if abs(pressure - self._followed) <= self.tolerance:
+            self._since = None
+            return
+        if self._since is None:
+            self._since = t
+        if t - self._since > self.settle:
+            raise ReadbackFault(
+                f"the regulator reads {pressure:.6g} Pa against a command of {command:.6g} Pa, "
+                f"more than {self.tolerance:.4g} Pa off its response for "
+                f"{t - self._since:.3f} s (it settles in {self.settle:.4g} s): check the "
+                "supply, the regulator and the module")
+
+
 class _StreamWorld:
     """What a stream observes (the height trajectory; no force sensor) and
     logs (every tick sent, with its lateness)."""
 
-    def __init__(self, heights, force_n, n, status=None, status_every=1):
+    def __init__(self, heights, force_n, n, status=None, status_every=1, watch=None):
         self.heights, self.force_n = heights, force_n
+        self.watch = watch
         self.status, self.status_every = status, max(int(status_every), 1)
         self.rows = {name: np.zeros(n, dtype=bool if name == "late" else float)
                      for name in LOG_COLUMNS}
@@ -133,6 +178,8 @@ class _StreamWorld:
         self.n += 1
         if self.status is not None and self.n % self.status_every == 0:
             self.status(t, self._h, command, pressure, self.late)
+        if self.watch is not None:
+            self.watch.check(t, command, pressure)
 
     def log(self, path):
         frame = pd.DataFrame({name: self.rows[name][:self.n] for name in LOG_COLUMNS})
@@ -193,15 +240,20 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
     n = int(math.floor(heights.duration * rate_hz + 1e-9)) + 1
     law = OpenLoop(controller, chain, force_n)
     law.reset()
-    world = _StreamWorld(heights, force_n, n, status, status_every=rate_hz / STATUS_HZ)
-    if max_gap_s is None and getattr(driver, "profile", None) is not None:
-        max_gap_s = driver.profile.watchdog_s
+    profile = getattr(driver, "profile", None)
+    watch = None if profile is None else ReadbackWatch(
+        profile.readback_tolerance_pa, profile.settling_time_s, profile.response_time_s)
+    world = _StreamWorld(heights, force_n, n, status, status_every=rate_hz / STATUS_HZ,
+                         watch=watch)
+    if max_gap_s is None and profile is not None:
+        max_gap_s = profile.watchdog_s
     loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS,
                        max_gap_s=max_gap_s)
 
     def done():
-        return (f"{'vented the regulator' if loop.vented else 'could not vent'}; "
-                f"{world.n} ticks logged")
+        vent = "vented the regulator" if loop.vented else \
+            f"could not vent ({loop.vent_error})" if loop.vent_error else "could not vent"
+        return f"{vent}; {world.n} ticks logged"
     try:
         loop.run((k * period for k in range(n)), period, vent_at_end=vent_at_end)
     except DEVICE_FAULTS + (Stalled,) as exc:
@@ -219,6 +271,8 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
         world.log(log_path)
         raise
     frame = world.log(log_path)
+    if vent_at_end and not loop.vented:
+        raise StreamAborted(f"the stream ran to its end, then {done()}")
     return StreamReport(ticks=world.n, late=int(world.late) + loop.skipped, rate_hz=rate_hz,
                         max_lateness_s=max(world.worst, 0.0), limited=law.limited(), log=frame,
                         skipped=loop.skipped)

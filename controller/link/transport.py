@@ -5,9 +5,37 @@ The controller opens a port exactly as it would open /dev/ttyUSB0:
 simulator's pseudo-terminal) or a pyserial URL (``socket://127.0.0.1:PORT``,
 ``loop://``).
 """
+import errno
+import fcntl
+import os
+
 import serial
 
 from ..errors import PortVanished
+
+
+IN_USE = ("in use by another program (another stream?): a regulator takes commands from "
+          "one controller at a time")
+
+
+def port_in_use(url):
+    """True if the device path url is locked by another process (the flock
+    that pyserial's exclusive open and pymodbus take)."""
+    if "://" in url:
+        return False
+    try:
+        fd = os.open(url, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as exc:
+        return exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN)
+    else:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return False
+    finally:
+        os.close(fd)
 
 
 class SerialTransport:
@@ -29,10 +57,16 @@ class SerialTransport:
 
     def __init__(self, url, baudrate=115200):
         self.url = url
+        # a device path is locked for this process alone (flock), as pymodbus
+        # locks its ports: two controllers on one regulator would interleave
+        # their setpoints
+        lock = {} if "://" in url else {"exclusive": True}
         try:
             self.port = serial.serial_for_url(url, baudrate=baudrate, timeout=0,
-                                              write_timeout=1.0)
+                                              write_timeout=1.0, **lock)
         except (serial.SerialException, OSError, ValueError) as exc:
+            if port_in_use(url):
+                raise PortVanished(f"cannot open port {url!r}: {IN_USE}") from None
             raise PortVanished(f"cannot open port {url!r}: {exc}") from None
 
     def write(self, data):

@@ -33,6 +33,8 @@ def add_arguments(p):
     g.add_argument("--garble-after", type=int, help="corrupt replies after N requests")
     g.add_argument("--stall-after", type=int, help="stop replying after N requests")
     g.add_argument("--exit-after", type=int, help="quit after N requests")
+    g.add_argument("--stuck-after", type=int, help="after N requests the output holds, "
+                                                   "commands and vents notwithstanding")
 
 
 def settings_from_args(args):
@@ -42,7 +44,7 @@ def settings_from_args(args):
     if args.effects is not None:
         effects = regulator_effects(args.effects)
     faults = {name: integer(args, name, 0, 2 ** 62, "must be >= 0")
-              for name in ("garble_after", "stall_after", "exit_after")}
+              for name in ("garble_after", "stall_after", "exit_after", "stuck_after")}
     if args.seed < 0:
         raise UsageError(f"--seed {args.seed}: must be >= 0")
     # a time constant of 0 would divide by zero: no lag is --effects without lag

@@ -1,7 +1,7 @@
 """``stream``: force-control setpoints to a regulator, at a fixed rate."""
 import sys
 
-from .errors import EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
+from .errors import EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
 from .data_files import data_file
 from .options import (add_link_options, check_outputs, device_profile_from_args,
                       ends_with, integer, number)
@@ -115,6 +115,18 @@ def _controller(args, table, heights, force):
     return controller
 
 
+def _check_reach(path, ceiling_pa):
+    """A module that cannot command up to the ceiling, or only coarsely, is
+    refused before any port is opened."""
+    from controller.errors import InvalidSetting
+    from controller.link.register_map import check_reach, load_profile
+    try:
+        check_reach(load_profile(path), ceiling_pa)
+    except InvalidSetting as exc:
+        raise UsageError(f"--device-profile: {exc} (--ceiling-kpa "
+                         f"{ceiling_pa * 1e-3:g})") from None
+
+
 def run(args):
     from controller import K8P
     from membrane_actuator.shipped import default_table_path
@@ -135,6 +147,8 @@ def run(args):
     _check_length(args, heights, rate)
     controller = _controller(args, table, heights, force)
     device, unit_id = device_profile_from_args(args)
+    if device is not None:
+        _check_reach(device, ceiling * 1e3)
     report, identity = _stream(args, controller, heights, force, dict(
         rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
         device=device, unit_id=unit_id))
@@ -192,5 +206,7 @@ def _stream(args, controller, heights, force, how):
     except StreamStopped as exc:
         print(f"{args.prog_name}: {exc}" + (f"; log {args.log}" if args.log else ""),
               file=sys.stderr)
+        if not exc.vented:  # a signal's status would hide a regulator left pressurised
+            return None, EXIT_DEVICE
         return None, EXIT_SIGTERM if exc.terminated else EXIT_SIGINT
     return report, identity

@@ -82,14 +82,15 @@ class AsciiFrontEnd:
 
 
 def RegulatorServer(model, watchdog_s=None, garble_after=None, stall_after=None,
-                    exit_after=None, clock=time.monotonic):
+                    exit_after=None, clock=time.monotonic, stuck_after=None):
     """The model behind the ASCII wire protocol, with a watchdog and fault
     injection (for tests of the controller's error handling): garble_after N
     requests, replies fail their checksum; stall_after N, no more replies;
-    exit_after N, the server stops (the port vanishes). watchdog_s: vent
+    exit_after N, the server stops (the port vanishes); stuck_after N, the
+    output stops following commands and vents. watchdog_s: vent
     after this long with no request (None: no watchdog); clock: seconds."""
     device = SimulatedDevice(model, watchdog_s=watchdog_s, stall_after=stall_after,
-                             exit_after=exit_after, clock=clock)
+                             exit_after=exit_after, clock=clock, stuck_after=stuck_after)
     return AsciiFrontEnd(device, garble_after=garble_after)
 
 

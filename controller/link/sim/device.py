@@ -8,15 +8,18 @@ import time
 
 class SimulatedDevice:
     """stall_after N requests: no more replies; exit_after N: the device
-    stops (its port vanishes). watchdog_s: no valid setpoint for this long
-    vents the output (default: the profile's)."""
+    stops (its port vanishes); stuck_after N: the output holds whatever it
+    is, commands and vents notwithstanding, while replies go on (a stuck
+    valve). watchdog_s: no valid setpoint for this long vents the output
+    (default: the profile's)."""
 
     def __init__(self, model, watchdog_s=None, stall_after=None, exit_after=None,
-                 clock=time.monotonic):
+                 clock=time.monotonic, stuck_after=None):
         self.model = model
         self.watchdog_s = model.profile.watchdog_s if watchdog_s is None else watchdog_s
         self.stall_after = stall_after
         self.exit_after = exit_after
+        self.stuck_after = stuck_after
         self.clock = clock
         self.requests = 0
         self.watchdog_vents = 0
@@ -32,7 +35,13 @@ class SimulatedDevice:
             return False
         return self.stall_after is None or self.requests <= self.stall_after
 
+    @property
+    def stuck(self):
+        return self.stuck_after is not None and self.requests > self.stuck_after
+
     def watchdog(self):
+        if self.stuck:
+            return
         now = self.clock()
         if (self._last_valid is not None and not self.model.vented
                 and now - self._last_valid > self.watchdog_s):
@@ -49,13 +58,16 @@ class SimulatedDevice:
         if not (math.isfinite(value) and 0.0 <= value <= self.model.profile.full_scale_pa):
             return None
         self._last_valid = now
+        if self.stuck:
+            return self.model.read(now)
         return self.model.set(value, now)
 
     def get(self):
         return self.model.read(self.clock())
 
     def vent(self):
-        self.model.vent(self.clock())
+        if not self.stuck:
+            self.model.vent(self.clock())
 
     def disconnected(self):
         """The client's link went away: vent, as a bridge would."""

@@ -18,7 +18,9 @@ socket:// (an RTU-over-TCP gateway) there is no line timing.
 
 Faults, for tests of the controller's error handling: garble_after N
 requests, replies fail their CRC; stall_after N, the module stops
-answering; exit_after N, the simulator quits and its port vanishes.
+answering; exit_after N, the simulator quits and its port vanishes;
+stuck_after N, the regulator's output stops following its command (a stuck
+valve, a lost supply), vents included, while the module answers on.
 """
 import asyncio
 import os
@@ -48,10 +50,13 @@ class ModbusModule:
     def simdevice(self):
         from pymodbus.simulator import DataType, SimData, SimDevice
         p = self.profile
+        def channels(first):  # the module's channels, as many as fit below 65536
+            return min(self.CHANNELS, 65536 - first)
         bits = [SimData(0, count=self.CHANNELS, values=False, datatype=DataType.BITS)]
-        hr = [SimData(p.out_register, count=self.CHANNELS, values=p.out_safe_counts,
+        hr = [SimData(p.out_register, count=channels(p.out_register), values=p.out_safe_counts,
                       datatype=DataType.REGISTERS)]
-        ir = [SimData(p.in_register if p.has_input else 0, count=self.CHANNELS, values=0,
+        first_in = p.in_register if p.has_input else 0
+        ir = [SimData(first_in, count=channels(first_in), values=0,
                       datatype=DataType.REGISTERS)]
         return SimDevice(id=self.unit, simdata=(bits, list(bits), hr, ir), action=self.action)
 
@@ -65,7 +70,10 @@ class ModbusModule:
                 if not 0 <= counts <= p.out_max_counts:
                     return ExcCodes.ILLEGAL_VALUE
                 self.counts = counts
-                self.device.set(p.pressure_of_output(counts))
+                if counts <= p.out_safe_counts:  # 0 V on the command input: the K8P exhausts
+                    self.device.vent()
+                else:
+                    self.device.set(p.pressure_of_output(counts))
             return None
         if function_code == 4 and p.has_input:
             i = p.in_register - start_address
@@ -100,9 +108,10 @@ class ModbusModule:
 
 
 def build_module(model, profile, unit_id=None, watchdog_s=None, garble_after=None,
-                 stall_after=None, exit_after=None):
+                 stall_after=None, exit_after=None, stuck_after=None):
     device = SimulatedDevice(model, watchdog_s=profile.watchdog_s if watchdog_s is None
-                             else watchdog_s, stall_after=stall_after, exit_after=exit_after)
+                             else watchdog_s, stall_after=stall_after, exit_after=exit_after,
+                             stuck_after=stuck_after)
     return ModbusModule(device, profile, unit_id=unit_id, garble_after=garble_after)
 
 

@@ -38,6 +38,7 @@ class SimSettings:
     hysteresis_pa: float | None = None
     garble_after: int | None = None
     stall_after: int | None = None
+    stuck_after: int | None = None
     exit_after: int | None = None
     device_profile: str | None = None
     unit_id: int | None = None
@@ -64,7 +65,7 @@ def build_server(settings: SimSettings):
     return RegulatorServer(model, watchdog_s=(ASCII_WATCHDOG_S if settings.watchdog_s is None
                                               else settings.watchdog_s),
                            garble_after=settings.garble_after, stall_after=settings.stall_after,
-                           exit_after=settings.exit_after)
+                           exit_after=settings.exit_after, stuck_after=settings.stuck_after)
 
 
 def _modbus_module(settings, model):
@@ -79,7 +80,7 @@ def _modbus_module(settings, model):
                                         full_scale_pa=regulator_profile(device).full_scale_pa)
     return build_module(model, device, unit_id=settings.unit_id, watchdog_s=settings.watchdog_s,
                         garble_after=settings.garble_after, stall_after=settings.stall_after,
-                        exit_after=settings.exit_after)
+                        exit_after=settings.exit_after, stuck_after=settings.stuck_after)
 
 
 def socket_address(port: str) -> tuple[str, int]:
