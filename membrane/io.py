@@ -24,6 +24,30 @@ def atomic_write(path, write, suffix=""):
         write(tmp)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+    except OSError as exc:  # named by the file asked for, not the temporary one
+        raise OSError(exc.errno, exc.strerror or str(exc).replace(tmp, os.fspath(path)),
+                      os.fspath(path)) from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+TEXT_LIMIT = 1 << 20  # bytes: a material, scene or device profile (TOML) is a few kB
+TABLE_TEXT_LIMIT = 64 << 20  # bytes: a CSV of heights or test data (an hour at 1 kHz)
+
+
+def read_limited(path, limit, error, what):
+    """The bytes of the file at path, read only if it holds at most limit
+    bytes (a device such as /dev/zero, or a file of gigabytes, is refused
+    before it fills the memory); error(message) is raised, naming the file
+    and the limit, otherwise and when it cannot be read."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise error(f"{what} {os.fspath(path)!r}: cannot be read: {exc.strerror or exc}") \
+            from None
+    if len(data) > limit:
+        raise error(f"{what} {os.fspath(path)!r}: larger than the {limit / (1 << 20):g} MiB "
+                    "such a file can be")
+    return data

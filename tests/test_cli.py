@@ -10,7 +10,7 @@ from membrane import Membrane
 
 KEYS = {"height_mm", "plate_height_mm", "pressure_kpa", "force_n", "stretch0",
         "contact_radius_mm", "contact_radius_deformed_mm", "volume_mm3", "lifted", "material",
-        "contact", "warnings"}
+        "contact", "branch", "warnings"}
 
 
 def test_solve_json_matches_the_api():

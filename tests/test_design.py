@@ -82,10 +82,11 @@ def test_cli_json_and_plot(tmp_path):
     assert plot.stat().st_size > 10_000
 
 
-def test_no_design_is_exit_1_with_the_nearest_miss():
+def test_no_design_is_exit_4_with_the_nearest_miss():
+    """Its own status: 1 is a device fault's (docs/cli.md)."""
     r = run_cli("design", "--mass-g", "200", "--stroke-mm", "15", "--p-max-kpa", "2",
                 "--radius-mm-range", "5,10")
-    assert r.returncode == 1
+    assert r.returncode == 4
     assert "nearest miss" in r.stderr and "p_min" in r.stderr and "Traceback" not in r.stderr
 
 

@@ -172,7 +172,8 @@ def test_cli_fit_json_out_and_material_file(tmp_path):
              "--plot", str(png))
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert set(out) == {"law", "parameters", "stderr", "r2", "rms_pa", "n_points", "warnings"}
+    assert set(out) == {"law", "parameters", "stderr", "r2", "rms_pa", "n_points", "n_fitted",
+                        "warnings"}
     assert out["law"] == "gent" and set(out["parameters"]) == {"mu", "jm"}
     assert out["parameters"]["jm"] == pytest.approx(40.0, rel=0.02)
     assert png.stat().st_size > 10_000

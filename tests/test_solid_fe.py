@@ -98,3 +98,41 @@ def test_without_felupe_the_command_says_how_to_install_it():
                        timeout=300)
     assert r.returncode == 2, r.stderr
     assert 'pip install "membrane-actuator[fe]"' in r.stderr and "Traceback" not in r.stderr
+
+
+def _each_law():
+    """One sheet of every registered law (its defaults), and neo-Hookean."""
+    from membrane.materials import MATERIALS, NeoHookean
+    return [cls.example()[0] for cls in MATERIALS.values()] + [NeoHookean()]
+
+
+@pytest.mark.parametrize("material", _each_law(), ids=lambda m: m.spec().split(":")[0])
+def test_every_law_crosschecks(material):
+    """Each law's solid form builds, solves and is that law (Gent's once
+    failed on a tensortrax function that had moved, reported as a
+    convergence failure). The same non-dimensional load for each law's
+    defaults on the default sheet (4 kPa and 50 g at Mooney-Rivlin's
+    modulus, scaled by the law's), no validity warning, 2 elements through
+    the thickness: the solid's mid-surface lies within 10 % of membrane
+    theory's. Measured 2026-12-17 on 4 elements: 0.3 % (Ogden) to 6.1 %
+    (Yeoh), the thick sheet's own difference; 2 elements change it by
+    0.9 % at most. A solid form off by a factor 1.25 in its modulus moves
+    the height by 10.7 % (Mooney-Rivlin), past the bound."""
+    scale = material.modulus / 8045.0
+    p, f = 4e3 * scale, 0.05 * GRAVITY * scale
+    m = Membrane(material=material)
+    eq = m.solve(p, f)
+    assert not eq.warnings, eq.warnings
+    fe = solve_solid(m, p, f, 2)
+    assert fe.mid_height == pytest.approx(eq.height, rel=0.10), material.describe()
+    assert fe.force == pytest.approx(f, rel=2e-4)
+
+
+def test_a_broken_dependency_is_not_reported_as_a_convergence_failure(monkeypatch):
+    """The step loop catches the solver's own failures only: an AttributeError
+    (a function a dependency moved) comes out as itself."""
+    import tensortrax.math as tm
+    monkeypatch.delattr(tm.linalg, "det")
+    from membrane import Gent
+    with pytest.raises(AttributeError):
+        solve_solid(Membrane(material=Gent.example()[0]), 4e3, 0.05 * GRAVITY, 2)

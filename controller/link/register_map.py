@@ -278,12 +278,13 @@ def load_profile(path: str | os.PathLike) -> DeviceProfile:
     if path is None:
         raise InvalidSetting("device profile: none given (a register map TOML file, e.g. the "
                              "shipped devices/generic_ao.toml)")
+    if not os.path.exists(path):
+        raise InvalidSetting(f"device profile {path!r}: no such file")
+    from membrane.io import TEXT_LIMIT, read_limited
+    data = read_limited(path, TEXT_LIMIT, InvalidSetting, "device profile")
     try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except FileNotFoundError:
-        raise InvalidSetting(f"device profile {path!r}: no such file") from None
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raw = tomllib.loads(data.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InvalidSetting(f"device profile {path!r}: not a readable TOML file: {exc}") from None
     return parse_profile(raw, os.fspath(path))
 

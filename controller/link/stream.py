@@ -53,8 +53,12 @@ class HeightSource:
     def from_csv(cls, path):
         """The trajectory of a CSV file ``path`` with columns ``t_s`` and
         ``height_mm`` (as ``stream --heights`` reads it)."""
+        import io
+
+        from membrane.io import TABLE_TEXT_LIMIT, read_limited
+        data = read_limited(path, TABLE_TEXT_LIMIT, InvalidSetting, "the heights CSV")
         try:
-            frame = pd.read_csv(path)
+            frame = pd.read_csv(io.BytesIO(data))
         except (OSError, ValueError) as exc:
             raise InvalidSetting(f"{path}: cannot read the heights CSV: {exc}") from None
         missing = {"t_s", "height_mm"} - set(frame.columns)

@@ -127,6 +127,21 @@ def _fits_the_table(scene, fc):
                 "[membrane] table")
 
 
+def _trajectory_in_the_table(scene, fc, h_pts):
+    """The plate's path inside the heights the table answers for (as stream
+    refuses heights outside it); sensor noise past an edge is clamped there."""
+    lo, hi = fc.query_range
+    low, high = float(min(h_pts)), float(max(h_pts))
+    slack = 1e-9 * max(hi, 1e-3)
+    if low < lo - slack or high > hi + slack:
+        name = scene["membrane"].get("table") or "the default table"
+        raise SceneError(
+            f"trajectory: the plate moves over {low * 1e3:g}-{high * 1e3:g} mm, outside "
+            f"{name}'s {lo * 1e3:g}-{hi * 1e3:g} mm (the controller would be clamped to the "
+            "edge): keep h_start_mm, h_turn_mm and points inside it, or make a table that "
+            "reaches them (membrane-actuator table --h-max-mm ...)")
+
+
 def _regulator_profile(fx):
     """The K8P profile with the scene's regulator effects' values, and their names."""
     profile = K8P
@@ -302,6 +317,7 @@ def run_replay(scene, log=print, table=None, progress=False):
     profile, reg_effects = _regulator_profile(fx)
     chain = replay_chain(scene, profile)
     t_pts, h_pts = trajectory(scene)
+    _trajectory_in_the_table(scene, fc, h_pts)
     period = 1.0 / scene["run"]["rate_hz"]
     n_tick = int(math.floor(t_pts[-1] / period + 1e-9)) + 1
     times, ticks = _tick_times(scene, period, n_tick)

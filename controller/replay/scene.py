@@ -313,10 +313,11 @@ def load_scene(path: str | os.PathLike) -> dict:
     SceneError
         The file cannot be read, or a key or value is wrong (named).
     """
+    from membrane.io import TEXT_LIMIT, read_limited
+    data = read_limited(path, TEXT_LIMIT, SceneError, "the scene")
     try:
-        with open(path, "rb") as fh:
-            text = fh.read().decode("utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
         raise SceneError(f"{path}: cannot read the scene: {exc}") from None
     scene = parse_scene(text, source=str(path))
     scene["source"] = str(path)

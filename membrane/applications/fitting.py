@@ -40,6 +40,8 @@ WEIGHTINGS = ("relative", "absolute")
 RELATIVE_FLOOR = 0.01  # of a data set's largest |value|: the relative weighting's floor
 STDERR_WARN = 0.5  # relative standard error above which a parameter is "not determined"
 BAD_RESIDUAL = 10.0  # relative residual of a point the forward model cannot solve
+R2_WARN = 0.9  # a fit below this explains too little of the data to be used without a look
+STRESS_MAX = 1e9  # Pa: a test stress beyond 1 GPa is no elastomer's (they tear below 0.1 GPa)
 
 
 @dataclass
@@ -55,12 +57,14 @@ class FitResult:
     r2: float
     rms_pa: float
     n_points: int
+    n_fitted: int = 0  # the points r2 and rms are over (with an equilibrium)
     warnings: list = field(default_factory=list)
     curves: dict = field(default_factory=dict)
 
     def to_json(self):
         return {"law": self.law, "parameters": self.parameters, "stderr": self.stderr,
                 "r2": self.r2, "rms_pa": self.rms_pa, "n_points": self.n_points,
+                "n_fitted": self.n_fitted,
                 "warnings": list(self.warnings)}
 
 
@@ -83,7 +87,10 @@ def check_data(kind, frame, source="data"):
             raise InvalidInputError(f"{source}: row {bad[0] + 1}, {c} = {frame[c].iloc[bad[0]]!r}: "
                                     "not a finite number")
         out[c] = values
-    checks = {"stretch": ("> 0", lambda v: v > 0), "pressure_pa": (">= 0", lambda v: v >= 0),
+    checks = {"stretch": ("> 0", lambda v: v > 0),
+              "stress_pa": (f"at most {STRESS_MAX:g} Pa in size (an elastomer's stresses are "
+                            "MPa at most: is the unit Pa?)", lambda v: np.abs(v) <= STRESS_MAX),
+              "pressure_pa": (">= 0", lambda v: v >= 0),
               "force_n": (">= 0", lambda v: v >= 0), "height_m": (">= 0", lambda v: v >= 0)}
     for c, (rule, ok) in checks.items():
         if c in out:
@@ -98,10 +105,15 @@ def check_data(kind, frame, source="data"):
 
 def read_data(kind, path):
     """A data set from a CSV file (columns as in COLUMNS[kind])."""
+    import io
+    import os
+
+    from ..io import TABLE_TEXT_LIMIT, read_limited
+    if not os.path.exists(path):
+        raise InvalidInputError(f"--{kind} {str(path)!r}: no such file")
+    data = read_limited(path, TABLE_TEXT_LIMIT, InvalidInputError, f"--{kind}")
     try:
-        frame = pd.read_csv(path, comment="#", skipinitialspace=True)
-    except FileNotFoundError:
-        raise InvalidInputError(f"--{kind} {str(path)!r}: no such file") from None
+        frame = pd.read_csv(io.BytesIO(data), comment="#", skipinitialspace=True)
     except (OSError, ValueError, pd.errors.ParserError) as exc:
         raise InvalidInputError(f"--{kind} {str(path)!r}: not a readable CSV ({exc})") from None
     frame.columns = [str(c).strip() for c in frame.columns]
@@ -144,6 +156,8 @@ class _Model:
                           else np.ones_like(y))
         self.scale = np.concatenate(scales)
         self._guesses = {}
+        # the points with an equilibrium at some constants the fit tried
+        self.ever_solved = np.zeros(self.observed.shape, dtype=bool)
 
     @staticmethod
     def _observed(kind, d):
@@ -177,6 +191,7 @@ class _Model:
     def residuals(self, material):
         r = (self.predictions(material) - self.observed) / self.scale
         bad = ~np.isfinite(r)
+        self.ever_solved |= ~bad
         if bad.any():  # a point the law cannot reach: a large, finite penalty
             r[bad] = BAD_RESIDUAL * (1.0 if self.weighting == "relative" else np.max(self.scale))
         return r
@@ -194,6 +209,11 @@ def _neo_hookean_c1(data, geometry):
         den += float(np.dot(s, s))
     if den > 0.0 and num > 0.0:
         return num / den
+    if not any(kind == "inflation" for kind, _ in data):
+        raise InvalidInputError(
+            "the test data carry no tension: every stress is 0, or of the opposite sign to "
+            "the strain (a test in tension has stress > 0 at stretches > 1); check the "
+            "stretch and stress_pa columns")
     # inflation only: scale the paper's Ecoflex modulus by the pressures
     model = _Model([(k, d) for k, d in data if k == "inflation"], "relative", geometry)
     predicted = model.predictions(NeoHookean(8045.0))
@@ -253,16 +273,22 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
     warnings = []
     if not sol.success:
         warnings.append(f"the optimiser stopped without converging: {sol.message}")
+    _refuse_unreachable(model, data)
     predicted = model.predictions(material)
     absolute = predicted - model.observed
-    if not np.isfinite(absolute).all():
-        n_bad = int((~np.isfinite(absolute)).sum())
-        warnings.append(f"{n_bad} inflation point(s) have no equilibrium with the fitted "
-                        "constants; they count as a large residual")
-        absolute = np.where(np.isfinite(absolute), absolute, 0.0)
-    ss_res = float(np.sum(absolute ** 2))
-    ss_tot = float(np.sum((model.observed - model.observed.mean()) ** 2))
+    fitted = np.isfinite(absolute)
+    if not fitted.all():
+        warnings.append(f"{int((~fitted).sum())} inflation point(s) have no equilibrium with "
+                        "the fitted constants: r2 and rms are over the other "
+                        f"{int(fitted.sum())}")
+    ss_res = float(np.sum(absolute[fitted] ** 2))
+    observed = model.observed[fitted]
+    ss_tot = float(np.sum((observed - observed.mean()) ** 2)) if fitted.any() else 0.0
     r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan")
+    if math.isfinite(r2) and r2 < R2_WARN:
+        warnings.append(f"a poor fit (r2 = {r2:.3g}, below {R2_WARN:g}): check that the "
+                        "stretch column holds stretches (1 at rest, not strains) and the "
+                        "stresses are nominal, in Pa")
     stderr = _stderr(sol, n_points)
     warnings += _parameter_warnings(spec, sol.x, stderr, x_scale)
     curves = {}
@@ -275,8 +301,26 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
         law=law, material=material,
         parameters={k: float(v) for k, v in zip(spec.keys, sol.x)},
         stderr={k: float(v) for k, v in zip(spec.keys, stderr)},
-        r2=r2, rms_pa=math.sqrt(ss_res / n_points), n_points=n_points, warnings=warnings,
-        curves=curves)
+        r2=r2, rms_pa=math.sqrt(ss_res / max(int(fitted.sum()), 1)), n_points=n_points,
+        n_fitted=int(fitted.sum()), warnings=warnings, curves=curves)
+
+
+def _refuse_unreachable(model, data):
+    """Most inflation points without an equilibrium at every constant the fit
+    tried: not a fit but a unit mistake, most likely (heights in mm for m)."""
+    offset, never = 0, 0
+    total = 0
+    for kind, d in data:
+        n = len(next(iter(d.values())))
+        if kind == "inflation":
+            never += int((~model.ever_solved[offset:offset + n]).sum())
+            total += n
+        offset += n
+    if total and never > total / 2:
+        raise InvalidInputError(
+            f"{never} of {total} inflation points have no equilibrium at any constants the fit "
+            "tried: are height_m in metres and force_n in newtons (a height of 10 mm is "
+            "0.01)? The pressures in Pa?")
 
 
 def _within_stretch(data, max_stretch):

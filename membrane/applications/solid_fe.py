@@ -51,6 +51,12 @@ HEIGHT_TOL_MM = 1e-5
 NEWTON_TOL = 1e-9
 NEWTON_MAXITER = 25
 MAX_SUBDIVISIONS = 12
+# What a step that is too long can raise (and a smaller step cures): our own
+# no-convergence, felupe's NewtonConvergenceError (a ValueError), numpy's
+# LinAlgError (a ValueError) on a singular matrix, floating-point trouble.
+# Anything else (an ImportError, a TypeError: a bug or a changed dependency)
+# is not a convergence failure and is not reported as one.
+SOLVER_FAILURES = (SolverError, ValueError, ArithmeticError)
 
 
 class FEUnavailableError(MembraneError):
@@ -178,7 +184,7 @@ class _Model:
             saved = self._values()
             try:
                 self._newton(*target)
-            except Exception as exc:  # felupe's NewtonConvergenceError, a NaN, a singular matrix
+            except SOLVER_FAILURES as exc:
                 self._restore(saved)
                 step /= 2.0
                 if step < 0.5 ** MAX_SUBDIVISIONS:

@@ -44,8 +44,9 @@ class Gent(Material):
     def __post_init__(self):
         object.__setattr__(self, "mu", modulus("mu", self.mu))
         jm = float(self.jm)
-        if not (math.isfinite(jm) and jm > 0):
-            raise InvalidInputError(f"jm = {self.jm!r}: must be finite and > 0")
+        if not (math.isfinite(jm) and 0 < jm <= JM_MAX):
+            raise InvalidInputError(f"jm = {self.jm!r}: must be > 0 and at most {JM_MAX:g} "
+                                    "(far past any elastomer's locking)")
         object.__setattr__(self, "jm", jm)
 
     @property
@@ -126,7 +127,7 @@ class Gent(Material):
 
     def solid_form(self, fem, tm):
         def energy(C, mu, jm):
-            i1 = tm.det(C) ** (-1.0 / 3.0) * tm.trace(C)
+            i1 = tm.linalg.det(C) ** (-1.0 / 3.0) * tm.trace(C)  # (0.29 moved det to linalg)
             return -mu * jm / 2.0 * tm.log(1.0 - (i1 - 3.0) / jm)
         return fem.Hyperelastic(energy, mu=self.mu * MPA, jm=self.jm), self.mu * MPA
 

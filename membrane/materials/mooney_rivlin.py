@@ -111,6 +111,13 @@ class MooneyRivlin(Material):
         law = fem.Hyperelastic(fem.mooney_rivlin, C10=self.c1 * MPA, C01=self.c2 * MPA)
         return law, 2.0 * (self.c1 + self.c2) * MPA
 
+    def spec(self) -> str:
+        """``mooney-rivlin:c1=...,c2=...``, or ``neo-hookean:c1=...`` when
+        C2 = 0 (the same law, by the name the user knows it by)."""
+        if self.c2 == 0.0:
+            return f"neo-hookean:c1={self.c1:.17g}"
+        return super().spec()
+
     def describe(self) -> str:
         if self.c2 == 0.0:
             return f"neo-Hookean (C1 = {self.c1:g} Pa)"

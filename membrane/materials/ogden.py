@@ -87,6 +87,9 @@ class Ogden(Material):
         mu, alpha = [], []
         for i in TERMS:
             if f"mu{i}" in params or f"alpha{i}" in params:
+                if len(mu) != i - 1:  # a term after a gap would be renumbered
+                    raise InvalidInputError(f"material ogden: term {i} without term {len(mu) + 1}"
+                                            f" (mu{len(mu) + 1}, alpha{len(mu) + 1})")
                 m, a = take(params, cls.name, (f"mu{i}", f"alpha{i}"))
                 mu.append(m)
                 alpha.append(a)

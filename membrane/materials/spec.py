@@ -24,7 +24,7 @@ def parse_material(text: str) -> Material:
         key, eq, value = item.partition("=")
         key = key.strip().lower()
         try:
-            if not eq:
+            if not eq or "_" in value:  # float() takes 1_0000; a typo here is a modulus
                 raise ValueError
             number = float(value)
         except ValueError:
@@ -72,11 +72,13 @@ def read_material_file(path) -> Material:
     ``mu = 16000.0``, ``jm = 40.0``: the spec's keys, moduli in Pa), as
     ``cli.py fit --out`` writes it."""
     import tomllib
+
+    from ..io import TEXT_LIMIT, read_limited
+    data = read_limited(path, TEXT_LIMIT, InvalidInputError, "material file")
     try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except OSError as exc:
-        raise InvalidInputError(f"material file {str(path)!r}: {exc.strerror or exc}") from None
+        raw = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"material file {str(path)!r}: not text ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InvalidInputError(f"material file {str(path)!r}: not TOML ({exc})") from None
     if "material" not in raw:

@@ -13,7 +13,7 @@ HELP = "the membrane (radius, thickness) for a load, a stroke and a pressure bud
 DESCRIPTION = ("Search radii and thicknesses of one material for the membranes that lift a "
                "load by a stroke within a pressure budget and a largest stretch; every "
                "feasible design is confirmed by direct solves and the smallest is printed. "
-               "Exit status 1 when no design meets the demands (the nearest miss is named).")
+               "Exit status 4 when no design meets the demands (the nearest miss is named).")
 EXAMPLES = """
 design --mass-g 200 --stroke-mm 15 --p-max-kpa 15
 design --force-n 2 --stroke-mm 10 --p-max-kpa 20 --radius-mm-range 10,30 --json

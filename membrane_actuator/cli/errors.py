@@ -3,7 +3,7 @@ the two exceptions a command raises for them."""
 
 EXIT_OK = 0
 EXIT_DEVICE = 1  # the regulator stopped answering properly (or a stream had to stop)
-EXIT_NO_DESIGN = 1  # design: valid input, but no design meets it
+EXIT_NO_DESIGN = 4  # design: valid input, but no design meets it (not a device fault)
 EXIT_USAGE = 2  # bad input: one line naming the value
 EXIT_INTERNAL = 3  # a bug: one line, the traceback with --debug
 EXIT_SIGINT = 130  # Ctrl-C (128 + SIGINT)

@@ -5,7 +5,7 @@ import os
 
 from .errors import UsageError
 from .data_files import data_file
-from .options import LawNames, add_json, check_outputs, number
+from .options import LawNames, add_json, check_outputs, ends_with, number
 
 NAME = "fit"
 HELP = "material constants from your own test data"
@@ -22,6 +22,7 @@ fit --law ogden --terms 1 --uniaxial examples/ecoflex0030_uniaxial.csv --plot fi
 KINDS = (("uniaxial", "uniaxial tension"), ("equibiaxial", "equibiaxial tension"),
          ("planar", "planar tension (pure shear)"))
 OGDEN_TERMS = (1, 3)
+OGDEN_DEFAULT_TERMS = 2
 
 
 def add_arguments(p):
@@ -35,7 +36,8 @@ def add_arguments(p):
     p.add_argument("--weighting", choices=("relative", "absolute"), default="relative",
                    help="residuals relative to the data (small strains count) or in Pa")
     p.add_argument("--max-stretch", type=float, help="fit test points up to this stretch only")
-    p.add_argument("--terms", type=int, default=2, help="Ogden terms, 1 to 3")
+    p.add_argument("--terms", type=int, help="Ogden terms, 1 to 3 (default 2); for --law "
+                                              "ogden only")
     g = p.add_argument_group("membrane of the inflation data")
     g.add_argument("--radius-mm", type=float, default=15.0, help="clamp radius r0")
     g.add_argument("--thickness-mm", type=float, default=2.0, help="thickness h")
@@ -53,8 +55,14 @@ def _data_sets(args):
     if args.max_stretch is not None and not (math.isfinite(args.max_stretch)
                                              and args.max_stretch > 1.0):
         raise UsageError(f"--max-stretch {args.max_stretch!r}: must be a number > 1")
+    if args.terms is not None and args.law != "ogden":
+        raise UsageError(f"--terms {args.terms}: only Ogden has terms (--law {args.law})")
+    if args.terms is None:
+        args.terms = OGDEN_DEFAULT_TERMS
     if not OGDEN_TERMS[0] <= args.terms <= OGDEN_TERMS[1]:
         raise UsageError(f"--terms {args.terms}: Ogden takes one to three terms")
+    ends_with("--plot", args.plot, ".png")
+    ends_with("--out", args.out, ".toml")
     return sets
 
 
@@ -81,8 +89,10 @@ def run(args):
     print(f"law          {args.law}: {result.material.describe()}")
     for key, value in result.parameters.items():
         print(f"  {key:<10} {value:.6g} +- {result.stderr[key]:.3g}")
+    over = (f"{result.n_points} points" if result.n_fitted == result.n_points
+            else f"{result.n_fitted} of {result.n_points} points")
     print(f"fit          r2 = {result.r2:.6f}, rms = {result.rms_pa:.4g} Pa over "
-          f"{result.n_points} points ({args.weighting} weighting)")
+          f"{over} ({args.weighting} weighting)")
     for w in result.warnings:
         print(f"warning      {w}")
     if args.out:

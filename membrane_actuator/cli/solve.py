@@ -45,6 +45,7 @@ def equilibrium_json(eq):
         "lifted": bool(eq.lifted),
         "material": eq.membrane.material.spec(),
         "contact": eq.membrane.contact.describe(),
+        "branch": eq.branch,
         "warnings": eq.warnings,
     }
 

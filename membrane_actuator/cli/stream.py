@@ -1,4 +1,5 @@
 """``stream``: force-control setpoints to a regulator, at a fixed rate."""
+import math
 import sys
 
 from .errors import EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
@@ -115,16 +116,24 @@ def _controller(args, table, heights, force):
     return controller
 
 
-def _check_reach(path, ceiling_pa):
-    """A module that cannot command up to the ceiling, or only coarsely, is
-    refused before any port is opened."""
+def _check_module(path, ceiling_pa, rate_hz):
+    """A module that cannot command up to the ceiling, or only coarsely, or
+    whose line cannot carry a tick's exchange within the tick, is refused
+    before any port is opened."""
     from controller.errors import InvalidSetting
     from controller.link.register_map import check_reach, load_profile
     try:
-        check_reach(load_profile(path), ceiling_pa)
+        device = load_profile(path)
+        check_reach(device, ceiling_pa)
     except InvalidSetting as exc:
         raise UsageError(f"--device-profile: {exc} (--ceiling-kpa "
                          f"{ceiling_pa * 1e-3:g})") from None
+    exchange = device.exchange_time_s()
+    if exchange > 1.0 / rate_hz:
+        raise UsageError(f"--rate-hz {rate_hz:g}: a tick's exchange takes {exchange * 1e3:.3g} ms "
+                         f"on the module's {device.baud}-baud line ({device.path}), longer "
+                         f"than the {1e3 / rate_hz:.3g} ms tick: at most "
+                         f"{math.floor(1.0 / exchange):g} Hz")
 
 
 def run(args):
@@ -148,7 +157,7 @@ def run(args):
     controller = _controller(args, table, heights, force)
     device, unit_id = device_profile_from_args(args)
     if device is not None:
-        _check_reach(device, ceiling * 1e3)
+        _check_module(device, ceiling * 1e3, rate)
     report, identity = _stream(args, controller, heights, force, dict(
         rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
         device=device, unit_id=unit_id))
@@ -181,6 +190,16 @@ def _status_line():
     return status
 
 
+def _empty_log(path):
+    import pandas as pd
+
+    from controller.link.stream import LOG_COLUMNS
+    from membrane.io import atomic_write
+    frame = pd.DataFrame({c: pd.Series(dtype=bool if c == "late" else float)
+                          for c in LOG_COLUMNS})
+    atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False), suffix=".parquet")
+
+
 def _stream(args, controller, heights, force, how):
     """(report, regulator identity), or (None, exit status) if a signal stopped it."""
     from controller import K8P, SetpointChain, StreamAborted, open_regulator, run_stream
@@ -202,6 +221,8 @@ def _stream(args, controller, heights, force, how):
                 if status is not None:
                     sys.stderr.write("\n")
     except (StreamAborted, ProtocolError) as exc:
+        if args.log and not isinstance(exc, StreamAborted):
+            _empty_log(args.log)  # it stopped before its first tick: a log of no ticks
         raise DeviceFault(str(exc)) from None
     except StreamStopped as exc:
         print(f"{args.prog_name}: {exc}" + (f"; log {args.log}" if args.log else ""),

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 import signal
-import sys
 
 from ...control.datasheet import K8P
-from ...errors import InvalidSetting
+from ...errors import InvalidSetting, Terminated
 from .ascii_server import RegulatorServer, listen_socket, open_pty, serve_pty, serve_socket
 from .regulator import ALL_EFFECTS, RegulatorModel
+
+EXIT_SIGINT = 128 + signal.SIGINT  # the command line's statuses (docs/cli.md)
+EXIT_SIGTERM = 128 + signal.SIGTERM
 
 PROTOCOLS = ("ascii", "modbus")
 ASCII_WATCHDOG_S = 0.5  # the serial bridge's watchdog: this package's choice
@@ -104,9 +106,23 @@ def run(settings: SimSettings, announce=lambda line: print(line, flush=True)) ->
 
 def serve(server, port: str, protocol: str = "ascii",
           announce=lambda line: print(line, flush=True)) -> int:
-    """Serve until interrupted; announce(port) first. Returns the exit status;
-    raises InvalidSetting for a port it cannot serve on."""
-    signal.signal(signal.SIGTERM, lambda *a: sys.exit(0))
+    """Serve until interrupted; announce(port) first. Returns the exit status
+    (130 after Ctrl-C, 143 after SIGTERM, as for every command); raises
+    InvalidSetting for a port it cannot serve on."""
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return _serve(server, port, protocol, announce)
+    except Terminated:
+        return EXIT_SIGTERM
+    except KeyboardInterrupt:
+        return EXIT_SIGINT
+
+
+def _terminate(*_):
+    raise Terminated()
+
+
+def _serve(server, port, protocol, announce):
     if protocol == "modbus":
         return _run_modbus(server, port, announce)
     if port == "pty":
@@ -121,10 +137,7 @@ def serve(server, port: str, protocol: str = "ascii",
             raise InvalidSetting(f"port {port!r}: cannot listen there: {exc}") from None
         announce(url)
         serving = lambda: serve_socket(server, sock)  # noqa: E731
-    try:
-        serving()
-    except KeyboardInterrupt:
-        pass
+    serving()
     return 0
 
 
@@ -134,8 +147,6 @@ def _run_modbus(module, port, announce):
         socket_address(port)
     try:
         serve_module(module, port, announce=announce)
-    except KeyboardInterrupt:
-        pass
     except OSError as exc:
         raise InvalidSetting(f"port {port!r}: cannot serve there: {exc}") from None
     return 0

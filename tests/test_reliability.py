@@ -1,0 +1,176 @@
+"""Reliability of the device path (issue 26): a vent is read back before it
+is reported, one controller drives a regulator at a time, and a profile
+whose module cannot do what the stream needs is refused before a port opens."""
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from cli_helpers import ROOT, run_cli
+from controller.errors import InvalidSetting, ReadbackFault
+from controller.link.register_map import check_reach, parse_profile
+from controller.link.stream import ReadbackWatch
+from sim_helpers import regulator_sim
+
+GENERIC = {"module": {"unit_id": 1, "baud": 115200},
+           "output": {"function": 6, "register": 0, "counts_per_volt": 1000.0,
+                      "max_counts": 10000, "safe_counts": 0},
+           "input": {"function": 4, "register": 0, "counts_per_volt": 1000.0},
+           "regulator": {"volts_full_scale": 10.0, "pressure_full_scale_kpa": 100.0}}
+
+
+def _profile(**changes):
+    raw = {section: dict(keys) for section, keys in GENERIC.items()}
+    for dotted, value in changes.items():
+        section, key = dotted.split("__")
+        raw[section][key] = value
+    return raw
+
+
+def _toml(path, raw):
+    lines = []
+    for section, keys in raw.items():
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {v!r}" if not isinstance(v, str) else f'{k} = "{v}"'
+                  for k, v in keys.items()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture()
+def heights(tmp_path):
+    path = tmp_path / "h.csv"
+    pd.DataFrame({"t_s": [0.0, 1.0, 2.0], "height_mm": [5.0, 15.0, 5.0]}).to_csv(path, index=False)
+    return path
+
+
+def _flat(tmp_path, seconds=20.0):
+    path = tmp_path / "flat.csv"
+    pd.DataFrame({"t_s": [0.0, seconds], "height_mm": [10.0, 10.0]}).to_csv(path, index=False)
+    return path
+
+
+# ---------------------------------------------------------------- profiles
+def test_a_safe_output_that_is_not_zero_pressure_is_refused():
+    """safe_counts = 10000 made "vent" mean 100 kPa."""
+    with pytest.raises(InvalidSetting, match=r"output.safe_counts = 10000: commands 100 kPa"):
+        parse_profile(_profile(output__safe_counts=10000))
+    assert parse_profile(_profile(output__safe_counts=1)).out_safe_counts == 1
+
+
+@pytest.mark.parametrize("changes, needle", [
+    ({"output__max_counts": 1}, "output.max_counts = 1 at counts_per_volt = 1000 commands at "
+                                "most 10 Pa, below the 20000 Pa ceiling"),
+    ({"output__counts_per_volt": 1e300}, "commands at most 1e-292 Pa"),
+    ({"output__counts_per_volt": 1.0, "output__max_counts": 10},
+     "output.counts_per_volt = 1 gives 1e+04 Pa per count"),
+])
+def test_a_module_that_cannot_reach_the_ceiling_finely_is_refused(changes, needle):
+    profile = parse_profile(_profile(**changes))
+    with pytest.raises(InvalidSetting, match=needle.replace("+", r"\+")):
+        check_reach(profile, 20e3)
+    check_reach(parse_profile(_profile()), 20e3)  # the shipped module's scalings pass
+
+
+def test_an_input_scaling_a_register_cannot_hold_is_refused():
+    for scale, counts in ((1e-300, "1e-299"), (1e300, "1e+301")):
+        with pytest.raises(InvalidSetting, match=re.escape(
+                f"input.counts_per_volt = {scale!r}: the regulator's full scale would read "
+                f"{counts} counts")):
+            parse_profile(_profile(input__counts_per_volt=scale))
+
+
+@pytest.mark.parametrize("changes, needle", [
+    ({"output__safe_counts": 10000}, "output.safe_counts = 10000"),
+    ({"output__max_counts": 1}, "output.max_counts = 1"),
+    ({"input__counts_per_volt": 1e-300}, "input.counts_per_volt = 1e-300"),
+])
+def test_the_stream_refuses_such_a_profile_before_any_port(tmp_path, heights, changes, needle):
+    profile = _toml(tmp_path / "module.toml", _profile(**changes))
+    out = run_cli("stream", "--protocol", "modbus", "--device-profile", profile, "--port",
+                  "/dev/null", "--force-n", 1, "--heights", heights)
+    assert out.returncode == 2, out.stderr
+    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+# ---------------------------------------------------------------- readback
+def test_a_readback_that_follows_the_command_does_not_trip_the_watch():
+    """A first-order output with the regulator's time constant, off by less
+    than the tolerance, through steps and ramps: no fault; the same output
+    held (a stuck valve) once the command moves: a fault after the settling
+    time, not before."""
+    tau, dt = 0.03, 0.01
+    watch = ReadbackWatch(424.0, 5 * tau, tau)
+    out = 0.0
+    for k in range(400):
+        t = k * dt
+        command = 6000.0 + (2000.0 if k > 100 else 0.0) + 8000.0 * max(0.0, t - 2.0)
+        out += -math.expm1(-dt / tau) * (command - out)
+        watch.check(t, command, out + 300.0 * math.sin(k))  # within the band
+    stuck = ReadbackWatch(424.0, 5 * tau, tau)
+    for k in range(100):
+        stuck.check(k * dt, 6000.0, 6000.0)
+    with pytest.raises(ReadbackFault, match=r"more than 424 Pa off its response for 0.1[56]"):
+        for k in range(100, 200):
+            stuck.check(k * dt, 9000.0, 6000.0)
+    assert k >= 100 + 15  # not before the settling time (0.15 s of 10 ms ticks)
+
+
+@pytest.mark.parametrize("protocol", ["ascii", "modbus"])
+def test_a_stuck_regulator_is_a_fault_and_is_not_reported_vented(heights, protocol):
+    """After 60 requests the simulated output holds, vents included: the
+    stream stops on the readback, and says it could not vent (exit 1)."""
+    with regulator_sim("--protocol", protocol, "--stuck-after", 60) as (port, _):
+        out = run_cli("stream", "--protocol", protocol, "--port", port, "--force-n", 1,
+                      "--heights", heights)
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "off its response" in out.stderr and "could not vent (vent: " in out.stderr
+    assert "vented the regulator" not in out.stderr and "Traceback" not in out.stderr
+
+
+def test_ctrl_c_with_a_regulator_that_does_not_vent_exits_1(tmp_path):
+    """The issue's case: Ctrl-C printed "vented the regulator" and exited 130
+    with the output up. A flat trajectory keeps the stuck output on its
+    command, so only the vent's readback can tell."""
+    with regulator_sim("--ideal", "--stuck-after", 150, "--watchdog-s", 60) as (port, _):
+        proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "stream",
+                                 "--port", port, "--force-n", "1", "--heights",
+                                 str(_flat(tmp_path))], cwd=ROOT, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        time.sleep(4.0)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 1, err
+    assert "interrupted (Ctrl-C)" in err and "could not vent (vent: the output reads" in err
+
+
+# ---------------------------------------------------------------- one controller
+@pytest.mark.parametrize("protocol", ["ascii", "modbus"])
+def test_a_second_controller_on_the_port_is_refused_and_the_first_runs_on(tmp_path, protocol):
+    log = tmp_path / "first.parquet"
+    with regulator_sim("--protocol", protocol, "--ideal") as (port, _):
+        first = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "stream",
+                                  "--protocol", protocol, "--port", port, "--force-n", "1",
+                                  "--heights", str(_flat(tmp_path, 6.0)), "--log", str(log)],
+                                 cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 text=True)
+        time.sleep(3.0)
+        assert first.poll() is None, first.communicate()
+        second = run_cli("stream", "--protocol", protocol, "--port", port, "--force-n", 1.5,
+                         "--heights", _flat(tmp_path, 1.0))
+        out, err = first.communicate(timeout=60)
+    assert second.returncode == 1, second.stderr
+    assert "in use by another program" in second.stderr
+    assert len(second.stderr.strip().splitlines()) == 1
+    assert first.returncode == 0, err
+    frame = pd.read_parquet(log)
+    # the first stream's own setpoint throughout: nothing of the second's 1.5 N
+    assert frame.pressure_setpoint_pa.nunique() == 1
+    assert (frame.pressure_readback_pa - frame.pressure_setpoint_pa).abs().max() < 10.0
