@@ -174,3 +174,156 @@ def test_a_second_controller_on_the_port_is_refused_and_the_first_runs_on(tmp_pa
     # the first stream's own setpoint throughout: nothing of the second's 1.5 N
     assert frame.pressure_setpoint_pa.nunique() == 1
     assert (frame.pressure_readback_pa - frame.pressure_setpoint_pa).abs().max() < 10.0
+
+
+# ---------------------------------------------------------------- bad input
+def _write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+def _inflation_csv(tmp_path, name, height_unit):
+    """Inflation test data made by the model (the default sheet), heights in
+    the unit given (1: metres, as the column says; 1000: millimetres)."""
+    from membrane import Membrane
+    m = Membrane()
+    rows = ["pressure_pa,force_n,height_m"]
+    for h in (0.006, 0.009, 0.012):
+        for f in (0.3, 0.6, 1.0):
+            rows.append(f"{m.pressure_for(h, f).pressure!r},{f!r},{h * height_unit!r}")
+    return _write(tmp_path, name, "\n".join(rows) + "\n")
+
+
+SLOW_LINE = """[module]
+unit_id = 1
+baud = 1200
+[output]
+register = 0
+counts_per_volt = 1000.0
+max_counts = 10000
+[regulator]
+volts_full_scale = 10.0
+pressure_full_scale_kpa = 100.0
+"""
+
+BAD = [
+    (["fit", "--law", "neo-hookean", "--uniaxial", "{csv:stretch,stress_pa\n1.1,0\n1.2,0\n1.3,0\n}"], "carry no tension"),
+    (["fit", "--law", "neo-hookean", "--uniaxial", "{csv:stretch,stress_pa\n1.1,-5\n1.2,-9\n1.3,-12\n}"],
+     "carry no tension"),
+    (["fit", "--law", "neo-hookean", "--uniaxial", "{csv:stretch,stress_pa\n0.7,5\n0.8,9\n0.9,12\n}"], "carry no tension"),
+    (["fit", "--law", "neo-hookean", "--uniaxial", "{csv:stretch,stress_pa\n1.1,1e308\n1.2,1e308\n1.3,1e308\n}"],
+     "stress_pa = 1e+308: must be at most 1e+09 Pa"),
+    (["fit", "--law", "gent", "--terms", 2, "--uniaxial", "ecoflex0030_uniaxial"],
+     "only Ogden has terms"),
+    (["fit", "--law", "neo-hookean", "--uniaxial", "ecoflex0030_uniaxial", "--plot", "{tmp}/fit.jpg"], ".png"),
+    (["fit", "--law", "neo-hookean", "--inflation", "{inflation_mm}"], "have no equilibrium at any constants"),
+    (["solve", "--pressure-kpa", 5, "--mass-g", 100, "--material", "gent:mu=16000,jm=1e308"],
+     "jm = 1e+308"),
+    (["solve", "--pressure-kpa", 5, "--mass-g", 100, "--material", "ogden:mu2=1000,alpha2=2"],
+     "term 2 without term 1"),
+    (["solve", "--pressure-kpa", 5, "--mass-g", 100, "--material",
+      "mooney-rivlin:c1=1_0000,c2=5"], "'c1=1_0000' is not key=number"),
+    (["solve", "--pressure-kpa", 5, "--mass-g", 100, "--material-file", "/dev/zero"],
+     "larger than the 1 MiB"),
+    (["replay", "--scene", "/dev/zero", "--out", "{tmp}/out"], "larger than the 1 MiB"),
+    (["stream", "--protocol", "modbus", "--device-profile", "/dev/zero", "--port", "/dev/null",
+      "--force-n", 1, "--heights", "exp2_heights"], "larger than the 1 MiB"),
+    (["stream", "--protocol", "modbus", "--device-profile", "{slow_line}", "--port", "/dev/null",
+      "--force-n", 1, "--heights", "exp2_heights"], "1200-baud line"),
+    (["replay", "--scene", "{scene:[trajectory]\nh_turn_mm = 25.0\n[targets]\nforce_n = [1.0]\n}",
+      "--out", "{tmp}/out"],
+     "outside the default table's"),
+]
+
+
+@pytest.mark.parametrize("args, needle", BAD, ids=[" ".join(map(str, a))[:50] for a, _ in BAD])
+def test_bad_input_named_in_one_line(tmp_path, args, needle):
+    argv = []
+    for a in map(str, args):
+        if a.startswith("{csv:"):
+            a = _write(tmp_path, "data.csv", a[len("{csv:"):-1])
+        elif a.startswith("{scene:"):
+            a = _write(tmp_path, "scene.toml", '[run]\nname = "x"\n' + a[len("{scene:"):-1])
+        elif a == "{inflation_mm}":
+            a = _inflation_csv(tmp_path, "inflation_mm.csv", 1000.0)
+        elif a == "{slow_line}":
+            a = _write(tmp_path, "slow.toml", SLOW_LINE)
+        argv.append(a.replace("{tmp}", str(tmp_path)))
+    proc = run_cli(*argv, timeout=300)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_an_inflation_fit_in_metres_fits_and_counts_its_points(tmp_path):
+    """The same data with heights in metres: a fit, over all nine points, that
+    finds the constants the data were made with."""
+    import json
+    out = run_cli("fit", "--law", "mooney-rivlin", "--inflation", _inflation_csv(tmp_path, "inflation.csv", 1.0),
+                  "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["n_fitted"] == result["n_points"] == 9
+    assert result["r2"] > 0.999999, result
+    assert result["parameters"]["c1"] == pytest.approx(8045, rel=1e-3)
+    assert result["parameters"]["c2"] == pytest.approx(5015, rel=1e-3)
+
+
+def test_a_poor_fit_warns(tmp_path):
+    """Strains given as stretches (the example's stretch - 1, kept above 1)."""
+    frame = pd.read_csv(os.path.join(ROOT, "examples", "ecoflex0030_uniaxial.csv"),
+                        comment="#", skipinitialspace=True)
+    frame.columns = [c.strip() for c in frame.columns]
+    frame["stretch"] = frame["stretch"] - 1.0
+    frame = frame[frame["stretch"] > 1.0]
+    path = tmp_path / "strain.csv"
+    frame.to_csv(path, index=False)
+    out = run_cli("fit", "--law", "neo-hookean", "--uniaxial", path)
+    assert out.returncode == 0, out.stderr
+    assert "warning      a poor fit (r2 = " in out.stdout, out.stdout
+
+
+@pytest.mark.parametrize("protocol", ["ascii", "modbus"])
+@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_the_simulator_exits_with_the_signals_status(protocol, sig, status):
+    proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "regulator-sim",
+                             "--protocol", protocol], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == status, err
+    assert "Exception" not in err and "Traceback" not in err, err
+
+
+def test_neo_hookean_is_named_so_and_the_branch_is_in_the_json():
+    import json
+    out = run_cli("solve", "--pressure-kpa", 3, "--mass-g", 50, "--material",
+                  "neo-hookean:c1=8045", "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["material"] == "neo-hookean:c1=8045" and result["branch"]
+
+
+def test_an_output_error_names_the_file_asked_for(tmp_path):
+    from membrane.io import atomic_write
+    target = tmp_path / "t.parquet"
+
+    def full(tmp):
+        raise OSError(28, "No space left on device", tmp)
+    with pytest.raises(OSError) as caught:
+        atomic_write(target, full)
+    assert caught.value.filename == str(target) and ".tmp-" not in str(caught.value)
+    assert os.listdir(tmp_path) == []
+
+
+def test_a_stream_that_fails_before_its_first_tick_writes_an_empty_log(tmp_path, heights):
+    """A wrong --unit-id: no reply, exit 1, and a log of no ticks."""
+    log = tmp_path / "log.parquet"
+    with regulator_sim("--protocol", "modbus", "--ideal") as (port, _):
+        out = run_cli("stream", "--protocol", "modbus", "--unit-id", 7, "--port", port,
+                      "--force-n", 1, "--heights", heights, "--log", log, "--timeout-ms", 20)
+    assert out.returncode == 1, out.stderr
+    frame = pd.read_parquet(log)
+    assert len(frame) == 0 and "pressure_setpoint_pa" in frame.columns
