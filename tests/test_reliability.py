@@ -327,3 +327,37 @@ def test_a_stream_that_fails_before_its_first_tick_writes_an_empty_log(tmp_path,
     assert out.returncode == 1, out.stderr
     frame = pd.read_parquet(log)
     assert len(frame) == 0 and "pressure_setpoint_pa" in frame.columns
+
+
+# ---------------------------------------------------------------- limit point
+def test_every_pressure_below_a_limit_point_solves():
+    """The issue's sheet (neo-Hookean, C1 = 10 kPa, r0 = 10 mm, h = 1 mm,
+    free) refused 3.758 and 3.7583 kPa below its 3758.35 Pa peak. Against an
+    independent route (benchmarks/solve.py: scipy's RK45 shooting, golden
+    search for the peak of P(l0)): every pressure from 1e-3 to 1e-9 below
+    the peak solves, and the state's stretch gives the pressure back by the
+    scipy route to 1e-8 (ten times the solver's rtol: the two routes' own
+    tolerances, and near the peak P(l0) is flat, so a stretch error hardly
+    moves it)."""
+    import sys
+    from scipy.optimize import minimize_scalar
+    sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+    from solve import scipy_pressure_at_stretch
+
+    from membrane import Membrane, NoEquilibriumError
+    from membrane.materials import NeoHookean
+    m = Membrane(0.01, 0.001, NeoHookean(10e3))
+    scale = m.pressure_scale
+
+    def p_at(l0):
+        return scipy_pressure_at_stretch(l0, 0.0, 0.0, 1e-11)[0] * scale
+    top = minimize_scalar(lambda l0: -p_at(l0), bounds=(2.0, 2.4), method="bounded",
+                          options={"xatol": 1e-10})
+    peak = -top.fun
+    assert peak == pytest.approx(3758.35, abs=0.01)
+    for below in (1e-3, 1e-5, 1e-7, 1e-9):
+        p = peak * (1.0 - below)
+        eq = m.solve(p, 0.0)
+        assert eq.stretch0 < top.x and p_at(eq.stretch0) == pytest.approx(p, rel=1e-8), below
+    with pytest.raises(NoEquilibriumError, match="peaks at about 3758.35 Pa"):
+        m.solve(peak * (1.0 + 1e-6), 0.0)

@@ -735,11 +735,19 @@ def solve_load_scan(P, f, mat, contact, rtol, stats, res):
     code = _scan_root(P, f, lo_u, hi_u, mat, contact, rtol, stats, res)
     if code != S.OK:
         return code
+    u_root, v_root = math.log(res[R_DELTA]), res[R_INNER]
     # final shot exactly at the requested pressure, from the converged stretch
     rhoG = math.sqrt(f / (math.pi * P)) if f > 0.0 else 0.0
     omr = (1.0 - f / (math.pi * P)) / (1.0 + rhoG)
     code = solve_load(P, rhoG, omr, mat, contact, rtol, res[R_DELTA], TRUE, stats, res,
                       PROBLEM_MEMBRANE)
+    if code != S.OK:
+        # next to the limit point dP/dl0 -> 0 and the shot in load control
+        # cannot settle; the scan's root, at fixed stretch, holds the pressure
+        # to within the solver's tolerance there: it is the answer
+        p_root = _scan_pressure(f, u_root, v_root, mat, contact, rtol, stats, res)
+        if math.isfinite(p_root) and abs(p_root - P) <= rtol * P:
+            code = S.OK
     res[R_N_ROOTS] = max(n_roots, 1)
     res[R_PEAK_P] = peak
     res[R_FIRST_MAX] = first_maximum(ps)
