@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -361,3 +362,49 @@ def test_every_pressure_below_a_limit_point_solves():
         assert eq.stretch0 < top.x and p_at(eq.stretch0) == pytest.approx(p, rel=1e-8), below
     with pytest.raises(NoEquilibriumError, match="peaks at about 3758.35 Pa"):
         m.solve(peak * (1.0 + 1e-6), 0.0)
+
+
+# ---------------------------------------------------------------- stability
+UNSTABLE = "yeoh:c1=10000,c2=-3000,c3=10"
+
+
+def test_drucker_stability_agrees_with_the_equibiaxial_stress():
+    """The check flags the issue's Yeoh law and none of the laws' examples;
+    independently of it, the flagged law's equibiaxial nominal stress falls
+    somewhere below a stretch of 3, and every unflagged one's rises."""
+    from membrane.applications.fitting import nominal_stress
+    from membrane.materials import MATERIALS, parse_material
+    from membrane.materials.stability import drucker_violation
+    stretch = np.linspace(1.0, 3.0, 401)
+    flagged = parse_material(UNSTABLE)
+    assert drucker_violation(flagged) is not None
+    assert (np.diff(nominal_stress(flagged, "equibiaxial", stretch)) < 0).any()
+    for material in (m for cls in MATERIALS.values() for m in cls.example()):
+        assert drucker_violation(material) is None, material.describe()
+        top = min(3.0, 0.98 * material.limit_stretch) if material.limit_stretch else 3.0
+        s = nominal_stress(material, "equibiaxial", np.linspace(1.0, top, 401))
+        assert (np.diff(s) > 0).all(), material.describe()
+
+
+def test_an_unstable_material_is_refused_by_name(tmp_path):
+    path = tmp_path / "yeoh.toml"
+    path.write_text('[material]\nlaw = "yeoh"\nc1 = 10000.0\nc2 = -3000.0\nc3 = 10.0\n')
+    for option, value in (("--material", UNSTABLE), ("--material-file", path)):
+        out = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 50, option, value)
+        assert out.returncode == 2, out.stderr
+        assert f"{option}: Yeoh (c1 = 10000 Pa, c2 = -3000 Pa, c3 = 10 Pa) is not a stable " \
+               "material" in out.stderr and "(Drucker)" in out.stderr, out.stderr
+
+
+def test_a_fit_to_an_unstable_law_warns(tmp_path):
+    """Data made by the unstable law where it is still stable (up to 1.4):
+    the fit finds it, and says it is not stable where a membrane goes."""
+    from membrane.applications.fitting import nominal_stress
+    from membrane.materials import parse_material
+    stretch = np.linspace(1.05, 1.4, 15)
+    stress = nominal_stress(parse_material(UNSTABLE), "uniaxial", stretch)
+    path = tmp_path / "u.csv"
+    pd.DataFrame({"stretch": stretch, "stress_pa": stress}).to_csv(path, index=False)
+    out = run_cli("fit", "--law", "yeoh", "--uniaxial", path)
+    assert out.returncode == 0, out.stderr
+    assert "is not a stable material at stretches up to 3 (Drucker)" in out.stdout, out.stdout

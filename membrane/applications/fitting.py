@@ -291,6 +291,7 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
                         "stresses are nominal, in Pa")
     stderr = _stderr(sol, n_points)
     warnings += _parameter_warnings(spec, sol.x, stderr, x_scale)
+    warnings += _stability_warnings(material, data)
     curves = {}
     offset = 0
     for kind, d in data:
@@ -303,6 +304,17 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
         stderr={k: float(v) for k, v in zip(spec.keys, stderr)},
         r2=r2, rms_pa=math.sqrt(ss_res / max(int(fitted.sum()), 1)), n_points=n_points,
         n_fitted=int(fitted.sum()), warnings=warnings, curves=curves)
+
+
+def _stability_warnings(material, data):
+    """A fitted law that is not Drucker stable where a membrane or the data
+    take it is named (a negative Yeoh c2 or Ogden term can make one)."""
+    from ..materials.stability import STRETCH_RANGE, drucker_violation, unstable_message
+    top = max([STRETCH_RANGE] + [float(np.max(d["stretch"])) for k, d in data
+                                 if k != "inflation"])
+    where = drucker_violation(material, top)
+    return [] if where is None else [unstable_message(material, where, top) + "; do not use "
+                                     "it there (fit fewer terms, or up to --max-stretch)"]
 
 
 def _refuse_unreachable(model, data):

@@ -155,9 +155,14 @@ def material_from_args(args):
             raise UsageError(f"give one of --material, --material-file or --c1/--c2, not "
                              f"{' and '.join(given)}")
         try:
-            return parse_material(spec) if spec is not None else read_material_file(path)
+            material = parse_material(spec) if spec is not None else read_material_file(path)
         except MembraneError as exc:
             raise UsageError(f"{given[0]}: {exc}") from None
+        from membrane.materials.stability import drucker_violation, unstable_message
+        where = drucker_violation(material)
+        if where is not None:
+            raise UsageError(f"{given[0]}: {unstable_message(material, where)}")
+        return material
     c1 = ECOFLEX_00_50_C1 if args.c1 is None else number(args, "c1", positive=True)
     c2 = ECOFLEX_00_50_C2 if args.c2 is None else number(args, "c2")
     return MooneyRivlin(c1, c2)
