@@ -408,3 +408,40 @@ def test_a_fit_to_an_unstable_law_warns(tmp_path):
     out = run_cli("fit", "--law", "yeoh", "--uniaxial", path)
     assert out.returncode == 0, out.stderr
     assert "is not a stable material at stretches up to 3 (Drucker)" in out.stdout, out.stdout
+
+
+# ---------------------------------------------------------------- design ranges
+def test_a_wider_design_range_finds_the_default_ranges_answer():
+    """The candidates are one log lattice at the default's density, so a range
+    holding the default answer holds its candidates: the same best (the
+    issue: 0.1-10000 mm found 16.68 mm where 10.85 mm is feasible)."""
+    from membrane import GRAVITY
+    from membrane.applications.design import design
+    load = dict(force=0.2 * GRAVITY, stroke=0.015, p_max=15e3)
+    default = design(**load).best
+    wide = design(**load, radius_range=(0.002, 0.2), thickness_range=(0.0001, 0.01)).best
+    assert default["radius_mm"] == pytest.approx(10.85, abs=0.01)
+    assert (wide["radius_mm"], wide["thickness_mm"]) == pytest.approx(
+        (default["radius_mm"], default["thickness_mm"]), rel=1e-9)
+
+
+def test_a_range_too_wide_to_search_is_refused_with_the_widest_allowed():
+    out = run_cli("design", "--mass-g", 200, "--stroke-mm", 15, "--p-max-kpa", 15,
+                  "--radius-mm-range", "0.1,10000")
+    assert out.returncode == 2, out.stderr
+    assert "spans 5 decades: a bounded search spans at most 4 (from 0.1 mm: up to 1000 mm)" \
+        in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_no_design_json_has_no_nan():
+    """A candidate refused on p_min alone, outside the grid, has no pressure:
+    null in the nearest miss, not NaN (which is not JSON)."""
+    import json
+
+    from membrane.applications.design import _nearest_miss
+    table = pd.DataFrame({"radius_mm": [6.3], "thickness_mm": [0.5], "pressure_kpa": [np.nan],
+                          "p_min_kpa": [15.7], "max_stretch": [np.nan],
+                          "reason": ["p_min above budget"]})
+    miss = _nearest_miss(table, 15e3, 3.0)
+    assert miss["pressure_kpa"] is None and miss["max_stretch"] is None
+    json.dumps(miss, allow_nan=False)

@@ -39,10 +39,17 @@ DEFAULT_THICKNESS_RANGE = (0.0005, 0.005)  # m
 # unless --max-stretch says otherwise (Gent's own locking stretch, where
 # lower, wins)
 DEFAULT_MAX_STRETCH = 3.0
-RADII = 46  # candidate radii, log-spaced over the range
-THICKNESSES = 37  # candidate thicknesses, log-spaced
-GRID_H = 48  # non-dimensional grid: heights H = h0/r0
-GRID_F = 40  # and loads f, log-spaced
+RADII = 46  # candidate radii, log-spaced over the default range (a decade)
+THICKNESSES = 37  # candidate thicknesses, log-spaced over the default range (a decade)
+# a wider range keeps the default's density: a coarser grid picks a worse
+# "best" or none (a range of 0.1-10000 mm found 16.68 mm where 10.85 mm is)
+RADII_PER_DECADE = RADII - 1
+THICKNESSES_PER_DECADE = THICKNESSES - 1
+MAX_DECADES = 4.0  # a range wider than this is refused: the search would not be bounded
+GRID_H = 48  # non-dimensional grid: heights H = h0/r0, at least this many
+GRID_F = 40  # and loads f, log-spaced, at least this many
+H_STEP = 0.065  # the default range's height step (H from 0 to 3 in 47 steps), kept
+LOGF_STEP = 0.12  # the default range's load step in log f (100-fold in 39 steps), kept
 PROFILE_POINTS = 161  # for a state's largest stretch
 REASONS = ("feasible", "p_min above budget", "pressure budget", "stretch limit",
            "no equilibrium")
@@ -71,10 +78,14 @@ class DesignGrid:
     """P_path(H, f) and Lambda(H, f) on a grid, for one material's
     dimensionless parameters (made on a reference sheet, used for all)."""
 
-    def __init__(self, material, h_range, f_range, n_h=GRID_H, n_f=GRID_F, progress=False):
+    def __init__(self, material, h_range, f_range, n_h=None, n_f=None, progress=False):
         self.ref = Membrane(0.015, 0.002, material)
-        self.H = np.linspace(0.0, h_range[1] * 1.02, n_h)
-        self.logf = np.linspace(math.log(f_range[0] / 1.05), math.log(f_range[1] * 1.05), n_f)
+        top = h_range[1] * 1.02
+        lo_f, hi_f = math.log(f_range[0] / 1.05), math.log(f_range[1] * 1.05)
+        n_h = max(GRID_H, math.ceil(top / H_STEP) + 1) if n_h is None else n_h
+        n_f = max(GRID_F, math.ceil((hi_f - lo_f) / LOGF_STEP) + 1) if n_f is None else n_f
+        self.H = np.linspace(0.0, top, n_h)
+        self.logf = np.linspace(lo_f, hi_f, n_f)
         P = np.full((n_f, n_h), np.nan)
         L = np.full((n_f, n_h), np.nan)
         r0, ps, fs = self.ref.radius, self.ref.pressure_scale, self.ref.force_scale
@@ -158,9 +169,31 @@ def material_stretch_limit(material, max_stretch):
     return limit
 
 
+def _candidates(name, lo, hi, anchor, per_decade):
+    """Candidates over [lo, hi] (m): the points of one log lattice (anchor *
+    10^(k / per_decade), the default range's own points) inside it, and its
+    ends, so that any range holds the default range's candidates that fall
+    in it; a range over more than MAX_DECADES refused, naming the widest."""
+    decades = math.log10(hi / lo)
+    if decades > MAX_DECADES * (1 + 1e-12):
+        raise InvalidInputError(
+            f"{name} = ({lo * 1e3:g}, {hi * 1e3:g}) mm spans {decades:.3g} decades: a bounded "
+            f"search spans at most {MAX_DECADES:g} (from {lo * 1e3:g} mm: up to "
+            f"{lo * 1e3 * 10 ** MAX_DECADES:g} mm)")
+    k_lo = math.ceil(per_decade * math.log10(lo / anchor) - 1e-9)
+    k_hi = math.floor(per_decade * math.log10(hi / anchor) + 1e-9)
+    inside = [anchor * 10.0 ** (k / per_decade) for k in range(k_lo, k_hi + 1)]
+    points = sorted({lo, hi, *[min(max(v, lo), hi) for v in inside]})
+    merged = [points[0]]  # an end within 1e-9 of a lattice point is that point
+    for v in points[1:]:
+        if v > merged[-1] * (1 + 1e-9):
+            merged.append(v)
+    return np.array(merged)
+
+
 def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANGE,
            thickness_range=DEFAULT_THICKNESS_RANGE, max_stretch=DEFAULT_MAX_STRETCH,
-           contact=None, radii=RADII, thicknesses=THICKNESSES, progress=False):
+           contact=None, radii=None, thicknesses=None, progress=False):
     """The smallest-radius membrane (ties: the thinner) that lifts force (N)
     by at least stroke (m) at a pressure <= p_max (Pa) with no stretch above
     max_stretch, among radii and thicknesses log-spaced over the ranges (m);
@@ -179,14 +212,22 @@ def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANG
     if contact is not None and not isinstance(contact, Frictionless):
         raise InvalidInputError(f"design assumes a frictionless plate, not {contact.describe()}")
     limit = material_stretch_limit(material, max_stretch)
-    R = np.geomspace(r_lo, r_hi, radii)
-    T = np.geomspace(t_lo, t_hi, thicknesses)
+    R = (_candidates("radius range", r_lo, r_hi, DEFAULT_RADIUS_RANGE[0], RADII_PER_DECADE)
+         if radii is None else np.geomspace(r_lo, r_hi, radii))
+    T = (_candidates("thickness range", t_lo, t_hi, DEFAULT_THICKNESS_RANGE[0],
+                     THICKNESSES_PER_DECADE)
+         if thicknesses is None else np.geomspace(t_lo, t_hi, thicknesses))
     rr, tt = np.meshgrid(R, T, indexing="ij")
     ref = Membrane(0.015, 0.002, material)
     modulus = ref.tension_scale / (2.0 * ref.thickness)  # M: tension scale = 2 h M
     H = stroke / rr
     f = force / (2.0 * tt * modulus * rr)
-    grid = design_grid(material, (H.min(), H.max()), (f.min(), f.max()), progress)
+    # the grid spans the candidates that p_min leaves possible (the others
+    # are refused on p_min alone, whatever the grid says)
+    possible = force / (np.pi * rr ** 2) <= p_max
+    span = possible if possible.any() else np.ones_like(possible)
+    grid = design_grid(material, (H[span].min(), H[span].max()), (f[span].min(), f[span].max()),
+                       progress)
     P, L = grid(H.ravel(), f.ravel())
     # where the path's pressure rises all the way (no hump below the stroke on
     # the grid), one direct solve at the stroke confirms its pressure
@@ -318,9 +359,13 @@ def _nearest_miss(table, p_max, limit):
     excess_s = np.where(t.reason == "stretch limit", t.max_stretch / limit - 1.0, 0.0)
     score = np.maximum(np.nan_to_num(excess_p, nan=np.inf), excess_s)
     row = t.iloc[int(np.argmin(score))]
+
+    def known(value):  # not evaluated (refused on p_min alone): null, not NaN, in JSON
+        value = float(value)
+        return value if math.isfinite(value) else None
     return {"radius_mm": float(row.radius_mm), "thickness_mm": float(row.thickness_mm),
-            "reason": row.reason, "pressure_kpa": float(row.pressure_kpa),
-            "p_min_kpa": float(row.p_min_kpa), "max_stretch": float(row.max_stretch)}
+            "reason": row.reason, "pressure_kpa": known(row.pressure_kpa),
+            "p_min_kpa": float(row.p_min_kpa), "max_stretch": known(row.max_stretch)}
 
 
 __all__ = ["design", "DesignResult", "DesignGrid", "largest_stretch", "DEFAULT_MAX_STRETCH"]
