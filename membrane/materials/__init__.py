@@ -8,8 +8,9 @@ from .yeoh import Yeoh
 from .ogden import Ogden
 from .spec import (material_from_mapping, material_from_metadata, material_toml,
                    parse_material, read_material_file)
+from .stability import check_stable
 
 __all__ = ["Material", "MooneyRivlin", "NeoHookean", "Gent", "Yeoh", "Ogden", "MATERIALS",
            "ALIASES", "FitSpace", "law_names", "law_factory", "parse_material",
            "read_material_file", "material_from_mapping", "material_toml",
-           "material_from_metadata", "ECOFLEX_00_50_C1", "ECOFLEX_00_50_C2"]
+           "material_from_metadata", "check_stable", "ECOFLEX_00_50_C1", "ECOFLEX_00_50_C2"]

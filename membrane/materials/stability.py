@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InvalidInputError
+
 # The stretches a membrane of this package uses: both principal stretches
 # from 1 (the clamp, the free annulus's hoop direction) to STRETCH_RANGE
 # (assumed: the paper's sheet reaches l0 = 2.2 at 10 kPa, and silicone
@@ -55,6 +57,15 @@ def drucker_violation(material, stretch_max: float = STRETCH_RANGE, grid: int = 
         return None
     i = int(np.flatnonzero(bad)[0])
     return float(l1[i]), float(l2[i])
+
+
+def check_stable(material, stretch_max: float = STRETCH_RANGE):
+    """material, if Drucker stable up to stretch_max; InvalidInputError
+    naming where it is not otherwise."""
+    where = drucker_violation(material, stretch_max)
+    if where is not None:
+        raise InvalidInputError(unstable_message(material, where, stretch_max))
+    return material
 
 
 def unstable_message(material, where, stretch_max: float = STRETCH_RANGE) -> str:

@@ -145,8 +145,8 @@ def material_from_args(args):
     """--material SPEC or --material-file FILE (any registered law), or
     Mooney-Rivlin from --c1/--c2."""
     from membrane import MembraneError, MooneyRivlin
-    from membrane.materials import (ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, parse_material,
-                                    read_material_file)
+    from membrane.materials import (ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, check_stable,
+                                    parse_material, read_material_file)
     spec, path = args.material, args.material_file
     given = [f for f, v in (("--material", spec), ("--material-file", path), ("--c1", args.c1),
                             ("--c2", args.c2)) if v is not None]
@@ -155,14 +155,9 @@ def material_from_args(args):
             raise UsageError(f"give one of --material, --material-file or --c1/--c2, not "
                              f"{' and '.join(given)}")
         try:
-            material = parse_material(spec) if spec is not None else read_material_file(path)
+            return check_stable(read_material_file(path) if spec is None else parse_material(spec))
         except MembraneError as exc:
             raise UsageError(f"{given[0]}: {exc}") from None
-        from membrane.materials.stability import drucker_violation, unstable_message
-        where = drucker_violation(material)
-        if where is not None:
-            raise UsageError(f"{given[0]}: {unstable_message(material, where)}")
-        return material
     c1 = ECOFLEX_00_50_C1 if args.c1 is None else number(args, "c1", positive=True)
     c2 = ECOFLEX_00_50_C2 if args.c2 is None else number(args, "c2")
     return MooneyRivlin(c1, c2)
