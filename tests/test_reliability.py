@@ -445,3 +445,17 @@ def test_no_design_json_has_no_nan():
     miss = _nearest_miss(table, 15e3, 3.0)
     assert miss["pressure_kpa"] is None and miss["max_stretch"] is None
     json.dumps(miss, allow_nan=False)
+
+
+def test_a_module_register_near_the_top_streams(tmp_path, heights):
+    """output.register = 65530 was accepted by the profile check, then the
+    simulated module's eight channels ran past register 65535 (a TypeError
+    in pymodbus): the channels that fit are served."""
+    raw = _profile(output__register=65530, input__register=65535)
+    profile = _toml(tmp_path / "top.toml", raw)
+    with regulator_sim("--protocol", "modbus", "--ideal", "--device-profile",
+                       profile) as (port, _):
+        out = run_cli("stream", "--protocol", "modbus", "--device-profile", profile, "--port",
+                      port, "--force-n", 1, "--heights", heights)
+    assert out.returncode == 0, out.stderr
+    assert "streamed" in out.stdout and "Traceback" not in out.stderr

@@ -186,6 +186,9 @@ async def _serve(make_server, module, announce, url, on_stop=None):
     server = make_server()
     try:
         await server.serve_forever(background=True)
+        # let the transport's own set-up callbacks run first: a stop right
+        # after the announcement closed the port under them (a traceback)
+        await asyncio.sleep(2 * POLL_S)
         announce(url)
         while not module.device.stopped:
             module.device.watchdog()

@@ -108,18 +108,24 @@ def serve(server, port: str, protocol: str = "ascii",
           announce=lambda line: print(line, flush=True)) -> int:
     """Serve until interrupted; announce(port) first. Returns the exit status
     (130 after Ctrl-C, 143 after SIGTERM, as for every command); raises
-    InvalidSetting for a port it cannot serve on."""
-    signal.signal(signal.SIGTERM, _terminate)
+    InvalidSetting for a port it cannot serve on.
+
+    A signal stops the device, and the serving loop, which polls it, ends
+    at its next turn and closes its port: raised inside the loop instead,
+    it could land in the middle of pymodbus's or asyncio's own callbacks,
+    which then printed their tracebacks."""
+    status = []
+
+    def stop(signum, _frame):
+        status.append(128 + signum)
+        server.device.stopped = True
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop)
     try:
-        return _serve(server, port, protocol, announce)
-    except Terminated:
-        return EXIT_SIGTERM
-    except KeyboardInterrupt:
-        return EXIT_SIGINT
-
-
-def _terminate(*_):
-    raise Terminated()
+        code = _serve(server, port, protocol, announce)
+    except (Terminated, KeyboardInterrupt):  # a signal before the handlers were set
+        code = EXIT_SIGINT
+    return status[0] if status else code
 
 
 def _serve(server, port, protocol, announce):
