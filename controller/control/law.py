@@ -16,7 +16,36 @@ from .setpoints import DeviceRange, RateLimiter, SafetyCeiling
 SATURATING = (SafetyCeiling, DeviceRange, RateLimiter)
 
 
-class OpenLoop:
+class ControlLaw:
+    """What a control loop asks of a law (OpenLoop, ClosedLoop)."""
+
+    chain = None
+
+    def command(self, t, height_m, force_measured_n=float("nan")):
+        """The command for this tick.
+
+        Parameters
+        ----------
+        t : float
+            s, the tick's time (a clock of the caller's).
+        height_m : float
+            m, the measured plate height.
+        force_measured_n : float
+            N, the measured force; NaN where no force sensor is read.
+
+        Returns
+        -------
+        float
+            Pa, the command, through the setpoint chain.
+        """
+        raise NotImplementedError
+
+    def limited(self):
+        """How many commands each stage of the chain changed, by stage."""
+        return self.chain.limited()
+
+
+class OpenLoop(ControlLaw):
     """p = chain(table(h_measured, F*), t): the paper's Experiment 2.
 
     Parameters
@@ -36,31 +65,11 @@ class OpenLoop:
         self.force_n = float(force_n)
 
     def command(self, t, height_m, force_measured_n=float("nan")):
-        """The command for this tick.
-
-        Parameters
-        ----------
-        t : float
-            s, the tick's time (a clock of the caller's).
-        height_m : float
-            m, the measured plate height.
-        force_measured_n : float
-            N, the measured force; NaN where no force sensor is read.
-
-        Returns
-        -------
-        float
-            Pa, the command, through the setpoint chain.
-        """
         return self.chain(self.controller.pressure(height_m, self.force_n), t)
 
     def reset(self):
         """Start again (the chain's counts and rate limit)."""
         self.chain.reset()
-
-    def limited(self):
-        """How many commands each stage of the chain changed, by stage."""
-        return self.chain.limited()
 
 
 def default_gains(controller, height_m, force_n, lag_s, delay_s):
@@ -83,7 +92,7 @@ def default_gains(controller, height_m, force_n, lag_s, delay_s):
     return kp, kp / tau
 
 
-class ClosedLoop:
+class ClosedLoop(ControlLaw):
     """p = chain(p_ff + kp e + I, t) with e = F* - F_measured (filtered):
     feed-forward from the table, a PI correction on the measured force.
 
@@ -146,22 +155,6 @@ class ClosedLoop:
         return sum(s.limited for s in self.chain.stages if isinstance(s, SATURATING))
 
     def command(self, t, height_m, force_measured_n=float("nan")):
-        """The command for this tick.
-
-        Parameters
-        ----------
-        t : float
-            s, the tick's time (a clock of the caller's).
-        height_m : float
-            m, the measured plate height.
-        force_measured_n : float
-            N, the measured force; NaN where no force sensor is read.
-
-        Returns
-        -------
-        float
-            Pa, the command, through the setpoint chain.
-        """
         p_ff = self.controller.pressure(height_m, self.force_n)
         if math.isnan(force_measured_n):  # nothing measured yet: feed-forward alone
             self._t = t
@@ -183,7 +176,3 @@ class ClosedLoop:
             self.integral -= step
             self.held += 1
         return out
-
-    def limited(self):
-        """How many commands each stage of the chain changed, by stage."""
-        return self.chain.limited()

@@ -92,17 +92,8 @@ class Gent(Material):
         tension does (dw/dX along its tangent, so w quadratic in X): finite
         and convex, so a minimiser's trial step past the locking is merely
         expensive. States there are refused (limit_stretch); the continuation
-        only keeps searches well defined.
-
-        Parameters
-        ----------
-        l1, l2 : float or ndarray
-            Principal in-plane stretches; the third is ``1 / (l1 l2)``.
-
-        Returns
-        -------
-        w, dw_dl1, dw_dl2 : float or ndarray
-        """
+        only keeps searches well defined. At the stretches l1, l2 (l3 =
+        1/(l1 l2)); returns w, dw/dl1, dw/dl2."""
         x = i1_excess(l1, l2)
         d1, d2 = i1_excess_derivatives(l1, l2)
         jm, margin = self.jm, GENT_LOCK_MARGIN

@@ -80,17 +80,8 @@ class MooneyRivlin(Material):
         return cls(meta["c1_pa"], meta["c2_pa"])
 
     def reduced_energy(self, l1, l2):
-        """w = W / C1 = (I1 - 3) + (C2/C1)(I2 - 3), and its derivatives.
-
-        Parameters
-        ----------
-        l1, l2 : float or ndarray
-            Principal in-plane stretches; the third is ``1 / (l1 l2)``.
-
-        Returns
-        -------
-        w, dw_dl1, dw_dl2 : float or ndarray
-        """
+        """w = W / C1 = (I1 - 3) + (C2/C1)(I2 - 3) and dw/dl1, dw/dl2 at the
+        stretches l1, l2 (l3 = 1/(l1 l2))."""
         a = self.ratio
         i1 = l1 ** 2 + l2 ** 2 + 1.0 / (l1 ** 2 * l2 ** 2)
         i2 = 1.0 / l1 ** 2 + 1.0 / l2 ** 2 + l1 ** 2 * l2 ** 2
