@@ -459,3 +459,18 @@ def test_a_module_register_near_the_top_streams(tmp_path, heights):
                       port, "--force-n", 1, "--heights", heights)
     assert out.returncode == 0, out.stderr
     assert "streamed" in out.stdout and "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("effect, key, needle", [
+    ("supply_noise", "sigma_pa", "effects.supply_noise.sigma_pa = 1e+300 Pa: at most 100000 Pa"),
+    ("plate_friction", "mu", "effects.plate_friction.mu = 1e+300: at most 10 "),
+    ("serial_latency", "mean_s", "effects.serial_latency.mean_s = 1e+300 s: at most 60 s"),
+])
+def test_a_huge_effect_value_is_named_itself(tmp_path, effect, key, needle):
+    """It named a derived pressure (supply noise), or ran for minutes (friction)."""
+    scene = tmp_path / "s.toml"
+    scene.write_text(f'[run]\nname = "x"\n[targets]\nforce_n = [1.0]\n[effects.{effect}]\n'
+                     f"{key} = 1e300\n")
+    out = run_cli("replay", "--scene", scene, "--out", tmp_path / "out")
+    assert out.returncode == 2, out.stderr
+    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr

@@ -35,6 +35,16 @@ STAGES = (
 )
 
 
+# The largest value an effect's parameter may take, by its unit: past these
+# it describes no rig and only makes the replay fail later, naming a derived
+# pressure instead of the parameter (assumed bounds, generous on purpose):
+# the regulator's whole range for a pressure; a minute for a time (a trial's
+# order); the table's 20 mm for a length; 20 N (the table's largest force)
+# for a force noise; 10 for a friction coefficient (silicone on dry glass
+# is 1-3); 1 kHz for a ripple (the fastest control rate).
+UNIT_MAX = {"Pa": 100e3, "s": 60.0, "m": 0.02, "N": 20.0, "-": 10.0, "Hz": 1e3}
+
+
 class Effect:
     params = {}  # name -> (default, unit, note)
     positive = ()  # parameters that must be > 0 (not only >= 0)
@@ -55,6 +65,11 @@ class Effect:
             value = float(value)
             if not math.isfinite(value) or value < 0:
                 raise error(f"effects.{name}.{key} = {value!r} {unit}: must be finite and >= 0")
+            top = UNIT_MAX.get(unit, math.inf)
+            if value > top:
+                shown = "" if unit == "-" else f" {unit}"
+                raise error(f"effects.{name}.{key} = {value!r}{shown}: at most {top:g}{shown} "
+                            "(larger describes no rig)")
             if key in cls.positive and value == 0:
                 raise error(f"effects.{name}.{key} = {value!r} {unit}: must be > 0 (leave the "
                             "effect out for none)")
