@@ -72,3 +72,18 @@ def test_a_fit_to_inflation_data_counts_its_evaluations(tmp_path):
     assert "fitting" in shown and ("evaluation/s" in shown or "s/evaluation" in shown)
     assert "fitting" not in _on_a_terminal("fit", "--law", "gent", "--uniaxial",
                                            "ecoflex0030_uniaxial")
+
+
+def test_a_large_homogeneous_fit_shows_progress(tmp_path):
+    """Over 100,000 test points a fit takes seconds: it counts its evaluations."""
+    import numpy as np
+    import pandas as pd
+    from membrane.applications.fitting import nominal_stress
+    from membrane.materials import NeoHookean
+    stretch = np.linspace(1.01, 3.0, 120_000)
+    frame = pd.DataFrame({"stretch": stretch,
+                          "stress_pa": nominal_stress(NeoHookean(8045.0), "uniaxial", stretch)})
+    path = tmp_path / "large.csv"
+    frame.to_csv(path, index=False)
+    shown = _on_a_terminal("fit", "--law", "neo-hookean", "--uniaxial", path)
+    assert "fitting" in shown and ("evaluation/s" in shown or "s/evaluation" in shown)

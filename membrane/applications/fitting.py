@@ -40,6 +40,7 @@ WEIGHTINGS = ("relative", "absolute")
 RELATIVE_FLOOR = 0.01  # of a data set's largest |value|: the relative weighting's floor
 STDERR_WARN = 0.5  # relative standard error above which a parameter is "not determined"
 BAD_RESIDUAL = 10.0  # relative residual of a point the forward model cannot solve
+LARGE_FIT_POINTS = 100_000  # homogeneous points past which a fit takes seconds: it shows progress
 R2_WARN = 0.9  # a fit below this explains too little of the data to be used without a look
 STRESS_MAX = 1e9  # Pa: a test stress beyond 1 GPa is no elastomer's (they tear below 0.1 GPa)
 
@@ -261,7 +262,7 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
     x_scale = np.array([1.0 if k in spec.dimensionless else c1 for k in spec.keys])
 
     from ..progress import bar
-    large = any(kind == "inflation" for kind, _ in data)
+    large = any(kind == "inflation" for kind, _ in data) or n_points > LARGE_FIT_POINTS
     with bar(None, "evaluation", progress if large else False, desc="fitting") as evaluated:
         def residuals(v):
             evaluated.update()
