@@ -232,6 +232,10 @@ BAD = [
       "--force-n", 1, "--heights", "exp2_heights"], "larger than the 1 MiB"),
     (["stream", "--protocol", "modbus", "--device-profile", "{slow_line}", "--port", "/dev/null",
       "--force-n", 1, "--heights", "exp2_heights"], "1200-baud line"),
+    (["fit", "--law", "gent", "--uniaxial", "{csv:stretch,stress_pa\n1.1,nan\n1.2,5\n1.3,8\n}"],
+     "row 1, stress_pa = nan: not a finite number"),
+    (["stream", "--port", "/dev/null", "--force-n", 1, "--heights", "{csv:t_s,height_mm\n0,5\n1,-1\n}"],
+     "negative height -0.001 m"),
     (["replay", "--scene", "{scene:[trajectory]\nh_turn_mm = 25.0\n[targets]\nforce_n = [1.0]\n}",
       "--out", "{tmp}/out"],
      "outside the default table's"),
@@ -255,6 +259,7 @@ def test_bad_input_named_in_one_line(tmp_path, args, needle):
     assert proc.returncode == 2, proc.stdout + proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert "np.float64" not in proc.stderr  # a number as the user wrote it, not numpy's repr
 
 
 def test_an_inflation_fit_in_metres_fits_and_counts_its_points(tmp_path):

@@ -42,7 +42,7 @@ class HeightSource:
         if t[0] != 0.0 or not (np.diff(t) > 0).all():
             raise InvalidSetting("t_s must start at 0 and increase strictly")
         if (h < 0).any():
-            raise InvalidSetting(f"negative height {h.min()!r} m in the trajectory")
+            raise InvalidSetting(f"negative height {float(h.min())!r} m in the trajectory")
         self.t, self.h = t, h
         self.duration = float(t[-1])
 

@@ -85,7 +85,9 @@ def check_data(kind, frame, source="data"):
         values = pd.to_numeric(frame[c], errors="coerce").to_numpy(float)
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            raise InvalidInputError(f"{source}: row {bad[0] + 1}, {c} = {frame[c].iloc[bad[0]]!r}: "
+            cell = frame[c].iloc[bad[0]]
+            cell = cell.item() if isinstance(cell, np.generic) else cell  # not np.float64(nan)
+            raise InvalidInputError(f"{source}: row {bad[0] + 1}, {c} = {cell!r}: "
                                     "not a finite number")
         out[c] = values
     checks = {"stretch": ("> 0", lambda v: v > 0),
