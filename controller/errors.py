@@ -35,6 +35,10 @@ class NotVented(ProtocolError):
     """After a vent, the regulator's output did not read back as safe."""
 
 
+class SensorFault(ProtocolError):
+    """A rig's sensor reads outside its range, or its register cannot be read."""
+
+
 class ReadbackFault(ProtocolError):
     """The pressure read back departed from the command for longer than the
     regulator's settling time: the regulator, its supply or the module is

@@ -143,6 +143,37 @@ class ModbusDriver(RegulatorDriver):
             return self._read_input()
         return self.device.pressure_of_output(counts)  # no monitor input: the command
 
+    def read_sensors(self):
+        """The rig's sensors, one read each: ``{name: value}`` in m or N.
+
+        Raises
+        ------
+        SensorFault
+            A reading outside the sensor's range, or a Modbus exception on its
+            register, naming the sensor.
+        InvalidSetting
+            The profile names no sensors.
+        """
+        from ..errors import SensorFault
+        if not self.device.sensors:
+            raise InvalidSetting(f"{self.device.path}: the profile names no [inputs.height] or "
+                                 "[inputs.force]")
+        out = {}
+        for s in self.device.sensors:
+            fn = self.client.read_input_registers if s.function == 4 \
+                else self.client.read_holding_registers
+            try:
+                r = self._call(f"read the {s.name} sensor (register {s.register})", fn,
+                               s.register, count=1)
+            except DeviceError as exc:
+                raise SensorFault(f"{s.name} sensor: {exc}") from None
+            value = s.value(r.registers[0])
+            if not s.in_range(value):
+                raise SensorFault(f"{s.name} sensor: reads {value:.6g} {s.unit}, outside its "
+                                  f"range {s.low:g} to {s.high:g} {s.unit}")
+            out[s.name] = value
+        return out
+
     def read_pressure(self):
         if not self.device.has_input:
             raise InvalidSetting(f"{self.device.path}: the profile has no [input] to read")

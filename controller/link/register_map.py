@@ -70,6 +70,8 @@ class DeviceProfile:
         The regulator's command scale: this many volts is this pressure.
     path : str
         The file the profile came from.
+    sensors : tuple of SensorInput
+        The rig's sensors on the module's inputs, if the profile names any.
     """
 
     name: str
@@ -90,6 +92,7 @@ class DeviceProfile:
     volts_full_scale: float
     pressure_full_scale_pa: float
     path: str = ""
+    sensors: tuple = ()  # SensorInput of [inputs.height] and [inputs.force] (sensors.py)
 
     # ----------------------------------------------------------- scalings
     def counts_for(self, pressure_pa: float) -> int:
@@ -129,6 +132,10 @@ class DeviceProfile:
     def resolution_pa(self) -> float:
         """The pressure of one output count."""
         return self.pressure_of_output(1)
+
+    def sensor(self, name: str):
+        """The SensorInput called ``name`` ("height", "force"), or None."""
+        return next((s for s in self.sensors if s.name == name), None)
 
     @property
     def has_input(self) -> bool:
@@ -187,7 +194,7 @@ def _check_scalings(o, i, r, check):
 
 def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
     """A DeviceProfile from a parsed TOML dict; InvalidSetting naming the key."""
-    unknown = set(raw) - set(_SCHEMA)
+    unknown = set(raw) - set(_SCHEMA) - {"inputs"}
     if unknown:
         raise InvalidSetting(f"{source}: unknown section(s) {sorted(unknown)}")
     got = {}
@@ -231,7 +238,12 @@ def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
         check(in_fn in (3, 4), f"input.function = {in_fn}: 3 (holding) or 4 (input registers)")
         for key in ("register", "counts_per_volt"):
             check(key in i, f"input.{key} is required with an [input] section")
+    from .sensors import parse_sensors
+    # the output is a holding register (read with function 3)
+    taken = {(3, o["register"]): "output", (in_fn, i.get("register")): "regulator's monitor"}
+    sensors = parse_sensors(raw.get("inputs", {}), source, taken)
     return DeviceProfile(
+        sensors=sensors,
         name=m.get("name", "analogue output module"), unit_id=m["unit_id"], baud=m["baud"],
         parity=parity, stopbits=stopbits, bytesize=bytesize, watchdog_s=watchdog,
         out_function=out_fn, out_register=o["register"],

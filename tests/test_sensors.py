@@ -1,0 +1,79 @@
+"""A rig's sensors in the device profile (issue 27, item 1): which of the
+module's inputs hold the height sensor and the load cell, their scalings and
+ranges, checked as the outputs are; and read over the wire."""
+import pytest
+
+from controller.errors import InvalidSetting, SensorFault
+from controller.link.register_map import load_profile, parse_profile
+from membrane_actuator.shipped import find
+from sim_helpers import regulator_sim
+
+RIG = find("generic_aio_rig", "devices")
+
+
+def _raw(**changes):
+    import tomllib
+    with open(RIG, "rb") as fh:
+        raw = tomllib.load(fh)
+    for dotted, value in changes.items():
+        sensor, key = dotted.split("__")
+        if value is None:
+            del raw["inputs"][sensor][key]
+        else:
+            raw["inputs"][sensor][key] = value
+    return raw
+
+
+def test_the_shipped_rig_profile_names_both_sensors():
+    profile = load_profile(RIG)
+    height, force = profile.sensor("height"), profile.sensor("force")
+    assert (height.unit, height.register, force.unit, force.register) == ("m", 1, "N", 2)
+    # 10 V at full scale is 10000 counts: 25 mm and 10 N, as the file says
+    assert height.value(10000) == pytest.approx(0.025) and force.value(10000) == pytest.approx(10)
+    assert height.counts(0.0125) == 5000 and force.counts(height.value(0)) == 0
+    assert load_profile(find("generic_ao", "devices")).sensors == ()
+
+
+@pytest.mark.parametrize("changes, needle", [
+    ({"height__register": 0}, "inputs.height.register = 0: already the regulator's monitor's"),
+    ({"force__register": 1}, "inputs.force.register = 1: already the height sensor's"),
+    ({"height__scale": 0.0}, "inputs.height.scale = 0"),
+    ({"force__min": 20.0}, "min = 20.0 N is not below max = 10.0 N"),
+    ({"force__max": 100.0}, "lies outside what the register can show (0 to 65.535 N"),
+    ({"height__function": 5}, "inputs.height.function = 5: 3 (holding) or 4"),
+    ({"height__register": 70000}, "inputs.height.register = 70000: 0 to 65535"),
+    ({"force__scale": None}, "inputs.force.scale is required"),
+    ({"force__offset": float("nan")}, "inputs.force.offset = nan: must be a finite number"),
+])
+def test_a_bad_sensor_entry_is_refused_naming_it(changes, needle):
+    with pytest.raises(InvalidSetting, match=None) as caught:
+        parse_profile(_raw(**changes), "rig.toml")
+    assert needle in str(caught.value), str(caught.value)
+
+
+def test_an_unknown_sensor_is_refused():
+    raw = _raw()
+    raw["inputs"]["pressure"] = dict(raw["inputs"]["force"], register=5)
+    with pytest.raises(InvalidSetting, match="inputs.pressure: unknown sensor; known: height"):
+        parse_profile(raw, "rig.toml")
+
+
+def test_the_sensors_read_over_the_wire():
+    """Against the simulated module (no rig behind it yet: its spare inputs
+    read 0 V): both sensors read their 0 V values; a profile whose range
+    excludes that reading is a sensor fault, named."""
+    from controller.link.modbus_driver import ModbusDriver
+    with regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0",
+                       "--device-profile", RIG) as (port, _):
+        driver = ModbusDriver(port, RIG)
+        try:
+            assert driver.read_sensors() == {"height": 0.0, "force": 0.0}
+        finally:
+            driver.close()
+        narrow = parse_profile(_raw(force__offset=-1.0, force__min=0.0), RIG)
+        driver = ModbusDriver(port, narrow)
+        try:
+            with pytest.raises(SensorFault, match="force sensor: reads -1 N, outside its range 0"):
+                driver.read_sensors()
+        finally:
+            driver.close()
