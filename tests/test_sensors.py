@@ -77,3 +77,72 @@ def test_the_sensors_read_over_the_wire():
                 driver.read_sensors()
         finally:
             driver.close()
+
+
+SHORT_RIG = """[run]
+name = "rig"
+rate_hz = 20
+trials = 1
+[trajectory]
+h_start_mm = 6.0
+h_turn_mm = 12.0
+trial_s = 4.0
+[targets]
+force_n = [1.0]
+"""
+
+
+def test_the_rig_simulator_serves_the_stage_and_the_membranes_force(tmp_path):
+    """regulator-sim --rig SCENE (issue 27, item 2): before the first setpoint
+    the stage holds the trajectory's start; from it the plate rises towards
+    the turning height; the force read is the membrane model's at the
+    pressure read back and the height read (Membrane.force_for), to the
+    sensors' quantisation (1e-3 N of force; 2.5 um of height) and the
+    plate's travel between the two reads (at most 3 mm/s here, times the
+    time the reads took, times the model's dF/dh there)."""
+    import time
+
+    from controller.link.modbus_driver import ModbusDriver
+    from membrane import Membrane
+    scene = tmp_path / "rig.toml"
+    scene.write_text(SHORT_RIG)
+    # over a pseudo-terminal: a socket's free port, found then bound, can be
+    # taken in between by another test's simulator
+    with regulator_sim("--protocol", "modbus", "--ideal", "--rig", scene) as (port, _):
+        # a generous timeout: RTU replies carry no transaction id, so a reply
+        # that comes after a retry's request (a loaded machine) would be taken
+        # for the next read's
+        driver = ModbusDriver(port, RIG, timeout_s=0.5)
+        try:
+            assert driver.read_sensors()["height"] == pytest.approx(0.006, abs=3e-6)
+            m, heights = Membrane(), []
+            for _ in range(8):
+                p = driver.set_pressure(8000.0)
+                t0 = time.perf_counter()
+                read = driver.read_sensors()
+                took = time.perf_counter() - t0
+                heights.append(read["height"])
+                h = read["height"]
+                force = m.force_for(h, p).force
+                slope = abs(m.force_for(h + 1e-5, p).force - force) / 1e-5
+                travel = 3e-3 * took + 2.5e-6
+                assert read["force"] == pytest.approx(force, abs=1e-3 + slope * travel), \
+                    (read, p, took)
+                time.sleep(0.15)
+        finally:
+            driver.vent()
+            driver.close()
+    assert heights == sorted(heights) and 0.006 < heights[-1] < 0.012, heights
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--rig", "exp2_ideal"], "--rig: the rig's sensors are on a Modbus module"),
+    (["--protocol", "modbus", "--rig", "exp2_ideal", "--device-profile", "generic_ao"],
+     "a rig needs [inputs.height]"),
+    (["--protocol", "modbus", "--rig", "no_such_scene"], "--rig"),
+])
+def test_a_rig_without_what_it_needs_is_refused(args, needle):
+    from cli_helpers import run_cli
+    out = run_cli("regulator-sim", *args, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr

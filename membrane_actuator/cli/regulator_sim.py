@@ -1,7 +1,9 @@
 """``regulator-sim``: a simulated K8P on a port, for ``stream`` (and tests)."""
+from .data_files import data_file
 from .errors import UsageError
 from .options import add_link_options, device_profile_from_args, integer, number, regulator_effects
 
+RIG_PROFILE = "generic_aio_rig"
 NAME = "regulator-sim"
 HELP = "run a simulated K8P regulator on a port"
 DESCRIPTION = ("Serve a simulated Camozzi K8P behind the serial bridge's ASCII protocol, or "
@@ -29,6 +31,11 @@ def add_arguments(p):
     p.add_argument("--time-constant-s", type=float, help="override the profile's response time")
     p.add_argument("--dead-band-pa", type=float, help="override the profile's dead band")
     p.add_argument("--hysteresis-pa", type=float, help="override the profile's hysteresis")
+    p.add_argument("--rig", metavar="SCENE", type=data_file("scenes"),
+                   help="modbus: a rig on the module's inputs, as the scene has it: the stage "
+                        "moves the plate along its trajectory from the first setpoint, its "
+                        "sensors read the height and the membrane's force (default profile: "
+                        "devices/generic_aio_rig.toml)")
     g = p.add_argument_group("faults, for tests of a controller's error handling")
     g.add_argument("--garble-after", type=int, help="corrupt replies after N requests")
     g.add_argument("--stall-after", type=int, help="stop replying after N requests")
@@ -56,12 +63,31 @@ def settings_from_args(args):
                        device_profile=device, unit_id=unit_id, **faults, **overrides)
 
 
+def _rig(args, settings):
+    """The module with a scene's rig on its inputs (--rig SCENE)."""
+    import dataclasses
+
+    from controller.errors import SceneError
+    from controller.replay.rig import build_rig
+    from controller.replay.scene import load_scene
+    from membrane_actuator.shipped import find
+    if args.protocol != "modbus":
+        raise UsageError("--rig: the rig's sensors are on a Modbus module (--protocol modbus)")
+    if not args.device_profile:
+        settings = dataclasses.replace(settings, device_profile=find(RIG_PROFILE, "devices"))
+    try:
+        scene = load_scene(args.rig)
+    except SceneError as exc:
+        raise UsageError(f"--rig: {exc}") from None
+    return build_rig(scene, settings)
+
+
 def run(args):
     from controller.errors import InvalidSetting
     from controller.link.sim.serve import build_server, serve
     settings = settings_from_args(args)  # every option checked before a port is opened
     try:
-        server = build_server(settings)
+        server = _rig(args, settings) if args.rig else build_server(settings)
     except InvalidSetting as exc:
         raise UsageError(str(exc)) from None
     try:

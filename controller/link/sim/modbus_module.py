@@ -43,6 +43,7 @@ class ModbusModule:
 
     def __init__(self, device, profile, unit_id=None, garble_after=None):
         self.device, self.profile = device, profile
+        self.rig = None  # a rig's sensors on the spare inputs (controller.replay.rig.Rig)
         self.unit = profile.unit_id if unit_id is None else unit_id
         self.garble_after = garble_after
         self.counts = profile.out_safe_counts  # the output register, as written
@@ -58,6 +59,11 @@ class ModbusModule:
         first_in = p.in_register if p.has_input else 0
         ir = [SimData(first_in, count=channels(first_in), values=0,
                       datatype=DataType.REGISTERS)]
+        for sensor in p.sensors:  # a sensor past the channels above: its own register
+            block, first = (ir, first_in) if sensor.function == 4 else (hr, p.out_register)
+            if not first <= sensor.register < first + channels(first):
+                block.append(SimData(sensor.register, count=1, values=0,
+                                     datatype=DataType.REGISTERS))
         return SimDevice(id=self.unit, simdata=(bits, list(bits), hr, ir), action=self.action)
 
     async def action(self, function_code, start_address, address, count, current_registers,
@@ -70,6 +76,8 @@ class ModbusModule:
                 if not 0 <= counts <= p.out_max_counts:
                     return ExcCodes.ILLEGAL_VALUE
                 self.counts = counts
+                if self.rig is not None:
+                    self.rig.started()
                 if counts <= p.out_safe_counts:  # 0 V on the command input: the K8P exhausts
                     self.device.vent()
                 else:
@@ -79,6 +87,11 @@ class ModbusModule:
             i = p.in_register - start_address
             if 0 <= i < len(current_registers):
                 current_registers[i] = p.input_counts(self.device.get())
+        if self.rig is not None and function_code in (3, 4):
+            for i in range(len(current_registers)):
+                counts = self.rig.read(function_code, start_address + i)
+                if counts is not None:
+                    current_registers[i] = counts
         return None
 
     def trace_pdu(self, sending, pdu):
