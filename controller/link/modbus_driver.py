@@ -20,7 +20,7 @@ import math
 from .register_map import DeviceProfile, load_profile
 from .driver import RegulatorDriver
 from ..errors import (DeviceError, DeviceTimeout, GarbledReply, InvalidSetting, NotVented,
-                      PortVanished)
+                      PortVanished, SensorFault)
 from ..control.datasheet import K8P
 
 # pymodbus logs every failed transaction itself; the driver raises instead
@@ -154,7 +154,6 @@ class ModbusDriver(RegulatorDriver):
         InvalidSetting
             The profile names no sensors.
         """
-        from ..errors import SensorFault
         if not self.device.sensors:
             raise InvalidSetting(f"{self.device.path}: the profile names no [inputs.height] or "
                                  "[inputs.force]")

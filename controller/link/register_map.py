@@ -20,6 +20,7 @@ import tomllib
 from dataclasses import dataclass
 
 from ..errors import InvalidSetting
+from .sensors import REGISTER_MAX, parse_sensors
 
 _SCHEMA = {
     "module": {"name": str, "unit_id": int, "baud": int, "parity": str, "stopbits": int,
@@ -33,7 +34,6 @@ _REQUIRED = {"module": ("unit_id", "baud"), "output": ("register", "counts_per_v
                                                         "max_counts"),
              "regulator": ("volts_full_scale", "pressure_full_scale_kpa")}
 BAUDS = (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200)
-REGISTER_MAX = 65535  # a Modbus register holds 16 bits
 SAFE_COUNTS_MAX = 1
 # The coarsest step a profile may have, as a fraction of the stream's ceiling
 # (assumed: at the paper's 5-10 kPa, 0.5 % of a 20 kPa ceiling is 100 Pa, 1-2 %
@@ -169,7 +169,8 @@ def _typed(where, value, kind):
 def _check_scalings(o, i, r, check):
     """The output's and input's counts against the regulator's scale; the
     safe counts, checked."""
-    check(0 < o["max_counts"] <= 65535, f"output.max_counts = {o['max_counts']}: 1 to 65535")
+    check(0 < o["max_counts"] <= REGISTER_MAX,
+          f"output.max_counts = {o['max_counts']}: 1 to {REGISTER_MAX}")
     check(r["volts_full_scale"] > 0 and r["pressure_full_scale_kpa"] > 0,
           "regulator scalings must be > 0")
     per_count = r["pressure_full_scale_kpa"] * 1e3 / (r["volts_full_scale"]
@@ -229,7 +230,8 @@ def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
                              "(write multiple registers)")
     for sec, d in (("output", o), ("input", i)):
         if "register" in d:
-            check(0 <= d["register"] <= 65535, f"{sec}.register = {d['register']}: 0 to 65535")
+            check(0 <= d["register"] <= REGISTER_MAX,
+                  f"{sec}.register = {d['register']}: 0 to {REGISTER_MAX}")
         if "counts_per_volt" in d:
             check(d["counts_per_volt"] > 0, f"{sec}.counts_per_volt must be > 0")
     safe = _check_scalings(o, i, r, check)
@@ -238,7 +240,6 @@ def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
         check(in_fn in (3, 4), f"input.function = {in_fn}: 3 (holding) or 4 (input registers)")
         for key in ("register", "counts_per_volt"):
             check(key in i, f"input.{key} is required with an [input] section")
-    from .sensors import parse_sensors
     # the output is a holding register (read with function 3)
     taken = {(3, o["register"]): "output", (in_fn, i.get("register")): "regulator's monitor"}
     sensors = parse_sensors(raw.get("inputs", {}), source, taken)

@@ -20,10 +20,11 @@ from dataclasses import dataclass
 
 from ..errors import InvalidSetting
 
+REGISTER_MAX = 65535  # a Modbus register holds 16 bits
+
 SENSORS = {"height": "m", "force": "N"}
 _KEYS = {"function": int, "register": int, "scale": float, "offset": float, "min": float,
          "max": float}
-REGISTER_MAX = 65535
 
 
 @dataclass(frozen=True)

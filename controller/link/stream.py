@@ -9,8 +9,8 @@ import serial
 
 from membrane.io import atomic_write
 
-from ..errors import (InvalidSetting, ProtocolError, ReadbackFault, Stalled, StreamAborted,  # noqa: F401
-                     StreamStopped, Terminated)
+from ..errors import (InvalidSetting, ProtocolError, ReadbackFault, Stalled,  # noqa: F401
+                      StreamAborted, StreamStopped, Terminated)
 from ..control.law import OpenLoop
 from ..control.loop import SPIN_S, ControlLoop, DriverPort  # noqa: F401
 
@@ -191,6 +191,12 @@ class _StreamWorld:
             atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False),
                          suffix=".parquet")
         return frame
+
+
+def write_empty_log(path):
+    """A log of no ticks, with the log's columns (a stream that stopped before
+    its first tick)."""
+    _StreamWorld(None, math.nan, 0).log(path)
 
 
 def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,

@@ -45,7 +45,6 @@ class Rig:
         self.force_noise = _at(built, "force_sensor")
         self.supply_noise = _at(built, "supply")
         self.start = None  # the clock at the first setpoint: the stage starts then
-        self._force = None  # (time, force) of the last evaluation: one solve a tick
 
     def started(self):
         """Called at each setpoint: the first starts the stage."""
@@ -66,8 +65,6 @@ class Rig:
 
     def force(self, now):
         """N, the force the sheet exerts on the plate at ``now``."""
-        if self._force is not None and self._force[0] == now:
-            return self._force[1]
         from membrane import MembraneError
         p = self.device.get()
         if self.supply_noise is not None:
@@ -76,7 +73,6 @@ class Rig:
             force = self.plant.force(self.height(now), p) if p > 0.0 else 0.0
         except MembraneError:  # no state holds the plate there: the sheet does not push it
             force = 0.0
-        self._force = (now, force)
         return force
 
     def read(self, function, register):

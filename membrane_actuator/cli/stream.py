@@ -190,16 +190,6 @@ def _status_line():
     return status
 
 
-def _empty_log(path):
-    import pandas as pd
-
-    from controller.link.stream import LOG_COLUMNS
-    from membrane.io import atomic_write
-    frame = pd.DataFrame({c: pd.Series(dtype=bool if c == "late" else float)
-                          for c in LOG_COLUMNS})
-    atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False), suffix=".parquet")
-
-
 def _stream(args, controller, heights, force, how):
     """(report, regulator identity), or (None, exit status) if a signal stopped it."""
     from controller import K8P, SetpointChain, StreamAborted, open_regulator, run_stream
@@ -222,7 +212,8 @@ def _stream(args, controller, heights, force, how):
                     sys.stderr.write("\n")
     except (StreamAborted, ProtocolError) as exc:
         if args.log and not isinstance(exc, StreamAborted):
-            _empty_log(args.log)  # it stopped before its first tick: a log of no ticks
+            from controller.link.stream import write_empty_log
+            write_empty_log(args.log)  # it stopped before its first tick
         raise DeviceFault(str(exc)) from None
     except StreamStopped as exc:
         print(f"{args.prog_name}: {exc}" + (f"; log {args.log}" if args.log else ""),

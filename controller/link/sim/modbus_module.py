@@ -88,10 +88,11 @@ class ModbusModule:
             if 0 <= i < len(current_registers):
                 current_registers[i] = p.input_counts(self.device.get())
         if self.rig is not None and function_code in (3, 4):
-            for i in range(len(current_registers)):
-                counts = self.rig.read(function_code, start_address + i)
+            # the registers asked for only: a force is a membrane solve
+            for register in range(address, address + count):
+                counts = self.rig.read(function_code, register)
                 if counts is not None:
-                    current_registers[i] = counts
+                    current_registers[register - start_address] = counts
         return None
 
     def trace_pdu(self, sending, pdu):

@@ -11,12 +11,9 @@ import dataclasses
 import signal
 
 from ...control.datasheet import K8P
-from ...errors import InvalidSetting, Terminated
+from ...errors import InvalidSetting
 from .ascii_server import RegulatorServer, listen_socket, open_pty, serve_pty, serve_socket
 from .regulator import ALL_EFFECTS, RegulatorModel
-
-EXIT_SIGINT = 128 + signal.SIGINT  # the command line's statuses (docs/cli.md)
-EXIT_SIGTERM = 128 + signal.SIGTERM
 
 PROTOCOLS = ("ascii", "modbus")
 ASCII_WATCHDOG_S = 0.5  # the serial bridge's watchdog: this package's choice
@@ -117,14 +114,11 @@ def serve(server, port: str, protocol: str = "ascii",
     status = []
 
     def stop(signum, _frame):
-        status.append(128 + signum)
+        status.append(128 + signum)  # the command line's statuses (docs/cli.md)
         server.device.stopped = True
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, stop)
-    try:
-        code = _serve(server, port, protocol, announce)
-    except (Terminated, KeyboardInterrupt):  # a signal before the handlers were set
-        code = EXIT_SIGINT
+    code = _serve(server, port, protocol, announce)
     return status[0] if status else code
 
 
