@@ -59,10 +59,10 @@ def within_register(sensor, values):
     """``values`` with the sensor's range narrowed, where a new scale or
     offset puts an end of it past what the register can show (a sensor whose
     0 V now reads 0.01 mm cannot show 0 mm): ``min``/``max`` added."""
-    from .sensors import REGISTER_MAX
     scale = values.get("scale", sensor.scale)
     offset = values.get("offset", sensor.offset)
-    lo, hi = sorted((offset, offset + scale * REGISTER_MAX))
+    raw_lo, raw_hi = sensor.raw_range
+    lo, hi = sorted((offset + scale * raw_lo, offset + scale * raw_hi))
     out = dict(values)
     if sensor.low < lo:
         out["min"] = lo

@@ -1,35 +1,49 @@
-"""The Modbus RTU device path: the K8P behind an RS-485 analogue-output module.
+"""The Modbus device path: the K8P behind an analogue I/O module.
 
-The driver writes the command as the module's output counts (0-10 V on the
-regulator's command input) and, where the module has an analogue input,
-reads the regulator's monitor output back, through pymodbus's synchronous
-client with RTU framing: over a serial port or pseudo-terminal
-(``/dev/ttyUSB0``, ``/dev/pts/3``) or, for an RTU-over-TCP gateway or the
-simulator, ``socket://HOST:PORT``. The register map is a DeviceProfile
-(controller/link/register_map.py), never code.
+The driver writes the command as the module's output counts (0-10 V, 4-20 mA
+or whatever the profile's scaling says, on the regulator's command input)
+and, where the module has an analogue input, reads the regulator's monitor
+output back; on a rig it reads the height sensor and the load cell on the
+module's other inputs. The register map is a DeviceProfile
+(controller/link/register_map.py), never code. The port says the framing:
+
+- a serial device or pseudo-terminal (``/dev/ttyUSB0``, ``/dev/pts/3``):
+  Modbus RTU on an RS-485 line;
+- ``socket://HOST:PORT``: RTU framing over TCP (an RTU-over-TCP gateway,
+  as pyserial names it);
+- ``tcp://HOST:PORT``: Modbus TCP (the MBAP header), an Ethernet module or
+  a Modbus TCP gateway.
+
+Requests go through this package's own master (modbus_master.py), which
+checks every reply against its request before a value in it is used; the
+tests check the master against pymodbus's server, and the simulated module
+against other clients (docs/hardware.md, "Transports").
 
 Every failure is a ProtocolError the stream ends safely on: no reply within
-the timeout (DeviceTimeout), a reply that fails its CRC or framing
-(GarbledReply: bytes came back but no valid frame), a Modbus exception
-response (DeviceError, with the code's name), the port gone (PortVanished).
+the timeout (DeviceTimeout), bytes that form no valid frame (GarbledReply),
+frames that answer no request (MismatchedReply), a Modbus exception reply
+(DeviceError, with the code's name; 5 and 6, acknowledge and device busy,
+are sent again until the request's timeout has passed), the port gone
+(PortVanished).
 """
+import contextlib
 import dataclasses
-import logging
 import math
 
-from .register_map import DeviceProfile, load_profile
 from .driver import RegulatorDriver
-from ..errors import (DeviceError, DeviceTimeout, GarbledReply, InvalidSetting, NotVented,
-                      PortVanished, SensorFault)
+from .modbus_frames import EXCEPTION_NAMES, Request  # noqa: F401  (re-exported names)
+from .modbus_line import open_line
+from .modbus_master import ModbusMaster
+from .modbus_plan import read_blocks
+from .register_map import DeviceProfile, load_profile
 from ..control.datasheet import K8P
+from ..errors import DeviceError, GarbledReply, InvalidSetting, NotVented, SensorFault
 
-# pymodbus logs every failed transaction itself; the driver raises instead
-logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
 
-EXCEPTION_NAMES = {1: "illegal function", 2: "illegal data address", 3: "illegal data value",
-                   4: "device failure", 5: "acknowledge", 6: "device busy",
-                   8: "memory parity error", 10: "gateway path unavailable",
-                   11: "gateway target failed to respond"}
+# Assumed: a link slow enough to lose a reply (a module held up, a gateway
+# queueing) answers within a second; the vent, the last exchange a stream
+# makes, keeps trying that long before it reports that it could not vent.
+VENT_PATIENCE_S = 1.0
 
 
 def regulator_profile(device, base=K8P):
@@ -42,91 +56,107 @@ def regulator_profile(device, base=K8P):
 
 
 class ModbusDriver(RegulatorDriver):
+    """A regulator behind a Modbus analogue I/O module.
+
+    Parameters
+    ----------
+    port : str
+        A serial device or pseudo-terminal, ``socket://HOST:PORT`` (RTU over
+        TCP) or ``tcp://HOST:PORT`` (Modbus TCP).
+    device : DeviceProfile or path
+        The module's register map.
+    timeout_s : float
+        s, how long a reply may take.
+    retries : int
+        How often a request without a valid answer is sent again.
+    unit_id : int, optional
+        The module's unit id (default: the profile's).
+    base_profile : RegulatorProfile
+        The regulator's datasheet figures.
+    merged : bool
+        Read contiguous inputs in one request (False: one request an input,
+        for benchmarks/link.py's baseline).
+    """
+
     def __init__(self, port, device, timeout_s=0.05, retries=2, unit_id=None,
-                 base_profile=K8P):
-        from pymodbus.client import ModbusSerialClient, ModbusTcpClient
-        from pymodbus.framer import FramerType
+                 base_profile=K8P, merged=True):
         self.device = device if isinstance(device, DeviceProfile) else load_profile(device)
         self.unit = self.device.unit_id if unit_id is None else int(unit_id)
         if not 1 <= self.unit <= 247:
             raise InvalidSetting(f"unit id {unit_id!r}: 1 to 247")
         self.profile = regulator_profile(self.device, base_profile)
         self.port = port
-        self._received = 0  # bytes received during the present request
-        common = dict(framer=FramerType.RTU, timeout=timeout_s, retries=retries,
-                      trace_packet=self._trace)
-        if port.startswith("socket://"):
-            host, _, number = port[len("socket://"):].rpartition(":")
-            try:
-                number = int(number)
-            except ValueError:
-                raise InvalidSetting(f"port {port!r}: socket://HOST:PORT") from None
-            self.client = ModbusTcpClient(host or "127.0.0.1", port=number, **common)
-        else:
-            d = self.device
-            self.client = ModbusSerialClient(port, baudrate=d.baud, parity=d.parity,
-                                             stopbits=d.stopbits, bytesize=d.bytesize,
-                                             **common)
-        if not self.client.connect():
-            from .transport import IN_USE, port_in_use
-            raise PortVanished(f"cannot open {port!r} for Modbus RTU"
-                               + (f": {IN_USE}" if port_in_use(port) else ""))
+        self.line = open_line(port, self.device)
+        self.master = ModbusMaster(self.line, timeout_s, retries, echo=self.device.echo)
+        d = self.device
+        # the inputs a tick reads: the block that holds the monitor is read
+        # after every write, and the sensors in it kept for the next tick
+        self._blocks = read_blocks(d.inputs(sensors=True), merged)
+        self._monitor_block = next((b for b in self._blocks if b.holds("monitor")), None)
+        self._fresh = {}  # sensor registers read with the last monitor read, not yet used
 
-    def _trace(self, sending, data):
-        if not sending:
-            self._received += len(data)
-        return data
-
-    def _call(self, what, fn, *args, **kwargs):
-        from pymodbus.exceptions import ConnectionException, ModbusException
-        self._received = 0
+    # ------------------------------------------------------------- requests
+    def _read_block(self, block):
+        """{input name: its registers} of one block's read."""
+        request = Request.read(self.unit, block.function, block.address, block.quantity)
         try:
-            response = fn(*args, device_id=self.unit, **kwargs)
-        except ConnectionException as exc:
-            raise PortVanished(f"{what}: the port {self.port!r} is gone ({exc})") from None
-        except ModbusException as exc:
-            if self._received:
-                raise GarbledReply(f"{what}: {self._received} bytes came back from unit "
-                                   f"{self.unit} but no valid RTU frame (CRC or framing)") \
-                    from None
-            raise DeviceTimeout(f"{what}: no reply from unit {self.unit} on {self.port!r} "
-                                f"within the timeout ({exc})") from None
-        except OSError as exc:
-            raise PortVanished(f"{what}: the port {self.port!r} is gone ({exc})") from None
-        if response.isError():
-            code = getattr(response, "exception_code", None)
-            raise DeviceError(f"{what}: Modbus exception {code} "
-                              f"({EXCEPTION_NAMES.get(code, 'unknown')}) from unit {self.unit}")
-        return response
+            reply = self.master.transact(request)
+        except DeviceError as exc:
+            raise self._fault_of(block, exc) from None
+        return block.split(request.registers(reply))
+
+    def _fault_of(self, block, exc):
+        """The error an exception reply to a block's read means. A module's
+        broken input channel fails every read that includes it, so a block
+        of several inputs is read input by input to find the one: a sensor's
+        is a SensorFault naming it, the monitor's stays a DeviceError."""
+        culprit, error = (block.members[0][0], exc) if len(block.members) == 1 else (None, exc)
+        for name, offset, width in block.members if culprit is None else ():
+            try:
+                self.master.transact(Request.read(self.unit, block.function,
+                                                  block.address + offset, width))
+            except DeviceError as own:
+                culprit, error = name, own
+                break
+        if culprit is not None and culprit != "monitor":
+            return SensorFault(f"{culprit} sensor: {error}")
+        return error
 
     def _write(self, counts):
         d = self.device
-        if d.out_function == 6:
-            return self._call(f"write register {d.out_register}", self.client.write_register,
-                              d.out_register, counts)
-        return self._call(f"write registers {d.out_register}", self.client.write_registers,
-                          d.out_register, [counts])
+        request = Request.write(self.unit, d.out_function, d.out_register, [counts])
+        self.master.transact(request)
 
-    def _read_input(self):
+    def _read_monitor(self):
+        """The monitor's pressure (Pa); the sensors read with it are kept."""
+        registers = self._read_block(self._monitor_block)
+        self._fresh = {name: regs for name, regs in registers.items() if name != "monitor"}
+        return self.device.pressure_of_input(registers["monitor"][0])
+
+    def _read_monitor_alone(self):
+        """The monitor's pressure (Pa) from a read of its register alone: a
+        vent's read-back depends on no sensor's channel."""
         d = self.device
-        fn = self.client.read_input_registers if d.in_function == 4 \
-            else self.client.read_holding_registers
-        r = self._call(f"read {'input' if d.in_function == 4 else 'holding'} register "
-                       f"{d.in_register}", fn, d.in_register, count=1)
-        if len(r.registers) != 1:
-            raise GarbledReply(f"read register {d.in_register}: {len(r.registers)} values")
-        return d.pressure_of_input(r.registers[0])
+        request = Request.read(self.unit, d.in_function, d.in_register, 1)
+        return d.pressure_of_input(request.registers(self.master.transact(request))[0])
 
+    def _read_output_register(self):
+        d = self.device
+        request = Request.read(self.unit, 3, d.out_register, 1)
+        return request.registers(self.master.transact(request))[0]
+
+    # ------------------------------------------------------------- the regulator
     def identify(self):
         """The module as the profile names it; one real exchange (a read of
         the monitor input, or of the output register) proves it answers."""
         d = self.device
         if d.has_input:
-            self._read_input()
+            self._read_monitor()
         else:
-            self._call(f"read holding register {d.out_register}",
-                       self.client.read_holding_registers, d.out_register, count=1)
-        return f"{d.name},unit {self.unit},{self.profile.resolution_pa:.6g} Pa per count"
+            self._read_output_register()
+        framing = "Modbus TCP" if self.line.framing == "tcp" else "Modbus RTU"
+        return f"{d.name},unit {self.unit},{self.profile.resolution_pa:.6g} Pa per count," \
+               f"{framing}"
 
     def wire_value(self, pressure_pa):
         """The pressure of the counts the module will be written: rounded
@@ -140,11 +170,52 @@ class ModbusDriver(RegulatorDriver):
         counts = self.device.counts_for(pressure_pa)
         self._write(counts)
         if self.device.has_input:
-            return self._read_input()
+            return self._read_monitor()
         return self.device.pressure_of_output(counts)  # no monitor input: the command
 
+    def read_pressure(self):
+        if not self.device.has_input:
+            raise InvalidSetting(f"{self.device.path}: the profile has no [input] to read")
+        return self._read_monitor()
+
+    def vent(self):
+        """Write the safe output and read it back: the regulator's monitor
+        pressure until it reads as vented where the profile has an input,
+        else the output register (NotVented if either does not). A late
+        reply to an exchange the stream was stopped inside is never taken
+        for the vent's: the master matches every reply to its request. The
+        monitor is read alone, so that a broken sensor channel in its block
+        cannot hide the vent."""
+        d = self.device
+        with self._patient():
+            self._write(d.out_safe_counts)
+            if d.has_input:
+                self._confirm_vented(self._read_monitor_alone, "the regulator's monitor output")
+                return
+            counts = self._read_output_register()
+        if d.pressure_of_output(counts) > self.profile.vented_pa:
+            raise NotVented(f"vent: output register {d.out_register} reads {counts} counts "
+                            f"after a write of the safe {d.out_safe_counts}")
+
+    @contextlib.contextmanager
+    def _patient(self):
+        """The vent's exchanges: retried for VENT_PATIENCE_S, not the
+        stream's few retries (the replies of a held-up link come late, and
+        each is still matched to its request)."""
+        m = self.master
+        retries = m.retries
+        m.retries = max(retries, math.ceil(VENT_PATIENCE_S / m.timeout_s))
+        try:
+            yield
+        finally:
+            m.retries = retries
+
+    # ------------------------------------------------------------- a rig's sensors
     def read_sensors(self):
-        """The rig's sensors, one read each: ``{name: value}`` in m or N.
+        """The rig's sensors: ``{name: value}`` in m or N. Sensors in the
+        monitor's block come from the read that followed the last write
+        (the exchange a tick already makes), the others from their own
+        blocks' reads.
 
         Raises
         ------
@@ -157,71 +228,55 @@ class ModbusDriver(RegulatorDriver):
         if not self.device.sensors:
             raise InvalidSetting(f"{self.device.path}: the profile names no [inputs.height] or "
                                  "[inputs.force]")
+        registers = self._sensor_registers()
         out = {}
         for s in self.device.sensors:
-            value = s.value(self.read_sensor_counts(s))
+            value = s.value(s.decode(registers[s.name]))
             if not s.in_range(value):
                 raise SensorFault(f"{s.name} sensor: reads {value:.6g} {s.unit}, outside its "
                                   f"range {s.low:g} to {s.high:g} {s.unit}")
             out[s.name] = value
         return out
 
+    def _sensor_registers(self):
+        fresh, self._fresh = self._fresh, {}
+        wanted = {s.name for s in self.device.sensors} - set(fresh)
+        for block in self._blocks:
+            names = {m[0] for m in block.members} & wanted
+            if not names:
+                continue
+            fresh.update(self._read_block(block))
+            wanted -= names
+        return fresh
+
     def read_sensor_counts(self, sensor):
-        """The raw counts on a sensor's register (for calibration: before
-        the profile's scale and offset).
+        """The raw number on a sensor's register(s), decoded by its type (for
+        calibration: before the profile's scale and offset).
 
         Parameters
         ----------
         sensor : SensorInput
             One of the profile's sensors.
         """
-        fn = self.client.read_input_registers if sensor.function == 4 \
-            else self.client.read_holding_registers
+        request = Request.read(self.unit, sensor.function, sensor.register, sensor.width)
         try:
-            r = self._call(f"read the {sensor.name} sensor (register {sensor.register})", fn,
-                           sensor.register, count=1)
+            reply = self.master.transact(request)
         except DeviceError as exc:
             raise SensorFault(f"{sensor.name} sensor: {exc}") from None
-        return r.registers[0]
+        return sensor.decode(request.registers(reply))
 
-    def read_pressure(self):
-        if not self.device.has_input:
-            raise InvalidSetting(f"{self.device.path}: the profile has no [input] to read")
-        return self._read_input()
-
-    def vent(self):
-        """Write the safe output and read it back: the regulator's monitor
-        pressure until it reads as vented where the profile has an input,
-        else the output register (NotVented if either does not). The write
-        goes once more on a failure: a stream stopped inside an exchange
-        (Ctrl-C, SIGTERM) can leave that exchange's reply on the line, which
-        the first try then reads and refuses."""
-        from ..errors import ProtocolError
-        d = self.device
-        try:
-            self._write(d.out_safe_counts)
-        except ProtocolError:
-            self._drain()
-            self._write(d.out_safe_counts)
-        if d.has_input:
-            self._confirm_vented(self._read_input, "the regulator's monitor output")
-            return
-        r = self._call(f"read holding register {d.out_register}",
-                       self.client.read_holding_registers, d.out_register, count=1)
-        counts = r.registers[0] if len(r.registers) == 1 else None
-        if counts is None or d.pressure_of_output(counts) > self.profile.vented_pa:
-            raise NotVented(f"vent: output register {d.out_register} reads {counts} counts "
-                            f"after a write of the safe {d.out_safe_counts}")
-
-    def _drain(self):
-        port = getattr(self.client, "socket", None)
-        for name in ("reset_input_buffer", "flushInput"):
-            if hasattr(port, name):
-                try:
-                    getattr(port, name)()
-                except (OSError, ValueError):
-                    pass
-                return
+    @property
+    def link_counts(self):
+        """What the line brought that was not an answer: {"late": replies to
+        earlier requests, "discarded": frames that answered nothing,
+        "garbage_bytes": bytes that formed no frame, "exchanges": requests
+        sent}, all discarded, never used."""
+        m = self.master
+        return {"late": m.late, "discarded": m.discarded, "garbage_bytes": m.garbage_bytes,
+                "exchanges": m.exchanges}
 
     def close(self):
-        self.client.close()
+        self.line.close()
+
+
+__all__ = ["ModbusDriver", "regulator_profile", "EXCEPTION_NAMES", "GarbledReply"]

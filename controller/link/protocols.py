@@ -7,12 +7,12 @@
                         unit_id=3) as driver:                # an RS-485 module
 
 The port is anything pyserial opens (a device path, a pseudo-terminal's
-path, ``socket://HOST:PORT``). A protocol is a function (port, profile,
-timeout_s, retries, **options) -> RegulatorDriver registered in PROTOCOLS:
-ascii (the serial bridge's wire format, ascii_codec.py) and modbus (Modbus
-RTU to an analogue-output module, modbus_driver.py; options device_profile,
-the module's register map as a DeviceProfile or a TOML path, required, and
-unit_id).
+path, ``socket://HOST:PORT``) and, for Modbus, ``tcp://HOST:PORT`` (Modbus
+TCP). A protocol is a function (port, profile, timeout_s, retries,
+**options) -> RegulatorDriver registered in PROTOCOLS: ascii (the serial
+bridge's wire format, ascii_codec.py) and modbus (Modbus RTU or TCP to an
+analogue I/O module, modbus_driver.py; options device_profile, the module's
+register map as a DeviceProfile or a TOML path, required, and unit_id).
 """
 from .ascii_codec import Codec
 from .driver import K8PDriver
@@ -24,6 +24,9 @@ from .transport import SerialTransport
 def _ascii(port, profile, timeout_s, retries, **options):
     if options:
         raise InvalidSetting(f"the ascii protocol takes no {', '.join(sorted(options))}")
+    if port.startswith("tcp://"):
+        raise InvalidSetting(f"port {port!r}: tcp:// is Modbus TCP (--protocol modbus); the "
+                             "serial bridge over TCP is socket://HOST:PORT")
     transport = SerialTransport(port)
     return K8PDriver(Codec(transport, timeout_s=timeout_s, retries=retries), profile,
                      transport=transport)

@@ -8,7 +8,13 @@ cell behind its amplifier (0-10 V) go there. A profile names them in
 
     function   3 (holding) or 4 (input registers)
     register   0 to 65535, not one the output or the monitor input uses
-    scale      the unit (m or N) per count, finite and not 0
+    type       how the register holds the reading: "uint16" (default), "int16"
+               (a bipolar input: -2 counts of noise is -2, not 65534), or in
+               two registers read in one request "uint32", "int32", "float32"
+    word_order for the 32-bit types: "big" (default: the high word in the
+               first register) or "little"
+    scale      the unit (m or N) per count (per unit of a float32), finite and
+               not 0
     offset     the unit at 0 counts (default 0)
     min, max   the sensor's range in its unit: a reading outside it is a
                sensor fault, not a measurement
@@ -16,6 +22,7 @@ cell behind its amplifier (0-10 V) go there. A profile names them in
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
 from ..errors import InvalidSetting
@@ -23,8 +30,14 @@ from ..errors import InvalidSetting
 REGISTER_MAX = 65535  # a Modbus register holds 16 bits
 
 SENSORS = {"height": "m", "force": "N"}
-_KEYS = {"function": int, "register": int, "scale": float, "offset": float, "min": float,
-         "max": float}
+_KEYS = {"function": int, "register": int, "type": str, "word_order": str, "scale": float,
+         "offset": float, "min": float, "max": float}
+FLOAT32_MAX = 3.4028234663852886e38
+# each register type's raw range and width in registers
+TYPES = {"uint16": (0, REGISTER_MAX, 1), "int16": (-32768, 32767, 1),
+         "uint32": (0, 2 ** 32 - 1, 2), "int32": (-2 ** 31, 2 ** 31 - 1, 2),
+         "float32": (-FLOAT32_MAX, FLOAT32_MAX, 2)}
+WORD_ORDERS = ("big", "little")
 
 
 @dataclass(frozen=True)
@@ -53,15 +66,51 @@ class SensorInput:
     offset: float
     low: float
     high: float
+    kind: str = "uint16"
+    word_order: str = "big"
 
-    def value(self, counts: int) -> float:
-        """The reading, in the unit, of ``counts`` on the register."""
+    @property
+    def width(self) -> int:
+        """Registers the reading takes (1, or 2 for a 32-bit type)."""
+        return TYPES[self.kind][2]
+
+    @property
+    def raw_range(self) -> tuple:
+        """(lowest, highest) raw number the register type can hold."""
+        return TYPES[self.kind][:2]
+
+    def decode(self, registers) -> float:
+        """The raw number (counts, or a float32's value) the ``registers``
+        (16-bit each, in the order read) hold."""
+        if self.width == 1:
+            word = registers[0]
+            return word - 0x10000 if self.kind == "int16" and word >= 0x8000 else word
+        high, low = registers if self.word_order == "big" else registers[::-1]
+        data = struct.pack(">HH", high, low)
+        return struct.unpack({"uint32": ">I", "int32": ">i", "float32": ">f"}[self.kind],
+                             data)[0]
+
+    def encode(self, raw) -> tuple:
+        """The registers that hold the raw number ``raw`` (what a simulated
+        module serves)."""
+        if self.width == 1:
+            return (int(raw) & 0xFFFF,)
+        code = {"uint32": ">I", "int32": ">i", "float32": ">f"}[self.kind]
+        high, low = struct.unpack(">HH", struct.pack(code, raw))
+        return (high, low) if self.word_order == "big" else (low, high)
+
+    def value(self, counts: float) -> float:
+        """The reading, in the unit, of the raw number ``counts`` (decoded)."""
         return self.offset + self.scale * counts
 
-    def counts(self, value: float) -> int:
-        """The counts a reading of ``value`` (in the unit) shows, clipped to a
-        register's range (what a simulated module serves)."""
-        return int(min(max(round((value - self.offset) / self.scale), 0), REGISTER_MAX))
+    def counts(self, value: float):
+        """The raw number a reading of ``value`` (in the unit) shows, clipped
+        to the type's range (what a simulated module serves)."""
+        lo, hi = self.raw_range
+        raw = (value - self.offset) / self.scale
+        if self.kind == "float32":
+            return float(min(max(raw, lo), hi))
+        return int(min(max(round(raw), lo), hi))
 
     def in_range(self, value: float) -> bool:
         """Whether ``value`` (in the unit) lies inside the sensor's range."""
@@ -83,11 +132,16 @@ def parse_sensors(raw, source, taken):
     for name, unit in SENSORS.items():
         if name in raw:
             sensor = _sensor(name, unit, raw[name], f"{source}: inputs.{name}")
-            key = (sensor.function, sensor.register)
-            if key in used:
-                raise InvalidSetting(f"{source}: inputs.{name}.register = {sensor.register}: "
-                                     f"already the {used[key]}'s (function {sensor.function})")
-            used[key] = f"{name} sensor"
+            for register in range(sensor.register, sensor.register + sensor.width):
+                key = (sensor.function, register)
+                if key in used:
+                    also = "" if register == sensor.register else \
+                        f" ({sensor.kind} takes registers {sensor.register} and {register})"
+                    raise InvalidSetting(f"{source}: inputs.{name}.register = "
+                                         f"{sensor.register}{also}: already the "
+                                         f"{used[key]}'s (function {sensor.function})")
+            for register in range(sensor.register, sensor.register + sensor.width):
+                used[(sensor.function, register)] = f"{name} sensor"
             out.append(sensor)
     return tuple(out)
 
@@ -103,7 +157,15 @@ def _sensor(name, unit, given, where):
             raise InvalidSetting(f"{where}.{key} is required")
     values = {}
     for key, kind in _KEYS.items():
-        value = given.get(key, {"function": 4, "offset": 0.0}.get(key))
+        value = given.get(key, {"function": 4, "offset": 0.0, "type": "uint16",
+                                "word_order": "big"}.get(key))
+        if kind is str:
+            choices = TYPES if key == "type" else WORD_ORDERS
+            if value not in choices:
+                raise InvalidSetting(f"{where}.{key} = {value!r}: one of "
+                                     f"{', '.join(map(repr, choices))}")
+            values[key] = value
+            continue
         ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
             (kind is float or isinstance(value, int))
         if not ok or (kind is float and not math.isfinite(value)):
@@ -113,17 +175,25 @@ def _sensor(name, unit, given, where):
     if values["function"] not in (3, 4):
         raise InvalidSetting(f"{where}.function = {values['function']}: 3 (holding) or 4 "
                              "(input registers)")
-    if not 0 <= values["register"] <= REGISTER_MAX:
-        raise InvalidSetting(f"{where}.register = {values['register']}: 0 to {REGISTER_MAX}")
+    width = TYPES[values["type"]][2]
+    if not 0 <= values["register"] <= REGISTER_MAX - width + 1:
+        raise InvalidSetting(f"{where}.register = {values['register']}: 0 to "
+                             f"{REGISTER_MAX - width + 1}"
+                             + (f" ({values['type']} takes two registers)" if width > 1 else ""))
+    if "word_order" in given and width == 1:
+        raise InvalidSetting(f"{where}.word_order: only a 32-bit type has a word order")
     if values["scale"] == 0.0:
         raise InvalidSetting(f"{where}.scale = 0: the {unit} per count must not be 0")
     if not values["min"] < values["max"]:
         raise InvalidSetting(f"{where}: min = {values['min']!r} {unit} is not below max = "
                              f"{values['max']!r} {unit}")
-    lo, hi = sorted((values["offset"], values["offset"] + values["scale"] * REGISTER_MAX))
+    raw_lo, raw_hi, _ = TYPES[values["type"]]
+    lo, hi = sorted((values["offset"] + values["scale"] * raw_lo,
+                     values["offset"] + values["scale"] * raw_hi))
     if values["min"] < lo or values["max"] > hi:
         raise InvalidSetting(f"{where}: the range {values['min']:g} to {values['max']:g} {unit} "
                              f"lies outside what the register can show ({lo:g} to {hi:g} "
                              f"{unit} at this scale and offset)")
     return SensorInput(name, unit, values["function"], values["register"], values["scale"],
-                       values["offset"], values["min"], values["max"])
+                       values["offset"], values["min"], values["max"], values["type"],
+                       values["word_order"])

@@ -93,6 +93,9 @@ class StreamReport:
         One row per tick sent (the log's columns).
     skipped : int
         Ticks not sent because their time had gone by (counted in late).
+    link : dict
+        What the link discarded, never used (``ModbusDriver.link_counts``),
+        where the driver counts it.
     """
 
     ticks: int
@@ -102,6 +105,7 @@ class StreamReport:
     limited: dict = field(default_factory=dict)
     log: pd.DataFrame = None
     skipped: int = 0  # ticks not sent because their time had gone by (counted in late)
+    link: dict = None  # what the link discarded (ModbusDriver.link_counts), where it counts
 
     @property
     def late_fraction(self):

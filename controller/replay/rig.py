@@ -51,7 +51,7 @@ class Rig:
         self.fault = fault
         self._frozen = None  # the counts a frozen sensor keeps
         self.extra_force_n = 0.0  # N, a calibration mass's weight on the load cell
-        membrane = scene_membrane(scene)
+        membrane = self.plant_membrane = scene_membrane(scene)
         self.plant = scene_plant(scene["effects"], membrane, scene["control"]["height"])
         built = build_effects(scene)
         self.height_noise = _at(built, "height_sensor")
@@ -100,33 +100,45 @@ class Rig:
     def dead(self, function, register):
         """Whether the register is a dead sensor's (a read gets an exception)."""
         now = self.device.clock()
-        return any((s.function, s.register) == (function, register)
+        return any(s.function == function and s.register <= register < s.register + s.width
                    and self.faulty(s, now) == "dead" for s in self.profile.sensors)
 
-    def read(self, function, register):
-        """The counts a sensor's register shows now, or None if no sensor is there."""
-        for sensor in self.profile.sensors:
-            if (sensor.function, sensor.register) != (function, register):
-                continue
-            now = self.device.clock()
-            kind = self.faulty(sensor, now)
-            if kind == "out-of-range":
-                return out_of_range_counts(sensor)
-            if kind == "frozen" and self._frozen is not None:
-                return self._frozen
-            if sensor.name == "height":
-                value = self.height(now)
-                if self.height_noise is not None:
-                    value += self.height_noise()
-            else:
-                value = self.force(now) + self.extra_force_n
-                if self.force_noise is not None:
-                    value += self.force_noise()
-            counts = sensor.counts(value if math.isfinite(value) else sensor.low)
-            if kind == "frozen":
-                self._frozen = counts  # the last reading before the fault, kept
-            return counts
-        return None
+    def read(self, sensor):
+        """The raw number (counts, or a float32's value) the sensor's
+        register shows now."""
+        now = self.device.clock()
+        kind = self.faulty(sensor, now)
+        if kind == "out-of-range":
+            return out_of_range_counts(sensor)
+        if kind == "frozen" and self._frozen is not None:
+            return self._frozen
+        if sensor.name == "height":
+            value = self.height(now)
+            if self.height_noise is not None:
+                value += self.height_noise()
+        else:
+            value = self.force(now) + self.extra_force_n
+            if self.force_noise is not None:
+                value += self.force_noise()
+        counts = sensor.counts(value if math.isfinite(value) else sensor.low)
+        if kind == "frozen":
+            self._frozen = counts  # the last reading before the fault, kept
+        return counts
+
+    def prepare(self, log):
+        """Solve the membrane once, before the module answers anything: on a
+        fresh install that compiles the model's kernels (tens of seconds),
+        which inside the first request made every client time out."""
+        from membrane.compiled import solver_cached
+        if not solver_cached(self.plant_membrane.material, self.plant_membrane.contact,
+                             self.plant_membrane.radius):
+            log("compiling the rig's membrane model for this processor (once; about 20 s on "
+                "2 cores); serving when it is ready")
+        from membrane import MembraneError
+        try:
+            self.plant.force(float(self.timeline.h_pts[0]), 5e3)
+        except MembraneError:
+            pass
 
 
 FAULT_KINDS = ("frozen", "out-of-range", "dead")
@@ -159,8 +171,8 @@ class SensorFaultPlan:
 def out_of_range_counts(sensor):
     """The register's extreme furthest outside the sensor's range (a broken
     wire reads a rail)."""
-    from ..link.sensors import REGISTER_MAX
-    for counts in (REGISTER_MAX, 0):
+    lo, hi = sensor.raw_range
+    for counts in (hi, lo):
         if not sensor.in_range(sensor.value(counts)):
             return counts
     return None  # the range covers every count: refused where the fault is planned
@@ -193,6 +205,6 @@ def build_rig(scene, settings, fault=None):
     module = build_module(model, device, unit_id=settings.unit_id,
                           watchdog_s=settings.watchdog_s, garble_after=settings.garble_after,
                           stall_after=settings.stall_after, exit_after=settings.exit_after,
-                          stuck_after=settings.stuck_after)
+                          stuck_after=settings.stuck_after, line_echo=settings.line_echo)
     module.rig = Rig(scene, module.device, device, fault)
     return module

@@ -25,7 +25,9 @@ SETTLE_S = (0.0, 60.0)
 
 
 def add_arguments(p):
-    p.add_argument("--port", required=True, help="serial device, pty path or pyserial URL")
+    p.add_argument("--port", required=True,
+                   help="serial device or pty path (Modbus RTU), socket://HOST:PORT (RTU over "
+                        "TCP) or, for modbus, tcp://HOST:PORT (Modbus TCP)")
     add_link_options(p)
     p.add_argument("--tare", action="store_true", help="the force sensor's zero: nothing on "
                                                        "the load cell but the resting plate")

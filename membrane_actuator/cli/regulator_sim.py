@@ -7,19 +7,21 @@ RIG_PROFILE = "generic_aio_rig"
 NAME = "regulator-sim"
 HELP = "run a simulated K8P regulator on a port"
 DESCRIPTION = ("Serve a simulated Camozzi K8P behind the serial bridge's ASCII protocol, or "
-               "(--protocol modbus) behind an RS-485 analogue-output module on pymodbus's own "
-               "RTU server. Prints the port as the first line of standard output, then serves "
+               "(--protocol modbus) behind an analogue I/O module answering Modbus RTU (a pty, "
+               "socket://) or Modbus TCP (tcp://). Prints the port as the first line of standard output, then serves "
                "until interrupted.")
 EXAMPLES = """
 regulator-sim
 regulator-sim --ideal --port socket://127.0.0.1:5020
 regulator-sim --protocol modbus --effects lag,dead_band
+regulator-sim --protocol modbus --port tcp://127.0.0.1:5020 --rig exp2_closed_loop
 """
 
 
 def add_arguments(p):
     p.add_argument("--port", default="pty",
-                   help="'pty' (a new pseudo-terminal) or socket://HOST:PORT")
+                   help="'pty' (a new pseudo-terminal) or socket://HOST:PORT; modbus: "
+                        "socket:// is RTU framing over TCP, tcp://HOST:PORT Modbus TCP")
     add_link_options(p)
     p.add_argument("--ideal", action="store_true", help="no device effects: output = command")
     p.add_argument("--effects", help="comma list of lag,dead_band,hysteresis,repeatability "
@@ -39,6 +41,9 @@ def add_arguments(p):
     p.add_argument("--calibration-mass-g", type=float,
                    help="with --rig: a mass resting on the load cell (its weight adds to the "
                         "force read), for calibrate --span-mass-g")
+    p.add_argument("--line-echo", action="store_true",
+                   help="modbus on a pty: the line echoes each request back, as a 2-wire "
+                        "RS-485 adapter does (for a profile with [module] echo = true)")
     g = p.add_argument_group("faults, for tests of a controller's error handling")
     g.add_argument("--sensor-fault", metavar="SENSOR:KIND",
                    help="with --rig: SENSOR height or force, KIND frozen (keeps its reading), "
@@ -66,7 +71,9 @@ def settings_from_args(args):
     overrides = {name: number(args, name, positive=name == "time_constant_s")
                  for name in ("time_constant_s", "dead_band_pa", "hysteresis_pa")}
     device, unit_id = device_profile_from_args(args)
-    return SimSettings(port=args.port, protocol=args.protocol, effects=tuple(effects),
+    if args.line_echo and (args.protocol != "modbus" or args.port != "pty"):
+        raise UsageError("--line-echo: the echo of an RS-485 line (--protocol modbus on a pty)")
+    return SimSettings(line_echo=args.line_echo, port=args.port, protocol=args.protocol, effects=tuple(effects),
                        seed=args.seed, watchdog_s=number(args, "watchdog_s", positive=True),
                        device_profile=device, unit_id=unit_id, **faults, **overrides)
 

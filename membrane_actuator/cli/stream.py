@@ -32,7 +32,9 @@ LOG_BYTES_PER_TICK = 64
 
 
 def add_arguments(p):
-    p.add_argument("--port", required=True, help="serial device, pty path or pyserial URL")
+    p.add_argument("--port", required=True,
+                   help="serial device or pty path (Modbus RTU), socket://HOST:PORT (RTU over "
+                        "TCP) or, for modbus, tcp://HOST:PORT (Modbus TCP)")
     add_link_options(p)
     p.add_argument("--force-n", type=float, help="force to hold")
     p.add_argument("--heights", metavar="FILE", type=data_file("examples"),
@@ -126,10 +128,10 @@ def _controller(args, table, heights, force):
     return controller
 
 
-def _check_module(path, ceiling_pa, rate_hz, sensors=False):
+def _check_module(path, ceiling_pa, rate_hz, sensors=False, port=""):
     """A module that cannot command up to the ceiling, or only coarsely, or
-    whose line cannot carry a tick's exchange within the tick, is refused
-    before any port is opened."""
+    whose RS-485 line cannot carry a tick's exchange within the tick, is
+    refused before any port is opened (Modbus TCP has no such line)."""
     from controller.errors import InvalidSetting
     from controller.link.register_map import check_reach, load_profile
     try:
@@ -143,7 +145,7 @@ def _check_module(path, ceiling_pa, rate_hz, sensors=False):
         raise UsageError(f"--sensors: {device.path} has no [inputs.{missing[0]}] (the shipped "
                          "generic_aio_rig has both)")
     exchange = device.exchange_time_s(sensors)
-    if exchange > 1.0 / rate_hz:
+    if exchange > 1.0 / rate_hz and not port.startswith("tcp://"):
         raise UsageError(f"--rate-hz {rate_hz:g}: a tick's exchange takes {exchange * 1e3:.3g} ms "
                          f"on the module's {device.baud}-baud line ({device.path}), longer "
                          f"than the {1e3 / rate_hz:.3g} ms tick: at most "
@@ -193,7 +195,7 @@ def run(args):
                               log_path=args.log, status=status)
     device, unit_id = device_profile_from_args(args)
     if device is not None:
-        _check_module(device, ceiling * 1e3, rate, args.sensors)
+        _check_module(device, ceiling * 1e3, rate, args.sensors, args.port)
     report, identity = _stream(args, body, dict(
         rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
         device=device, unit_id=unit_id,
@@ -205,7 +207,7 @@ def run(args):
           f"{args.port}: {report.late} late ({report.late_fraction * 100:.2f} %"
           + (f", {report.skipped} skipped after a hiccup" if report.skipped else "") + "), worst "
           f"{report.max_lateness_s * 1e3:.2f} ms over; limited: {limited}"
-          + (f"; log {args.log}" if args.log else ""))
+          + _link_line(report.link) + (f"; log {args.log}" if args.log else ""))
     if args.sensors:
         plan.finish(report)
     if args.plot:
@@ -214,6 +216,14 @@ def run(args):
                       float(report.log.force_target_n.iloc[0]))
         print(f"plot         {args.plot}")
     return 0
+
+
+def _link_line(counts):
+    """What the link discarded, if anything: late replies, stray frames."""
+    if not counts or not (counts["late"] or counts["discarded"] or counts["garbage_bytes"]):
+        return ""
+    return (f"; link: {counts['late']} late replies, {counts['discarded']} stray frames and "
+            f"{counts['garbage_bytes']} bytes of noise discarded, never used")
 
 
 def _status_line():
@@ -249,6 +259,7 @@ def _stream(args, body, how):
             finally:
                 if status is not None:
                     sys.stderr.write("\n")
+            report.link = getattr(driver, "link_counts", None)
     except (StreamAborted, ProtocolError) as exc:
         if args.log and not isinstance(exc, StreamAborted):  # it stopped before its first tick
             if args.sensors:

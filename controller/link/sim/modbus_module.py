@@ -1,136 +1,263 @@
-"""The simulated analogue-output module, with the simulated K8P behind it, on
-pymodbus's own RTU server.
+"""The simulated analogue I/O module, with the simulated K8P behind it.
 
-    python cli.py regulator-sim --protocol modbus [--port pty|socket://HOST:PORT]
+    python cli.py regulator-sim --protocol modbus [--port pty|socket://HOST:PORT|tcp://HOST:PORT]
 
-The module is a pymodbus SimDevice whose access callback turns a write of
-the output register into the K8P's command (counts -> volts -> pressure,
-by the device profile) and a read of the input register into the K8P's
-monitor output. The module's communication watchdog (modelled: no valid
-write for watchdog_s sets the output to its safe counts, 0 V, and the K8P
-vents) is the same SimulatedDevice watchdog the ASCII simulator has.
+The module answers as a Modbus module does (Modbus Application Protocol
+v1.1b3; serial line guide v1.02), on its own server written here:
 
-On a pseudo-terminal the RS-485 line is two pseudo-terminals joined by a
-relay that passes each chunk after its time on the wire at the profile's
-baud (start, data, parity and stop bits per byte): pymodbus's serial server
-opens one, the controller the other, as it would a USB-RS-485 adapter. Over
-socket:// (an RTU-over-TCP gateway) there is no line timing.
+- functions 3 and 4 read its holding and input registers, 6 and 16 write
+  holding registers; any other function gets exception 01 (illegal
+  function), a register it does not have exception 02, a quantity or value
+  out of range exception 03;
+- a write to unit 0 (broadcast) is executed and not answered; a request to
+  another unit is not answered;
+- on an RTU line a frame ends at 3.5 characters of silence, so a broken or
+  unknown frame costs that frame only (and two frames that arrive together
+  are taken apart by their lengths);
+- its communication watchdog: no valid write for watchdog_s sets the output
+  register to its safe counts, and the K8P vents (the same SimulatedDevice
+  watchdog the ASCII simulator has); a TCP client that goes away vents it
+  too.
+
+Its output register drives the K8P's command (counts -> signal -> pressure,
+by the device profile) and its input register reads the K8P's monitor
+output; on a rig (controller/replay/rig.py) its other inputs read the stage
+and the load cell.
+
+Ports: on a pseudo-terminal the RS-485 line is two pseudo-terminals joined
+by a relay that passes each chunk after its time on the wire at the
+profile's baud (start, data, parity and stop bits per byte), optionally
+echoing each chunk back as a 2-wire RS-485 adapter does; ``socket://`` is
+RTU framing over TCP (an RTU-over-TCP gateway), ``tcp://`` Modbus TCP.
 
 Faults, for tests of the controller's error handling: garble_after N
-requests, replies fail their CRC; stall_after N, the module stops
-answering; exit_after N, the simulator quits and its port vanishes;
-stuck_after N, the regulator's output stops following its command (a stuck
-valve, a lost supply), vents included, while the module answers on.
+requests, replies fail their CRC (or, on Modbus TCP, their header);
+stall_after N, the module stops answering; exit_after N, the simulator
+quits and its port vanishes; stuck_after N, the regulator's output stops
+following its command (a stuck valve, a lost supply), vents included, while
+the module answers on.
 """
-import asyncio
 import os
 import select
 import socket
+import struct
+import sys
 import threading
 import time
 import tty
 
+from ..modbus_frames import (BROADCAST, EXCEPTION_BIT, MBAP_HEADER, READ_MAX, WRITE_MAX,
+                             request_length, rtu_frame, rtu_valid, tcp_frame, tcp_header)
+from ..modbus_line import TCP_SCHEME, host_and_port, silence_s
 from .device import SimulatedDevice
 
 POLL_S = 0.005
+ILLEGAL_FUNCTION, ILLEGAL_ADDRESS, ILLEGAL_VALUE, DEVICE_FAILURE = 1, 2, 3, 4
 
 
 class ModbusModule:
     """The module's registers in front of a SimulatedDevice (the K8P model
-    with its watchdog and faults)."""
+    with its watchdog and faults).
+
+    Parameters
+    ----------
+    device : SimulatedDevice
+        The regulator behind the module.
+    profile : DeviceProfile
+        The register map.
+    unit_id : int, optional
+        The module's unit id (default: the profile's).
+    garble_after : int, optional
+        Replies fail their check after this many requests.
+    line_echo : bool
+        On a pseudo-terminal, the line echoes each request back.
+    """
 
     CHANNELS = 8
 
-    def __init__(self, device, profile, unit_id=None, garble_after=None):
+    def __init__(self, device, profile, unit_id=None, garble_after=None, line_echo=False):
         self.device, self.profile = device, profile
         self.rig = None  # a rig's sensors on the spare inputs (controller.replay.rig.Rig)
         self.unit = profile.unit_id if unit_id is None else unit_id
         self.garble_after = garble_after
-        self.counts = profile.out_safe_counts  # the output register, as written
-
-    def simdevice(self):
-        from pymodbus.simulator import DataType, SimData, SimDevice
-        p = self.profile
-        def channels(first):  # the module's channels, as many as fit below 65536
-            return min(self.CHANNELS, 65536 - first)
-        bits = [SimData(0, count=self.CHANNELS, values=False, datatype=DataType.BITS)]
-        hr = [SimData(p.out_register, count=channels(p.out_register), values=p.out_safe_counts,
-                      datatype=DataType.REGISTERS)]
+        self.line_echo = line_echo
+        p = profile
+        # the module's channels, as many as fit below 65536, and the sensors' registers
+        self.holding = {r: 0 for r in range(p.out_register,
+                                            min(p.out_register + self.CHANNELS, 65536))}
+        self.holding[p.out_register] = p.out_safe_counts
         first_in = p.in_register if p.has_input else 0
-        ir = [SimData(first_in, count=channels(first_in), values=0,
-                      datatype=DataType.REGISTERS)]
-        for sensor in p.sensors:  # a sensor past the channels above: its own register
-            block, first = (ir, first_in) if sensor.function == 4 else (hr, p.out_register)
-            if not first <= sensor.register < first + channels(first):
-                block.append(SimData(sensor.register, count=1, values=0,
-                                     datatype=DataType.REGISTERS))
-        return SimDevice(id=self.unit, simdata=(bits, list(bits), hr, ir), action=self.action)
+        self.input = {r: 0 for r in range(first_in, min(first_in + self.CHANNELS, 65536))}
+        for sensor in p.sensors:
+            block = self.input if sensor.function == 4 else self.holding
+            for register in range(sensor.register, sensor.register + sensor.width):
+                block.setdefault(register, 0)
+        self._vents_seen = 0
 
-    async def action(self, function_code, start_address, address, count, current_registers,
-                     set_values):
-        from pymodbus.constants import ExcCodes
-        p = self.profile
-        if set_values is not None and function_code in (6, 16):
-            if address <= p.out_register < address + len(set_values):
-                counts = int(set_values[p.out_register - address])
-                if not 0 <= counts <= p.out_max_counts:
-                    return ExcCodes.ILLEGAL_VALUE
-                self.counts = counts
-                if self.rig is not None:
-                    self.rig.started()
-                if counts <= p.out_safe_counts:  # 0 V on the command input: the K8P exhausts
-                    self.device.vent()
-                else:
-                    self.device.set(p.pressure_of_output(counts))
+    @property
+    def counts(self):
+        """The output register as the module holds it."""
+        return self.holding[self.profile.out_register]
+
+    # ------------------------------------------------------------- requests
+    def answer(self, unit, pdu):
+        """The reply PDU to a request ``pdu`` addressed to ``unit``, or None
+        (not ours, a broadcast, or a fault says to stay silent)."""
+        if unit not in (self.unit, BROADCAST) or not pdu:
             return None
-        if function_code == 4 and p.has_input:
-            i = p.in_register - start_address
-            if 0 <= i < len(current_registers):
-                current_registers[i] = p.input_counts(self.device.get())
-        if self.rig is not None and function_code in (3, 4):
-            if any(self.rig.dead(function_code, r) for r in range(address, address + count)):
-                return ExcCodes.DEVICE_FAILURE  # a broken input channel
-            # the registers asked for only: a force is a membrane solve
-            for register in range(address, address + count):
-                counts = self.rig.read(function_code, register)
-                if counts is not None:
-                    current_registers[register - start_address] = counts
-        return None
+        if not self.device.admit():
+            return None
+        function = pdu[0]
+        try:
+            if function in (3, 4):
+                reply = self._read(function, pdu)
+            elif function in (6, 16):
+                reply = self._write(function, pdu)
+            else:
+                raise _Refused(ILLEGAL_FUNCTION)
+        except _Refused as refused:
+            reply = bytes((function | EXCEPTION_BIT, refused.code))
+        return None if unit == BROADCAST else reply
 
-    def trace_pdu(self, sending, pdu):
-        """Each request decoded: counted (the faults' N), once."""
-        if not sending:
-            self.device.admit()
-        return pdu
+    def _read(self, function, pdu):
+        if len(pdu) != 5:
+            raise _Refused(ILLEGAL_VALUE)
+        address, quantity = struct.unpack(">HH", pdu[1:5])
+        if not 1 <= quantity <= READ_MAX:
+            raise _Refused(ILLEGAL_VALUE)
+        block = self.input if function == 4 else self.holding
+        span = range(address, address + quantity)
+        if any(r not in block for r in span):
+            raise _Refused(ILLEGAL_ADDRESS)
+        values = {r: block[r] for r in span}
+        p = self.profile
+        if function == p.in_function and p.has_input and p.in_register in values:
+            values[p.in_register] = p.input_counts(self.device.get())
+        if self.rig is not None:
+            if any(self.rig.dead(function, r) for r in span):
+                raise _Refused(DEVICE_FAILURE)  # a broken input channel
+            for sensor in p.sensors:  # the registers asked for only: a force is a solve
+                first = sensor.register
+                if sensor.function != function or first + sensor.width <= address \
+                        or first >= address + quantity:
+                    continue
+                raw = self.rig.read(sensor)
+                for i, word in enumerate(sensor.encode(raw)):
+                    if first + i in values:
+                        values[first + i] = word
+        data = b"".join(struct.pack(">H", values[r]) for r in span)
+        return bytes((function, 2 * quantity)) + data
 
-    def trace_packet(self, sending, data):
-        """Outgoing frames: silent once stalled, a broken CRC once garbling."""
-        if not sending:
-            return data
-        if data and data[0] != self.unit:  # RTU: another unit's address gets no reply
-            return b""
+    def _write(self, function, pdu):
+        if function == 6:
+            if len(pdu) != 5:
+                raise _Refused(ILLEGAL_VALUE)
+            address, value = struct.unpack(">HH", pdu[1:5])
+            values = (value,)
+        else:
+            if len(pdu) < 6:
+                raise _Refused(ILLEGAL_VALUE)
+            address, quantity, count = struct.unpack(">HHB", pdu[1:6])
+            if not 1 <= quantity <= WRITE_MAX or count != 2 * quantity \
+                    or len(pdu) != 6 + count:
+                raise _Refused(ILLEGAL_VALUE)
+            values = struct.unpack(f">{quantity}H", pdu[6:6 + count])
+        span = range(address, address + len(values))
+        if any(r not in self.holding for r in span):
+            raise _Refused(ILLEGAL_ADDRESS)
+        p = self.profile
+        if p.out_register in span:
+            counts = values[p.out_register - address]
+            if not 0 <= counts <= p.out_max_counts:
+                raise _Refused(ILLEGAL_VALUE)
+        for r, value in zip(span, values):
+            self.holding[r] = value
+        if p.out_register in span:
+            self._command(self.holding[p.out_register])
+        return pdu[:5]
+
+    def _command(self, counts):
+        """A write of the output register: the K8P's command."""
+        p = self.profile
+        if self.rig is not None:
+            self.rig.started()
+        if counts <= p.out_safe_counts:  # 0 Pa on the command input: the K8P exhausts
+            self.device.vent()
+        else:
+            self.device.set(p.pressure_of_output(counts))
+
+    # ------------------------------------------------------------- the module's own
+    def watchdog(self):
+        """The communication watchdog: after watchdog_s without a valid write
+        the output register holds the safe counts and the K8P vents."""
+        self.device.watchdog()
+        if self.device.watchdog_vents != self._vents_seen:
+            self._vents_seen = self.device.watchdog_vents
+            self.holding[self.profile.out_register] = self.profile.out_safe_counts
+
+    def disconnected(self):
+        """A TCP client went away: the safe output, as a module would."""
+        self.device.disconnected()
+        self.holding[self.profile.out_register] = self.profile.out_safe_counts
+        if self.rig is not None:
+            self.rig.restart()  # the next client's first setpoint starts the stage again
+
+    def _garbling(self):
         d = self.device
-        if d.stall_after is not None and d.requests > d.stall_after:
-            return b""
-        if d.exit_after is not None and d.requests > d.exit_after:
-            return b""
-        if self.garble_after is not None and d.requests > self.garble_after and len(data) > 2:
-            return data[:-2] + bytes([data[-2] ^ 0xFF, data[-1] ^ 0xFF])
-        return data
+        return self.garble_after is not None and d.requests > self.garble_after
 
-    def trace_connect(self, connected):
-        if not connected:  # the client's link went away: the safe output, as a module would
-            self.device.disconnected()
-            if self.rig is not None:
-                self.rig.restart()  # the next client's first setpoint starts the stage again
+    # ------------------------------------------------------------- frames
+    def rtu_reply(self, frame):
+        """The RTU reply frame to one received frame (b"" if none)."""
+        if not rtu_valid(frame):
+            return b""
+        pdu = self.answer(frame[0], frame[1:-2])
+        if pdu is None:
+            return b""
+        reply = rtu_frame(self.unit, pdu)
+        if self._garbling():
+            reply = reply[:-2] + bytes([reply[-2] ^ 0xFF, reply[-1] ^ 0xFF])
+        return reply
+
+    def rtu_chunk(self, data):
+        """The replies to the bytes one silence closed: one frame, or frames
+        that came together, taken apart by their lengths; bytes that form no
+        frame cost themselves only."""
+        if rtu_valid(data):
+            return self.rtu_reply(data)
+        replies, rest = [], bytes(data)
+        while len(rest) >= 8:
+            length = request_length(rest[:7])
+            if length is None or length > len(rest) or not rtu_valid(rest[:length]):
+                break
+            replies.append(self.rtu_reply(rest[:length]))
+            rest = rest[length:]
+        return b"".join(replies)
+
+    def tcp_reply(self, transaction, unit, pdu):
+        """The Modbus TCP reply frame to one request (b"" if none)."""
+        reply = self.answer(unit, pdu)
+        if reply is None:
+            return b""
+        frame = tcp_frame(transaction, unit, reply)
+        if self._garbling():
+            frame = frame[:2] + b"\x00\x07" + frame[4:]  # a protocol id no client takes
+        return frame
+
+
+class _Refused(Exception):
+    def __init__(self, code):
+        self.code = code
 
 
 def build_module(model, profile, unit_id=None, watchdog_s=None, garble_after=None,
-                 stall_after=None, exit_after=None, stuck_after=None):
+                 stall_after=None, exit_after=None, stuck_after=None, line_echo=False):
+    """The module of ``profile`` with the regulator ``model`` behind it."""
     device = SimulatedDevice(model, watchdog_s=profile.watchdog_s if watchdog_s is None
                              else watchdog_s, stall_after=stall_after, exit_after=exit_after,
                              stuck_after=stuck_after)
-    return ModbusModule(device, profile, unit_id=unit_id, garble_after=garble_after)
+    return ModbusModule(device, profile, unit_id=unit_id, garble_after=garble_after,
+                        line_echo=line_echo)
 
 
 # ------------------------------------------------------------- the line
@@ -142,10 +269,13 @@ def _raw_pty():
 
 class PtyLine:
     """Two pseudo-terminals joined by a relay thread: the RS-485 line. Each
-    chunk is passed on after its bytes' time on the wire (byte_time_s)."""
+    chunk is passed on after its bytes' time on the wire (byte_time_s);
+    with ``echo`` the controller's chunks also come back to it, as a
+    2-wire adapter hears its own transmission."""
 
-    def __init__(self, byte_time_s):
+    def __init__(self, byte_time_s, echo=False):
         self.byte_time = byte_time_s
+        self.echo = echo
         self.a = _raw_pty()  # the server's side
         self.b = _raw_pty()  # the controller's side
         self.closed = False
@@ -153,8 +283,8 @@ class PtyLine:
         self.thread.start()
 
     @property
-    def server_path(self):
-        return self.a[2]
+    def server_fd(self):
+        return self.a[1]
 
     @property
     def client_path(self):
@@ -176,6 +306,8 @@ class PtyLine:
                 if data:
                     time.sleep(len(data) * self.byte_time)
                     try:
+                        if fd == mb and self.echo:
+                            os.write(mb, data)
                         os.write(mb if fd == ma else ma, data)
                     except OSError:
                         pass
@@ -197,50 +329,146 @@ def free_port(host):
         return s.getsockname()[1]
 
 
-async def _serve(make_server, module, announce, url, on_stop=None):
-    """Listen, then announce the port (so a controller that reads it can
-    connect at once), then serve until the module stops. (pymodbus servers
-    are made inside the running event loop.)"""
-    server = make_server()
-    try:
-        await server.serve_forever(background=True)
-        # let the transport's own set-up callbacks run first: a stop right
-        # after the announcement closed the port under them (a traceback)
-        await asyncio.sleep(2 * POLL_S)
-        announce(url)
-        while not module.device.stopped:
-            module.device.watchdog()
-            await asyncio.sleep(POLL_S)
-    finally:
-        await server.shutdown()
-        if on_stop is not None:
-            on_stop()
+class _Client:
+    """One connection (or the pseudo-terminal): bytes in, frames out."""
+
+    def __init__(self, read, write, framing, gap_s, peer=None):
+        self.read, self.write, self.framing, self.gap_s = read, write, framing, gap_s
+        self.peer = peer
+        self.buffer = bytearray()
+        self.last = 0.0  # when the last byte came
+
+    def feed(self, module, data, now):
+        self.buffer += data
+        self.last = now
+        if self.framing == "tcp":
+            self._tcp(module)
+
+    def due(self, now):
+        """On RTU: the silence after the buffered bytes has closed a frame."""
+        return self.framing == "rtu" and self.buffer and now - self.last >= self.gap_s
+
+    def close_frame(self, module):
+        data, self.buffer = bytes(self.buffer), bytearray()
+        reply = module.rtu_chunk(data)
+        if reply:
+            self.write(reply)
+
+    def _tcp(self, module):
+        while len(self.buffer) >= MBAP_HEADER:
+            transaction, protocol, length, unit = tcp_header(self.buffer)
+            if protocol != 0 or not 2 <= length <= 254:
+                raise ConnectionError("not a Modbus TCP frame (its header)")
+            end = 6 + length
+            if len(self.buffer) < end:
+                return
+            pdu = bytes(self.buffer[MBAP_HEADER:end])
+            del self.buffer[:end]
+            reply = module.tcp_reply(transaction, unit, pdu)
+            if reply:
+                self.write(reply)
 
 
-def serve(module, port, announce=print):
-    """Serve the module on port ('pty' or socket://HOST:PORT, PORT 0 for a
-    free one) until it stops or the process is interrupted; announce(url)
-    hears the port the controller should open."""
-    from pymodbus.framer import FramerType
-    from pymodbus.server import ModbusSerialServer, ModbusTcpServer
+def _log(message):
+    print(f"regulator-sim: {message}", file=sys.stderr, flush=True)
+
+
+def serve(module, port, announce=print, log=_log):
+    """Serve the module on ``port`` ('pty', socket://HOST:PORT for RTU over
+    TCP or tcp://HOST:PORT for Modbus TCP; PORT 0 for a free one) until it
+    stops or the process is interrupted; announce(url) hears the port the
+    controller should open, once the module is ready to answer."""
     p = module.profile
-    common = dict(framer=FramerType.RTU, ignore_missing_devices=True,
-                  trace_packet=module.trace_packet, trace_pdu=module.trace_pdu,
-                  trace_connect=module.trace_connect)
+    gap = max(silence_s(p.baud, p.byte_time_s()), 1.75e-3)
+    if module.rig is not None:
+        module.rig.prepare(log)  # compiled before the first request, not during it
     if port == "pty":
-        line = PtyLine(p.byte_time_s())
+        line = PtyLine(p.byte_time_s(), echo=module.line_echo)
+        fd = line.server_fd
+        os.set_blocking(fd, False)
 
-        def make():
-            return ModbusSerialServer(module.simdevice(), port=line.server_path,
-                                      baudrate=p.baud, parity=p.parity, stopbits=p.stopbits,
-                                      bytesize=p.bytesize, **common)
-        asyncio.run(_serve(make, module, announce, line.client_path, on_stop=line.close))
+        def write(data):
+            os.write(fd, data)
+        client = _Client(lambda: os.read(fd, 4096), write, "rtu", gap)
+        announce(line.client_path)
+        try:
+            _loop(module, None, {fd: client}, log)
+        finally:
+            line.close()
         return
-    host, _, number = port[len("socket://"):].rpartition(":")
-    host = host or "127.0.0.1"
-    number = int(number)
-    if number == 0:
-        number = free_port(host)
-    def make():
-        return ModbusTcpServer(module.simdevice(), address=(host, number), **common)
-    asyncio.run(_serve(make, module, announce, f"socket://{host}:{number}"))
+    scheme = TCP_SCHEME if port.startswith(TCP_SCHEME) else "socket://"
+    host, number = host_and_port(port, scheme)
+    listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        listener.bind((host, number))
+        listener.listen(8)
+        number = listener.getsockname()[1]
+        announce(f"{scheme}{host}:{number}")
+        _loop(module, listener, {}, log, "tcp" if scheme == TCP_SCHEME else "rtu", gap)
+    finally:
+        listener.close()
+
+
+def _loop(module, listener, clients, log, framing="rtu", gap=1.75e-3):
+    """The one serving loop: requests answered as their frames close, the
+    watchdog kept, until the module stops."""
+    while not module.device.stopped:
+        now = time.monotonic()
+        waits = [c.gap_s - (now - c.last) for c in clients.values() if c.buffer]
+        timeout = max(min(waits + [POLL_S]), 0.0)
+        ready, _, _ = select.select(([listener] if listener else []) + list(clients), [], [],
+                                    timeout)
+        now = time.monotonic()
+        for fd in ready:
+            if fd is listener:
+                _accept(listener, clients, framing, gap)
+                continue
+            client = clients[fd]
+            try:
+                data = client.read()
+            except BlockingIOError:
+                continue
+            except OSError:  # a pseudo-terminal with no one on the other side yet
+                if listener is None:
+                    time.sleep(POLL_S)
+                    continue
+                data = b""
+            if not data and listener is not None:
+                _drop(module, clients, fd, "closed", log)
+                continue
+            try:
+                client.feed(module, data, now)
+            except (ConnectionError, OSError) as exc:
+                _drop(module, clients, fd, str(exc), log)
+        for fd, client in list(clients.items()):
+            if client.due(time.monotonic()):
+                try:
+                    client.close_frame(module)
+                except OSError as exc:
+                    _drop(module, clients, fd, str(exc), log)
+        module.watchdog()
+    for fd in list(clients):
+        if listener is not None:
+            fd.close()
+
+
+def _accept(listener, clients, framing, gap):
+    try:
+        conn, peer = listener.accept()
+    except OSError:
+        return
+    conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    conn.setblocking(False)
+    clients[conn] = _Client(lambda c=conn: c.recv(4096), conn.sendall, framing, gap, peer)
+
+
+def _drop(module, clients, conn, reason, log):
+    client = clients.pop(conn)
+    try:
+        conn.close()
+    except OSError:
+        pass
+    module.disconnected()
+    peer = f"{client.peer[0]}:{client.peer[1]}" if client.peer else "the client"
+    log(f"client {peer} went away ({reason}): vented; waiting for the next client")

@@ -25,7 +25,8 @@ class SimSettings:
     protocol, the regulator effects it simulates and their seed, overrides of
     the K8P profile's figures, its watchdog (None: the protocol's), injected
     faults (after N requests: garble, stall, exit) and, for modbus, the
-    module's register map (a TOML path) and unit id."""
+    module's register map (a TOML path), unit id and whether its
+    pseudo-terminal line echoes (a 2-wire RS-485 adapter)."""
 
     port: str = "pty"
     protocol: str = "ascii"
@@ -41,6 +42,7 @@ class SimSettings:
     exit_after: int | None = None
     device_profile: str | None = None
     unit_id: int | None = None
+    line_echo: bool = False
 
 
 def regulator_model(settings: SimSettings) -> RegulatorModel:
@@ -79,7 +81,8 @@ def _modbus_module(settings, model):
                                         full_scale_pa=regulator_profile(device).full_scale_pa)
     return build_module(model, device, unit_id=settings.unit_id, watchdog_s=settings.watchdog_s,
                         garble_after=settings.garble_after, stall_after=settings.stall_after,
-                        exit_after=settings.exit_after, stuck_after=settings.stuck_after)
+                        exit_after=settings.exit_after, stuck_after=settings.stuck_after,
+                        line_echo=settings.line_echo)
 
 
 def socket_address(port: str) -> tuple[str, int]:
@@ -143,7 +146,9 @@ def _serve(server, port, protocol, announce):
 
 def _run_modbus(module, port, announce):
     from .modbus_module import serve as serve_module
-    if port != "pty":
+    if port.startswith("tcp://"):
+        socket_address("socket://" + port[len("tcp://"):])
+    elif port != "pty":
         socket_address(port)
     try:
         serve_module(module, port, announce=announce)
