@@ -8,7 +8,7 @@
   regulator in its own process (target < 1 % missed deadlines at 1 kHz),
   beside the same loop with a do-nothing driver (the baseline: what the
   timing loop alone misses on this machine).
-- The Modbus RTU path in the same run: pymodbus's server for the simulated
+- The Modbus RTU path in the same run: the simulated
   analogue-output module (its RS-485 line timed at the device profile's
   baud), streaming at 100 Hz, then the highest rate of a ladder that keeps
   < 1 % missed deadlines, beside what the line's bit time allows in theory

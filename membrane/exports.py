@@ -1,6 +1,6 @@
 """Re-exports that load their module on first use (PEP 562), so that
 importing one part of a package does not import the rest (the command
-line's help and a solve never pay for pymodbus, pandas or the replay). Used
+line's help and a solve never pay for pyserial, pandas or the replay). Used
 by the __init__ of membrane, controller and their subpackages."""
 import importlib
 

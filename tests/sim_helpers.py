@@ -24,3 +24,25 @@ def regulator_sim(*args):
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
+
+
+# The device's side of a safety test (issue 36): the simulator keeps its
+# output when its client goes away, its watchdog is a minute long, and it logs
+# what raised and what vented its output; only the controller can vent it then.
+DEVICE_SIDE = ("--no-disconnect-vent", "--watchdog-s", "60")
+
+
+def device_events(path):
+    """The simulator's state log (--state-log): its events, in order."""
+    import json
+    with open(path) as fh:
+        return [json.loads(line) for line in fh if line.strip()]
+
+
+def vented_by_the_controller(path):
+    """True if the last thing that happened to the output before the
+    simulator stopped was a commanded vent, and it read vented at exit."""
+    events = device_events(path)
+    acts = [e for e in events if e["event"] != "exit"]
+    return bool(acts) and acts[-1]["event"] == "vent" and not acts[-1]["stuck"] \
+        and events[-1]["event"] == "exit" and events[-1]["output_pa"] <= 100.0

@@ -84,3 +84,27 @@ def test_bad_calibrations_exit_2(args, needle):
     out = run_cli("calibrate", "--protocol", "modbus", "--port", "socket://127.0.0.1:9", *args)
     assert out.returncode == 2 and needle in out.stderr, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_calibrate_then_stream_over_modbus_tcp(tmp_path, scene):
+    """The whole rig path over Modbus TCP (issue 35): the simulated module
+    with its rig on tcp://, calibrated (tare and height), then streamed on
+    with the calibrated copy: the stage holds the plate at 6 mm while the
+    scene settles, and the load cell reads the 1 N the open loop commands
+    (the table's inverse at the measured height, against the model's own
+    force at the pressure read back)."""
+    import pandas as pd
+    log = tmp_path / "run.parquet"
+    with regulator_sim("--protocol", "modbus", "--port", "tcp://127.0.0.1:0", "--ideal",
+                       "--rig", scene) as (port, _):
+        assert port.startswith("tcp://")
+        out = run_cli("calibrate", "--protocol", "modbus", "--port", port, "--tare",
+                      "--height-mm", 6, "--reads", 5, "--out", tmp_path / "rig.toml")
+        assert out.returncode == 0, out.stdout + out.stderr
+        out = run_cli("stream", "--protocol", "modbus", "--port", port, "--sensors",
+                      "--device-profile", tmp_path / "rig.toml", "--force-n", 1,
+                      "--duration-s", 1, "--rate-hz", 20, "--log", log)
+    assert out.returncode == 0, out.stdout + out.stderr
+    frame = pd.read_parquet(log)
+    assert (frame.height_m - 6e-3).abs().max() <= 3e-6
+    assert (frame.force_n.iloc[1:] - 1.0).abs().max() < 0.01, frame.force_n.describe()

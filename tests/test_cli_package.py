@@ -80,10 +80,10 @@ def test_the_house_stays_small():
 
 def test_help_imports_no_model():
     """Building the parser and printing help imports no compiler, pandas or
-    pymodbus: `--help` answers at once."""
+    pyserial: `--help` answers at once."""
     code = ("import sys; from membrane_actuator.cli.main import build_parser; "
             "p = build_parser('x'); p.format_help(); "
-            "print(sorted(m for m in ('numba', 'pandas', 'pymodbus', 'matplotlib', 'scipy') "
+            "print(sorted(m for m in ('numba', 'pandas', 'serial', 'matplotlib', 'scipy') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, timeout=120)

@@ -26,11 +26,18 @@ def path(request):
 
 
 def test_the_inverse_modes_converge_and_round_trip(path):
+    """Each state stands at the height asked for and holds the force asked
+    for (force_for at its pressure gives F back); three of them, on both
+    sides of the turns, against the independent scipy route at 1e-8
+    (tests/test_independent.py says why that bound)."""
+    from scipy_route import height_at
     F, pressures, states = path
-    for s in states[::5]:
-        assert s.height == pytest.approx(s.height, rel=1e-9)
-        back = M.force_for(s.height, s.pressure)
+    for h, s in zip(HEIGHTS[::5], states[::5]):
+        assert s.height == pytest.approx(h, rel=1e-9) and s.force == pytest.approx(F, rel=1e-12)
+        back = M.force_for(h, s.pressure)
         assert back.force == pytest.approx(F, rel=1e-6)
+    for h, s in list(zip(HEIGHTS, states))[12::25]:
+        assert height_at(M, s.pressure, F, s.stretch0) == pytest.approx(h, rel=1e-8)
     assert (np.diff(pressures) < 0).any()  # the path turns: this is a heavy load
 
 

@@ -19,7 +19,7 @@ from controller.link.register_map import load_profile, parse_profile
 from controller.errors import DeviceError, DeviceTimeout, InvalidSetting
 from controller.link.protocols import open_regulator
 from controller.link.stream import LOG_COLUMNS
-from sim_helpers import regulator_sim
+from sim_helpers import DEVICE_SIDE, device_events, regulator_sim, vented_by_the_controller
 
 PROFILE = os.path.join(ROOT, "devices", "generic_ao.toml")
 
@@ -126,25 +126,31 @@ def test_exception_response_and_a_silent_unit():
 def test_faults_end_safe(fault, needle, heights, tmp_path):
     """A vanished port, a silent module, garbled replies: exit 1, one line
     that says what happened and whether the vent went through, and the
-    ticks so far logged (21 requests: the identity read and 10 ticks)."""
-    log = tmp_path / "run.parquet"
-    with regulator_sim("--protocol", "modbus", fault, "21") as (url, proc):
+    ticks so far logged (21 requests: the identity read and 10 ticks). On
+    the device's side (its own vents off): a vanished or silent module was
+    never vented, as the stream says; through garbled replies the vent's
+    write did land, though the stream could not confirm it."""
+    log, state = tmp_path / "run.parquet", tmp_path / "device.jsonl"
+    with regulator_sim("--protocol", "modbus", fault, "21", *DEVICE_SIDE,
+                       "--state-log", state) as (url, proc):
         r = run_cli("stream", "--protocol", "modbus", "--port", url, "--force-n", "1",
                     "--heights", heights, "--rate-hz", "50", "--log", log, "--timeout-ms", "50")
     assert r.returncode == 1, r.stderr
     assert needle in r.stderr and "Traceback" not in r.stderr
     assert "stopped at tick 10" in r.stderr and "could not vent" in r.stderr
     assert len(pd.read_parquet(log)) == 10
+    assert vented_by_the_controller(state) == (fault == "--garble-after"), device_events(state)
 
 
 def test_sigterm_vents_through_the_module(heights, tmp_path):
     long = tmp_path / "long.csv"
     long.write_text("t_s,height_mm\n0,5\n60,8\n")
-    with regulator_sim("--protocol", "modbus", "--ideal", "--port",
-                       "socket://127.0.0.1:0") as (url, _):
+    state = tmp_path / "device.jsonl"
+    with regulator_sim("--protocol", "modbus", "--ideal", "--port", "socket://127.0.0.1:0",
+                       *DEVICE_SIDE, "--state-log", state) as (url, _):
         proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "stream",
                                  "--protocol", "modbus", "--port", url, "--force-n", "1",
-                                 "--heights", str(long), "--rate-hz", "100"], cwd=ROOT,
+                                 "--heights", str(long), "--rate-hz", "50"], cwd=ROOT,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(4.0)
         proc.send_signal(signal.SIGTERM)
@@ -152,7 +158,8 @@ def test_sigterm_vents_through_the_module(heights, tmp_path):
         assert proc.returncode == 143, err
         assert "vented the regulator" in err
         with open_regulator(url, "modbus", device_profile=PROFILE, timeout_s=0.2) as d:
-            assert d.read_pressure() == 0.0
+            assert d.read_pressure() == 0.0  # over a second link: the module did not vent itself
+    assert vented_by_the_controller(state), device_events(state)
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -171,3 +178,53 @@ def test_simulator_bad_modbus_options():
     assert r.returncode == 2 and "no such file" in r.stderr
     r = run_cli("regulator-sim", "--unit-id", "2")
     assert r.returncode == 2 and "--protocol modbus" in r.stderr
+
+
+# ------------------------------------------------------------- signals and offsets (issue 35)
+LOOP = os.path.join(ROOT, "devices", "generic_4_20ma_rig.toml")
+
+
+def test_a_4_20ma_profile_scales_from_4ma():
+    """0 Pa is 4 mA (4000 counts), full scale 20 mA; one count is 6.25 Pa;
+    a vent writes 4000; counts below 4 mA never go out."""
+    p = load_profile(LOOP)
+    assert (p.signal_unit, p.signal_at_zero, p.signal_full_scale) == ("mA", 4.0, 20.0)
+    assert p.counts_for(0.0) == 4000 == p.out_safe_counts and p.counts_for(-50.0) == 4000
+    assert p.counts_for(9000.0) == 4000 + 1440 and p.counts_for(1e6) == 20000
+    assert p.resolution_pa == pytest.approx(6.25)
+    assert p.pressure_of_input(5440) == pytest.approx(9000.0, abs=1e-9)
+    assert p.sensor("force").value(4000) == pytest.approx(0.0, abs=1e-12)
+
+
+def _raw(path, section, **keys):
+    import tomllib
+    with open(path, "rb") as fh:
+        raw = tomllib.load(fh)
+    raw[section].update(keys)
+    return raw
+
+
+@pytest.mark.parametrize("path, section, keys, needle", [
+    (LOOP, "output", {"safe_counts": 0}, "output.safe_counts = 0: commands -25 kPa; the safe "
+                                         "output must command 0 Pa (4000 counts"),
+    (LOOP, "output", {"counts_per_volt": 1000.0},
+     "output.counts_per_volt: the regulator's signal is in mA"),
+    (PROFILE, "regulator", {"volts_at_zero": 10.0}, "regulator.volts_at_zero = 10 must be >= 0 "
+                                                    "and below volts_full_scale = 10"),
+    (PROFILE, "regulator", {"milliamps_full_scale": 20.0}, "needs volts_full_scale"),
+    (PROFILE, "output", {"offset_counts": -5.0}, "output.offset_counts = -5: 0 Pa would be -5"),
+])
+def test_a_signal_s_scaling_is_checked(path, section, keys, needle):
+    with pytest.raises(InvalidSetting) as caught:
+        parse_profile(_raw(path, section, **keys), "p.toml")
+    assert needle in str(caught.value), str(caught.value)
+
+
+def test_a_half_to_four_and_a_half_volt_regulator():
+    """0.5-4.5 V over 0-100 kPa on a 0-10 V module: 0 Pa is 500 mV, and
+    the safe output is 500 counts."""
+    raw = _raw(PROFILE, "regulator", volts_at_zero=0.5, volts_full_scale=4.5)
+    raw["output"].update(max_counts=4500, safe_counts=500)
+    p = parse_profile(raw, "p.toml")
+    assert p.counts_for(0.0) == 500 and p.counts_for(50e3) == 2500
+    assert p.pressure_of_input(4500) == pytest.approx(100e3)

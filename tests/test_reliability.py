@@ -127,12 +127,17 @@ def test_a_readback_that_follows_the_command_does_not_trip_the_watch():
 def test_a_stuck_regulator_is_a_fault_and_is_not_reported_vented(heights, protocol):
     """After 60 requests the simulated output holds, vents included: the
     stream stops on the readback, and says it could not vent (exit 1)."""
-    with regulator_sim("--protocol", protocol, "--stuck-after", 60) as (port, _):
+    from sim_helpers import DEVICE_SIDE, device_events
+    state = heights.parent / f"{protocol}.jsonl"
+    with regulator_sim("--protocol", protocol, "--stuck-after", 60, *DEVICE_SIDE,
+                       "--state-log", state) as (port, _):
         out = run_cli("stream", "--protocol", protocol, "--port", port, "--force-n", 1,
                       "--heights", heights)
     assert out.returncode == 1, out.stdout + out.stderr
     assert "off its response" in out.stderr and "could not vent (vent: " in out.stderr
     assert "vented the regulator" not in out.stderr and "Traceback" not in out.stderr
+    events = device_events(state)  # the device's side: the output still up, as said
+    assert events[-1]["event"] == "exit" and events[-1]["output_pa"] > 1e3, events
 
 
 def test_ctrl_c_with_a_regulator_that_does_not_vent_exits_1(tmp_path):

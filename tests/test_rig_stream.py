@@ -167,12 +167,17 @@ FAULT_AT_S = 1.0
 def test_a_fault_vents_logs_and_exits_1_within_a_second(scene, tmp_path, fault):
     """Each injected sensor fault, and a force above --force-limit-n: the
     stream stops on it naming the sensor, the regulator vented (read back:
-    the driver reads the vent back before it reports it), the log written to
-    the last tick before the stop, at most a second after the fault."""
+    the driver reads the vent back before it reports it; and on the
+    device's side, its own vents off, the last act on its output was the
+    stream's vent), the log written to the last tick before the stop, at
+    most a second after the fault."""
     import re
 
     from cli_helpers import run_cli
-    sim = ["--protocol", "modbus", "--port", "socket://127.0.0.1:0", "--rig", scene]
+    from sim_helpers import DEVICE_SIDE, device_events, vented_by_the_controller
+    state = tmp_path / "device.jsonl"
+    sim = ["--protocol", "modbus", "--port", "socket://127.0.0.1:0", "--rig", scene,
+           *DEVICE_SIDE, "--state-log", state]
     stream = ["--scene", scene, "--mode", "closed-loop", "--log", tmp_path / "run.parquet"]
     if fault == "limit":
         stream += ["--force-limit-n", "0.6"]  # the 1 N target passes it as the force rises
@@ -184,6 +189,7 @@ def test_a_fault_vents_logs_and_exits_1_within_a_second(scene, tmp_path, fault):
     err = proc.stderr
     assert proc.returncode == 1 and "Traceback" not in err, proc.stdout + err
     assert "could not vent" not in err and "vented the regulator" in err, err
+    assert vented_by_the_controller(state), device_events(state)  # the stream's vent, not the module's
     sensor = "force" if fault == "limit" else fault.split(":")[0]
     assert f"{sensor} sensor" in err and len(err.strip().splitlines()) == 1, err
     log = pd.read_parquet(tmp_path / "run.parquet")

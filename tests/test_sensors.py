@@ -147,3 +147,46 @@ def test_a_rig_without_what_it_needs_is_refused(args, needle):
     out = run_cli("regulator-sim", *args, timeout=60)
     assert out.returncode == 2, out.stdout + out.stderr
     assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+# ------------------------------------------------------------- register types (issue 35)
+@pytest.mark.parametrize("changes, needle", [
+    ({"force__type": "int64"}, "inputs.force.type = 'int64': one of 'uint16', 'int16'"),
+    ({"force__word_order": "little"}, "inputs.force.word_order: only a 32-bit type"),
+    ({"height__type": "uint32"},  # registers 1 and 2: the force's is 2
+     "inputs.force.register = 2: already the height sensor's"),
+    ({"force__type": "float32", "force__register": 0},
+     "inputs.force.register = 0: already the regulator's monitor's"),
+    ({"force__type": "int32", "force__register": 65535},
+     "inputs.force.register = 65535: 0 to 65534 (int32 takes two registers)"),
+    ({"height__type": "float32", "height__word_order": "middle"},
+     "inputs.height.word_order = 'middle': one of 'big', 'little'"),
+])
+def test_a_register_type_is_checked(changes, needle):
+    with pytest.raises(InvalidSetting) as caught:
+        parse_profile(_raw(**changes), "rig.toml")
+    assert needle in str(caught.value), str(caught.value)
+
+
+@pytest.mark.nojit
+def test_register_types_decode_as_struct_does():
+    """Each type's decoding against struct on the same bytes (big-endian
+    registers, the word order between them), and encode its inverse."""
+    import struct
+
+    from controller.link.sensors import TYPES
+    base = parse_profile(_raw(height__register=5), "rig.toml").sensor("height")
+    import dataclasses
+    for kind, value in (("uint16", 65534), ("int16", -2), ("uint32", 3_000_000_000),
+                        ("int32", -123456789), ("float32", -1.5e-3)):
+        for order in ("big", "little"):
+            s = dataclasses.replace(base, kind=kind, word_order=order)
+            code = {"uint16": ">H", "int16": ">h", "uint32": ">I", "int32": ">i",
+                    "float32": ">f"}[kind]
+            data = struct.pack(code, value)
+            words = list(struct.unpack(f">{len(data) // 2}H", data))
+            if order == "little":
+                words.reverse()
+            assert s.decode(words) == pytest.approx(value, rel=1e-7)
+            assert list(s.encode(s.decode(words))) == words
+            assert s.width == TYPES[kind][2]

@@ -43,3 +43,44 @@ def test_one_stamp_for_every_kernel_cache(tmp_path, monkeypatch):
     monkeypatch.setattr(cache, "_CHECKED", [])
     cache.check_once(kernel)  # the stamp agrees: the cache stays
     assert stale[0].exists()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(JIT_DISABLED, reason="compiles: JIT run only")
+def test_the_rig_simulator_compiles_before_it_serves(tmp_path):
+    """On an empty numba cache, regulator-sim --rig says it compiles and
+    prints its port only once the membrane model is compiled: the first
+    setpoint and the force read after it answer within a 0.2 s timeout
+    (they took about 20 s, every client timing out, before issue 35)."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    from cli_helpers import ROOT
+    from controller.link.modbus_driver import ModbusDriver
+    scene = tmp_path / "still.toml"
+    scene.write_text('[run]\nname = "still"\ntrials = 1\n[trajectory]\nh_start_mm = 6.0\n'
+                     'h_turn_mm = 12.0\ntrial_s = 4.0\n[targets]\nforce_n = [1.0]\n')
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    sim = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "regulator-sim",
+                            "--protocol", "modbus", "--ideal", "--rig", str(scene)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        port = sim.stdout.readline().strip()
+        assert port, sim.stderr.read()
+        driver = ModbusDriver(port, os.path.join(ROOT, "devices", "generic_aio_rig.toml"),
+                              timeout_s=0.2, retries=0)
+        try:
+            t0 = time.perf_counter()
+            driver.set_pressure(8000.0)
+            force = driver.read_sensors()["force"]
+            took = time.perf_counter() - t0
+            driver.vent()
+        finally:
+            driver.close()
+    finally:
+        sim.terminate()
+        _, err = sim.communicate(timeout=10)
+    assert took < 0.4 and force > 0.1, (took, force)
+    assert "compiling the rig's membrane model" in err, err

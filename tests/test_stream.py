@@ -59,13 +59,18 @@ def test_stream_end_to_end(heights, tmp_path):
     ("--exit-after", "vanished"),
 ])
 def test_faults_stop_the_stream(heights, tmp_path, fault, needle):
-    log = tmp_path / "log.parquet"
-    with regulator_sim("--ideal", fault, 30) as (port, proc):
+    """The stream stops on the fault and says whether it vented; the
+    device's side (its own vents off) agrees: a silent or vanished bridge
+    was never vented; through garbled replies the VENT landed, unconfirmed."""
+    from sim_helpers import DEVICE_SIDE, device_events, vented_by_the_controller
+    log, state = tmp_path / "log.parquet", tmp_path / "device.jsonl"
+    with regulator_sim("--ideal", fault, 30, *DEVICE_SIDE, "--state-log", state) as (port, proc):
         out = run_cli("stream", "--port", port, "--force-n", 1, "--heights", heights,
                       "--log", log, "--timeout-ms", 20)
     assert out.returncode == 1, out.stdout + out.stderr
     assert needle in out.stderr and "Traceback" not in out.stderr
-    assert "stopped at tick" in out.stderr
+    assert "stopped at tick" in out.stderr and "could not vent" in out.stderr
+    assert vented_by_the_controller(state) == (fault == "--garble-after"), device_events(state)
     logged = pd.read_parquet(log)
     assert 20 <= len(logged) <= 30  # the ticks before the fault, then nothing more
 

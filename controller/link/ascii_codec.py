@@ -1,6 +1,6 @@
 """Wire format and codec: framing, checksum, request/response matching,
 timeouts and retries. The middle of the three layers (transport, codec,
-driver); another protocol (e.g. Modbus RTU through pymodbus) would replace
+driver); another protocol (Modbus: modbus_frames.py and modbus_master.py) replaces
 this module and keep the driver's interface.
 
 Frame (ASCII):  '$' BODY '*' CRC '\\n'

@@ -20,7 +20,7 @@ IN_USE = ("in use by another program (another stream?): a regulator takes comman
 
 def port_in_use(url):
     """True if the device path url is locked by another process (the flock
-    that pyserial's exclusive open and pymodbus take)."""
+    that pyserial's exclusive open takes)."""
     if "://" in url:
         return False
     try:
@@ -57,7 +57,7 @@ class SerialTransport:
 
     def __init__(self, url, baudrate=115200):
         self.url = url
-        # a device path is locked for this process alone (flock), as pymodbus
+        # a device path is locked for this process alone (flock), as the Modbus line
         # locks its ports: two controllers on one regulator would interleave
         # their setpoints
         lock = {} if "://" in url else {"exclusive": True}

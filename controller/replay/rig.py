@@ -205,6 +205,8 @@ def build_rig(scene, settings, fault=None):
     module = build_module(model, device, unit_id=settings.unit_id,
                           watchdog_s=settings.watchdog_s, garble_after=settings.garble_after,
                           stall_after=settings.stall_after, exit_after=settings.exit_after,
-                          stuck_after=settings.stuck_after, line_echo=settings.line_echo)
+                          stuck_after=settings.stuck_after, line_echo=settings.line_echo,
+                          disconnect_vent=settings.disconnect_vent,
+                          state_log=settings.state_log)
     module.rig = Rig(scene, module.device, device, fault)
     return module

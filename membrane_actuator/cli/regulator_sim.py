@@ -1,7 +1,8 @@
 """``regulator-sim``: a simulated K8P on a port, for ``stream`` (and tests)."""
 from .data_files import data_file
 from .errors import UsageError
-from .options import add_link_options, device_profile_from_args, integer, number, regulator_effects
+from .options import (add_link_options, device_profile_from_args, ends_with, integer, number,
+                      regulator_effects)
 
 RIG_PROFILE = "generic_aio_rig"
 NAME = "regulator-sim"
@@ -45,6 +46,12 @@ def add_arguments(p):
                    help="modbus on a pty: the line echoes each request back, as a 2-wire "
                         "RS-485 adapter does (for a profile with [module] echo = true)")
     g = p.add_argument_group("faults, for tests of a controller's error handling")
+    g.add_argument("--no-disconnect-vent", action="store_true",
+                   help="keep the output when a TCP client goes away (default: vent, as a "
+                        "bridge or module does), so that only the controller's vent vents")
+    g.add_argument("--state-log", metavar="FILE.jsonl",
+                   help="append what raised and what vented the output, and the output at "
+                        "exit, as JSON lines (tests that read the device's side)")
     g.add_argument("--sensor-fault", metavar="SENSOR:KIND",
                    help="with --rig: SENSOR height or force, KIND frozen (keeps its reading), "
                         "out-of-range (reads a rail) or dead (Modbus exception 4)")
@@ -73,7 +80,10 @@ def settings_from_args(args):
     device, unit_id = device_profile_from_args(args)
     if args.line_echo and (args.protocol != "modbus" or args.port != "pty"):
         raise UsageError("--line-echo: the echo of an RS-485 line (--protocol modbus on a pty)")
-    return SimSettings(line_echo=args.line_echo, port=args.port, protocol=args.protocol, effects=tuple(effects),
+    if args.state_log:
+        ends_with("--state-log", args.state_log, ".jsonl")
+    return SimSettings(line_echo=args.line_echo, disconnect_vent=not args.no_disconnect_vent,
+                       state_log=args.state_log, port=args.port, protocol=args.protocol, effects=tuple(effects),
                        seed=args.seed, watchdog_s=number(args, "watchdog_s", positive=True),
                        device_profile=device, unit_id=unit_id, **faults, **overrides)
 

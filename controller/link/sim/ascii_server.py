@@ -82,15 +82,18 @@ class AsciiFrontEnd:
 
 
 def RegulatorServer(model, watchdog_s=None, garble_after=None, stall_after=None,
-                    exit_after=None, clock=time.monotonic, stuck_after=None):
+                    exit_after=None, clock=time.monotonic, stuck_after=None,
+                    disconnect_vent=True, state_log=None):
     """The model behind the ASCII wire protocol, with a watchdog and fault
     injection (for tests of the controller's error handling): garble_after N
     requests, replies fail their checksum; stall_after N, no more replies;
     exit_after N, the server stops (the port vanishes); stuck_after N, the
     output stops following commands and vents. watchdog_s: vent
-    after this long with no request (None: no watchdog); clock: seconds."""
+    after this long with no request (None: no watchdog); clock: seconds;
+    disconnect_vent, state_log: as SimulatedDevice's."""
     device = SimulatedDevice(model, watchdog_s=watchdog_s, stall_after=stall_after,
-                             exit_after=exit_after, clock=clock, stuck_after=stuck_after)
+                             exit_after=exit_after, clock=clock, stuck_after=stuck_after,
+                             disconnect_vent=disconnect_vent, state_log=state_log)
     return AsciiFrontEnd(device, garble_after=garble_after)
 
 
@@ -158,7 +161,8 @@ def serve_socket(server, sock, poll_s=0.005, log=None):
             reason = _serve_client(server, conn, poll_s)
         if reason is not None:
             server.disconnected()
-            log(f"client {peer[0]}:{peer[1]} went away ({reason}): vented; waiting for the "
+            kept = "vented" if server.device.disconnect_vent else "output kept"
+            log(f"client {peer[0]}:{peer[1]} went away ({reason}): {kept}; waiting for the "
                 "next client")
 
 

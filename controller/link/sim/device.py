@@ -1,7 +1,15 @@
 """The simulated regulator as a device, apart from any wire format: the
 regulator model (regulator.RegulatorModel), its watchdog and the device-level
 faults. A protocol front end (ascii_server.AsciiFrontEnd, or the Modbus
-module in modbus_module.py) decodes requests and calls these methods."""
+module in modbus_module.py) decodes requests and calls these methods.
+
+For tests that must tell a controller's vent from the device's own, the
+device can keep its output when its client goes away (``disconnect_vent``
+False) and write what vented it to a state log (``state_log``, JSON lines):
+``command`` when a command first raises the output from vented, ``vent``
+for a commanded vent, ``watchdog`` and ``disconnect`` for its own, and
+``exit`` with the output when it stops."""
+import json
 import math
 import time
 
@@ -14,8 +22,11 @@ class SimulatedDevice:
     (default: the profile's)."""
 
     def __init__(self, model, watchdog_s=None, stall_after=None, exit_after=None,
-                 clock=time.monotonic, stuck_after=None):
+                 clock=time.monotonic, stuck_after=None, disconnect_vent=True, state_log=None):
         self.model = model
+        self.disconnect_vent = disconnect_vent
+        self._log = open(state_log, "a", buffering=1) if state_log else None
+        self._raised = False  # a command has raised the output since the last vent
         self.watchdog_s = model.profile.watchdog_s if watchdog_s is None else watchdog_s
         self.stall_after = stall_after
         self.exit_after = exit_after
@@ -47,6 +58,7 @@ class SimulatedDevice:
                 and now - self._last_valid > self.watchdog_s):
             self.model.vent(now)
             self.watchdog_vents += 1
+            self._record("watchdog")
 
     def identify(self):
         p = self.model.profile
@@ -60,16 +72,38 @@ class SimulatedDevice:
         self._last_valid = now
         if self.stuck:
             return self.model.read(now)
+        if value > 0.0 and not self._raised:
+            self._raised = True
+            self._record("command", command_pa=value)
         return self.model.set(value, now)
 
     def get(self):
         return self.model.read(self.clock())
 
-    def vent(self):
+    def vent(self, why="vent"):
+        """Vent (unless stuck): a commanded vent, or the device's own (``why``)."""
         if not self.stuck:
             self.model.vent(self.clock())
+        self._record(why)
 
     def disconnected(self):
-        """The client's link went away: vent, as a bridge would."""
+        """The client's link went away: vent, as a bridge would (unless
+        ``disconnect_vent`` is off)."""
         self.disconnects += 1
-        self.vent()
+        if self.disconnect_vent:
+            self.vent("disconnect")
+
+    def _record(self, event, **fields):
+        if event != "command":
+            self._raised = False
+        if self._log is not None:
+            now = self.clock()
+            self._log.write(json.dumps({"t_s": now, "event": event, "stuck": self.stuck,
+                                        "output_pa": self.model.read(now), **fields}) + "\n")
+
+    def finish(self):
+        """The device stops: its last state logged."""
+        if self._log is not None:
+            self._record("exit")
+            self._log.close()
+            self._log = None

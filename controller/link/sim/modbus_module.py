@@ -196,9 +196,11 @@ class ModbusModule:
             self.holding[self.profile.out_register] = self.profile.out_safe_counts
 
     def disconnected(self):
-        """A TCP client went away: the safe output, as a module would."""
+        """A TCP client went away: the safe output, as a module would (unless
+        the device keeps its output then, for tests)."""
         self.device.disconnected()
-        self.holding[self.profile.out_register] = self.profile.out_safe_counts
+        if self.device.disconnect_vent:
+            self.holding[self.profile.out_register] = self.profile.out_safe_counts
         if self.rig is not None:
             self.rig.restart()  # the next client's first setpoint starts the stage again
 
@@ -251,11 +253,13 @@ class _Refused(Exception):
 
 
 def build_module(model, profile, unit_id=None, watchdog_s=None, garble_after=None,
-                 stall_after=None, exit_after=None, stuck_after=None, line_echo=False):
+                 stall_after=None, exit_after=None, stuck_after=None, line_echo=False,
+                 disconnect_vent=True, state_log=None):
     """The module of ``profile`` with the regulator ``model`` behind it."""
     device = SimulatedDevice(model, watchdog_s=profile.watchdog_s if watchdog_s is None
                              else watchdog_s, stall_after=stall_after, exit_after=exit_after,
-                             stuck_after=stuck_after)
+                             stuck_after=stuck_after, disconnect_vent=disconnect_vent,
+                             state_log=state_log)
     return ModbusModule(device, profile, unit_id=unit_id, garble_after=garble_after,
                         line_echo=line_echo)
 
@@ -471,4 +475,5 @@ def _drop(module, clients, conn, reason, log):
         pass
     module.disconnected()
     peer = f"{client.peer[0]}:{client.peer[1]}" if client.peer else "the client"
-    log(f"client {peer} went away ({reason}): vented; waiting for the next client")
+    kept = "vented" if module.device.disconnect_vent else "output kept"
+    log(f"client {peer} went away ({reason}): {kept}; waiting for the next client")

@@ -26,7 +26,9 @@ class SimSettings:
     the K8P profile's figures, its watchdog (None: the protocol's), injected
     faults (after N requests: garble, stall, exit) and, for modbus, the
     module's register map (a TOML path), unit id and whether its
-    pseudo-terminal line echoes (a 2-wire RS-485 adapter)."""
+    pseudo-terminal line echoes (a 2-wire RS-485 adapter); for tests that
+    must tell a controller's vent from the device's own, whether a client
+    going away vents it, and a file for its state log (device.py)."""
 
     port: str = "pty"
     protocol: str = "ascii"
@@ -43,6 +45,8 @@ class SimSettings:
     device_profile: str | None = None
     unit_id: int | None = None
     line_echo: bool = False
+    disconnect_vent: bool = True
+    state_log: str | None = None
 
 
 def regulator_model(settings: SimSettings) -> RegulatorModel:
@@ -66,7 +70,9 @@ def build_server(settings: SimSettings):
     return RegulatorServer(model, watchdog_s=(ASCII_WATCHDOG_S if settings.watchdog_s is None
                                               else settings.watchdog_s),
                            garble_after=settings.garble_after, stall_after=settings.stall_after,
-                           exit_after=settings.exit_after, stuck_after=settings.stuck_after)
+                           exit_after=settings.exit_after, stuck_after=settings.stuck_after,
+                           disconnect_vent=settings.disconnect_vent,
+                           state_log=settings.state_log)
 
 
 def _modbus_module(settings, model):
@@ -82,7 +88,8 @@ def _modbus_module(settings, model):
     return build_module(model, device, unit_id=settings.unit_id, watchdog_s=settings.watchdog_s,
                         garble_after=settings.garble_after, stall_after=settings.stall_after,
                         exit_after=settings.exit_after, stuck_after=settings.stuck_after,
-                        line_echo=settings.line_echo)
+                        line_echo=settings.line_echo, disconnect_vent=settings.disconnect_vent,
+                        state_log=settings.state_log)
 
 
 def socket_address(port: str) -> tuple[str, int]:
@@ -112,8 +119,8 @@ def serve(server, port: str, protocol: str = "ascii",
 
     A signal stops the device, and the serving loop, which polls it, ends
     at its next turn and closes its port: raised inside the loop instead,
-    it could land in the middle of pymodbus's or asyncio's own callbacks,
-    which then printed their tracebacks."""
+    it could land in the middle of a reply being written, or of a
+    library's own callbacks, which then printed their tracebacks."""
     status = []
 
     def stop(signum, _frame):
@@ -121,7 +128,10 @@ def serve(server, port: str, protocol: str = "ascii",
         server.device.stopped = True
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, stop)
-    code = _serve(server, port, protocol, announce)
+    try:
+        code = _serve(server, port, protocol, announce)
+    finally:
+        server.device.finish()
     return status[0] if status else code
 
 
@@ -146,10 +156,14 @@ def _serve(server, port, protocol, announce):
 
 def _run_modbus(module, port, announce):
     from .modbus_module import serve as serve_module
-    if port.startswith("tcp://"):
-        socket_address("socket://" + port[len("tcp://"):])
-    elif port != "pty":
-        socket_address(port)
+    if port != "pty":
+        scheme = "tcp://" if port.startswith("tcp://") else "socket://"
+        try:
+            socket_address("socket://" + port[len(scheme):] if port.startswith(scheme) else port)
+        except InvalidSetting:
+            raise InvalidSetting(f"port {port!r}: 'pty', socket://HOST:PORT (RTU over TCP) or "
+                                 "tcp://HOST:PORT (Modbus TCP), a port number from 0 to "
+                                 "65535") from None
     try:
         serve_module(module, port, announce=announce)
     except OSError as exc:
