@@ -46,3 +46,17 @@ def vented_by_the_controller(path):
     acts = [e for e in events if e["event"] != "exit"]
     return bool(acts) and acts[-1]["event"] == "vent" and not acts[-1]["stuck"] \
         and events[-1]["event"] == "exit" and events[-1]["output_pa"] <= 100.0
+
+
+def wait_for_event(path, event, timeout_s=120.0):
+    """Block until the simulator's state log has ``event`` (a stream has
+    started commanding: "command"; an injected fault has struck: "stuck"),
+    however long a loaded machine takes to start the stream; then return."""
+    import os
+    import time
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if os.path.exists(path) and any(e["event"] == event for e in device_events(path)):
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"the simulator logged no {event!r} within {timeout_s:g} s")

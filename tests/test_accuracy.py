@@ -1,5 +1,8 @@
-"""The default tolerance delivers h0 to 1e-8 relative (issue 2), measured
-against a tight reference (rtol 1e-13) on ordinary and hard cases."""
+"""The default tolerance converges h0 to 1e-8 relative (issue 2): the same
+code at a tight tolerance (rtol 1e-13) as the reference, on ordinary and
+hard cases. This is convergence, not correctness: the answers against an
+independent route (scipy's, with each law's energy written apart) are
+tests/test_independent.py's."""
 import math
 
 import pytest
@@ -18,7 +21,7 @@ def pair():
 
 
 @pytest.mark.parametrize("p, F", CASES)
-def test_default_tolerance_gives_h0_to_1e8(pair, p, F):
+def test_default_tolerance_converges_h0_to_1e8(pair, p, F):
     default, reference = pair
     h = default.solve(p, F).height
     h_ref = reference.solve(p, F).height
@@ -26,7 +29,7 @@ def test_default_tolerance_gives_h0_to_1e8(pair, p, F):
 
 
 @pytest.mark.parametrize("h_mm, F", [(5.0, 1.0), (15.0, 2.0), (0.01, 1.0), (9.0, 0.0)])
-def test_default_tolerance_inverse(pair, h_mm, F):
+def test_default_tolerance_converges_the_inverse(pair, h_mm, F):
     default, reference = pair
     p = default.pressure_for(h_mm * 1e-3, F).pressure
     p_ref = reference.pressure_for(h_mm * 1e-3, F).pressure

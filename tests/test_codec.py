@@ -54,10 +54,11 @@ def test_decoder_yields_only_what_was_sent(case, chunk):
     sent, stream = case
     d = Decoder()
     got = []
-    t0 = time.perf_counter()
     for k in range(0, len(stream), chunk):
         got += d.feed(stream[k:k + chunk])
-    assert time.perf_counter() - t0 < 1.0  # never hangs
+        # its state stays bounded whatever comes (what "never hangs" rests on:
+        # every byte is consumed or dropped, none waits for ever)
+        assert d.buffered <= MAX_FRAME
     for frame in got:
         assert frame in sent
     assert len(got) <= len(sent)

@@ -17,8 +17,9 @@ from membrane._results import buffers
 
 M = Membrane()
 REF = Membrane(rtol=1e-13)
-# h0 at the default rtol 1e-9 is good to about 1e-9 relative
-# (tests/test_accuracy.py); the root tolerance in u (0.1 rtol, the same as
+# h0 at the default rtol 1e-9 converges to about 1e-9 relative of the rtol
+# 1e-13 answer (tests/test_accuracy.py; against an independent route,
+# tests/test_independent.py); the root tolerance in u (0.1 rtol, the same as
 # the bracketed search's) adds at most about dlog(h0)/du * 1e-10 to that
 REL = 2 * M.rtol
 

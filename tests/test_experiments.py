@@ -51,8 +51,11 @@ def test_figures_and_validation_report(tmp_path):
     out = run_cli("figures", "--quick", "--out", tmp_path / "figs", "--doc", doc)
     assert out.returncode == 0, out.stderr
     text = doc.read_text()
+    # the report quotes every number the paper states (the report's own
+    # constants: a check of the report, not of the model; the model against
+    # the paper's measurements, with bounds, is tests/test_paper.py)
     for number in ("2.98", "1.41", "5.34", "2.56", "3.23", "51.23", "12.84", "22.47"):
-        assert number in text  # every number the paper states
+        assert number in text
     m = Membrane()
     total = sum(m.solve(15e3, g * 1e-3 * GRAVITY).height for g in (200, 220, 240)) * 1e3
     assert f"{total:.2f} mm" in text

@@ -106,3 +106,31 @@ def test_nominal_stresses_against_closed_forms(name, kind):
     l = np.linspace(1.05, 3.5 if name == "gent" else 4.0, 25)
     expected = _closed_forms(material, kind, l)
     assert np.allclose(nominal_stress(material, kind, l), expected, rtol=1e-12, atol=0)
+
+
+@pytest.mark.slow
+def test_load_control_in_a_window_returns_the_smallest_stretch_root():
+    """Under a heavy load a Yeoh fit's path turns, and a pressure between its
+    turns holds three equilibria; load control must return the one of the
+    smallest stretch (stable under pressure control). Found by a height scan
+    of pressure_for; then, with the scipy route's own clamp residual, the
+    returned state is a root (its height to 1e-8) and no root lies between
+    the unstretched sheet and it (no sign change on a scan in l0), while
+    two more lie above it: the window is real and the answer is its first."""
+    from scipy_route import shot
+    m = Membrane(material=Yeoh(13871.8, -1132.6, 125.8))
+    f = 2.0 * m.heavy_load() * m.force_scale
+    heights = np.geomspace(3e-4, 0.06, 80)
+    pressures = np.array([m.pressure_for(h, f).pressure for h in heights])
+    peak = int(np.argmax(np.diff(pressures) < 0))
+    valley = peak + int(np.argmax(np.diff(pressures)[peak:] > 0))
+    p = 0.5 * (pressures[peak] + max(pressures[valley], m.p_min(f)))
+    eq = m.solve(p, f)
+    assert height_at(m, p, f, eq.stretch0) == pytest.approx(eq.height, rel=TOL)
+    P, fn = p * m.radius / (2 * m.thickness), f / (2 * m.thickness * m.radius)
+    below = [shot(m.material, P, fn, l0, 1e-9)[0]
+             for l0 in np.linspace(1.0 + 1e-4, eq.stretch0 * (1 - 1e-4), 40)]
+    assert len(set(np.sign(below))) == 1, below
+    above = [shot(m.material, P, fn, l0, 1e-9)[0]
+             for l0 in np.linspace(eq.stretch0 * (1 + 1e-4), 4.0, 60)]
+    assert np.count_nonzero(np.diff(np.sign(above))) == 2, above

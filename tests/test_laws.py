@@ -341,12 +341,14 @@ def test_forward_table_past_the_turning_load_keeps_the_stable_branch(tmp_path):
 @pytest.mark.parametrize("surface", [False, True])
 def test_march_inside_windows_agrees_with_the_path_solve(surface):
     """Load control on random heavy states in and around a Yeoh fit's
-    windows against the path solve called directly (a second method), as
-    `python -m membrane.verification.window_check` does: every disagreement must be one
+    windows against the path solve called directly, as `python -m
+    membrane.verification.window_check` does: every disagreement must be one
     where the height scan shows load control returned the smallest-stretch
     state, and most states take a short search. With the material's
     cold-start surface, Newton from its start below the hump's top replaces
-    the march where it can."""
+    the march where it can. (Both are this package's kernels: a consistency
+    of two of its routes. The answer against an independent route, scipy's,
+    is tests/test_independent.py's window test.)"""
     from membrane.verification.window_check import check
     compared, its, disagree = check(YEOH_ECOFLEX, 60, np.random.default_rng(5), surface)
     assert compared >= 30

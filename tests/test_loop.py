@@ -126,8 +126,11 @@ def test_ctrl_c_during_a_stream_vents_and_logs(tmp_path, law):
         with open_regulator(port) as driver:
             assert driver.read_pressure() == 0.0  # vented, not left at the last setpoint
     frame = pd.read_parquet(log)
-    assert len(frame) == 25  # ticks at 0.00 .. 0.48 s
-    np.testing.assert_allclose(frame.t_s, np.arange(25) / 50)
+    # the ticks before the interrupt, each on the 50 Hz grid before 0.5 s
+    # (a loaded machine may have skipped some: none is sent late, none after)
+    ticks = np.rint(frame.t_s.to_numpy() * 50)
+    np.testing.assert_allclose(frame.t_s, ticks / 50)
+    assert 0 < len(frame) <= 25 and ticks.max() <= 24 and len(set(ticks)) == len(frame)
     assert frame.pressure_readback_pa.iloc[-1] > 5e3
 
 

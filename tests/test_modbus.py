@@ -152,7 +152,9 @@ def test_sigterm_vents_through_the_module(heights, tmp_path):
                                  "--protocol", "modbus", "--port", url, "--force-n", "1",
                                  "--heights", str(long), "--rate-hz", "50"], cwd=ROOT,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(4.0)
+        from sim_helpers import wait_for_event
+        wait_for_event(state, "command")  # streaming, however long the start took
+        time.sleep(0.5)
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=30)
         assert proc.returncode == 143, err

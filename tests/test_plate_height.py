@@ -44,8 +44,10 @@ def test_plate_height_across_contact_laws_and_the_flat_state():
 
 
 def test_stack_plate_heights_at_15_kpa():
-    """The paper's stack at 15 kPa: the issue's 54.69 mm of plate height
-    against the model's 56.99 mm mid-surface total (and the measured 51.23)."""
+    """The paper's stack at 15 kPa: the model's 54.69 mm of plate height and
+    56.99 mm mid-surface total, pinned as regression values (a change to
+    the model shows here); the model against the measured 51.23 mm, with
+    its bound, is tests/test_paper.py."""
     state = Stack.from_masses([0.2, 0.22, 0.24]).solve(15e3)
     assert state.total_height * 1e3 == pytest.approx(56.99, abs=0.01)
     assert state.total_plate_height * 1e3 == pytest.approx(54.69, abs=0.01)

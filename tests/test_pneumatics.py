@@ -214,37 +214,70 @@ def test_design_with_a_rise_time():
     best = json.loads(out.stdout)["best"]
     assert best["rise_ms"] < 1000 and best["radius_mm"] == pytest.approx(15.0)
     m = Membrane(best["radius_mm"] * 1e-3, best["thickness_mm"] * 1e-3)
+    # consistency, not independence: design's figure is the step simulation's
+    # of its own membrane (the command's process and this one reach the states
+    # by other warm starts, 1e-5 apart in pressure: within a part in 1000)
     direct = force_rise_s(m, PneumaticParameters(), 0.010, 0.1 * 9.80665)
-    # the command's process and this one reach the states by other warm starts
-    # (1e-5 apart in pressure): the rises agree to well within a part in 1000
     assert best["rise_ms"] == pytest.approx(direct * 1e3, rel=1e-3)
+    # and a bound from first principles: the air between the pressures of 10 %
+    # and 90 % of the force (the gas law on the model's volumes and the 5 ml of
+    # tubing) cannot pass faster than the valve's choked flow from the supply
+    h, force, rt = 0.010, 0.1 * 9.80665, 287.058 * 293.15
+    mass = []
+    for fraction in (0.1, 0.9):
+        p = m.pressure_for(h, fraction * force).pressure
+        mass.append((p + 101325.0) * (m.force_for(h, p).volume + 5e-6) / rt)
+    choked = 0.05e-3 / 1e5 * 1.185 * (200e3 + 101325.0)  # kg/s, the assumed defaults
+    assert best["rise_ms"] * 1e-3 >= (mass[1] - mass[0]) / choked
     miss = run_cli(*base, "--rise-ms", 0.01)
     assert miss.returncode == 4 and "ms to rise (rise time)" in miss.stderr, miss.stderr
 
 
+def _imc_gains_from_first_principles(h, force, dead_ml, period):
+    """The closed loop's gains at (h, F) written out here (issue 36, item 7):
+    dp/dF from the model's own inverse solves; the chamber's time constant
+    from its capacity (dead volume, the sheet's volume and n P dV/dp, by
+    central differences of Membrane.force_for's volume) over n R T times the
+    valve's gain (ISO 6358's subsonic flow from the 2 bar supply over the
+    2 kPa proportional band); then the IMC rule with the tick as dead time."""
+    from membrane import Membrane
+    m = Membrane()
+    p = m.pressure_for(h, force).pressure
+    dp_df = (m.pressure_for(h, 1.01 * force).pressure
+             - m.pressure_for(h, 0.99 * force).pressure) / (0.02 * force)
+    dp = 1.0
+    dv_dp = (m.force_for(h, p + dp).volume - m.force_for(h, p - dp).volume) / (2 * dp)
+    absolute = p + 101325.0
+    capacity = dead_ml * 1e-6 + m.force_for(h, p).volume + absolute * dv_dp
+    upstream, b, conductance = 200e3 + 101325.0, 0.3, 0.05e-3 / 1e5  # the defaults, assumed
+    r = absolute / upstream
+    flow = conductance * 1.185 * upstream * math.sqrt(1 - ((r - b) / (1 - b)) ** 2)
+    tau = capacity / (287.058 * 293.15 * flow / 2e3)
+    kp = dp_df * tau / (tau + period)
+    return kp, kp / tau, tau
+
+
 def test_closed_loop_gains_come_from_the_plants_time_constant(tmp_path):
     """With effects.pneumatics and a closed loop, the default gains are the
-    IMC rule's (law.default_gains) with the plant's linear time constant at
-    the operating point (the trajectory's middle height, the target's
-    pressure there) in place of the lag; and step --plot draws its traces."""
-    from controller import ForceController
-    from controller.control.law import default_gains
-    from controller.control.pneumatics import MembraneVolumeMap
+    IMC rule's with the plant's linear time constant at the operating point
+    (the trajectory's middle height, the target's pressure there) in place
+    of the lag: against the gains written out from first principles here.
+    A 400 ml dead volume makes the chamber slower than the 50 ms tick, so
+    the gains depend on its time constant (below the tick they would not).
+    Within 0.1 %: the table's slope is a finite difference of its
+    interpolant and the volume map a spline, each within about 1e-4 of the
+    model's own. And step --plot draws its traces."""
     from controller.replay import parse_scene, run_replay
-    from membrane import Membrane, load_table
     from membrane_actuator.shipped import default_table_path
-    text = SHORT.format(effect="pneumatics", line="dead_volume_ml = 5.0") + \
+    text = SHORT.format(effect="pneumatics", line="dead_volume_ml = 400.0") + \
         '[control]\nmode = "closed-loop"\n'
     _, summary = run_replay(parse_scene(text), log=lambda line: None,
                             table=default_table_path(), progress=False)
     control = summary["targets"][0]["control"]
-    fc = ForceController(load_table(default_table_path()))
-    plant = Pneumatics(PneumaticParameters(dead_volume_ml=5.0),
-                       MembraneVolumeMap(Membrane(), 20e3, 0.005, 0.015))
-    tau = plant.time_constant(fc.pressure(0.010, 1.0), 0.010)
-    kp, ki = default_gains(fc, 0.010, 1.0, tau, 1.0 / 20.0)
-    assert control["kp_pa_per_n"] == pytest.approx(kp, rel=1e-9)
-    assert control["ki_pa_per_n_s"] == pytest.approx(ki, rel=1e-9)
+    kp, ki, tau = _imc_gains_from_first_principles(0.010, 1.0, 400.0, 1.0 / 20.0)
+    assert tau > 1.0 / 20.0
+    assert control["kp_pa_per_n"] == pytest.approx(kp, rel=1e-3)
+    assert control["ki_pa_per_n_s"] == pytest.approx(ki, rel=1e-3)
     png = tmp_path / "step.png"
     out = run_cli("step", "--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10, "--plot", png)
     assert out.returncode == 0 and png.stat().st_size > 10_000, out.stderr

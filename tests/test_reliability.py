@@ -7,7 +7,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pandas as pd
@@ -144,12 +143,15 @@ def test_ctrl_c_with_a_regulator_that_does_not_vent_exits_1(tmp_path):
     """The issue's case: Ctrl-C printed "vented the regulator" and exited 130
     with the output up. A flat trajectory keeps the stuck output on its
     command, so only the vent's readback can tell."""
-    with regulator_sim("--ideal", "--stuck-after", 150, "--watchdog-s", 60) as (port, _):
+    from sim_helpers import DEVICE_SIDE, wait_for_event
+    state = tmp_path / "device.jsonl"
+    with regulator_sim("--ideal", "--stuck-after", 150, *DEVICE_SIDE, "--state-log",
+                       state) as (port, _):
         proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "stream",
                                  "--port", port, "--force-n", "1", "--heights",
                                  str(_flat(tmp_path))], cwd=ROOT, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
-        time.sleep(4.0)
+        wait_for_event(state, "stuck")  # the valve stuck, the stream still running
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
@@ -160,14 +162,15 @@ def test_ctrl_c_with_a_regulator_that_does_not_vent_exits_1(tmp_path):
 # ---------------------------------------------------------------- one controller
 @pytest.mark.parametrize("protocol", ["ascii", "modbus"])
 def test_a_second_controller_on_the_port_is_refused_and_the_first_runs_on(tmp_path, protocol):
-    log = tmp_path / "first.parquet"
-    with regulator_sim("--protocol", protocol, "--ideal") as (port, _):
+    from sim_helpers import wait_for_event
+    log, state = tmp_path / "first.parquet", tmp_path / "device.jsonl"
+    with regulator_sim("--protocol", protocol, "--ideal", "--state-log", state) as (port, _):
         first = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "stream",
                                   "--protocol", protocol, "--port", port, "--force-n", "1",
                                   "--heights", str(_flat(tmp_path, 6.0)), "--log", str(log)],
                                  cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                  text=True)
-        time.sleep(3.0)
+        wait_for_event(state, "command")  # the first stream holds the port and streams
         assert first.poll() is None, first.communicate()
         second = run_cli("stream", "--protocol", protocol, "--port", port, "--force-n", 1.5,
                          "--heights", _flat(tmp_path, 1.0))

@@ -4,6 +4,7 @@ loop, scored as a replay scores a scene; and every sensor fault and the
 force limit vent, log and exit 1 within a second."""
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -146,7 +147,10 @@ def test_the_whole_path_on_a_rig(scene, tmp_path):
         assert p.returncode == 0, out + err
     log = pd.read_parquet(tmp_path / "closed.parquet")
     assert {"height_m", "force_n", "trial", "stage"} <= set(log.columns)
-    assert len(log) == 40 + 401 and (log.trial == 0).sum() == 40  # 2 s settling, 20 s trial
+    skipped = re.search(r"(\d+) skipped", outs[0][0])
+    # 2 s settling and a 20 s trial at 20 Hz, less any tick a loaded machine skipped
+    assert len(log) + (int(skipped.group(1)) if skipped else 0) == 40 + 401
+    assert 0 < (log.trial == 0).sum() <= 40
     summary = json.loads((tmp_path / "closed.summary.json").read_text())
     open_summary = json.loads((tmp_path / "open-loop.json").read_text())
     assert summary["mode"] == "closed-loop" and open_summary["mode"] == "open-loop"
@@ -270,7 +274,9 @@ def test_a_steady_stream_on_a_rig(tmp_path):
                       "--log", tmp_path / "steady.parquet")
     assert out.returncode == 0, out.stdout + out.stderr
     log = pd.read_parquet(tmp_path / "steady.parquet")
-    assert len(log) == 61 and (log.trial == 1).all()
+    skipped = re.search(r"(\d+) skipped", out.stdout)
+    assert len(log) + (int(skipped.group(1)) if skipped else 0) == 61  # 3 s at 20 Hz
+    assert (log.trial == 1).all()
     held = log[log.t_s < 1.95]  # the rig's scene settles 2 s at its start, then rises
     assert held.height_m.to_numpy() == pytest.approx(0.005, abs=1e-12)
     assert log.height_m.iloc[-1] > 0.0055

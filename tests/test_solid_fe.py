@@ -100,6 +100,12 @@ def test_without_felupe_the_command_says_how_to_install_it():
     assert 'pip install "membrane-actuator[fe]"' in r.stderr and "Traceback" not in r.stderr
 
 
+# |solid - membrane| / membrane h0 at the test's state, 2 elements through the
+# thickness, measured 2026-12-21 (the thick sheet's own difference, per law)
+SOLID_DIFFERENCE = {"mooney-rivlin": 0.013, "gent": 0.047, "yeoh": 0.069, "ogden": 0.0014,
+                    "neo-hookean": 0.052}
+
+
 def _each_law():
     """One sheet of every registered law (its defaults), and neo-Hookean."""
     from membrane.materials import MATERIALS, NeoHookean
@@ -114,17 +120,20 @@ def test_every_law_crosschecks(material):
     defaults on the default sheet (4 kPa and 50 g at Mooney-Rivlin's
     modulus, scaled by the law's), no validity warning, 2 elements through
     the thickness: the solid's mid-surface lies within 10 % of membrane
-    theory's. Measured 2026-12-17 on 4 elements: 0.3 % (Ogden) to 6.1 %
-    (Yeoh), the thick sheet's own difference; 2 elements change it by
-    0.9 % at most. A solid form off by a factor 1.25 in its modulus moves
-    the height by 10.7 % (Mooney-Rivlin), past the bound."""
+    theory's by each law's own measured difference plus 2 % (the mesh's
+    0.9 %, 2 against 4 elements, and as much again). Measured 2026-12-21 on
+    these 2 elements (SOLID_DIFFERENCE); on 4 elements 2026-12-17: 0.3 %
+    (Ogden) to 6.1 % (Yeoh), the thick sheet's own difference. A solid form
+    off by 25 % in its modulus moves h0 by 10.7 % (Mooney-Rivlin), past
+    every law's bound."""
     scale = material.modulus / 8045.0
     p, f = 4e3 * scale, 0.05 * GRAVITY * scale
     m = Membrane(material=material)
     eq = m.solve(p, f)
     assert not eq.warnings, eq.warnings
     fe = solve_solid(m, p, f, 2)
-    assert fe.mid_height == pytest.approx(eq.height, rel=0.10), material.describe()
+    bound = SOLID_DIFFERENCE[material.spec().split(":")[0]] + 0.02
+    assert fe.mid_height == pytest.approx(eq.height, rel=bound), material.describe()
     assert fe.force == pytest.approx(f, rel=2e-4)
 
 

@@ -187,6 +187,8 @@ def test_a_scheduler_and_workers_from_dasks_command_line(tmp_path, campaign, das
     while time.monotonic() < deadline and len(list(runs.glob("*.json"))) < 2:
         time.sleep(0.05)
     workers[0].send_signal(signal.SIGKILL)
+    done_at_kill = len(list(runs.glob("*.json")))
+    assert done_at_kill < 12, "the campaign finished before the worker was killed"
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, out + err
     rows = _rows(killed)

@@ -4,7 +4,8 @@ The threshold (membrane.validity.RING_SCALE) is read off the solid FE map,
 docs/validity_map.csv (python -m membrane_actuator.reports.validity_map). These tests check
 the committed map against the code: that the map's membrane states are
 today's, that the threshold covers every case the map finds unreliable,
-and that the warning fires exactly where the threshold says.
+and that the warning fires exactly where the threshold says; and the
+threshold on cases the map does not hold, solved afresh by the solid model.
 """
 import json
 import os
@@ -53,7 +54,9 @@ def test_solve_json_carries_the_warnings():
 def test_the_threshold_covers_every_unreliable_mapped_case(fe_map):
     """Every mapped case off by more than RELIABLE_ERROR has a ring below
     RING_SCALE sqrt(h r0); and the threshold is not so wide that it warns on
-    most reliable cases (it is read off the map, not padded)."""
+    most reliable cases. (The threshold was read off this map, so this is a
+    check that the constant still matches its source; cases the map does
+    not hold are the next test's.)"""
     from membrane_actuator.reports.validity_map import measured_ring_scale
     assert fe_map.fe_ok.all()
     bad = fe_map.rel_diff_mid.abs() > RELIABLE_ERROR
@@ -67,6 +70,27 @@ def test_the_threshold_covers_every_unreliable_mapped_case(fe_map):
     # a ring in thicknesses alone does not separate them (why sqrt(h r0)):
     # some reliable thick-sheet ring is narrower, in h, than an unreliable thin one
     assert fe_map.ring_thicknesses[~bad].min() < fe_map.ring_thicknesses[bad].max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("above_p_min, unreliable", [(0.6, True), (4.0, False)])
+def test_the_threshold_on_cases_the_map_does_not_hold(above_p_min, unreliable):
+    """Held out: a 1.7 mm sheet (h/r0 = 0.113, between the map's 0.1 and
+    0.133) under 150 g, solved afresh by the solid FE model (felupe: an
+    implementation this package did not write). Just above p_min the ring is
+    0.6 sqrt(h r0): warned, and the solid's height is off by far more than
+    RELIABLE_ERROR; at 5 p_min the ring is 1.6 sqrt(h r0): not warned, and
+    within it. A threshold read too narrow fails the first, one whose
+    warning stays silent on a bad state the second's converse."""
+    pytest.importorskip("felupe", reason='felupe not installed: pip install -e ".[fe]"')
+    from membrane.applications.solid_fe import solve_solid
+    m = Membrane(0.015, 1.7e-3)
+    force = 0.15 * GRAVITY
+    p = m.p_min(force) * (1.0 + above_p_min)
+    eq = m.solve(p, force)
+    error = abs(solve_solid(m, p, force, 2).mid_height - eq.height) / eq.height
+    assert bool(warnings_for(eq)) == unreliable
+    assert (error > RELIABLE_ERROR) == unreliable, error
 
 
 def test_the_map_is_of_todays_membrane_model(fe_map):

@@ -44,6 +44,11 @@ class Decoder:
         self._buf = bytearray()
         self.rejected = 0  # frames dropped: bad checksum, bad layout, too long
 
+    @property
+    def buffered(self):
+        """Bytes held for a frame not complete yet (at most MAX_FRAME after a feed)."""
+        return len(self._buf)
+
     def feed(self, data):
         """Add bytes; return the list of (seq, fields) of complete valid frames."""
         self._buf += data

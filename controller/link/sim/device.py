@@ -7,8 +7,9 @@ For tests that must tell a controller's vent from the device's own, the
 device can keep its output when its client goes away (``disconnect_vent``
 False) and write what vented it to a state log (``state_log``, JSON lines):
 ``command`` when a command first raises the output from vented, ``vent``
-for a commanded vent, ``watchdog`` and ``disconnect`` for its own, and
-``exit`` with the output when it stops."""
+for a commanded vent, ``watchdog`` and ``disconnect`` for its own, ``stuck``
+when an injected stuck valve takes hold, and ``exit`` with the output when
+it stops."""
 import json
 import math
 import time
@@ -41,6 +42,8 @@ class SimulatedDevice:
     def admit(self):
         """Count one request; False if a fault says to stay silent."""
         self.requests += 1
+        if self.stuck_after is not None and self.requests == self.stuck_after + 1:
+            self._record("stuck")
         if self.exit_after is not None and self.requests > self.exit_after:
             self.stopped = True
             return False
@@ -94,7 +97,7 @@ class SimulatedDevice:
             self.vent("disconnect")
 
     def _record(self, event, **fields):
-        if event != "command":
+        if event not in ("command", "stuck"):
             self._raised = False
         if self._log is not None:
             now = self.clock()
