@@ -1,6 +1,7 @@
 """calibrate (issue 27, item 5): a rig's sensors from its own readings, into a
-copy of the device profile, against the simulated rig (no noise: the
-figures are exact to a count)."""
+copy of the device profile, against the simulated rig (its sensors with two
+counts of noise, as live inputs have: the figures are exact to the noise's
+mean over the reads, a count)."""
 import pytest
 
 from cli_helpers import run_cli
@@ -18,6 +19,10 @@ h_turn_mm = 12.0
 trial_s = 4.0
 [targets]
 force_n = [1.0]
+[effects.force_noise]
+sigma_n = 0.002
+[effects.position_noise]
+sigma_m = 5e-6
 """
 
 
@@ -59,18 +64,23 @@ def test_tare_and_height_then_span(tmp_path, scene):
     assert mine.read_text() == before
     copy = tmp_path / "mine.calibrated.toml"
     tared = load_profile(copy)
-    assert tared.sensor("force").offset == 0.0  # vented, bare: 0 counts
-    assert tared.sensor("height").offset == pytest.approx(0.0, abs=1e-12)  # 2400 counts
+    # vented, bare: 0 N reads 0 counts, the noise clipped at the register's 0
+    assert tared.sensor("force").offset == pytest.approx(0.0, abs=2e-3 * 2)
+    # 6 mm reads 2400 counts: the offset within a count and a half of 0
+    assert tared.sensor("height").offset == pytest.approx(0.0, abs=2.5e-6 * 1.5)
     text = copy.read_text()
-    assert "offset = 0         # N at 0 V (the tare sets it)" in text, text  # its comment kept
+    assert "         # N at 0 V (the tare sets it)" in text, text  # its comment kept
     assert "# channel 3" in text and text.startswith("# calibrated from mine.toml on ")
     with regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0", "--ideal",
                        "--rig", scene, "--calibration-mass-g", 100) as (port, _):
         out = run_cli("calibrate", "--protocol", "modbus", "--port", port, "--device-profile",
                       copy, "--span-mass-g", 100, "--reads", 5, "--out", tmp_path / "final.toml")
     assert out.returncode == 0, out.stdout + out.stderr
-    scale = load_profile(tmp_path / "final.toml").sensor("force").scale
-    assert scale == pytest.approx(0.1 * 9.80665 / 981) and scale == pytest.approx(1e-3, rel=1e-3)
+    final = load_profile(tmp_path / "final.toml").sensor("force")
+    # 100 g is 981 counts above the tared zero, to the noise's mean (a count)
+    zero = -tared.sensor("force").offset / 2e-3
+    assert final.scale == pytest.approx(0.1 * 9.80665 / (981 - zero), rel=2e-3)
+    assert final.scale == pytest.approx(1e-3, rel=3e-3)
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -106,5 +116,49 @@ def test_calibrate_then_stream_over_modbus_tcp(tmp_path, scene):
                       "--duration-s", 1, "--rate-hz", 20, "--log", log)
     assert out.returncode == 0, out.stdout + out.stderr
     frame = pd.read_parquet(log)
-    assert (frame.height_m - 6e-3).abs().max() <= 3e-6
+    assert (frame.height_m - 6e-3).abs().max() <= 5 * 5e-6  # its noise: 5 sigma
     assert (frame.force_n.iloc[1:] - 1.0).abs().max() < 0.01, frame.force_n.describe()
+
+
+@pytest.mark.parametrize("case, needle", [
+    ("span without the mass", "force sensor: the mass moves the reading"),
+    ("span from a wrong zero", "force sensor: the span would change the scale"),
+    ("height at its rail", "height sensor: reads 65535, the rail of its register"),
+    ("force at its rail", "force sensor: reads 65535, the rail of its register"),
+    ("a noiseless input", "force sensor: reads 0 on every one of 20 reads"),
+])
+def test_calibrate_refuses_noise_a_rail_and_a_dead_input(tmp_path, scene, case, needle):
+    """Issue 37, item 3: a span with no mass on the cell (the noise alone:
+    it wrote scales of 1.6 or -1.7), a span from a wrong zero (an
+    untared cell: it gave 396x), a sensor stuck at its rail (it calibrated
+    a height offset of -0.159 m) and an input with no noise at all are
+    sensor faults naming the sensor and why, and write nothing. (A zero 900
+    counts off leaves 81 of the mass's 981: a scale 12x the datasheet's.)"""
+    text = open(RIG).read()
+    profile = tmp_path / "rig.toml"
+    if case == "span from a wrong zero":
+        text = text.replace("offset = 0.0           # N at 0 V", "offset = -0.9          # N at 0 V")
+    profile.write_text(text)
+    sim = ["--protocol", "modbus", "--port", "socket://127.0.0.1:0", "--ideal", "--rig", scene]
+    calibrate = ["calibrate", "--protocol", "modbus", "--device-profile", profile,
+                 "--out", tmp_path / "out.toml"]
+    if case.startswith("span"):
+        calibrate += ["--span-mass-g", 100]
+        if case == "span from a wrong zero":
+            sim += ["--calibration-mass-g", 100]
+    elif case == "height at its rail":
+        sim += ["--sensor-fault", "height:out-of-range"]
+        calibrate += ["--height-mm", 6]
+    else:
+        calibrate += ["--tare"]
+        if case == "force at its rail":
+            sim += ["--sensor-fault", "force:out-of-range"]
+        else:
+            quiet = tmp_path / "quiet.toml"
+            quiet.write_text(STILL.split("[effects.force_noise]")[0])
+            sim[sim.index(scene)] = quiet
+    with regulator_sim(*sim) as (port, _):
+        out = run_cli(*calibrate[:1], "--port", port, *calibrate[1:])
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert not (tmp_path / "out.toml").exists()

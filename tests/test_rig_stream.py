@@ -89,37 +89,74 @@ def test_the_timeline_is_the_replays():
 
 
 @pytest.mark.nojit
-def test_the_sensor_watch():
-    """The force limit; a live reading that sticks is frozen after the
-    window; a still, noiseless one is not, unless the command moves a force."""
-    from controller.errors import RigLimit, SensorFault
+def _watch(closed_loop=False, period=0.05):
+    """A SensorWatch on the default table with the shipped rig's sensors."""
+    from controller import ForceController
+    from controller.link.model_check import ModelCheck, SaturationCheck
     from controller.link.sensed import SensorWatch
-    rng = np.random.default_rng(5)
+    from membrane import load_table
+    from membrane_actuator.shipped import default_table_path
+    fc = ForceController(load_table(default_table_path()))
+    model = ModelCheck(fc, period, 424.0, 1e-3, 2.5e-6, 10.0)
+    saturation = SaturationCheck(period, 20e3, 10.0) if closed_loop else None
+    return SensorWatch(4.0, period, model, saturation), fc
+
+
+def test_the_sensor_watch():
+    """The force limit; against the model (issue 37): a reading the model
+    explains is never a fault, however still (a noise-free sensor on a held
+    plate, or one toggling a count then holding: item 10); one frozen while
+    the model moves, or whose noise about the model stops, is; a force the
+    model cannot explain at the pressure and height read with it is (the
+    issue's unconnected load cell: 0 N at 20 kPa and 5.5 mm, where the model
+    gives 10.3 N); and a closed loop held at its ceiling, its error not
+    closing, is."""
+    from controller.errors import RigLimit, SensorFault
     from controller.link.register_map import load_profile
     from membrane_actuator.shipped import find
+    rng = np.random.default_rng(5)
     force = load_profile(find("generic_aio_rig", "devices")).sensor("force")
-    assert not force.in_range(float("nan")) and not force.in_range(10.001)
-    assert force.in_range(0.0) and force.in_range(10.0)
-    watch = SensorWatch(5.0, 0.05, 300.0)
-    with pytest.raises(RigLimit, match="force sensor: reads 5.1 N, above the force limit 5"):
-        watch.check({"force": 5.1, "height": 0.01}, 1000.0)
-    watch = SensorWatch(5.0, 0.05, 300.0)
-    for k in range(40):  # a still plate, no noise, a steady command: nothing wrong
-        watch.check({"height": 0.01, "force": 1.0}, 3000.0)
-    for k in range(20):  # noisy and live ...
-        watch.check({"height": 0.01 + 1e-4 * rng.normal(), "force": 1.0}, 3000.0)
+    assert not force.in_range(float("nan")) and not force.in_range(10.021)
+    # the range's 20 counts of noise either side (a tared cell at rest, issue 39)
+    assert force.in_range(0.0) and force.in_range(10.019) and force.in_range(-0.019)
+    watch, fc = _watch()
+    with pytest.raises(RigLimit, match="force sensor: reads 4.1 N, above the force limit 4"):
+        watch.check({"force": 4.1, "height": 0.01}, 9088.0)
+    watch, fc = _watch()
+    p = fc.pressure(0.010, 1.0)
+    for k in range(40):  # a still plate, no noise, the force the model gives: nothing wrong
+        watch.check({"height": 0.010, "force": 1.0}, p)
+    for k in range(40):  # a count either way, then holding still: still the model's
+        watch.check({"height": 0.010, "force": 1.0 + 1e-3 * (k % 2) * (k < 20)}, p)
+    watch, fc = _watch()
+    for k in range(40):  # both sensors noisy about the model, as live inputs are ...
+        watch.check({"height": 0.010 + 1e-4 * rng.normal(),
+                     "force": 1.0 + 1e-2 * rng.normal()}, p)
     with pytest.raises(SensorFault, match=r"height sensor: frozen at .* for 10 reads "
-                                          r"\(0.5 s\) while it had been changing"):
-        for k in range(11):  # ... then stuck
-            watch.check({"height": 0.0123, "force": 1.0}, 3000.0)
-    watch = SensorWatch(5.0, 0.05, 300.0)
-    with pytest.raises(SensorFault, match="force sensor: frozen at 1 N .* while the command "
-                                          "moved"):
-        for k in range(40):  # the command moves 500 Pa a window: a live force would follow
-            watch.check({"height": 0.01, "force": 1.0}, 3000.0 + 50.0 * k)
-    watch = SensorWatch(5.0, 0.05, 300.0)
-    for k in range(40):  # the height does not follow the command: no fault
-        watch.check({"height": 0.01, "force": 1.0 + 0.01 * k}, 3000.0 + 50.0 * k)
+                                          r"\(0.5 s\) after it had jittered"):
+        for k in range(11):  # ... then the height stuck
+            watch.check({"height": 0.01001, "force": 1.0 + 1e-2 * rng.normal()}, p)
+    watch, fc = _watch()
+    with pytest.raises(SensorFault, match="force sensor: frozen at 1 N .* while the model's "
+                                          "force moved"):
+        for k in range(40):  # the pressure rises 50 Pa a tick: a live force would follow
+            watch.check({"height": 0.010, "force": 1.0}, p + 50.0 * k)
+    watch, fc = _watch()
+    for k in range(40):  # the force follows the model as the pressure rises: no fault
+        pk = p + 50.0 * k
+        watch.check({"height": 0.010, "force": watch.model.force_at(0.010, pk)}, pk)
+    watch, fc = _watch()
+    with pytest.raises(SensorFault, match="force sensor disagrees with the model: reads 0 N, "
+                                          "the model gives 4 N .the table's end. at 20.0 kPa "
+                                          "and 5.50 mm"):
+        for k in range(11):
+            watch.check({"height": 0.0055, "force": 0.0}, 20e3)
+    watch, fc = _watch(closed_loop=True)
+    watch.model = None  # the loop's limits alone
+    with pytest.raises(RigLimit, match="held its 20 kPa ceiling for 2 s with the force 0 N "
+                                       "against a target of 1 N"):
+        for k in range(41):
+            watch.check({"height": 0.0055, "force": 0.0}, 20e3, 20e3, 1.0)
 
 
 def test_the_whole_path_on_a_rig(scene, tmp_path):
@@ -282,3 +319,67 @@ def test_a_steady_stream_on_a_rig(tmp_path):
     assert log.height_m.iloc[-1] > 0.0055
     settled = held[held.t_s > 1.0]
     assert settled.force_n.mean() == pytest.approx(1.0, rel=0.02), settled.force_n.describe()
+
+
+# exp2_lag's effects (the lag alone: a noise-free rig), one target, its
+# 120 s trial shortened to 12 s, its 5 s settling to 2 s
+NOISE_FREE = """[run]
+name = "exp2_lag_short"
+rate_hz = 20
+trials = 1
+settle_s = 2
+[trajectory]
+h_start_mm = 5
+h_turn_mm = 15
+trial_s = 12
+[targets]
+force_n = [1.0]
+[effects.lag]
+time_constant_s = 0.3
+"""
+
+
+def test_a_noise_free_rig_streams_to_its_end(tmp_path):
+    """Issue 37, item 10: a noise-free scene on the simulated rig (the load
+    cell's reading flickers a count and holds, as a quantised noiseless
+    input does) is not taken for a frozen sensor: the model explains it."""
+    from cli_helpers import run_cli
+    scene = tmp_path / "quiet.toml"
+    scene.write_text(NOISE_FREE)
+    with regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0",
+                       "--rig", scene) as (port, _):
+        out = run_cli("stream", "--protocol", "modbus", "--port", port, "--sensors",
+                      "--scene", scene, "--log", tmp_path / "run.parquet", timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    log = pd.read_parquet(tmp_path / "run.parquet")
+    assert log.force_n.diff().eq(0).rolling(10).sum().max() >= 8  # it did hold still
+
+
+def test_an_unconnected_load_cell_is_caught_by_the_model(tmp_path):
+    """Issue 37, item 1: the force register on an unconnected channel (0 V:
+    0 N, inside the range), the closed loop integrating alone (kp 0): the
+    stream stops within a second of the pressure rising, naming the force
+    and the model's, vented, exit 1 (it had driven the pressure to the
+    ceiling, the force reading 0 N throughout, exit 0)."""
+    from cli_helpers import run_cli
+    from sim_helpers import DEVICE_SIDE, device_events, vented_by_the_controller
+    scene = tmp_path / "ideal.toml"
+    scene.write_text(NOISE_FREE.split("[effects.lag]")[0])  # the K8P as its profile says
+    profile = tmp_path / "miswired.toml"
+    text = open(os.path.join(ROOT, "devices", "generic_aio_rig.toml")).read()
+    profile.write_text(text.replace("register = 2           # channel 3",
+                                    "register = 5           # channel 6: nothing there"))
+    state = tmp_path / "device.jsonl"
+    with regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0", "--rig", scene,
+                       *DEVICE_SIDE, "--state-log", state) as (port, _):  # wired as shipped
+        out = run_cli("stream", "--protocol", "modbus", "--port", port, "--sensors",
+                      "--device-profile", profile, "--force-n", 1, "--duration-s", 30,
+                      "--rate-hz", 20, "--mode", "closed-loop", "--kp-pa-per-n", 0,
+                      "--ki-pa-per-n-s", 3000, "--force-limit-n", 2,
+                      "--log", tmp_path / "run.parquet", timeout=120)
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "force sensor disagrees with the model: reads 0 N" in out.stderr, out.stderr
+    assert "vented the regulator" in out.stderr
+    assert vented_by_the_controller(state), device_events(state)
+    log = pd.read_parquet(tmp_path / "run.parquet")
+    assert (log.force_n == 0).all() and log.pressure_setpoint_pa.max() < 20e3

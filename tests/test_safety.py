@@ -224,3 +224,29 @@ def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     frame = pd.read_parquet(out / "timeseries.parquet")
     assert 0 < len(frame) < 2 * 100 * 2401  # some ticks, not the whole scene
     assert int(err.split("after ")[1].split()[0]) == len(frame)
+
+
+@pytest.mark.parametrize("protocol", ["ascii", "modbus"])
+@pytest.mark.parametrize("second", [signal.SIGINT, signal.SIGTERM])
+def test_a_second_signal_during_the_vent_waits_for_it(tmp_path, protocol, second):
+    """Issue 37, item 2: Ctrl-C, then 20 ms later a second Ctrl-C or a
+    SIGTERM, while the vent's read-back follows the K8P's 30 ms lag down
+    (about 0.14 s): the second signal waits until the vent is read back;
+    the exit status is the first's (130), the vent reported and seen from
+    the device's side. (It aborted the read-back: "could not vent", exit 1.)"""
+    from sim_helpers import DEVICE_SIDE, device_events, vented_by_the_controller, wait_for_event
+    state, log = tmp_path / "device.jsonl", tmp_path / "log.parquet"
+    port_kind = "pty" if protocol == "ascii" else "socket://127.0.0.1:0"
+    with regulator_sim("--protocol", protocol, "--port", port_kind, *DEVICE_SIDE,
+                       "--state-log", state) as (port, _):
+        proc = _start_stream(port, _heights(tmp_path), log, "--protocol", protocol)
+        wait_for_event(state, "command")
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.02)
+        proc.send_signal(second)
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert "interrupted (Ctrl-C)" in err and "vented the regulator" in err, err
+    assert "Traceback" not in err
+    assert vented_by_the_controller(state), device_events(state)

@@ -29,12 +29,38 @@ SPIN_S = 0.001  # the last millisecond before a tick is waited by spinning, not 
 # inside a C callback (numba loading or compiling a kernel prints "Exception
 # ignored" and carries on), and a lost Ctrl-C must not leave a stream running.
 _pending_signal = None
+# Once a signal has asked the command to stop, or a vent is under way, a
+# further signal (a second Ctrl-C, a SIGTERM from `timeout`) is held, not
+# raised: raised inside the vent it aborted the vent's read-back, and could
+# stop its write. A held signal raises once the vent is done only where the
+# vent ended a run that had finished; otherwise the first cause stands.
+_stopping = False
+_venting = False
+_held = None
 
 
 def note_signal(exc_type):
     """Record that a signal asked for exc_type (KeyboardInterrupt, Terminated)."""
     global _pending_signal
     _pending_signal = exc_type
+
+
+def signal_may_raise(exc_type):
+    """Asked by a signal handler before it raises exc_type: True the first
+    time (the command stops); False while a stop or a vent is under way, the
+    signal held for after the vent."""
+    global _stopping, _held
+    if _stopping or _venting:
+        _held = _held or exc_type
+        return False
+    _stopping = True
+    return True
+
+
+def reset_signals():
+    """A command has ended: no signal pending, held or stopping."""
+    global _pending_signal, _stopping, _venting, _held
+    _pending_signal, _stopping, _venting, _held = None, False, False, None
 
 
 def _raise_pending():
@@ -187,6 +213,10 @@ class ControlLoop:
         finally:
             if vent_at_end or not completed:
                 self.vented = self._vent()
+        global _held
+        held, _held = _held, None
+        if held is not None:  # a signal came during the vent of a finished run
+            raise held()
         return self.ticks_done
 
     def _check_gap(self, since, now, t, where):
@@ -198,9 +228,14 @@ class ControlLoop:
             "it has vented, and the stream stops rather than re-pressurise the rig unannounced")
 
     def _vent(self):
+        """Vent through the port, every signal held meanwhile."""
+        global _venting
+        _venting = True
         try:
             self.port.vent()
             return True
         except self.vent_errors as exc:
             self.vent_error = exc
             return False
+        finally:
+            _venting = False

@@ -184,6 +184,13 @@ class SetpointChain:
         """How many commands each stage changed, by the stage's class name."""
         return {type(s).__name__: s.limited for s in self.stages}
 
+    @property
+    def ceiling_pa(self):
+        """Pa, the highest command the chain lets through (its ceiling's and
+        its device range's lower top; inf without either)."""
+        tops = [s.max_pa for s in self.stages if isinstance(s, (SafetyCeiling, DeviceRange))]
+        return min(tops) if tops else math.inf
+
     @classmethod
     def for_profile(cls, profile, ceiling_pa=20e3, rate_kpa_s=None):
         """The standard chain for a regulator: the ceiling, the device's range,

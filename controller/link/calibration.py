@@ -5,12 +5,15 @@ With the plate resting and the regulator vented (read back as vented):
 - the force sensor's zero (a tare): the offset that makes the mean reading 0 N;
 - its span from one known mass on the load cell: the scale that makes the
   mean reading, less the zero, m g (standard gravity; the zero is the
-  profile's, so tare first);
+  profile's, so tare first), where the mass moves the reading well clear of
+  its noise and the scale stays within a factor of the datasheet's;
 - the height sensor's offset from one known height: the offset that makes
   the mean reading that height (its scale is the sensor's datasheet's).
 
-The result is a copy of the profile's text with those keys changed, every
-comment kept, checked by parsing it again.
+Every figure is the mean of a number of reads; a read at the register's
+rail, or reads all of one count, are a sensor fault (a live analogue input
+shows noise). The result is a copy of the profile's text with those keys
+changed, every comment kept, checked by parsing it again.
 """
 import math
 import re
@@ -20,31 +23,88 @@ from ..errors import InvalidSetting, SensorFault
 
 G_STANDARD = 9.80665  # m/s^2, standard gravity (ISO 80000-3): a mass's weight
 READS = 20  # reads averaged per figure: the counts' noise falls by sqrt(READS)
+# Assumed: a span is measured only where the mass moves the reading by at
+# least this many times the reads' own standard deviation (and by more than
+# SPAN_MIN_COUNTS): below that, the scale is the noise's, not the mass's.
+SPAN_NOISE_MULTIPLE = 20.0
+SPAN_MIN_COUNTS = 10.0
+# Assumed: a datasheet's scale is right to within this factor; a span that
+# would change it by more was measured from a wrong zero (a cell never tared,
+# or tared with the mass on) or with the mass off the cell.
+SPAN_FACTOR_MAX = 3.0
 
 
 def read_counts(driver, sensor, reads=READS):
     """(mean, standard deviation) of ``reads`` reads of a sensor's register,
-    in counts (the profile's scale and offset are what is being set)."""
+    in counts (the profile's scale and offset are what is being set).
+
+    Raises
+    ------
+    SensorFault
+        A read at the register's rail (a broken wire, an input past its
+        range), or every read the same count (an analogue input shows noise;
+        a frozen or unconnected one does not), naming the sensor.
+    """
     counts = [driver.read_sensor_counts(sensor) for _ in range(int(reads))]
-    return statistics.fmean(counts), (statistics.stdev(counts) if len(counts) > 1 else 0.0)
+    lo, hi = sensor.raw_range
+    # the rails: the register's top, and its bottom where that is not 0 (a
+    # unipolar input at 0 V reads 0, its noise clipped there: a sensor at
+    # rest, not a broken wire; one that reads nothing else has no noise)
+    rails = (hi,) if lo == 0 else (lo, hi)
+    rail = next((c for c in counts if c in rails), None)
+    if rail is not None:
+        raise SensorFault(f"{sensor.name} sensor: reads {rail:g}, the rail of its register "
+                          f"({sensor.kind}): a broken wire or an input past its range; a "
+                          "rail cannot be calibrated")
+    sd = statistics.stdev(counts) if len(counts) > 1 else 0.0
+    if sd == 0.0:
+        raise SensorFault(f"{sensor.name} sensor: reads {counts[0]:g} on every one of "
+                          f"{len(counts)} reads: a live analogue input shows a count or more "
+                          "of noise; a frozen or unconnected one cannot be calibrated")
+    return statistics.fmean(counts), sd
 
 
 def tare(sensor, mean_counts):
-    """{"offset": N}: the force sensor reads 0 at ``mean_counts``."""
-    return {"offset": -sensor.scale * mean_counts}
+    """{"offset": N, "tared_counts": counts}: the force sensor reads 0 at
+    ``mean_counts`` (kept in the profile, for the messages after it)."""
+    return {"offset": -sensor.scale * mean_counts, "tared_counts": mean_counts}
 
 
-def span(sensor, mean_counts, mass_kg):
+def span(sensor, mean_counts, mass_kg, sd_counts=0.0):
     """{"scale": N per count, "offset": N}: ``mass_kg`` on the load cell reads
-    its weight, the zero (the counts of the profile's 0 N) kept at 0 N."""
+    its weight, the zero (the counts of the profile's 0 N) kept at 0 N.
+
+    Raises
+    ------
+    SensorFault
+        The mass moves the reading by less than SPAN_NOISE_MULTIPLE times
+        the reads' standard deviation ``sd_counts`` (or SPAN_MIN_COUNTS), the
+        reading falls with the mass on, or the new scale is more than
+        SPAN_FACTOR_MAX from the profile's: each named, with its reason.
+    """
     zero = -sensor.offset / sensor.scale
     if not (math.isfinite(mass_kg) and mass_kg > 0.0):
         raise InvalidSetting(f"mass {mass_kg!r} kg: must be finite and > 0")
-    if abs(mean_counts - zero) < 1.0:
-        raise SensorFault(f"force sensor: reads {mean_counts:.1f} counts with the mass on and "
-                          f"{zero:.1f} at its zero: the mass does not move it (is it on the "
-                          "load cell? was it tared with the mass on?)")
-    scale = mass_kg * G_STANDARD / (mean_counts - zero)
+    change = mean_counts - zero
+    needed = max(SPAN_NOISE_MULTIPLE * sd_counts, SPAN_MIN_COUNTS)
+    if abs(change) < needed:
+        raise SensorFault(f"force sensor: the mass moves the reading {abs(change):.1f} counts "
+                          f"from its zero ({zero:.1f}), less than {needed:.1f} "
+                          f"({SPAN_NOISE_MULTIPLE:g} times the reads' noise, sd "
+                          f"{sd_counts:.2f}): the scale would be the noise's (is the mass on "
+                          "the load cell? was it tared with the mass on?)")
+    scale = mass_kg * G_STANDARD / change
+    if scale * sensor.scale <= 0.0:
+        raise SensorFault(f"force sensor: the reading moves {change:.1f} counts the other way "
+                          "with the mass on (a load cell wired in reverse, or pressed from "
+                          "below): a span needs the mass to raise the force read")
+    factor = abs(scale / sensor.scale)
+    if not 1.0 / SPAN_FACTOR_MAX <= factor <= SPAN_FACTOR_MAX:
+        raise SensorFault(f"force sensor: the span would change the scale {factor:.3g}x (to "
+                          f"{scale:.4g} N per count from {sensor.scale:.4g}), more than the "
+                          f"{SPAN_FACTOR_MAX:g}x a datasheet's scale is off by: its zero is "
+                          "wrong (calibrate --tare first, the load cell bare) or the mass "
+                          "is not on it")
     return {"scale": scale, "offset": -scale * zero}
 
 

@@ -233,8 +233,7 @@ class ModbusDriver(RegulatorDriver):
         for s in self.device.sensors:
             value = s.value(s.decode(registers[s.name]))
             if not s.in_range(value):
-                raise SensorFault(f"{s.name} sensor: reads {value:.6g} {s.unit}, outside its "
-                                  f"range {s.low:g} to {s.high:g} {s.unit}")
+                raise SensorFault(s.out_of_range(value))
             out[s.name] = value
         return out
 

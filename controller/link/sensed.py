@@ -9,20 +9,20 @@ command line exits 1), naming the sensor:
 - a measured force above the force limit (RigLimit);
 - a reading outside the sensor's range or a Modbus exception on its
   register (SensorFault, from ``ModbusDriver.read_sensors``);
-- a frozen reading (SensorFault): one value, unchanged over ``FROZEN_S``,
-  where the reading had been live (it changed on at least half the reads of
-  the window before) or, for a force other than 0, the command moved by
-  more than the regulator's read-back tolerance meanwhile. A reading with
-  no noise that holds still (a noiseless simulation, a held stage) is not
-  told from a frozen one unless the command moves the force;
+- a reading the membrane model cannot explain (SensorFault,
+  ``model_check.ModelCheck``): the force against the model's at the
+  pressure read back and the height, for longer than MODEL_S; a reading
+  frozen where the model says it should move, or where its noise about the
+  model has gone;
+- a closed loop held at its ceiling or floor with its error not closing
+  (RigLimit, ``model_check.SaturationCheck``);
 - a plate outside the table's heights (RigLimit), unless clamping was asked.
 """
 import math
 from collections import deque
 
-import numpy as np
-
 from ..errors import RigLimit, SensorFault
+from .model_check import ModelCheck, SaturationCheck
 from .stream import STATUS_HZ, _StreamWorld, drive, readback_watch
 
 SENSED_COLUMNS = ("t_s", "height_m", "force_n", "force_target_n", "pressure_setpoint_pa",
@@ -34,7 +34,6 @@ SENSED_COLUMNS = ("t_s", "height_m", "force_n", "force_target_n", "pressure_setp
 # FROZEN_READS reads however slow the stream.
 FROZEN_S = 0.5
 FROZEN_READS = 5
-LIVE_FRACTION = 0.5  # of the window before's reads that changed: the reading was live
 
 
 class SensorWatch:
@@ -46,51 +45,48 @@ class SensorWatch:
         N, the largest force the rig may measure.
     period : float
         s, one tick.
-    tolerance_pa : float
-        Pa, the regulator's read-back tolerance: a command that moved by more
-        than this should move a live reading.
+    model : ModelCheck, optional
+        The readings against the membrane model (None: not checked).
+    saturation : SaturationCheck, optional
+        A closed loop's limits (None: an open loop).
     """
 
-    def __init__(self, force_limit_n, period, tolerance_pa):
+    def __init__(self, force_limit_n, period, model=None, saturation=None):
         self.limit = float(force_limit_n)
         self.period = float(period)
         self.window = max(int(math.ceil(FROZEN_S / period - 1e-9)), FROZEN_READS)
-        self.tolerance = float(tolerance_pa)
+        self.model, self.saturation = model, saturation
         self.values = {}
-        self.commands = deque(maxlen=self.window + 1)
 
-    def check(self, readings, command):
-        """One tick's ``readings`` ({name: value}, m and N) and the last
-        command sent (Pa; None before the first)."""
+    def check(self, readings, pressure=None, command=None, target=None):
+        """One tick's ``readings`` ({name: value}, m and N), the pressure read
+        back with them (Pa; None before the first command), the last command
+        sent and its target force (a scored tick of a closed loop)."""
         force = readings.get("force")
         if force is not None and force > self.limit:
             raise RigLimit(f"force sensor: reads {force:.4g} N, above the force limit "
                            f"{self.limit:.4g} N (--force-limit-n)")
-        if command is not None:
-            self.commands.append(command)
+        if self.model is not None and pressure is not None:
+            self.model.check(readings["height"], force, pressure)
         for name, value in readings.items():
-            history = self.values.setdefault(name, deque(maxlen=2 * self.window))
-            history.append(value)
-            self._frozen(name, history)
+            self.values.setdefault(name, deque(maxlen=self.window)).append(value)
+        # the force first: a held plate's height may rightly stay still while
+        # the pressure moves, a force at a held height may not
+        for name in sorted(readings, key=lambda n: n != "force"):
+            self._frozen(name, self.values[name])
+        if self.saturation is not None and command is not None and target is not None:
+            self.saturation.check(command, target, force)
 
     def _frozen(self, name, history):
-        if len(history) < 2 * self.window:
+        if len(history) < self.window or self.model is None:
             return
-        values = np.asarray(history)
-        recent, before = values[self.window:], values[:self.window + 1]
-        if (recent != recent[0]).any():
+        if any(v != history[0] for v in history):
             return
-        live = np.count_nonzero(np.diff(before)) >= LIVE_FRACTION * self.window
-        # a command that moves should move the force (a held stage keeps the
-        # height, and a sheet off the plate reads no force at any pressure)
-        moved = np.ptp(self.commands) if name == "force" and recent[0] != 0.0 \
-            and len(self.commands) > 1 else 0.0
-        if live or moved > self.tolerance:
-            why = "it had been changing on most reads" if live else \
-                f"the command moved {moved:.4g} Pa meanwhile"
-            raise SensorFault(f"{name} sensor: frozen at {recent[0]:.6g} "
+        frozen, why = self.model.frozen(name, list(history))
+        if frozen:
+            raise SensorFault(f"{name} sensor: frozen at {history[0]:.6g} "
                               f"{'m' if name == 'height' else 'N'} for {self.window} reads "
-                              f"({self.window * self.period:.3g} s) while {why}")
+                              f"({self.window * self.period:.3g} s) {why}")
 
 
 class SteadySchedule:
@@ -126,11 +122,13 @@ class _SensedWorld(_StreamWorld):
         self.h_lo, self.h_hi = controller.query_range
         self.clamp = clamp
         self._last = None  # the last command sent
+        self._readback = None  # the pressure read back with the last readings
+        self._scored = None  # the last tick's target, where a closed loop scored it
         self._tick = None
 
     def observe(self, k, t):
         readings = self.driver.read_sensors()
-        self.sensors.check(readings, self._last)
+        self.sensors.check(readings, self._readback, self._last, self._scored)
         h, f = readings["height"], readings["force"]
         if not self.clamp and not self.h_lo <= h <= self.h_hi:
             raise RigLimit(f"height sensor: reads {h * 1e3:.4g} mm, outside the table's "
@@ -142,7 +140,8 @@ class _SensedWorld(_StreamWorld):
 
     def respond(self, k, t, command, pressure, lateness):
         h, f, target, trial, stage = self._tick
-        self._last = command
+        self._last, self._readback = command, pressure
+        self._scored = self.schedule.targets[target] if trial else None
         self._record(t, h, command, pressure, lateness,
                      (t, h, f, self.schedule.targets[target], command, pressure,
                       lateness > 0.0, trial, stage))
@@ -156,7 +155,7 @@ def write_empty_sensed_log(path):
 
 def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path=None,
                       force_limit_n=None, clamp=False, vent_at_end=True, clock=None,
-                      max_gap_s=None, status=None):
+                      max_gap_s=None, status=None, closed_loop=False, ceiling_pa=None):
     """Stream on a rig: each tick reads the sensors, then commands ``law``
     at the measured height (and, on scored ticks, the measured force).
     Every way out vents, as :func:`run_stream`'s does; a force above the
@@ -189,6 +188,10 @@ def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path
         s, the longest stall before the stream stops.
     status : callable, optional
         The live status line's callback.
+    closed_loop : bool
+        The law corrects on the measured force: its limits are watched.
+    ceiling_pa : float, optional
+        Pa, the chain's highest command (default: the regulator's full scale).
 
     Returns
     -------
@@ -201,7 +204,15 @@ def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path
         raise InvalidSetting(f"{driver.device.path}: streaming on a rig needs "
                              f"[inputs.{missing[0]}] in the device profile")
     limit = controller.f_range[1] if force_limit_n is None else force_limit_n
-    watch = SensorWatch(limit, 1.0 / rate_hz, driver.profile.readback_tolerance_pa)
+    period, profile = 1.0 / rate_hz, driver.profile
+    device = driver.device
+    monitor_step = device.pressure_of_input(1) - device.pressure_of_input(0) \
+        if device.has_input else profile.resolution_pa
+    model = ModelCheck(controller, period, profile.readback_tolerance_pa,
+                       device.sensor("force").scale, device.sensor("height").scale, monitor_step)
+    saturation = SaturationCheck(period, profile.full_scale_pa if ceiling_pa is None
+                                 else ceiling_pa, profile.resolution_pa) if closed_loop else None
+    watch = SensorWatch(limit, period, model, saturation)
     world = _SensedWorld(driver, controller, schedule, watch, schedule.ticks, clamp, status,
                          status_every=rate_hz / STATUS_HZ, readback=readback_watch(driver))
     law.reset()

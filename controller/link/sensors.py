@@ -16,8 +16,13 @@ cell behind its amplifier (0-10 V) go there. A profile names them in
     scale      the unit (m or N) per count (per unit of a float32), finite and
                not 0
     offset     the unit at 0 counts (default 0)
-    min, max   the sensor's range in its unit: a reading outside it is a
-               sensor fault, not a measurement
+    min, max   the sensor's range in its unit: a reading outside it (by more
+               than the band below) is a sensor fault, not a measurement
+    band_counts  the noise allowed beyond min and max, in counts (default
+               RANGE_BAND_COUNTS): a tared load cell at rest reads a few counts
+               either side of 0 N, inside the range's min = 0
+    tared_counts the counts the last tare read (calibrate --tare writes it),
+               for messages
 """
 from __future__ import annotations
 
@@ -31,7 +36,13 @@ REGISTER_MAX = 65535  # a Modbus register holds 16 bits
 
 SENSORS = {"height": "m", "force": "N"}
 _KEYS = {"function": int, "register": int, "type": str, "word_order": str, "scale": float,
-         "offset": float, "min": float, "max": float}
+         "offset": float, "min": float, "max": float, "band_counts": float,
+         "tared_counts": float}
+# Assumed: an analogue input's noise, peak, is a few counts (4 to 7 measured
+# on the issue's rig); 20 counts either side of the range take a tared load
+# cell at rest (0 N, its noise on both sides) without a fault, and are 0.2 %
+# of a 10000-count range.
+RANGE_BAND_COUNTS = 20.0
 FLOAT32_MAX = 3.4028234663852886e38
 # each register type's raw range and width in registers
 TYPES = {"uint16": (0, REGISTER_MAX, 1), "int16": (-32768, 32767, 1),
@@ -68,6 +79,8 @@ class SensorInput:
     high: float
     kind: str = "uint16"
     word_order: str = "big"
+    band_counts: float = RANGE_BAND_COUNTS
+    tared_counts: float | None = None
 
     @property
     def width(self) -> int:
@@ -112,9 +125,24 @@ class SensorInput:
             return float(min(max(raw, lo), hi))
         return int(min(max(round(raw), lo), hi))
 
+    @property
+    def band(self) -> float:
+        """The noise allowed beyond the range, in the unit."""
+        return self.band_counts * abs(self.scale)
+
     def in_range(self, value: float) -> bool:
-        """Whether ``value`` (in the unit) lies inside the sensor's range."""
-        return math.isfinite(value) and self.low <= value <= self.high
+        """Whether ``value`` (in the unit) lies inside the sensor's range,
+        widened by its band of noise."""
+        return math.isfinite(value) and self.low - self.band <= value <= self.high + self.band
+
+    def out_of_range(self, value: float) -> str:
+        """The message for a reading outside the range: the sensor, the
+        value, the range and its band, and the tare it was read after."""
+        tare = f"; tared at {self.tared_counts:.1f} counts (offset {self.offset:.6g} " \
+               f"{self.unit})" if self.tared_counts is not None else ""
+        return (f"{self.name} sensor: reads {value:.6g} {self.unit}, outside its range "
+                f"{self.low:g} to {self.high:g} {self.unit} and the {self.band_counts:g} counts "
+                f"({self.band:.3g} {self.unit}) of noise it allows either side{tare}")
 
 
 def parse_sensors(raw, source, taken):
@@ -146,6 +174,28 @@ def parse_sensors(raw, source, taken):
     return tuple(out)
 
 
+_DEFAULTS = {"function": 4, "offset": 0.0, "type": "uint16", "word_order": "big",
+             "band_counts": RANGE_BAND_COUNTS, "tared_counts": None}
+
+
+def _typed_key(where, key, kind, value):
+    """One key's value, checked for its kind; InvalidSetting naming it."""
+    if value is None and key == "tared_counts":
+        return None
+    if kind is str:
+        choices = TYPES if key == "type" else WORD_ORDERS
+        if value not in choices:
+            raise InvalidSetting(f"{where}.{key} = {value!r}: one of "
+                                 f"{', '.join(map(repr, choices))}")
+        return value
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
+        (kind is float or isinstance(value, int))
+    if not ok or (kind is float and not math.isfinite(value)):
+        raise InvalidSetting(f"{where}.{key} = {value!r}: must be a finite "
+                             f"{'integer' if kind is int else 'number'}")
+    return kind(value)
+
+
 def _sensor(name, unit, given, where):
     if not isinstance(given, dict):
         raise InvalidSetting(f"{where} must be a table")
@@ -155,23 +205,16 @@ def _sensor(name, unit, given, where):
     for key in ("register", "scale", "min", "max"):
         if key not in given:
             raise InvalidSetting(f"{where}.{key} is required")
-    values = {}
-    for key, kind in _KEYS.items():
-        value = given.get(key, {"function": 4, "offset": 0.0, "type": "uint16",
-                                "word_order": "big"}.get(key))
-        if kind is str:
-            choices = TYPES if key == "type" else WORD_ORDERS
-            if value not in choices:
-                raise InvalidSetting(f"{where}.{key} = {value!r}: one of "
-                                     f"{', '.join(map(repr, choices))}")
-            values[key] = value
-            continue
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
-            (kind is float or isinstance(value, int))
-        if not ok or (kind is float and not math.isfinite(value)):
-            raise InvalidSetting(f"{where}.{key} = {value!r}: must be a finite "
-                                 f"{'integer' if kind is int else 'number'}")
-        values[key] = kind(value)
+    values = {key: _typed_key(where, key, kind, given.get(key, _DEFAULTS.get(key)))
+              for key, kind in _KEYS.items()}
+    _check_sensor(values, given, unit, where)
+    return SensorInput(name, unit, values["function"], values["register"], values["scale"],
+                       values["offset"], values["min"], values["max"], values["type"],
+                       values["word_order"], values["band_counts"], values["tared_counts"])
+
+
+def _check_sensor(values, given, unit, where):
+    """A sensor's keys against each other and its register's range."""
     if values["function"] not in (3, 4):
         raise InvalidSetting(f"{where}.function = {values['function']}: 3 (holding) or 4 "
                              "(input registers)")
@@ -184,6 +227,8 @@ def _sensor(name, unit, given, where):
         raise InvalidSetting(f"{where}.word_order: only a 32-bit type has a word order")
     if values["scale"] == 0.0:
         raise InvalidSetting(f"{where}.scale = 0: the {unit} per count must not be 0")
+    if values["band_counts"] < 0.0:
+        raise InvalidSetting(f"{where}.band_counts = {values['band_counts']!r}: must be >= 0")
     if not values["min"] < values["max"]:
         raise InvalidSetting(f"{where}: min = {values['min']!r} {unit} is not below max = "
                              f"{values['max']!r} {unit}")
@@ -194,6 +239,3 @@ def _sensor(name, unit, given, where):
         raise InvalidSetting(f"{where}: the range {values['min']:g} to {values['max']:g} {unit} "
                              f"lies outside what the register can show ({lo:g} to {hi:g} "
                              f"{unit} at this scale and offset)")
-    return SensorInput(name, unit, values["function"], values["register"], values["scale"],
-                       values["offset"], values["min"], values["max"], values["type"],
-                       values["word_order"])

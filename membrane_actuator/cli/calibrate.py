@@ -95,7 +95,7 @@ def run(args):
         if args.tare or mass is not None:
             mean, sd = read_counts(driver, force, reads)
             values = within_register(force, tare(force, mean) if args.tare
-                                     else span(force, mean, mass * 1e-3))
+                                     else span(force, mean, mass * 1e-3, sd))
             changes["inputs.force"] = values
             what = "zero" if args.tare else f"span ({mass:g} g, {mass * 1e-3 * G_STANDARD:.4g} N)"
             lines.append(f"force {what}: {reads} reads, {mean:.2f} counts (sd {sd:.2f}): "
@@ -116,8 +116,10 @@ def run(args):
 
 
 def _now(sensor, key):
-    """A sensor's present value of a profile key (min and max are low, high)."""
-    return getattr(sensor, {"min": "low", "max": "high"}.get(key, key))
+    """A sensor's present value of a profile key (min and max are low, high;
+    nan for a key the profile has not set)."""
+    value = getattr(sensor, {"min": "low", "max": "high"}.get(key, key))
+    return float("nan") if value is None else value
 
 
 def _write(source, out, changes, rewrite):

@@ -75,16 +75,18 @@ def build_parser(prog=None):
 
 
 def _on_sigterm(signum, frame):
-    from controller.control.loop import note_signal
+    from controller.control.loop import note_signal, signal_may_raise
     from controller.errors import Terminated  # every `finally` runs: vents, logs, children
-    note_signal(Terminated)  # raised again at the next tick if this raise is lost
-    raise Terminated()
+    if signal_may_raise(Terminated):  # not a second signal, nor one during a vent
+        note_signal(Terminated)  # raised again at the next tick if this raise is lost
+        raise Terminated()
 
 
 def _on_sigint(signum, frame):
-    from controller.control.loop import note_signal
-    note_signal(KeyboardInterrupt)  # raised again at the next tick if this raise is lost
-    raise KeyboardInterrupt
+    from controller.control.loop import note_signal, signal_may_raise
+    if signal_may_raise(KeyboardInterrupt):
+        note_signal(KeyboardInterrupt)  # raised again at the next tick if this raise is lost
+        raise KeyboardInterrupt
 
 
 def main(argv=None):
@@ -102,7 +104,7 @@ def main(argv=None):
         return _run(args, name)
     finally:
         if "controller.control.loop" in sys.modules:  # a signal handled here is not
-            sys.modules["controller.control.loop"].note_signal(None)  # pending for a later loop
+            sys.modules["controller.control.loop"].reset_signals()  # pending for a later one
 
 
 def _run(args, name):

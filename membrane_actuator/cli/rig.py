@@ -129,7 +129,9 @@ class RigPlan:
             self.control = {self.force: law}
         return run_sensed_stream(driver, self.controller, law, schedule, rate_hz=rate,
                                  log_path=self.args.log, force_limit_n=self.force_limit,
-                                 clamp=self.args.clamp, status=status)
+                                 clamp=self.args.clamp, status=status,
+                                 closed_loop=self.args.mode == "closed-loop",
+                                 ceiling_pa=chain.ceiling_pa)
 
     def _steady_law(self, chain, profile, period):
         from controller.control.law import ClosedLoop, OpenLoop, default_gains
