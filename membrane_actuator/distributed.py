@@ -33,33 +33,58 @@ def need_dask():
                            f"{INSTALL}") from None
 
 
+class DamagedResult(ValueError):
+    """A stored result that is not one: truncated, empty, not JSON, or a link."""
+
+
 class ResultStore:
     """Keyed results in a folder, one JSON file each.
 
     Parameters
     ----------
     folder : str or path
-        Where the results go (made if missing).
+        Where the results go.
+    create : bool
+        Make the folder now (else at :meth:`create`, once the work starts).
     """
 
-    def __init__(self, folder):
+    def __init__(self, folder, create=True):
         self.folder = os.fspath(folder)
+        if create:
+            self.create()
+
+    def create(self):
+        """Make the folder, if missing."""
         os.makedirs(self.folder, exist_ok=True)
+
+    def path(self, key):
+        """The file of a key's result."""
+        return os.path.join(self.folder, f"{key}.json")
 
     def done(self):
         """The keys that have a result."""
+        if not os.path.isdir(self.folder):
+            return set()
         return {name[:-5] for name in os.listdir(self.folder)
                 if name.endswith(".json") and not name.startswith(".")}
 
     def put(self, key, row):
         """Write one result under its key (whole or not at all)."""
         from membrane.io import atomic_write_json
-        atomic_write_json(os.path.join(self.folder, f"{key}.json"), row)
+        atomic_write_json(self.path(key), row)
 
     def get(self, key):
-        """One result."""
-        with open(os.path.join(self.folder, f"{key}.json")) as fh:
-            return json.load(fh)
+        """One result; DamagedResult naming the file if it is not one (the
+        store writes plain files, whole: a link or a torn file was put there
+        by something else)."""
+        path = self.path(key)
+        if os.path.islink(path):
+            raise DamagedResult(f"{path} is a symbolic link, not a result this store wrote")
+        try:
+            with open(path) as fh:
+                return json.load(fh)
+        except (OSError, ValueError) as exc:
+            raise DamagedResult(f"{path} is damaged ({type(exc).__name__}: {exc})") from None
 
 
 @contextlib.contextmanager

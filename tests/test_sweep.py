@@ -171,8 +171,8 @@ def test_a_scheduler_and_workers_from_dasks_command_line(tmp_path, campaign, das
     from membrane_actuator.shipped import default_table_path
     address, workers = dask_cluster
     # the rows without any cluster: each run's replay in this process, in order
-    plan = Campaign(campaign.read_text(), str(campaign))
-    local = pd.DataFrame([run_row(r, plan.scene(r), default_table_path()) for r in plan.runs])
+    plan = Campaign(campaign.read_text(), str(campaign), table=default_table_path())
+    local = pd.DataFrame([run_row(r, plan.scene(r), plan.table(r)) for r in plan.runs])
     remote = tmp_path / "remote"
     done = _sweep(campaign, remote, "--scheduler", address)
     assert done.returncode == 0, done.stdout + done.stderr
@@ -203,8 +203,8 @@ def test_resume_after_the_campaign_was_killed(tmp_path, campaign):
     from controller.replay.campaign import Campaign, run_row
     from membrane_actuator.shipped import default_table_path
     campaign.write_text(campaign.read_text().replace("seeds = 6", "seeds = 4"))  # 8 runs
-    plan = Campaign(campaign.read_text(), str(campaign))  # the rows of the runs, in-process
-    whole = pd.DataFrame([run_row(r, plan.scene(r), default_table_path()) for r in plan.runs])
+    plan = Campaign(campaign.read_text(), str(campaign), table=default_table_path())
+    whole = pd.DataFrame([run_row(r, plan.scene(r), plan.table(r)) for r in plan.runs])  # in-process
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "sweep", campaign,
                              "--out", out, "--workers", "1"], cwd=ROOT, start_new_session=True,
@@ -281,3 +281,129 @@ def test_the_solid_fe_map_on_the_same_engine(tmp_path):
     assert len(got) == 1 and len(want) == 1 and got.fe_ok.all()
     pd.testing.assert_frame_equal(got.reset_index(drop=True), want.reset_index(drop=True),
                                   check_exact=True)
+
+
+# ---------------------------------------------------------------- issue 37
+@pytest.mark.nojit
+@pytest.mark.parametrize("text, needle", [
+    ("seeds = 1000000000000000000\n", "1000000000000000000 runs"),
+    ('[vary]\n' + "".join(f'"trajectory.h_{k}" = {list(range(100))}\n'
+                          for k in ("turn_mm", "start_mm", "x", "y")), "100000000 runs"),
+    ('[material]\nfit = "f.json"\nsamples = 1000000000\n', "1000000000 runs"),
+    ('[vary]\n"run.seed" = [1, 2, 999]\n', "vary.'run.seed': a campaign's seeds are its own"),
+    ('[vary]\n"effects.lag" = [{time_constant_s = 0.2}]\n', "a value of one key"),
+    ('[vary]\n"membrane.table" = ["/nonexistent.parquet"]\n', "no such file"),
+    ('[vary]\n"membrane.table" = ["/dev/zero"]\n', "not a regular file"),
+    ('[vary]\n"membrane.table" = ["/etc/passwd"]\n', "not a readable table"),
+])
+def test_a_campaign_is_sized_and_its_tables_checked_before_anything(tmp_path, text, needle):
+    """Issue 37, items 4, 5, 7, 8: a campaign too large is refused from its
+    size alone (it grew memory at 65 MB/s: a hang here), run.seed is the
+    campaign's own, a grid value is one key's, and every table a run would
+    use must be a readable table (a campaign varying membrane.table over
+    junk gave identical rows)."""
+    from controller.errors import SceneError
+    from controller.replay.campaign import Campaign
+    scene = tmp_path / "mini.toml"
+    scene.write_text(SCENE)
+    with pytest.raises(SceneError) as caught:
+        Campaign(f'scene = "{scene}"\n' + text, str(tmp_path / "c.toml"))
+    assert needle in str(caught.value), str(caught.value)
+
+
+@pytest.mark.nojit
+def test_run_keys_cover_the_scene_and_the_table(tmp_path):
+    """The same grid over another base scene, or another table, keys other
+    runs; a relative scene path is the campaign file's folder's."""
+    from controller.replay.campaign import Campaign
+    from membrane_actuator.shipped import default_table_path
+    (tmp_path / "mini.toml").write_text(SCENE)
+    (tmp_path / "other.toml").write_text(SCENE.replace("seed = 7", "seed = 8"))
+    here = tmp_path / "c.toml"
+    a = Campaign('scene = "mini.toml"\n', str(here), table=default_table_path())
+    b = Campaign('scene = "other.toml"\n', str(here), table=default_table_path())
+    import shutil
+    shutil.copy(default_table_path(), tmp_path / "t.parquet")
+    c = Campaign('scene = "mini.toml"\n', str(here), table=str(tmp_path / "t.parquet"))
+    assert a.scene_path == str(tmp_path / "mini.toml")
+    assert a.runs[0].key != b.runs[0].key  # another scene
+    assert a.runs[0].key == c.runs[0].key  # the same table's contents: the same run
+    # a table of other contents: other runs
+    from membrane import Membrane, tables
+    frame, spec = tables.generate(Membrane(), kind="inverse", h_count=5, f_count=3,
+                                  progress=False)[:2]
+    tables.write_table(frame, spec, str(tmp_path / "small.parquet"))
+    d = Campaign('scene = "mini.toml"\n', str(here), table=str(tmp_path / "small.parquet"))
+    assert d.runs[0].key != a.runs[0].key
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """One tiny campaign run to its end: (campaign file, its folder)."""
+    tmp = tmp_path_factory.mktemp("finished")
+    scene = tmp / "tiny.toml"
+    scene.write_text(SCENE.replace("trials = 2", "trials = 1").replace("trial_s = 6",
+                                                                         "trial_s = 1"))
+    path = tmp / "campaign.toml"
+    path.write_text('scene = "tiny.toml"\nseeds = 2\n')
+    done = _sweep(path, tmp / "out", "--workers", 1)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return path, tmp / "out"
+
+
+def _copy(finished, tmp_path):
+    import shutil
+    path, out = finished
+    shutil.copytree(out, tmp_path / "out")
+    return path, tmp_path / "out"
+
+
+@pytest.mark.parametrize("damage, needle", [
+    ("truncated", "is damaged (JSONDecodeError"),
+    ("empty", "is damaged (JSONDecodeError"),
+    ("symlink", "is a symbolic link"),
+    ("swapped", "holds another run's row"),
+    ("campaign.json", "campaign.json is damaged"),
+])
+def test_resume_refuses_damaged_or_mixed_runs_naming_the_file(tmp_path, finished, damage,
+                                                             needle):
+    """A truncated, empty or linked runs/KEY.json, a row under another key's
+    name, a corrupt campaign.json: exit 2 naming it (a JSONDecodeError, exit
+    3, or the row collected)."""
+    path, out = _copy(finished, tmp_path)
+    runs = sorted((out / "runs").glob("*.json"))
+    if damage == "truncated":
+        runs[0].write_text(runs[0].read_text()[:20])
+    elif damage == "empty":
+        runs[0].write_text("")
+    elif damage == "symlink":
+        target = tmp_path / "elsewhere.json"
+        target.write_text(runs[0].read_text())
+        runs[0].unlink()
+        runs[0].symlink_to(target)
+    elif damage == "swapped":
+        runs[0].write_text(runs[1].read_text())
+    else:
+        (out / "campaign.json").write_text("{not json")
+    r = _sweep(path, out, "--resume")
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert needle in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_resume_refuses_another_table(tmp_path, finished):
+    """--resume --table other.parquet mixed two tables' rows: refused,
+    naming the table as what changed."""
+    from membrane import Membrane, tables
+    path, out = _copy(finished, tmp_path)
+    frame, spec = tables.generate(Membrane(), kind="inverse", h_count=5, f_count=3,
+                                  progress=False)[:2]
+    tables.write_table(frame, spec, str(tmp_path / "other.parquet"))
+    r = _sweep(path, out, "--resume", "--table", tmp_path / "other.parquet")
+    assert r.returncode == 2 and "another campaign: its controller's table differ" in r.stderr, \
+        r.stderr
+
+
+def test_a_bad_scheduler_is_refused_before_anything_is_written(tmp_path, campaign):
+    r = _sweep(campaign, tmp_path / "out", "--scheduler", "garbage")
+    assert r.returncode == 2 and "--scheduler 'garbage'" in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()

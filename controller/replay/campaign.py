@@ -9,10 +9,14 @@
     fit = "mine.json"                      # fit --json's output (parameters, covariance)
     samples = 100
 
-Every run is one replay, keyed by its parameters and seed (``Run.key``).
-Every grid point's scene is built and checked (parse_scene) before any run
-starts, so an unknown key, an empty list or a value the scene refuses is a
-SceneError naming it. With ``[material]`` the controller keeps the scene's
+Every run is one replay, keyed by everything it depends on: the base scene,
+the controller's table (their contents' hashes), the varied values, the seed
+and the material (``Run.key``). The campaign's size is computed from the
+grid, the seeds and the samples before anything is built, and refused past
+MAX_RUNS. Every grid point's scene is built and checked (parse_scene) before
+any run starts, so an unknown key, an empty list or a value the scene
+refuses is a SceneError naming it. Paths in a campaign (its scene, its fit)
+are read from the campaign file's folder first. With ``[material]`` the controller keeps the scene's
 membrane and table (what the user's controller believes) and the plant's
 material is each draw's: the spread of the errors that the fit's
 uncertainty alone causes.
@@ -22,6 +26,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import tomllib
 
 import numpy as np
@@ -34,18 +39,21 @@ MAX_DRAW_FACTOR = 100  # draws per wanted sample before the fit is called unusab
 
 
 class Run:
-    """One replay of a campaign: the varied values, the seed offset and the
-    plant's material (a spec, or None for the scene's)."""
+    """One replay of a campaign: the varied values, the seed offset, the
+    plant's material (a spec, or None for the scene's) and what the
+    campaign's runs share (its base scene's and table's hashes)."""
 
-    def __init__(self, values, seed, material=None, sample=None):
+    def __init__(self, values, seed, material=None, sample=None, context=""):
         self.values, self.seed, self.material, self.sample = dict(values), int(seed), \
             material, sample
+        self.context = context
 
     @property
     def key(self):
-        """A run's identity: a hash of its parameters and seed."""
+        """A run's identity: a hash of its parameters, seed and context."""
         text = json.dumps({"values": self.values, "seed": self.seed,
-                           "material": self.material}, sort_keys=True)
+                           "material": self.material, "context": self.context},
+                          sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
     def to_json(self):
@@ -78,13 +86,46 @@ class Campaign:
     source : str
         Named in the messages.
     find : callable, optional
-        A shipped file's path from a name (``scene = "exp2_paper"``).
+        ``find(name, kind)``: a shipped file's path from a name and its kind,
+        "scenes" or "tables" (``scene = "exp2_paper"``).
     read_fit : callable, optional
         ``fit --json``'s output from a path (default: json from the file).
+    table : str, optional
+        The controller's table where the scene names none.
     """
 
-    def __init__(self, text, source="campaign", find=None, read_fit=None):
-        from membrane.io import TEXT_LIMIT, read_limited
+    def __init__(self, text, source="campaign", find=None, read_fit=None, table=None):
+        raw = self._parse(text, source)
+        self.source = source
+        self.folder = os.path.dirname(os.path.abspath(source)) if source != "campaign" \
+            else os.getcwd()
+        self.scene_path = self._path(raw["scene"], find and (lambda n: find(n, "scenes")))
+        self.base_text = read_limited_text(self.scene_path, "the campaign's scene")
+        try:
+            self.base = tomllib.loads(self.base_text)
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"{self.scene_path}: not a readable scene: {exc}") from None
+        self.seeds = raw.get("seeds", 1)
+        if self.seeds < 1:
+            raise SceneError(f"{source}: seeds = {self.seeds!r}: at least 1")
+        self.vary = self._grid(raw.get("vary", {}))
+        given = raw.get("material")
+        samples = given.get("samples", 1) if isinstance(given, dict) else 1
+        size = math.prod(len(v) for v in self.vary.values()) * self.seeds * \
+            (samples if isinstance(samples, int) and samples > 0 else 1)
+        if size > MAX_RUNS:  # counted before anything is built: memory stays bounded
+            raise SceneError(f"{source}: {size} runs (the grid's points x seeds x samples), "
+                             f"above the {MAX_RUNS} a campaign may hold")
+        self.base_seed = self.base.get("run", {}).get("seed", 0)
+        self.default_table, self.find = table, find  # the table where the scene names none
+        self._tables = {}  # a grid point's table: path, and its contents' hash
+        self.refused = None  # draws refused, where materials are drawn from a fit
+        self.materials = self._draws(given, read_fit)
+        self.runs = self._runs()
+        self._check_every_point()
+
+    @staticmethod
+    def _parse(text, source):
         try:
             raw = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
@@ -97,29 +138,66 @@ class Campaign:
                 raise SceneError(f"{source}: {key} = {raw[key]!r}: must be {kind.__name__}")
         if "scene" not in raw:
             raise SceneError(f"{source}: scene: missing (the base scene: a path or a name)")
-        self.source = source
-        self.scene_path = find(raw["scene"]) if find else raw["scene"]
-        data = read_limited(self.scene_path, TEXT_LIMIT, SceneError, "the campaign's scene")
-        try:
-            self.base = tomllib.loads(data.decode("utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise SceneError(f"{self.scene_path}: not a readable scene: {exc}") from None
-        self.seeds = raw.get("seeds", 1)
-        if self.seeds < 1:
-            raise SceneError(f"{source}: seeds = {self.seeds!r}: at least 1")
-        self.vary = {}
-        for key, values in raw.get("vary", {}).items():
+        return raw
+
+    def _path(self, name, find=None):
+        """A path the campaign names: beside the campaign file first, then as
+        given (from the working folder), then a shipped name."""
+        beside = os.path.join(self.folder, name)
+        if os.path.exists(beside):
+            return beside
+        return find(name) if find else name
+
+    def _grid(self, vary):
+        grid = {}
+        for key, values in vary.items():
             if not isinstance(values, list) or not values:
-                raise SceneError(f"{source}: vary.{key!r}: a non-empty list of values")
-            self.vary[key] = values
-        self.base_seed = self.base.get("run", {}).get("seed", 0)
-        self.refused = None  # draws refused, where materials are drawn from a fit
-        self.materials = self._draws(raw.get("material"), read_fit)
-        self.runs = self._runs()
-        if len(self.runs) > MAX_RUNS:
-            raise SceneError(f"{source}: {len(self.runs)} runs, above the {MAX_RUNS} a campaign "
-                             "may hold")
-        self._check_every_point()
+                raise SceneError(f"{self.source}: vary.{key!r}: a non-empty list of values")
+            if key == "run.seed":
+                raise SceneError(f"{self.source}: vary.'run.seed': a campaign's seeds are its "
+                                 "own (seeds = N runs each point with the scene's seed + 0 to "
+                                 "N - 1); vary the scene's seed by seeds, not as a key")
+            odd = next((v for v in values if isinstance(v, (dict, list))), None)
+            if odd is not None:
+                raise SceneError(f"{self.source}: vary.{key!r} = {odd!r}: a value of one key "
+                                 "(a number, a string or a boolean); vary a table's keys one "
+                                 "by one (\"effects.lag.time_constant_s\")")
+            grid[key] = values
+        return grid
+
+    def table_of(self, values):
+        """(path, contents' hash) of the controller's table at a grid point
+        (its varied values): the scene's membrane.table (beside the scene
+        first, then as given, then a shipped name), else the caller's
+        default; SceneError where it is not a readable table."""
+        raw = copy.deepcopy(self.base)
+        for key, value in values.items():
+            _set(raw, key, value, self.source)
+        named = raw.get("membrane", {}).get("table")
+        if named is not None and not isinstance(named, str):
+            raise SceneError(f"{self.source}: membrane.table = {named!r}: a path or a name")
+        path = self.default_table
+        if named:
+            beside = os.path.join(os.path.dirname(os.path.abspath(self.scene_path)), named)
+            path = beside if os.path.exists(beside) else \
+                (self.find(named, "tables") if self.find else named)
+        if path is None:
+            return None, ""
+        if path not in self._tables:
+            from membrane.tables import read_metadata
+            if not os.path.exists(path):
+                raise SceneError(f"{self.source}: membrane.table {named or path!r}: no such "
+                                 "file")
+            if not os.path.isfile(path):
+                raise SceneError(f"{self.source}: membrane.table {named or path!r}: not a "
+                                 "regular file (a table is a Parquet file)")
+            try:
+                read_metadata(path)
+            except Exception as exc:  # noqa: BLE001 - any way a file is not a table
+                raise SceneError(f"{self.source}: membrane.table {named or path!r}: not a "
+                                 f"readable table ({type(exc).__name__}: {exc})") from None
+            self._tables[path] = file_hash(path)
+        return path, self._tables[path]
 
     def _draws(self, given, read_fit):
         """[(sample, spec)] of the plant's materials, or [(None, None)]."""
@@ -133,19 +211,26 @@ class Campaign:
         if not isinstance(path, str) or not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise SceneError(f"{self.source}: [material] needs fit = \"FILE.json\" (fit --json's "
                              "output) and samples = N >= 1")
-        fit = (read_fit or _read_fit)(path)
+        fit = (read_fit or _read_fit)(self._path(path))
         specs, self.refused = draw_materials(fit, n, np.random.default_rng(self.base_seed),
                                              f"{self.source}: material.fit {path!r}")
         return list(enumerate(specs))
 
     def _runs(self):
         keys = list(self.vary)
+        scene = hashlib.sha256(self.base_text.encode()).hexdigest()[:20]
         runs = []
         for combo in itertools.product(*(self.vary[k] for k in keys)):
+            values = dict(zip(keys, combo))
+            context = f"{scene}:{self.table_of(values)[1]}"  # the scene's and the table's
             for sample, spec in self.materials:
                 for k in range(self.seeds):
-                    runs.append(Run(zip(keys, combo), k, spec, sample))
+                    runs.append(Run(values, k, spec, sample, context))
         return runs
+
+    def table(self, run):
+        """The controller's table of a run (a path)."""
+        return self.table_of(run.values)[0]
 
     def raw_scene(self, run):
         """The run's scene as raw TOML tables: the base, the varied values,
@@ -176,11 +261,36 @@ class Campaign:
 
     @property
     def identity(self):
-        """A hash of everything the campaign's runs depend on (a resumed
-        campaign must be the same campaign)."""
-        text = json.dumps({"base": self.base, "runs": [r.key for r in self.runs]},
-                          sort_keys=True, default=str)
-        return hashlib.sha256(text.encode()).hexdigest()[:20]
+        """What the campaign's runs depend on, by part, each a hash (a
+        resumed campaign must be the same campaign; the parts say what
+        changed): the base scene, the table, the runs."""
+        def digest(value):
+            return hashlib.sha256(json.dumps(value, sort_keys=True, default=str)
+                                  .encode()).hexdigest()[:20]
+        return {"scene": digest(self.base_text),
+                "tables": digest(sorted(self._tables.values())),
+                "runs": digest([r.to_json() for r in self.runs])}
+
+
+def read_limited_text(path, what):
+    """A small text file's contents; SceneError naming it."""
+    from membrane.io import TEXT_LIMIT, read_limited
+    data = read_limited(path, TEXT_LIMIT, SceneError, what)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{path}: not a readable {what}: {exc}") from None
+
+
+def file_hash(path):
+    """A file's contents' SHA-256 (20 hex digits), "" for None."""
+    if path is None:
+        return ""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()[:20]
 
 
 def _read_fit(path):

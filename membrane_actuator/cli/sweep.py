@@ -39,38 +39,62 @@ def _campaign(args):
     from controller.errors import SceneError
     from controller.replay.campaign import Campaign
     from membrane.io import TEXT_LIMIT, read_limited
-    from membrane_actuator.shipped import find
+    from membrane_actuator.shipped import default_table_path, find
     data = read_limited(args.campaign, TEXT_LIMIT, UsageError, "the campaign")
     try:
-        return Campaign(data.decode("utf-8", errors="replace"), args.campaign,
-                        find=lambda name: find(name, "scenes"))
+        return Campaign(data.decode("utf-8", errors="replace"), args.campaign, find=find,
+                        table=args.table or default_table_path())
     except SceneError as exc:
         raise UsageError(str(exc)) from None
 
 
-def _store(args, campaign):
-    """The folder's store, its campaign checked to be this one."""
-    import json
+PARTS = {"scene": "its base scene", "tables": "its controller's table",
+         "runs": "its grid, seeds or materials"}
 
-    from membrane.io import atomic_write_json
-    from membrane_actuator.distributed import ResultStore
+
+def _check_folder(args, campaign):
+    """The folder, checked to hold no campaign (or, with --resume, this one)
+    before anything is written: the marker's path, and whether it exists."""
+    import json
     marker = os.path.join(args.out, "campaign.json")
-    if os.path.exists(marker):
+    if not os.path.exists(marker):
+        if args.resume:
+            raise UsageError(f"--resume: {args.out!r} holds no campaign to finish")
+        return marker
+    if not args.resume:
+        raise UsageError(f"--out {args.out!r} holds a campaign: --resume to finish it, or "
+                         "another --out")
+    try:
         with open(marker) as fh:
-            identity = json.load(fh).get("identity")
-        if not args.resume:
-            raise UsageError(f"--out {args.out!r} holds a campaign: --resume to finish it, or "
-                             "another --out")
-        if identity != campaign.identity:
-            raise UsageError(f"--resume: {args.out!r} holds another campaign (its scene, grid, "
-                             "seeds or materials differ)")
-    elif args.resume:
-        raise UsageError(f"--resume: {args.out!r} holds no campaign to finish")
+            identity = json.load(fh)["identity"]
+        if not isinstance(identity, dict):
+            raise TypeError("an older campaign.json")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"--resume: {marker} is damaged ({type(exc).__name__}: {exc}); "
+                         "another --out starts afresh") from None
+    changed = [PARTS[k] for k in PARTS if identity.get(k) != campaign.identity[k]]
+    if changed:
+        raise UsageError(f"--resume: {args.out!r} holds another campaign: "
+                         f"{' and '.join(changed)} differ")
+    return marker
+
+
+def _write_marker(marker, args, campaign):
+    from membrane.io import atomic_write_json
     atomic_write_json(marker, {"identity": campaign.identity,
                                "campaign": os.path.abspath(args.campaign),
                                "scene": os.path.abspath(campaign.scene_path),
                                "runs": len(campaign.runs)}, indent=2)
-    return ResultStore(os.path.join(args.out, "runs"))
+
+
+def _check_scheduler(address):
+    """A scheduler's address, checked in form before anything starts."""
+    import re
+    if address is None:
+        return
+    if not re.fullmatch(r"(?:(?:tcp|tls|ucx|ws|wss)://)?[\w.\-\[\]:]+:\d{1,5}", address):
+        raise UsageError(f"--scheduler {address!r}: an address such as tcp://HOST:PORT (a dask "
+                         "scheduler's, as dask scheduler prints it)")
 
 
 def run(args):
@@ -84,11 +108,12 @@ def run(args):
                          "its own")
     if args.workers is not None:
         integer(args, "workers", *WORKERS)
+    _check_scheduler(args.scheduler)
     check_outputs([("--out", args.out, True)], inputs=(args.campaign,))
     campaign = _campaign(args)
-    from membrane_actuator.shipped import default_table_path
-    table = args.table or default_table_path()
-    store = _store(args, campaign)
+    marker = _check_folder(args, campaign)
+    from membrane_actuator.distributed import ResultStore
+    store = ResultStore(os.path.join(args.out, "runs"), create=False)
     done = store.done()
     pending = [r for r in campaign.runs if r.key not in done]
     if campaign.refused is not None:
@@ -97,7 +122,9 @@ def run(args):
     print(f"campaign {args.campaign}: {len(campaign.runs)} runs ({len(done)} done, "
           f"{len(pending)} to run)")
     if pending:
-        _run(args, campaign, store, pending, table)
+        _run(args, campaign, store, pending, marker)
+    else:
+        _write_marker(marker, args, campaign)
     frame = _collect(campaign, store)
     from membrane.io import atomic_write
     out = os.path.join(args.out, "runs.parquet")
@@ -109,25 +136,47 @@ def run(args):
     return 0
 
 
-def _run(args, campaign, store, pending, table):
+def _run(args, campaign, store, pending, marker):
     import sys
 
     from controller.replay.campaign import run_row
     from membrane.progress import bar
     from membrane_actuator.distributed import client, dashboard, run_keyed
-    with client(args.scheduler, args.workers) as c:
+    try:
+        connected = client(args.scheduler, args.workers)
+        c = connected.__enter__()
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UsageError(f"--scheduler {args.scheduler!r}: cannot reach it ({exc})") from None
+    try:
+        _write_marker(marker, args, campaign)  # the cluster is up: the campaign starts
+        store.create()
         link = dashboard(c)
         where = args.scheduler or f"a LocalCluster of {len(c.scheduler_info()['workers'])} workers"
         print(f"on {where}" + (f"; dashboard {link}" if link else ""), flush=True)
-        items = [(r.key, (r, campaign.scene(r), table)) for r in pending]
+        items = [(r.key, (r, campaign.scene(r), campaign.table(r))) for r in pending]
         done = len(campaign.runs) - len(pending)
         with bar(len(campaign.runs), "run", None, desc="runs", initial=done) as ticked:
             run_keyed(c, run_row, items, store, progress=ticked.update, what="replay")
         sys.stderr.flush()
+    finally:
+        connected.__exit__(*sys.exc_info())
 
 
 def _collect(campaign, store):
-    """runs.parquet's frame, in the campaign's order of runs."""
+    """runs.parquet's frame, in the campaign's order of runs: each stored
+    row read and checked to be its key's run (UsageError naming a file that
+    is damaged, or holds another run's row)."""
     import pandas as pd
-    rows = [store.get(r.key) for r in campaign.runs]
+    from membrane_actuator.distributed import DamagedResult
+    rows = []
+    for r in campaign.runs:
+        try:
+            row = store.get(r.key)
+        except DamagedResult as exc:
+            raise UsageError(f"{exc}: remove it, and --resume computes the run again") from None
+        if not isinstance(row, dict) or row.get("run_key") != r.key:
+            raise UsageError(f"{store.path(r.key)} holds another run's row (run_key "
+                             f"{row.get('run_key') if isinstance(row, dict) else None!r}): "
+                             "remove it, and --resume computes the run again")
+        rows.append(row)
     return pd.DataFrame(rows)
