@@ -281,3 +281,67 @@ def test_closed_loop_gains_come_from_the_plants_time_constant(tmp_path):
     png = tmp_path / "step.png"
     out = run_cli("step", "--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10, "--plot", png)
     assert out.returncode == 0 and png.stat().st_size > 10_000, out.stderr
+
+
+# ---------------------------------------------------------------- issue 37
+def test_a_down_step_is_a_fall_measured_against_its_target():
+    """10 -> 5 kPa, the plate held at 10 mm: reported as a fall, its settling
+    against 5 kPa (where the run stopped was 0.1 % of the step short of it),
+    and its time constant the exhaust side's (72 ms), not the supply's (9
+    ms): both given, the exhaust's written out here from first principles."""
+    from membrane import Membrane
+    result = step_response(Membrane(), PneumaticParameters(), 10e3, 5e3, height_m=0.010)
+    out = result.summary()
+    assert out["direction"] == "fall" and out["pressure_fall_s"] > 0
+    # settling by the trace, against the target: the last sample more than 2 %
+    # of the step from 5 kPa, and the next one's time
+    outside = np.abs(result.pressure - 5e3) > 0.02 * 5e3
+    assert out["pressure_settle_s"] == pytest.approx(result.t[np.nonzero(outside)[0][-1] + 1])
+    m = Membrane()
+    p = 5e3
+    dp = 1.0
+    dv_dp = (m.force_for(0.010, p + dp).volume - m.force_for(0.010, p - dp).volume) / (2 * dp)
+    capacity = 5e-6 + m.force_for(0.010, p).volume + (p + P_ATM) * dv_dp
+    r, b = P_ATM / (p + P_ATM), 0.3
+    flow = 0.05e-3 / 1e5 * RHO0 * (p + P_ATM) * math.sqrt(1 - ((r - b) / (1 - b)) ** 2)
+    tau = capacity / (R_AIR * T0 * flow / 2e3)
+    assert out["time_constant_s"] == pytest.approx(tau, rel=2e-3)
+    assert out["time_constant_exhaust_s"] == out["time_constant_s"] > 5 * out[
+        "time_constant_fill_s"]
+
+
+def test_a_step_to_0_gauge_settles_at_0_and_has_no_time_constant():
+    from membrane import Membrane
+    result = step_response(Membrane(), PneumaticParameters(), 10e3, 0.0, height_m=0.010)
+    out = result.summary()
+    outside = np.abs(result.pressure) > 0.02 * 10e3
+    assert out["pressure_settle_s"] == pytest.approx(result.t[np.nonzero(outside)[0][-1] + 1])
+    assert out["time_constant_s"] is None and out["time_constant_exhaust_s"] is None
+
+
+@pytest.mark.parametrize("args, lines, needle", [
+    (["--from-kpa", 2, "--to-kpa", 8, "--height-mm", 10], "supply_kpa = 5",
+     "supply_kpa = 5: at or below the step's target 8 kPa"),
+    (["--from-kpa", 0, "--to-kpa", 5, "--mass-g", 100, "--dead-volume-ml", 0], "",
+     "the chamber holds no air to move at 0 kPa"),
+    (["--from-kpa", 0.5, "--to-kpa", 5, "--mass-g", 100, "--dead-volume-ml", 0], "",
+     "the chamber holds no air to move at 0.5 kPa"),
+    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "proportional_band_kpa = 0.01",
+     "proportional_band_kpa = 0.01: 0.05 to 100"),
+    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "supply_conductance_dm3_s_bar = 1e-6",
+     "supply_conductance_dm3_s_bar = 1e-06: 0.001 to 10"),
+    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "supply_kpa = 1e12",
+     "supply_kpa = 1000000000000.0: 1 to 1000"),
+    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "temperature_k = 1e9",
+     "temperature_k = 1000000000.0: 200 to 400"),
+])
+def test_step_is_right_or_refuses(tmp_path, args, lines, needle):
+    """Issue 37, items 8 and 9: a supply below the target and a chamber with
+    nothing to fill were ZeroDivisionErrors (exit 3); a 0.01 kPa band
+    reported half the air and a 1e-6 conductance ran for minutes; a
+    --pneumatics file took values a scene refuses. Each is exit 2 naming it."""
+    path = tmp_path / "p.toml"
+    path.write_text("[pneumatics]\n" + lines + "\n")
+    out = run_cli("step", *args, "--pneumatics", path)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr

@@ -487,3 +487,13 @@ def test_a_huge_effect_value_is_named_itself(tmp_path, effect, key, needle):
     out = run_cli("replay", "--scene", scene, "--out", tmp_path / "out")
     assert out.returncode == 2, out.stderr
     assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+@pytest.mark.parametrize("protocol, port", [("ascii", "socket://8.8.8.8:5020"),
+                                            ("modbus", "socket://8.8.8.8:5020"),
+                                            ("modbus", "tcp://8.8.8.8:5020")])
+def test_an_address_that_cannot_be_bound_is_exit_2(protocol, port):
+    """Issue 37, item 8: it was a RuntimeError (exit 3)."""
+    out = run_cli("regulator-sim", "--protocol", protocol, "--port", port)
+    assert out.returncode == 2, out.stderr
+    assert port in out.stderr and "Traceback" not in out.stderr

@@ -383,3 +383,52 @@ def test_an_unconnected_load_cell_is_caught_by_the_model(tmp_path):
     assert vented_by_the_controller(state), device_events(state)
     log = pd.read_parquet(tmp_path / "run.parquet")
     assert (log.force_n == 0).all() and log.pressure_setpoint_pa.max() < 20e3
+
+
+@pytest.mark.parametrize("scene_mode, args, expected", [
+    ("closed-loop", [], "mode: closed-loop (the scene's [control] mode)"),
+    ("closed-loop", ["--mode", "open-loop"], "mode: open-loop (--mode)"),
+    (None, ["--kp-pa-per-n", 100, "--ki-pa-per-n-s", 1000], "refused"),
+    (None, ["--mode", "open-loop", "--ki-pa-per-n-s", 1000], "refused"),
+])
+def test_no_control_option_is_dropped(tmp_path, scene_mode, args, expected):
+    """Issue 37, item 6: a scene's [control] mode is the stream's unless
+    --mode overrides it, and the stream says which (a closed-loop scene
+    streamed open loop); gains with an open loop are refused, not dropped."""
+    from cli_helpers import run_cli
+    scene = tmp_path / "s.toml"
+    text = NOISE_FREE.split("[effects.lag]")[0].replace("trial_s = 12", "trial_s = 0.5") \
+        .replace("settle_s = 2", "settle_s = 0")
+    if scene_mode:
+        text += f'[control]\nmode = "{scene_mode}"\n'
+    scene.write_text(text)
+    if expected == "refused":
+        out = run_cli("stream", "--protocol", "modbus", "--port", "socket://127.0.0.1:9",
+                      "--sensors", "--scene", scene, *args)
+        assert out.returncode == 2 and "gains are for a closed loop" in out.stderr, out.stderr
+        return
+    with regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0",
+                       "--rig", scene) as (port, _):
+        out = run_cli("stream", "--protocol", "modbus", "--port", port, "--sensors",
+                      "--scene", scene, *args, "--log", tmp_path / "run.parquet")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert expected in out.stdout, out.stdout
+    mode = expected.split()[1]
+    assert json.loads((tmp_path / "run.summary.json").read_text())["mode"] == mode
+
+
+def test_a_scene_s_table_is_honoured_or_refused_everywhere(tmp_path):
+    """Issue 37, item 5: a scene naming a table that does not exist is refused
+    by stream --sensors and by regulator-sim --rig, as replay refuses it (they
+    took the default table without a word)."""
+    from cli_helpers import run_cli
+    scene = tmp_path / "s.toml"
+    scene.write_text(NOISE_FREE.replace("[targets]", '[membrane]\ntable = "/nonexistent.parquet"\n'
+                                                     "[targets]"))
+    for command in (["stream", "--protocol", "modbus", "--port", "socket://127.0.0.1:9",
+                     "--sensors", "--scene", scene],
+                    ["regulator-sim", "--protocol", "modbus", "--rig", scene],
+                    ["replay", "--scene", scene, "--out", tmp_path / "out"]):
+        out = run_cli(*command)
+        assert out.returncode == 2, (command, out.stderr)
+        assert "/nonexistent.parquet" in out.stderr and "Traceback" not in out.stderr

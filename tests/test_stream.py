@@ -121,3 +121,18 @@ def test_stream_from_a_scene(tmp_path):
     assert frame.height_m.max() == pytest.approx(0.015)
     both = run_cli("stream", "--port", "/dev/null", "--scene", scene, "--heights", scene)
     assert both.returncode == 2 and "exactly one of" in both.stderr
+
+
+@pytest.mark.parametrize("port", ["socket://127.0.0.1:1", "/dev/nonexistent"])
+def test_a_stream_that_never_opens_its_port_keeps_the_old_log(tmp_path, heights, port):
+    """Issue 37, item 11: an unopenable port emptied an existing log (141
+    rows to 0); the log is written only once the port is open."""
+    log = tmp_path / "keep.parquet"
+    with regulator_sim("--ideal") as (good, _):
+        assert run_cli("stream", "--port", good, "--force-n", 1, "--heights", heights,
+                       "--log", log).returncode == 0
+    before = pd.read_parquet(log)
+    assert len(before) > 100
+    out = run_cli("stream", "--port", port, "--force-n", 1, "--heights", heights, "--log", log)
+    assert out.returncode == 1, out.stderr
+    pd.testing.assert_frame_equal(pd.read_parquet(log), before)

@@ -42,6 +42,22 @@ P_ATM = 101325.0  # Pa, the standard atmosphere (gauge pressures are above it)
 FAST_BAND_FRACTION = 0.05  # a replay's substep on a saturated valve: a twentieth of the band
 
 
+# The range of each figure, a scene's and a --pneumatics file's alike (assumed,
+# generous on purpose): at the top, what describes an actuator's rig at all (a
+# 10 bar supply, an industrial regulator's 10 dm^3/(s bar), a litre of
+# tubing); at the bottom, what the step's integration resolves in bounded
+# time: a band below 0.05 kPa makes the valve a switch chattering faster than
+# its substeps (a 0.01 kPa band reported half the air), a conductance below
+# 1e-3 dm^3/(s bar) (0.4 Nl/min from 6 bar) a step of minutes whose fast and
+# slow times lie five orders apart (1e-6 ran for minutes).
+RANGES = {"supply_kpa": (1.0, 1000.0, "kPa gauge: up to a 10 bar supply"),
+          "supply_conductance_dm3_s_bar": (1e-3, 10.0, "dm^3/(s bar), ISO 6358's C"),
+          "exhaust_conductance_dm3_s_bar": (1e-3, 10.0, "dm^3/(s bar), ISO 6358's C"),
+          "proportional_band_kpa": (0.05, 100.0, "kPa: the valve fully open this far off"),
+          "dead_volume_ml": (0.0, 1000.0, "ml of tubing"),
+          "temperature_k": (200.0, 400.0, "K")}
+
+
 @dataclass(frozen=True)
 class PneumaticParameters:
     """The valve, the supply, the tubing and the gas, with units in the names.
@@ -74,18 +90,15 @@ class PneumaticParameters:
     }, compare=False)
 
     def check(self):
-        """Every figure finite and in its range (ValueError naming it)."""
-        for name in ("supply_kpa", "supply_conductance_dm3_s_bar",
-                     "exhaust_conductance_dm3_s_bar", "proportional_band_kpa", "temperature_k"):
+        """Every figure finite and in its range, RANGES (ValueError naming it)."""
+        for name, (lo, hi, why) in RANGES.items():
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name} = {v!r}: must be finite and > 0")
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"{name} = {v!r}: {lo:g} to {hi:g} ({why})")
         for name in ("supply_critical_ratio", "exhaust_critical_ratio"):
             v = getattr(self, name)
             if not (math.isfinite(v) and 0.0 <= v < 1.0):
                 raise ValueError(f"{name} = {v!r}: must be in [0, 1)")
-        if not (math.isfinite(self.dead_volume_ml) and self.dead_volume_ml >= 0.0):
-            raise ValueError(f"dead_volume_ml = {self.dead_volume_ml!r}: must be >= 0")
         if not (math.isfinite(self.polytropic_index) and 1.0 <= self.polytropic_index <= 1.4):
             raise ValueError(f"polytropic_index = {self.polytropic_index!r}: 1 (isothermal) "
                              "to 1.4 (adiabatic)")
@@ -249,19 +262,30 @@ class Pneumatics:
         v, _, _ = self.volume(self.p, h)
         return (self.p + P_ATM) * (self.dead + v) / (R_AIR * self.par.temperature_k)
 
-    def time_constant(self, p_op, h=None):
+    def capacity(self, p, h=None):
+        """m^3, the chamber's capacity at gauge pressure ``p``: V + n P dV/dp."""
+        v, dv_dp, _ = self.volume(p, h)
+        return self.dead + v + self.par.polytropic_index * (p + P_ATM) * dv_dp
+
+    def time_constant(self, p_op, h=None, side="fill"):
         """s, the first-order time constant of small steps about gauge
-        pressure ``p_op`` (up): the chamber's capacity (V + n P dV/dp) over
-        n R T times the valve's flow gain, the supply path's flow there over
-        the proportional band."""
+        pressure ``p_op``: the chamber's capacity (V + n P dV/dp) over n R T
+        times the valve's flow gain, the flow of the path that moves the air
+        (``side``: "fill", the supply path, for a step up; "exhaust", to the
+        atmosphere, for a step down) over the proportional band. inf where
+        that path passes nothing at ``p_op`` (the exhaust at 0 gauge, the
+        supply at its own pressure): no exponential approach there."""
         par = self.par
-        v, dv_dp, _ = self.volume(p_op, h)
         P = p_op + P_ATM
-        capacity = self.dead + v + par.polytropic_index * P * dv_dp
-        q = iso6358_flow(self.cs, par.supply_critical_ratio, par.supply_kpa * 1e3 + P_ATM, P,
-                         par.temperature_k)
+        if side == "fill":
+            q = iso6358_flow(self.cs, par.supply_critical_ratio, par.supply_kpa * 1e3 + P_ATM,
+                             P, par.temperature_k)
+        else:
+            q = iso6358_flow(self.ce, par.exhaust_critical_ratio, P, P_ATM, par.temperature_k)
         gain = q / (par.proportional_band_kpa * 1e3)  # kg/(s Pa)
-        return capacity / (par.polytropic_index * R_AIR * par.temperature_k * gain)
+        if gain <= 0.0:
+            return math.inf
+        return self.capacity(p_op, h) / (par.polytropic_index * R_AIR * par.temperature_k * gain)
 
 
 class MembraneVolume:

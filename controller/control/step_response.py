@@ -1,13 +1,20 @@
 """A setpoint step through the pneumatic plant (``cli.py step``): the
 pressure, the force (plate held) or the height (plate free), the air moved
-and the peak flow, sampled in time; rise (10-90 %) and settling (2 %) times."""
+and the peak flow, sampled in time; the 10-90 % transition (a rise for a
+step up, a fall for a step down) and the settling (2 %) times, each measured
+against the step's target (not where the run happened to stop)."""
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .pneumatics import MembraneVolume, Pneumatics
+from .pneumatics import P_ATM, R_AIR, RHO0, MembraneVolume, Pneumatics
 
 P_TABLE_MARGIN = 1.25  # the volume's table reaches a quarter past the larger setpoint
+# Assumed: the RK4 substeps a step may take (about 30 s of CPU): a plant
+# whose fast and slow times lie further apart than the parameters' ranges
+# allow is refused rather than run for minutes.
+SUBSTEP_BUDGET = 2_000_000
 
 
 @dataclass
@@ -23,29 +30,60 @@ class StepResponse:
     p_to: float
     air_mass_kg: float
     peak_flow_kg_s: float
-    time_constant_s: float
+    time_constant_s: float  # the governing side's: the fill's up, the exhaust's down
     band: float
+    output_to: float = math.nan  # the output at the target pressure
+    time_constant_fill_s: float = math.nan
+    time_constant_exhaust_s: float = math.nan
+
+    @property
+    def direction(self):
+        """"rise" for a step up, "fall" for a step down."""
+        return "rise" if self.p_to > self.p_from else "fall"
 
     def summary(self):
-        """The JSON keys of ``step --json``."""
-        name = self.output_name
-        return {"from_kpa": self.p_from * 1e-3, "to_kpa": self.p_to * 1e-3,
-                "pressure_rise_s": rise_time(self.t, self.pressure),
-                "pressure_settle_s": settle_time(self.t, self.pressure, self.band),
-                f"{name}_rise_s": rise_time(self.t, self.output),
-                f"{name}_settle_s": settle_time(self.t, self.output, self.band),
-                f"{name}_from": float(self.output[0]), f"{name}_to": float(self.output[-1]),
-                "air_mass_kg": self.air_mass_kg, "peak_flow_kg_s": self.peak_flow_kg_s,
-                "time_constant_s": self.time_constant_s}
+        """The JSON keys of ``step --json``: the transition time under its
+        direction's name (``pressure_rise_s`` or ``pressure_fall_s``), each
+        figure measured against the target; time constants of both sides
+        (null where that side passes nothing at the target)."""
+        name, way = self.output_name, self.direction
+        unit = "n" if name == "force" else "m"
+        pressure = rise_time(self.t, self.pressure, self.p_to)
+        output = rise_time(self.t, self.output, self.output_to)
+        out = {"from_kpa": self.p_from * 1e-3, "to_kpa": self.p_to * 1e-3, "direction": way,
+               f"pressure_{way}_s": pressure,
+               "pressure_settle_s": settle_time(self.t, self.pressure, self.band, self.p_to),
+               f"{name}_{way}_s": output,
+               f"{name}_settle_s": settle_time(self.t, self.output, self.band, self.output_to),
+               f"{name}_from_{unit}": float(self.output[0]),
+               f"{name}_to_{unit}": float(self.output_to),
+               "air_mass_kg": self.air_mass_kg, "peak_flow_kg_s": self.peak_flow_kg_s,
+               "time_constant_s": _finite(self.time_constant_s),
+               "time_constant_fill_s": _finite(self.time_constant_fill_s),
+               "time_constant_exhaust_s": _finite(self.time_constant_exhaust_s)}
+        # issue 29's names, kept for one release (docs/cli.md): the transition
+        # time as a "rise" whatever its sense, the output's ends without a unit
+        out.update({"pressure_rise_s": pressure, f"{name}_rise_s": output,
+                    f"{name}_from": out[f"{name}_from_{unit}"],
+                    f"{name}_to": out[f"{name}_to_{unit}"]})
+        return out
 
 
-def rise_time(t, y):
-    """s from 10 % to 90 % of the way from y[0] to y[-1] (either sense), each
-    crossing interpolated between its samples; None for no change."""
-    span = y[-1] - y[0]
+def _finite(value):
+    return float(value) if math.isfinite(value) else None
+
+
+def rise_time(t, y, target=None):
+    """s from 10 % to 90 % of the way from y[0] to ``target`` (default
+    y[-1]; either sense), each crossing interpolated between its samples;
+    None for no change, or if the 90 % is never reached."""
+    end = y[-1] if target is None else target
+    span = end - y[0]
     if span == 0.0:
         return None
     frac = (y - y[0]) / span
+    if not (frac >= 0.9).any():
+        return None
 
     def crossing(level):  # linear between the samples either side of the first crossing
         k = int(np.argmax(frac >= level))
@@ -56,13 +94,14 @@ def rise_time(t, y):
     return crossing(0.9) - crossing(0.1)
 
 
-def settle_time(t, y, band):
-    """s until y stays within ``band`` of the step of its final value; None
-    if the last sample is outside (not settled)."""
-    span = abs(y[-1] - y[0])
+def settle_time(t, y, band, target=None):
+    """s until y stays within ``band`` of the step of ``target`` (default
+    y[-1]); None if the last sample is outside (not settled)."""
+    end = y[-1] if target is None else target
+    span = abs(end - y[0])
     if span == 0.0:
         return None
-    outside = np.abs(y - y[-1]) > band * span
+    outside = np.abs(y - end) > band * span
     if not outside.any():
         return 0.0
     last = int(np.nonzero(outside)[0][-1])
@@ -76,12 +115,31 @@ def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=Non
     settled at p_from; sampled every time constant / samples_per_tau until
     the pressure, and the force or height, have settled within ``band``
     for as long again, or ``max_taus`` time constants."""
+    par = parameters.check()
+    if p_to >= par.supply_kpa * 1e3:
+        raise ValueError(f"supply_kpa = {par.supply_kpa:g}: at or below the step's target "
+                         f"{p_to * 1e-3:g} kPa, which the regulator cannot reach from it")
     volume = volume or MembraneVolume(membrane, P_TABLE_MARGIN * max(p_from, p_to),
                                       height_m=height_m, force_n=force_n)
-    plant = Pneumatics(parameters, volume)
+    plant = Pneumatics(par, volume)
+    for p in (p_from, p_to):
+        if plant.capacity(p, height_m) <= 0.0:
+            raise ValueError(f"the chamber holds no air to move at {p * 1e-3:g} kPa (no dead "
+                             "volume, and a sheet that cannot grow there: the plate resting "
+                             "below its lift-off): give the tubing a volume (dead_volume_ml "
+                             "> 0; real tubing has some)")
     plant.p = p_from
-    tau = plant.time_constant(p_to, height_m)
-    dt = tau / samples_per_tau
+    fill, exhaust = plant.time_constant(p_to, height_m), \
+        plant.time_constant(p_to, height_m, "exhaust")
+    tau = fill if p_to > p_from else exhaust
+    # the large-signal time: the air between the two pressures through the
+    # governing path choked, fully open (what a narrow band's valve does)
+    gas = abs(_gas(plant, p_to, height_m) - _gas(plant, p_from, height_m))
+    upstream = par.supply_kpa * 1e3 + P_ATM if p_to > p_from else p_from + P_ATM
+    conductance = plant.cs if p_to > p_from else plant.ce
+    large = gas / (conductance * RHO0 * upstream)
+    pace = min(tau, large) if math.isfinite(tau) else large
+    dt = pace / samples_per_tau
     m0 = plant.gas_mass(height_m)
 
     def output(p):
@@ -92,8 +150,9 @@ def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=Non
         return membrane.solve(p, force_n).height
 
     t, ps, flows = [0.0], [p_from], [0.0]
-    settled_for = 0
-    n_max = int(max_taus * samples_per_tau)
+    settled_for, substeps = 0, [0]
+    plant._rk4 = _counted(plant._rk4, substeps, SUBSTEP_BUDGET, (tau, large))
+    n_max = int(max_taus * samples_per_tau * max(1.0, large / pace))
     while len(t) <= n_max:
         before = plant.mass_in - plant.mass_out
         plant.advance(p_to, dt, height_m)
@@ -102,7 +161,7 @@ def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=Non
         flows.append((plant.mass_in - plant.mass_out - before) / dt)
         inside = abs(plant.p - p_to) <= 0.1 * band * abs(p_to - p_from)
         settled_for = settled_for + 1 if inside else 0
-        if settled_for > samples_per_tau * 5:  # five time constants within a tenth of the band
+        if settled_for > samples_per_tau * 5:  # five paces within a tenth of the band
             break
     pressure = np.array(ps)
     out = np.array([output(p) for p in pressure])
@@ -111,7 +170,30 @@ def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=Non
                         output_name="force" if height_m is not None else "height",
                         flow=np.array(flows), p_from=p_from, p_to=p_to,
                         air_mass_kg=float(moved), peak_flow_kg_s=float(plant.peak_flow),
-                        time_constant_s=float(tau), band=band)
+                        time_constant_s=float(tau), band=band, output_to=float(output(p_to)),
+                        time_constant_fill_s=float(fill),
+                        time_constant_exhaust_s=float(exhaust))
+
+
+def _gas(plant, p, h):
+    """kg of air in the chamber at gauge pressure ``p`` (at its temperature)."""
+    v, _, _ = plant.volume(p, h)
+    return (p + P_ATM) * (plant.dead + v) / (R_AIR * plant.par.temperature_k)
+
+
+def _counted(rk4, count, budget, times):
+    """``rk4`` counting its calls: ValueError past ``budget`` (the plant's
+    fast and slow times too far apart for a bounded integration)."""
+    def step(*args):
+        count[0] += 1
+        if count[0] > budget:
+            tau, large = times
+            raise ValueError(f"the step needs more than {budget} integration substeps (its "
+                             f"small-step time constant {tau:.3g} s, its large-signal time "
+                             f"{large:.3g} s): refused as unresolvable in bounded time; check "
+                             "the conductances and the proportional band")
+        return rk4(*args)
+    return step
 
 
 def force_rise_s(membrane, parameters, height_m, force_n):

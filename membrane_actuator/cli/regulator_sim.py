@@ -1,4 +1,6 @@
 """``regulator-sim``: a simulated K8P on a port, for ``stream`` (and tests)."""
+import os
+
 from .data_files import data_file
 from .errors import UsageError
 from .options import (add_link_options, device_profile_from_args, ends_with, integer, number,
@@ -104,6 +106,9 @@ def _rig(args, settings):
         scene = load_scene(args.rig)
     except SceneError as exc:
         raise UsageError(f"--rig: {exc}") from None
+    named = scene["membrane"].get("table")
+    if named and not os.path.isfile(find(named, "tables")):  # the rig uses the model, but the
+        raise UsageError(f"--rig: membrane.table {named!r}: no such file")  # scene is refused
     fault = None
     if args.sensor_fault is not None:
         from controller.replay.rig import SensorFaultPlan

@@ -17,9 +17,10 @@ def add_rig_arguments(p):
     g.add_argument("--sensors", action="store_true",
                    help="read the plate's height and the force from the module's inputs each "
                         "tick (default profile: devices/generic_aio_rig.toml)")
-    g.add_argument("--mode", choices=MODES, default="open-loop",
+    g.add_argument("--mode", choices=MODES, default=None,
                    help="open-loop: the table's feed-forward at the measured height; "
-                        "closed-loop: plus replay's PI on the measured force")
+                        "closed-loop: plus replay's PI on the measured force (default: the "
+                        "scene's [control] mode; closed-loop with gains given; else open-loop)")
     g.add_argument("--summary", metavar="FILE.json",
                    help="with --scene: the replay summary's figures for the measured force "
                         "(default: the log's path with .summary.json)")
@@ -41,7 +42,7 @@ def check_rig_options(args):
             if getattr(args, name) is not None:
                 raise UsageError(f"--{name.replace('_', '-')} is for a stream on a rig "
                                  "(--sensors)")
-        if args.mode != "open-loop":
+        if args.mode == "closed-loop":
             raise UsageError("--mode closed-loop needs a force sensor (--sensors)")
         return
     if args.protocol != "modbus":
@@ -72,6 +73,28 @@ def summary_path(args):
     return None
 
 
+def resolve_mode(args, scene, kp, ki):
+    """(mode, where it came from): --mode; else the scene's [control] mode;
+    else closed loop where gains are given, open loop otherwise. Gains with
+    --mode open-loop (or a scene's open loop) would be dropped: refused."""
+    gains = kp is not None or ki is not None
+    if args.mode is not None:
+        mode, where = args.mode, "--mode"
+    elif scene is not None and "mode" in scene.get("control", {}):
+        mode, where = scene["control"]["mode"], "the scene's [control] mode"
+    elif gains:
+        mode, where = "closed-loop", "the gains given"
+    else:
+        mode, where = "open-loop", "the default"
+    if gains and mode != "closed-loop":
+        given = ", ".join(f for f, v in (("--kp-pa-per-n", kp), ("--ki-pa-per-n-s", ki))
+                          if v is not None)
+        raise UsageError(f"{given}: gains are for a closed loop, and the stream is open loop "
+                         f"({where}{', open-loop unless it says otherwise' if 'scene' in where else ''}"
+                         "): give --mode closed-loop, or drop them")
+    return mode, where
+
+
 class RigPlan:
     """What a stream on a rig runs, checked before any port is opened; its
     ``body(driver, chain, status)`` streams once the driver is open."""
@@ -83,6 +106,8 @@ class RigPlan:
         self.args, self.scene = args, scene
         kp = number(args, "kp_pa_per_n", bounds=(0.0, GAIN_MAX))
         ki = number(args, "ki_pa_per_n_s", bounds=(0.0, GAIN_MAX))
+        self.mode, self.mode_from = resolve_mode(args, scene, kp, ki)
+        args.mode = self.mode
         try:
             if scene is not None:
                 from controller.replay.scene import scene_membrane
@@ -118,6 +143,7 @@ class RigPlan:
         """Stream on the open driver; the report."""
         from controller.link.sensed import SteadySchedule, run_sensed_stream
         rate = self.args.rate_hz
+        print(f"mode: {self.mode} ({self.mode_from})", flush=True)
         if self.scene is not None:
             from controller.replay.wire import scene_laws
             law, self.control, schedule = scene_laws(self.scene, self.controller, chain,
@@ -130,12 +156,12 @@ class RigPlan:
         return run_sensed_stream(driver, self.controller, law, schedule, rate_hz=rate,
                                  log_path=self.args.log, force_limit_n=self.force_limit,
                                  clamp=self.args.clamp, status=status,
-                                 closed_loop=self.args.mode == "closed-loop",
+                                 closed_loop=self.mode == "closed-loop",
                                  ceiling_pa=chain.ceiling_pa)
 
     def _steady_law(self, chain, profile, period):
         from controller.control.law import ClosedLoop, OpenLoop, default_gains
-        if self.args.mode == "open-loop":
+        if self.mode == "open-loop":
             return OpenLoop(self.controller, chain, self.force)
         kp, ki = self.kp, self.ki
         if kp is None or ki is None:  # at the table's middle height, as replay's at its path's

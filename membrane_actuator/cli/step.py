@@ -115,8 +115,12 @@ def run(args):
     membrane = Membrane()
     force = None if mass is None else mass * 1e-3 * 9.80665
     from controller.control.step_response import step_response
-    result = step_response(membrane, par, p_from, p_to, height_m=height, force_n=force,
-                           band=SETTLE_BAND, samples_per_tau=SAMPLES_PER_TAU, max_taus=MAX_TAUS)
+    try:
+        result = step_response(membrane, par, p_from, p_to, height_m=height, force_n=force,
+                               band=SETTLE_BAND, samples_per_tau=SAMPLES_PER_TAU,
+                               max_taus=MAX_TAUS)
+    except ValueError as exc:
+        raise UsageError(f"step: {exc}") from None
     out = result.summary()
     if forces is not None:
         out["from_n"], out["to_n"] = forces
@@ -135,13 +139,18 @@ def run(args):
 def _print(out, held):
     def s(v):
         return "not settled" if v is None else f"{v * 1e3:.3g} ms"
-    what = "force" if held else "height"
+    what, way = ("force" if held else "height"), out["direction"]
     print(f"step               {out['from_kpa']:g} -> {out['to_kpa']:g} kPa, plate "
           f"{'held' if held else 'free'}")
-    print(f"pressure           rise {s(out['pressure_rise_s'])}, settle "
+    print(f"pressure           {way} {s(out[f'pressure_{way}_s'])}, settle "
           f"{s(out['pressure_settle_s'])}")
-    print(f"{what:<18} rise {s(out[what + '_rise_s'])}, settle {s(out[what + '_settle_s'])}")
+    print(f"{what:<18} {way} {s(out[f'{what}_{way}_s'])}, settle "
+          f"{s(out[what + '_settle_s'])}")
     print(f"air moved          {out['air_mass_kg'] * 1e6:.4g} mg, peak flow "
           f"{out['peak_flow_kg_s'] * 1e3:.4g} g/s")
-    print(f"time constant      {out['time_constant_s'] * 1e3:.3g} ms (small steps about "
-          f"{out['to_kpa']:g} kPa)")
+    side = "filling" if way == "rise" else "exhausting"
+    tau = out["time_constant_s"]
+    print("time constant      " + (f"{tau * 1e3:.3g} ms ({side}, small steps about "
+                                    f"{out['to_kpa']:g} kPa)" if tau is not None else
+                                    f"none ({side} at {out['to_kpa']:g} kPa passes no air in "
+                                    "its linear range: the approach is not exponential)"))

@@ -106,6 +106,23 @@ def _check_length(args, seconds, rate):
         raise UsageError(str(exc)) from None
 
 
+def _table(args, scene, default):
+    """The controller's table: --table; else the scene's membrane.table (a
+    file or a shipped name, refused where it does not exist, as replay
+    refuses it); else the shipped default."""
+    import os
+    if args.table is not None:
+        return args.table
+    named = scene["membrane"].get("table") if scene is not None else None
+    if not named:
+        return default()
+    from membrane_actuator.shipped import find
+    path = find(named, "tables")
+    if not os.path.isfile(path):
+        raise UsageError(f"--scene: membrane.table {named!r}: no such file")
+    return path
+
+
 def _controller(args, table, heights, force):
     """The table's ForceController, checked to cover the trajectory and the force."""
     from controller import ForceController, OutOfTableError
@@ -174,7 +191,7 @@ def run(args):
     rate_limit = number(args, "rate_limit_kpa_s", positive=True, bounds=RATE_LIMIT_KPA_S)
     timeout = number(args, "timeout_ms", positive=True, bounds=TIMEOUT_MS)
     integer(args, "retries", *RETRIES)
-    table = args.table or default_table_path()
+    table = _table(args, scene, default_table_path)
     for flag, path, ext in (("--log", args.log, ".parquet"), ("--plot", args.plot, ".png")):
         if path:
             ends_with(flag, path, ext)
@@ -244,10 +261,12 @@ def _stream(args, body, how):
     """(report, regulator identity), or (None, exit status) if a signal stopped it."""
     from controller import SetpointChain, StreamAborted, open_regulator
     from controller.errors import ProtocolError, StreamStopped
+    opened = False  # a log is written only by a run whose port opened
     try:
         with open_regulator(args.port, args.protocol, profile=how["profile"],
                             timeout_s=how["timeout_s"], retries=args.retries,
                             unit_id=how["unit_id"], device_profile=how["device"]) as driver:
+            opened = True
             # the chain for the device as the link reaches it (through a module:
             # its counts and scaling)
             chain = SetpointChain.for_profile(driver.profile, ceiling_pa=how["ceiling_pa"],
@@ -261,7 +280,9 @@ def _stream(args, body, how):
                     sys.stderr.write("\n")
             report.link = getattr(driver, "link_counts", None)
     except (StreamAborted, ProtocolError) as exc:
-        if args.log and not isinstance(exc, StreamAborted):  # it stopped before its first tick
+        # it stopped before its first tick, the port open: an empty log says so
+        # (a port that never opened leaves an earlier log as it was)
+        if args.log and opened and not isinstance(exc, StreamAborted):
             if args.sensors:
                 from controller.link.sensed import write_empty_sensed_log as write_empty_log
             else:
