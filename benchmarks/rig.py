@@ -58,7 +58,7 @@ def main():
             o, e = proc.communicate()
             if proc.returncode != 0:
                 raise SystemExit(f"stream {mode} failed:\n{o}{e}")
-            print(o.splitlines()[0])
+            print(next(line for line in o.splitlines() if line.startswith("streamed")))
     finally:
         for proc, _ in sims:
             proc.terminate()

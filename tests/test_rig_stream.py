@@ -174,7 +174,9 @@ def test_the_whole_path_on_a_rig(scene, tmp_path):
                           "--rig", scene) as (port_o, _):
         closed = _stream(port_c, "--scene", scene, "--mode", "closed-loop",
                          "--log", tmp_path / "closed.parquet")
-        opened = _stream(port_o, "--scene", scene, "--log", tmp_path / "open.parquet",
+        # the scene says closed loop: --mode overrides it (issue 37, item 6)
+        opened = _stream(port_o, "--scene", scene, "--mode", "open-loop",
+                         "--log", tmp_path / "open.parquet",
                          "--summary", tmp_path / "open-loop.json")
         # the replay while the streams run in real time
         _, expected = run_replay(load_scene(scene), log=lambda line: None, progress=False,
