@@ -25,15 +25,15 @@ from membrane import tables as tb  # noqa: E402
 def one_integration(m, height=0.010, force=2.0, repeats=2000):
     """Median time of one shot at a mid-table node's converged state."""
     eq = m.pressure_for(height, force)
-    P, delta, rho_g, omr = eq._shot
+    P, delta, rho_g, omr = eq.shot
     stats = np.zeros(K.N_SOLVE_STATS)
     res = np.zeros(K.N_RESULT)
-    K.shoot(P, delta, rho_g, omr, m._mat, m._contact, m.rtol, stats, res, K.PROBLEM_MEMBRANE)
+    K.shoot(P, delta, rho_g, omr, m.kernels.mat, m.kernels.contact, m.rtol, stats, res, K.PROBLEM_MEMBRANE)
     times = []
     for _ in range(5):
         t = time.perf_counter()
         for _ in range(repeats):
-            K.shoot(P, delta, rho_g, omr, m._mat, m._contact, m.rtol, stats, res,
+            K.shoot(P, delta, rho_g, omr, m.kernels.mat, m.kernels.contact, m.rtol, stats, res,
                     K.PROBLEM_MEMBRANE)
         times.append((time.perf_counter() - t) / repeats)
     return float(np.median(times)), stats[K.ST_RK_ACCEPTED] / stats[K.ST_INTEGRATIONS]

@@ -67,7 +67,7 @@ def build(mat, contact, guess):
 def build_for(membrane):
     """A new surface for a Membrane's material and contact law (timed by the
     benchmarks; Membrane.prepare_cold_start keeps one)."""
-    return build(membrane._mat, membrane._contact, membrane._guess)[0]
+    return build(membrane.kernels.mat, membrane.kernels.contact, membrane.kernels.guess)[0]
 
 
 class disabled:
@@ -154,7 +154,7 @@ def prepare(key, make):
 def start_near(guess):
     """(u, P, 1 - rhoG) of a nearby lifted Equilibrium, for the surface's
     warm start: its own shot's non-dimensional state."""
-    P, delta, _, omr = guess._shot
+    P, delta, _, omr = guess.shot
     return math.log(delta), P, omr
 
 
@@ -176,12 +176,12 @@ def write_default(membrane, path=SHIPPED):
     """Build the default membrane's surface and write it to path (through a
     temporary file, so that no half-written file ever has the final name)."""
     m = membrane
-    surf, solved = build(m._mat, m._contact, m._guess)
+    surf, solved = build(m.kernels.mat, m.kernels.contact, m.kernels.guess)
     heavy = m.heavy_load()
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".npz")
     os.close(fd)
     try:
-        np.savez(tmp, mat=np.asarray(m._mat, float), contact=np.asarray(m._contact, float),
+        np.savez(tmp, mat=np.asarray(m.kernels.mat, float), contact=np.asarray(m.kernels.contact, float),
                  surface=surf, heavy_load=heavy)
         os.chmod(tmp, 0o644)  # mkstemp's 0600 is for secrets, not shipped data
         os.replace(tmp, path)

@@ -6,24 +6,191 @@ A law is a small frozen object with a ``name``, the kernels' parameter array
 calls the compiled ``edge_state`` and ``flat_contact`` of its law, and the
 profile its compiled ``disc_profile``.
 
+A law also owns what the solver does differently for it (the model and the
+tables ask the law, never its type): whether the load lifts at p_min or
+rests on a stop until its own lift-off (``rests_on_stop``,
+:meth:`lift_pressure`), which contact radius a state reports
+(:meth:`contact_edge`), how far the plate sits below the mid-surface
+(:meth:`thinning`, :meth:`plate_offsets`), where Gent's locking is checked
+(:meth:`past_locking`), why a state may have no solution
+(:meth:`unresolved_reason`), whether a heavy load's path is scanned for its
+turning (``loose``: the contact edge moves with the load) and how the force
+at a held height is found (:meth:`force_for`).
+
 Adding a law is an id and a branch in kernels/contact.py plus a class here
 registered in ``CONTACTS``.
 """
 import math
 from dataclasses import dataclass
 
+import numpy as np
 
 from .kernels.contact import (BONDED_DISC, FRICTIONLESS, SLIDING_FRICTION, BondedDiscParameters,
-                              FrictionlessParameters, SlidingFrictionParameters)
+                              FrictionlessParameters, SlidingFrictionParameters, edge_state)
+from .kernels.equations import N_STATE, Y_DISP, Y_E1
+from .kernels.rk45 import N_STATS
+from .kernels import status as S
 from .errors import InvalidInputError
 
 SLIDING_SENSES = ("outward", "inward")
 
 
 class ContactLaw:
-    """Base of the contact laws; the module docstring says what one supplies."""
+    """Base of the contact laws; the module docstring says what one supplies.
+    The base's behaviour is a loose plate's: lifted from p_min, its contact
+    edge moving with the load."""
 
     name = ""
+    loose = True  # the contact edge moves with the load (a heavy load's path may turn)
+    rests_on_stop = False  # below its own lift-off the load rests on a stop, flat
+
+    @property
+    def has_friction(self):
+        """Whether the contact carries shear (states may then have no full slip)."""
+        return False
+
+    def lift_pressure(self, membrane, force):
+        """Give the pressure from which a load is lifted off the flat sheet.
+
+        Parameters
+        ----------
+        membrane : Membrane
+            The sheet.
+        force : float
+            N, the load.
+
+        Returns
+        -------
+        float
+            Pa: ``membrane.p_min(force)`` for a plate that rests on the flat
+            sheet below it.
+        """
+        return membrane.p_min(force)
+
+    def flat_branch(self, in_contact):
+        """Say whether a state not lifted touches its plate, and its branch.
+
+        Parameters
+        ----------
+        in_contact : bool
+            Whether the state carries a load.
+
+        Returns
+        -------
+        tuple of (bool, str)
+            In contact, and the ``branch`` text of the flat state.
+        """
+        return in_contact, "flat"
+
+    def contact_edge(self, shot, in_contact):
+        """Give a lifted shot's contact.
+
+        Parameters
+        ----------
+        shot : Shot
+            The kernel's non-dimensional result.
+        in_contact : bool
+            Whether the state carries a load.
+
+        Returns
+        -------
+        tuple of (bool, float)
+            In contact, and the contact's deformed radius over r0.
+        """
+        return in_contact, shot.rho_g
+
+    def thinning(self, membrane, pressure_nd, delta, rho_g, omr):
+        """Give how far the sheet's top surface lies below its mid-surface.
+
+        That is (h - h_c) / 2 under the plate, h_c = h / (l1 l2) at the sheet's
+        thickest point there. A flat, frictionless disc is uniform: l1 = l2 = l0.
+
+        Parameters
+        ----------
+        membrane : Membrane
+            The sheet.
+        pressure_nd, delta, rho_g, omr : float
+            The shot's non-dimensional pressure, pole stretch - 1, deformed
+            contact radius and 1 - reference contact radius.
+
+        Returns
+        -------
+        float
+            m, the offset.
+        """
+        return 0.5 * membrane.thickness * (1.0 - 1.0 / (1.0 + delta) ** 2)
+
+    def plate_offsets(self, membrane, pressure_nd, delta, rho_g):
+        """Give the thinning (:meth:`thinning`) at a table's nodes.
+
+        Parameters
+        ----------
+        membrane : Membrane
+            The sheet.
+        pressure_nd, delta, rho_g : numpy.ndarray
+            The nodes' non-dimensional pressure, pole stretch - 1 and deformed
+            contact radius.
+
+        Returns
+        -------
+        numpy.ndarray
+            m, NaN where ``delta`` is NaN.
+        """
+        out = np.full(delta.shape, np.nan)
+        good = np.isfinite(delta)
+        l0 = 1.0 + delta[good]
+        out[good] = 0.5 * membrane.thickness * (1.0 - 1.0 / (l0 * l0))
+        return out
+
+    def past_locking(self, l0, limit):
+        """Say whether a state lies past a locking material's limit.
+
+        Parameters
+        ----------
+        l0 : float
+            The stretch the locking is checked at (the pole's, equibiaxial).
+        limit : float
+            Gent's locking stretch.
+
+        Returns
+        -------
+        bool
+        """
+        return l0 >= limit
+
+    def unresolved_reason(self, what):
+        """Say why a state has no resolvable solution, where the law knows.
+
+        Parameters
+        ----------
+        what : str
+            The state's pressure and load, for the message.
+
+        Returns
+        -------
+        str or None
+            The reason; None for the generic one.
+        """
+        return None
+
+    def force_for(self, membrane, height, pressure):
+        """Find the state holding the plate at a height, where the law has its own way.
+
+        Parameters
+        ----------
+        membrane : Membrane
+            The sheet.
+        height : float
+            m, the plate's height.
+        pressure : float
+            Pa.
+
+        Returns
+        -------
+        Equilibrium or None
+            None: the shared search applies.
+        """
+        return None
 
     def parameters(self, radius):
         """The kernels' parameters.
@@ -125,6 +292,55 @@ class SlidingFriction(ContactLaw):
         """+1 sliding outward, -1 inward: the sign of the shear traction."""
         return 1.0 if self.sliding == "outward" else -1.0
 
+    @property
+    def has_friction(self):
+        """Whether the contact carries shear: mu > 0."""
+        return self.mu > 0.0
+
+    def thinning(self, membrane, pressure_nd, delta, rho_g, omr):
+        """Give the thinning of a sliding disc (see :meth:`ContactLaw.thinning`).
+
+        A sliding disc's stretch varies monotonically from the pole to its edge:
+        outward it grows, so the pole is the thickest point; inward the thicker
+        of the pole and the edge, found by shooting ``membrane``'s sheet from
+        ``pressure_nd``, ``delta``, ``rho_g`` and ``omr`` to the edge.
+        """
+        l1l2 = (1.0 + delta) ** 2
+        if self.sliding == "inward" and rho_g > 0.0:
+            kernels = membrane.kernels
+            y = np.zeros(N_STATE)
+            code, x_g = edge_state(kernels.contact, pressure_nd, delta, rho_g, omr,
+                                   kernels.mat, membrane.rtol, np.zeros(N_STATS), y)[:2]
+            if code == S.OK and x_g < 1.0:
+                l1l2 = min(l1l2, (1.0 + y[Y_E1]) * (1.0 + y[Y_DISP] / x_g))
+        return 0.5 * membrane.thickness * (1.0 - 1.0 / l1l2)
+
+    def plate_offsets(self, membrane, pressure_nd, delta, rho_g):
+        """Give the thinning at a table's nodes; sliding inward, node by node.
+
+        ``membrane``, ``pressure_nd``, ``delta`` and ``rho_g`` as for
+        :meth:`ContactLaw.plate_offsets`.
+        """
+        out = super().plate_offsets(membrane, pressure_nd, delta, rho_g)
+        if self.sliding == "inward":
+            for i in np.flatnonzero(np.isfinite(delta) & (rho_g > 0.0)):
+                out[i] = self.thinning(membrane, pressure_nd[i], delta[i], rho_g[i],
+                                       1.0 - rho_g[i])
+        return out
+
+    def unresolved_reason(self, what):
+        """Say why friction leaves a state at ``what`` unresolved: the disc sticks.
+
+        Outward friction needs tension towards the disc's edge that a wide
+        disc's sheet may not carry.
+        """
+        if not self.has_friction:
+            return None
+        return (f"no full-slip state at {what} with {self.describe()}: the friction over the "
+                "contact disc would need more tension than the sheet carries there even "
+                "unstretched at its centre, so the disc sticks (partial sticking is not "
+                "modelled)")
+
     def parameters(self, radius=None):
         return SlidingFrictionParameters(float(SLIDING_FRICTION), self.sign * self.mu)
 
@@ -150,6 +366,8 @@ class BondedDisc(ContactLaw):
 
     radius: float
     name = "bonded disc"
+    loose = False  # its edge is fixed: a heavy load's turning is a loose plate's
+    rests_on_stop = True  # below its lift-off the free disc would hang below the clamp plane
 
     def __post_init__(self):
         try:
@@ -175,6 +393,53 @@ class BondedDisc(ContactLaw):
 
     def describe(self):
         return f"bonded disc {self.radius * 1e3:g} mm"
+
+    def lift_pressure(self, membrane, force):
+        """Give the pressure at which the free disc under ``force`` rises off its stop.
+
+        That is where ``membrane``'s free disc's height is 0, above p_min (at
+        p_min the whole annulus still rises outward from the disc).
+        """
+        return membrane.bonded_lift_pressure(force)
+
+    def flat_branch(self, in_contact):
+        """Say that a disc not lifted rests on its stop, whatever ``in_contact`` says."""
+        return True, ("not lifted: the bonded disc rests on its stop at the clamp plane (the "
+                      "free disc would hang below it at this pressure)")
+
+    def contact_edge(self, shot, in_contact):
+        """Give the disc as the contact, unstrained: its reference radius.
+
+        The ``shot``'s edge, always ``in_contact``.
+        """
+        return True, shot.x_g
+
+    def thinning(self, membrane, pressure_nd, delta, rho_g, omr):
+        """Give no offset: the sheet under a bonded disc is unstrained.
+
+        (``membrane``, ``pressure_nd``, ``delta``, ``rho_g`` and ``omr`` as for
+        :meth:`ContactLaw.thinning`.)
+        """
+        return 0.0
+
+    def plate_offsets(self, membrane, pressure_nd, delta, rho_g):
+        """Give no offset at any node (``membrane``, ``pressure_nd``, ``delta``, ``rho_g``)."""
+        return np.where(np.isfinite(delta), 0.0, np.nan)
+
+    def past_locking(self, l0, limit):
+        """Say whether the disc's edge lies past locking ``limit``.
+
+        The edge's l1 (``l0``) with l2 = 1: its I1 - 3 against the equibiaxial
+        limit's.
+        """
+        return l0 * l0 + 1.0 / (l0 * l0) - 2.0 >= 2.0 * limit * limit + limit ** -4 - 3.0
+
+    def force_for(self, membrane, height, pressure):
+        """Find ``membrane``'s state at ``height`` under ``pressure`` by load control.
+
+        A search on the load, each trial a load-controlled solve.
+        """
+        return membrane.bonded_force_for(height, pressure)
 
 
 CONTACTS = {law.name: law for law in (Frictionless, SlidingFriction, BondedDisc)}

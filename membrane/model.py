@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import MISSING, dataclass, field, fields
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -27,7 +27,7 @@ from .kernels.materials import MooneyRivlinParameters, tension
 from ._results import buffers, read_shot, stats_counts
 from .kernels.rk45 import N_STATS
 from ._windows import multi_root_windows
-from .contact import BondedDisc, ContactLaw, Frictionless, SlidingFriction
+from .contact import ContactLaw, Frictionless
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
 from .limits import LENGTH_RANGE, MODULUS_RANGE, P_MAX, PROFILE_POINTS_MAX, \
     check_nondimensional, in_range
@@ -66,6 +66,15 @@ def _finite_nonneg(name, value, unit):
     if not math.isfinite(v) or v < 0.0:
         raise InvalidInputError(f"{name} = {v!r} {unit}: must be finite and >= 0")
     return v
+
+
+class KernelInputs(NamedTuple):
+    """What :attr:`Membrane.kernels` returns: the compiled kernels' inputs."""
+
+    mat: np.ndarray
+    contact: np.ndarray
+    guess: np.ndarray
+    key: tuple
 
 
 @dataclass(frozen=True)
@@ -131,6 +140,15 @@ class Equilibrium:
     residual: float = 0.0
     membrane: Membrane = field(default=None, repr=False, compare=False)
     _shot: tuple = field(default=None, repr=False, compare=False)
+
+    @property
+    def shot(self) -> tuple | None:
+        """The non-dimensional shot behind this state, ``(P, delta, rho_g, 1 - rho_G)``.
+
+        For warm starts and the cold-start surface; ``None`` for a flat state, which
+        no shot produced.
+        """
+        return self._shot
 
     @property
     def warnings(self) -> list[str]:
@@ -322,7 +340,6 @@ class Membrane:
         self._mat, self._contact = kernel_parameters(self.material.parameters(),
                                                      self.contact.parameters(self.radius))
         integrator.ensure(self._mat)  # the law's integrator, by symbol, before any kernel runs
-        self._bonded = isinstance(self.contact, BondedDisc)
         self._key = cold_start.key_of(self._mat, self._contact)  # the cold-start surface's
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
         turns = self.material.may_have_limit_point
@@ -340,6 +357,18 @@ class Membrane:
         self.tension_scale = 2.0 * self.thickness * self.material.modulus  # N/m
         self.pressure_scale = self.tension_scale / self.radius  # Pa
         self.force_scale = self.tension_scale * self.radius  # N
+
+    @property
+    def kernels(self) -> KernelInputs:
+        """The arrays the compiled kernels take for this membrane.
+
+        For code that calls :mod:`membrane.kernels` directly (tables, the cold-start
+        surface, the verification scripts, benchmarks): the law's parameters ``mat``,
+        the contact law's ``contact``, the law's stretch-guess coefficients ``guess``
+        and the cold-start surface's ``key``. The arrays are the membrane's own: read
+        them, never write to them.
+        """
+        return KernelInputs(self._mat, self._contact, self._guess, self._key)
 
     def __repr__(self):
         return (f"Membrane(radius={self.radius!r}, thickness={self.thickness!r}, "
@@ -448,9 +477,22 @@ class Membrane:
             Pa.
         """
         F = _finite_nonneg("force", force, "N")
+        if F == 0.0:
+            return 0.0
+        return self.contact.lift_pressure(self, F)
+
+    def bonded_lift_pressure(self, force: float) -> float:
+        """Pa, a bonded disc's lift-off pressure (its law's
+        :meth:`~membrane.contact.BondedDisc.lift_pressure`): the pressure at
+        which the free disc's height is 0, by bisection.
+
+        Parameters
+        ----------
+        force : float
+            N, > 0.
+        """
+        F = force
         p_min = self.p_min(F)
-        if not self._bonded or F == 0.0:
-            return p_min
         f = F / self.force_scale
         stats, res = buffers()
 
@@ -478,11 +520,7 @@ class Membrane:
     def _flat(self, pressure, force, in_contact):
         r0 = self.radius
         x_g, rho_g = flat_contact(self._contact, force / self.force_scale if in_contact else 0.0)
-        branch = "flat"
-        if self._bonded:
-            in_contact = True
-            branch = ("not lifted: the bonded disc rests on its stop at the clamp plane (the "
-                      "free disc would hang below it at this pressure)")
+        in_contact, branch = self.contact.flat_branch(in_contact)
         return Equilibrium(
             pressure=pressure, force=force, height=0.0, stretch0=1.0,
             contact_radius=x_g * r0, contact_radius_deformed=rho_g * r0,
@@ -500,9 +538,7 @@ class Membrane:
             force = math.pi * shot.pressure * shot.rho_g * shot.rho_g * self.force_scale
         if in_contact is None:
             in_contact = force > 0.0
-        rho_g = shot.rho_g
-        if self._bonded:  # the disc is the contact, unstrained; stretch0 is l1 at its edge
-            in_contact, rho_g = True, shot.x_g
+        in_contact, rho_g = self.contact.contact_edge(shot, in_contact)
         height = shot.height * r0
         if self._limit is not None and self._past_locking(1.0 + shot.delta):
             cls = UnreachableError if unreachable else NoEquilibriumError
@@ -543,18 +579,8 @@ class Membrane:
 
     def _thinning_at(self, pressure_nd, delta, rho_g, omr):
         """_thinning from a shot's non-dimensional pressure, delta = l0 - 1,
-        deformed contact radius / r0 and 1 - rho_g."""
-        if self._bonded:
-            return 0.0
-        l1l2 = (1.0 + delta) ** 2
-        if isinstance(self.contact, SlidingFriction) and self.contact.sliding == "inward" \
-                and rho_g > 0.0:  # (outward, the stretch grows towards the edge)
-            y = np.zeros(N_STATE)
-            code, x_g = edge_state(self._contact, pressure_nd, delta, rho_g, omr, self._mat,
-                                   self.rtol, np.zeros(N_STATS), y)[:2]
-            if code == S.OK and x_g < 1.0:
-                l1l2 = min(l1l2, (1.0 + y[Y_E1]) * (1.0 + y[Y_DISP] / x_g))
-        return 0.5 * self.thickness * (1.0 - 1.0 / l1l2)
+        deformed contact radius / r0 and 1 - rho_g: the contact law's."""
+        return self.contact.thinning(self, pressure_nd, delta, rho_g, omr)
 
     def plate_offsets(self, pressure_nd, delta, rho_g):
         """Mid-surface height minus plate height at a table's nodes.
@@ -572,27 +598,14 @@ class Membrane:
         """
         pressure_nd, delta, rho_g = (np.asarray(a, dtype=float).ravel()
                                      for a in (pressure_nd, delta, rho_g))
-        out = np.full(delta.shape, np.nan)
-        good = np.isfinite(delta)
-        if self._bonded:
-            out[good] = 0.0
-            return out
-        l0 = 1.0 + delta[good]
-        out[good] = 0.5 * self.thickness * (1.0 - 1.0 / (l0 * l0))
-        if isinstance(self.contact, SlidingFriction) and self.contact.sliding == "inward":
-            for i in np.flatnonzero(good & (rho_g > 0.0)):
-                out[i] = self._thinning_at(pressure_nd[i], delta[i], rho_g[i], 1.0 - rho_g[i])
-        return out
+        return self.contact.plate_offsets(self, pressure_nd, delta, rho_g)
 
     def _past_locking(self, l0):
         """True if the stretch the locking is checked at lies past Gent's
         locking: the contact disc's or pole's equibiaxial l0, or for a bonded
         disc l1 at its edge with l2 = 1 (its I1 - 3 against the equibiaxial
         limit's)."""
-        if not self._bonded:
-            return l0 >= self._limit
-        lim = self._limit
-        return l0 * l0 + 1.0 / (l0 * l0) - 2.0 >= 2.0 * lim * lim + lim ** -4 - 3.0
+        return self.contact.past_locking(l0, self._limit)
 
     def _raise(self, code, res, what, stable_branch=False):
         shot = read_shot(res)
@@ -605,13 +618,9 @@ class Membrane:
                     f"for contact stretches up to {K.L0_MAX:g}")
             raise NoEquilibriumError(
                 f"no equilibrium at {what} for contact stretches up to {K.L0_MAX:g}")
-        if code == S.UNRESOLVED and isinstance(self.contact, SlidingFriction) \
-                and self.contact.mu > 0.0:
-            raise NoEquilibriumError(
-                f"no full-slip state at {what} with {self.contact.describe()}: the friction "
-                "over the contact disc would need more tension than the sheet carries there "
-                "even unstretched at its centre, so the disc sticks (partial sticking is not "
-                "modelled)")
+        reason = self.contact.unresolved_reason(what) if code == S.UNRESOLVED else None
+        if reason is not None:
+            raise NoEquilibriumError(reason)
         if code == S.UNRESOLVED:
             raise SolverError(f"{what}: the solution is too close to the flat state to "
                               "resolve in double precision")
@@ -689,9 +698,9 @@ class Membrane:
         10.8 N, so loads from 9.7 N on consult the table. (Materials whose
         free inflation already has a limit point keep their own scan along
         the stretch.)"""
-        if self._heavy is None and self._bonded:
+        if self._heavy is None and not self.contact.loose:
             # the turning under heavy loads comes from a loose plate's moving
-            # contact edge; a bonded disc's edge is fixed (not scanned)
+            # contact edge; a fixed edge's loads are not scanned
             self._heavy = math.inf
         if self._heavy is None:  # per instance too: a solve asks every time
             key = (tuple(self._mat), tuple(self._contact))
@@ -702,7 +711,12 @@ class Membrane:
             self._heavy = _HEAVY[key]
         return self._heavy
 
-    def _window_table(self):
+    def window_table(self):
+        """The heavy-load windows of this membrane's multi-root region.
+
+        Found once per material and contact (by scanning the path past
+        :meth:`heavy_load`) and kept; a heavy solve searches only inside them.
+        """
         if self._windows is None:
             key = (tuple(self._mat), tuple(self._contact))
             if key not in _WINDOWS:
@@ -766,7 +780,7 @@ class Membrane:
         heavy = not self._scan and f > 0.0 and f >= (
             self._heavy if self._heavy is not None else self.heavy_load())
         multi = self._scan or heavy  # a pressure may hold several states: say which this is
-        windows = self._window_table() if heavy else None
+        windows = self.window_table() if heavy else None
         code = None
         warm = None
         if _is_warm(guess):
@@ -819,7 +833,7 @@ class Membrane:
             branch = (f"stable (smaller stretch) of {n_roots} equilibria at this "
                       "pressure; the others are unstable under pressure control")
         eq = self._equilibrium(res, stats, pressure=p, force=F, branch=branch, shot=shot)
-        if self._bonded and not eq.lifted:
+        if self.contact.rests_on_stop and not eq.lifted:
             return self._flat(p, F, in_contact=True)
         return eq
 
@@ -943,8 +957,9 @@ class Membrane:
                 if code == S.OK:
                     return code
                 return K.solve_force(P, H, mat, contact, rtol, scan, t0, delta0, True, st, r)
-        if self._bonded:
-            return self._bonded_force_for(h, p, P, H)
+        own = self.contact.force_for(self, h, p)
+        if own is not None:
+            return own
         code, stats, res = _attempt(
             lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
             warm)
@@ -955,10 +970,20 @@ class Membrane:
             self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa", stable_branch=True)
         return self._equilibrium(res, stats, pressure=p)
 
-    def _bonded_force_for(self, h, p, P, H):
-        """force_for with a bonded disc: load control inside a search on the
-        load. At the free disc's own height the load is 0; above it only a
-        negative load (the disc pulling the sheet up) would hold it."""
+    def bonded_force_for(self, height: float, pressure: float) -> Equilibrium:
+        """force_for with a bonded disc (its law's
+        :meth:`~membrane.contact.BondedDisc.force_for`): load control inside
+        a search on the load. At the free disc's own height the load is 0;
+        above it only a negative load (the disc pulling the sheet up) would
+        hold it.
+
+        Parameters
+        ----------
+        height, pressure : float
+            m and Pa, checked by :meth:`force_for`.
+        """
+        h, p = height, pressure
+        P, H = p / self.pressure_scale, h / self.radius
         free = self.solve(p, 0.0)
         if abs(h - free.height) <= BONDED_FREE_MATCH * self.rtol * free.height:
             return free
@@ -978,7 +1003,7 @@ class Membrane:
     def _profile(self, eq, n):
         r0 = self.radius
         import pandas as pd  # (only a profile needs it: a solve does not import it)
-        if eq._shot is None:  # flat
+        if eq.shot is None:  # flat
             x = np.linspace(0.0, r0, n)
             one = np.ones(n)
             zero = np.zeros(n)
@@ -997,7 +1022,7 @@ class Membrane:
         """(x, e1, e2, eta, theta), non-dimensional, from the pole to the
         clamp, of a lifted state: the profile's geometry and strains without
         its tensions."""
-        P, delta, rhoG, omr = eq._shot
+        P, delta, rhoG, omr = eq.shot
         y0 = np.zeros(N_STATE)
         _, xG, w, s0 = edge_state(self._contact, P, delta, rhoG, omr, self._mat, self.rtol,
                                   np.zeros(N_STATS), y0)

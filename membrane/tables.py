@@ -36,7 +36,7 @@ from ._version import __version__
 from .io import atomic_write
 from .limits import F_MAX, H_MAX, P_MAX, check_memory
 from .errors import InvalidInputError, MembraneError, SolverError
-from .contact import BondedDisc, SlidingFriction, contact_from_metadata
+from .contact import contact_from_metadata
 from .materials import material_from_metadata
 from .model import Membrane
 from .validity import table_summary
@@ -320,7 +320,7 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
     _set_workers(workers)
     forces, inner = _grid_axes(spec, membrane)
     n_f, n_i = forces.size, inner.size
-    mat, contact, rtol = membrane._mat, membrane._contact, membrane.rtol
+    mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
     t0 = time.perf_counter()
     seed_u, seed_v = np.zeros(n_f), np.zeros(n_f)  # inverse tables' column seeds
     seed_jac, seed_code = np.zeros((n_f, 2, 2)), np.zeros(n_f, np.int64)
@@ -373,13 +373,13 @@ def node_status_index(codes, kind, sticks=False):
 
 def _solve_chunk(kind, forces, inner, seed_u, seed_v, seed_jac, seed_code, membrane, out,
                  status):
-    mat, contact, rtol = membrane._mat, membrane._contact, membrane.rtol
+    mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
     try:
         if kind == "inverse":
             T.inverse_columns(forces, inner, seed_u, seed_v, seed_jac, seed_code, mat, contact,
                               rtol, out, status)
         else:
-            T.forward_columns(forces, inner, mat, contact, membrane._guess, rtol, out, status)
+            T.forward_columns(forces, inner, mat, contact, membrane.kernels.guess, rtol, out, status)
     except ArithmeticError as exc:  # a degenerate shot inside a compiled column
         raise SolverError(f"table columns at forces {forces[0] * membrane.force_scale:.6g} to "
                           f"{forces[-1] * membrane.force_scale:.6g} N: the shooting failed "
@@ -395,13 +395,13 @@ def _frame(out, status, forces, inner, kind, nondim, membrane):
     else:
         pressure = np.tile(inner, n_f)
         height = out[:, :, T.O_HEIGHT].ravel()
-    friction = isinstance(membrane.contact, SlidingFriction) and membrane.contact.mu > 0.0
+    friction = membrane.contact.has_friction
     st = node_status_index(status.ravel(), kind, sticks=friction)
     limit = membrane.material.limit_stretch
     if limit is not None:  # past a Gent sheet's locking: no state of the material
         locked = (st == STATUS_NAMES.index("ok")) & (1.0 + out[:, :, T.O_DELTA].ravel() >= limit)
         st[locked] = STATUS_NAMES.index("unreachable")
-    if isinstance(membrane.contact, BondedDisc):
+    if membrane.contact.rests_on_stop:
         pressure, height = _bonded_rest(st, pressure, height, force, kind, membrane)
     bad = st >= STATUS_NAMES.index("unreachable")
     nd = {
@@ -735,7 +735,7 @@ def _rescale(path, frame, meta, membrane):
     source = membrane_from_metadata(meta)
     theirs, mine = source.material.dimensionless(), membrane.material.dimensionless()
     same_contact = (source.contact.name == membrane.contact.name
-                    and np.allclose(source._contact, membrane._contact, rtol=1e-12, atol=0.0))
+                    and np.allclose(source.kernels.contact, membrane.kernels.contact, rtol=1e-12, atol=0.0))
     if not same_contact:
         raise TableError(f"{path}: a non-dimensional table for a {source.contact.describe()} "
                          f"contact cannot describe a membrane with a "

@@ -38,11 +38,11 @@ def bracketed():
 
 
 def test_the_shipped_surface_serves_the_default_membrane():
-    assert cold_start.surface_for(M._key, None, count=False) is not None
-    assert cold_start.surface_for(Membrane(radius=0.02, thickness=0.001)._key, None,
+    assert cold_start.surface_for(M.kernels.key, None, count=False) is not None
+    assert cold_start.surface_for(Membrane(radius=0.02, thickness=0.001).kernels.key, None,
                                   count=False) is not None  # any radius, thickness
     other = Membrane(material=MooneyRivlin(8045.0, 3000.0))
-    assert cold_start.surface_for(other._key, None, count=False) is None  # not shipped
+    assert cold_start.surface_for(other.kernels.key, None, count=False) is None  # not shipped
 
 
 def test_same_answers_as_the_bracketed_search(bracketed):
@@ -78,17 +78,17 @@ def test_the_reads_error_estimates_bound_its_errors():
     derivatives measured by shots around the root at rtol 1e-11 (an
     independent measurement: other shots, a tighter rtol, no interpolation).
     Measured over 200 states: the estimate is 1.2 to 30 times the error."""
-    surf = cold_start.surface_for(M._key, None, count=False)
+    surf = cold_start.surface_for(M.kernels.key, None, count=False)
     h = 1e-3
     for p, F in working_states(40, seed=1601):
-        P, delta, rho_g, omr = M.solve(p, F)._shot
+        P, delta, rho_g, omr = M.solve(p, F).shot
         u = math.log(delta)
         read = np.empty(C.N_READ)
         assert C.surface_read(surf, P, omr, read)
         rows = []
         for k in (-2, -1, 1, 2):
             stats, res = buffers()
-            K.shoot(P, math.exp(u + k * h), rho_g, omr, M._mat, M._contact, 1e-11, stats, res,
+            K.shoot(P, math.exp(u + k * h), rho_g, omr, M.kernels.mat, M.kernels.contact, 1e-11, stats, res,
                     K.PROBLEM_MEMBRANE)
             rows.append([res[K.R_RESIDUAL], math.log(res[K.R_HEIGHT]),
                          math.log(res[K.R_VOLUME]), math.log(res[K.R_W])])
@@ -109,9 +109,9 @@ def test_a_one_shot_answer_is_the_shot_at_its_root():
         if eq.integrations != 1:
             continue
         one += 1
-        P, delta, rho_g, omr = eq._shot
+        P, delta, rho_g, omr = eq.shot
         stats, res = buffers()
-        K.shoot(P, delta, rho_g, omr, M._mat, M._contact, M.rtol, stats, res, K.PROBLEM_MEMBRANE)
+        K.shoot(P, delta, rho_g, omr, M.kernels.mat, M.kernels.contact, M.rtol, stats, res, K.PROBLEM_MEMBRANE)
         assert K.converged(res, M.rtol), (p, F)
         r0 = M.radius
         assert eq.height == pytest.approx(res[K.R_HEIGHT] * r0, rel=REL), (p, F)
@@ -145,14 +145,14 @@ def _kernel_solve(surf, p, F, membrane=M):
     rho_g = math.sqrt(F / area)
     omr = (area - F) / area / (1.0 + rho_g)
     stats, res = buffers()
-    code = C.solve_load_surface(P, rho_g, omr, membrane._mat, membrane._contact,
-                                membrane.rtol, surf, membrane._guess, math.nan, math.nan,
+    code = C.solve_load_surface(P, rho_g, omr, membrane.kernels.mat, membrane.kernels.contact,
+                                membrane.rtol, surf, membrane.kernels.guess, math.nan, math.nan,
                                 math.nan, math.nan, stats, res)
     return code, 1.0 + res[K.R_DELTA], stats[K.ST_INTEGRATIONS], res[K.R_HEIGHT]
 
 
 def _damaged(how):
-    surf = cold_start.surface_for(M._key, None, count=False).copy()
+    surf = cold_start.surface_for(M.kernels.key, None, count=False).copy()
     n = int(surf[C.SF_NA] * surf[C.SF_NB])
     g, s, c, lh = (slice(C.SF_HEAD + k * n, C.SF_HEAD + (k + 1) * n)
                    for k in (C.L_G, C.L_S, C.L_C, C.L_LH))
@@ -199,7 +199,7 @@ def test_off_the_surface_the_bracketed_search_answers():
     small = Membrane(radius=0.005, thickness=0.005)
     P = 20.0 / small.pressure_scale
     out = np.empty(C.N_READ)
-    surf = cold_start.surface_for(small._key, None, count=False)
+    surf = cold_start.surface_for(small.kernels.key, None, count=False)
     assert not C.surface_read(surf, P, 0.5, out)
     new = small.solve(20.0, 1e-3)
     with cold_start.disabled():
@@ -214,19 +214,19 @@ def test_another_material_builds_its_surface_after_enough_cold_solves(monkeypatc
     m = Membrane(material=mat)
     assert not m._scan
     monkeypatch.setattr(cold_start, "BUILD_AFTER", 3)
-    monkeypatch.setitem(cold_start._COLD_SOLVES, m._key, 0)
-    cold_start._SURFACES.pop(m._key, None)
+    monkeypatch.setitem(cold_start._COLD_SOLVES, m.kernels.key, 0)
+    cold_start._SURFACES.pop(m.kernels.key, None)
     states = STATES[:12]
     first = [m.solve(p, F) for p, F in states[:2]]
-    assert m._key not in cold_start._SURFACES
+    assert m.kernels.key not in cold_start._SURFACES
     later = [m.solve(p, F) for p, F in states]  # the first of these builds it
-    assert m._key in cold_start._SURFACES
+    assert m.kernels.key in cold_start._SURFACES
     assert np.mean([e.integrations for e in later[1:]]) <= 2.5
     with cold_start.disabled():
         old = [m.solve(p, F) for p, F in states]
     for a, b in zip(first + later[2:], old[:2] + old[2:]):
         assert a.stretch0 == pytest.approx(b.stretch0, rel=REL)
-    cold_start._SURFACES.pop(m._key, None)
+    cold_start._SURFACES.pop(m.kernels.key, None)
 
 
 def test_the_shipped_surface_is_current():
@@ -235,7 +235,7 @@ def test_the_shipped_surface_is_current():
     since it only starts the search, but it should be regenerated:
     python -m membrane_actuator.reports.cold_start)."""
     fresh = cold_start.build_for(M)
-    shipped = cold_start.surface_for(M._key, None, count=False)
+    shipped = cold_start.surface_for(M.kernels.key, None, count=False)
     assert fresh.shape == shipped.shape
     assert np.array_equal(np.isnan(fresh), np.isnan(shipped))
     ok = ~np.isnan(fresh)
@@ -249,17 +249,17 @@ def test_the_shipped_turning_load_is_the_scans():
     """The default membrane's heavy load ships beside its surface (a default
     solve then compiles no path scan); it is what the scan finds."""
     from membrane import model
-    shipped = cold_start.shipped_heavy_load(M._key)
+    shipped = cold_start.shipped_heavy_load(M.kernels.key)
     assert shipped is not None and math.isfinite(shipped)
-    assert shipped == model._first_turning_load(M._mat, M._contact)
-    assert cold_start.shipped_heavy_load(Membrane(material=MooneyRivlin(8045, 0))._key) is None
+    assert shipped == model._first_turning_load(M.kernels.mat, M.kernels.contact)
+    assert cold_start.shipped_heavy_load(Membrane(material=MooneyRivlin(8045, 0)).kernels.key) is None
 
 
 def test_a_surface_of_another_layout_is_not_read(tmp_path, monkeypatch):
     """A shipped file of an older layout (three layers, before the one-shot
     answers) or a damaged one is treated as absent, not read with this
     code's layout (its reads would run past its end)."""
-    surf = cold_start.surface_for(M._key, None, count=False)
+    surf = cold_start.surface_for(M.kernels.key, None, count=False)
     assert cold_start.fits_layout(surf)
     n = cold_start.nodes(surf)
     old = surf[:C.SF_HEAD + 3 * n]
@@ -269,11 +269,11 @@ def test_a_surface_of_another_layout_is_not_read(tmp_path, monkeypatch):
         if data is None:
             path.write_bytes(b"PK\x03\x04 not a zip")
         else:
-            np.savez(path, mat=M._mat, contact=M._contact, surface=data)
+            np.savez(path, mat=M.kernels.mat, contact=M.kernels.contact, surface=data)
         monkeypatch.setattr(cold_start, "SHIPPED", str(path))
         monkeypatch.setattr(cold_start, "_SHIPPED", [])
         monkeypatch.setattr(cold_start, "_SURFACES", {})
-        assert cold_start.surface_for(M._key, None, count=False) is None, name
+        assert cold_start.surface_for(M.kernels.key, None, count=False) is None, name
 
 
 def test_the_shipped_file_is_written_whole(tmp_path):
@@ -281,7 +281,7 @@ def test_the_shipped_file_is_written_whole(tmp_path):
     solved, n = cold_start.write_default(Membrane(), str(out))
     assert solved > 0.9 * n and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
     with np.load(out) as z:
-        assert np.array_equal(z["mat"], M._mat)
+        assert np.array_equal(z["mat"], M.kernels.mat)
 
 
 @pytest.mark.nojit
@@ -334,7 +334,7 @@ def test_a_law_with_heavy_loads_keeps_its_stable_root():
     # following inside them takes tens to hundreds of shots either way)
     fast = [(a.integrations, b.integrations) for a, b in zip(new, old) if b.integrations <= 12]
     assert len(fast) >= 30 and np.mean([a for a, _ in fast]) <= 3.0, fast
-    cold_start._SURFACES.pop(m._key, None)
+    cold_start._SURFACES.pop(m.kernels.key, None)
 
 
 def test_inside_a_window_newton_below_the_hump_finds_the_stable_root():
@@ -345,7 +345,7 @@ def test_inside_a_window_newton_below_the_hump_finds_the_stable_root():
     python -m membrane.verification.window_check, 203 Yeoh states: median 9 to 5)."""
     m = Membrane(material=Yeoh(13871.83, -1132.581, 125.8357))
     m.prepare_cold_start()
-    w = m._window_table()
+    w = m.window_table()
     rng = np.random.default_rng(1603)
     states = []
     while len(states) < 25:
@@ -368,7 +368,7 @@ def test_inside_a_window_newton_below_the_hump_finds_the_stable_root():
     short = [(a.integrations, b.integrations) for a, b in zip(new, old) if b.integrations <= 20]
     assert len(short) >= 10, short
     assert np.mean([a for a, _ in short]) < np.mean([b for _, b in short]) - 2, short
-    cold_start._SURFACES.pop(m._key, None)
+    cold_start._SURFACES.pop(m.kernels.key, None)
 
 
 @settings(max_examples=80, deadline=None)

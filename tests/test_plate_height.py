@@ -163,7 +163,7 @@ def test_replay_driven_by_the_plate_height():
                             log=lambda m: None, table=DEFAULT_TABLE)
     assert good["height"] == "plate"
     assert good["targets"][0]["max_rel_error"] < 5e-3
-    world = rp.scene_plant({}, Membrane(), "plate")
+    world = rp.scene_plant(parse_scene(short + '[control]\nheight = "plate"\n'), Membrane())
     fc = rp.ForceController(rp.scene_table(parse_scene(short), Membrane(), DEFAULT_TABLE))
     # the mid-surface controller at a plate height: the force it gets
     p = fc.pressure(0.012, 1.0)

@@ -100,9 +100,11 @@ def test_serial_latency_delays_the_commands(ideal):
 
 
 def test_unnamed_effects_draw_no_random_numbers(monkeypatch):
+    from controller.replay import assembly  # where the replay builds its effects
     made = []
-    real = rp.effect_rng
-    monkeypatch.setattr(rp, "effect_rng", lambda seed, name: made.append(name) or real(seed, name))
+    real = assembly.effect_rng
+    monkeypatch.setattr(assembly, "effect_rng",
+                        lambda seed, name: made.append(name) or real(seed, name))
     _run("[effects.lag]\ntime_constant_s = 0.1\n[effects.hysteresis]\nwidth_pa = 100\n")
     assert made == []  # deterministic effects only: no generator was even made
     _run("[effects.force_noise]\nsigma_n = 0.01\n")

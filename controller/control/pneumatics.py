@@ -122,6 +122,10 @@ def iso6358_flow(conductance, critical_ratio, p_up, p_down, t_up=T0):
     return full * at * (1.0 - r) / (1.0 - LAMINAR_RATIO)
 
 
+class SubstepBudget(ValueError):
+    """The integration took more substeps than it was allowed."""
+
+
 class RigidVolume:
     """A chamber of fixed volume (the checks' closed forms)."""
 
@@ -160,6 +164,8 @@ class Pneumatics:
         self.mass_in = 0.0  # kg that came in from the supply
         self.mass_out = 0.0  # kg that left to the atmosphere
         self.peak_flow = 0.0  # kg/s, the largest |q_m| seen
+        self.substeps = 0  # RK4 substeps taken
+        self.max_substeps = None  # past this many, SubstepBudget (None: no limit)
 
     def flows(self, p, p_set):
         """(kg/s in from the supply, kg/s out to the atmosphere) at gauge
@@ -247,6 +253,9 @@ class Pneumatics:
         return self.p
 
     def _rk4(self, p_set, dt, h, dh_dt):
+        self.substeps += 1
+        if self.max_substeps is not None and self.substeps > self.max_substeps:
+            raise SubstepBudget(self.max_substeps)
         p0 = self.p
         k1, i1, o1 = self._rates(p0, p_set, h, dh_dt)
         k2, i2, o2 = self._rates(p0 + 0.5 * dt * k1, p_set, h, dh_dt)

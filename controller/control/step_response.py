@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .pneumatics import P_ATM, R_AIR, RHO0, MembraneVolume, Pneumatics
+from .pneumatics import P_ATM, R_AIR, RHO0, MembraneVolume, Pneumatics, SubstepBudget
 
 P_TABLE_MARGIN = 1.25  # the volume's table reaches a quarter past the larger setpoint
 # Assumed: the RK4 substeps a step may take (about 30 s of CPU): a plant
@@ -150,12 +150,18 @@ def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=Non
         return membrane.solve(p, force_n).height
 
     t, ps, flows = [0.0], [p_from], [0.0]
-    settled_for, substeps = 0, [0]
-    plant._rk4 = _counted(plant._rk4, substeps, SUBSTEP_BUDGET, (tau, large))
+    settled_for = 0
+    plant.max_substeps = SUBSTEP_BUDGET
     n_max = int(max_taus * samples_per_tau * max(1.0, large / pace))
     while len(t) <= n_max:
         before = plant.mass_in - plant.mass_out
-        plant.advance(p_to, dt, height_m)
+        try:
+            plant.advance(p_to, dt, height_m)
+        except SubstepBudget:
+            raise ValueError(f"the step needs more than {SUBSTEP_BUDGET} integration substeps "
+                             f"(its small-step time constant {tau:.3g} s, its large-signal "
+                             f"time {large:.3g} s): refused as unresolvable in bounded time; "
+                             "check the conductances and the proportional band") from None
         t.append(t[-1] + dt)
         ps.append(plant.p)
         flows.append((plant.mass_in - plant.mass_out - before) / dt)
@@ -179,21 +185,6 @@ def _gas(plant, p, h):
     """kg of air in the chamber at gauge pressure ``p`` (at its temperature)."""
     v, _, _ = plant.volume(p, h)
     return (p + P_ATM) * (plant.dead + v) / (R_AIR * plant.par.temperature_k)
-
-
-def _counted(rk4, count, budget, times):
-    """``rk4`` counting its calls: ValueError past ``budget`` (the plant's
-    fast and slow times too far apart for a bounded integration)."""
-    def step(*args):
-        count[0] += 1
-        if count[0] > budget:
-            tau, large = times
-            raise ValueError(f"the step needs more than {budget} integration substeps (its "
-                             f"small-step time constant {tau:.3g} s, its large-signal time "
-                             f"{large:.3g} s): refused as unresolvable in bounded time; check "
-                             "the conductances and the proportional band")
-        return rk4(*args)
-    return step
 
 
 def force_rise_s(membrane, parameters, height_m, force_n):

@@ -23,7 +23,7 @@ from collections import deque
 
 from ..errors import RigLimit, SensorFault
 from .model_check import ModelCheck, SaturationCheck
-from .stream import STATUS_HZ, _StreamWorld, drive, readback_watch
+from .stream import STATUS_HZ, StreamWorld, drive, readback_watch
 
 SENSED_COLUMNS = ("t_s", "height_m", "force_n", "force_target_n", "pressure_setpoint_pa",
                   "pressure_readback_pa", "late", "trial", "stage")
@@ -109,7 +109,7 @@ class SteadySchedule:
         return 0, 1, ""
 
 
-class _SensedWorld(_StreamWorld):
+class SensedWorld(StreamWorld):
     """What a stream on a rig observes (the sensors) and logs."""
 
     columns = SENSED_COLUMNS
@@ -150,7 +150,7 @@ class _SensedWorld(_StreamWorld):
 def write_empty_sensed_log(path):
     """A rig's log of no ticks, with its columns (a stream on a rig that
     stopped before its first tick)."""
-    _SensedWorld.write_empty(path)
+    SensedWorld.write_empty(path)
 
 
 def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path=None,
@@ -213,7 +213,7 @@ def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path
     saturation = SaturationCheck(period, profile.full_scale_pa if ceiling_pa is None
                                  else ceiling_pa, profile.resolution_pa) if closed_loop else None
     watch = SensorWatch(limit, period, model, saturation)
-    world = _SensedWorld(driver, controller, schedule, watch, schedule.ticks, clamp, status,
+    world = SensedWorld(driver, controller, schedule, watch, schedule.ticks, clamp, status,
                          status_every=rate_hz / STATUS_HZ, readback=readback_watch(driver))
     law.reset()
     return drive(driver, law, world, schedule.ticks, rate_hz, log_path, vent_at_end,

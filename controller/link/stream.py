@@ -157,7 +157,7 @@ class ReadbackWatch:
                 "supply, the regulator and the module")
 
 
-class _StreamWorld:
+class StreamWorld:
     """What a stream observes (the height trajectory; no force sensor) and
     logs (every tick sent, with its lateness). A world of another kind (a
     rig's) names its own ``columns`` and their ``kinds`` (float unless
@@ -203,7 +203,7 @@ class _StreamWorld:
     def write_empty(cls, path):
         """A log of this kind of stream with no ticks, its columns and types."""
         empty = cls.__new__(cls)
-        _StreamWorld.__init__(empty, None, math.nan, 0)
+        StreamWorld.__init__(empty, None, math.nan, 0)
         empty.log(path)
 
     def log(self, path):
@@ -220,7 +220,7 @@ class _StreamWorld:
 def write_empty_log(path):
     """A log of no ticks, with the log's columns (a stream that stopped before
     its first tick)."""
-    _StreamWorld.write_empty(path)
+    StreamWorld.write_empty(path)
 
 
 def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,
@@ -273,7 +273,7 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
     n = int(math.floor(heights.duration * rate_hz + 1e-9)) + 1
     law = OpenLoop(controller, chain, force_n)
     law.reset()
-    world = _StreamWorld(heights, force_n, n, status, status_every=rate_hz / STATUS_HZ,
+    world = StreamWorld(heights, force_n, n, status, status_every=rate_hz / STATUS_HZ,
                          watch=readback_watch(driver))
     return drive(driver, law, world, n, rate_hz, log_path, vent_at_end, clock, max_gap_s)
 

@@ -3,8 +3,9 @@ by stage, the membrane as the plant, the run and its summary."""
 from membrane.exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "run_replay": "run", "write_outputs": "run", "trajectory": "run", "ReplayStopped": "run",
-    "InProcessRegulator": "run", "pty_regulator": "run", "summarise": "summary",
+    "run_replay": "run", "write_outputs": "run", "trajectory": "timeline",
+    "ReplayStopped": "run", "summarise": "summary",
     "summary_table": "summary", "load_scene": "scene", "parse_scene": "scene",
-    "scene_membrane": "scene", "scene_material": "scene", "EFFECTS": "effects",
+    "Scene": "scene", "scene_membrane": "scene", "scene_material": "scene",
+    "EFFECTS": "effects",
 })

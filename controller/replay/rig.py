@@ -24,9 +24,8 @@ from __future__ import annotations
 import math
 
 
-from .run import _at, build_effects, scene_plant
+from .assembly import regulator_of, scene_plant, stage_effects
 from .timeline import SceneTimeline
-from .scene import scene_membrane
 
 
 class Rig:
@@ -34,7 +33,7 @@ class Rig:
 
     Parameters
     ----------
-    scene : dict
+    scene : Scene
         From :func:`load_scene`.
     device : SimulatedDevice
         The module's regulator (its ``get()`` is the output pressure, its
@@ -51,12 +50,12 @@ class Rig:
         self.fault = fault
         self._frozen = None  # the counts a frozen sensor keeps
         self.extra_force_n = 0.0  # N, a calibration mass's weight on the load cell
-        membrane = self.plant_membrane = scene_membrane(scene)
-        self.plant = scene_plant(scene["effects"], membrane, scene["control"]["height"])
-        built = build_effects(scene)
-        self.height_noise = _at(built, "height_sensor")
-        self.force_noise = _at(built, "force_sensor")
-        self.supply_noise = _at(built, "supply")
+        membrane = self.plant_membrane = scene.membrane.membrane()
+        self.plant = scene_plant(scene, membrane)
+        effects = stage_effects(scene)
+        self.height_noise = effects.height_sensor
+        self.force_noise = effects.force_sensor
+        self.supply_noise = effects.supply
         self.start = None  # the clock at the first setpoint: the stage starts then
 
     def restart(self):
@@ -189,7 +188,6 @@ def build_rig(scene, settings, fault=None):
     from ..link.register_map import load_profile
     from ..link.sim.modbus_module import build_module
     from ..link.sim.regulator import RegulatorModel
-    from .run import _regulator_profile
     device = load_profile(settings.device_profile)
     missing = [name for name in ("height", "force") if device.sensor(name) is None]
     if missing:
@@ -199,9 +197,9 @@ def build_rig(scene, settings, fault=None):
             out_of_range_counts(device.sensor(fault.sensor)) is None:
         raise InvalidSetting(f"--sensor-fault {fault.sensor}:out-of-range: the {fault.sensor} "
                              "sensor's range covers every count its register can show")
-    profile, effects = _regulator_profile(scene["effects"])
+    profile, effects = regulator_of(scene)
     profile = dataclasses.replace(profile, full_scale_pa=regulator_profile(device).full_scale_pa)
-    model = RegulatorModel(profile, effects, seed=scene["run"]["seed"])
+    model = RegulatorModel(profile, effects, seed=scene.run.seed)
     module = build_module(model, device, unit_id=settings.unit_id,
                           watchdog_s=settings.watchdog_s, garble_after=settings.garble_after,
                           stall_after=settings.stall_after, exit_after=settings.exit_after,

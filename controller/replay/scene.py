@@ -26,10 +26,15 @@ Every effect is off unless the scene names it (see controller/replay/effects.py)
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
 import tomllib
+import types
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 from membrane import Membrane, MembraneError, MooneyRivlin
 from membrane.materials import parse_material
@@ -63,6 +68,137 @@ MODES = ("open-loop", "closed-loop")
 CLOSED_LOOP_KEYS = ("kp_pa_per_n", "ki_pa_per_n_s", "force_filter_hz")
 
 
+@dataclass(frozen=True)
+class RunSpec:
+    """``[run]``: the replay's name, seed, rate, trials, regulator and settling."""
+
+    name: str
+    seed: int = 0
+    rate_hz: float = 20.0
+    trials: int = 5
+    regulator: str = "in-process"
+    settle_s: float = 5.0
+
+    @property
+    def period_s(self) -> float:
+        """s, one tick."""
+        return 1.0 / self.rate_hz
+
+
+@dataclass(frozen=True)
+class MembraneSpec:
+    """``[membrane]``: the sheet (geometry and material) and the table."""
+
+    radius_mm: float = 15.0
+    thickness_mm: float = 2.0
+    c1: float = 8045.0
+    c2: float = 5015.0
+    material: str | None = None  # a material spec, in place of c1 and c2
+    table: str | None = None  # the controller's table (a path or a shipped name)
+
+    def law(self):
+        """The material law: ``material``, or Mooney-Rivlin's c1, c2."""
+        return parse_material(self.material) if self.material is not None \
+            else MooneyRivlin(self.c1, self.c2)
+
+    def membrane(self) -> Membrane:
+        """The sheet, through the material interface."""
+        return Membrane(self.radius_mm * 1e-3, self.thickness_mm * 1e-3, self.law())
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """``[trajectory]``: the plate's path, a rise and fall or ``points``."""
+
+    h_start_mm: float = 5.0
+    h_turn_mm: float = 15.0
+    trial_s: float = 120.0
+    points: tuple | None = None  # ((t_s, h_mm), ...)
+
+    @property
+    def duration_s(self) -> float:
+        """s, one trial."""
+        return self.points[-1][0] if self.points is not None else self.trial_s
+
+
+@dataclass(frozen=True)
+class ControlSpec:
+    """``[control]``: the law and what the heights mean."""
+
+    friction_feedforward: bool = False
+    height: str = "mid-surface"
+    mode: str = "open-loop"
+    kp_pa_per_n: float | None = None
+    ki_pa_per_n_s: float | None = None
+    force_filter_hz: float | None = None
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A replay's scene, checked, its defaults filled in (:func:`parse_scene`).
+
+    Attributes
+    ----------
+    run, membrane, trajectory, control : RunSpec, MembraneSpec, TrajectorySpec, ControlSpec
+        Its sections.
+    targets : tuple of float
+        N, the forces to hold, in turn (``[targets] force_n``).
+    effects : Mapping
+        Each effect switched on, by name, with its checked parameters.
+    source : str or None
+        The file it came from.
+    """
+
+    run: RunSpec
+    membrane: MembraneSpec
+    trajectory: TrajectorySpec
+    targets: tuple
+    control: ControlSpec
+    effects: Mapping
+    source: str | None = None
+
+    def effect(self, name: str):
+        """An effect's parameters (a mapping), or None where it is off."""
+        return self.effects.get(name)
+
+    @property
+    def ticks(self) -> float:
+        """How many control ticks the scene runs, all targets together."""
+        run = self.run
+        return len(self.targets) * (run.settle_s + run.trials * self.trajectory.duration_s) \
+            * run.rate_hz
+
+    def replace(self, **changes) -> Scene:
+        """A copy with sections (or their fields, ``control={"mode": ...}``)
+        replaced."""
+        parts = {}
+        for name, value in changes.items():
+            if isinstance(value, dict) and name != "effects":
+                parts[name] = dataclasses.replace(getattr(self, name), **value)
+            else:
+                parts[name] = value
+        return dataclasses.replace(self, **parts)
+
+    def __getitem__(self, section):
+        """The scene as the dict it used to be (``scene["run"]["rate_hz"]``):
+        kept for one release; the attributes are the interface."""
+        warnings.warn("indexing a Scene is deprecated: use its attributes "
+                      "(scene.run.rate_hz, scene.targets)", DeprecationWarning, stacklevel=2)
+        return as_tables(self)[section]
+
+
+def as_tables(scene: Scene) -> dict:
+    """The scene as plain tables (each section a dict), as TOML has them."""
+    out = {name: {k: v for k, v in dataclasses.asdict(getattr(scene, name)).items()
+                  if v is not None}
+           for name in ("run", "membrane", "trajectory", "control")}
+    out["targets"] = {"force_n": list(scene.targets)}
+    out["effects"] = {name: dict(params) for name, params in scene.effects.items()}
+    if scene.source is not None:
+        out["source"] = scene.source
+    return out
+
+
 def _typed(key, value, kind):
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
@@ -81,7 +217,7 @@ def _positive(key, value):
     return value
 
 
-def parse_scene(text: str, source: str = "scene") -> dict:
+def parse_scene(text: str, source: str = "scene") -> Scene:
     """A scene from its TOML text, checked and with its defaults filled in.
 
     Parameters
@@ -93,7 +229,7 @@ def parse_scene(text: str, source: str = "scene") -> dict:
 
     Returns
     -------
-    dict
+    Scene
         The scene: every section, given or defaulted.
 
     Raises
@@ -106,7 +242,7 @@ def parse_scene(text: str, source: str = "scene") -> dict:
     --------
     >>> from controller import parse_scene
     >>> scene = parse_scene('[run]\\nname = "mine"\\n[targets]\\nforce_n = [1.0]\\n')
-    >>> scene["run"]["rate_hz"], scene["trajectory"]["h_turn_mm"]
+    >>> scene.run.rate_hz, scene.trajectory.h_turn_mm
     (20.0, 15.0)
     """
     try:
@@ -116,24 +252,34 @@ def parse_scene(text: str, source: str = "scene") -> dict:
     return parse_scene_tables(raw, source)
 
 
-def parse_scene_tables(raw: dict, source: str = "scene") -> dict:
+def parse_scene_tables(raw: dict, source: str = "scene") -> Scene:
     """A scene from its TOML tables (``tomllib.loads``'s dict), checked and
     with its defaults filled in, as :func:`parse_scene` does; the tables are
     not changed."""
     import copy
     raw = copy.deepcopy(raw)
-    scene = _sections(raw, source)
-    _check_run(scene["run"])
-    _check_membrane(scene["membrane"], raw.get("membrane", {}))
-    _check_trajectory(scene["trajectory"], scene["run"])
-    _check_targets(scene["targets"])
-    scene["effects"] = _effects(raw.get("effects", {}), scene["run"])
-    _check_control(scene["control"], scene["effects"])
-    ticks = scene_ticks(scene)
-    if ticks > MAX_TICKS:
-        raise SceneError(f"the scene runs {ticks:.3g} ticks (targets x (settle_s + trials x "
-                         f"trial_s) x rate_hz), above the {MAX_TICKS:g} a replay may run "
-                         "(about 25 min); shorten run.trials, run.settle_s or the trajectory")
+    tables = _sections(raw, source)
+    _check_run(tables["run"])
+    _check_membrane(tables["membrane"], raw.get("membrane", {}))
+    _check_trajectory(tables["trajectory"], tables["run"])
+    _check_targets(tables["targets"])
+    effects = _effects(raw.get("effects", {}), tables["run"])
+    _check_control(tables["control"], effects)
+    traj = dict(tables["trajectory"])
+    if "points" in traj:
+        traj["points"] = tuple(traj["points"])
+    scene = Scene(run=RunSpec(**tables["run"]), membrane=MembraneSpec(**tables["membrane"]),
+                  trajectory=TrajectorySpec(**traj),
+                  targets=tuple(tables["targets"]["force_n"]),
+                  control=ControlSpec(**tables["control"]),
+                  effects=types.MappingProxyType(
+                      {name: types.MappingProxyType(dict(params))
+                       for name, params in effects.items()}))
+    if scene.ticks > MAX_TICKS:
+        raise SceneError(f"the scene runs {scene.ticks:.3g} ticks (targets x (settle_s + "
+                         f"trials x trial_s) x rate_hz), above the {MAX_TICKS:g} a replay may "
+                         "run (about 25 min); shorten run.trials, run.settle_s or the "
+                         "trajectory")
     return scene
 
 
@@ -287,28 +433,22 @@ def _check_control(control, effects):
 MAX_TICKS = 5e6  # a documented limit: each tick solves the plant once (~0.3 ms)
 
 
-def scene_ticks(scene: dict) -> float:
+def scene_ticks(scene: Scene) -> float:
     """How many control ticks the scene runs, all targets together."""
-    traj = scene["trajectory"]
-    trial_s = traj["points"][-1][0] if "points" in traj else traj["trial_s"]
-    run = scene["run"]
-    return len(scene["targets"]["force_n"]) * (run["settle_s"] + run["trials"] * trial_s) \
-        * run["rate_hz"]
+    return scene.ticks
 
 
-def scene_material(scene: dict):
+def scene_material(scene: Scene):
     """The scene's material law: membrane.material, or Mooney-Rivlin's c1, c2."""
-    m = scene["membrane"]
-    return parse_material(m["material"]) if "material" in m else MooneyRivlin(m["c1"], m["c2"])
+    return scene.membrane.law()
 
 
-def scene_membrane(scene: dict) -> Membrane:
+def scene_membrane(scene: Scene) -> Membrane:
     """The scene's membrane, through the material interface."""
-    m = scene["membrane"]
-    return Membrane(m["radius_mm"] * 1e-3, m["thickness_mm"] * 1e-3, scene_material(scene))
+    return scene.membrane.membrane()
 
 
-def load_scene(path: str | os.PathLike) -> dict:
+def load_scene(path: str | os.PathLike) -> Scene:
     """Read and check a scene file (TOML; its keys are in docs/replay.md).
 
     Parameters
@@ -319,7 +459,7 @@ def load_scene(path: str | os.PathLike) -> dict:
 
     Returns
     -------
-    dict
+    Scene
         The scene as :func:`parse_scene` gives it, with ``source``: the path.
 
     Raises
@@ -333,6 +473,4 @@ def load_scene(path: str | os.PathLike) -> dict:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SceneError(f"{path}: cannot read the scene: {exc}") from None
-    scene = parse_scene(text, source=str(path))
-    scene["source"] = str(path)
-    return scene
+    return dataclasses.replace(parse_scene(text, source=str(path)), source=str(path))

@@ -45,10 +45,10 @@ def summarise(frame, scene, control=None):
                        "pressure_min_pa": float(g.pressure_pa.min()),
                        "pressure_max_pa": float(g.pressure_pa.max()), "stages": per})
         targets.append(target)
-    return {"scene": scene["run"]["name"], "effects": sorted(scene["effects"]),
-            "height": scene["control"]["height"], "mode": scene["control"]["mode"],
-            "seed": scene["run"]["seed"], "rate_hz": scene["run"]["rate_hz"],
-            "trials": scene["run"]["trials"], "targets": targets}
+    return {"scene": scene.run.name, "effects": sorted(scene.effects),
+            "height": scene.control.height, "mode": scene.control.mode,
+            "seed": scene.run.seed, "rate_hz": scene.run.rate_hz,
+            "trials": scene.run.trials, "targets": targets}
 
 
 HYSTERESIS_BINS = 50  # height bins over the overlap of the two stages

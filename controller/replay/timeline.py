@@ -11,14 +11,14 @@ import numpy as np
 
 def trajectory(scene):
     """(times within one trial s, heights m) of a scene's trajectory."""
-    traj = scene["trajectory"]
-    if "points" in traj:
-        t = np.array([p[0] for p in traj["points"]])
-        h = np.array([p[1] for p in traj["points"]]) * 1e-3
+    traj = scene.trajectory
+    if traj.points is not None:
+        t = np.array([p[0] for p in traj.points])
+        h = np.array([p[1] for p in traj.points]) * 1e-3
     else:
-        half = traj["trial_s"] / 2
+        half = traj.trial_s / 2
         t = np.array([0.0, half, 2 * half])
-        a, b = traj["h_start_mm"] * 1e-3, traj["h_turn_mm"] * 1e-3
+        a, b = traj.h_start_mm * 1e-3, traj.h_turn_mm * 1e-3
         h = np.array([a, b, a])
     return t, h
 
@@ -36,7 +36,7 @@ class SceneTimeline:
 
     Parameters
     ----------
-    scene : dict
+    scene : Scene
         From :func:`load_scene`.
 
     Attributes
@@ -51,10 +51,10 @@ class SceneTimeline:
 
     def __init__(self, scene):
         self.t_pts, self.h_pts = trajectory(scene)
-        self.period = 1.0 / scene["run"]["rate_hz"]
-        self.trials = scene["run"]["trials"]
-        self.targets = tuple(float(f) for f in scene["targets"]["force_n"])
-        self.n_settle = int(round(scene["run"]["settle_s"] / self.period))
+        self.period = scene.run.period_s
+        self.trials = scene.run.trials
+        self.targets = tuple(float(f) for f in scene.targets)
+        self.n_settle = int(round(scene.run.settle_s / self.period))
         # a trial's ticks: its last falls on the trajectory's end or just before
         self.n_trial = int(math.floor(self.t_pts[-1] / self.period + 1e-9)) + 1
         self.per_target = self.n_settle + self.trials * self.n_trial

@@ -8,9 +8,7 @@ logged with trial 0 and not scored; the closed loop sees no force there, as
 in a replay). Each target has its own law, the replay's (scene_law: the
 same feed-forward, gains and anti-windup), started fresh at its first tick.
 """
-import copy
-
-from .run import _fits_the_table, _regulator_profile, _trajectory_in_the_table, scene_law
+from .assembly import check_targets, check_trajectory, feed_forward, regulator_of, scene_law
 from .summary import summarise
 from .timeline import SceneTimeline
 
@@ -71,22 +69,18 @@ def scene_over_wire(scene, mode=None, kp=None, ki=None):
     """The scene as a stream takes it: a copy with the control mode and
     gains given (None: the scene's), and the regulator profile its effects
     describe (the lag the default gains are derived from)."""
-    scene = copy.deepcopy(scene)
-    control = scene["control"]
-    if mode is not None:
-        control["mode"] = mode
-    for key, value in (("kp_pa_per_n", kp), ("ki_pa_per_n_s", ki)):
-        if value is not None:
-            control[key] = value
-    profile, _ = _regulator_profile(scene["effects"])
+    changes = {key: value for key, value in (("mode", mode), ("kp_pa_per_n", kp),
+                                             ("ki_pa_per_n_s", ki)) if value is not None}
+    scene = scene.replace(control=changes) if changes else scene
+    profile, _ = regulator_of(scene)
     return scene, profile
 
 
 def check_scene_table(scene, controller):
     """The scene's targets and trajectory inside the table (SceneError
     otherwise), as a replay checks them."""
-    _fits_the_table(scene, controller)
-    _trajectory_in_the_table(scene, controller, SceneTimeline(scene).h_pts)
+    check_targets(scene, controller)
+    check_trajectory(scene, controller, SceneTimeline(scene).h_pts)
 
 
 def scene_laws(scene, controller, chain, profile, log=print):
@@ -95,12 +89,7 @@ def scene_laws(scene, controller, chain, profile, log=print):
     where the scene asks for it."""
     schedule = SceneSchedule(scene)
     tl = schedule.timeline
-    feed = controller
-    if scene["control"]["friction_feedforward"]:
-        from ..control.friction_feedforward import FrictionFeedForward
-        from .scene import scene_membrane
-        feed = FrictionFeedForward(scene_membrane(scene),
-                                   scene["effects"]["plate_friction"]["mu"], controller, log)
+    feed = feed_forward(scene, scene.membrane.membrane(), controller, log)
     laws = [scene_law(scene, feed, controller, chain, F, profile, tl.h_pts, tl.period)
             for F in tl.targets]
     return PerTarget(laws, tl), dict(zip(tl.targets, laws)), schedule

@@ -41,7 +41,7 @@ def check(material, n, rng, surface=True):
     m = Membrane(material=material)
     if surface:  # (what a process has after BUILD_AFTER cold solves of the material)
         m.prepare_cold_start()
-    w = m._window_table()
+    w = m.window_table()
     compared, its, disagree = 0, [], []
     for _ in range(n):
         f = math.exp(rng.uniform(math.log(m.heavy_load()), math.log(F_TOP)))
@@ -55,7 +55,7 @@ def check(material, n, rng, surface=True):
             continue
         eq = m.solve(p, F)
         stats, res = buffers()
-        if K.solve_load_by_contact(P, f, m._mat, m._contact, m.rtol, stats, res,
+        if K.solve_load_by_contact(P, f, m.kernels.mat, m.kernels.contact, m.rtol, stats, res,
                                    math.inf) != S.OK:
             continue  # the path solve itself gives up there (no reference)
         compared += 1

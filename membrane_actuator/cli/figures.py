@@ -36,8 +36,7 @@ def run(args):
     for name in REPLAYS:
         scene = load_scene(scene_path(f"{name}.toml"))
         if args.quick:
-            scene["run"]["trials"] = 1
-            scene["trajectory"]["trial_s"] = QUICK_TRIAL_S
+            scene = scene.replace(run={"trials": 1}, trajectory={"trial_s": QUICK_TRIAL_S})
         summaries[name] = run_replay(scene, log=log, table=default_table(log=log),
                                      progress=None)[1]
     make_figures(args.out, args.doc, summaries, quick=args.quick)

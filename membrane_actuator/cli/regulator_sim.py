@@ -106,7 +106,7 @@ def _rig(args, settings):
         scene = load_scene(args.rig)
     except SceneError as exc:
         raise UsageError(f"--rig: {exc}") from None
-    named = scene["membrane"].get("table")
+    named = scene.membrane.table
     if named and not os.path.isfile(find(named, "tables")):  # the rig uses the model, but the
         raise UsageError(f"--rig: membrane.table {named!r}: no such file")  # scene is refused
     fault = None

@@ -44,7 +44,7 @@ def table_for(scene, log):
     table (made first if missing)."""
     from controller.replay import scene_membrane
     from membrane_actuator.shipped import default_table, find
-    named = scene["membrane"].get("table")
+    named = scene.membrane.table
     return find(named, "tables") if named else default_table(scene_membrane(scene), log)
 
 
@@ -59,9 +59,9 @@ def run(args):
     from controller.replay import ReplayStopped, run_replay, summary_table
     from membrane_actuator.reports.replay_plots import FIGURES
     scene = load(args.scene)
-    out = args.out or os.path.join("out", scene["run"]["name"])
+    out = args.out or os.path.join("out", scene.run.name)
     check_outputs(folder_outputs("--out", out, DATA_OUTPUTS + FIGURES),
-                  inputs=(scene.get("source"), scene["membrane"].get("table")))
+                  inputs=(scene.source, scene.membrane.table))
 
     def log(msg):
         print(msg, file=sys.stderr)

@@ -80,8 +80,8 @@ def resolve_mode(args, scene, kp, ki):
     gains = kp is not None or ki is not None
     if args.mode is not None:
         mode, where = args.mode, "--mode"
-    elif scene is not None and "mode" in scene.get("control", {}):
-        mode, where = scene["control"]["mode"], "the scene's [control] mode"
+    elif scene is not None:
+        mode, where = scene.control.mode, "the scene's [control] mode"
     elif gains:
         mode, where = "closed-loop", "the gains given"
     else:
@@ -110,14 +110,13 @@ class RigPlan:
         args.mode = self.mode
         try:
             if scene is not None:
-                from controller.replay.scene import scene_membrane
+                from controller.replay.assembly import scene_table
                 from controller.replay.wire import check_scene_table, scene_over_wire
-                from controller.replay.run import scene_table
                 self.scene, self.base_profile = scene_over_wire(scene, args.mode, kp, ki)
-                membrane = scene_membrane(self.scene)
+                membrane = self.scene.membrane.membrane()
                 self.controller = ForceController(scene_table(self.scene, membrane, table),
                                                   clamp=args.clamp,
-                                                  height=self.scene["control"]["height"])
+                                                  height=self.scene.control.height)
                 check_scene_table(self.scene, self.controller)
             else:
                 from controller import K8P
@@ -160,15 +159,14 @@ class RigPlan:
                                  ceiling_pa=chain.ceiling_pa)
 
     def _steady_law(self, chain, profile, period):
-        from controller.control.law import ClosedLoop, OpenLoop, default_gains
+        from controller.control.law import ClosedLoop, OpenLoop
+        from controller.replay.assembly import closed_loop_gains, operating_height
         if self.mode == "open-loop":
             return OpenLoop(self.controller, chain, self.force)
-        kp, ki = self.kp, self.ki
-        if kp is None or ki is None:  # at the table's middle height, as replay's at its path's
-            lo, hi = self.controller.query_range
-            kp_d, ki_d = default_gains(self.controller, 0.5 * (lo + hi), self.force,
-                                       profile.response_time_s, period)
-            kp, ki = (kp_d if kp is None else kp), (ki_d if ki is None else ki)
+        # at the table's middle height, as replay's at its trajectory's
+        kp, ki = closed_loop_gains(self.controller, operating_height(
+            self.controller, self.controller.query_range), self.force, profile.response_time_s,
+            period, self.kp, self.ki)
         return ClosedLoop(self.controller, chain, self.force, kp, ki)
 
     def finish(self, report):

@@ -76,7 +76,7 @@ def _scene_and_force(args):
         if args.sensors and force is not None:
             raise UsageError("--force-n: the scene gives the targets (drop one of them)")
         if force is None and not args.sensors:
-            force = scene["targets"]["force_n"][0]
+            force = scene.targets[0]
     if force is None and scene is None:
         raise UsageError("--force-n is required (or a --scene with targets)")
     return scene, force
@@ -113,7 +113,7 @@ def _table(args, scene, default):
     import os
     if args.table is not None:
         return args.table
-    named = scene["membrane"].get("table") if scene is not None else None
+    named = scene.membrane.table if scene is not None else None
     if not named:
         return default()
     from membrane_actuator.shipped import find
@@ -172,10 +172,10 @@ def _check_module(path, ceiling_pa, rate_hz, sensors=False, port=""):
 def _rate(args, scene):
     """--rate-hz, or on a rig with a scene the scene's rate (its timeline's)."""
     if args.sensors and scene is not None:
-        if args.rate_hz is not None and args.rate_hz != scene["run"]["rate_hz"]:
+        if args.rate_hz is not None and args.rate_hz != scene.run.rate_hz:
             raise UsageError(f"--rate-hz {args.rate_hz:g}: the scene runs at "
-                             f"{scene['run']['rate_hz']:g} Hz (its run.rate_hz); drop it")
-        args.rate_hz = float(scene["run"]["rate_hz"])
+                             f"{scene.run.rate_hz:g} Hz (its run.rate_hz); drop it")
+        args.rate_hz = float(scene.run.rate_hz)
     elif args.rate_hz is None:
         args.rate_hz = 100.0
     return number(args, "rate_hz", positive=True, bounds=RATE_HZ)
