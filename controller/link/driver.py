@@ -3,7 +3,8 @@ K8P driver behind its serial bridge.
 
 A driver knows commands and units, not bytes. :class:`RegulatorDriver` is the
 interface every protocol implements (identify, set_pressure, read_pressure,
-vent, close); :class:`K8PDriver` implements it over any codec with
+vent, close, and a rig's sensors: ``sensors``, ``read_sensors``, which the
+base answers with "none"); :class:`K8PDriver` implements it over any codec with
 ``request(cmd, arg) -> fields`` (controller/link/ascii_codec.py is the ASCII one). A
 second protocol (Modbus RTU to an analogue-output module) is a codec or a
 driver of its own plus an entry in controller.link.PROTOCOLS.
@@ -18,6 +19,49 @@ class RegulatorDriver:
     """What a control loop needs of a pressure regulator (pressures in Pa)."""
 
     profile = None  # the controller.control.datasheet.RegulatorProfile it drives
+    sensors = ()  # a rig's sensors on the same device (SensorInput); a bare regulator has none
+
+    @property
+    def source(self):
+        """What messages name the device by (its profile's path, its port)."""
+        return getattr(self, "port", type(self).__name__)
+
+    @property
+    def readback_step_pa(self):
+        """Pa, the smallest step the pressure read back moves by."""
+        return self.profile.resolution_pa
+
+    def sensor(self, name):
+        """Give the sensor called ``name`` ("height" or "force"), or None if the device has none."""
+        return next((s for s in self.sensors if s.name == name), None)
+
+    def read_sensors(self):
+        """Read the rig's sensors: ``{name: value}`` in m or N.
+
+        Raises
+        ------
+        InvalidSetting
+            The device carries no sensors (the base's answer: a protocol with
+            sensors overrides this).
+        SensorFault
+            A reading outside its sensor's range, naming the sensor.
+        """
+        raise InvalidSetting(f"{self.source}: this {type(self).__name__} reads no sensors")
+
+    def read_sensor_counts(self, sensor):
+        """Read the raw number on a sensor's register(s), before its scale and offset.
+
+        Parameters
+        ----------
+        sensor : SensorInput
+            One of :attr:`sensors` (for calibration).
+
+        Raises
+        ------
+        InvalidSetting
+            The device carries no sensors.
+        """
+        raise InvalidSetting(f"{self.source}: this {type(self).__name__} reads no sensors")
 
     def identify(self):
         """A one-line identity string of the device."""

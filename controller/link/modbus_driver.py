@@ -211,6 +211,23 @@ class ModbusDriver(RegulatorDriver):
             m.retries = retries
 
     # ------------------------------------------------------------- a rig's sensors
+    @property
+    def sensors(self):
+        """The profile's sensors (``[inputs.height]``, ``[inputs.force]``)."""
+        return self.device.sensors
+
+    @property
+    def source(self):
+        """The device profile's path."""
+        return self.device.path
+
+    @property
+    def readback_step_pa(self):
+        """Pa, one count of the monitor input (the command's resolution without one)."""
+        d = self.device
+        return d.pressure_of_input(1) - d.pressure_of_input(0) if d.has_input \
+            else self.profile.resolution_pa
+
     def read_sensors(self):
         """The rig's sensors: ``{name: value}`` in m or N. Sensors in the
         monitor's block come from the read that followed the last write

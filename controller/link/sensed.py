@@ -8,7 +8,7 @@ command line exits 1), naming the sensor:
 
 - a measured force above the force limit (RigLimit);
 - a reading outside the sensor's range or a Modbus exception on its
-  register (SensorFault, from ``ModbusDriver.read_sensors``);
+  register (SensorFault, from the driver's ``read_sensors``);
 - a reading the membrane model cannot explain (SensorFault,
   ``model_check.ModelCheck``): the force against the model's at the
   pressure read back and the height, for longer than MODEL_S; a reading
@@ -198,18 +198,16 @@ def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path
     StreamReport
     """
     import time
-    missing = [name for name in ("height", "force") if driver.device.sensor(name) is None]
+    missing = [name for name in ("height", "force") if driver.sensor(name) is None]
     if missing:
         from ..errors import InvalidSetting
-        raise InvalidSetting(f"{driver.device.path}: streaming on a rig needs "
+        raise InvalidSetting(f"{driver.source}: streaming on a rig needs "
                              f"[inputs.{missing[0]}] in the device profile")
     limit = controller.f_range[1] if force_limit_n is None else force_limit_n
     period, profile = 1.0 / rate_hz, driver.profile
-    device = driver.device
-    monitor_step = device.pressure_of_input(1) - device.pressure_of_input(0) \
-        if device.has_input else profile.resolution_pa
     model = ModelCheck(controller, period, profile.readback_tolerance_pa,
-                       device.sensor("force").scale, device.sensor("height").scale, monitor_step)
+                       driver.sensor("force").scale, driver.sensor("height").scale,
+                       driver.readback_step_pa)
     saturation = SaturationCheck(period, profile.full_scale_pa if ceiling_pa is None
                                  else ceiling_pa, profile.resolution_pa) if closed_loop else None
     watch = SensorWatch(limit, period, model, saturation)

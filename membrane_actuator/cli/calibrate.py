@@ -3,7 +3,7 @@ device profile."""
 import os
 
 from .errors import UsageError
-from .options import add_link_options, ends_with, integer, number
+from .options import add_link_options, ends_with, integer, number, sensors_protocol
 
 NAME = "calibrate"
 HELP = "calibrate a rig's force and height sensors into a copy of its device profile"
@@ -62,8 +62,7 @@ def run(args):
                                              span, tare, within_register)
     from controller.link.register_map import load_profile
     from membrane_actuator.shipped import find
-    if args.protocol != "modbus":
-        raise UsageError("calibrate: the sensors are on a Modbus module (--protocol modbus)")
+    sensors_protocol(args, "calibrate")
     mass = number(args, "span_mass_g", positive=True, bounds=MASS_G)
     height = number(args, "height_mm", bounds=HEIGHT_MM)
     reads = integer(args, "reads", *READS)
@@ -87,7 +86,7 @@ def run(args):
             raise UsageError(f"--device-profile {path}: no [inputs.{name}] to calibrate")
     out = _out_path(args, path)
     changes, lines = {}, []
-    with open_regulator(args.port, "modbus", timeout_s=timeout * 1e-3, device_profile=device,
+    with open_regulator(args.port, args.protocol, timeout_s=timeout * 1e-3, device_profile=device,
                         unit_id=args.unit_id) as driver:
         driver.vent()  # read back as vented: the sheet pushes nothing
         time.sleep(driver.profile.vent_time_s if settle is None else settle)

@@ -212,21 +212,32 @@ def announce_compile(args, material, contact=None, radius=0.015):
 
 def add_link_options(p):
     """--protocol, and the Modbus module's --device-profile and --unit-id."""
-    p.add_argument("--protocol", choices=("ascii", "modbus"), default="ascii",
-                   help="ascii (the serial bridge's wire format) or modbus (Modbus RTU to an "
-                        "analogue-output module driving the K8P)")
+    from controller.link.protocols import PROTOCOLS, info
+    p.add_argument("--protocol", choices=tuple(PROTOCOLS), default="ascii",
+                   help="; ".join(f"{name}: {info(name).summary}" for name in PROTOCOLS))
     p.add_argument("--device-profile", metavar="FILE.toml", type=data_file("devices"),
                    help="modbus: the module's register map (default: devices/generic_ao.toml)")
     p.add_argument("--unit-id", type=int, help="modbus: the module's unit id (default: the "
                                                "profile's)")
 
 
+def sensors_protocol(args, what, sensors="the sensors"):
+    """Refuse ``what`` (an option) unless --protocol's devices carry ``sensors``."""
+    from controller.link.protocols import info, with_sensors
+    if not info(args.protocol).sensors:
+        where = " or ".join(f"{info(n).device} (--protocol {n})" for n in with_sensors())
+        raise UsageError(f"{what}: {sensors} are on {where}")
+
+
 def device_profile_from_args(args):
     """(register map path or None, unit id or None) of --protocol modbus;
     the map checked (the shipped one if none is named)."""
-    if args.protocol != "modbus":
+    from controller.link.protocols import PROTOCOLS, info
+    if "device_profile" not in info(args.protocol).options:
         if args.unit_id is not None or args.device_profile:
-            raise UsageError("--unit-id and --device-profile are for --protocol modbus")
+            takes = [n for n in PROTOCOLS if "device_profile" in info(n).options]
+            raise UsageError("--unit-id and --device-profile are for --protocol "
+                             f"{' or '.join(takes)}")
         return None, None
     from controller.errors import InvalidSetting
     from controller.link.register_map import profile_for_options

@@ -4,7 +4,7 @@ import os
 from .data_files import data_file
 from .errors import UsageError
 from .options import (add_link_options, device_profile_from_args, ends_with, integer, number,
-                      regulator_effects)
+                      regulator_effects, sensors_protocol)
 
 RIG_PROFILE = "generic_aio_rig"
 NAME = "regulator-sim"
@@ -98,8 +98,7 @@ def _rig(args, settings):
     from controller.replay.rig import build_rig
     from controller.replay.scene import load_scene
     from membrane_actuator.shipped import find
-    if args.protocol != "modbus":
-        raise UsageError("--rig: the rig's sensors are on a Modbus module (--protocol modbus)")
+    sensors_protocol(args, "--rig", "the rig's sensors")
     if not args.device_profile:
         settings = dataclasses.replace(settings, device_profile=find(RIG_PROFILE, "devices"))
     try:

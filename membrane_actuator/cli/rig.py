@@ -4,7 +4,7 @@ read over the module's inputs (issue 27); the options and the plan of a run.
 import os
 
 from .errors import UsageError
-from .options import check_outputs, ends_with, number
+from .options import check_outputs, ends_with, number, sensors_protocol
 
 RIG_PROFILE = "generic_aio_rig"  # the shipped module with both sensors
 MODES = ("open-loop", "closed-loop")
@@ -45,8 +45,7 @@ def check_rig_options(args):
         if args.mode == "closed-loop":
             raise UsageError("--mode closed-loop needs a force sensor (--sensors)")
         return
-    if args.protocol != "modbus":
-        raise UsageError("--sensors: the sensors are on a Modbus module (--protocol modbus)")
+    sensors_protocol(args, "--sensors")
     if args.heights is not None:
         raise UsageError("--sensors measures the plate's height: give --scene or --duration-s, "
                          "not --heights")

@@ -184,3 +184,40 @@ def _serve_client(server, conn, poll_s):
     except OSError as exc:  # ConnectionResetError, BrokenPipeError, ...
         return f"{type(exc).__name__}: {exc}"
     return None
+
+
+# ------------------------------------------------------------- the protocol registry's hooks
+WATCHDOG_S = 0.5  # the serial bridge's watchdog: this package's choice
+
+
+def simulated(settings, model):
+    """Give the serial bridge's device for a ``SimSettings`` and a regulator ``model``."""
+    return RegulatorServer(model, watchdog_s=(WATCHDOG_S if settings.watchdog_s is None
+                                              else settings.watchdog_s),
+                           garble_after=settings.garble_after, stall_after=settings.stall_after,
+                           exit_after=settings.exit_after, stuck_after=settings.stuck_after,
+                           disconnect_vent=settings.disconnect_vent,
+                           state_log=settings.state_log)
+
+
+def serve_on(server, port, announce):
+    """Serve ``server`` on ``port`` ("pty" or socket://HOST:PORT); ``announce`` the path.
+
+    Returns 0 when the device stops; InvalidSetting for a port it cannot
+    listen on.
+    """
+    from ...errors import InvalidSetting
+    from .serve import socket_address
+    if port == "pty":
+        master, slave, path = open_pty()
+        announce(path)
+        serve_pty(server, master, slave)
+        return 0
+    host, number = socket_address(port)
+    try:
+        sock, url = listen_socket(host, number)
+    except (OSError, OverflowError) as exc:
+        raise InvalidSetting(f"port {port!r}: cannot listen there: {exc}") from None
+    announce(url)
+    serve_socket(server, sock)
+    return 0

@@ -477,3 +477,47 @@ def _drop(module, clients, conn, reason, log):
     peer = f"{client.peer[0]}:{client.peer[1]}" if client.peer else "the client"
     kept = "vented" if module.device.disconnect_vent else "output kept"
     log(f"client {peer} went away ({reason}): {kept}; waiting for the next client")
+
+
+# ------------------------------------------------------------- the protocol registry's hooks
+def simulated(settings, model):
+    """Give the module of a ``SimSettings``' register map with the regulator ``model`` behind it."""
+    import dataclasses
+
+    from ...errors import InvalidSetting
+    from ..modbus_driver import regulator_profile
+    from ..register_map import load_profile
+    if settings.device_profile is None:
+        raise InvalidSetting("the modbus module needs a device profile (its register map)")
+    device = load_profile(settings.device_profile)
+    # the K8P behind the module: its range is the module's scaling
+    model.profile = dataclasses.replace(model.profile,
+                                        full_scale_pa=regulator_profile(device).full_scale_pa)
+    return build_module(model, device, unit_id=settings.unit_id, watchdog_s=settings.watchdog_s,
+                        garble_after=settings.garble_after, stall_after=settings.stall_after,
+                        exit_after=settings.exit_after, stuck_after=settings.stuck_after,
+                        line_echo=settings.line_echo, disconnect_vent=settings.disconnect_vent,
+                        state_log=settings.state_log)
+
+
+def serve_on(module, port, announce):
+    """Serve ``module`` on ``port``: "pty", socket://HOST:PORT (RTU) or tcp://HOST:PORT.
+
+    ``announce`` gets the port's path or URL first. Returns 0 when the device
+    stops; InvalidSetting for a port it cannot serve on.
+    """
+    from ...errors import InvalidSetting
+    from .serve import socket_address
+    if port != "pty":
+        scheme = "tcp://" if port.startswith("tcp://") else "socket://"
+        try:
+            socket_address("socket://" + port[len(scheme):] if port.startswith(scheme) else port)
+        except InvalidSetting:
+            raise InvalidSetting(f"port {port!r}: 'pty', socket://HOST:PORT (RTU over TCP) or "
+                                 "tcp://HOST:PORT (Modbus TCP), a port number from 0 to "
+                                 "65535") from None
+    try:
+        serve(module, port, announce=announce)
+    except OSError as exc:
+        raise InvalidSetting(f"port {port!r}: cannot serve there: {exc}") from None
+    return 0

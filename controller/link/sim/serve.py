@@ -8,15 +8,13 @@ interrupted (SIGINT or SIGTERM).
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import signal
 
 from ...control.datasheet import K8P
-from ...errors import InvalidSetting
-from .ascii_server import RegulatorServer, listen_socket, open_pty, serve_pty, serve_socket
+from ...errors import ControllerError, InvalidSetting
+from ..protocols import PROTOCOLS, info
 from .regulator import ALL_EFFECTS, RegulatorModel
-
-PROTOCOLS = ("ascii", "modbus")
-ASCII_WATCHDOG_S = 0.5  # the serial bridge's watchdog: this package's choice
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,36 +58,30 @@ def regulator_model(settings: SimSettings) -> RegulatorModel:
     return RegulatorModel(profile, tuple(settings.effects), seed=settings.seed)
 
 
+def front_end(protocol: str):
+    """Give the module simulating a protocol's device (its registry entry's ``simulator``).
+
+    Parameters
+    ----------
+    protocol : str
+        A key of :data:`controller.link.protocols.PROTOCOLS`.
+
+    Raises
+    ------
+    InvalidSetting
+        An unknown protocol, naming the known ones.
+    """
+    try:
+        simulator = info(protocol).simulator
+    except ControllerError:
+        raise InvalidSetting(f"protocol {protocol!r}: one of {', '.join(PROTOCOLS)}") from None
+    return importlib.import_module(f"{__package__}.{simulator}")
+
+
 def build_server(settings: SimSettings):
-    """The device behind its protocol's front end, ready to serve."""
-    if settings.protocol not in PROTOCOLS:
-        raise InvalidSetting(f"protocol {settings.protocol!r}: one of {', '.join(PROTOCOLS)}")
-    model = regulator_model(settings)
-    if settings.protocol == "modbus":
-        return _modbus_module(settings, model)
-    return RegulatorServer(model, watchdog_s=(ASCII_WATCHDOG_S if settings.watchdog_s is None
-                                              else settings.watchdog_s),
-                           garble_after=settings.garble_after, stall_after=settings.stall_after,
-                           exit_after=settings.exit_after, stuck_after=settings.stuck_after,
-                           disconnect_vent=settings.disconnect_vent,
-                           state_log=settings.state_log)
-
-
-def _modbus_module(settings, model):
-    from ..modbus_driver import regulator_profile
-    from ..register_map import load_profile
-    from .modbus_module import build_module
-    if settings.device_profile is None:
-        raise InvalidSetting("the modbus module needs a device profile (its register map)")
-    device = load_profile(settings.device_profile)
-    # the K8P behind the module: its range is the module's scaling
-    model.profile = dataclasses.replace(model.profile,
-                                        full_scale_pa=regulator_profile(device).full_scale_pa)
-    return build_module(model, device, unit_id=settings.unit_id, watchdog_s=settings.watchdog_s,
-                        garble_after=settings.garble_after, stall_after=settings.stall_after,
-                        exit_after=settings.exit_after, stuck_after=settings.stuck_after,
-                        line_echo=settings.line_echo, disconnect_vent=settings.disconnect_vent,
-                        state_log=settings.state_log)
+    """Give the device behind its protocol's front end, ready to serve."""
+    module = front_end(settings.protocol)
+    return module.simulated(settings, regulator_model(settings))
 
 
 def socket_address(port: str) -> tuple[str, int]:
@@ -136,36 +128,4 @@ def serve(server, port: str, protocol: str = "ascii",
 
 
 def _serve(server, port, protocol, announce):
-    if protocol == "modbus":
-        return _run_modbus(server, port, announce)
-    if port == "pty":
-        master, slave, path = open_pty()
-        announce(path)
-        serving = lambda: serve_pty(server, master, slave)  # noqa: E731
-    else:
-        host, number = socket_address(port)
-        try:
-            sock, url = listen_socket(host, number)
-        except (OSError, OverflowError) as exc:
-            raise InvalidSetting(f"port {port!r}: cannot listen there: {exc}") from None
-        announce(url)
-        serving = lambda: serve_socket(server, sock)  # noqa: E731
-    serving()
-    return 0
-
-
-def _run_modbus(module, port, announce):
-    from .modbus_module import serve as serve_module
-    if port != "pty":
-        scheme = "tcp://" if port.startswith("tcp://") else "socket://"
-        try:
-            socket_address("socket://" + port[len(scheme):] if port.startswith(scheme) else port)
-        except InvalidSetting:
-            raise InvalidSetting(f"port {port!r}: 'pty', socket://HOST:PORT (RTU over TCP) or "
-                                 "tcp://HOST:PORT (Modbus TCP), a port number from 0 to "
-                                 "65535") from None
-    try:
-        serve_module(module, port, announce=announce)
-    except OSError as exc:
-        raise InvalidSetting(f"port {port!r}: cannot serve there: {exc}") from None
-    return 0
+    return front_end(protocol).serve_on(server, port, announce)
