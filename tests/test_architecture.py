@@ -21,6 +21,7 @@ FLOORS = {
     "membrane": 1,  # the model's Python API, its laws and tables
     "membrane.applications": 2, "membrane.verification": 2,  # built on the model
     "controller.errors": 3, "controller.kernels": 3, "controller.control": 3,
+    "controller.plant": 3,  # the simulated plant and effects (beside the control law)
     "controller.link": 4,
     "controller.replay": 5,
     "controller": 6,  # the package's facade
@@ -237,7 +238,7 @@ def test_the_doc_table_names_the_files_the_registries_live_in():
     the row names (so the row says truthfully what adding one touches)."""
     from controller.control import law
     from controller.link.protocols import PROTOCOLS
-    from controller.replay.effects import EFFECTS
+    from controller.plant.effects import EFFECTS
     from membrane.contact import CONTACTS
     from membrane.materials import ALIASES, MATERIALS
     rows = _doc_rows()

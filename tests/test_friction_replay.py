@@ -4,7 +4,7 @@ and the friction-aware feed-forward."""
 import pytest
 
 from controller.errors import SceneError
-from controller.replay.plant import FrictionPlant
+from controller.plant.friction import FrictionPlant
 from controller.replay.run import run_replay
 from controller.replay.scene import parse_scene
 from membrane import Membrane, SlidingFriction

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from controller.control.pneumatics import (P_ATM, R_AIR, RHO0, T0, MembraneVolume,
+from controller.plant.pneumatics import (P_ATM, R_AIR, RHO0, T0, MembraneVolume,
                                            PneumaticParameters, Pneumatics, RigidVolume)
-from controller.control.step_response import step_response
+from controller.plant.step_response import step_response
 from cli_helpers import run_cli
 
 V_RIGID = 10e-6  # m^3
@@ -205,7 +205,7 @@ def test_design_with_a_rise_time():
     and reports its rise, the same as a step simulation of that membrane
     gives; a limit no candidate meets exits 4 naming the fastest one's rise
     (a narrow range: four candidates, each a step simulation)."""
-    from controller.control.step_response import force_rise_s
+    from controller.plant.step_response import force_rise_s
     from membrane import Membrane
     base = ["design", "--mass-g", 100, "--stroke-mm", 10, "--p-max-kpa", 15,
             "--radius-mm-range", "15,15.8", "--thickness-mm-range", "1.95,2.05"]

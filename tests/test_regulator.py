@@ -59,6 +59,31 @@ def _driver(port, timeout_s=0.2):
     return transport, K8PDriver(Codec(transport, timeout_s=timeout_s, retries=2), K8P)
 
 
+def test_the_regulator_effects_are_the_registrys():
+    """One vocabulary: the simulated regulator's effects are the registry's
+    stage-"regulator" effects, each acting with the profile field the registry
+    names, so a scene's [effects.repeatability] reaches the model's scatter."""
+    import dataclasses
+
+    from controller.errors import InvalidSetting
+    from controller.plant.effects import EFFECTS
+    from controller.replay.assembly import regulator_of
+    from controller.replay.scene import parse_scene
+    from controller import ALL_EFFECTS
+    assert ALL_EFFECTS == tuple(n for n, c in EFFECTS.items() if c.stage == "regulator")
+    with pytest.raises(InvalidSetting, match="unknown regulator effects .'supply_noise'."):
+        RegulatorModel(K8P, ("lag", "supply_noise"))
+    scene = parse_scene('[run]\nname = "r"\n[targets]\nforce_n = [1.0]\n[effects.repeatability]\nsd_pa = 300.0\n')
+    profile, names = regulator_of(scene)
+    assert names == ("repeatability",) and profile.repeatability_pa == 300.0
+    model = RegulatorModel(profile, names, seed=1)
+    settled = [model.set(5e3 + (k % 2), 0.01 * k) for k in range(2000)]
+    sd = float(np.std(settled))
+    assert abs(sd - 300.0) < 300.0 * 4 / math.sqrt(2000), sd  # 4 standard errors of an sd
+    off = RegulatorModel(dataclasses.replace(K8P, repeatability_pa=300.0), ("lag",), seed=1)
+    assert off.set(5e3, 0.0) == 0.0 and off.read(1.0) == pytest.approx(5e3)
+
+
 def test_a_real_process_on_a_pseudo_terminal():
     with regulator_sim("--ideal") as (port, proc):
         assert port.startswith("/dev/")

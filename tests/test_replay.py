@@ -204,7 +204,7 @@ def test_every_effect_declares_its_stage():
     plant, a draw)."""
     import dataclasses
 
-    from controller.replay.effects import EFFECTS, STAGES
+    from controller.plant.effects import EFFECTS, STAGES
     from controller.control.datasheet import K8P
     fields = {f.name for f in dataclasses.fields(K8P)}
     for name, cls in EFFECTS.items():
@@ -217,7 +217,7 @@ def test_every_effect_declares_its_stage():
         elif cls.stage == "plant":
             assert callable(cls.plant), name
         elif cls.stage == "pneumatics":  # its parameters are the plant's, checked by it
-            from controller.control.pneumatics import PneumaticParameters
+            from controller.plant.pneumatics import PneumaticParameters
             assert set(cls.params) == {f.name for f in dataclasses.fields(
                 PneumaticParameters)} - {"sources"}, name
         else:

@@ -19,8 +19,8 @@ from ..control.interpolant import ForceController
 from ..control.law import ClosedLoop, OpenLoop, default_gains
 from ..control.setpoints import DeviceRange, SafetyCeiling, SetpointChain
 from ..errors import SceneError
-from .effects import EFFECTS, effect_rng
-from .plant import FrictionlessPlant, PlateHeightPlant
+from ..plant.effects import EFFECTS, effect_rng, regulator_figures
+from ..plant.friction import FrictionlessPlant, PlateHeightPlant
 
 CEILING_PA = 20e3  # the replay's safety ceiling, as streaming's default
 
@@ -195,10 +195,9 @@ def scene_pneumatics(scene, volume, fc, force_n, h_pts, profile, reg_effects):
     membrane's over the trajectory's heights, and the profile whose response
     time is the plant's linear time constant at the operating point, for the
     default gains)."""
-    from ..control.pneumatics import PneumaticParameters, Pneumatics
+    from ..plant.pneumatics import PneumaticParameters, Pneumatics
     plant = Pneumatics(PneumaticParameters(**scene.effect("pneumatics")), volume)
-    if "dead_band" in reg_effects:
-        plant.dead_band_pa = profile.dead_band_pa
+    plant.dead_band_pa = regulator_figures(profile, reg_effects)["dead_band_pa"]
     h_op = operating_height(fc, h_pts)
     tau = plant.time_constant(fc.pressure(h_op, force_n), h_op)
     return plant, dataclasses.replace(profile, response_time_s=tau)

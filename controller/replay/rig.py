@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 
+from ..plant.effects import effect_seed
 from .assembly import regulator_of, scene_plant, stage_effects
 from .timeline import SceneTimeline
 
@@ -199,7 +200,7 @@ def build_rig(scene, settings, fault=None):
                              "sensor's range covers every count its register can show")
     profile, effects = regulator_of(scene)
     profile = dataclasses.replace(profile, full_scale_pa=regulator_profile(device).full_scale_pa)
-    model = RegulatorModel(profile, effects, seed=scene.run.seed)
+    model = RegulatorModel(profile, effects, seed=effect_seed(scene.run.seed, "repeatability"))
     module = build_module(model, device, unit_id=settings.unit_id,
                           watchdog_s=settings.watchdog_s, garble_after=settings.garble_after,
                           stall_after=settings.stall_after, exit_after=settings.exit_after,

@@ -30,7 +30,8 @@ from .assembly import (CEILING_PA, check_trajectory, feed_forward, regulator_of,
 # the names a replay's callers took from here before the assembly moved out
 from ..control.interpolant import ForceController  # noqa: F401
 from .assembly import build_effects, scene_table  # noqa: F401
-from .plant import FrictionlessPlant
+from ..plant.effects import effect_seed
+from ..plant.friction import FrictionlessPlant
 from .summary import summarise
 from .timeline import stage_of as _stage, trajectory  # noqa: F401 (re-exported)
 
@@ -162,7 +163,7 @@ def run_replay(scene, log=print, table=None, progress=False, plant=None):
     truth = membrane if plant is None else plant
     volume = None
     if scene.effect("pneumatics") is not None:  # the membrane's volume, once for every target
-        from ..control.pneumatics import MembraneVolumeMap
+        from ..plant.pneumatics import MembraneVolumeMap
         volume = MembraneVolumeMap(truth, CEILING_PA, float(min(h_pts)), float(max(h_pts)))
     try:
         for F in scene.targets:
@@ -170,7 +171,8 @@ def run_replay(scene, log=print, table=None, progress=False, plant=None):
                                 scene_plant(scene, truth), on_tick=ticked.update)
             if feed is not fc:
                 feed.reset()
-            model = RegulatorModel(profile, reg_effects)
+            model = RegulatorModel(profile, reg_effects,
+                                   seed=effect_seed(scene.run.seed, "repeatability"))
             law_profile = profile
             if volume is not None:
                 model.pneumatics, law_profile = scene_pneumatics(
@@ -183,7 +185,8 @@ def run_replay(scene, log=print, table=None, progress=False, plant=None):
             law = scene_law(scene, feed, fc, chain, F, law_profile, h_pts, period)
             control[F] = law  # recorded in the summary after the run
             if scene.run.regulator == "pty":
-                with pty_regulator(profile, reg_effects) as driver:
+                with pty_regulator(profile, reg_effects,
+                                   effect_seed(scene.run.seed, "repeatability")) as driver:
                     ControlLoop(law, DriverPort(driver), world, clock=time.perf_counter).run(
                         times, period)
             else:

@@ -1,7 +1,7 @@
 """Scenes: TOML descriptions of an Experiment 2 replay.
 
 Every key is checked; a malformed scene raises SceneError naming the key.
-Every effect is off unless the scene names it (see controller/replay/effects.py).
+Every effect is off unless the scene names it (see controller/plant/effects.py).
 
     [run]          name (required), seed (0), rate_hz (20), trials (5), regulator ("in-process" | "pty"),
                    settle_s (5: the controller holds the start height this long, unlogged,
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from membrane import Membrane, MembraneError, MooneyRivlin
 from membrane.materials import parse_material
 
-from .effects import EFFECTS
+from ..plant.effects import EFFECTS
 from ..errors import SceneError  # noqa: F401
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
@@ -389,19 +389,18 @@ def _effects(effects, run):
     """The [effects.NAME] sections, each checked by its effect."""
     if not isinstance(effects, dict):
         raise SceneError("effects: must be a table of [effects.NAME] sections")
-    if run["regulator"] == "pty" and "serial_latency" in effects:
-        raise SceneError("effects.serial_latency: over a pseudo-terminal the latency is the "
-                         "real link's; it cannot be simulated there (use regulator = "
-                         "\"in-process\")")
-    if "pneumatics" in effects and "lag" in effects:
-        raise SceneError("effects.pneumatics takes the place of effects.lag: name one of them")
-    if "pneumatics" in effects and run["regulator"] == "pty":
-        raise SceneError("effects.pneumatics: simulated in-process only (use regulator = "
-                         "\"in-process\")")
-    checked = {}
-    for name, params in effects.items():
+    for name in effects:
         if name not in EFFECTS:
             raise SceneError(f"effects.{name}: unknown effect; known: {', '.join(sorted(EFFECTS))}")
+        for other in EFFECTS[name].replaces:
+            if other in effects:
+                raise SceneError(f"effects.{name} takes the place of effects.{other}: name one "
+                                 "of them")
+        if run["regulator"] == "pty" and EFFECTS[name].in_process_only:
+            raise SceneError(f"effects.{name}: {EFFECTS[name].in_process_only} (use regulator "
+                             "= \"in-process\")")
+    checked = {}
+    for name, params in effects.items():
         if not isinstance(params, dict):
             raise SceneError(f"effects.{name}: must be a table of parameters")
         checked[name] = EFFECTS[name].check(name, params, SceneError)

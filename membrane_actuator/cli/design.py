@@ -120,7 +120,7 @@ def _within_rise(result, material, force, stroke, rise_s):
     RISE_CANDIDATES); those that do not are marked "rise time", and the
     feasible list is the one found. None rises in time: no design, the
     nearest miss the fastest tried."""
-    from controller.control.step_response import force_rise_s
+    from controller.plant.step_response import force_rise_s
     from membrane import Membrane
     from membrane_actuator.shipped import find
     from .step import load_pneumatics

@@ -51,7 +51,7 @@ def load_pneumatics(path, dead_volume_ml=None):
     import dataclasses
     import tomllib
 
-    from controller.control.pneumatics import PneumaticParameters
+    from controller.plant.pneumatics import PneumaticParameters
     from membrane.io import TEXT_LIMIT, read_limited
     data = read_limited(path, TEXT_LIMIT, UsageError, "the pneumatics profile")
     try:
@@ -114,7 +114,7 @@ def run(args):
         check_outputs([("--plot", args.plot, False)])
     membrane = Membrane()
     force = None if mass is None else mass * 1e-3 * 9.80665
-    from controller.control.step_response import step_response
+    from controller.plant.step_response import step_response
     try:
         result = step_response(membrane, par, p_from, p_to, height_m=height, force_n=force,
                                band=SETTLE_BAND, samples_per_tau=SAMPLES_PER_TAU,

@@ -76,7 +76,7 @@ def _die_with_parent():
 
 
 @contextlib.contextmanager
-def pty_regulator(profile, reg_effects):
+def pty_regulator(profile, reg_effects, seed=0):
     """The simulator as its own process on a pseudo-terminal (real time),
     started through its module entry point, driven over the ASCII protocol;
     the process never outlives this block.
@@ -87,9 +87,12 @@ def pty_regulator(profile, reg_effects):
         The regulator's figures (its lag, dead band, hysteresis).
     reg_effects : tuple of str
         The regulator effects switched on.
+    seed : int or list of int
+        The repeatability's seed.
     """
     settings = SimSettings(effects=tuple(reg_effects), time_constant_s=profile.response_time_s,
                            dead_band_pa=profile.dead_band_pa, hysteresis_pa=profile.hysteresis_pa,
+                           repeatability_pa=profile.repeatability_pa, seed=seed,
                            watchdog_s=5.0)
     args = [sys.executable, "-m", "controller.link.sim",
             json.dumps(dataclasses.asdict(settings))]

@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from ...errors import InvalidSetting
+from ...plant.effects import REGULATOR_EFFECTS, regulator_figures
 
-ALL_EFFECTS = ("lag", "dead_band", "hysteresis", "repeatability")
+ALL_EFFECTS = REGULATOR_EFFECTS  # ("lag", "dead_band", "hysteresis", "repeatability")
 
 
 class RegulatorModel:
@@ -24,26 +25,42 @@ class RegulatorModel:
     """
 
     def __init__(self, profile, effects=ALL_EFFECTS, seed=0):
-        unknown = set(effects) - set(ALL_EFFECTS)
-        if unknown:
-            raise InvalidSetting(f"unknown regulator effects {sorted(unknown)}; known: {ALL_EFFECTS}")
-        self.profile = profile
+        try:
+            regulator_figures(profile, effects)
+        except ValueError as exc:
+            raise InvalidSetting(str(exc)) from None
         self.effects = frozenset(effects)
-        self.rng = np.random.default_rng(seed) if "repeatability" in self.effects else None
+        self.profile = profile  # sets the effects' figures (the registry's profile fields)
+        self.rng = np.random.default_rng(seed) if self.repeatability_pa > 0.0 else None
         self.output = 0.0
         self.command = 0.0
         self._played = 0.0  # the command after the hysteresis play
         self._target = 0.0
         self._t = None
         self.vented = True
-        # the air's mass balance in place of the lag (controller/control/pneumatics.py):
+        # the air's mass balance in place of the lag (controller/plant/pneumatics.py):
         # a Pneumatics plant, with the plate's height and speed where it needs them
         self.pneumatics = None
         self.plate_height, self.plate_speed = None, 0.0
 
     @property
+    def profile(self):
+        """The RegulatorProfile whose figures the effects act with."""
+        return self._profile
+
+    @profile.setter
+    def profile(self, profile):
+        self._profile = profile
+        # an effect that is off acts with 0: no lag, no band, no play, no scatter
+        figures = regulator_figures(profile, self.effects)
+        self.response_time_s = figures["response_time_s"]
+        self.dead_band_pa = figures["dead_band_pa"]
+        self.hysteresis_pa = figures["hysteresis_pa"]
+        self.repeatability_pa = figures["repeatability_pa"]
+
+    @property
     def _dynamic(self):
-        return "lag" in self.effects or self.pneumatics is not None
+        return self.response_time_s > 0.0 or self.pneumatics is not None
 
     def _advance(self, t):
         if self._t is None:
@@ -57,12 +74,12 @@ class RegulatorModel:
             self.output = self.pneumatics.p
             return
         err = self.output - self._target
-        if "lag" not in self.effects:
+        if self.response_time_s <= 0.0:
             new = 0.0
         else:
-            new = err * math.exp(-dt / self.profile.response_time_s)
-        if "dead_band" in self.effects and not self.vented:
-            db = self.profile.dead_band_pa
+            new = err * math.exp(-dt / self.response_time_s)
+        db = self.dead_band_pa
+        if db > 0.0 and not self.vented:
             if abs(err) <= db:
                 new = err  # inside the dead band: no correction
             elif abs(new) < db:
@@ -75,14 +92,13 @@ class RegulatorModel:
         self.command = pressure_pa
         self.vented = False
         played = pressure_pa
-        if "hysteresis" in self.effects:
-            half = 0.5 * self.profile.hysteresis_pa
+        if self.hysteresis_pa > 0.0:
+            half = 0.5 * self.hysteresis_pa
             played = min(max(self._played, pressure_pa - half), pressure_pa + half)
         self._played = played
-        offset = self.rng.normal(0.0, self.profile.repeatability_pa) if self.rng is not None \
-            else 0.0
+        offset = self.rng.normal(0.0, self.repeatability_pa) if self.rng is not None else 0.0
         self._target = min(max(played + offset, 0.0), self.profile.full_scale_pa)
-        if not self._dynamic and "dead_band" not in self.effects:
+        if not self._dynamic and self.dead_band_pa <= 0.0:
             self.output = self._target
         return self.read(t)
 

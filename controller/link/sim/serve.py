@@ -31,11 +31,12 @@ class SimSettings:
     port: str = "pty"
     protocol: str = "ascii"
     effects: tuple = ALL_EFFECTS
-    seed: int = 0
+    seed: int | list = 0
     watchdog_s: float | None = None
     time_constant_s: float | None = None
     dead_band_pa: float | None = None
     hysteresis_pa: float | None = None
+    repeatability_pa: float | None = None
     garble_after: int | None = None
     stall_after: int | None = None
     stuck_after: int | None = None
@@ -51,7 +52,8 @@ def regulator_model(settings: SimSettings) -> RegulatorModel:
     """The K8P model with the settings' effects and profile overrides."""
     profile = K8P
     for name, field in (("time_constant_s", "response_time_s"),
-                        ("dead_band_pa", "dead_band_pa"), ("hysteresis_pa", "hysteresis_pa")):
+                        ("dead_band_pa", "dead_band_pa"), ("hysteresis_pa", "hysteresis_pa"),
+                        ("repeatability_pa", "repeatability_pa")):
         value = getattr(settings, name)
         if value is not None:
             profile = dataclasses.replace(profile, **{field: value})

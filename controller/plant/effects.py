@@ -19,9 +19,22 @@ import zlib
 import numpy as np
 
 
+def effect_seed(seed, name):
+    """Give one effect's seed: the scene's ``seed`` and the effect's ``name`` together."""
+    return [int(seed), zlib.crc32(name.encode())]
+
+
 def effect_rng(seed, name):
-    """The random generator of one effect (only ever made for named effects)."""
-    return np.random.default_rng([int(seed), zlib.crc32(name.encode())])
+    """Give the random generator of one effect (only ever made for named effects).
+
+    Parameters
+    ----------
+    seed : int
+        The scene's seed.
+    name : str
+        The effect's key in EFFECTS.
+    """
+    return np.random.default_rng(effect_seed(seed, name))
 
 
 STAGES = (
@@ -54,6 +67,8 @@ class Effect:
     positive = ()  # parameters that must be > 0 (not only >= 0)
     stage = None
     profile_field = None  # regulator effects: (profile field, parameter)
+    replaces = ()  # effects it takes the place of (not to be named with it)
+    in_process_only = None  # why it cannot act behind a pseudo-terminal's regulator, if so
 
     @classmethod
     def check(cls, name, given, error):
@@ -103,6 +118,14 @@ class Hysteresis(Effect):
     params = {"width_pa": (200.0, "Pa", "assumed, as the K8P profile")}
 
 
+class Repeatability(Effect):
+    """Regulator repeatability: each new command settles with an offset drawn
+    from N(0, sd_pa) (the regulator model's own generator)."""
+    stage = "regulator"
+    profile_field = ("repeatability_pa", "sd_pa")
+    params = {"sd_pa": (50.0, "Pa", "assumed, as the K8P profile")}
+
+
 class Resolution(Effect):
     """Regulator command resolution (quantisation)."""
     params = {"step_pa": (100e3 / 4096, "Pa", "assumed, 12 bits of 100 kPa")}
@@ -133,6 +156,8 @@ class SupplyNoise(Effect):
 class SerialLatency(Effect):
     """Delay between sending a command and the regulator applying it."""
     stage = "link"
+    in_process_only = ("over a pseudo-terminal the latency is the real link's; it cannot be "
+                       "simulated there")
     params = {"mean_s": (0.002, "s", "assumed"), "jitter_s": (0.001, "s", "assumed")}
 
     def __init__(self, p, rng):
@@ -192,17 +217,19 @@ class PlateFriction(Effect):
 
     @staticmethod
     def plant(params, membrane):
-        from .plant import FrictionPlant
+        from .friction import FrictionPlant
         return FrictionPlant(membrane, params["mu"], params["stick_m"])
 
 
 class PneumaticsEffect(Effect):
     """The output's response from the air's mass balance
-    (controller/control/pneumatics.py) in place of the assumed first-order
+    (controller/plant/pneumatics.py) in place of the assumed first-order
     lag: the valve's ISO 6358 flow paths and pressure loop, the tubing's dead
     volume and the membrane's own volume at the plate's height. Defaults: the
     shipped devices/pneumatics_k8p.toml's (every one assumed)."""
     stage = "pneumatics"
+    replaces = ("lag",)
+    in_process_only = "simulated in-process only"
     params = {"supply_kpa": (200.0, "kPa", "assumed"),
               "supply_conductance_dm3_s_bar": (0.05, "dm3/(s bar)", "assumed"),
               "supply_critical_ratio": (0.3, "-", "assumed"),
@@ -218,7 +245,7 @@ class PneumaticsEffect(Effect):
     @classmethod
     def check(cls, name, given, error):
         out = super().check(name, given, error)
-        from ..control.pneumatics import PneumaticParameters
+        from .pneumatics import PneumaticParameters
         try:
             PneumaticParameters(**out).check()
         except ValueError as exc:
@@ -228,8 +255,42 @@ class PneumaticsEffect(Effect):
 
 EFFECTS = {
     "pneumatics": PneumaticsEffect,
-    "lag": Lag, "dead_band": DeadBand, "hysteresis": Hysteresis, "resolution": Resolution,
+    "lag": Lag, "dead_band": DeadBand, "hysteresis": Hysteresis,
+    "repeatability": Repeatability, "resolution": Resolution,
     "supply_noise": SupplyNoise, "serial_latency": SerialLatency,
     "position_noise": PositionNoise, "force_noise": ForceNoise, "plate_friction": PlateFriction,
 }
 RANDOM_EFFECTS = tuple(name for name, cls in EFFECTS.items() if "__init__" in cls.__dict__)
+# the regulator's own effects, in the registry's order: what its model simulates
+REGULATOR_EFFECTS = tuple(name for name, cls in EFFECTS.items() if cls.stage == "regulator")
+
+
+def regulator_figures(profile, names):
+    """Give the profile figures a regulator's named effects act with.
+
+    Parameters
+    ----------
+    profile : RegulatorProfile
+        The regulator's figures.
+    names : iterable of str
+        Effects of stage "regulator" (REGULATOR_EFFECTS); the others' figures
+        are 0 (off).
+
+    Returns
+    -------
+    dict
+        ``{profile field: value}`` for every regulator effect, e.g.
+        ``{"response_time_s": 0.03, "dead_band_pa": 0.0, ...}``.
+
+    Raises
+    ------
+    ValueError
+        A name that is not a regulator effect, naming the known ones.
+    """
+    names = set(names)
+    unknown = names - set(REGULATOR_EFFECTS)
+    if unknown:
+        raise ValueError(f"unknown regulator effects {sorted(unknown)}; known: "
+                         f"{REGULATOR_EFFECTS}")
+    return {EFFECTS[n].profile_field[0]: getattr(profile, EFFECTS[n].profile_field[0])
+            if n in names else 0.0 for n in REGULATOR_EFFECTS}
