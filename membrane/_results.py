@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .kernels import shooting as K
+from .kernels import shooting
 
 
 class Shot(NamedTuple):
@@ -30,21 +30,21 @@ class Shot(NamedTuple):
 
 def buffers():
     """Fresh (stats, res) arrays for one compiled solve."""
-    return np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
+    return np.zeros(shooting.N_SOLVE_STATS), np.zeros(shooting.N_RESULT)
 
 
 def read_shot(res):
     v = res.tolist()  # (one conversion to Python floats: this runs on every solve)
     return Shot(
-        residual=v[K.R_RESIDUAL], height=v[K.R_HEIGHT], volume=v[K.R_VOLUME],
-        pressure=v[K.R_P], delta=v[K.R_DELTA], rho_g=v[K.R_RHOG], omr=v[K.R_OMR],
-        x_g=v[K.R_XG], peak_pressure=v[K.R_PEAK_P], n_roots=int(v[K.R_N_ROOTS]),
-        first_max=v[K.R_FIRST_MAX], inner=v[K.R_INNER], shot_status=int(v[K.R_SHOT_STATUS]))
+        residual=v[shooting.R_RESIDUAL], height=v[shooting.R_HEIGHT], volume=v[shooting.R_VOLUME],
+        pressure=v[shooting.R_P], delta=v[shooting.R_DELTA], rho_g=v[shooting.R_RHOG], omr=v[shooting.R_OMR],
+        x_g=v[shooting.R_XG], peak_pressure=v[shooting.R_PEAK_P], n_roots=int(v[shooting.R_N_ROOTS]),
+        first_max=v[shooting.R_FIRST_MAX], inner=v[shooting.R_INNER], shot_status=int(v[shooting.R_SHOT_STATUS]))
 
 
 def stats_counts(stats):
     """(iterations, integrations, rk_steps, rk_rejected) as ints, without
     the named tuple (every solve reads them)."""
     v = stats.tolist()
-    return (int(v[K.ST_ITERATIONS]), int(v[K.ST_INTEGRATIONS]), int(v[K.ST_RK_ACCEPTED]),
-            int(v[K.ST_RK_REJECTED]))
+    return (int(v[shooting.ST_ITERATIONS]), int(v[shooting.ST_INTEGRATIONS]), int(v[shooting.ST_RK_ACCEPTED]),
+            int(v[shooting.ST_RK_REJECTED]))

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import shooting as K
+from .kernels import shooting
 from ._results import buffers
 
 WINDOW_LOADS = 2.0 ** (np.arange(-8, 49) / 4.0)  # 0.25 to 4096, a factor 2^(1/4) apart
@@ -133,7 +133,7 @@ def path_window(f, mat, contact, rtol, stats, res):
     the path holds one state there (as far as its samples and one search at
     the flattest dip of their slope show)."""
     none = (math.nan,) * 4
-    vs, ps, us = K.sample_path(f, mat, contact, rtol, stats, res, WINDOW_SCAN_TOP * f)
+    vs, ps, us = shooting.sample_path(f, mat, contact, rtol, stats, res, WINDOW_SCAN_TOP * f)
     idx = np.flatnonzero(np.isfinite(ps))
     q = ps[idx] / f
     if q.size < 4:
@@ -151,12 +151,12 @@ def path_window(f, mat, contact, rtol, stats, res):
             return none
         a, b = idx[k - 1], idx[min(k + 2, q.size - 1)]
         c = b
-    v_top, p_top = K.golden_path_extreme(f, vs[a], vs[b], us[a], 1.0, mat, contact, rtol,
+    v_top, p_top = shooting.golden_path_extreme(f, vs[a], vs[b], us[a], 1.0, mat, contact, rtol,
                                          stats, res)
-    u_top = math.log(res[K.R_DELTA])
-    p_val = K.golden_path_extreme(f, v_top, vs[c], u_top, -1.0, mat, contact, rtol, stats,
+    u_top = math.log(res[shooting.R_DELTA])
+    p_val = shooting.golden_path_extreme(f, v_top, vs[c], u_top, -1.0, mat, contact, rtol, stats,
                                   res)[1]
-    u_valley = math.log(res[K.R_DELTA])
+    u_valley = math.log(res[shooting.R_DELTA])
     if not (math.isfinite(p_top) and math.isfinite(p_val) and p_val < p_top):
         return none
     return p_val / f, p_top / f, u_top, u_valley

@@ -17,6 +17,10 @@ rests on a stop until its own lift-off (``rests_on_stop``,
 turning (``loose``: the contact edge moves with the load) and how the force
 at a held height is found (:meth:`force_for`).
 
+A law also names the command-line options it is given by (``flags``, and
+:meth:`ContactLaw.from_flags` to make it from their values): the command
+line adds them and asks the law, as it parses a material's spec.
+
 Adding a law is an id and a branch in kernels/contact.py plus a class here
 registered in ``CONTACTS``.
 """
@@ -25,14 +29,44 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels.contact import (BONDED_DISC, FRICTIONLESS, SLIDING_FRICTION, BondedDiscParameters,
-                              FrictionlessParameters, SlidingFrictionParameters, edge_state)
-from .kernels.equations import N_STATE, Y_DISP, Y_E1
-from .kernels.rk45 import N_STATS
+# (the compiled kernels are imported where a law is used, not here: the command
+# line reads the laws' options without loading the compiler)
+from .kernels.layout import N_STATE, N_STATS, Y_DISP, Y_E1
 from .kernels import status as S
 from .errors import InvalidInputError
 
 SLIDING_SENSES = ("outward", "inward")
+
+
+@dataclass(frozen=True)
+class Flag:
+    """One command-line option a contact law is given by.
+
+    Attributes
+    ----------
+    name : str
+        The option, e.g. ``"--friction"`` (its unit in the name, if it has one).
+    key : str
+        The law's field its value sets.
+    help : str
+        The ``--help`` text.
+    metavar : str, optional
+        The value's placeholder.
+    kind : type
+        float or str.
+    choices : tuple of str
+        The values a str option takes.
+    scale : float
+        From the option's unit to the field's SI unit (mm to m: 1e-3).
+    """
+
+    name: str
+    key: str
+    help: str
+    metavar: str | None = None
+    kind: type = float
+    choices: tuple = ()
+    scale: float = 1.0
 
 
 class ContactLaw:
@@ -41,6 +75,7 @@ class ContactLaw:
     edge moving with the load."""
 
     name = ""
+    flags: tuple = ()  # the command-line options it is given by (none: the default law)
     loose = True  # the contact edge moves with the load (a heavy load's path may turn)
     rests_on_stop = False  # below its own lift-off the load rests on a stop, flat
 
@@ -192,6 +227,47 @@ class ContactLaw:
         """
         return None
 
+    @classmethod
+    def from_flags(cls, given, radius):
+        """Make the law from its command-line options' values.
+
+        Parameters
+        ----------
+        given : dict
+            ``{flag name: value}`` of the options of ``flags`` that were given
+            (at least one).
+        radius : float
+            m, the sheet's radius (a law with a length checks against it).
+
+        Returns
+        -------
+        ContactLaw
+
+        Raises
+        ------
+        InvalidInputError
+            A value or a combination the law refuses, naming the option.
+        """
+        missing = [f.name for f in cls.flags if f.name not in given]
+        if missing:
+            shown = " and ".join(f"{f.name} {f.metavar or '|'.join(f.choices)}"
+                                 for f in cls.flags)
+            got = " ".join(f"{k} {v}" for k, v in given.items())
+            raise InvalidInputError(f"give {shown} together (got {got} alone)")
+        shown = " ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                         for k, v in given.items())
+        for f in cls.flags:
+            value = given[f.name]
+            if f.kind is float and not (math.isfinite(value) and value >= 0.0):
+                raise InvalidInputError(f"{f.name} {value:g}: must be finite and >= 0")
+        try:
+            law = cls(**{f.key: given[f.name] * f.scale if f.kind is float else given[f.name]
+                         for f in cls.flags})
+            law.check(radius)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"{shown}: {exc}") from None
+        return law
+
     def parameters(self, radius):
         """The kernels' parameters.
 
@@ -248,6 +324,7 @@ class Frictionless(ContactLaw):
     name = "frictionless"
 
     def parameters(self, radius=None):
+        from .kernels.contact import FRICTIONLESS, FrictionlessParameters
         return FrictionlessParameters(float(FRICTIONLESS))
 
 
@@ -275,6 +352,10 @@ class SlidingFriction(ContactLaw):
     mu: float
     sliding: str = "outward"
     name = "sliding friction"
+    flags = (Flag("--friction", "mu", "Coulomb friction at the plate, full slip (with --sliding)",
+                  "MU"),
+             Flag("--sliding", "sliding", "the contact disc's sense of sliding: outward "
+                  "(inflating, the plate rising) or inward", kind=str, choices=SLIDING_SENSES))
 
     def __post_init__(self):
         try:
@@ -308,6 +389,7 @@ class SlidingFriction(ContactLaw):
         l1l2 = (1.0 + delta) ** 2
         if self.sliding == "inward" and rho_g > 0.0:
             kernels = membrane.kernels
+            from .kernels.contact import edge_state
             y = np.zeros(N_STATE)
             code, x_g = edge_state(kernels.contact, pressure_nd, delta, rho_g, omr,
                                    kernels.mat, membrane.rtol, np.zeros(N_STATS), y)[:2]
@@ -342,6 +424,7 @@ class SlidingFriction(ContactLaw):
                 "modelled)")
 
     def parameters(self, radius=None):
+        from .kernels.contact import SLIDING_FRICTION, SlidingFrictionParameters
         return SlidingFrictionParameters(float(SLIDING_FRICTION), self.sign * self.mu)
 
     def metadata(self):
@@ -366,6 +449,8 @@ class BondedDisc(ContactLaw):
 
     radius: float
     name = "bonded disc"
+    flags = (Flag("--bonded-disc-mm", "radius", "a rigid disc of radius R bonded to the sheet "
+                  "carries the load", "R", scale=1e-3),)
     loose = False  # its edge is fixed: a heavy load's turning is a loose plate's
     rests_on_stop = True  # below its lift-off the free disc would hang below the clamp plane
 
@@ -386,6 +471,7 @@ class BondedDisc(ContactLaw):
                                     f"than the membrane's radius {radius!r} m")
 
     def parameters(self, radius):
+        from .kernels.contact import BONDED_DISC, BondedDiscParameters
         return BondedDiscParameters(float(BONDED_DISC), self.radius / radius)
 
     def metadata(self):

@@ -15,17 +15,17 @@ import numpy as np
 if TYPE_CHECKING:
     import pandas as pd
 
-from .kernels import cold_start as C
+from .kernels import cold_start as surface_kernels
 from .kernels import integrator
-from .kernels import shooting as K
-from .kernels import status as S
+from .kernels import shooting
+from .kernels import status
 from . import cold_start
 from .kernels.contact import (X_POLE, FrictionlessParameters, disc_profile, edge_state,
                               flat_contact)
 from .kernels.equations import N_STATE, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
 from .kernels.materials import MooneyRivlinParameters, tension
 from ._results import buffers, read_shot, stats_counts
-from .kernels.rk45 import N_STATS
+from .kernels.layout import N_STATS
 from ._windows import multi_root_windows
 from .contact import ContactLaw, Frictionless
 from .errors import InvalidInputError, NoEquilibriumError, SolverError, UnreachableError
@@ -500,11 +500,11 @@ class Membrane:
             P = f / math.pi * (1.0 + math.exp(z))
             q = 1.0 / (1.0 + math.exp(z))
             rho_g = math.sqrt(q)
-            code = K.solve_load(P, rho_g, (1.0 - q) / (1.0 + rho_g), self._mat, self._contact,
-                                self.rtol, 0.1, False, stats, res, K.PROBLEM_MEMBRANE)
-            if code != S.OK:
+            code = shooting.solve_load(P, rho_g, (1.0 - q) / (1.0 + rho_g), self._mat, self._contact,
+                                self.rtol, 0.1, False, stats, res, shooting.PROBLEM_MEMBRANE)
+            if code != status.OK:
                 self._raise(code, res, f"the lift-off pressure of force {F!r} N")
-            return res[K.R_HEIGHT]
+            return res[shooting.R_HEIGHT]
         lo, hi = -30.0, 0.0
         while height(hi) <= 0.0:
             lo, hi = hi, hi + 2.0
@@ -609,26 +609,26 @@ class Membrane:
 
     def _raise(self, code, res, what, stable_branch=False):
         shot = read_shot(res)
-        if code == S.NO_EQUILIBRIUM:
+        if code == status.NO_EQUILIBRIUM:
             if self._scan and shot.peak_pressure > 0.0:
                 peak = shot.peak_pressure * self.pressure_scale
                 raise NoEquilibriumError(
                     f"no equilibrium at {what}: the {self.material.describe()} membrane's "
                     f"pressure-stretch path peaks at about {peak:.6g} Pa (a limit point) "
-                    f"for contact stretches up to {K.L0_MAX:g}")
+                    f"for contact stretches up to {shooting.L0_MAX:g}")
             raise NoEquilibriumError(
-                f"no equilibrium at {what} for contact stretches up to {K.L0_MAX:g}")
-        reason = self.contact.unresolved_reason(what) if code == S.UNRESOLVED else None
+                f"no equilibrium at {what} for contact stretches up to {shooting.L0_MAX:g}")
+        reason = self.contact.unresolved_reason(what) if code == status.UNRESOLVED else None
         if reason is not None:
             raise NoEquilibriumError(reason)
-        if code == S.UNRESOLVED:
+        if code == status.UNRESOLVED:
             raise SolverError(f"{what}: the solution is too close to the flat state to "
                               "resolve in double precision")
         jump = ""
-        if self._scan and stable_branch and code == S.NOT_CONVERGED:
+        if self._scan and stable_branch and code == status.NOT_CONVERGED:
             jump = ("; this material's pressure-stretch path has a limit point, and the search "
                     "closed on a jump of the stable branch across the target (snap-through)")
-        raise SolverError(f"{what}: the shooting did not converge ({S.NAMES.get(code, code)}, "
+        raise SolverError(f"{what}: the shooting did not converge ({status.NAMES.get(code, code)}, "
                           f"residual {shot.residual!r}){jump}")
 
     @property
@@ -660,26 +660,26 @@ class Membrane:
             # a cold start from the material's fitted guess takes the coarse
             # first bracket step: the fine one suits a neighbouring state's
             # guess, not a fitted one (docs/accuracy-and-speed.md)
-            return _attempt(lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,
+            return _attempt(lambda st, r: shooting.solve_load(P, rhoG, omr, mat, contact, rtol,
                                                        self._cold_guess(P, omr), False, st, r,
-                                                       K.PROBLEM_MEMBRANE),
+                                                       shooting.PROBLEM_MEMBRANE),
                             warm)
         near = cold_start.start_near(guess) if warm is not None else (math.nan,) * 3
         # (the kernel makes the fitted guess itself when the law has no shift)
         cold = math.nan if self._guess_shift is None else self._cold_guess(P, omr)
         return _attempt(
-            lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
+            lambda st, r: surface_kernels.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
                                                self._guess, cold, math.nan, math.nan, math.nan,
                                                st, r),
             None if warm is None else
-            lambda st, r: C.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
+            lambda st, r: surface_kernels.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
                                                self._guess, cold, *near, st, r))
 
     def _cold_guess(self, P, omr):
         """l0 - 1 to start a cold load-control search from: the material's
         guess, shifted by how far it missed the free path at this pressure
         (laws scanned for a limit point; Mooney-Rivlin's is its own fit)."""
-        delta = K.stretch_guess(P, omr, self._guess)
+        delta = shooting.stretch_guess(P, omr, self._guess)
         if self._guess_shift is None:
             return delta
         shift = float(np.interp(math.log(P), *self._guess_shift))
@@ -784,8 +784,8 @@ class Membrane:
         code = None
         warm = None
         if _is_warm(guess):
-            warm = lambda st, r: K.solve_load(P, rhoG, omr, mat, contact, rtol,  # noqa: E731
-                                              guess.stretch0 - 1.0, True, st, r, K.PROBLEM_MEMBRANE)
+            warm = lambda st, r: shooting.solve_load(P, rhoG, omr, mat, contact, rtol,  # noqa: E731
+                                              guess.stretch0 - 1.0, True, st, r, shooting.PROBLEM_MEMBRANE)
         if heavy and windows.single_root(P, f):
             # a heavy load, but a pressure outside every window where its path
             # holds more than one equilibrium: the fast search finds the one
@@ -798,22 +798,22 @@ class Membrane:
             u_top, u_valley = windows.hump_top(f), windows.valley(f)
             surf = cold_start.surface_for(self._key, self._make_surface, count=warm is None)
             code, stats, res = _attempt(
-                (lambda st, r: K.solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact,
+                (lambda st, r: shooting.solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact,
                                                   rtol, st, r)) if surf is None else
-                (lambda st, r: C.solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat,
+                (lambda st, r: surface_kernels.solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat,
                                                           contact, rtol, surf, st, r)))
         if heavy:
-            if code != S.OK:  # inside a window, at its top, or unsure: follow the path
+            if code != status.OK:  # inside a window, at its top, or unsure: follow the path
                 p_stop = windows.top(f)
                 code, stats, res = _attempt(
-                    lambda st, r: K.solve_load_by_contact(P, f, mat, contact, rtol, st, r,
+                    lambda st, r: shooting.solve_load_by_contact(P, f, mat, contact, rtol, st, r,
                                                           p_stop))
         elif self._scan:
             code, stats, res = _attempt(
-                lambda st, r: K.solve_load_scan(P, f, mat, contact, rtol, st, r))
+                lambda st, r: shooting.solve_load_scan(P, f, mat, contact, rtol, st, r))
         else:
             code, stats, res = self._unique_root(P, rhoG, omr, guess, warm)
-        if code != S.OK:
+        if code != status.OK:
             self._raise(code, res, f"pressure {p!r} Pa, force {F!r} N")
         branch = "unique"
         shot = read_shot(res)
@@ -887,17 +887,17 @@ class Membrane:
         warm = None
         if _is_warm(guess):
             delta0 = guess.stretch0 - 1.0
-            v0 = K.pressure_variable(guess.pressure / self.pressure_scale, f, delta0)
-            warm = lambda st, r: K.solve_pressure(f, H, mat, contact, rtol, delta0, v0,  # noqa
+            v0 = shooting.pressure_variable(guess.pressure / self.pressure_scale, f, delta0)
+            warm = lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol, delta0, v0,  # noqa
                                                   True, st, r)
         code, stats, res = _attempt(
-            lambda st, r: K.solve_pressure(f, H, mat, contact, rtol, K.height_stretch_guess(H),
+            lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol, shooting.height_stretch_guess(H),
                                            0.0, False, st, r), warm)
-        if code == S.NO_EQUILIBRIUM:
+        if code == status.NO_EQUILIBRIUM:
             raise UnreachableError(
                 f"height {h!r} m under force {F!r} N is out of reach: it needs a contact "
-                f"stretch above {K.L0_MAX:g}")
-        if code != S.OK:
+                f"stretch above {shooting.L0_MAX:g}")
+        if code != status.OK:
             self._raise(code, res, f"height {h!r} m, force {F!r} N")
         return self._equilibrium(res, stats, force=F, unreachable=True)
 
@@ -907,12 +907,11 @@ class Membrane:
 
         Parameters
         ----------
-        height : float
-            m, the plate's h0 (the sheet's mid-surface under it).
-        pressure : float
-            Pa, the pressure under the sheet.
+        height, pressure : float
+            m and Pa: the plate's h0 (the sheet's mid-surface under it) and the
+            pressure under the sheet.
         guess : Equilibrium, optional
-            A nearby lifted state to start from (continuation).
+            A lifted state near the answer, to start from (a continuation's last).
 
         Returns
         -------
@@ -953,20 +952,20 @@ class Membrane:
             def warm(st, r):
                 # Newton on (stretch, contact radius) from the neighbour first:
                 # a few shots where the nested searches take tens or hundreds
-                code = K.solve_force_newton(P, H, u0, t0, mat, contact, rtol, st, r)
-                if code == S.OK:
+                code = shooting.solve_force_newton(P, H, u0, t0, mat, contact, rtol, st, r)
+                if code == status.OK:
                     return code
-                return K.solve_force(P, H, mat, contact, rtol, scan, t0, delta0, True, st, r)
+                return shooting.solve_force(P, H, mat, contact, rtol, scan, t0, delta0, True, st, r)
         own = self.contact.force_for(self, h, p)
         if own is not None:
             return own
         code, stats, res = _attempt(
-            lambda st, r: K.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
+            lambda st, r: shooting.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
             warm)
-        if code == S.NO_CONTACT:
+        if code == status.NO_CONTACT:
             return self._equilibrium(res, stats, pressure=p, force=0.0, in_contact=False,
                                      branch="no contact: the plate is above the free membrane")
-        if code != S.OK:
+        if code != status.OK:
             self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa", stable_branch=True)
         return self._equilibrium(res, stats, pressure=p)
 
@@ -993,9 +992,9 @@ class Membrane:
                 f"{free.height!r} m at this pressure; only a negative load (the disc pulling "
                 "the sheet up) would hold it there")
         code, stats, res = _attempt(
-            lambda st, r: K.solve_force_by_load_control(P, H, free.stretch0 - 1.0, self._mat,
+            lambda st, r: shooting.solve_force_by_load_control(P, H, free.stretch0 - 1.0, self._mat,
                                                         self._contact, self.rtol, st, r))
-        if code != S.OK:
+        if code != status.OK:
             self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa")
         return self._equilibrium(res, stats, pressure=p)
 
@@ -1032,9 +1031,9 @@ class Membrane:
         out_s = np.linspace(s0, w, n_free)[1:]
         out_y = np.zeros((out_s.size, N_STATE))
         stats, res = buffers()
-        code = K.shoot_to(P, delta, rhoG, omr, self._mat, self._contact, self.rtol, out_s, out_y,
-                          stats, res, K.PROBLEM_MEMBRANE)
-        if code != S.OK:
+        code = shooting.shoot_to(P, delta, rhoG, omr, self._mat, self._contact, self.rtol, out_s, out_y,
+                          stats, res, shooting.PROBLEM_MEMBRANE)
+        if code != status.OK:
             raise SolverError(f"profile integration failed at pressure {eq.pressure!r} Pa")
         h0 = read_shot(res).height
         s_all = np.concatenate(([s0], out_s))
@@ -1066,7 +1065,7 @@ def _free_path_facts(mat, contact, guess):
     this law's stretch. Gent and Yeoh fits stiffen or soften away from it by
     up to 1.4 in u = log(l0 - 1), three bracket steps, at 8 kPa."""
     stats, res = buffers()
-    us, ps = K.free_path(mat, contact, FREE_PATH_RTOL, stats, res)
+    us, ps = shooting.free_path(mat, contact, FREE_PATH_RTOL, stats, res)
     ok = np.isfinite(ps)
     us, ps = us[ok], ps[ok]
     falls = np.flatnonzero(np.diff(ps) < 0.0)
@@ -1075,7 +1074,7 @@ def _free_path_facts(mat, contact, guess):
     if ps.size < 2:
         return False, None
     log_p = np.log(ps)
-    shift = np.array([u - math.log(K.stretch_guess(p, 1.0, guess)) for u, p in zip(us, ps)])
+    shift = np.array([u - math.log(shooting.stretch_guess(p, 1.0, guess)) for u, p in zip(us, ps)])
     return False, (log_p, shift)
 
 
@@ -1087,7 +1086,7 @@ def _first_turning_load(mat, contact):
 
     def monotone(f):
         try:
-            return K.path_is_monotone(f, mat, contact, HEAVY_RTOL, stats, res)
+            return shooting.path_is_monotone(f, mat, contact, HEAVY_RTOL, stats, res)
         except ArithmeticError:
             return False
     prev = None
@@ -1119,14 +1118,14 @@ def _attempt(cold, warm=None):
         try:
             code = warm(stats, res)
         except ArithmeticError:
-            code = S.INTEGRATION_FAILED
-        if code in (S.OK, S.NO_CONTACT):
+            code = status.INTEGRATION_FAILED
+        if code in (status.OK, status.NO_CONTACT):
             return code, stats, res
         res[:] = 0.0
     try:
         code = cold(stats, res)
     except ArithmeticError:  # a degenerate shot even from the cold start
-        code = S.INTEGRATION_FAILED
+        code = status.INTEGRATION_FAILED
     return code, stats, res
 
 

@@ -16,7 +16,8 @@ asks a law for two things only:
   flat (not lifted) state under a load.
 
 Adding a law (friction at the plate, a bonded disc) is an id, its
-parameter type, its functions here and their entries in the dispatches, and
+parameter type, its functions here, a row in ``CONTACT_LAWS`` and a branch in
+the compiled dispatch by id, and
 a class in membrane/contact.py.
 """
 import math
@@ -169,32 +170,56 @@ def bonded_edge(rc, P, delta, rhoG, mat, y):
     return S.OK, rc, 1.0 - rc, 0.0
 
 
+# every law's edge_state(contact, ...): the dispatched function's own signature
+@njit(cache=True, inline="always")
+def _frictionless(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
+    return frictionless_edge(P, delta, rhoG, omr, mat, y)
+
+
+@njit(cache=True, inline="always")
+def _sliding(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
+    return sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
+
+
+@njit(cache=True, inline="always")
+def _bonded(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
+    return bonded_edge(contact[1], P, delta, rhoG, mat, y)
+
+
+# The one table of contact laws: (id, parameter type, edge kernel), as
+# materials.LAWS; the compiled dispatch by id mirrors it by hand.
+CONTACT_LAWS = (
+    (FRICTIONLESS, FrictionlessParameters, _frictionless),
+    (SLIDING_FRICTION, SlidingFrictionParameters, _sliding),
+    (BONDED_DISC, BondedDiscParameters, _bonded),
+)
+_KERNEL_OF_ID = {code: kernel for code, _, kernel in CONTACT_LAWS}
+
+
 def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
     """(status, xG, w, s0): the free region runs from x = xG + s0 to the clamp,
     w = 1 - xG wide, from the state written into y. rk accumulates the
     integrator's counts of a contact region that must be integrated.
     CURLED: no state of this law has this shooting variable; its residual
-    side is that of too little tension (rho(1) < 1)."""
-    law = int(contact[0])
-    if law == FRICTIONLESS:
-        return frictionless_edge(P, delta, rhoG, omr, mat, y)
-    if law == SLIDING_FRICTION:
-        return sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
-    if law == BONDED_DISC:
-        return bonded_edge(contact[1], P, delta, rhoG, mat, y)
-    return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
+    side is that of too little tension (rho(1) < 1). (Compiled, the overload
+    below chooses the law by the parameters' type; from Python, by the id.)"""
+    kernel = _KERNEL_OF_ID.get(int(contact[0]))
+    if kernel is None:
+        return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
+    return kernel(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
 
 
 @njit(cache=True)
 def edge_state_by_id(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
-    """edge_state() of a plain array [law id, ...], the law chosen at run time."""
+    """edge_state() of a plain array [law id, ...], the law chosen at run time
+    (CONTACT_LAWS by hand)."""
     law = int(contact[0])
     if law == FRICTIONLESS:
-        return frictionless_edge(P, delta, rhoG, omr, mat, y)
+        return _frictionless(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
     if law == SLIDING_FRICTION:
-        return sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
+        return _sliding(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
     if law == BONDED_DISC:
-        return bonded_edge(contact[1], P, delta, rhoG, mat, y)
+        return _bonded(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
     return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
 
 
@@ -207,15 +232,9 @@ def _law_of(contact):
 @overload(edge_state)
 def _edge_state_compiled(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
     law = _law_of(contact)
-    if law is FrictionlessParameters:
-        return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
-            frictionless_edge(P, delta, rhoG, omr, mat, y)
-    if law is SlidingFrictionParameters:
-        return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
-            sliding_edge(contact[1], P, delta, rhoG, omr, mat, rtol, rk, y)
-    if law is BondedDiscParameters:
-        return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
-            bonded_edge(contact[1], P, delta, rhoG, mat, y)
+    for _, parameters, kernel in CONTACT_LAWS:
+        if law is parameters:
+            return kernel.py_func
     if isinstance(contact, types.Array):
         return lambda contact, P, delta, rhoG, omr, mat, rtol, rk, y: \
             edge_state_by_id(contact, P, delta, rhoG, omr, mat, rtol, rk, y)

@@ -32,6 +32,17 @@ import math
 import numpy as np
 from numba import njit
 
+from .layout import (
+    N_STATE,
+    P_CONTACT_X,
+    P_PRESSURE,
+    P_SLIDING_MU,
+    Y_DISP,
+    Y_E1,
+    Y_HEIGHT,
+    Y_THETA,
+    Y_VOLUME,
+)
 from .materials import tension, tensions
 
 PROBLEM_MEMBRANE = np.int64(0)
@@ -47,19 +58,6 @@ PROBLEM_DISC_FRICTION = np.int64(4)
 PROBLEM_DECAY = np.int64(1)  # y' = -k y, params = [k]
 PROBLEM_OSCILLATOR = np.int64(2)  # y0' = y1, y1' = -w^2 y0, params = [w]
 
-# membrane parameter layout
-P_PRESSURE = 0
-P_CONTACT_X = 1  # xG, reference contact radius / r0
-
-P_SLIDING_MU = 1  # the disc problem's s mu: the friction coefficient, signed by the sliding
-
-# membrane state layout
-Y_E1 = 0
-Y_DISP = 1
-Y_THETA = 2
-Y_HEIGHT = 3
-Y_VOLUME = 4
-N_STATE = 5
 
 CONTINUE = 0
 CURL_HOOP = 0.05  # hoop stretch below which a shot counts as curled back to the axis

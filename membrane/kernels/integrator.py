@@ -22,10 +22,10 @@ from numba.core import cgutils
 from numba.core.errors import TypingError
 from numba.extending import intrinsic
 
-from .materials import (GentParameters, MooneyRivlinParameters, OgdenParameters,
-                        YeohParameters)
+from .materials import LAWS
 from . import cache
-from .rk45 import N_STATS, integrate
+from .layout import N_STATS
+from .rk45 import integrate
 
 ABI = 2  # the C function's argument list below (cache.py keeps callers' caches in step)
 _PTR = types.CPointer(types.float64)
@@ -44,30 +44,27 @@ def _run(problem, x0, x1, y_p, n, params_p, n_params, mat, rtol, atol_p, out_x_p
                      carray(out_y_p, (n_out, n)), carray(stats_p, (N_STATS,)))
 
 
-# one wrapper a law: the C function's body, decorated on first use (ensure)
-def _integrate_mooney_rivlin(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
-                             out_x, n_out, out_y, stats):
-    return _run(problem, x0, x1, y, n, params, n_params,
-                MooneyRivlinParameters(mat[0], mat[1]), rtol, atol, out_x, n_out, out_y, stats)
+@intrinsic
+def _parameters_at(typingctx, pointer, parameters):
+    """The law's named tuple of floats at ``pointer``: the inverse of the
+    intrinsic below, which passes the tuple's slot as a double pointer."""
+    cls = parameters.instance_class
+    tuple_type = types.NamedUniTuple(types.float64, len(cls._fields), cls)
+
+    def codegen(context, builder, sig, args):
+        slot = builder.bitcast(args[0], context.get_value_type(tuple_type).as_pointer())
+        return builder.load(slot)
+    return tuple_type(pointer, parameters), codegen
 
 
-def _integrate_gent(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
-                    out_x, n_out, out_y, stats):
-    return _run(problem, x0, x1, y, n, params, n_params, GentParameters(mat[0], mat[1]), rtol,
-                atol, out_x, n_out, out_y, stats)
-
-
-def _integrate_yeoh(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
-                    out_x, n_out, out_y, stats):
-    return _run(problem, x0, x1, y, n, params, n_params,
-                YeohParameters(mat[0], mat[1], mat[2]), rtol, atol, out_x, n_out, out_y, stats)
-
-
-def _integrate_ogden(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
-                     out_x, n_out, out_y, stats):
-    return _run(problem, x0, x1, y, n, params, n_params,
-                OgdenParameters(mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6], mat[7]),
-                rtol, atol, out_x, n_out, out_y, stats)
+def _wrapper(parameters):
+    """The C function's body for one law (decorated on first use: ensure)."""
+    def integrate(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol, out_x, n_out,
+                  out_y, stats):
+        return _run(problem, x0, x1, y, n, params, n_params, _parameters_at(mat, parameters),
+                    rtol, atol, out_x, n_out, out_y, stats)
+    integrate.__name__ = integrate.__qualname__ = f"integrate_{parameters.__name__}"
+    return integrate
 
 
 def _integrate_any(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol,
@@ -78,9 +75,8 @@ def _integrate_any(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, at
 
 
 ANY = "any"  # the key of the plain array's integrator
-WRAPPERS = {MooneyRivlinParameters: _integrate_mooney_rivlin, GentParameters: _integrate_gent,
-            YeohParameters: _integrate_yeoh, OgdenParameters: _integrate_ogden,
-            ANY: _integrate_any}
+WRAPPERS = {parameters: _wrapper(parameters) for _, parameters, _ in LAWS}  # one a law
+WRAPPERS[ANY] = _integrate_any
 _COMPILED = {}  # parameter type -> its compiled C function
 
 

@@ -10,9 +10,10 @@ unit *deformed* length and scaled by ``2 h C1`` (``C1`` = the law's
 reference modulus), so that the equations in
 :mod:`membrane.kernels.equations` are the same for every law.
 
-Adding a law means an id, its parameter type and its branch in both
-dispatches here, and a Python class in :mod:`membrane.materials`; the
-integrator and the shooting never change.
+Adding a law means an id, its parameter type and its kernel here, one row
+in ``LAWS`` and one branch in the compiled dispatch by id, and a Python
+class in :mod:`membrane.materials`; the integrator and the shooting never
+change.
 """
 import math
 from collections import namedtuple
@@ -197,16 +198,46 @@ def ogden_tensions(mat, e1, e2):
     return t1, d1, d2, t2
 
 
+# every law's tensions(mat, e1, e2): the dispatched function's own signature
+@njit(cache=True, inline="always")
+def _mooney_rivlin(mat, e1, e2):
+    return mooney_rivlin_tensions(mat[1], e1, e2)
+
+
+@njit(cache=True, inline="always")
+def _gent(mat, e1, e2):
+    return gent_tensions(mat[1], e1, e2)
+
+
+@njit(cache=True, inline="always")
+def _yeoh(mat, e1, e2):
+    return yeoh_tensions(mat[1], mat[2], e1, e2)
+
+
+# The one table of laws: (id, parameter type, tensions kernel). The Python
+# dispatch by id, the compiled dispatch by type and the integrator's one C
+# function a law (integrator.WRAPPERS) are made from it. The compiled dispatch
+# by id (below) mirrors it by hand, the one place that must: numba cannot
+# loop over functions, and a generated chain of calls cannot be inlined.
+LAWS = (
+    (MOONEY_RIVLIN, MooneyRivlinParameters, _mooney_rivlin),
+    (GENT, GentParameters, _gent),
+    (YEOH, YeohParameters, _yeoh),
+    (OGDEN, OgdenParameters, ogden_tensions),
+)
+_KERNEL_OF_ID = {code: kernel for code, _, kernel in LAWS}
+
+
 @njit(cache=True)
 def other_tensions(mat, e1, e2):
     """tensions_by_id() of every law but Mooney-Rivlin's, called rather than
     inlined: inlined at the integrator's stages, the three laws tripled its
-    compile time."""
+    compile time (LAWS by hand)."""
     law = int(mat[0])
     if law == GENT:
-        return gent_tensions(mat[1], e1, e2)
+        return _gent(mat, e1, e2)
     if law == YEOH:
-        return yeoh_tensions(mat[1], mat[2], e1, e2)
+        return _yeoh(mat, e1, e2)
     if law == OGDEN:
         return ogden_tensions(mat, e1, e2)
     nan = float("nan")
@@ -217,7 +248,7 @@ def other_tensions(mat, e1, e2):
 def tensions_by_id(mat, e1, e2):
     """tensions() of a plain array [law id, ...]: every law, chosen at run time."""
     if int(mat[0]) == MOONEY_RIVLIN:
-        return mooney_rivlin_tensions(mat[1], e1, e2)
+        return _mooney_rivlin(mat, e1, e2)
     return other_tensions(mat, e1, e2)
 
 
@@ -230,17 +261,11 @@ def tensions(mat, e1, e2):
     type; from Python, this chooses by the id, compiling the one law, and
     takes a law's named tuple as well as an array, which tensions_by_id's
     call of the other laws together could not type.)"""
-    law = int(mat[0])
-    if law == MOONEY_RIVLIN:
-        return mooney_rivlin_tensions(mat[1], e1, e2)
-    if law == GENT:
-        return gent_tensions(mat[1], e1, e2)
-    if law == YEOH:
-        return yeoh_tensions(mat[1], mat[2], e1, e2)
-    if law == OGDEN:
-        return ogden_tensions(mat, e1, e2)
-    nan = float("nan")
-    return nan, nan, nan, nan
+    kernel = _KERNEL_OF_ID.get(int(mat[0]))
+    if kernel is None:
+        nan = float("nan")
+        return nan, nan, nan, nan
+    return kernel(mat, e1, e2)
 
 
 @njit(cache=True, inline="always")
@@ -270,14 +295,9 @@ def _law_of(mat):
 @overload(tensions)
 def _tensions_compiled(mat, e1, e2):
     law = _law_of(mat)
-    if law is MooneyRivlinParameters:
-        return lambda mat, e1, e2: mooney_rivlin_tensions(mat[1], e1, e2)
-    if law is GentParameters:
-        return lambda mat, e1, e2: gent_tensions(mat[1], e1, e2)
-    if law is YeohParameters:
-        return lambda mat, e1, e2: yeoh_tensions(mat[1], mat[2], e1, e2)
-    if law is OgdenParameters:
-        return lambda mat, e1, e2: ogden_tensions(mat, e1, e2)
+    for _, parameters, kernel in LAWS:
+        if law is parameters:
+            return kernel.py_func
     if isinstance(mat, types.Array):
         return lambda mat, e1, e2: tensions_by_id(mat, e1, e2)
     return None

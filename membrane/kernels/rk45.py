@@ -22,6 +22,8 @@ import numpy as np
 from numba import njit
 
 from .equations import CONTINUE, check, rhs
+from .layout import N_STATS  # noqa: F401 (rk45's callers size its counts by it)
+from .layout import STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, STATS_STOP_CODE
 
 # Dormand & Prince (1980) tableau.
 C2, C3, C4, C5 = 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0
@@ -49,11 +51,6 @@ TOO_MANY_STEPS = 2
 STEP_UNDERFLOW = 3
 NONFINITE_STEP = 4
 
-STATS_ACCEPTED = 0
-STATS_REJECTED = 1
-STATS_FEV = 2
-STATS_STOP_CODE = 3
-N_STATS = 4
 # the stage rows as typed integers: a literal row would compile one right-hand
 # side per stage (flags.py)
 ROWS = tuple(np.int64(k) for k in range(7))

@@ -23,19 +23,11 @@ from . import shooting as K
 from . import status as S
 from .contact import flat_contact
 from .flags import FALSE, TRUE
+from .layout import N_OUT, O_DELTA, O_HEIGHT, O_PRESSURE, O_RHOG, O_SHOTS, O_VOLUME, O_XG
 
 # node status: a code of status.py (OK, NOT_LIFTED, NO_EQUILIBRIUM for a
 # height out of reach, or the failure code of the node's solve)
 
-# per-node outputs (non-dimensional)
-O_PRESSURE = 0
-O_DELTA = 1
-O_XG = 2
-O_RHOG = 3
-O_VOLUME = 4
-O_HEIGHT = 5
-O_SHOTS = 6
-N_OUT = 7
 
 NEWTON_MAX = 6  # shots per node before the robust fallback
 # A node is done when |h0 - h| <= HEIGHT_TOL (in r0) and |rho(1) - 1| <=

@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from ..kernels import shooting as K
-from ..kernels import status as S
+from ..kernels import shooting
+from ..kernels import status
 from .._results import buffers
 from ..materials import Gent, Yeoh
 from ..model import Membrane
@@ -55,14 +55,14 @@ def check(material, n, rng, surface=True):
             continue
         eq = m.solve(p, F)
         stats, res = buffers()
-        if K.solve_load_by_contact(P, f, m.kernels.mat, m.kernels.contact, m.rtol, stats, res,
-                                   math.inf) != S.OK:
+        if shooting.solve_load_by_contact(P, f, m.kernels.mat, m.kernels.contact, m.rtol, stats, res,
+                                   math.inf) != status.OK:
             continue  # the path solve itself gives up there (no reference)
         compared += 1
         its.append(eq.integrations)
-        if abs(eq.stretch0 - 1.0 - res[K.R_DELTA]) > 1e-6 * res[K.R_DELTA]:
+        if abs(eq.stretch0 - 1.0 - res[shooting.R_DELTA]) > 1e-6 * res[shooting.R_DELTA]:
             h_ref = _first_crossing_height(m, p, F)
-            disagree.append((p, F, eq.stretch0, 1.0 + res[K.R_DELTA],
+            disagree.append((p, F, eq.stretch0, 1.0 + res[shooting.R_DELTA],
                              "solve right" if eq.height <= h_ref * 1.02 else "solve WRONG"))
     return compared, np.array(its), disagree
 

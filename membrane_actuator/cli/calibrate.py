@@ -3,7 +3,8 @@ device profile."""
 import os
 
 from .errors import UsageError
-from .options import add_link_options, ends_with, integer, number, sensors_protocol
+from .link_options import add_link_options, sensors_protocol
+from .options import ends_with, integer, number
 
 NAME = "calibrate"
 HELP = "calibrate a rig's force and height sensors into a copy of its device profile"

@@ -131,14 +131,12 @@ def add_membrane_options(p, contact=True):
     add_material_options(p)
     if not contact:
         return
+    from membrane.contact import CONTACTS
     c = p.add_argument_group("contact (default: a frictionless plate)")
-    c.add_argument("--friction", metavar="MU", type=float, default=None,
-                   help="Coulomb friction at the plate, full slip (with --sliding)")
-    c.add_argument("--sliding", choices=("outward", "inward"), default=None,
-                   help="the contact disc's sense of sliding: outward (inflating, the plate "
-                        "rising) or inward")
-    c.add_argument("--bonded-disc-mm", metavar="R", type=float, default=None,
-                   help="a rigid disc of radius R bonded to the sheet carries the load")
+    for law in CONTACTS.values():  # each law's own options
+        for f in law.flags:
+            c.add_argument(f.name, metavar=f.metavar, type=f.kind, default=None,
+                           choices=f.choices or None, help=f.help)
 
 
 def material_from_args(args):
@@ -163,27 +161,30 @@ def material_from_args(args):
     return MooneyRivlin(c1, c2)
 
 
+def _flag_dest(name):
+    return name.lstrip("-").replace("-", "_")
+
+
 def contact_from_args(args, r0_mm):
-    """--friction MU --sliding SENSE, or --bonded-disc-mm R, or the frictionless plate."""
-    from membrane import BondedDisc, Frictionless, SlidingFriction
-    mu, sliding, disc = args.friction, args.sliding, args.bonded_disc_mm
-    if disc is not None and (mu is not None or sliding is not None):
-        raise UsageError("give --bonded-disc-mm or --friction/--sliding, not both (a bonded "
-                         "disc does not slide)")
-    if (mu is None) != (sliding is None):
-        raise UsageError("give --friction MU and --sliding outward|inward together"
-                         + (f" (got --friction {mu!r} alone)" if sliding is None
-                            else f" (got --sliding {sliding} alone)"))
-    if mu is not None:
-        if not (math.isfinite(mu) and mu >= 0.0):
-            raise UsageError(f"--friction {mu!r}: must be finite and >= 0")
-        return SlidingFriction(mu, sliding)
-    if disc is not None:
-        if not (math.isfinite(disc) and 0.0 < disc < r0_mm):
-            raise UsageError(f"--bonded-disc-mm {disc!r}: must be > 0 and smaller than the "
-                             f"membrane's radius {r0_mm:g} mm")
-        return BondedDisc(disc * 1e-3)
-    return Frictionless()
+    """The contact law whose options were given (each law's ``flags``), or the frictionless plate."""
+    from membrane import Frictionless, MembraneError
+    from membrane.contact import CONTACTS
+    chosen = {}
+    for law in CONTACTS.values():
+        given = {f.name: getattr(args, _flag_dest(f.name)) for f in law.flags}
+        given = {k: v for k, v in given.items() if v is not None}
+        if given:
+            chosen[law] = given
+    if len(chosen) > 1:
+        names = " or ".join("/".join(f.name for f in law.flags) for law in chosen)
+        raise UsageError(f"give {names}, not both (one contact law at a time)")
+    if not chosen:
+        return Frictionless()
+    (law, given), = chosen.items()
+    try:
+        return law.from_flags(given, r0_mm * 1e-3)
+    except MembraneError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def membrane_from_args(args):
@@ -191,7 +192,7 @@ def membrane_from_args(args):
     r0 = number(args, "radius_mm", positive=True)
     h = number(args, "thickness_mm", positive=True)
     material = material_from_args(args)
-    contact = contact_from_args(args, r0) if hasattr(args, "friction") else None
+    contact = contact_from_args(args, r0) if hasattr(args, "sliding") else None
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     if not (math.isfinite(rtol) and RTOL_BOUNDS[0] <= rtol <= RTOL_BOUNDS[1]):
         raise UsageError(f"--rtol {rtol!r}: must lie in [{RTOL_BOUNDS[0]:g}, {RTOL_BOUNDS[1]:g}]")
@@ -208,57 +209,6 @@ def announce_compile(args, material, contact=None, radius=0.015):
     if not solver_cached(material, contact, radius):
         print(f"{args.prog_name}: compiling the solver for this processor, once: about "
               f"{args.compile_s:g} s", file=sys.stderr, flush=True)
-
-
-def add_link_options(p):
-    """--protocol, and the Modbus module's --device-profile and --unit-id."""
-    from controller.link.protocols import PROTOCOLS, info
-    p.add_argument("--protocol", choices=tuple(PROTOCOLS), default="ascii",
-                   help="; ".join(f"{name}: {info(name).summary}" for name in PROTOCOLS))
-    p.add_argument("--device-profile", metavar="FILE.toml", type=data_file("devices"),
-                   help="modbus: the module's register map (default: devices/generic_ao.toml)")
-    p.add_argument("--unit-id", type=int, help="modbus: the module's unit id (default: the "
-                                               "profile's)")
-
-
-def sensors_protocol(args, what, sensors="the sensors"):
-    """Refuse ``what`` (an option) unless --protocol's devices carry ``sensors``."""
-    from controller.link.protocols import info, with_sensors
-    if not info(args.protocol).sensors:
-        where = " or ".join(f"{info(n).device} (--protocol {n})" for n in with_sensors())
-        raise UsageError(f"{what}: {sensors} are on {where}")
-
-
-def device_profile_from_args(args):
-    """(register map path or None, unit id or None) of --protocol modbus;
-    the map checked (the shipped one if none is named)."""
-    from controller.link.protocols import PROTOCOLS, info
-    if "device_profile" not in info(args.protocol).options:
-        if args.unit_id is not None or args.device_profile:
-            takes = [n for n in PROTOCOLS if "device_profile" in info(n).options]
-            raise UsageError("--unit-id and --device-profile are for --protocol "
-                             f"{' or '.join(takes)}")
-        return None, None
-    from controller.errors import InvalidSetting
-    from controller.link.register_map import profile_for_options
-    from membrane_actuator.shipped import device_profile_path
-    path = device_profile_path(args.device_profile)
-    try:
-        profile_for_options(path, args.unit_id)
-    except InvalidSetting as exc:
-        raise UsageError(str(exc)) from None
-    return path, args.unit_id
-
-
-def regulator_effects(text):
-    """The --effects comma list, each a known regulator effect."""
-    from controller.link.sim.regulator import ALL_EFFECTS
-    effects = tuple(e for e in text.split(",") if e)
-    unknown = set(effects) - set(ALL_EFFECTS)
-    if unknown:
-        raise UsageError(f"--effects {text!r}: unknown {sorted(unknown)}; known: "
-                         f"{','.join(ALL_EFFECTS)}")
-    return effects
 
 
 def ends_with(flag_name, path, *extensions):

@@ -3,8 +3,9 @@ import os
 
 from .data_files import data_file
 from .errors import UsageError
-from .options import (add_link_options, device_profile_from_args, ends_with, integer, number,
-                      regulator_effects, sensors_protocol)
+from .link_options import (add_link_options, device_profile_from_args, regulator_effects,
+                           sensors_protocol)
+from .options import ends_with, integer, number
 
 RIG_PROFILE = "generic_aio_rig"
 NAME = "regulator-sim"

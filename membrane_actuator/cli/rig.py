@@ -4,7 +4,8 @@ read over the module's inputs (issue 27); the options and the plan of a run.
 import os
 
 from .errors import UsageError
-from .options import check_outputs, ends_with, number, sensors_protocol
+from .link_options import sensors_protocol
+from .options import check_outputs, ends_with, number
 
 RIG_PROFILE = "generic_aio_rig"  # the shipped module with both sensors
 MODES = ("open-loop", "closed-loop")

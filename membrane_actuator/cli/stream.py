@@ -4,8 +4,8 @@ import sys
 
 from .errors import EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
 from .data_files import data_file
-from .options import (add_link_options, check_outputs, device_profile_from_args,
-                      ends_with, integer, number)
+from .link_options import add_link_options, device_profile_from_args
+from .options import check_outputs, ends_with, integer, number
 from .rig import RigPlan, add_rig_arguments, check_rig_options
 
 NAME = "stream"

@@ -1,0 +1,56 @@
+"""Options of the commands that talk to a device: the protocol (from the
+registry, controller.link.protocols), the Modbus module's register map and
+unit id, a rig's sensors and the simulated regulator's effects."""
+from .data_files import data_file
+from .errors import UsageError
+
+
+def add_link_options(p):
+    """--protocol, and the Modbus module's --device-profile and --unit-id."""
+    from controller.link.protocols import PROTOCOLS, info
+    p.add_argument("--protocol", choices=tuple(PROTOCOLS), default="ascii",
+                   help="; ".join(f"{name}: {info(name).summary}" for name in PROTOCOLS))
+    p.add_argument("--device-profile", metavar="FILE.toml", type=data_file("devices"),
+                   help="modbus: the module's register map (default: devices/generic_ao.toml)")
+    p.add_argument("--unit-id", type=int, help="modbus: the module's unit id (default: the "
+                                               "profile's)")
+
+
+def sensors_protocol(args, what, sensors="the sensors"):
+    """Refuse ``what`` (an option) unless --protocol's devices carry ``sensors``."""
+    from controller.link.protocols import info, with_sensors
+    if not info(args.protocol).sensors:
+        where = " or ".join(f"{info(n).device} (--protocol {n})" for n in with_sensors())
+        raise UsageError(f"{what}: {sensors} are on {where}")
+
+
+def device_profile_from_args(args):
+    """(register map path or None, unit id or None) of --protocol modbus;
+    the map checked (the shipped one if none is named)."""
+    from controller.link.protocols import PROTOCOLS, info
+    if "device_profile" not in info(args.protocol).options:
+        if args.unit_id is not None or args.device_profile:
+            takes = [n for n in PROTOCOLS if "device_profile" in info(n).options]
+            raise UsageError("--unit-id and --device-profile are for --protocol "
+                             f"{' or '.join(takes)}")
+        return None, None
+    from controller.errors import InvalidSetting
+    from controller.link.register_map import profile_for_options
+    from membrane_actuator.shipped import device_profile_path
+    path = device_profile_path(args.device_profile)
+    try:
+        profile_for_options(path, args.unit_id)
+    except InvalidSetting as exc:
+        raise UsageError(str(exc)) from None
+    return path, args.unit_id
+
+
+def regulator_effects(text):
+    """The --effects comma list, each a known regulator effect."""
+    from controller.link.sim.regulator import ALL_EFFECTS
+    effects = tuple(e for e in text.split(",") if e)
+    unknown = set(effects) - set(ALL_EFFECTS)
+    if unknown:
+        raise UsageError(f"--effects {text!r}: unknown {sorted(unknown)}; known: "
+                         f"{','.join(ALL_EFFECTS)}")
+    return effects
