@@ -23,7 +23,7 @@ _WHERE = {
     "Codec": "link.ascii_codec", "K8PDriver": "link.driver", "RegulatorDriver": "link.driver",
     "PROTOCOLS": "link.protocols", "open_regulator": "link.protocols",
     "HeightSource": "link.stream", "StreamReport": "link.stream", "run_stream": "link.stream",
-    "run_sensed_stream": "link.sensed",
+    "run_sensed_stream": "link.rig_stream",
     "SerialTransport": "link.transport", "DeviceProfile": "link.register_map",
     "ALL_EFFECTS": "link.sim.regulator", "RegulatorModel": "link.sim.regulator",
     "AsciiFrontEnd": "link.sim.ascii_server", "RegulatorServer": "link.sim.ascii_server",

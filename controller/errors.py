@@ -40,15 +40,19 @@ class SensorFault(ProtocolError):
 
 
 class RigLimit(ProtocolError):
-    """The rig went where a stream may not take it: a measured force above
-    the force limit, or a plate outside the table's heights. Handled as a
-    device fault is: the regulator vents, the log is written, exit 1."""
+    """The rig went where a stream may not take it.
+
+    A measured force above the force limit, or a plate outside the table's heights. Handled as
+    a device fault is: the regulator vents, the log is written, exit 1.
+    """
 
 
 class ReadbackFault(ProtocolError):
-    """The pressure read back departed from the command for longer than the
-    regulator's settling time: the regulator, its supply or the module is
-    not doing what it is told."""
+    """The pressure read back departed from the command for too long.
+
+    The pressure read back departed from the command for longer than the regulator's settling
+    time: the regulator, its supply or the module is not doing what it is told.
+    """
 
 
 class StreamAborted(ControllerError):
@@ -56,20 +60,26 @@ class StreamAborted(ControllerError):
 
 
 class Stalled(ControllerError):
-    """The controller itself stalled for longer than the regulator's
-    watchdog: the regulator has vented, and resuming would surprise whoever
-    stands at the rig."""
+    """The controller itself stalled for longer than the regulator's watchdog.
+
+    The regulator has vented, and resuming would surprise whoever stands at the rig.
+    """
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised as an exception (by the CLI's handler) so that every
-    `finally` runs: the regulator is vented, logs are written, child
-    processes end. A KeyboardInterrupt, as Ctrl-C is."""
+    """SIGTERM, raised as an exception (by the CLI's handler) so that every `finally` runs.
+
+    The regulator is vented, logs are written, child processes end. A KeyboardInterrupt, as
+    Ctrl-C is.
+    """
 
 
 class StreamStopped(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM stopped a stream after the regulator was vented (if
-    it answered) and the ticks so far were logged."""
+    """Ctrl-C or SIGTERM stopped a stream, the regulator vented and the ticks logged.
+
+    Ctrl-C or SIGTERM stopped a stream after the regulator was vented (if it answered) and the
+    ticks so far were logged.
+    """
 
     def __init__(self, message, ticks, vented, terminated):
         super().__init__(message)
@@ -89,5 +99,8 @@ class TableMismatch(ControllerError, ValueError):
 
 
 class InvalidSetting(ControllerError, ValueError):
-    """A setting or an input the controller cannot take (a ceiling, a rate,
-    a height trajectory, a command outside the device's range)."""
+    """A setting or an input the controller cannot take.
+
+    A setting or an input the controller cannot take (a ceiling, a rate, a height trajectory, a
+    command outside the device's range).
+    """

@@ -43,8 +43,10 @@ def read_shot(res):
 
 
 def stats_counts(stats):
-    """(iterations, integrations, rk_steps, rk_rejected) as ints, without
-    the named tuple (every solve reads them)."""
+    """Return (iterations, integrations, rk_steps, rk_rejected) as ints.
+
+    Without the named tuple (every solve reads them).
+    """
     v = stats.tolist()
     return (int(v[shooting.ST_ITERATIONS]), int(v[shooting.ST_INTEGRATIONS]), int(v[shooting.ST_RK_ACCEPTED]),
             int(v[shooting.ST_RK_REJECTED]))

@@ -1,5 +1,6 @@
-"""Checkpoint folders of table generation: finished chunks of columns, so a
-killed run resumes without losing them.
+"""Checkpoint folders of table generation.
+
+Finished chunks of columns, so a killed run resumes without losing them.
 
 A folder is used or removed only if this program made it: it carries a
 marker file. A folder that exists without the marker (and is not empty) is
@@ -37,13 +38,17 @@ def _inside(path, folder):
 
 
 class Checkpoint:
+    """The saved columns of an interrupted table, and the record they belong to."""
+
     def __init__(self, folder, record_json, created_folder):
         self.folder, self.record_json, self.created_folder = folder, record_json, created_folder
 
     @classmethod
     def prepare(cls, folder, record, resume, protect=()):
-        """Check, and make or clear, the folder before any work; protect:
-        paths (the output table) that must not lie inside it."""
+        """Check, and make or clear, the folder before any work; protect.
+
+        Paths (the output table) that must not lie inside it.
+        """
         record_json = json.dumps(record, sort_keys=True)
         for path in protect:
             if _inside(path, folder):
@@ -106,14 +111,18 @@ class Checkpoint:
         return os.path.join(self.folder, f"chunk-{k:05d}.npz")
 
     def save(self, k, out, status):
+        """Save chunk ``k``'s outputs ``out`` and ``status``, atomically, with their digest."""
         digest = _digest(self.record_json, k, out, status)
         atomic_write(self._chunk(k), lambda tmp: np.savez(tmp, out=out, status=status,
                                                           digest=np.array(digest)),
                      suffix=".npz")
 
     def load(self, k, out_shape, status_shape):
-        """(out, status, note): the chunk's arrays if it is whole and this
-        table's; otherwise None arrays and a note saying why it is recomputed."""
+        """(out, status, note).
+
+        The chunk's arrays if it is whole and this table's; otherwise None arrays and a
+        note saying why it is recomputed.
+        """
         path = self._chunk(k)
         if not os.path.exists(path):
             return None, None, None

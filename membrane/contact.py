@@ -71,8 +71,10 @@ class Flag:
 
 class ContactLaw:
     """Base of the contact laws; the module docstring says what one supplies.
-    The base's behaviour is a loose plate's: lifted from p_min, its contact
-    edge moving with the load."""
+
+    The base's behaviour is a loose plate's: lifted from p_min, its contact edge moving with
+    the load.
+    """
 
     name = ""
     flags: tuple = ()  # the command-line options it is given by (none: the default law)
@@ -269,7 +271,7 @@ class ContactLaw:
         return law
 
     def parameters(self, radius):
-        """The kernels' parameters.
+        """Return the kernels' parameters.
 
         Parameters
         ----------
@@ -286,8 +288,10 @@ class ContactLaw:
         raise NotImplementedError
 
     def metadata(self):
-        """The law as a table's metadata (JSON-ready), read back by
-        :func:`contact_from_metadata`.
+        """Return the law as a table's metadata (JSON-ready).
+
+        Read back by :func:`contact_from_metadata`.
+
 
         Returns
         -------
@@ -317,26 +321,28 @@ class ContactLaw:
 
 @dataclass(frozen=True)
 class Frictionless(ContactLaw):
-    """A rigid, flat, frictionless plate: the contact disc carries the contact
-    pressure p without shear, so it is stretched uniformly and equibiaxially
-    (l1 = l2 = l0) and the load is F = p pi rhoG^2."""
+    """A rigid, flat, frictionless plate.
+
+    The contact disc carries the contact pressure p without shear, so it is stretched uniformly
+    and equibiaxially (l1 = l2 = l0) and the load is F = p pi rhoG^2.
+    """
 
     name = "frictionless"
 
     def parameters(self, radius=None):
+        """Give the kernels' parameters (``radius`` is not used: no length)."""
         from .kernels.contact import FRICTIONLESS, FrictionlessParameters
         return FrictionlessParameters(float(FRICTIONLESS))
 
 
 @dataclass(frozen=True)
 class SlidingFriction(ContactLaw):
-    """A rigid, flat plate with Coulomb friction, the contact disc sliding
-    over it in full slip: outward (the disc being stretched further, as when
-    the sheet inflates and the plate rises under a constant load) or inward
-    (deflating). The shear traction mu p opposes the sliding, so the disc is
-    no longer uniformly stretched: its tension grows towards the edge sliding
-    outward and falls sliding inward. F = p pi rhoG^2 still holds (friction
-    is horizontal).
+    """A rigid, flat plate with Coulomb friction, the contact disc sliding over it in full slip.
+
+    Outward (the disc being stretched further, as when the sheet inflates and the plate rises
+    under a constant load) or inward (deflating). The shear traction mu p opposes the sliding,
+    so the disc is no longer uniformly stretched: its tension grows towards the edge sliding
+    outward and falls sliding inward. F = p pi rhoG^2 still holds (friction is horizontal).
 
     These full-slip states are the two branches that bound the response: a
     real reversal of the plate's motion passes from one to the other through
@@ -358,6 +364,7 @@ class SlidingFriction(ContactLaw):
                   "(inflating, the plate rising) or inward", kind=str, choices=SLIDING_SENSES))
 
     def __post_init__(self):
+        """Check mu and the sense of sliding."""
         try:
             mu = float(self.mu)
         except (TypeError, ValueError):
@@ -424,22 +431,26 @@ class SlidingFriction(ContactLaw):
                 "modelled)")
 
     def parameters(self, radius=None):
+        """Give the kernels' parameters: the law id and the signed mu (``radius`` unused)."""
         from .kernels.contact import SLIDING_FRICTION, SlidingFrictionParameters
         return SlidingFrictionParameters(float(SLIDING_FRICTION), self.sign * self.mu)
 
     def metadata(self):
+        """Give the law as a table's metadata."""
         return {"law": self.name, "mu": self.mu, "sliding": self.sliding}
 
     def describe(self):
+        """Give one line for people."""
         return f"sliding friction mu={self.mu:g} {self.sliding}"
 
 
 @dataclass(frozen=True)
 class BondedDisc(ContactLaw):
-    """A rigid disc of reference radius ``radius`` (m) bonded to the sheet's
-    centre carries the load: the sheet under it is unstrained, the free
-    annulus starts at its edge with l2 = 1, and the disc's vertical balance
-    p pi Rc^2 = F + 2 pi Rc T1 sin(theta) sets the angle there.
+    """A rigid disc bonded to the sheet's centre carries the load.
+
+    A rigid disc of reference radius ``radius`` (m) bonded to the sheet's centre carries the
+    load: the sheet under it is unstrained, the free annulus starts at its edge with l2 = 1,
+    and the disc's vertical balance p pi Rc^2 = F + 2 pi Rc T1 sin(theta) sets the angle there.
 
     Parameters
     ----------
@@ -455,6 +466,7 @@ class BondedDisc(ContactLaw):
     rests_on_stop = True  # below its lift-off the free disc would hang below the clamp plane
 
     def __post_init__(self):
+        """Check the disc's radius."""
         try:
             r = float(self.radius)
         except (TypeError, ValueError):
@@ -466,18 +478,22 @@ class BondedDisc(ContactLaw):
         object.__setattr__(self, "radius", r)
 
     def check(self, radius):
+        """Refuse a disc not smaller than the sheet of ``radius`` (m)."""
         if not self.radius < radius:
             raise InvalidInputError(f"bonded disc radius = {self.radius!r} m: must be smaller "
                                     f"than the membrane's radius {radius!r} m")
 
     def parameters(self, radius):
+        """Give the kernels' parameters: the law id and the disc's radius over ``radius``."""
         from .kernels.contact import BONDED_DISC, BondedDiscParameters
         return BondedDiscParameters(float(BONDED_DISC), self.radius / radius)
 
     def metadata(self):
+        """Give the law as a table's metadata."""
         return {"law": self.name, "radius_m": self.radius}
 
     def describe(self):
+        """Give one line for people."""
         return f"bonded disc {self.radius * 1e3:g} mm"
 
     def lift_pressure(self, membrane, force):
@@ -532,8 +548,11 @@ CONTACTS = {law.name: law for law in (Frictionless, SlidingFriction, BondedDisc)
 
 
 def contact_from_metadata(meta):
-    """The contact law of a table's metadata (absent: frictionless, the only
-    law before the key was recorded)."""
+    """Return the contact law of a table's metadata.
+
+    Return the contact law of a table's metadata (absent: frictionless, the only law before the
+    key was recorded).
+    """
     meta = dict(meta or {})
     name = meta.pop("law", "frictionless")
     if name not in CONTACTS:

@@ -1,13 +1,17 @@
-"""Re-exports that load their module on first use (PEP 562), so that
-importing one part of a package does not import the rest (the command
-line's help and a solve never pay for pyserial, pandas or the replay). Used
-by the __init__ of membrane, controller and their subpackages."""
+"""Re-exports that load their module on first use (PEP 562).
+
+So that importing one part of a package does not import the rest (the command line's help and a
+solve never pay for pyserial, pandas or the replay). Used by the __init__ of membrane, controller
+and their subpackages.
+"""
 import importlib
 
 
 def lazy_exports(package, where):
-    """(__getattr__, __dir__, __all__) for a package whose public names live
-    in its modules: where maps name -> module path relative to the package."""
+    """(__getattr__, __dir__, __all__) for a package whose public names live in its modules.
+
+    Where maps name -> module path relative to the package.
+    """
 
     def __getattr__(name):
         if name in where:

@@ -13,9 +13,10 @@ def _umask():
 
 
 def atomic_write(path, write, suffix=""):
-    """Call write(tmp_path) then move tmp_path to path (same folder, so the
-    rename is atomic). The file gets the usual permissions (0666 less umask),
-    not mkstemp's 0600."""
+    """Call write(tmp_path) then move tmp_path to path (same folder, so the rename is atomic).
+
+    The file gets the usual permissions (0666 less umask), not mkstemp's 0600.
+    """
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=folder)
@@ -47,10 +48,13 @@ TABLE_TEXT_LIMIT = 64 << 20  # bytes: a CSV of heights or test data (an hour at 
 
 
 def read_limited(path, limit, error, what):
-    """The bytes of the file at path, read only if it holds at most limit
-    bytes (a device such as /dev/zero, or a file of gigabytes, is refused
-    before it fills the memory); error(message) is raised, naming the file
-    and the limit, otherwise and when it cannot be read."""
+    """Return the bytes of the file at ``path``, refusing one larger than ``limit``.
+
+    Return the bytes of the file at path, read only if it holds at most limit bytes (a device
+    such as /dev/zero, or a file of gigabytes, is refused before it fills the memory);
+    error(message) is raised, naming the file and the limit, otherwise and when it cannot be
+    read.
+    """
     try:
         with open(path, "rb") as fh:
             data = fh.read(limit + 1)

@@ -25,6 +25,7 @@ PROFILE_POINTS_MAX = 10000  # each output point is an integrator step end (MAX_S
 
 
 def in_range(name, value, bounds, unit):
+    """Refuse ``value`` outside ``bounds``, naming ``name`` and ``unit``."""
     lo, hi = bounds
     if not (lo <= value <= hi):
         raise InvalidInputError(f"{name} = {value!r} {unit}: outside the range this model "
@@ -33,8 +34,11 @@ def in_range(name, value, bounds, unit):
 
 
 def check_nondimensional(membrane, P=None, f=None, H=None, what=""):
-    """Refuse a pressure, load or height so far beyond the membrane's scales
-    that no equilibrium with contact stretches up to 20 can hold it."""
+    """Refuse values far beyond the membrane's scales.
+
+    Refuse a pressure, load or height so far beyond the membrane's scales that no equilibrium
+    with contact stretches up to 20 can hold it.
+    """
     if P is not None and P > P_MAX:
         raise NoEquilibriumError(
             f"{what}: the pressure is {P:.3g} times the membrane's scale 2 h C1 / r0 = "
@@ -83,6 +87,7 @@ def _size(n):
 
 
 def duration(seconds):
+    """Give ``seconds`` as people read a duration."""
     if not math.isfinite(seconds):
         return "forever"
     if seconds < 120:

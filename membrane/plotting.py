@@ -1,6 +1,8 @@
-"""A picture of one equilibrium: the deformed sheet in section, the plate on
-it and the clamp, to scale (millimetres), with the plate's height marked.
-matplotlib is imported when a figure is drawn, never by a solve."""
+"""A picture of one equilibrium.
+
+The deformed sheet in section, the plate on it and the clamp, to scale (millimetres), with the
+plate's height marked. matplotlib is imported when a figure is drawn, never by a solve.
+"""
 import numpy as np
 
 SHEET = "#d98c3f"  # silicone
@@ -14,7 +16,8 @@ def plot_profile(eq, ax=None, n=201):
     The sheet is drawn in section across both halves, its local thickness
     h / (l1 l2) (incompressible) about the mid-surface; the plate rests on
     the sheet's thinned top surface, at ``eq.plate_height`` above the
-    undeformed top surface, which the arrow marks."""
+    undeformed top surface, which the arrow marks.
+    """
     if ax is None:
         import matplotlib.pyplot as plt
         _, ax = plt.subplots(figsize=(6.4, 2.6))

@@ -36,14 +36,15 @@ def _checked(name, value):
 
 
 def sweep(membrane, pressure=None, force=None, height=None):
-    """The states of membrane at every combination of two broadcast inputs:
-    (pressure, force) solves for the height, (height, force) for the
-    pressure, (height, pressure) for the force. pressure_for starts each
-    state from the one before it (continuation). Load control starts each
-    from the cold-start surface, one integration, as solve does. force_for
-    starts cold too: its warm Newton stops on the shooting residual and was
-    seen to leave 1.3e-8 of the force (at 10.1 kPa, 10 mm) where the cold
-    search leaves 2e-10, against a solve at rtol 1e-13."""
+    """Return the states of membrane at every combination of two broadcast inputs.
+
+    (pressure, force) solves for the height, (height, force) for the pressure, (height,
+    pressure) for the force. pressure_for starts each state from the one before it
+    (continuation). Load control starts each from the cold-start surface, one integration, as
+    solve does. force_for starts cold too: its warm Newton stops on the shooting residual and
+    was seen to leave 1.3e-8 of the force (at 10.1 kPa, 10 mm) where the cold search leaves
+    2e-10, against a solve at rtol 1e-13.
+    """
     given = {k: v for k, v in (("height", height), ("pressure", pressure), ("force", force))
              if v is not None}
     mode = MODES.get(tuple(given))

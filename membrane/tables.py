@@ -107,6 +107,7 @@ class Table:
                 ("path", self.path or "(in memory)")]
 
     def __repr__(self) -> str:
+        """Name the table's kind, grid and membrane."""
         return "Table(" + ", ".join(v for _, v in self._summary()) + ")"
 
     def _repr_html_(self) -> str:
@@ -118,8 +119,7 @@ class Table:
 
     @property
     def kind(self) -> str:
-        """"inverse" (pressure by force and height) or "forward" (by force
-        and pressure)."""
+        """"inverse" (pressure by force and height) or "forward" (by force and pressure)."""
         return self.metadata["kind"]
 
     @property
@@ -129,7 +129,7 @@ class Table:
         return g["force"]["count"], g["inner"]["count"]
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
-        """The grid's axes.
+        """Return the grid's axes.
 
         Returns
         -------
@@ -143,7 +143,7 @@ class Table:
                 self.frame[col_i].to_numpy()[:n_i].copy())
 
     def values(self, column: str) -> np.ndarray:
-        """A column of the frame on the grid.
+        """Return a column of the frame on the grid.
 
         Parameters
         ----------
@@ -158,7 +158,7 @@ class Table:
         Examples
         --------
         >>> from membrane import load_table
-        >>> from membrane_actuator.shipped import find
+        >>> from membrane_actuator.data_paths import find
         >>> load_table(find("default", "tables")).values("pressure_pa").shape
         (161, 201)
         """
@@ -193,8 +193,7 @@ BYTES_PER_NODE = 400  # kernel outputs, the frame and its Parquet copy (measured
 
 
 def _checked_range(kind, spec, membrane):
-    """Axes inside the model's working range (membrane/limits.py), and a grid
-    the machine can hold."""
+    """Axes inside the model's working range (membrane/limits.py), and a grid the machine can hold."""
     f_nd = spec["f_max"] / membrane.force_scale
     if kind == "inverse":
         inner_nd, name, unit, bound = spec["h_max"] / membrane.radius, "h_max", "m", H_MAX
@@ -215,9 +214,10 @@ def _checked_range(kind, spec, membrane):
 
 def table_spec(membrane, kind="inverse", nondim=False, f_grading=DEFAULT_F_GRADING,
                **grid):
-    """The full description of a table to generate (what metadata records).
-    f_grading: 'quadratic' (the default: nodes graded towards F = 0) or
-    'uniform'."""
+    """Return the full description of a table to generate (what metadata records).
+
+    f_grading: 'quadratic' (the default: nodes graded towards F = 0) or 'uniform'.
+    """
     defaults = DEFAULT_INVERSE if kind == "inverse" else DEFAULT_FORWARD
     spec = dict(defaults)
     spec.update({k: v for k, v in grid.items() if v is not None})
@@ -241,23 +241,30 @@ def table_spec(membrane, kind="inverse", nondim=False, f_grading=DEFAULT_F_GRADI
 
 
 def membrane_metadata(membrane):
-    """The membrane as table metadata: geometry, the material's own record
-    (the material interface) and the contact law."""
+    """Return the membrane as table metadata.
+
+    Geometry, the material's own record (the material interface) and the contact law.
+    """
     return {"radius_m": membrane.radius, "thickness_m": membrane.thickness,
             **membrane.material.metadata(), "contact": membrane.contact.metadata()}
 
 
 def _inner_scale(kind, membrane):
-    """SI units per non-dimensional unit of the inner axis: r0 for heights,
-    2 h C1 / r0 for pressures."""
+    """SI units per non-dimensional unit of the inner axis.
+
+    R0 for heights, 2 h C1 / r0 for pressures.
+    """
     return membrane.radius if kind == "inverse" else membrane.pressure_scale
 
 
 
 
 def force_axis(force_grid):
-    """The force nodes of a metadata grid entry (no 'grading': uniform, as
-    every table before the graded axis)."""
+    """Return the force nodes of a metadata grid entry.
+
+    Return the force nodes of a metadata grid entry (no 'grading': uniform, as every table
+    before the graded axis).
+    """
     grading = force_grid.get("grading", "uniform")
     u = np.linspace(0.0, 1.0, force_grid["count"])
     if grading == "uniform":
@@ -355,12 +362,13 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
 
 
 def node_status_index(codes, kind, sticks=False):
-    """Index into STATUS_NAMES of the kernels' node codes (kernels/status.py): a
-    height out of reach is 'unreachable' in an inverse table; every other
-    failure (and any in a forward table) is 'failed'. sticks (friction at
-    the plate): a node whose search found no state above the smallest
-    stretch has no full-slip state (the disc sticks), 'unreachable' too.
-    (_frame also marks 'unreachable' a node past the material's locking.)"""
+    """Index into STATUS_NAMES of the kernels' node codes (kernels/status.py).
+
+    A height out of reach is 'unreachable' in an inverse table; every other failure (and any in
+    a forward table) is 'failed'. sticks (friction at the plate): a node whose search found no
+    state above the smallest stretch has no full-slip state (the disc sticks), 'unreachable'
+    too. (_frame also marks 'unreachable' a node past the material's locking.)
+    """
     index = np.full(codes.shape, STATUS_NAMES.index("failed"), np.int64)
     index[codes == S.OK] = STATUS_NAMES.index("ok")
     index[codes == S.NOT_LIFTED] = STATUS_NAMES.index("not_lifted")
@@ -439,14 +447,17 @@ def _frame(out, status, forces, inner, kind, nondim, membrane):
 
 
 def _plate_offsets_nd(membrane, pressure_nd, stretch0, rho_g_nd, height_nd):
-    """Mid-surface minus plate height / r0 at each node (0 where not lifted:
-    the flat sheet's top surface is where it started)."""
+    """Give the mid-surface minus the plate height, over r0, at each node.
+
+    Mid-surface minus plate height / r0 at each node (0 where not lifted: the flat sheet's top
+    surface is where it started).
+    """
     off = membrane.plate_offsets(pressure_nd, np.asarray(stretch0) - 1.0, rho_g_nd)
     return np.where(np.asarray(height_nd) > 0.0, off / membrane.radius, 0.0)
 
 
 def with_plate_column(frame, membrane, nondim):
-    """A version 1 or 2 frame with the plate-height column inserted."""
+    """Return a version 1 or 2 frame with the plate-height column inserted."""
     names = NONDIM_COLUMNS if nondim else COLUMNS
     r0 = 1.0 if nondim else membrane.radius
     p_scale = 1.0 if nondim else membrane.pressure_scale
@@ -459,11 +470,13 @@ def with_plate_column(frame, membrane, nondim):
 
 
 def _bonded_rest(st, pressure, height, force, kind, membrane):
-    """A bonded disc rests on its stop at the clamp plane until its
-    lift-off pressure (Membrane.lift_pressure, above p_min), where the
-    compiled columns know only p_min: an inverse table's h0 = 0 nodes get
-    the lift-off pressure, a forward table's nodes whose free disc hangs at
-    or below the clamp plane are not lifted, at h0 = 0."""
+    """Rest a bonded disc on its stop until its lift-off pressure.
+
+    Return a bonded disc rests on its stop at the clamp plane until its lift-off pressure
+    (Membrane.lift_pressure, above p_min), where the compiled columns know only p_min: an
+    inverse table's h0 = 0 nodes get the lift-off pressure, a forward table's nodes whose free
+    disc hangs at or below the clamp plane are not lifted, at h0 = 0.
+    """
     ok, rest = STATUS_NAMES.index("ok"), STATUS_NAMES.index("not_lifted")
     pressure, height = pressure.copy(), height.copy()
     if kind == "inverse":
@@ -478,8 +491,10 @@ def _bonded_rest(st, pressure, height, force, kind, membrane):
 
 
 def content_hash(frame):
-    """SHA-256 of the table's content: column names, float bytes (little
-    endian), status names and iteration counts, in row order."""
+    """SHA-256 of the table's content.
+
+    Column names, float bytes (little endian), status names and iteration counts, in row order.
+    """
     h = hashlib.sha256()
     floats = FLOAT_COLUMNS - (frame.columns[PLATE_COLUMN] == "status")  # a version 1, 2 frame
     for name in frame.columns[:floats]:
@@ -493,14 +508,17 @@ def content_hash(frame):
 
 
 def metadata_hash(meta):
-    """SHA-256 of the metadata (everything but this hash itself) as canonical
-    JSON: a changed radius, tolerance or grid is as detectable as changed data."""
+    """SHA-256 of the metadata (everything but this hash itself) as canonical JSON.
+
+    A changed radius, tolerance or grid is as detectable as changed data.
+    """
     rest = {k: v for k, v in meta.items() if k != "metadata_sha256"}
     return hashlib.sha256(json.dumps(rest, sort_keys=True, separators=(",", ":"))
                           .encode()).hexdigest()
 
 
 def status_counts(frame):
+    """Give how many nodes of ``frame`` have each status."""
     counts = frame["status"].value_counts()
     return {name: int(counts.get(name, 0)) for name in STATUS_NAMES}
 
@@ -545,7 +563,7 @@ def write_table(frame: pd.DataFrame, spec: dict, path: str | os.PathLike,
 
 # --------------------------------------------------------------------- loading
 def read_metadata(path):
-    """The table's metadata dict, checking only that the file is a table."""
+    """Return the table's metadata dict, checking only that the file is a table."""
     try:
         schema = pq.read_schema(path)
     except FileNotFoundError:
@@ -577,7 +595,7 @@ def read_metadata(path):
 
 
 def _check_structure(meta):
-    """The metadata fields the loader relies on, with their types."""
+    """Return the metadata fields the loader relies on, with their types."""
     def number(value, positive=True):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                 not math.isfinite(value) or (positive and value <= 0):
@@ -649,7 +667,7 @@ def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Tab
     Examples
     --------
     >>> from membrane import load_table
-    >>> from membrane_actuator.shipped import find
+    >>> from membrane_actuator.data_paths import find
     >>> load_table(find("default", "tables")).shape
     (161, 201)
     """
@@ -781,6 +799,7 @@ def _rescaled_meta(meta, membrane):
 
 
 def membrane_from_metadata(meta):
+    """Give the Membrane a table's metadata ``meta`` describes."""
     m = meta["membrane"]
     return Membrane(m["radius_m"], m["thickness_m"], material_from_metadata(m),
                     rtol=meta["solver"]["rtol"], contact=contact_from_metadata(m.get("contact")))

@@ -3,7 +3,7 @@
 Membrane theory carries the load by in-plane tension alone. Near p_min the
 free ring between the contact edge and the clamp is narrow, and there the
 sheet's bending stiffness carries much of the load: the solid FE map
-(``python -m membrane_actuator.reports.validity_map``, docs/validity_map.csv, the validity map
+(``python -m membrane_actuator.studies.validity_map``, docs/validity_map.csv, the validity map
 in docs/validation.md) finds the membrane's height wrong by up to a factor
 of 25. How narrow is too narrow does not scale with the thickness alone: in
 thicknesses, the ring that first agrees to 5 % is about 9.5 h on a sheet
@@ -27,13 +27,15 @@ RING_SCALE = 1.35
 
 
 def ring_limit(radius, thickness):
-    """The narrowest reliable free ring (m) on this sheet: RING_SCALE sqrt(h r0)."""
+    """Return the narrowest reliable free ring (m) on this sheet: RING_SCALE sqrt(h r0)."""
     return RING_SCALE * math.sqrt(thickness * radius)
 
 
 def ring_width_in_thicknesses(eq):
-    """The free ring between the contact edge and the clamp, (r0 - rhoG) / h,
-    for a lifted state in contact; inf where the whole sheet is free."""
+    """Return the free ring between the contact edge and the clamp, (r0 - rhoG) / h.
+
+    For a lifted state in contact; inf where the whole sheet is free.
+    """
     m = eq.membrane
     if not eq.in_contact:
         return math.inf
@@ -41,7 +43,7 @@ def ring_width_in_thicknesses(eq):
 
 
 def warnings_for(eq):
-    """The reasons, if any, not to trust this state's height on this sheet."""
+    """Return the reasons, if any, not to trust this state's height on this sheet."""
     if not eq.lifted:
         return ()  # flat on its stop: no membrane theory involved
     m = eq.membrane
@@ -58,8 +60,10 @@ def warnings_for(eq):
 
 
 def table_summary(frame, radius, thickness, nondim):
-    """The share of a table's solved nodes in the unreliable region, for its
-    metadata (the same test as warnings_for, on the columns)."""
+    """Return the share of a table's solved nodes in the unreliable region.
+
+    For its metadata (the same test as warnings_for, on the columns).
+    """
     names = frame.columns
     scale = 1.0 if nondim else radius
     ok = (frame["status"].astype(str) == "ok").to_numpy()

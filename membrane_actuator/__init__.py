@@ -1,2 +1,6 @@
-"""membrane-actuator's application floor: the command line (cli/), the
-reports and figures (reports/), and where the shipped data live (shipped.py)."""
+"""membrane-actuator's application floor.
+
+The command line (cli/), the figures the commands draw (plots/), runnable studies (studies/), the
+tools that regenerate shipped data (regenerate/), and where the shipped and the user's data live
+(data_paths.py).
+"""

@@ -1,8 +1,8 @@
-"""Work beyond one process on dask.distributed (issue 28): a LocalCluster of
-worker processes by default, or the scheduler of an existing cluster (a lab
-server's, dask-jobqueue's on a SLURM machine) by its address. No pool or
-queue of our own: dask schedules, retries the tasks of a worker that died,
-and reports what is done.
+"""Work beyond one process on dask.distributed (issue 28).
+
+A LocalCluster of worker processes by default, or the scheduler of an existing cluster (a lab
+server's, dask-jobqueue's on a SLURM machine) by its address. No pool or queue of our own: dask
+schedules, retries the tasks of a worker that died, and reports what is done.
 
 Results are keyed (a run's parameters and seed) and each is written to disk
 as it arrives, one file per key under the store's folder, under a temporary
@@ -58,11 +58,11 @@ class ResultStore:
         os.makedirs(self.folder, exist_ok=True)
 
     def path(self, key):
-        """The file of a key's result."""
+        """Return the file of a key's result."""
         return os.path.join(self.folder, f"{key}.json")
 
     def done(self):
-        """The keys that have a result."""
+        """Return the keys that have a result."""
         if not os.path.isdir(self.folder):
             return set()
         return {name[:-5] for name in os.listdir(self.folder)
@@ -74,9 +74,11 @@ class ResultStore:
         atomic_write_json(self.path(key), row)
 
     def get(self, key):
-        """One result; DamagedResult naming the file if it is not one (the
-        store writes plain files, whole: a link or a torn file was put there
-        by something else)."""
+        """Return one result, refusing a file that is not one.
+
+        One result; DamagedResult naming the file if it is not one (the store writes plain
+        files, whole: a link or a torn file was put there by something else).
+        """
         path = self.path(key)
         if os.path.islink(path):
             raise DamagedResult(f"{path} is a symbolic link, not a result this store wrote")
@@ -89,10 +91,12 @@ class ResultStore:
 
 @contextlib.contextmanager
 def client(scheduler=None, workers=None):
-    """A dask Client: of the scheduler at ``scheduler`` (an address such as
-    ``tcp://127.0.0.1:8786``), else of a LocalCluster of ``workers``
-    processes (default: the cores), one thread each (a replay or a felupe
-    solve is one core's work, and numba's and BLAS's threads stay single)."""
+    """Return a dask Client.
+
+    Of the scheduler at ``scheduler`` (an address such as ``tcp://127.0.0.1:8786``), else of a
+    LocalCluster of ``workers`` processes (default: the cores), one thread each (a replay or a
+    felupe solve is one core's work, and numba's and BLAS's threads stay single).
+    """
     need_dask()
     from distributed import Client, LocalCluster
     if scheduler is not None:
@@ -113,7 +117,7 @@ def client(scheduler=None, workers=None):
 
 
 def dashboard(c):
-    """The dashboard's address, or None where it does not run (no bokeh)."""
+    """Return the dashboard's address, or None where it does not run (no bokeh)."""
     try:
         import bokeh  # noqa: F401
     except ImportError:
@@ -125,10 +129,10 @@ def dashboard(c):
 
 
 def run_keyed(c, fn, items, store, progress=None, what="run"):
-    """Run ``fn(*args)`` for each ``(key, args)`` of ``items`` on the
-    cluster, each result stored under its key as it arrives. A task that
-    raises stops the rest (the results so far stay stored) and is raised
-    again.
+    """Run ``fn(*args)`` for each ``(key, args)`` of ``items`` on the cluster.
+
+    Each result stored under its key as it arrives. A task that raises stops the rest (the
+    results so far stay stored) and is raised again.
 
     Parameters
     ----------

@@ -149,7 +149,7 @@ def test_gpl_solid_fe_stays_in_its_module():
             if target == "membrane.applications.solid_fe":
                 users.add(module)
     assert takers == {"membrane.applications.solid_fe"}
-    assert users <= {"membrane_actuator.cli.crosscheck", "membrane_actuator.reports.validity_map"}
+    assert users <= {"membrane_actuator.cli.crosscheck", "membrane_actuator.studies.validity_map"}
 
 
 def import_graph():

@@ -233,7 +233,7 @@ def test_the_shipped_surface_is_current():
     """A fresh build agrees with the shipped file (a change to the equations
     that moves the roots shows here; the shipped file would only be slower,
     since it only starts the search, but it should be regenerated:
-    python -m membrane_actuator.reports.cold_start)."""
+    python -m membrane_actuator.regenerate.cold_start_surface)."""
     fresh = cold_start.build_for(M)
     shipped = cold_start.surface_for(M.kernels.key, None, count=False)
     assert fresh.shape == shipped.shape

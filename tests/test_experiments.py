@@ -67,7 +67,7 @@ def test_figures_and_validation_report(tmp_path):
 
 
 def test_accuracy_report(tmp_path):
-    from membrane_actuator.reports.accuracy import report
+    from membrane_actuator.studies.accuracy import report
     solver_rows, table_rows, text = report(str(tmp_path), quick=True)
     by_rtol = {}
     for r in solver_rows:

@@ -2,7 +2,7 @@
 here from the model at test time, with bounds stated and justified below.
 The paper's measured numbers are written here from its text ("Modelling the
 inflation of an elastic membrane with a load", Experiments 1 and 3); the
-report's constants (membrane_actuator/reports/figures.py) are not evidence.
+report's constants (membrane_actuator/studies/paper_figures.py) are not evidence.
 
 Experiment 1, the pressure that lifts the load (measured thresholds, 2 mm
 Ecoflex 00-50 sheets): the model's p_min = F / (pi r0^2) rests on the

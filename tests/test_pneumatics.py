@@ -178,7 +178,7 @@ def test_the_replay_effect_takes_the_place_of_the_lag(tmp_path):
 
     from controller.errors import SceneError
     from controller.replay import parse_scene, run_replay
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     lagged = SHORT.format(effect="lag", line="time_constant_s = 0.3")
     pneumatic = SHORT.format(effect="pneumatics", line="dead_volume_ml = 5.0")
     trail = {}
@@ -268,7 +268,7 @@ def test_closed_loop_gains_come_from_the_plants_time_constant(tmp_path):
     interpolant and the volume map a spline, each within about 1e-4 of the
     model's own. And step --plot draws its traces."""
     from controller.replay import parse_scene, run_replay
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     text = SHORT.format(effect="pneumatics", line="dead_volume_ml = 400.0") + \
         '[control]\nmode = "closed-loop"\n'
     _, summary = run_replay(parse_scene(text), log=lambda line: None,

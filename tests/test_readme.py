@@ -36,7 +36,7 @@ def _as_run(command):
     """What the test runs of a command: a replay's --out is replaced by a
     temporary folder, and a shipped file is the same file by name or by
     path, so two commands differing only there are one run."""
-    from membrane_actuator.shipped import KINDS, find
+    from membrane_actuator.data_paths import KINDS, find
     c = list(command)
     if c[0] == "replay" and "--out" in c:
         del c[c.index("--out"):c.index("--out") + 2]

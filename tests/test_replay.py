@@ -181,10 +181,10 @@ def test_replay_over_a_pseudo_terminal():
 
 
 def test_default_table_is_made_when_missing(tmp_path, monkeypatch):
-    """The command line's default table (membrane_actuator.shipped), made
+    """The command line's default table (membrane_actuator.data_paths), made
     first when a checkout has lost it; a replay given no table refuses."""
     from membrane import tables as tb
-    from membrane_actuator import shipped
+    from membrane_actuator import data_paths as shipped
     missing = tmp_path / "default.parquet"
     monkeypatch.setattr(shipped, "default_table_path", lambda: str(missing))
     monkeypatch.setattr(tb, "DEFAULT_INVERSE", dict(h_max=0.020, h_count=41, f_max=2.0,

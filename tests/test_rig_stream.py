@@ -93,9 +93,9 @@ def _watch(closed_loop=False, period=0.05):
     """A SensorWatch on the default table with the shipped rig's sensors."""
     from controller import ForceController
     from controller.link.model_check import ModelCheck, SaturationCheck
-    from controller.link.sensed import SensorWatch
+    from controller.link.rig_stream import SensorWatch
     from membrane import load_table
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     fc = ForceController(load_table(default_table_path()))
     model = ModelCheck(fc, period, 424.0, 1e-3, 2.5e-6, 10.0)
     saturation = SaturationCheck(period, 20e3, 10.0) if closed_loop else None
@@ -113,7 +113,7 @@ def test_the_sensor_watch():
     closing, is."""
     from controller.errors import RigLimit, SensorFault
     from controller.link.register_map import load_profile
-    from membrane_actuator.shipped import find
+    from membrane_actuator.data_paths import find
     rng = np.random.default_rng(5)
     force = load_profile(find("generic_aio_rig", "devices")).sensor("force")
     assert not force.in_range(float("nan")) and not force.in_range(10.021)
@@ -167,7 +167,7 @@ def test_the_whole_path_on_a_rig(scene, tmp_path):
     open loop's (the issue's 0.4x is checked on the full scene:
     benchmarks/rig.py); the log's columns and the summary's keys."""
     from controller.replay import load_scene, run_replay
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     with regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0",
                        "--rig", scene) as (port_c, _), \
             regulator_sim("--protocol", "modbus", "--port", "socket://127.0.0.1:0",

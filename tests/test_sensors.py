@@ -5,7 +5,7 @@ import pytest
 
 from controller.errors import InvalidSetting, SensorFault
 from controller.link.register_map import load_profile, parse_profile
-from membrane_actuator.shipped import find
+from membrane_actuator.data_paths import find
 from sim_helpers import regulator_sim
 
 RIG = find("generic_aio_rig", "devices")

@@ -168,7 +168,7 @@ def test_a_scheduler_and_workers_from_dasks_command_line(tmp_path, campaign, das
     then a worker SIGKILLed mid-campaign: its runs are retried on the other,
     every run is there exactly once, and the rows are the same again."""
     from controller.replay.campaign import Campaign, run_row
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     address, workers = dask_cluster
     # the rows without any cluster: each run's replay in this process, in order
     plan = Campaign(campaign.read_text(), str(campaign), table=default_table_path())
@@ -201,7 +201,7 @@ def test_resume_after_the_campaign_was_killed(tmp_path, campaign):
     computes only the missing ones (the finished runs' files untouched) and
     the rows are those of an uninterrupted campaign."""
     from controller.replay.campaign import Campaign, run_row
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     campaign.write_text(campaign.read_text().replace("seeds = 6", "seeds = 4"))  # 8 runs
     plan = Campaign(campaign.read_text(), str(campaign), table=default_table_path())
     whole = pd.DataFrame([run_row(r, plan.scene(r), plan.table(r)) for r in plan.runs])  # in-process
@@ -269,7 +269,7 @@ def test_the_solid_fe_map_on_the_same_engine(tmp_path):
     digits, but for the solve time."""
     pytest.importorskip("felupe", reason="the fe extra")
     csv = tmp_path / "dist.csv"
-    out = subprocess.run([sys.executable, "-m", "membrane_actuator.reports.validity_map",
+    out = subprocess.run([sys.executable, "-m", "membrane_actuator.studies.validity_map",
                           "--quick", "--cases", "1", "--csv", str(csv), "--figure",
                           str(tmp_path / "dist.png"), "--workers", "1"], cwd=ROOT,
                          capture_output=True, text=True, timeout=600)
@@ -316,7 +316,7 @@ def test_run_keys_cover_the_scene_and_the_table(tmp_path):
     """The same grid over another base scene, or another table, keys other
     runs; a relative scene path is the campaign file's folder's."""
     from controller.replay.campaign import Campaign
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     (tmp_path / "mini.toml").write_text(SCENE)
     (tmp_path / "other.toml").write_text(SCENE.replace("seed = 7", "seed = 8"))
     here = tmp_path / "c.toml"

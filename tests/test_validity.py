@@ -1,7 +1,7 @@
 """Where membrane theory fails on a thick sheet: the warnings and the map they rest on.
 
 The threshold (membrane.validity.RING_SCALE) is read off the solid FE map,
-docs/validity_map.csv (python -m membrane_actuator.reports.validity_map). These tests check
+docs/validity_map.csv (python -m membrane_actuator.studies.validity_map). These tests check
 the committed map against the code: that the map's membrane states are
 today's, that the threshold covers every case the map finds unreliable,
 and that the warning fires exactly where the threshold says; and the
@@ -57,7 +57,7 @@ def test_the_threshold_covers_every_unreliable_mapped_case(fe_map):
     most reliable cases. (The threshold was read off this map, so this is a
     check that the constant still matches its source; cases the map does
     not hold are the next test's.)"""
-    from membrane_actuator.reports.validity_map import measured_ring_scale
+    from membrane_actuator.studies.validity_map import measured_ring_scale
     assert fe_map.fe_ok.all()
     bad = fe_map.rel_diff_mid.abs() > RELIABLE_ERROR
     assert bad.sum() >= 20 and (~bad).sum() >= 20  # the map spans both regions

@@ -84,7 +84,7 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     # runs in every other test, and the nojit subset runs it as Python too
     env["NUMBA_DISABLE_JIT"] = "1"
     where = _run([str(py), "-c", "import membrane, controller, membrane_actuator; "
-                  "from membrane_actuator.shipped import default_table_path as d; "
+                  "from membrane_actuator.data_paths import default_table_path as d; "
                   "from membrane import cold_start as c; "
                   "print(membrane.__file__); print(d()); print(c._shipped()[1].size)"],
                  cwd=work, env=env).stdout.split()
@@ -106,7 +106,7 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     out = _run([exe, "replay", "--scene", "short.toml", "--out", "out"], cwd=work, env=env)
     assert "hysteresis" in out.stdout and (work / "out" / "summary.json").exists()
     # the shipped scene by default, through the same entry point as cli.py
-    out = _run([str(py), "-c", "from membrane_actuator.shipped import scene_path; "
+    out = _run([str(py), "-c", "from membrane_actuator.data_paths import scene_path; "
                 "print(scene_path('exp2_paper.toml'))"], cwd=work, env=env)
     assert os.path.exists(out.stdout.strip())
     # shipped data by name, from the installation (tests/test_data.py: the same in a checkout)
@@ -119,7 +119,7 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     out = _run([exe, "fit", "--law", "gent", "--uniaxial", "ecoflex0030_uniaxial"], cwd=work,
                env=env)
     assert "r2 = 0.98" in out.stdout
-    out = _run([str(py), "-c", "from membrane_actuator.shipped import find; "
+    out = _run([str(py), "-c", "from membrane_actuator.data_paths import find; "
                 "print(find('scenes/exp2_ideal.toml', 'scenes'))"], cwd=work, env=env)
     assert out.stdout.strip() == listed[("scenes", "exp2_ideal")]
     # the README's commands as written, in this empty folder; a replay and a

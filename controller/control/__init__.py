@@ -1,5 +1,8 @@
-"""The control law: the table's inverse interpolant, the setpoint chain, open
-and closed loop, the friction-aware feed-forward and the one control loop."""
+"""The control law.
+
+The table's inverse interpolant, the setpoint chain, open and closed loop, the friction-aware
+feed-forward and the one control loop.
+"""
 from membrane.exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {

@@ -14,6 +14,30 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class RegulatorProfile:
+    """A regulator's datasheet figures, each marked with its source.
+
+    Attributes
+    ----------
+    name : str
+        The regulator's name.
+    full_scale_pa : float
+        Pa, the output range's top (from 0).
+    resolution_pa : float
+        Pa, the smallest command step.
+    response_time_s : float
+        s, the output's first-order time constant.
+    dead_band_pa : float
+        Pa, no correction while the command and the output differ by less.
+    hysteresis_pa : float
+        Pa, the width of the command's play.
+    repeatability_pa : float
+        Pa, the settled output's standard deviation, per new command.
+    watchdog_s : float
+        s, no valid command for this long and the regulator vents.
+    sources : dict
+        Where each figure comes from (a datasheet, or "assumed" and why).
+    """
+
     name: str
     full_scale_pa: float  # output range 0 .. full scale
     resolution_pa: float  # smallest command step
@@ -36,25 +60,30 @@ class RegulatorProfile:
 
     @property
     def readback_tolerance_pa(self) -> float:
-        """Pa, how far a settled output may lie from its command: the dead
-        band, half the hysteresis, four standard deviations of
-        repeatability and one step of resolution."""
+        """Pa, how far a settled output may lie from its command.
+
+        The dead band, half the hysteresis, four standard deviations of repeatability and
+        one step of resolution.
+        """
         return (self.dead_band_pa + 0.5 * self.hysteresis_pa + 4.0 * self.repeatability_pa
                 + self.resolution_pa)
 
     @property
     def vent_time_s(self) -> float:
-        """s, how long a vent may take to read as vented: the first-order
-        fall from full scale to ``vented_pa``, and half as long again."""
+        """s, how long a vent may take to read as vented.
+
+        The first-order fall from full scale to ``vented_pa``, and half as long again.
+        """
         return 1.5 * self.response_time_s * math.log(max(self.full_scale_pa / self.vented_pa,
                                                          math.e))
 
     @property
     def vented_pa(self) -> float:
-        """Pa, the output below which the regulator reads as vented: its
-        dead band, or one step of resolution if that is coarser (a vented
-        regulator exhausts to 0; its reading is 0 to within its own
-        control band)."""
+        """Pa, the output below which the regulator reads as vented.
+
+        Its dead band, or one step of resolution if that is coarser (a vented regulator
+        exhausts to 0; its reading is 0 to within its own control band).
+        """
         return max(self.dead_band_pa, self.resolution_pa)
 
 

@@ -1,5 +1,7 @@
-"""Friction-aware feed-forward: two interpolants, one per full-slip branch
-of the plate's friction, picked by the sense of the plate's motion.
+"""Friction-aware feed-forward.
+
+Two interpolants, one per full-slip branch of the plate's friction, picked by the sense of the
+plate's motion.
 
 The controller knows the friction coefficient (here the plant's own: the
 best case). Each branch's (h0, F) -> p0 table is made for the scene's
@@ -22,8 +24,10 @@ GRID = {"h_count": 81, "f_count": 41}  # a coarser grid than the default table: 
 
 
 def branch_controller(membrane, mu, sliding, frictionless, log=print):
-    """The ForceController of one friction branch, on the frictionless
-    controller's height and force ranges."""
+    """Return the ForceController of one friction branch.
+
+    On the frictionless controller's height and force ranges.
+    """
     m = membrane.with_contact(SlidingFriction(mu, sliding))
     h_max, f_max = frictionless.h_range[1], frictionless.f_range[1]
     log(f"making the {sliding} friction table (mu = {mu:g}) for the feed-forward")
@@ -39,8 +43,11 @@ def branch_controller(membrane, mu, sliding, frictionless, log=print):
 
 
 class FrictionFeedForward:
-    """A ForceController look-alike: pressure(h, F) from the branch of the
-    present sense of the plate's motion as the controller measures it."""
+    """A ForceController look-alike.
+
+    Pressure(h, F) from the branch of the present sense of the plate's motion as the controller
+    measures it.
+    """
 
     def __init__(self, membrane, mu, frictionless, log=print):
         self.branches = {}
@@ -52,10 +59,12 @@ class FrictionFeedForward:
         self.reset()
 
     def reset(self):
+        """Forget the sense of sliding: the plate starts inflated, sliding outward."""
         self.sense = 1  # inflated to get to the start: sliding outward
         self.extreme = None
 
     def pressure(self, height, force):
+        """Give the feed-forward pressure (Pa) at ``height`` (m) under ``force`` (N)."""
         h = float(height)
         if self.extreme is None:
             self.extreme = h

@@ -47,6 +47,7 @@ class ForceController:
     PLATE_ITERATIONS = 30
 
     def __repr__(self) -> str:
+        """Name the table and its ranges."""
         return (f"ForceController(heights {self.h_range[0] * 1e3:g}-{self.h_range[1] * 1e3:g} mm "
                 f"({self.height}), forces {self.f_range[0]:g}-{self.f_range[1]:g} N "
                 f"({self.grading}), clamp={self.clamp}, table={self.table.path or '(in memory)'!r})")
@@ -99,7 +100,7 @@ class ForceController:
             self.query_range = (self.h_range[0], float(np.min(top)))
 
     def _axis(self, force):
-        """The grid's force coordinate: F, or u = sqrt(F / F_max) (graded)."""
+        """Return the grid's force coordinate: F, or u = sqrt(F / F_max) (graded)."""
         if self.grading == "uniform":
             return force
         if isinstance(force, _SCALARS):
@@ -121,8 +122,10 @@ class ForceController:
         return clamped
 
     def mid_surface(self, plate_height: float, force: float) -> float:
-        """h0 (m) of the state whose plate is at plate_height (m) under
-        force (N), both inside the table (scalars)."""
+        """h0 (m) of the state whose plate is at plate_height (m) under force (N).
+
+        Both inside the table (scalars).
+        """
         h = plate_height
         for _ in range(self.PLATE_ITERATIONS):
             h_new = plate_height + kernel.evaluate(self._off_coeff, self._off_first, self._grid,
@@ -136,7 +139,7 @@ class ForceController:
 
     def pressure(self, height: float | np.ndarray,
                  force: float | np.ndarray) -> float | np.ndarray:
-        """The pressure that makes the sheet exert a force at a height.
+        """Return the pressure that makes the sheet exert a force at a height.
 
         Parameters
         ----------
@@ -158,7 +161,7 @@ class ForceController:
         Examples
         --------
         >>> from membrane import load_table
-        >>> from membrane_actuator.shipped import find
+        >>> from membrane_actuator.data_paths import find
         >>> from controller import ForceController
         >>> round(ForceController(load_table(find("default", "tables"))).pressure(0.010, 1.0))
         9088
@@ -209,14 +212,16 @@ class ForceController:
 
 
 def _surface(values, dF, dh, graded):
-    """The interpolant's coefficients of one column of node values: the
-    bicubic cells and the F log F first cell."""
+    """Return the interpolant's coefficients of one column of node values.
+
+    The bicubic cells and the F log F first cell.
+    """
     return (kernel.bicubic_coefficients(values, dF, dh),
             kernel.first_cell_coefficients(values, dF, dh, graded=graded))
 
 
 def _uniform(table, name, values):
-    """The grid must be uniform in the coordinate the lookup assumes."""
+    """Check the grid is uniform in the coordinate the lookup assumes."""
     step = np.diff(values)
     if not np.allclose(step, step[0], rtol=1e-9, atol=1e-15 * abs(values[-1])):
         raise TableMismatch(f"{table.path or 'table'}: its {name} axis is not uniform (steps "

@@ -22,7 +22,7 @@ class ControlLaw:
     chain = None
 
     def command(self, t, height_m, force_measured_n=float("nan")):
-        """The command for this tick.
+        """Return the command for this tick.
 
         Parameters
         ----------
@@ -65,6 +65,7 @@ class OpenLoop(ControlLaw):
         self.force_n = float(force_n)
 
     def command(self, t, height_m, force_measured_n=float("nan")):
+        """Give the command (Pa) at time ``t`` for ``height_m``; ``force_measured_n`` is unused."""
         return self.chain(self.controller.pressure(height_m, self.force_n), t)
 
     def reset(self):
@@ -73,13 +74,14 @@ class OpenLoop(ControlLaw):
 
 
 def default_gains(controller, height_m, force_n, lag_s, delay_s):
-    """PI gains from the plant at the operating point: the inverse table's
-    slope there, G = dF/dp = 1 / (dp/dF) (N/Pa), the regulator's first-order
-    lag tau and the loop's dead time theta (a tick's measurement delay plus
-    any link latency). IMC (lambda) tuning for a first-order plant with dead
-    time, closed-loop time constant lambda = tau: kp = tau / (G (lambda +
-    theta)), ki = kp / tau (the integral time equals the lag). Returns
-    (kp Pa/N, ki Pa/(N s))."""
+    """PI gains from the plant at the operating point.
+
+    The inverse table's slope there, G = dF/dp = 1 / (dp/dF) (N/Pa), the regulator's
+    first-order lag tau and the loop's dead time theta (a tick's measurement delay plus any
+    link latency). IMC (lambda) tuning for a first-order plant with dead time, closed-loop time
+    constant lambda = tau: kp = tau / (G (lambda + theta)), ki = kp / tau (the integral time
+    equals the lag). Returns (kp Pa/N, ki Pa/(N s)).
+    """
     f_lo, f_hi = controller.f_range
     df = 0.01 * max(force_n, 0.1)
     a, b = max(force_n - df, f_lo), min(force_n + df, f_hi)
@@ -93,8 +95,9 @@ def default_gains(controller, height_m, force_n, lag_s, delay_s):
 
 
 class ClosedLoop(ControlLaw):
-    """p = chain(p_ff + kp e + I, t) with e = F* - F_measured (filtered):
-    feed-forward from the table, a PI correction on the measured force.
+    """p = chain(p_ff + kp e + I, t) with e = F* - F_measured (filtered).
+
+    Feed-forward from the table, a PI correction on the measured force.
 
     - Anti-windup: the integrator holds while a saturating stage of the chain
       (ceiling, device range, rate limit) has cut the command and the error
@@ -155,6 +158,7 @@ class ClosedLoop(ControlLaw):
         return sum(s.limited for s in self.chain.stages if isinstance(s, SATURATING))
 
     def command(self, t, height_m, force_measured_n=float("nan")):
+        """Give the command (Pa) at time ``t`` from ``height_m`` and ``force_measured_n``."""
         p_ff = self.controller.pressure(height_m, self.force_n)
         if math.isnan(force_measured_n):  # nothing measured yet: feed-forward alone
             self._t = t

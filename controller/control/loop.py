@@ -46,9 +46,11 @@ def note_signal(exc_type):
 
 
 def signal_may_raise(exc_type):
-    """Asked by a signal handler before it raises exc_type: True the first
-    time (the command stops); False while a stop or a vent is under way, the
-    signal held for after the vent."""
+    """Asked by a signal handler before it raises exc_type.
+
+    True the first time (the command stops); False while a stop or a vent is under way, the
+    signal held for after the vent.
+    """
     global _stopping, _held
     if _stopping or _venting:
         _held = _held or exc_type
@@ -58,7 +60,7 @@ def signal_may_raise(exc_type):
 
 
 def reset_signals():
-    """A command has ended: no signal pending, held or stopping."""
+    """Say whether a command has ended: no signal pending, held or stopping."""
     global _pending_signal, _stopping, _venting, _held
     _pending_signal, _stopping, _venting, _held = None, False, False, None
 
@@ -71,6 +73,7 @@ def _raise_pending():
 
 
 def wait_until(target, clock):
+    """Sleep, then spin, until ``clock()`` reads ``target``."""
     remaining = target - clock()
     if remaining > SPIN_S:
         time.sleep(remaining - SPIN_S)
@@ -79,8 +82,9 @@ def wait_until(target, clock):
 
 
 class DriverPort:
-    """A regulator driver as a loop's port: apply = one SET exchange, whose
-    reply is the pressure read back.
+    """A regulator driver as a loop's port.
+
+    Apply = one SET exchange, whose reply is the pressure read back.
 
     Parameters
     ----------
@@ -92,7 +96,7 @@ class DriverPort:
         self.driver = driver
 
     def wire_value(self, command):
-        """The command exactly as the link carries it (what is logged).
+        """Return the command exactly as the link carries it (what is logged).
 
         Parameters
         ----------

@@ -17,8 +17,10 @@ class _Stage:
     limited = 0
 
     def reset(self):
-        """Forget the past: the count of changed commands (and a rate
-        limiter's last command) start again."""
+        """Forget the past.
+
+        The count of changed commands (and a rate limiter's last command) start again.
+        """
         self.limited = 0
 
 
@@ -48,6 +50,7 @@ class SafetyCeiling(_Stage):
         self.max_pa = float(max_pa)
 
     def __call__(self, p, t):
+        """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "safety ceiling")
         if p > self.max_pa:
             self.limited += 1
@@ -70,6 +73,7 @@ class DeviceRange(_Stage):
         self.min_pa, self.max_pa = float(min_pa), float(max_pa)
 
     def __call__(self, p, t):
+        """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "device range")
         if p < self.min_pa or p > self.max_pa:
             self.limited += 1
@@ -109,6 +113,7 @@ class RateLimiter(_Stage):
         self._t = None
 
     def __call__(self, p, t):
+        """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "rate limiter")
         if self._last is None:
             out = p
@@ -140,6 +145,7 @@ class Quantiser(_Stage):
         self.ceiling = float(ceiling)
 
     def __call__(self, p, t):
+        """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "quantiser")
         q = round(p / self.step) * self.step
         while q > self.ceiling:
@@ -171,6 +177,7 @@ class SetpointChain:
         self.stages = list(stages)
 
     def __call__(self, p, t):
+        """Give the command ``p`` (Pa) at time ``t`` through every stage in turn."""
         for stage in self.stages:
             p = stage(p, t)
         return p
@@ -186,15 +193,20 @@ class SetpointChain:
 
     @property
     def ceiling_pa(self):
-        """Pa, the highest command the chain lets through (its ceiling's and
-        its device range's lower top; inf without either)."""
+        """Give the highest command the chain lets through, in Pa.
+
+        Pa, the highest command the chain lets through (its ceiling's and its device
+        range's lower top; inf without either).
+        """
         tops = [s.max_pa for s in self.stages if isinstance(s, (SafetyCeiling, DeviceRange))]
         return min(tops) if tops else math.inf
 
     @classmethod
     def for_profile(cls, profile, ceiling_pa=20e3, rate_kpa_s=None):
-        """The standard chain for a regulator: the ceiling, the device's range,
-        an optional rate limit and its resolution (never above either).
+        """Return the standard chain for a regulator.
+
+        The ceiling, the device's range, an optional rate limit and its resolution (never
+        above either).
 
         Parameters
         ----------

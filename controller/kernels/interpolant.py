@@ -71,6 +71,7 @@ def evaluate(coeff, first, grid, h, f):
 
 @njit(cache=True, parallel=True)
 def evaluate_many(coeff, first, grid, hs, fs, out):
+    """Evaluate the interpolant at the points (hs, fs) into ``out``, in parallel."""
     for k in prange(hs.shape[0]):
         out[k] = _value(coeff, first, grid, hs[k], fs[k])
 
@@ -83,9 +84,11 @@ _A = np.array([[1.0, 0.0, 0.0, 0.0],
 
 
 def pchip_slopes(y, dx):
-    """Fritsch-Carlson monotone slopes along the last axis (scipy's pchip rule
-    on a uniform grid): harmonic mean of neighbouring secants where they agree
-    in sign, zero at extrema, shape-preserving one-sided ends."""
+    """Fritsch-Carlson monotone slopes along the last axis (scipy's pchip rule on a uniform grid).
+
+    Harmonic mean of neighbouring secants where they agree in sign, zero at extrema,
+    shape-preserving one-sided ends.
+    """
     delta = np.diff(y, axis=-1) / dx
     d = np.zeros_like(y)
     same = (delta[..., :-1] * delta[..., 1:]) > 0
@@ -106,16 +109,20 @@ def central_slopes(y, dx, axis):
 
 
 def _hermite_rows(v, dv, dh):
-    """Power coefficients in b of the cubic Hermite through v[i], v[i+1] with
-    slopes dv (per unit height), for every height cell: shape (n - 1, 4)."""
+    """Power coefficients in b of the cubic Hermite through v[i].
+
+    V[i+1] with slopes dv (per unit height), for every height cell: shape (n - 1, 4).
+    """
     data = np.stack([v[:-1], v[1:], dv[:-1] * dh, dv[1:] * dh], axis=-1)
     return data @ _A.T
 
 
 def first_cell_coefficients(p, dF, dh, graded=False):
-    """first[i, k] (k = P0, A, B; 4 coefficients in b each) for the F log F
-    cell. graded: the force axis is u = sqrt(F / F_max), dF its step; then
-    F1 dp/dF at the cell's end is du dp/du / 2 (dF/du = 2 F / u there)."""
+    """first[i, k] (k = P0, A, B; 4 coefficients in b each) for the F log F cell.
+
+    graded: the force axis is u = sqrt(F / F_max), dF its step; then F1 dp/dF at the cell's end
+    is du dp/du / 2 (dF/du = 2 F / u there).
+    """
     p_h, p_f, p_fh = _slopes(p, dF, dh)
     end = 0.5 if graded else 1.0
     rise = p[1] - p[0]

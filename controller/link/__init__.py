@@ -1,6 +1,8 @@
-"""The device link: bytes to and from a regulator. Transport, codec and
-driver per protocol, the protocol registry, device profiles, streaming, and
-the simulated devices (sim/) that answer on real ports."""
+"""The device link: bytes to and from a regulator.
+
+Transport, codec and driver per protocol, the protocol registry, device profiles, streaming, and
+the simulated devices (sim/) that answer on real ports.
+"""
 from membrane.exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {

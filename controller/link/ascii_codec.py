@@ -1,9 +1,9 @@
-"""Wire format and codec: framing, checksum, request/response matching,
-timeouts and retries. The middle of the three layers (transport, codec,
-driver); another protocol (Modbus: modbus_frames.py and modbus_master.py) replaces
-this module and keep the driver's interface.
+"""Wire format and codec: framing, checksum, request/response matching, timeouts and retries.
 
-Frame (ASCII):  '$' BODY '*' CRC '\\n'
+The middle of the three layers (transport, codec, driver); another protocol (Modbus:
+modbus_frames.py and modbus_master.py) replaces this module and keep the driver's interface.
+
+Frame (ASCII):  '$' BODY '*' CRC newline
     BODY  'SS:CMD' or 'SS:CMD:ARG', SS the request number (2 hex digits);
           at most MAX_BODY printable ASCII characters, no '$', '*' or newline
     CRC   CRC-32 (zlib) of BODY, 8 upper-case hex digits
@@ -25,10 +25,12 @@ from ..errors import (DeviceError, DeviceTimeout, GarbledReply, InvalidSetting, 
 
 
 def crc(body):
+    """Give the frame checksum of ``body`` (text)."""
     return f"{zlib.crc32(body) & 0xFFFFFFFF:08X}".encode()
 
 
 def encode(seq, cmd, arg=None):
+    """Encode one request frame: sequence number ``seq``, command ``cmd``, argument ``arg``."""
     body = f"{seq & 0xFF:02X}:{cmd}" + ("" if arg is None else f":{arg}")
     raw = body.encode("ascii")
     if len(raw) > MAX_BODY or any(b in _FORBIDDEN or b < 32 or b > 126 for b in raw):
@@ -37,8 +39,10 @@ def encode(seq, cmd, arg=None):
 
 
 class Decoder:
-    """Turns a byte stream into validated frames. Never raises on input,
-    keeps a bounded buffer, and counts what it had to throw away."""
+    """Turns a byte stream into validated frames.
+
+    Never raises on input, keeps a bounded buffer, and counts what it had to throw away.
+    """
 
     def __init__(self):
         self._buf = bytearray()

@@ -35,8 +35,9 @@ SPAN_FACTOR_MAX = 3.0
 
 
 def read_counts(driver, sensor, reads=READS):
-    """(mean, standard deviation) of ``reads`` reads of a sensor's register,
-    in counts (the profile's scale and offset are what is being set).
+    """(mean, standard deviation) of ``reads`` reads of a sensor's register.
+
+    In counts (the profile's scale and offset are what is being set).
 
     Raises
     ------
@@ -65,14 +66,18 @@ def read_counts(driver, sensor, reads=READS):
 
 
 def tare(sensor, mean_counts):
-    """{"offset": N, "tared_counts": counts}: the force sensor reads 0 at
-    ``mean_counts`` (kept in the profile, for the messages after it)."""
+    """Give the profile changes that tare the force sensor at ``mean_counts``.
+
+    {"offset": N, "tared_counts": counts}: the force sensor reads 0 at ``mean_counts`` (kept in
+    the profile, for the messages after it).
+    """
     return {"offset": -sensor.scale * mean_counts, "tared_counts": mean_counts}
 
 
 def span(sensor, mean_counts, mass_kg, sd_counts=0.0):
-    """{"scale": N per count, "offset": N}: ``mass_kg`` on the load cell reads
-    its weight, the zero (the counts of the profile's 0 N) kept at 0 N.
+    """{"scale": N per count, "offset": N}: ``mass_kg`` on the load cell reads its weight.
+
+    The zero (the counts of the profile's 0 N) kept at 0 N.
 
     Raises
     ------
@@ -116,9 +121,12 @@ def height_offset(sensor, mean_counts, height_m):
 
 
 def within_register(sensor, values):
-    """``values`` with the sensor's range narrowed, where a new scale or
-    offset puts an end of it past what the register can show (a sensor whose
-    0 V now reads 0.01 mm cannot show 0 mm): ``min``/``max`` added."""
+    """Give ``values`` with the sensor's range narrowed to what the register can show.
+
+    ``values`` with the sensor's range narrowed, where a new scale or offset puts an end of it
+    past what the register can show (a sensor whose 0 V now reads 0.01 mm cannot show 0 mm):
+    ``min``/``max`` added.
+    """
     scale = values.get("scale", sensor.scale)
     offset = values.get("offset", sensor.offset)
     raw_lo, raw_hi = sensor.raw_range
@@ -135,9 +143,11 @@ _HEADER = re.compile(r"^\s*\[([^\]]+)\]")
 
 
 def rewrite(text, changes):
-    """The profile's text with ``changes`` ({"inputs.force": {"offset":
-    -0.01}}) set: a key's line replaced in its table (its comment kept), or
-    added after the table's header."""
+    """Return the profile's text with ``changes`` set, comments kept.
+
+    Return the profile's text with ``changes`` ({"inputs.force": {"offset": -0.01}}) set: a
+    key's line replaced in its table (its comment kept), or added after the table's header.
+    """
     lines = text.splitlines()
     for table, values in changes.items():
         start = next((i for i, line in enumerate(lines)

@@ -1,5 +1,6 @@
-"""Regulator drivers: the typed interface the control loop talks to, and the
-K8P driver behind its serial bridge.
+"""Regulator drivers.
+
+The typed interface the control loop talks to, and the K8P driver behind its serial bridge.
 
 A driver knows commands and units, not bytes. :class:`RegulatorDriver` is the
 interface every protocol implements (identify, set_pressure, read_pressure,
@@ -64,11 +65,11 @@ class RegulatorDriver:
         raise InvalidSetting(f"{self.source}: this {type(self).__name__} reads no sensors")
 
     def identify(self):
-        """A one-line identity string of the device."""
+        """Return a one-line identity string of the device."""
         raise NotImplementedError
 
     def wire_value(self, pressure_pa):
-        """The command as the link will carry it, and what a log records.
+        """Return the command as the link will carry it, and what a log records.
 
         Parameters
         ----------
@@ -105,7 +106,7 @@ class RegulatorDriver:
         raise NotImplementedError
 
     def read_pressure(self):
-        """The output pressure the device reads back, in Pa."""
+        """Return the output pressure the device reads back, in Pa."""
         raise NotImplementedError
 
     def vent(self):
@@ -125,8 +126,10 @@ class RegulatorDriver:
     VENT_LINK_S = 0.05  # s the link's exchanges may add to a vent's settling
 
     def _confirm_vented(self, read, what="the output"):
-        """Poll read() (Pa) until it reads as vented; NotVented if it does not
-        within the regulator's vent time."""
+        """Poll read() (Pa) until it reads as vented.
+
+        NotVented if it does not within the regulator's vent time.
+        """
         limit = self.profile.vented_pa
         start = time.perf_counter()
         deadline = start + self.profile.vent_time_s + self.VENT_LINK_S
@@ -144,9 +147,11 @@ class RegulatorDriver:
         """Release the link (the transport); the driver is unusable after."""
 
     def __enter__(self):
+        """Enter the driver's context; leaving it closes the link."""
         return self
 
     def __exit__(self, *exc):
+        """Close the link, whatever ended the block (``exc``)."""
         self.close()
 
 
@@ -178,15 +183,17 @@ class K8PDriver(RegulatorDriver):
         return value
 
     def identify(self):
+        """Give the bridge's identity line."""
         fields = self.codec.request("ID")
         return ":".join(fields)
 
     WIRE_DECIMALS = 3  # SET:<pa> carries mPa
 
     def wire_value(self, pressure_pa):
-        """Rounded down to the wire's 3 decimals, so that the value sent is
-        never above the one asked for (a ceiling of 219.7266 Pa sends
-        219.726, not 219.727).
+        """Round a command down to the wire's 3 decimals.
+
+        Round down to the wire's 3 decimals, so that the value sent is never above the one
+        asked for (a ceiling of 219.7266 Pa sends 219.726, not 219.727).
 
         Parameters
         ----------
@@ -224,6 +231,7 @@ class K8PDriver(RegulatorDriver):
         return self._value(self.codec.request("SET", f"{sent:.{self.WIRE_DECIMALS}f}"), "SET")
 
     def read_pressure(self):
+        """Read the output pressure back, in Pa."""
         return self._value(self.codec.request("GET"), "GET")
 
     def vent(self):
@@ -232,5 +240,6 @@ class K8PDriver(RegulatorDriver):
         self._confirm_vented(self.read_pressure)
 
     def close(self):
+        """Close the transport."""
         if self.transport is not None:
             self.transport.close()

@@ -47,9 +47,11 @@ VENT_PATIENCE_S = 1.0
 
 
 def regulator_profile(device, base=K8P):
-    """The regulator as the controller sees it through the module: the
-    module's counts set the resolution, its scaling the full scale, its
-    watchdog the stream's stall limit."""
+    """Return the regulator as the controller sees it through the module.
+
+    The module's counts set the resolution, its scaling the full scale, its watchdog the
+    stream's stall limit.
+    """
     return dataclasses.replace(base, full_scale_pa=device.pressure_full_scale_pa,
                                resolution_pa=device.resolution_pa,
                                watchdog_s=device.watchdog_s)
@@ -106,10 +108,12 @@ class ModbusDriver(RegulatorDriver):
         return block.split(request.registers(reply))
 
     def _fault_of(self, block, exc):
-        """The error an exception reply to a block's read means. A module's
-        broken input channel fails every read that includes it, so a block
-        of several inputs is read input by input to find the one: a sensor's
-        is a SensorFault naming it, the monitor's stays a DeviceError."""
+        """Return the error an exception reply to a block's read means.
+
+        A module's broken input channel fails every read that includes it, so a block of
+        several inputs is read input by input to find the one: a sensor's is a SensorFault
+        naming it, the monitor's stays a DeviceError.
+        """
         culprit, error = (block.members[0][0], exc) if len(block.members) == 1 else (None, exc)
         for name, offset, width in block.members if culprit is None else ():
             try:
@@ -128,14 +132,16 @@ class ModbusDriver(RegulatorDriver):
         self.master.transact(request)
 
     def _read_monitor(self):
-        """The monitor's pressure (Pa); the sensors read with it are kept."""
+        """Return the monitor's pressure (Pa); the sensors read with it are kept."""
         registers = self._read_block(self._monitor_block)
         self._fresh = {name: regs for name, regs in registers.items() if name != "monitor"}
         return self.device.pressure_of_input(registers["monitor"][0])
 
     def _read_monitor_alone(self):
-        """The monitor's pressure (Pa) from a read of its register alone: a
-        vent's read-back depends on no sensor's channel."""
+        """Return the monitor's pressure (Pa) from a read of its register alone.
+
+        A vent's read-back depends on no sensor's channel.
+        """
         d = self.device
         request = Request.read(self.unit, d.in_function, d.in_register, 1)
         return d.pressure_of_input(request.registers(self.master.transact(request))[0])
@@ -147,8 +153,11 @@ class ModbusDriver(RegulatorDriver):
 
     # ------------------------------------------------------------- the regulator
     def identify(self):
-        """The module as the profile names it; one real exchange (a read of
-        the monitor input, or of the output register) proves it answers."""
+        """Return the module as the profile names it.
+
+        One real exchange (a read of the monitor input, or of the output register) proves
+        it answers.
+        """
         d = self.device
         if d.has_input:
             self._read_monitor()
@@ -159,11 +168,14 @@ class ModbusDriver(RegulatorDriver):
                f"{framing}"
 
     def wire_value(self, pressure_pa):
-        """The pressure of the counts the module will be written: rounded
-        down, never above the asked pressure."""
+        """Return the pressure of the counts the module will be written.
+
+        Rounded down, never above the asked pressure.
+        """
         return self.device.pressure_of_output(self.device.counts_for(pressure_pa))
 
     def set_pressure(self, pressure_pa):
+        """Write the command's counts and read the monitor back: the pressure, in Pa."""
         if not (math.isfinite(pressure_pa) and 0.0 <= pressure_pa <= self.profile.full_scale_pa):
             raise InvalidSetting(f"set_pressure({pressure_pa!r} Pa): outside the device range "
                                  f"[0, {self.profile.full_scale_pa:g}] Pa")
@@ -174,18 +186,20 @@ class ModbusDriver(RegulatorDriver):
         return self.device.pressure_of_output(counts)  # no monitor input: the command
 
     def read_pressure(self):
+        """Read the monitor input: the output pressure, in Pa."""
         if not self.device.has_input:
             raise InvalidSetting(f"{self.device.path}: the profile has no [input] to read")
         return self._read_monitor()
 
     def vent(self):
-        """Write the safe output and read it back: the regulator's monitor
-        pressure until it reads as vented where the profile has an input,
-        else the output register (NotVented if either does not). A late
-        reply to an exchange the stream was stopped inside is never taken
-        for the vent's: the master matches every reply to its request. The
-        monitor is read alone, so that a broken sensor channel in its block
-        cannot hide the vent."""
+        """Write the safe output and read it back.
+
+        The regulator's monitor pressure until it reads as vented where the profile has an
+        input, else the output register (NotVented if either does not). A late reply to an
+        exchange the stream was stopped inside is never taken for the vent's: the master
+        matches every reply to its request. The monitor is read alone, so that a broken
+        sensor channel in its block cannot hide the vent.
+        """
         d = self.device
         with self._patient():
             self._write(d.out_safe_counts)
@@ -199,9 +213,11 @@ class ModbusDriver(RegulatorDriver):
 
     @contextlib.contextmanager
     def _patient(self):
-        """The vent's exchanges: retried for VENT_PATIENCE_S, not the
-        stream's few retries (the replies of a held-up link come late, and
-        each is still matched to its request)."""
+        """Give the vent's exchanges their own patience.
+
+        Retried for VENT_PATIENCE_S, not the stream's few retries (the replies of a held-up
+        link come late, and each is still matched to its request).
+        """
         m = self.master
         retries = m.retries
         m.retries = max(retries, math.ceil(VENT_PATIENCE_S / m.timeout_s))
@@ -229,10 +245,10 @@ class ModbusDriver(RegulatorDriver):
             else self.profile.resolution_pa
 
     def read_sensors(self):
-        """The rig's sensors: ``{name: value}`` in m or N. Sensors in the
-        monitor's block come from the read that followed the last write
-        (the exchange a tick already makes), the others from their own
-        blocks' reads.
+        """Return the rig's sensors: ``{name: value}`` in m or N.
+
+        Sensors in the monitor's block come from the read that followed the last write (the
+        exchange a tick already makes), the others from their own blocks' reads.
 
         Raises
         ------
@@ -266,8 +282,9 @@ class ModbusDriver(RegulatorDriver):
         return fresh
 
     def read_sensor_counts(self, sensor):
-        """The raw number on a sensor's register(s), decoded by its type (for
-        calibration: before the profile's scale and offset).
+        """Return the raw number on a sensor's register(s).
+
+        Decoded by its type (for calibration: before the profile's scale and offset).
 
         Parameters
         ----------
@@ -283,15 +300,18 @@ class ModbusDriver(RegulatorDriver):
 
     @property
     def link_counts(self):
-        """What the line brought that was not an answer: {"late": replies to
-        earlier requests, "discarded": frames that answered nothing,
-        "garbage_bytes": bytes that formed no frame, "exchanges": requests
-        sent}, all discarded, never used."""
+        """What the line brought that was not an answer.
+
+        {"late": replies to earlier requests, "discarded": frames that answered nothing,
+        "garbage_bytes": bytes that formed no frame, "exchanges": requests sent}, all
+        discarded, never used.
+        """
         m = self.master
         return {"late": m.late, "discarded": m.discarded, "garbage_bytes": m.garbage_bytes,
                 "exchanges": m.exchanges}
 
     def close(self):
+        """Close the line."""
         self.line.close()
 
 

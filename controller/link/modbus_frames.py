@@ -1,7 +1,8 @@
-"""Modbus as bytes: the requests the driver sends, the frames that carry them
-and the check of a reply against its request. No I/O here: the driver's line
-(``modbus_line.py``) moves the bytes and its master (``modbus_master.py``)
-matches replies to requests; the simulated module (``sim/modbus_module.py``)
+"""Modbus as bytes.
+
+The requests the driver sends, the frames that carry them and the check of a reply against its
+request. No I/O here: the driver's line (``modbus_line.py``) moves the bytes and its master
+(``modbus_master.py``) matches replies to requests; the simulated module (``sim/modbus_module.py``)
 answers them.
 
 Two framings carry the same PDU (function code and data), as the Modbus
@@ -56,8 +57,7 @@ _CRC_TABLE = _crc_table()
 
 
 def crc16(data: bytes) -> int:
-    """The Modbus RTU CRC-16 of ``data`` (as an int; a frame carries its low
-    byte first)."""
+    """Return the Modbus RTU CRC-16 of ``data`` (as an int; a frame carries its low byte first)."""
     crc = 0xFFFF
     for byte in data:
         crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ byte) & 0xFF]
@@ -65,7 +65,7 @@ def crc16(data: bytes) -> int:
 
 
 def rtu_frame(unit: int, pdu: bytes) -> bytes:
-    """An RTU frame: unit id, PDU, CRC low byte first."""
+    """Return an RTU frame: unit id, PDU, CRC low byte first."""
     body = bytes((unit,)) + pdu
     return body + struct.pack("<H", crc16(body))
 
@@ -76,7 +76,7 @@ def rtu_valid(frame: bytes) -> bool:
 
 
 def tcp_frame(transaction: int, unit: int, pdu: bytes) -> bytes:
-    """A Modbus TCP frame: the MBAP header, then the PDU."""
+    """Return a Modbus TCP frame: the MBAP header, then the PDU."""
     return struct.pack(">HHHB", transaction & 0xFFFF, 0, len(pdu) + 1, unit) + pdu
 
 
@@ -86,9 +86,12 @@ def tcp_header(header: bytes) -> tuple[int, int, int, int]:
 
 
 def reply_length(head: bytes) -> int | None:
-    """The length of the RTU reply frame that begins with ``head`` (at least
-    its first three bytes): None if the function code is not one a reply to
-    this driver can carry (the bytes are not the start of a reply)."""
+    """Return the length of the RTU reply frame that begins with ``head``.
+
+    Return the length of the RTU reply frame that begins with ``head`` (at least its first
+    three bytes): None if the function code is not one a reply to this driver can carry (the
+    bytes are not the start of a reply).
+    """
     function = head[1]
     if function & EXCEPTION_BIT:
         return 5 if function & ~EXCEPTION_BIT in READS + WRITES else None
@@ -100,8 +103,11 @@ def reply_length(head: bytes) -> int | None:
 
 
 def request_length(head: bytes) -> int | None:
-    """The length of the RTU request frame that begins with ``head`` (at least
-    seven bytes for fc16); None for a function whose length is not known."""
+    """Return the length of the RTU request frame that begins with ``head``.
+
+    Return the length of the RTU request frame that begins with ``head`` (at least seven bytes
+    for fc16); None for a function whose length is not known.
+    """
     function = head[1]
     if function in READS + (WRITE_SINGLE,):
         return 8
@@ -136,7 +142,7 @@ class Request:
 
     @classmethod
     def read(cls, unit: int, function: int, address: int, quantity: int = 1) -> Request:
-        """A read of ``quantity`` registers from ``address``."""
+        """Return a read of ``quantity`` registers from ``address``."""
         if function not in READS or not 1 <= quantity <= READ_MAX \
                 or not 0 <= address <= 0xFFFF - quantity + 1:
             raise ValueError(f"a read of {quantity} registers at {address} with function "
@@ -145,7 +151,7 @@ class Request:
 
     @classmethod
     def write(cls, unit: int, function: int, address: int, values) -> Request:
-        """A write of ``values`` from ``address`` (function 6: exactly one)."""
+        """Return a write of ``values`` from ``address`` (function 6: exactly one)."""
         values = tuple(int(v) for v in values)
         if function not in WRITES or not values or (function == WRITE_SINGLE and
                                                     len(values) != 1) \
@@ -154,7 +160,7 @@ class Request:
         return cls(unit, function, address, len(values), values)
 
     def pdu(self) -> bytes:
-        """The request's PDU: function code and data."""
+        """Return the request's PDU: function code and data."""
         if self.function in READS:
             return struct.pack(">BHH", self.function, self.address, self.quantity)
         if self.function == WRITE_SINGLE:
@@ -163,7 +169,7 @@ class Request:
                            self.quantity, 2 * self.quantity, *self.values)
 
     def describe(self) -> str:
-        """The request for a message: ``read input registers 0-2``."""
+        """Return the request for a message: ``read input registers 0-2``."""
         span = f"{self.address}" if self.quantity == 1 else \
             f"{self.address}-{self.address + self.quantity - 1}"
         what = FUNCTION_NAMES[self.function] if self.quantity > 1 or self.function in WRITES \
@@ -172,8 +178,10 @@ class Request:
         return f"{what} {span}{written}"
 
     def mismatch(self, unit: int, pdu: bytes) -> str | None:
-        """Why the reply ``pdu`` from ``unit`` does not answer this request,
-        or None if it does (an exception reply to this function answers it)."""
+        """Why the reply ``pdu`` from ``unit`` does not answer this request.
+
+        Or None if it does (an exception reply to this function answers it).
+        """
         if unit != self.unit:
             return f"a reply from unit {unit}, not {self.unit}"
         if not pdu:
@@ -202,9 +210,12 @@ class Request:
         return None
 
     def same_reply_as(self, other: Request) -> bool:
-        """Whether a reply to ``other`` would also pass as a reply to this
-        request (the same unit, function and byte count, and for writes the
-        same echo): the two cannot be told apart on an RTU line."""
+        """Say whether a reply to ``other`` would also pass as a reply to this request.
+
+        Whether a reply to ``other`` would also pass as a reply to this request (the same
+        unit, function and byte count, and for writes the same echo): the two cannot be
+        told apart on an RTU line.
+        """
         if (self.unit, self.function) != (other.unit, other.function):
             return False
         if self.function in READS:
@@ -212,10 +223,10 @@ class Request:
         return self.pdu()[:5] == other.pdu()[:5]
 
     def registers(self, pdu: bytes) -> tuple[int, ...]:
-        """A read reply's register values (the reply already checked)."""
+        """Return a read reply's register values (the reply already checked)."""
         return struct.unpack(f">{self.quantity}H", pdu[2:2 + 2 * self.quantity])
 
 
 def exception_code(pdu: bytes) -> int | None:
-    """The exception code of an exception reply, else None."""
+    """Return the exception code of an exception reply, else None."""
     return pdu[1] if len(pdu) == 2 and pdu[0] & EXCEPTION_BIT else None

@@ -1,4 +1,6 @@
-"""The byte pipes a Modbus master talks through, by the port's form:
+"""The byte pipes a Modbus master talks through.
+
+By the port's form:
 
 - a serial device path or a pseudo-terminal (``/dev/ttyUSB0``, ``/dev/pts/3``),
   or ``socket://HOST:PORT`` (an RTU-over-TCP gateway, as pyserial names it):
@@ -49,8 +51,11 @@ def silence_s(baud: int, byte_time_s: float) -> float:
 
 
 class SerialLine:
-    """An RTU line through pyserial: a serial device, a pseudo-terminal or
-    ``socket://HOST:PORT``.
+    """An RTU line through pyserial.
+
+    An RTU line through pyserial: a serial device, a pseudo-terminal or ``socket://HOST:PORT``.
+
+
 
     Parameters
     ----------
@@ -89,8 +94,11 @@ class SerialLine:
         return PortVanished(f"the port {self.url!r} is gone ({exc})")
 
     def receive(self, until: float) -> bytes:
-        """The bytes that arrive before the clock reads ``until`` (returns as
-        soon as any do; b"" if none)."""
+        """Return the bytes that arrive before the clock reads ``until``.
+
+        Return the bytes that arrive before the clock reads ``until`` (returns as soon as
+        any do; b"" if none).
+        """
         try:
             self.port.timeout = max(until - time.perf_counter(), 0.0)
             first = self.port.read(1)
@@ -155,7 +163,7 @@ class TcpLine:
         self.sock.setblocking(False)
 
     def receive(self, until: float) -> bytes:
-        """The bytes that arrive before the clock reads ``until``."""
+        """Return the bytes that arrive before the clock reads ``until``."""
         try:
             ready, _, _ = select.select([self.sock], [], [],
                                         max(until - time.perf_counter(), 0.0))
@@ -189,7 +197,7 @@ class TcpLine:
 
 
 def open_line(url: str, profile):
-    """The line for a port: TcpLine for ``tcp://``, else SerialLine."""
+    """Return the line for a port: TcpLine for ``tcp://``, else SerialLine."""
     if url.startswith(TCP_SCHEME):
         return TcpLine(url, profile)
     if url.startswith(RTU_TCP_SCHEME):

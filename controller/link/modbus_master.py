@@ -56,8 +56,11 @@ BUSY_PAUSE_S = 0.002  # s between tries of a request the unit called busy
 
 
 class EchoMismatch(GarbledReply):
-    """The line's local echo is not the request sent (or is missing, or
-    comes where none was expected)."""
+    """The line's local echo is not the request sent.
+
+    The line's local echo is not the request sent (or is missing, or comes where none was
+    expected).
+    """
 
 
 class MismatchedReply(GarbledReply):
@@ -145,8 +148,10 @@ class ModbusMaster:
 
     # ------------------------------------------------------------- sending
     def _settle(self):
-        """Before a request goes: forget requests past their late window,
-        and sort what has arrived (the drain)."""
+        """Before a request goes.
+
+        Forget requests past their late window, and sort what has arrived (the drain).
+        """
         now = time.perf_counter()
         while self.waiting and (now - self.waiting[0].at > self.late_s
                                 or len(self.waiting) > WAITING_MAX):
@@ -154,10 +159,12 @@ class ModbusMaster:
         self._sort_received(until=now)
 
     def _sort_received(self, until):
-        """Read what has arrived (until ``until``), assign every whole frame
-        to its waiting request (none is an answer now: each is a late reply,
-        or discarded), and drop the rest: bytes that came before a request
-        cannot be its reply."""
+        """Read what has arrived and give every whole frame to its waiting request.
+
+        Read what has arrived (until ``until``), assign every whole frame to its waiting
+        request (none is an answer now: each is a late reply, or discarded), and drop the
+        rest: bytes that came before a request cannot be its reply.
+        """
         stop = max(until, time.perf_counter()) + HUNT_GAP_S  # a line that never falls silent
         while True:
             data = self.line.receive(until)
@@ -190,8 +197,10 @@ class ModbusMaster:
         return self._await(request, frame, deadline, came)
 
     def _check_echo(self, frame, deadline):
-        """The local echo, read and compared with the request: EchoMismatch
-        if it is not the request, or does not come in time."""
+        """Return the local echo, read and compared with the request.
+
+        EchoMismatch if it is not the request, or does not come in time.
+        """
         while len(self.buffer) < len(frame):
             data = self.line.receive(deadline)
             if not data and time.perf_counter() >= deadline:
@@ -216,8 +225,7 @@ class ModbusMaster:
                                "return each request as sent (check the adapter and the wiring)")
 
     def _await(self, request, frame, deadline, came):
-        """Frames until the present request's answer (its PDU) or the
-        deadline (None)."""
+        """Frames until the present request's answer (its PDU) or the deadline (None)."""
         # a read's own frame can never pass as its reply: seen first, it is an echo
         look_for_echo = not self.echo and request.function in READS
         garbage_before = self.garbage_bytes
@@ -251,10 +259,12 @@ class ModbusMaster:
 
     # ------------------------------------------------------------- frames
     def _take(self, quiet):
-        """The next whole frame in the buffer as (unit, transaction, pdu),
-        the bytes before it dropped as garbage; None if there is none yet.
-        ``quiet``: the line has fallen silent, so a partial frame will not
-        be completed (its bytes are garbage too)."""
+        """Return the next whole frame in the buffer as (unit, transaction, pdu).
+
+        The bytes before it dropped as garbage; None if there is none yet. ``quiet``: the
+        line has fallen silent, so a partial frame will not be completed (its bytes are
+        garbage too).
+        """
         if self.framing == "tcp":
             return self._take_tcp(quiet)
         buf = self.buffer
@@ -296,9 +306,12 @@ class ModbusMaster:
         return None
 
     def _assign(self, unit, transaction, pdu):
-        """The waiting request a frame answers, removed from the waiting (on
-        RTU with every older one: their replies are lost), or None: the
-        frame answers none and is discarded."""
+        """Return the waiting request a frame answers, or None.
+
+        Return the waiting request a frame answers, removed from the waiting (on RTU with
+        every older one: their replies are lost), or None: the frame answers none and is
+        discarded.
+        """
         for i, sent in enumerate(self.waiting):
             if self.framing == "tcp" and sent.transaction != transaction:
                 continue

@@ -1,7 +1,9 @@
-"""Which registers a tick reads, in as few requests as the register map
-allows: the monitor and the sensors that sit in one run of contiguous
-registers of one function are read in one request (at most 125 registers),
-each input taking its registers back out of the reply by its offset."""
+"""Which registers a tick reads, in as few requests as the register map allows.
+
+The monitor and the sensors that sit in one run of contiguous registers of one function are read in
+one request (at most 125 registers), each input taking its registers back out of the reply by its
+offset.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -42,9 +44,12 @@ class ReadBlock:
 
 
 def read_blocks(inputs, merged: bool = True) -> list:
-    """The blocks that read ``inputs`` ((name, function, register, width)
-    each, non-overlapping): contiguous runs of one function merged, unless
-    ``merged`` is False (one request an input)."""
+    """Return the blocks of requests that read ``inputs``.
+
+    Return the blocks that read ``inputs`` ((name, function, register, width) each,
+    non-overlapping): contiguous runs of one function merged, unless ``merged`` is False (one
+    request an input).
+    """
     if not merged:
         return [ReadBlock(f, r, w, ((name, 0, w),)) for name, f, r, w in inputs]
     blocks = []

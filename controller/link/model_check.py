@@ -1,5 +1,6 @@
-"""A rig's readings checked against the membrane model (issue 37): a sensor
-that lies is caught by the physics it contradicts.
+"""A rig's readings checked against the membrane model (issue 37).
+
+A sensor that lies is caught by the physics it contradicts.
 
 On a rig every tick knows three things the model ties together: the
 pressure read back from the regulator's monitor, the plate's height and the
@@ -96,9 +97,10 @@ class ModelCheck:
 
     # ------------------------------------------------------------- the model
     def force_at(self, h, p):
-        """N, the force the model's sheet exerts at height ``h`` and pressure
-        ``p``: within the table's forces (the table's ends where ``p`` lies
-        beyond them)."""
+        """N, the force the model's sheet exerts at height ``h`` and pressure ``p``.
+
+        Within the table's forces (the table's ends where ``p`` lies beyond them).
+        """
         h = min(max(h, self.h_lo), self.h_hi)
         pressure = self.controller.pressure
         if p <= pressure(h, self.f_lo):
@@ -108,8 +110,11 @@ class ModelCheck:
         return _bisect(lambda f: pressure(h, f) - p, self.f_lo, self.f_hi)
 
     def height_at(self, p, f):
-        """m, the height at which the model's sheet exerts force ``f`` at
-        pressure ``p`` (within the table's heights)."""
+        """Give the height, in m, at which the model's sheet exerts ``f`` at ``p``.
+
+        m, the height at which the model's sheet exerts force ``f`` at pressure ``p``
+        (within the table's heights).
+        """
         f = min(max(f, self.f_lo), self.f_hi)
         pressure = self.controller.pressure
         if p <= pressure(self.h_lo, f):
@@ -127,8 +132,10 @@ class ModelCheck:
 
     # ------------------------------------------------------------- a tick
     def check(self, height, force, pressure):
-        """One tick's height (m) and force (N) with the pressure read back
-        with them (Pa); SensorFault when the model has disagreed for MODEL_S."""
+        """One tick's height (m) and force (N) with the pressure read back with them (Pa).
+
+        SensorFault when the model has disagreed for MODEL_S.
+        """
         self._last_pressure = pressure
         model = self.force_at(height, pressure)
         band = self.band(height, pressure, model, force)
@@ -145,10 +152,12 @@ class ModelCheck:
                 "regulator's monitor")
 
     def _quantum(self, name, force, height):
-        """How far one count of every reading the model uses moves the
-        model's value of ``name`` (a noise-free reading's own scatter about
-        the model, which is no noise: the counts of the monitor, the other
-        sensor and this one, in quadrature)."""
+        """Give how far one count of every reading moves the model's value of ``name``.
+
+        How far one count of every reading the model uses moves the model's value of
+        ``name`` (a noise-free reading's own scatter about the model, which is no noise:
+        the counts of the monitor, the other sensor and this one, in quadrature).
+        """
         p = self._last_pressure
         if name == "force":
             dp = abs(self.force_at(height, p + self.p_step) - self.force_at(height, p))
@@ -159,9 +168,12 @@ class ModelCheck:
         return math.sqrt(self.h_count ** 2 + dp ** 2 + df ** 2)
 
     def frozen(self, name, values):
-        """Whether ``values`` (the last window of one sensor's readings, all
-        equal) are a frozen reading: the model moved meanwhile, or the
-        reading had scattered about the model before."""
+        """Say whether ``values``, all equal, are a frozen reading.
+
+        Whether ``values`` (the last window of one sensor's readings, all equal) are a
+        frozen reading: the model moved meanwhile, or the reading had scattered about the
+        model before.
+        """
         if len(self.history) < 2 * self.window:
             return False, ""
         column = {"force": (0, 2, self.f_count), "height": (1, 3, self.h_count)}[name]
@@ -189,9 +201,10 @@ class ModelCheck:
 
 
 class SaturationCheck:
-    """A closed loop at its ceiling with the force short of its target, or
-    at its floor with the force above it, the error not shrinking by
-    SATURATED_SHRINK over SATURATED_S: RigLimit.
+    """A closed loop at its ceiling with the force short of its target.
+
+    Or at its floor with the force above it, the error not shrinking by SATURATED_SHRINK over
+    SATURATED_S: RigLimit.
 
     Parameters
     ----------
@@ -210,8 +223,10 @@ class SaturationCheck:
         self.side = None
 
     def check(self, command, target, force):
-        """One scored tick of a closed loop: the command sent, its target and
-        the force measured (N)."""
+        """One scored tick of a closed loop.
+
+        The command sent, its target and the force measured (N).
+        """
         side = "ceiling" if command >= self.top - 2 * self.step and force < target else \
             "floor" if command <= 2 * self.step and force > target else None
         if side != self.side:
@@ -231,7 +246,7 @@ class SaturationCheck:
 
 
 def _bisect(fn, lo, hi, iterations=48):
-    """The root of an increasing fn on [lo, hi] (fn(lo) < 0 < fn(hi))."""
+    """Return the root of an increasing fn on [lo, hi] (fn(lo) < 0 < fn(hi))."""
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         if fn(mid) < 0.0:

@@ -53,8 +53,9 @@ RESOLUTION_FRACTION = 0.005
 
 @dataclass(frozen=True)
 class DeviceProfile:
-    """An analogue I/O module's register map and scalings, as a profile file
-    gives them (:func:`load_profile` reads and checks one).
+    """An analogue I/O module's register map and scalings.
+
+    As a profile file gives them (:func:`load_profile` reads and checks one).
 
     The command signal is a voltage or a current (``signal_unit``): the
     regulator takes ``signal_at_zero`` for 0 Pa and ``signal_full_scale``
@@ -140,9 +141,10 @@ class DeviceProfile:
                          - 1e-9)
 
     def counts_for(self, pressure_pa: float) -> int:
-        """Output counts for a pressure, rounded down: never above the asked
-        pressure (a ceiling kept to the letter), never below 0 Pa's counts
-        or past max_counts.
+        """Output counts for a pressure, rounded down.
+
+        Never above the asked pressure (a ceiling kept to the letter), never below 0 Pa's
+        counts or past max_counts.
 
         Parameters
         ----------
@@ -157,16 +159,19 @@ class DeviceProfile:
         return min(max(math.floor(exact + 1e-9), self.zero_counts), self.out_max_counts)
 
     def pressure_of_output(self, counts: int) -> float:
-        """The pressure (Pa) that ``counts`` on the output command."""
+        """Return the pressure (Pa) that ``counts`` on the output command."""
         return self._pressure((counts - self.out_offset_counts) / self.out_counts_per_unit)
 
     def pressure_of_input(self, counts: int) -> float:
-        """The pressure (Pa) that ``counts`` read on the input mean."""
+        """Return the pressure (Pa) that ``counts`` read on the input mean."""
         return self._pressure((counts - self.in_offset_counts) / self.in_counts_per_unit)
 
     def input_counts(self, pressure_pa: float) -> int:
-        """The input's counts for a monitored pressure ``pressure_pa`` (Pa; what a
-        simulated module serves), the signal clipped to the regulator's range."""
+        """Return the input's counts for a monitored pressure ``pressure_pa``.
+
+        Return the input's counts for a monitored pressure ``pressure_pa`` (Pa; what a
+        simulated module serves), the signal clipped to the regulator's range.
+        """
         lo, hi = sorted((self.signal_at_zero, self.signal_full_scale))
         signal = min(max(self._signal(pressure_pa), lo), hi)
         counts = round(self.in_offset_counts + signal * self.in_counts_per_unit)
@@ -178,7 +183,7 @@ class DeviceProfile:
         return self.pressure_of_output(1) - self.pressure_of_output(0)
 
     def sensor(self, name: str):
-        """The SensorInput called ``name`` ("height", "force"), or None."""
+        """Return the SensorInput called ``name`` ("height", "force"), or None."""
         return next((s for s in self.sensors if s.name == name), None)
 
     @property
@@ -191,22 +196,25 @@ class DeviceProfile:
         return (1 + self.bytesize + (self.parity != "N") + self.stopbits) / self.baud
 
     def inputs(self, sensors: bool = True) -> list:
-        """The input registers a tick reads, as (name, function, register,
-        width): the monitor ("monitor") and, with ``sensors``, each sensor."""
+        """Return the input registers a tick reads, as (name, function, register, width).
+
+        The monitor ("monitor") and, with ``sensors``, each sensor.
+        """
         out = [("monitor", self.in_function, self.in_register, 1)] if self.has_input else []
         if sensors:
             out += [(s.name, s.function, s.register, s.width) for s in self.sensors]
         return out
 
     def exchange_time_s(self, sensors: bool = False, merged: bool = True) -> float:
-        """The RS-485 line's floor for one tick: write the output (8 bytes
-        out, 8 back; 11 out for function 16) and read the inputs (8 bytes
-        out, 5 + 2 per register back, a read per block of contiguous
-        registers of one function, or one a register with ``merged=False``),
-        each frame followed by the 3.5-character silence that ends an RTU
-        frame (1.75 ms fixed above 19200 baud, as the Modbus serial line spec
-        sets; a line's local echo is heard as the request goes, and takes no
-        time of its own). ``sensors``: the rig's sensors too."""
+        """Return the RS-485 line's floor for one tick.
+
+        Write the output (8 bytes out, 8 back; 11 out for function 16) and read the inputs
+        (8 bytes out, 5 + 2 per register back, a read per block of contiguous registers of
+        one function, or one a register with ``merged=False``), each frame followed by the
+        3.5-character silence that ends an RTU frame (1.75 ms fixed above 19200 baud, as
+        the Modbus serial line spec sets; a line's local echo is heard as the request goes,
+        and takes no time of its own). ``sensors``: the rig's sensors too.
+        """
         from .modbus_plan import read_blocks
         reads = read_blocks(self.inputs(sensors), merged)
         write = 11 if self.out_function == 16 else 8
@@ -226,8 +234,10 @@ def _typed(where, value, kind):
 
 
 def _signal_of(o, i, r, check):
-    """The command signal's unit and its (at zero, full scale) from
-    [regulator], and the scale keys of [output] and [input] that go with it."""
+    """Return the command signal's unit and its (at zero, full scale) from [regulator].
+
+    And the scale keys of [output] and [input] that go with it.
+    """
     kinds = [unit for unit, (stem, _) in SIGNALS.items()
              if f"{stem}_full_scale" in r or f"{stem}_at_zero" in r]
     check(len(kinds) == 1, "[regulator] needs volts_full_scale (a 0-10 V or 0.5-4.5 V command) "
@@ -250,8 +260,10 @@ def _signal_of(o, i, r, check):
 
 
 def _check_scalings(o, i, r, check):
-    """The output's and input's counts against the regulator's scale; the
-    signal's unit and span, and the safe counts, checked."""
+    """Return the output's and input's counts against the regulator's scale.
+
+    The signal's unit and span, and the safe counts, checked.
+    """
     unit, key, at_zero, full = _signal_of(o, i, r, check)
     check(0 < o["max_counts"] <= REGISTER_MAX,
           f"output.max_counts = {o['max_counts']}: 1 to {REGISTER_MAX}")
@@ -280,7 +292,7 @@ def _check_scalings(o, i, r, check):
 
 
 def _check_line(m, check):
-    """[module]: the unit id and the serial line's settings."""
+    """Read [module]: the unit id and the serial line's settings."""
     check(1 <= m["unit_id"] <= 247, f"module.unit_id = {m['unit_id']}: 1 to 247")
     check(m["baud"] in BAUDS, f"module.baud = {m['baud']}: one of {BAUDS}")
     check(m.get("parity", "N") in ("N", "E", "O"), f"module.parity = {m.get('parity')!r}: N, E "
@@ -292,8 +304,7 @@ def _check_line(m, check):
 
 
 def _sections(raw, source):
-    """Each known section's keys, typed; InvalidSetting naming an unknown or
-    missing key."""
+    """Each known section's keys, typed; InvalidSetting naming an unknown or missing key."""
     unknown = set(raw) - set(_SCHEMA) - {"inputs"}
     if unknown:
         raise InvalidSetting(f"{source}: unknown section(s) {sorted(unknown)}")
@@ -314,7 +325,7 @@ def _sections(raw, source):
 
 
 def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
-    """A DeviceProfile from a parsed TOML dict; InvalidSetting naming the key."""
+    """Return a DeviceProfile from a parsed TOML dict; InvalidSetting naming the key."""
     got = _sections(raw, source)
     m, o, i, r = (got[s] for s in ("module", "output", "input", "regulator"))
 
@@ -352,9 +363,10 @@ def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
 
 
 def check_reach(profile: DeviceProfile, ceiling_pa: float) -> None:
-    """Refuse a profile whose module cannot command the pressures up to the
-    ceiling, or only in steps coarser than RESOLUTION_FRACTION of it (on
-    output or input); InvalidSetting naming the profile's keys.
+    """Refuse a profile whose module cannot command the pressures up to the ceiling.
+
+    Or only in steps coarser than RESOLUTION_FRACTION of it (on output or input);
+    InvalidSetting naming the profile's keys.
 
     Parameters
     ----------
@@ -384,8 +396,11 @@ def check_reach(profile: DeviceProfile, ceiling_pa: float) -> None:
 
 
 def load_profile(path: str | os.PathLike) -> DeviceProfile:
-    """A device profile file (the shipped generic module's is
-    devices/generic_ao.toml; the command line finds it by name)."""
+    """Load a device profile (a module's register map) from a TOML file.
+
+    Return a device profile file (the shipped generic module's is devices/generic_ao.toml; the
+    command line finds it by name).
+    """
     if path is None:
         raise InvalidSetting("device profile: none given (a register map TOML file, e.g. the "
                              "shipped devices/generic_ao.toml)")
@@ -402,8 +417,10 @@ def load_profile(path: str | os.PathLike) -> DeviceProfile:
 
 def profile_for_options(path: str | os.PathLike,
                         unit_id: int | None) -> tuple[DeviceProfile, int | None]:
-    """The --device-profile FILE and --unit-id N of a command line, checked:
-    (DeviceProfile, unit id or None); InvalidSetting naming the flag."""
+    """Return the --device-profile FILE and --unit-id N of a command line, checked.
+
+    (DeviceProfile, unit id or None); InvalidSetting naming the flag.
+    """
     try:
         device = load_profile(path)
     except InvalidSetting as exc:

@@ -1,5 +1,6 @@
-"""A rig's sensors as a device profile gives them: which of the module's
-input registers holds each, and how its counts become metres or newtons.
+"""A rig's sensors as a device profile gives them.
+
+Which of the module's input registers holds each, and how its counts become metres or newtons.
 
 The same RS-485 analogue module that drives the K8P usually has inputs to
 spare: a height sensor (laser triangulation or an LVDT, 0-10 V) and a load
@@ -93,8 +94,11 @@ class SensorInput:
         return TYPES[self.kind][:2]
 
     def decode(self, registers) -> float:
-        """The raw number (counts, or a float32's value) the ``registers``
-        (16-bit each, in the order read) hold."""
+        """Return the raw number the ``registers`` hold.
+
+        Return the raw number (counts, or a float32's value) the ``registers`` (16-bit
+        each, in the order read) hold.
+        """
         if self.width == 1:
             word = registers[0]
             return word - 0x10000 if self.kind == "int16" and word >= 0x8000 else word
@@ -104,8 +108,7 @@ class SensorInput:
                              data)[0]
 
     def encode(self, raw) -> tuple:
-        """The registers that hold the raw number ``raw`` (what a simulated
-        module serves)."""
+        """Return the registers that hold the raw number ``raw`` (what a simulated module serves)."""
         if self.width == 1:
             return (int(raw) & 0xFFFF,)
         code = {"uint32": ">I", "int32": ">i", "float32": ">f"}[self.kind]
@@ -113,12 +116,14 @@ class SensorInput:
         return (high, low) if self.word_order == "big" else (low, high)
 
     def value(self, counts: float) -> float:
-        """The reading, in the unit, of the raw number ``counts`` (decoded)."""
+        """Return the reading, in the unit, of the raw number ``counts`` (decoded)."""
         return self.offset + self.scale * counts
 
     def counts(self, value: float):
-        """The raw number a reading of ``value`` (in the unit) shows, clipped
-        to the type's range (what a simulated module serves)."""
+        """Return the raw number a reading of ``value`` (in the unit) shows.
+
+        Clipped to the type's range (what a simulated module serves).
+        """
         lo, hi = self.raw_range
         raw = (value - self.offset) / self.scale
         if self.kind == "float32":
@@ -131,13 +136,17 @@ class SensorInput:
         return self.band_counts * abs(self.scale)
 
     def in_range(self, value: float) -> bool:
-        """Whether ``value`` (in the unit) lies inside the sensor's range,
-        widened by its band of noise."""
+        """Whether ``value`` (in the unit) lies inside the sensor's range.
+
+        Widened by its band of noise.
+        """
         return math.isfinite(value) and self.low - self.band <= value <= self.high + self.band
 
     def out_of_range(self, value: float) -> str:
-        """The message for a reading outside the range: the sensor, the
-        value, the range and its band, and the tare it was read after."""
+        """Return the message for a reading outside the range.
+
+        The sensor, the value, the range and its band, and the tare it was read after.
+        """
         tare = f"; tared at {self.tared_counts:.1f} counts (offset {self.offset:.6g} " \
                f"{self.unit})" if self.tared_counts is not None else ""
         return (f"{self.name} sensor: reads {value:.6g} {self.unit}, outside its range "
@@ -146,9 +155,11 @@ class SensorInput:
 
 
 def parse_sensors(raw, source, taken):
-    """The ``[inputs.*]`` tables of a profile, checked: a tuple of
-    SensorInput; InvalidSetting naming the key. taken: the (function,
-    register) pairs the output and the monitor input already use."""
+    """Return the ``[inputs.*]`` tables of a profile, checked.
+
+    A tuple of SensorInput; InvalidSetting naming the key. taken: the (function, register)
+    pairs the output and the monitor input already use.
+    """
     if not isinstance(raw, dict):
         raise InvalidSetting(f"{source}: [inputs] must hold tables [inputs.height], "
                              "[inputs.force]")
@@ -214,7 +225,7 @@ def _sensor(name, unit, given, where):
 
 
 def _check_sensor(values, given, unit, where):
-    """A sensor's keys against each other and its register's range."""
+    """Check a sensor's keys against each other and its register's range."""
     if values["function"] not in (3, 4):
         raise InvalidSetting(f"{where}.function = {values['function']}: 3 (holding) or 4 "
                              "(input registers)")

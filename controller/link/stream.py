@@ -21,8 +21,9 @@ DEVICE_FAULTS = (ProtocolError, serial.SerialException, OSError)
 
 
 class HeightSource:
-    """Plate height over time, linear between the points of a trajectory;
-    call it with a time in s for the height in m.
+    """Plate height over time, linear between the points of a trajectory.
+
+    Call it with a time in s for the height in m.
 
     Parameters
     ----------
@@ -47,12 +48,16 @@ class HeightSource:
         self.duration = float(t[-1])
 
     def __call__(self, t):
+        """Give the height (m) at time ``t`` (s), linear between the samples."""
         return float(np.interp(t, self.t, self.h))
 
     @classmethod
     def from_csv(cls, path):
-        """The trajectory of a CSV file ``path`` with columns ``t_s`` and
-        ``height_mm`` (as ``stream --heights`` reads it)."""
+        """Return the trajectory of a CSV file with columns ``t_s`` and ``height_mm``.
+
+        Return the trajectory of a CSV file ``path`` with columns ``t_s`` and ``height_mm``
+        (as ``stream --heights`` reads it).
+        """
         import io
 
         from membrane.io import TABLE_TEXT_LIMIT, read_limited
@@ -114,10 +119,11 @@ class StreamReport:
 
 
 class ReadbackWatch:
-    """A regulator that does not do what it is told: the pressure read back
-    further than ``tolerance_pa`` from the command, as a first-order output
-    with the regulator's time constant follows it, for longer than
-    ``settle_s`` raises ReadbackFault (the stream vents and stops).
+    """A regulator that does not do what it is told.
+
+    The pressure read back further than ``tolerance_pa`` from the command, as a first-order
+    output with the regulator's time constant follows it, for longer than ``settle_s`` raises
+    ReadbackFault (the stream vents and stops).
 
     Parameters
     ----------
@@ -158,10 +164,12 @@ class ReadbackWatch:
 
 
 class StreamWorld:
-    """What a stream observes (the height trajectory; no force sensor) and
-    logs (every tick sent, with its lateness). A world of another kind (a
-    rig's) names its own ``columns`` and their ``kinds`` (float unless
-    named), observes its own way and logs through ``_record``."""
+    """What a stream observes and logs.
+
+    What a stream observes (the height trajectory; no force sensor) and logs (every tick sent,
+    with its lateness). A world of another kind (a rig's) names its own ``columns`` and their
+    ``kinds`` (float unless named), observes its own way and logs through ``_record``.
+    """
 
     columns = LOG_COLUMNS
     kinds = {"late": bool}
@@ -179,16 +187,24 @@ class StreamWorld:
         self._h = 0.0
 
     def observe(self, k, t):
+        """Give the trajectory's height for tick ``k`` at time ``t``."""
         self._h = self.heights(t)
         return self._h, math.nan
 
     def respond(self, k, t, command, pressure, lateness):
+        """Log tick ``k`` at ``t``.
+
+        ``command`` sent, ``pressure`` read back and the tick's ``lateness``.
+        """
         self._record(t, self._h, command, pressure, lateness,
                      (t, self._h, self.force_n, command, pressure, lateness > 0.0))
 
     def _record(self, t, h, command, pressure, lateness, row):
-        """One tick sent: its row (the columns' values) logged, its lateness
-        counted, the status line and the read-back watch told."""
+        """One tick sent.
+
+        Its row (the columns' values) logged, its lateness counted, the status line and the
+        read-back watch told.
+        """
         self.late += lateness > 0.0
         self.worst = max(self.worst, lateness)
         for name, value in zip(self.columns, row):
@@ -197,16 +213,18 @@ class StreamWorld:
         if self.status is not None and self.n % self.status_every == 0:
             self.status(t, h, command, pressure, self.late)
         if self.watch is not None:
-            self.watch.check(t, command, pressure)
+            # the read-back's own time (a late tick's output had longer to follow)
+            self.watch.check(t + lateness if math.isfinite(lateness) else t, command, pressure)
 
     @classmethod
     def write_empty(cls, path):
-        """A log of this kind of stream with no ticks, its columns and types."""
+        """Return a log of this kind of stream with no ticks, its columns and types."""
         empty = cls.__new__(cls)
         StreamWorld.__init__(empty, None, math.nan, 0)
         empty.log(path)
 
     def log(self, path):
+        """Write the ticks logged to ``path`` (Parquet or CSV by its suffix), atomically."""
         frame = pd.DataFrame({name: self.rows[name][:self.n] for name in self.columns})
         for name, kind in self.kinds.items():
             if kind is str:
@@ -218,15 +236,16 @@ class StreamWorld:
 
 
 def write_empty_log(path):
-    """A log of no ticks, with the log's columns (a stream that stopped before
-    its first tick)."""
+    """Return a log of no ticks, with the log's columns (a stream that stopped before its first tick)."""
     StreamWorld.write_empty(path)
 
 
 def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,
                vent_at_end=True, clock=time.perf_counter, max_gap_s=None, status=None):
-    """Stream p0 = controller.pressure(h(t), F) through the setpoint chain to
-    the driver at rate_hz for the trajectory's duration; log every tick sent.
+    """Stream the table's pressure for a height trajectory to a driver.
+
+    Stream p0 = controller.pressure(h(t), F) through the setpoint chain to the driver at
+    rate_hz for the trajectory's duration; log every tick sent.
 
     A tick is late when its exchange ends after its period; a tick whose
     period has already gone by (a hiccup) is skipped, never sent late, and
@@ -279,7 +298,7 @@ def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_p
 
 
 def readback_watch(driver):
-    """The ReadbackWatch of a driver's regulator profile (None without one)."""
+    """Return the ReadbackWatch of a driver's regulator profile (None without one)."""
     profile = getattr(driver, "profile", None)
     return None if profile is None else ReadbackWatch(
         profile.readback_tolerance_pa, profile.settling_time_s, profile.response_time_s)
@@ -287,10 +306,11 @@ def readback_watch(driver):
 
 def drive(driver, law, world, n, rate_hz, log_path, vent_at_end=True, clock=time.perf_counter,
           max_gap_s=None):
-    """Run ``n`` ticks of ``law`` on ``driver`` at ``rate_hz``, ``world``
-    observing and logging (``n``, ``late``, ``worst``, ``log(path)``): the
-    one way a stream ends, vented and logged, whichever way it ends (see
-    :func:`run_stream`)."""
+    """Run ``n`` ticks of ``law`` on ``driver`` at ``rate_hz``.
+
+    ``world`` observing and logging (``n``, ``late``, ``worst``, ``log(path)``): the one way a
+    stream ends, vented and logged, whichever way it ends (see :func:`run_stream`).
+    """
     period = 1.0 / rate_hz
     profile = getattr(driver, "profile", None)
     if max_gap_s is None and profile is not None:

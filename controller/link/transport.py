@@ -19,8 +19,11 @@ IN_USE = ("in use by another program (another stream?): a regulator takes comman
 
 
 def port_in_use(url):
-    """True if the device path url is locked by another process (the flock
-    that pyserial's exclusive open takes)."""
+    """Return True if the device path ``url`` is locked by another process.
+
+    Return True if the device path url is locked by another process (the flock that pyserial's
+    exclusive open takes).
+    """
     if "://" in url:
         return False
     try:
@@ -77,8 +80,11 @@ class SerialTransport:
             raise PortVanished(f"port {self.url!r} vanished while writing: {exc}") from None
 
     def read_available(self, timeout_s):
-        """Bytes that arrive within timeout_s (s; returns as soon as any do,
-        b"" if none); PortVanished if the port has gone."""
+        """Return the bytes that arrive within ``timeout_s``.
+
+        Bytes that arrive within timeout_s (s; returns as soon as any do, b"" if none);
+        PortVanished if the port has gone.
+        """
         try:
             self.port.timeout = max(timeout_s, 0.0)
             first = self.port.read(1)
@@ -99,7 +105,9 @@ class SerialTransport:
             pass
 
     def __enter__(self):
+        """Enter the transport's context; leaving it closes the port."""
         return self
 
     def __exit__(self, *exc):
+        """Close the port, whatever ended the block (``exc``)."""
         self.close()

@@ -1,5 +1,6 @@
-"""Effects a scene can switch on. An effect that is not named is not built:
-no object, no random generator, no draws, no cost.
+"""Effects a scene can switch on.
+
+An effect that is not named is not built: no object, no random generator, no draws, no cost.
 
 Each effect has its own random generator, seeded from the scene's seed and
 the effect's name, so switching one effect on never changes another's draws.
@@ -63,6 +64,8 @@ UNIT_MAX = {"Pa": 100e3, "s": 60.0, "m": 0.02, "N": 20.0, "-": 10.0, "Hz": 1e3,
 
 
 class Effect:
+    """Base of the effects: parameters with their defaults, units and notes, and the stage."""
+
     params = {}  # name -> (default, unit, note)
     positive = ()  # parameters that must be > 0 (not only >= 0)
     stage = None
@@ -72,6 +75,10 @@ class Effect:
 
     @classmethod
     def check(cls, name, given, error):
+        """Give an effect's parameters, defaults filled in.
+
+        ``name``'s parameters from ``given``; a bad one raises ``error`` naming it.
+        """
         extra = set(given) - set(cls.params)
         if extra:
             raise error(f"effects.{name}.{sorted(extra)[0]}: unknown parameter; known: "
@@ -98,6 +105,7 @@ class Effect:
 
 class Lag(Effect):
     """Regulator response lag, first order."""
+
     stage = "regulator"
     profile_field = ("response_time_s", "time_constant_s")
     params = {"time_constant_s": (0.030, "s", "assumed, as the K8P profile")}
@@ -106,6 +114,7 @@ class Lag(Effect):
 
 class DeadBand(Effect):
     """Regulator dead band: no correction while |command - output| is below it."""
+
     stage = "regulator"
     profile_field = ("dead_band_pa", "width_pa")
     params = {"width_pa": (100.0, "Pa", "assumed, as the K8P profile")}
@@ -113,14 +122,19 @@ class DeadBand(Effect):
 
 class Hysteresis(Effect):
     """Regulator hysteresis: the command acts through a play of this width."""
+
     stage = "regulator"
     profile_field = ("hysteresis_pa", "width_pa")
     params = {"width_pa": (200.0, "Pa", "assumed, as the K8P profile")}
 
 
 class Repeatability(Effect):
-    """Regulator repeatability: each new command settles with an offset drawn
-    from N(0, sd_pa) (the regulator model's own generator)."""
+    """Regulator repeatability.
+
+    Each new command settles with an offset drawn from N(0, sd_pa) (the regulator model's own
+    generator).
+    """
+
     stage = "regulator"
     profile_field = ("repeatability_pa", "sd_pa")
     params = {"sd_pa": (50.0, "Pa", "assumed, as the K8P profile")}
@@ -128,18 +142,21 @@ class Repeatability(Effect):
 
 class Resolution(Effect):
     """Regulator command resolution (quantisation)."""
+
     params = {"step_pa": (100e3 / 4096, "Pa", "assumed, 12 bits of 100 kPa")}
     positive = ("step_pa",)
     stage = "command"
 
     @staticmethod
     def chain_stage(params, ceiling_pa):
+        """Give the setpoint-chain stage of ``params`` below ``ceiling_pa``."""
         from ..control.setpoints import Quantiser
         return Quantiser(params["step_pa"], ceiling=ceiling_pa)
 
 
 class SupplyNoise(Effect):
     """Supply pressure ripple (sinusoid) and noise on the regulated output."""
+
     stage = "supply"
     params = {"sigma_pa": (20.0, "Pa", "assumed"), "ripple_pa": (0.0, "Pa", "assumed"),
               "ripple_hz": (2.0, "Hz", "assumed, compressor cycling")}
@@ -149,12 +166,14 @@ class SupplyNoise(Effect):
         self.p, self.rng = p, rng
 
     def __call__(self, t):
+        """Give the supply's deviation (Pa) at time ``t``."""
         ripple = self.p["ripple_pa"] * math.sin(2 * math.pi * self.p["ripple_hz"] * t)
         return ripple + self.rng.normal(0.0, self.p["sigma_pa"])
 
 
 class SerialLatency(Effect):
     """Delay between sending a command and the regulator applying it."""
+
     stage = "link"
     in_process_only = ("over a pseudo-terminal the latency is the real link's; it cannot be "
                        "simulated there")
@@ -164,11 +183,13 @@ class SerialLatency(Effect):
         self.p, self.rng = p, rng
 
     def __call__(self):
+        """Draw the next command's latency, in s."""
         return max(0.0, self.rng.normal(self.p["mean_s"], self.p["jitter_s"]))
 
 
 class PositionNoise(Effect):
     """Noise of the plate height the controller sees (NDI Aurora-like)."""
+
     stage = "height_sensor"
     params = {"sigma_m": (0.1e-3, "m", "assumed: of the order of an Aurora's 0.5 mm RMS, "
                                          "filtered")}
@@ -177,11 +198,13 @@ class PositionNoise(Effect):
         self.p, self.rng = p, rng
 
     def __call__(self):
+        """Draw the next height reading's error, in m."""
         return self.rng.normal(0.0, self.p["sigma_m"])
 
 
 class ForceNoise(Effect):
     """Noise of the force sensor (IIT FT17-like)."""
+
     stage = "force_sensor"
     params = {"sigma_n": (0.02, "N", "assumed")}
 
@@ -189,6 +212,7 @@ class ForceNoise(Effect):
         self.p, self.rng = p, rng
 
     def __call__(self):
+        """Draw the next force reading's error, in N."""
         return self.rng.normal(0.0, self.p["sigma_n"])
 
 
@@ -204,7 +228,9 @@ class PlateFriction(Effect):
     partial sticking is not modelled). Where a branch has no full-slip state
     (outward friction holding a wide contact disc: it sticks), the force of
     the frictionless plate stands in for it (assumed: the sticking disc's
-    force lies between the branches)."""
+    force lies between the branches).
+    """
+
     stage = "plant"
     params = {
         "mu": (0.15, "-", "assumed: silicone on a smooth plate with a lubricant film; dry "
@@ -217,16 +243,20 @@ class PlateFriction(Effect):
 
     @staticmethod
     def plant(params, membrane):
+        """Give the plant with friction for ``params`` on ``membrane``."""
         from .friction import FrictionPlant
         return FrictionPlant(membrane, params["mu"], params["stick_m"])
 
 
 class PneumaticsEffect(Effect):
-    """The output's response from the air's mass balance
-    (controller/plant/pneumatics.py) in place of the assumed first-order
-    lag: the valve's ISO 6358 flow paths and pressure loop, the tubing's dead
-    volume and the membrane's own volume at the plate's height. Defaults: the
-    shipped devices/pneumatics_k8p.toml's (every one assumed)."""
+    """The output's response from the air's mass balance, in place of the lag.
+
+    The output's response from the air's mass balance (controller/plant/pneumatics.py) in place
+    of the assumed first-order lag: the valve's ISO 6358 flow paths and pressure loop, the
+    tubing's dead volume and the membrane's own volume at the plate's height. Defaults: the
+    shipped devices/pneumatics_k8p.toml's (every one assumed).
+    """
+
     stage = "pneumatics"
     replaces = ("lag",)
     in_process_only = "simulated in-process only"
@@ -244,6 +274,10 @@ class PneumaticsEffect(Effect):
 
     @classmethod
     def check(cls, name, given, error):
+        """Give an effect's parameters, checked as a plant.
+
+        ``name``'s parameters from ``given``; a bad one raises ``error`` naming it.
+        """
         out = super().check(name, given, error)
         from .pneumatics import PneumaticParameters
         try:

@@ -1,6 +1,8 @@
-"""The replay's plant: the force the membrane exerts at the plate's actual
-height and the regulator's actual pressure (Membrane.force_for), with or
-without friction at the plate."""
+"""The replay's plant.
+
+The force the membrane exerts at the plate's actual height and the regulator's actual pressure
+(Membrane.force_for), with or without friction at the plate.
+"""
 from membrane import NoEquilibriumError, SlidingFriction
 
 
@@ -12,16 +14,19 @@ class FrictionlessPlant:
         self.guess = None
 
     def force(self, h, p):
+        """Give the force (N) the sheet exerts at height ``h`` (m) under pressure ``p`` (Pa)."""
         eq = self.membrane.force_for(h, p, guess=self.guess)
         self.guess = eq if eq.in_contact else None
         return eq.force
 
 
 class PlateHeightPlant:
-    """The frictionless plant driven by the plate's height (a scene's
-    [control] height = "plate"): the state whose plate sits at h_plate at
-    pressure p, by the fixed point h0 = h_plate + (h0 - plate_height)(h0) on
-    the model's own states, warm from the last tick (2 to 3 solves a tick)."""
+    """The frictionless plant driven by the plate's height (a scene's [control] height = "plate").
+
+    The state whose plate sits at h_plate at pressure p, by the fixed point h0 = h_plate + (h0
+    - plate_height)(h0) on the model's own states, warm from the last tick (2 to 3 solves a
+    tick).
+    """
 
     TOL = 1e-12  # m
     ITERATIONS = 30
@@ -31,6 +36,7 @@ class PlateHeightPlant:
         self.offset = 0.0
 
     def force(self, h_plate, p):
+        """Give the force (N) with the plate at ``h_plate`` (m) under pressure ``p`` (Pa)."""
         h = h_plate + self.offset
         for _ in range(self.ITERATIONS):
             eq = self.inner.membrane.force_for(h, p, guess=self.inner.guess)
@@ -44,12 +50,13 @@ class PlateHeightPlant:
 
 
 class FrictionPlant:
-    """Coulomb friction at the plate, in full slip on the branch of the
-    present sense of sliding (effects.PlateFriction states the rules): +1
-    outward while the plate rises, -1 inward while it falls, outward before
-    the first move (the sheet was inflated to get there). At a reversal the
-    force passes linearly from the old branch to the new over stick_m of
-    travel."""
+    """Coulomb friction at the plate, in full slip.
+
+    Coulomb friction at the plate, in full slip on the branch of the present sense of sliding
+    (effects.PlateFriction states the rules): +1 outward while the plate rises, -1 inward while
+    it falls, outward before the first move (the sheet was inflated to get there). At a
+    reversal the force passes linearly from the old branch to the new over stick_m of travel.
+    """
 
     def __init__(self, membrane, mu, stick_m):
         self.stick_m = stick_m
@@ -63,6 +70,7 @@ class FrictionPlant:
         self.stuck = 0  # ticks on which a branch had no full-slip state
 
     def branch_force(self, sense, h, p):
+        """Give the force (N) on the full-slip branch ``sense`` at ``h`` (m) and ``p`` (Pa)."""
         try:
             return self.branches[sense].force(h, p)
         except NoEquilibriumError:  # no full slip there: the disc sticks
@@ -71,6 +79,7 @@ class FrictionPlant:
             return self.frictionless.force(h, p)
 
     def force(self, h, p):
+        """Give the force (N) at ``h`` (m) and ``p`` (Pa), following the sense of sliding."""
         if self.h_prev is not None and h != self.h_prev:
             sense = 1 if h > self.h_prev else -1
             if sense != self.sense:

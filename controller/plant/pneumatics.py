@@ -1,9 +1,9 @@
-"""The pressure's response from the air's mass balance (issue 29): the
-regulator as a proportional valve with its own pressure loop, filling the
-chamber from the supply and exhausting it to the atmosphere through flow
-paths rated as ISO 6358 rates them, into a chamber that is the tubing's dead
-volume plus the membrane's own volume V(p, h0) or V(p, F), which the model
-computes.
+"""The pressure's response from the air's mass balance (issue 29).
+
+The regulator as a proportional valve with its own pressure loop, filling the chamber from the
+supply and exhausting it to the atmosphere through flow paths rated as ISO 6358 rates them, into a
+chamber that is the tubing's dead volume plus the membrane's own volume V(p, h0) or V(p, F), which
+the model computes.
 
 Flow (ISO 6358-1:2013, the mass flow through a component of sonic
 conductance C and critical pressure ratio b, upstream P1 absolute,
@@ -106,9 +106,12 @@ class PneumaticParameters:
 
 
 def iso6358_flow(conductance, critical_ratio, p_up, p_down, t_up=T0):
-    """kg/s through a path of sonic conductance ``conductance`` (m^3/(s Pa))
-    and critical ratio ``critical_ratio`` from ``p_up`` to ``p_down`` (Pa,
-    absolute; 0 if p_down >= p_up), laminar above LAMINAR_RATIO."""
+    """Give the mass flow, in kg/s, through an ISO 6358 flow path.
+
+    kg/s through a path of sonic conductance ``conductance`` (m^3/(s Pa)) and critical ratio
+    ``critical_ratio`` from ``p_up`` to ``p_down`` (Pa, absolute; 0 if p_down >= p_up), laminar
+    above LAMINAR_RATIO.
+    """
     if p_up <= p_down or p_up <= 0.0:
         return 0.0
     full = conductance * RHO0 * p_up * math.sqrt(T0 / t_up)
@@ -168,8 +171,11 @@ class Pneumatics:
         self.max_substeps = None  # past this many, SubstepBudget (None: no limit)
 
     def flows(self, p, p_set):
-        """(kg/s in from the supply, kg/s out to the atmosphere) at gauge
-        pressure ``p`` with setpoint ``p_set``."""
+        """Give the mass flows in from the supply and out to the atmosphere.
+
+        (kg/s in from the supply, kg/s out to the atmosphere) at gauge pressure ``p`` with
+        setpoint ``p_set``.
+        """
         par = self.par
         if abs(p_set - p) <= self.dead_band_pa:
             return 0.0, 0.0
@@ -194,9 +200,11 @@ class Pneumatics:
         return dp, q_in, q_out
 
     def local_time_constant(self, p, p_set, h=None, rate=None):
-        """s, the chamber's response to its valve here: its capacity over
-        the flow's slope in pressure (a step's resolution scale). rate: dp/dt
-        at ``p`` with the plate still, where the caller has it already."""
+        """s, the chamber's response to its valve here.
+
+        Its capacity over the flow's slope in pressure (a step's resolution scale). rate:
+        dp/dt at ``p`` with the plate still, where the caller has it already.
+        """
         dp = max(1.0, 1e-4 * abs(p) + 1.0)
         a = self._rates(p, p_set, h, 0.0)[0] if rate is None else rate
         b = self._rates(p + dp, p_set, h, 0.0)[0]
@@ -204,14 +212,17 @@ class Pneumatics:
         return 1.0 / slope if slope > 0.0 else math.inf
 
     def advance(self, p_set, dt, h=None, dh_dt=0.0, fast=False):
-        """Integrate ``dt`` s toward setpoint ``p_set`` (Pa gauge) with the
-        plate at ``h`` moving at ``dh_dt``; the gauge pressure at the end.
+        """Integrate ``dt`` seconds toward the setpoint ``p_set``.
+
+        Integrate ``dt`` s toward setpoint ``p_set`` (Pa gauge) with the plate at ``h``
+        moving at ``dh_dt``; the gauge pressure at the end.
 
         fast: where the valve is off its stops (inside its proportional band)
         one exponential step of the balance linearised there takes the rest
         of ``dt`` (exact for a linear plant, stable at any step: the replay's
         ticks); RK4 substeps elsewhere. The default integrates everything in
-        RK4 substeps (``step``: the mass balance to 1e-6)."""
+        RK4 substeps (``step``: the mass balance to 1e-6).
+        """
         if fast:
             return self._advance_fast(p_set, dt, h, dh_dt)
         t = 0.0
@@ -267,7 +278,7 @@ class Pneumatics:
         self.peak_flow = max(self.peak_flow, i1, o1, i4, o4)
 
     def gas_mass(self, h=None):
-        """kg of air in the chamber now (at its temperature)."""
+        """Kg of air in the chamber now (at its temperature)."""
         v, _, _ = self.volume(self.p, h)
         return (self.p + P_ATM) * (self.dead + v) / (R_AIR * self.par.temperature_k)
 
@@ -277,13 +288,14 @@ class Pneumatics:
         return self.dead + v + self.par.polytropic_index * (p + P_ATM) * dv_dp
 
     def time_constant(self, p_op, h=None, side="fill"):
-        """s, the first-order time constant of small steps about gauge
-        pressure ``p_op``: the chamber's capacity (V + n P dV/dp) over n R T
-        times the valve's flow gain, the flow of the path that moves the air
-        (``side``: "fill", the supply path, for a step up; "exhaust", to the
-        atmosphere, for a step down) over the proportional band. inf where
-        that path passes nothing at ``p_op`` (the exhaust at 0 gauge, the
-        supply at its own pressure): no exponential approach there."""
+        """s, the first-order time constant of small steps about gauge pressure ``p_op``.
+
+        The chamber's capacity (V + n P dV/dp) over n R T times the valve's flow gain, the
+        flow of the path that moves the air (``side``: "fill", the supply path, for a step
+        up; "exhaust", to the atmosphere, for a step down) over the proportional band. inf
+        where that path passes nothing at ``p_op`` (the exhaust at 0 gauge, the supply at
+        its own pressure): no exponential approach there.
+        """
         par = self.par
         P = p_op + P_ATM
         if side == "fill":
@@ -298,11 +310,12 @@ class Pneumatics:
 
 
 class MembraneVolume:
-    """The membrane's enclosed volume as the chamber sees it, tabulated in
-    pressure for a plate held at ``height_m`` or a free plate under
-    ``force_n``: V(p) on a grid from 0 to ``p_max_pa``, between nodes a
-    cubic spline (scipy's, not-a-knot), whose derivative is continuous: the
-    balance's dV/dp then has no jumps for the integrator to step across.
+    """The membrane's enclosed volume as the chamber sees it.
+
+    Tabulated in pressure for a plate held at ``height_m`` or a free plate under ``force_n``:
+    V(p) on a grid from 0 to ``p_max_pa``, between nodes a cubic spline (scipy's, not-a-knot),
+    whose derivative is continuous: the balance's dV/dp then has no jumps for the integrator to
+    step across.
 
     Parameters
     ----------
@@ -338,6 +351,7 @@ class MembraneVolume:
         return membrane.solve(p, force_n).volume
 
     def __call__(self, p_gauge, h=None):
+        """Give the membrane's volume (m^3) at gauge pressure ``p_gauge``, free or at ``h``."""
         p = min(max(p_gauge, 0.0), self.p[-1])
         if p < self.lift:  # the free plate not yet lifted: the sheet lies flat
             return 0.0, 0.0, 0.0
@@ -345,10 +359,11 @@ class MembraneVolume:
 
 
 class MembraneVolumeMap:
-    """The membrane's volume over pressure and the held plate's height, for a
-    plate that moves (a replay's stage): V(p, h0) on a grid, a bicubic
-    spline between nodes (scipy's RectBivariateSpline), with dV/dp and
-    dV/dh (the stage pumps air too). Outside the grid, its edge.
+    """The membrane's volume over pressure and the held plate's height.
+
+    For a plate that moves (a replay's stage): V(p, h0) on a grid, a bicubic spline between
+    nodes (scipy's RectBivariateSpline), with dV/dp and dV/dh (the stage pumps air too).
+    Outside the grid, its edge.
 
     Parameters
     ----------
@@ -374,6 +389,7 @@ class MembraneVolumeMap:
         self.spline = RectBivariateSpline(self.p, self.h, v)
 
     def __call__(self, p_gauge, h):
+        """Give the membrane's volume (m^3) at ``p_gauge`` with the plate at ``h``."""
         p = min(max(p_gauge, self.p[0]), self.p[-1])
         h = min(max(h, self.h[0]), self.h[-1])
         return (float(self.spline(p, h)[0, 0]), float(self.spline(p, h, dx=1)[0, 0]),

@@ -1,8 +1,9 @@
-"""A setpoint step through the pneumatic plant (``cli.py step``): the
-pressure, the force (plate held) or the height (plate free), the air moved
-and the peak flow, sampled in time; the 10-90 % transition (a rise for a
-step up, a fall for a step down) and the settling (2 %) times, each measured
-against the step's target (not where the run happened to stop)."""
+"""A setpoint step through the pneumatic plant (``cli.py step``).
+
+The pressure, the force (plate held) or the height (plate free), the air moved and the peak flow,
+sampled in time; the 10-90 % transition (a rise for a step up, a fall for a step down) and the
+settling (2 %) times, each measured against the step's target (not where the run happened to stop).
+"""
 import math
 from dataclasses import dataclass
 
@@ -42,10 +43,12 @@ class StepResponse:
         return "rise" if self.p_to > self.p_from else "fall"
 
     def summary(self):
-        """The JSON keys of ``step --json``: the transition time under its
-        direction's name (``pressure_rise_s`` or ``pressure_fall_s``), each
-        figure measured against the target; time constants of both sides
-        (null where that side passes nothing at the target)."""
+        """Return the JSON keys of ``step --json``.
+
+        The transition time under its direction's name (``pressure_rise_s`` or
+        ``pressure_fall_s``), each figure measured against the target; time constants of
+        both sides (null where that side passes nothing at the target).
+        """
         name, way = self.output_name, self.direction
         unit = "n" if name == "force" else "m"
         pressure = rise_time(self.t, self.pressure, self.p_to)
@@ -74,9 +77,11 @@ def _finite(value):
 
 
 def rise_time(t, y, target=None):
-    """s from 10 % to 90 % of the way from y[0] to ``target`` (default
-    y[-1]; either sense), each crossing interpolated between its samples;
-    None for no change, or if the 90 % is never reached."""
+    """S from 10 % to 90 % of the way from y[0] to ``target`` (default y[-1]; either sense).
+
+    Each crossing interpolated between its samples; None for no change, or if the 90 % is never
+    reached.
+    """
     end = y[-1] if target is None else target
     span = end - y[0]
     if span == 0.0:
@@ -95,8 +100,10 @@ def rise_time(t, y, target=None):
 
 
 def settle_time(t, y, band, target=None):
-    """s until y stays within ``band`` of the step of ``target`` (default
-    y[-1]); None if the last sample is outside (not settled)."""
+    """S until y stays within ``band`` of the step of ``target`` (default y[-1]).
+
+    None if the last sample is outside (not settled).
+    """
     end = y[-1] if target is None else target
     span = abs(end - y[0])
     if span == 0.0:
@@ -110,11 +117,13 @@ def settle_time(t, y, band, target=None):
 
 def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=None,
                   band=0.02, samples_per_tau=50, max_taus=400, volume=None):
-    """The step from gauge pressure ``p_from`` to ``p_to`` (Pa) with the
-    plate held at ``height_m`` or free under ``force_n``: the chamber starts
-    settled at p_from; sampled every time constant / samples_per_tau until
-    the pressure, and the force or height, have settled within ``band``
-    for as long again, or ``max_taus`` time constants."""
+    """Return a pressure step's response through the pneumatic plant.
+
+    Return the step from gauge pressure ``p_from`` to ``p_to`` (Pa) with the plate held at
+    ``height_m`` or free under ``force_n``: the chamber starts settled at p_from; sampled every
+    time constant / samples_per_tau until the pressure, and the force or height, have settled
+    within ``band`` for as long again, or ``max_taus`` time constants.
+    """
     par = parameters.check()
     if p_to >= par.supply_kpa * 1e3:
         raise ValueError(f"supply_kpa = {par.supply_kpa:g}: at or below the step's target "
@@ -182,15 +191,18 @@ def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=Non
 
 
 def _gas(plant, p, h):
-    """kg of air in the chamber at gauge pressure ``p`` (at its temperature)."""
+    """Kg of air in the chamber at gauge pressure ``p`` (at its temperature)."""
     v, _, _ = plant.volume(p, h)
     return (p + P_ATM) * (plant.dead + v) / (R_AIR * plant.par.temperature_k)
 
 
 def force_rise_s(membrane, parameters, height_m, force_n):
-    """s, the 10-90 % rise of the force when the setpoint steps from the
-    pressure at which the sheet just touches the plate held at ``height_m``
-    (0 N) to the one that holds ``force_n`` there (``design --rise-ms``)."""
+    """Give the 10-90 % rise time of the force for a touch-to-hold step.
+
+    s, the 10-90 % rise of the force when the setpoint steps from the pressure at which the
+    sheet just touches the plate held at ``height_m`` (0 N) to the one that holds ``force_n``
+    there (``design --rise-ms``).
+    """
     p0 = membrane.pressure_for(height_m, 0.0).pressure
     p1 = membrane.pressure_for(height_m, force_n).pressure
     return step_response(membrane, parameters, p0, p1, height_m=height_m).summary()[

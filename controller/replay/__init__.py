@@ -1,5 +1,7 @@
-"""The replay of the paper's Experiment 2 from a TOML scene: scenes, effects
-by stage, the membrane as the plant, the run and its summary."""
+"""The replay of the paper's Experiment 2 from a TOML scene.
+
+Scenes, effects by stage, the membrane as the plant, the run and its summary.
+"""
 from membrane.exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {

@@ -1,11 +1,11 @@
-"""A scene turned into the objects that run it, in one place: the membrane,
-the table and its controller (checked to cover the scene), the regulator's
-profile and the effects that act on it, the setpoint chain, the random
-effects by the stage of the loop they act at, the plant, and one control
-law per target with its gains. A replay (``run.py``), a scene streamed over
-the wire (``wire.py``), the rig simulator (``rig.py``), campaigns and the
-command line all build what they need here; the default gains and the
-effects' wiring exist once.
+"""A scene turned into the objects that run it, in one place.
+
+The membrane, the table and its controller (checked to cover the scene), the regulator's profile
+and the effects that act on it, the setpoint chain, the random effects by the stage of the loop
+they act at, the plant, and one control law per target with its gains. A replay (``run.py``), a
+scene streamed over the wire (``scene_on_rig.py``), the rig simulator (``rig.py``), campaigns and
+the command line all build what they need here; the default gains and the effects' wiring exist
+once.
 """
 from __future__ import annotations
 
@@ -26,9 +26,10 @@ CEILING_PA = 20e3  # the replay's safety ceiling, as streaming's default
 
 
 def scene_table(scene, membrane, table=None):
-    """The controller's table: ``table`` (a path) if given, else the scene's
-    ``[membrane] table``; loaded for the scene's membrane (rescaled or
-    refused).
+    """Return the controller's table.
+
+    ``table`` (a path) if given, else the scene's ``[membrane] table``; loaded for the scene's
+    membrane (rescaled or refused).
 
     Parameters
     ----------
@@ -53,8 +54,11 @@ def scene_table(scene, membrane, table=None):
 
 
 def scene_controller(scene, membrane, table=None):
-    """The table's ForceController for the scene's heights (what a height
-    means: ``[control] height``), checked to reach every target."""
+    """Return the table's ForceController for the scene's heights.
+
+    Return the table's ForceController for the scene's heights (what a height means:
+    ``[control] height``), checked to reach every target.
+    """
     fc = ForceController(scene_table(scene, membrane, table), height=scene.control.height)
     check_targets(scene, fc)
     return fc
@@ -74,8 +78,11 @@ def check_targets(scene, fc):
 
 
 def check_trajectory(scene, fc, h_pts):
-    """The plate's path inside the heights the table answers for (as stream
-    refuses heights outside it); sensor noise past an edge is clamped there."""
+    """Check the plate's path lies inside the heights the table answers for.
+
+    Return the plate's path inside the heights the table answers for (as stream refuses heights
+    outside it); sensor noise past an edge is clamped there.
+    """
     lo, hi = fc.query_range
     low, high = float(min(h_pts)), float(max(h_pts))
     slack = 1e-9 * max(hi, 1e-3)
@@ -89,8 +96,11 @@ def check_trajectory(scene, fc, h_pts):
 
 
 def regulator_of(scene, base=K8P):
-    """(the regulator's profile with the scene's regulator effects' values,
-    the names of those effects)."""
+    """Return the regulator's profile with the scene's regulator effects, and their names.
+
+    Return (the regulator's profile with the scene's regulator effects' values, the names of
+    those effects).
+    """
     profile = base
     effects = []
     for name, params in scene.effects.items():
@@ -103,8 +113,11 @@ def regulator_of(scene, base=K8P):
 
 
 def replay_chain(scene, profile):
-    """The setpoint chain of a replay: the ceiling, the device's range, and
-    the scene's command-stage effects (dead band, resolution)."""
+    """Return the setpoint chain of a replay.
+
+    The ceiling, the device's range, and the scene's command-stage effects (dead band,
+    resolution).
+    """
     stages = [SafetyCeiling(CEILING_PA), DeviceRange(0.0, profile.full_scale_pa)]
     for name, params in scene.effects.items():
         if EFFECTS[name].stage == "command":
@@ -114,8 +127,10 @@ def replay_chain(scene, profile):
 
 @dataclasses.dataclass
 class StageEffects:
-    """The scene's random effects, each where it acts: a draw at the height
-    sensor, the force sensor, the supply, the link (None where off)."""
+    """The scene's random effects, each where it acts.
+
+    A draw at the height sensor, the force sensor, the supply, the link (None where off).
+    """
 
     height_sensor: object = None
     force_sensor: object = None
@@ -124,15 +139,17 @@ class StageEffects:
 
 
 def build_effects(scene):
-    """{name: instance} of the scene's random effects only, each with its own
-    generator (seeded from the scene's seed and its name): an effect that
-    draws nothing makes no generator."""
+    """{name: instance} of the scene's random effects only.
+
+    Each with its own generator (seeded from the scene's seed and its name): an effect that
+    draws nothing makes no generator.
+    """
     return {name: EFFECTS[name](params, effect_rng(scene.run.seed, name))
             for name, params in scene.effects.items() if "__init__" in EFFECTS[name].__dict__}
 
 
 def stage_effects(scene):
-    """The scene's random effects by the stage they act at."""
+    """Return the scene's random effects by the stage they act at."""
     out = StageEffects()
     for name, effect in build_effects(scene).items():
         setattr(out, EFFECTS[name].stage, effect)
@@ -140,9 +157,11 @@ def stage_effects(scene):
 
 
 def scene_plant(scene, membrane):
-    """A fresh plant as the scene's effects call for it: the membrane as it
-    is, or with friction at the plate (plate_friction); driven by the
-    plate's height with ``[control] height = "plate"``."""
+    """Return a fresh plant as the scene's effects call for it.
+
+    The membrane as it is, or with friction at the plate (plate_friction); driven by the
+    plate's height with ``[control] height = "plate"``.
+    """
     if scene.control.height == "plate":  # (the scene refuses it with plate_friction)
         return PlateHeightPlant(membrane)
     for name, params in scene.effects.items():
@@ -152,8 +171,10 @@ def scene_plant(scene, membrane):
 
 
 def feed_forward(scene, membrane, fc, log=print):
-    """The law's feed-forward: the table, or with ``[control]
-    friction_feedforward`` the friction-aware one."""
+    """Return the law's feed-forward.
+
+    The table, or with ``[control] friction_feedforward`` the friction-aware one.
+    """
     if not scene.control.friction_feedforward:
         return fc
     from ..control.friction_feedforward import FrictionFeedForward
@@ -161,16 +182,17 @@ def feed_forward(scene, membrane, fc, log=print):
 
 
 def operating_height(fc, h_pts):
-    """m, where the default gains are derived: the trajectory's middle
-    height, inside the table."""
+    """m, where the default gains are derived: the trajectory's middle height, inside the table."""
     lo, hi = fc.query_range
     return min(max(0.5 * (float(min(h_pts)) + float(max(h_pts))), lo), hi)
 
 
 def closed_loop_gains(fc, height_m, force_n, lag_s, period_s, kp=None, ki=None):
-    """(kp Pa/N, ki Pa/(N s)): those given, the others derived at the
-    operating point from the table's slope, the regulator's lag and one tick
-    of measurement delay (law.default_gains)."""
+    """(kp Pa/N, ki Pa/(N s)).
+
+    Those given, the others derived at the operating point from the table's slope, the
+    regulator's lag and one tick of measurement delay (law.default_gains).
+    """
     if kp is None or ki is None:
         kp_d, ki_d = default_gains(fc, height_m, force_n, lag_s, period_s)
         kp = kp_d if kp is None else kp
@@ -179,9 +201,11 @@ def closed_loop_gains(fc, height_m, force_n, lag_s, period_s, kp=None, ki=None):
 
 
 def scene_law(scene, feed, fc, chain, force_n, profile, h_pts, period):
-    """The scene's control law for one target: open loop, or closed loop
-    with the scene's gains or ones derived at the operating point (the
-    trajectory's middle height, the target force)."""
+    """Return the scene's control law for one target.
+
+    Open loop, or closed loop with the scene's gains or ones derived at the operating point
+    (the trajectory's middle height, the target force).
+    """
     c = scene.control
     if c.mode == "open-loop":
         return OpenLoop(feed, chain, force_n)
@@ -191,10 +215,12 @@ def scene_law(scene, feed, fc, chain, force_n, profile, h_pts, period):
 
 
 def scene_pneumatics(scene, volume, fc, force_n, h_pts, profile, reg_effects):
-    """(a fresh Pneumatics plant of effects.pneumatics into ``volume``, the
-    membrane's over the trajectory's heights, and the profile whose response
-    time is the plant's linear time constant at the operating point, for the
-    default gains)."""
+    """Return the pneumatic plant of the scene and the profile for the default gains.
+
+    Return (a fresh Pneumatics plant of effects.pneumatics into ``volume``, the membrane's over
+    the trajectory's heights, and the profile whose response time is the plant's linear time
+    constant at the operating point, for the default gains).
+    """
     from ..plant.pneumatics import PneumaticParameters, Pneumatics
     plant = Pneumatics(PneumaticParameters(**scene.effect("pneumatics")), volume)
     plant.dead_band_pa = regulator_figures(profile, reg_effects)["dead_band_pa"]

@@ -1,4 +1,6 @@
-"""Campaigns: many replays of one scene (issue 28). A campaign (TOML):
+"""Campaigns: many replays of one scene.
+
+A campaign (TOML):
 
     scene = "scenes/exp2_paper.toml"       # the base scene: a path or a shipped name
     seeds = 6                              # runs per grid point; run k uses the scene's seed + k
@@ -39,9 +41,11 @@ MAX_DRAW_FACTOR = 100  # draws per wanted sample before the fit is called unusab
 
 
 class Run:
-    """One replay of a campaign: the varied values, the seed offset, the
-    plant's material (a spec, or None for the scene's) and what the
-    campaign's runs share (its base scene's and table's hashes)."""
+    """One replay of a campaign.
+
+    The varied values, the seed offset, the plant's material (a spec, or None for the scene's)
+    and what the campaign's runs share (its base scene's and table's hashes).
+    """
 
     def __init__(self, values, seed, material=None, sample=None, context=""):
         self.values, self.seed, self.material, self.sample = dict(values), int(seed), \
@@ -57,12 +61,13 @@ class Run:
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
     def to_json(self):
+        """Give the run's record as JSON-ready values."""
         return {"values": self.values, "seed": self.seed, "material": self.material,
                 "sample": self.sample}
 
 
 def _set(raw, dotted, value, source):
-    """raw with the dotted key set: every section on the way made a table."""
+    """Raw with the dotted key set: every section on the way made a table."""
     parts = dotted.split(".")
     if len(parts) < 2 or not all(parts):
         raise SceneError(f"{source}: vary.{dotted!r}: a dotted scene key, e.g. "
@@ -76,8 +81,11 @@ def _set(raw, dotted, value, source):
 
 
 class Campaign:
-    """A parsed campaign: the base scene's raw tables, the seeds, the grid
-    and the material draws.
+    """A parsed campaign.
+
+    A parsed campaign: the base scene's raw tables, the seeds, the grid and the material draws.
+
+
 
     Parameters
     ----------
@@ -141,8 +149,11 @@ class Campaign:
         return raw
 
     def _path(self, name, find=None):
-        """A path the campaign names: beside the campaign file first, then as
-        given (from the working folder), then a shipped name."""
+        """Return a path the campaign names.
+
+        Beside the campaign file first, then as given (from the working folder), then a
+        shipped name.
+        """
         beside = os.path.join(self.folder, name)
         if os.path.exists(beside):
             return beside
@@ -166,10 +177,11 @@ class Campaign:
         return grid
 
     def table_of(self, values):
-        """(path, contents' hash) of the controller's table at a grid point
-        (its varied values): the scene's membrane.table (beside the scene
-        first, then as given, then a shipped name), else the caller's
-        default; SceneError where it is not a readable table."""
+        """(path, contents' hash) of the controller's table at a grid point (its varied values).
+
+        The scene's membrane.table (beside the scene first, then as given, then a shipped
+        name), else the caller's default; SceneError where it is not a readable table.
+        """
         raw = copy.deepcopy(self.base)
         for key, value in values.items():
             _set(raw, key, value, self.source)
@@ -229,12 +241,14 @@ class Campaign:
         return runs
 
     def table(self, run):
-        """The controller's table of a run (a path)."""
+        """Return the controller's table of a run (a path)."""
         return self.table_of(run.values)[0]
 
     def raw_scene(self, run):
-        """The run's scene as raw TOML tables: the base, the varied values,
-        the seed (the scene's + k)."""
+        """Return the run's scene as raw TOML tables.
+
+        The base, the varied values, the seed (the scene's + k).
+        """
         raw = copy.deepcopy(self.base)
         for key, value in run.values.items():
             _set(raw, key, value, self.source)
@@ -242,7 +256,7 @@ class Campaign:
         return raw
 
     def scene(self, run):
-        """The run's scene, checked (SceneError naming the varied key)."""
+        """Return the run's scene, checked (SceneError naming the varied key)."""
         from .scene import parse_scene_tables
         try:
             return parse_scene_tables(self.raw_scene(run), self.scene_path)
@@ -261,9 +275,12 @@ class Campaign:
 
     @property
     def identity(self):
-        """What the campaign's runs depend on, by part, each a hash (a
-        resumed campaign must be the same campaign; the parts say what
-        changed): the base scene, the table, the runs."""
+        """Give what the campaign's runs depend on, each part a hash.
+
+        What the campaign's runs depend on, by part, each a hash (a resumed campaign must
+        be the same campaign; the parts say what changed): the base scene, the table, the
+        runs.
+        """
         def digest(value):
             return hashlib.sha256(json.dumps(value, sort_keys=True, default=str)
                                   .encode()).hexdigest()[:20]
@@ -273,7 +290,7 @@ class Campaign:
 
 
 def read_limited_text(path, what):
-    """A small text file's contents; SceneError naming it."""
+    """Return a small text file's contents; SceneError naming it."""
     from membrane.io import TEXT_LIMIT, read_limited
     data = read_limited(path, TEXT_LIMIT, SceneError, what)
     try:
@@ -283,7 +300,7 @@ def read_limited_text(path, what):
 
 
 def file_hash(path):
-    """A file's contents' SHA-256 (20 hex digits), "" for None."""
+    """Return a file's contents' SHA-256 (20 hex digits), "" for None."""
     if path is None:
         return ""
     digest = hashlib.sha256()
@@ -303,10 +320,12 @@ def _read_fit(path):
 
 
 def draw_materials(fit, n, rng, where="the fit"):
-    """(n material specs, draws refused): a multivariate normal about fit
-    --json's parameters with its covariance; a draw the law refuses or that
-    is not a stable material (Drucker, membrane.materials.check_stable) is
-    refused and drawn again."""
+    """(n material specs, draws refused).
+
+    A multivariate normal about fit --json's parameters with its covariance; a draw the law
+    refuses or that is not a stable material (Drucker, membrane.materials.check_stable) is
+    refused and drawn again.
+    """
     from membrane import MembraneError
     from membrane.materials import check_stable, parse_material
     try:
@@ -338,7 +357,7 @@ def draw_materials(fit, n, rng, where="the fit"):
 
 
 def figure_name(target):
-    """The column suffix of a target: ``1.0N``."""
+    """Return the column suffix of a target: ``1.0N``."""
     return f"{float(target)!r}N"
 
 
@@ -346,10 +365,12 @@ FIGURES = ("max_rel_error", "mean_rel_error", "hysteresis")
 
 
 def run_row(campaign_run, scene, table):
-    """One run's row: the varied values by key, ``seed`` (k: the scene's seed
-    + k), the plant's material where drawn, and per target the replay
-    summary's figures (``max_rel_error_1.0N``, ``mean_rel_error_1.0N``,
-    ``hysteresis_1.0N``)."""
+    """One run's row.
+
+    The varied values by key, ``seed`` (k: the scene's seed + k), the plant's material where
+    drawn, and per target the replay summary's figures (``max_rel_error_1.0N``,
+    ``mean_rel_error_1.0N``, ``hysteresis_1.0N``).
+    """
     from .run import run_replay
     from .scene import scene_membrane
     plant = None

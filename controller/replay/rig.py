@@ -1,5 +1,6 @@
-"""A simulated rig behind the Modbus module: what a replay simulates, served
-over the wire (issue 27, item 2).
+"""A simulated rig behind the Modbus module.
+
+What a replay simulates, served over the wire (issue 27, item 2).
 
 The module's output drives the simulated K8P as always; its inputs now
 read the rig's sensors: a stage moves the plate along the scene's
@@ -60,19 +61,25 @@ class Rig:
         self.start = None  # the clock at the first setpoint: the stage starts then
 
     def restart(self):
-        """Back to the start: the stage waits for the next first setpoint
-        (and an injected fault times itself from that one)."""
+        """Back to the start.
+
+        The stage waits for the next first setpoint (and an injected fault times itself
+        from that one).
+        """
         self.start = None
         self._frozen = None
 
     def started(self):
-        """Called at each setpoint: the first starts the stage."""
+        """Note a setpoint (called at each): the first starts the stage."""
         if self.start is None:
             self.start = self.device.clock()
 
     def height(self, now):
-        """m, the stage's plate height at ``now``: the trajectory's start
-        until the first setpoint, then the scene's run on its timeline."""
+        """m, the stage's plate height at ``now``.
+
+        The trajectory's start until the first setpoint, then the scene's run on its
+        timeline.
+        """
         if self.start is None:
             return float(self.timeline.h_pts[0])
         return self.timeline.height(now - self.start)
@@ -90,7 +97,7 @@ class Rig:
         return force
 
     def faulty(self, sensor, now):
-        """The injected fault's kind if it acts on ``sensor`` at ``now``, else None."""
+        """Return the injected fault's kind if it acts on ``sensor`` at ``now``, else None."""
         f = self.fault
         if f is None or f.sensor != sensor.name or self.start is None \
                 or now - self.start < f.after_s:
@@ -104,8 +111,7 @@ class Rig:
                    and self.faulty(s, now) == "dead" for s in self.profile.sensors)
 
     def read(self, sensor):
-        """The raw number (counts, or a float32's value) the sensor's
-        register shows now."""
+        """Return the raw number (counts, or a float32's value) the sensor's register shows now."""
         now = self.device.clock()
         kind = self.faulty(sensor, now)
         if kind == "out-of-range":
@@ -126,10 +132,12 @@ class Rig:
         return counts
 
     def prepare(self, log):
-        """Solve the membrane once, before the module answers anything: on a
-        fresh install that compiles the model's kernels (tens of seconds),
-        which inside the first request made every client time out."""
-        from membrane.compiled import solver_cached
+        """Solve the membrane once, before the module answers anything.
+
+        On a fresh install that compiles the model's kernels (tens of seconds), which
+        inside the first request made every client time out.
+        """
+        from membrane.compile_cache import solver_cached
         if not solver_cached(self.plant_membrane.material, self.plant_membrane.contact,
                              self.plant_membrane.radius):
             log("compiling the rig's membrane model for this processor (once; about 20 s on "
@@ -145,8 +153,10 @@ FAULT_KINDS = ("frozen", "out-of-range", "dead")
 
 
 class SensorFaultPlan:
-    """A fault the rig injects: ``sensor`` ("height" or "force"), ``kind``
-    (FAULT_KINDS), ``after_s`` s from the first setpoint.
+    """A fault the rig injects.
+
+    ``sensor`` ("height" or "force"), ``kind`` (FAULT_KINDS), ``after_s`` s from the first
+    setpoint.
 
     Parameters
     ----------
@@ -169,8 +179,7 @@ class SensorFaultPlan:
 
 
 def out_of_range_counts(sensor):
-    """The register's extreme furthest outside the sensor's range (a broken
-    wire reads a rail)."""
+    """Return the register's extreme furthest outside the sensor's range (a broken wire reads a rail)."""
     lo, hi = sensor.raw_range
     for counts in (hi, lo):
         if not sensor.in_range(sensor.value(counts)):
@@ -179,9 +188,12 @@ def out_of_range_counts(sensor):
 
 
 def build_rig(scene, settings, fault=None):
-    """The simulated module of ``settings`` (a SimSettings with a device
-    profile naming both sensors) with the scene's regulator and rig behind
-    it, ready to serve (controller.link.sim.serve.serve)."""
+    """Return the simulated module of ``settings`` with the scene's rig behind it.
+
+    Return the simulated module of ``settings`` (a SimSettings with a device profile naming
+    both sensors) with the scene's regulator and rig behind it, ready to serve
+    (controller.link.sim.serve.serve).
+    """
     import dataclasses
 
     from ..errors import InvalidSetting

@@ -40,13 +40,14 @@ COLUMNS = ("t_s", "trial", "stage", "height_m", "height_measured_m", "pressure_s
 
 
 class ReplayWorld:
-    """The plant and the sensors of one target's run, as a control loop sees
-    them: the plate follows the trajectory; the controller observes the
-    measured height (clamped to the table) and the measured force; the plant,
-    the membrane model (force_for at the actual height and the actual
-    pressure), responds. ticks[k] is (trial, time within the trial) of tick
-    k, or None for the ticks that settle the regulator at the start height:
-    nothing is drawn, solved or logged there."""
+    """The plant and the sensors of one target's run, as a control loop sees them.
+
+    The plate follows the trajectory; the controller observes the measured height (clamped to
+    the table) and the measured force; the plant, the membrane model (force_for at the actual
+    height and the actual pressure), responds. ticks[k] is (trial, time within the trial) of
+    tick k, or None for the ticks that settle the regulator at the start height: nothing is
+    drawn, solved or logged there.
+    """
 
     def __init__(self, membrane, fc, effects, t_pts, h_pts, ticks, force_n, rows, plant=None,
                  on_tick=None, on_height=None):
@@ -65,6 +66,7 @@ class ReplayWorld:
         self._tick = None
 
     def observe(self, k, t):
+        """Give the height the controller sees for tick ``k`` at time ``t``."""
         if self.ticks[k] is None:
             self._tick = None
             return min(max(self.h_pts[0], self.h_lo), self.h_hi), math.nan
@@ -82,6 +84,7 @@ class ReplayWorld:
         return h_meas, self.force_measured
 
     def respond(self, k, t, command, p, lateness):
+        """Apply tick ``k`` at ``t``: the plant's force at the pressure ``p`` reached, logged."""
         if self.on_tick is not None:
             self.on_tick()
         if self._tick is None:
@@ -98,8 +101,10 @@ class ReplayWorld:
 
 
 def _tick_times(scene, period, n_tick):
-    """(times, ticks) of one target's run: settling (ticks None), then every
-    trial's ticks as (trial, time within the trial)."""
+    """Return (times, ticks) of one target's run.
+
+    Settling (ticks None), then every trial's ticks as (trial, time within the trial).
+    """
     n_settle = int(round(scene.run.settle_s / period))
     times = [k * period for k in range(n_settle)]
     ticks = [None] * n_settle
@@ -113,8 +118,10 @@ def _tick_times(scene, period, n_tick):
 
 
 def run_replay(scene, log=print, table=None, progress=False, plant=None):
-    """Replay a scene: the controller, the simulated regulator and sensors and
-    the membrane model as the plant, tick by tick on simulated time.
+    """Replay a scene.
+
+    The controller, the simulated regulator and sensors and the membrane model as the plant,
+    tick by tick on simulated time.
 
     Parameters
     ----------
@@ -213,8 +220,11 @@ def _frame(rows):
 
 
 class ReplayStopped(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM stopped a replay: the regulator was vented, and
-    frame and summary hold the ticks so far (summary None if there are none)."""
+    """Ctrl-C or SIGTERM stopped a replay.
+
+    The regulator was vented, and frame and summary hold the ticks so far (summary None if
+    there are none).
+    """
 
     def __init__(self, frame, summary, terminated):
         super().__init__("replay stopped")
@@ -222,8 +232,11 @@ class ReplayStopped(KeyboardInterrupt):
 
 
 def write_outputs(frame, summary, out_dir):
-    """The run's data: timeseries.parquet and summary.json in out_dir
-    (written whole or not at all; the command line adds the figures)."""
+    """Return the run's data.
+
+    Timeseries.parquet and summary.json in out_dir (written whole or not at all; the command
+    line adds the figures).
+    """
     os.makedirs(out_dir, exist_ok=True)
     atomic_write(os.path.join(out_dir, "timeseries.parquet"),
                  lambda tmp: frame.to_parquet(tmp, index=False), suffix=".parquet")

@@ -97,12 +97,12 @@ class MembraneSpec:
     table: str | None = None  # the controller's table (a path or a shipped name)
 
     def law(self):
-        """The material law: ``material``, or Mooney-Rivlin's c1, c2."""
+        """Return the material law: ``material``, or Mooney-Rivlin's c1, c2."""
         return parse_material(self.material) if self.material is not None \
             else MooneyRivlin(self.c1, self.c2)
 
     def membrane(self) -> Membrane:
-        """The sheet, through the material interface."""
+        """Return the sheet, through the material interface."""
         return Membrane(self.radius_mm * 1e-3, self.thickness_mm * 1e-3, self.law())
 
 
@@ -158,7 +158,7 @@ class Scene:
     source: str | None = None
 
     def effect(self, name: str):
-        """An effect's parameters (a mapping), or None where it is off."""
+        """Return an effect's parameters (a mapping), or None where it is off."""
         return self.effects.get(name)
 
     @property
@@ -169,8 +169,7 @@ class Scene:
             * run.rate_hz
 
     def replace(self, **changes) -> Scene:
-        """A copy with sections (or their fields, ``control={"mode": ...}``)
-        replaced."""
+        """Return a copy with sections (or their fields, ``control={"mode": ...}``) replaced."""
         parts = {}
         for name, value in changes.items():
             if isinstance(value, dict) and name != "effects":
@@ -180,15 +179,17 @@ class Scene:
         return dataclasses.replace(self, **parts)
 
     def __getitem__(self, section):
-        """The scene as the dict it used to be (``scene["run"]["rate_hz"]``):
-        kept for one release; the attributes are the interface."""
+        """Return the scene as the dict it used to be (``scene["run"]["rate_hz"]``).
+
+        Kept for one release; the attributes are the interface.
+        """
         warnings.warn("indexing a Scene is deprecated: use its attributes "
                       "(scene.run.rate_hz, scene.targets)", DeprecationWarning, stacklevel=2)
         return as_tables(self)[section]
 
 
 def as_tables(scene: Scene) -> dict:
-    """The scene as plain tables (each section a dict), as TOML has them."""
+    """Return the scene as plain tables (each section a dict), as TOML has them."""
     out = {name: {k: v for k, v in dataclasses.asdict(getattr(scene, name)).items()
                   if v is not None}
            for name in ("run", "membrane", "trajectory", "control")}
@@ -218,7 +219,7 @@ def _positive(key, value):
 
 
 def parse_scene(text: str, source: str = "scene") -> Scene:
-    """A scene from its TOML text, checked and with its defaults filled in.
+    r"""Return a scene from its TOML text, checked and with its defaults filled in.
 
     Parameters
     ----------
@@ -241,7 +242,7 @@ def parse_scene(text: str, source: str = "scene") -> Scene:
     Examples
     --------
     >>> from controller import parse_scene
-    >>> scene = parse_scene('[run]\\nname = "mine"\\n[targets]\\nforce_n = [1.0]\\n')
+    >>> scene = parse_scene('[run]\nname = "mine"\n[targets]\nforce_n = [1.0]\n')
     >>> scene.run.rate_hz, scene.trajectory.h_turn_mm
     (20.0, 15.0)
     """
@@ -253,9 +254,11 @@ def parse_scene(text: str, source: str = "scene") -> Scene:
 
 
 def parse_scene_tables(raw: dict, source: str = "scene") -> Scene:
-    """A scene from its TOML tables (``tomllib.loads``'s dict), checked and
-    with its defaults filled in, as :func:`parse_scene` does; the tables are
-    not changed."""
+    """Return a scene from its TOML tables (``tomllib.loads``'s dict).
+
+    Checked and with its defaults filled in, as :func:`parse_scene` does; the tables are not
+    changed.
+    """
     import copy
     raw = copy.deepcopy(raw)
     tables = _sections(raw, source)
@@ -284,8 +287,10 @@ def parse_scene_tables(raw: dict, source: str = "scene") -> Scene:
 
 
 def _sections(raw, source):
-    """Every known section with its defaults, each key typed; unknown
-    sections or keys and missing required keys refused."""
+    """Every known section with its defaults, each key typed.
+
+    Unknown sections or keys and missing required keys refused.
+    """
     unknown = set(raw) - set(_SECTIONS) - {"effects"}
     if unknown:
         raise SceneError(f"{source}: unknown section(s) {sorted(unknown)}")
@@ -386,7 +391,7 @@ def _check_targets(targets):
 
 
 def _effects(effects, run):
-    """The [effects.NAME] sections, each checked by its effect."""
+    """Return the [effects.NAME] sections, each checked by its effect."""
     if not isinstance(effects, dict):
         raise SceneError("effects: must be a table of [effects.NAME] sections")
     for name in effects:
@@ -438,12 +443,12 @@ def scene_ticks(scene: Scene) -> float:
 
 
 def scene_material(scene: Scene):
-    """The scene's material law: membrane.material, or Mooney-Rivlin's c1, c2."""
+    """Return the scene's material law: membrane.material, or Mooney-Rivlin's c1, c2."""
     return scene.membrane.law()
 
 
 def scene_membrane(scene: Scene) -> Membrane:
-    """The scene's membrane, through the material interface."""
+    """Return the scene's membrane, through the material interface."""
     return scene.membrane.membrane()
 
 

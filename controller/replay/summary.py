@@ -1,11 +1,15 @@
-"""What a replay gives: errors per target, stage and trial, and hysteresis,
-from the time series; and the same as a table to print."""
+"""What a replay gives.
+
+Errors per target, stage and trial, and hysteresis, from the time series; and the same as a table
+to print.
+"""
 import numpy as np
 
 from ..control.law import OpenLoop
 
 
 def law_record(law):
+    """Give a law's kind and gains for the summary."""
     if law is None or isinstance(law, OpenLoop):
         return {"mode": "open-loop"}
     return {"mode": "closed-loop", "kp_pa_per_n": law.kp, "ki_pa_per_n_s": law.ki,
@@ -13,11 +17,12 @@ def law_record(law):
 
 
 def summarise(frame, scene, control=None):
-    """Errors per target, stage and trial (fractions), and hysteresis: the
-    largest gap between the unloading and loading force at equal displacement,
-    over the trials, as a fraction of the target. A frame without
-    ``force_exerted_n`` (a stream's, which measures only) gives the measured
-    force's figures alone."""
+    """Errors per target, stage and trial (fractions), and hysteresis.
+
+    The largest gap between the unloading and loading force at equal displacement, over the
+    trials, as a fraction of the target. A frame without ``force_exerted_n`` (a stream's, which
+    measures only) gives the measured force's figures alone.
+    """
     targets = []
     exerted = "force_exerted_n" in frame
     for F, g in frame.groupby("force_target_n", observed=True):
@@ -55,10 +60,11 @@ HYSTERESIS_BINS = 50  # height bins over the overlap of the two stages
 
 
 def _hysteresis(g, column="force_measured_n"):
-    """Largest gap between the unloading and the loading force at equal
-    displacement: the mean measured force of each stage in HYSTERESIS_BINS
-    height bins (so that sensor noise does not pose as hysteresis), then the
-    largest difference over the bins both stages visit."""
+    """Largest gap between the unloading and the loading force at equal displacement.
+
+    The mean measured force of each stage in HYSTERESIS_BINS height bins (so that sensor noise
+    does not pose as hysteresis), then the largest difference over the bins both stages visit.
+    """
     up = g[g.stage == "unloading"]
     down = g[g.stage == "loading"]
     if len(up) < 2 or len(down) < 2:
@@ -83,6 +89,7 @@ def _hysteresis(g, column="force_measured_n"):
 
 
 def summary_table(summary):
+    """Give the summary's targets as a printable table."""
     lines = [f"scene {summary['scene']}: effects {', '.join(summary['effects']) or 'none'}; "
              f"{summary['trials']} trials at {summary['rate_hz']:g} Hz; {summary['mode']}",
              f"{'target':>8} {'trial':>5} {'stage':>10} {'mean err':>9} {'max err':>9} "

@@ -1,8 +1,9 @@
-"""A scene's run in time, on one clock: for each target in turn, ``settle_s``
-at the trajectory's start (the regulator settles, nothing is scored), then
-its trials one after another. A replay runs each target on this clock; the
-rig simulator moves its stage by it and a stream with sensors scores its
-ticks by it, so that the rig and the stream agree on what happens when.
+"""A scene's run in time, on one clock.
+
+For each target in turn, ``settle_s`` at the trajectory's start (the regulator settles, nothing is
+scored), then its trials one after another. A replay runs each target on this clock; the rig
+simulator moves its stage by it and a stream with sensors scores its ticks by it, so that the rig
+and the stream agree on what happens when.
 """
 import math
 
@@ -10,7 +11,7 @@ import numpy as np
 
 
 def trajectory(scene):
-    """(times within one trial s, heights m) of a scene's trajectory."""
+    """Return (times within one trial s, heights m) of a scene's trajectory."""
     traj = scene.trajectory
     if traj.points is not None:
         t = np.array([p[0] for p in traj.points])
@@ -24,8 +25,10 @@ def trajectory(scene):
 
 
 def stage_of(t_pts, h_pts, t):
-    """"unloading" (the plate rising), "loading" (falling) or "hold" at time
-    ``t`` within a trial."""
+    """Give the stage of a trial at time ``t``: unloading, loading or hold.
+
+    "unloading" (the plate rising), "loading" (falling) or "hold" at time ``t`` within a trial.
+    """
     k = min(max(np.searchsorted(t_pts, t, side="right") - 1, 0), len(t_pts) - 2)
     dh = h_pts[k + 1] - h_pts[k]
     return "unloading" if dh > 0 else ("loading" if dh < 0 else "hold")
@@ -66,8 +69,10 @@ class SceneTimeline:
         return self.ticks * self.period
 
     def tick(self, k):
-        """(target index, trial, time within the trial s) of tick ``k``;
-        trial 0 while the target settles."""
+        """(target index, trial, time within the trial s) of tick ``k``.
+
+        Trial 0 while the target settles.
+        """
         target, j = divmod(k, self.per_target)
         if j < self.n_settle:
             return target, 0, j * self.period
@@ -75,9 +80,11 @@ class SceneTimeline:
         return target, trial + 1, i * self.period
 
     def height(self, t):
-        """m, the stage's plate height ``t`` s into the run: the start while
-        a target settles, the trajectory in its trials, its end after the
-        last."""
+        """m, the stage's plate height ``t`` s into the run.
+
+        The start while a target settles, the trajectory in its trials, its end after the
+        last.
+        """
         k = int(math.floor(t / self.period + 1e-9))
         if t < 0.0:
             return float(self.h_pts[0])
@@ -90,6 +97,6 @@ class SceneTimeline:
         return float(np.interp(local, self.t_pts, self.h_pts))
 
     def stage(self, k):
-        """The stage of tick ``k`` ("settle" while a target settles)."""
+        """Return the stage of tick ``k`` ("settle" while a target settles)."""
         _, trial, tl = self.tick(k)
         return "settle" if trial == 0 else stage_of(self.t_pts, self.h_pts, tl)

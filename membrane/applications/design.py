@@ -1,5 +1,8 @@
-"""Design: the membrane (radius and thickness) for a load, a stroke and a
-pressure budget.
+"""Design: the membrane for a load, a stroke and a pressure budget.
+
+Design: the membrane (radius and thickness) for a load, a stroke and a pressure budget.
+
+
 
 The question engineers bring first: which sheet lifts this load by this
 stroke within the regulator's pressure, without stretching the silicone past
@@ -58,9 +61,12 @@ COLUMNS = ("radius_mm", "thickness_mm", "pressure_kpa", "p_min_kpa", "max_stretc
 
 @dataclass
 class DesignResult:
-    """best: the chosen design (dict with the JSON keys) or None; feasible: a
-    DataFrame of the confirmed feasible candidates (COLUMNS[:5]); table: every
-    candidate with its grid estimate and reason; evaluated: how many."""
+    """best: the chosen design (dict with the JSON keys) or None.
+
+    Feasible: a DataFrame of the confirmed feasible candidates (COLUMNS[:5]); table: every
+    candidate with its grid estimate and reason; evaluated: how many.
+    """
+
     best: dict
     feasible: pd.DataFrame
     table: pd.DataFrame
@@ -70,13 +76,16 @@ class DesignResult:
 
 
 def largest_stretch(eq, n=PROFILE_POINTS):
-    """The largest principal stretch anywhere in the sheet at this state."""
+    """Return the largest principal stretch anywhere in the sheet at this state."""
     return eq.largest_stretch(n)
 
 
 class DesignGrid:
-    """P_path(H, f) and Lambda(H, f) on a grid, for one material's
-    dimensionless parameters (made on a reference sheet, used for all)."""
+    """The design variables on a grid, for one material's dimensionless parameters.
+
+    P_path(H, f) and Lambda(H, f) on a grid, for one material's dimensionless parameters (made
+    on a reference sheet, used for all).
+    """
 
     def __init__(self, material, h_range, f_range, n_h=None, n_f=None, progress=False):
         self.ref = Membrane(0.015, 0.002, material)
@@ -116,8 +125,10 @@ class DesignGrid:
                 break  # out of reach from here up: NaN on
 
     def __call__(self, H, f, grids=None):
-        """(P_path, Lambda) at arrays of (H, f), bilinear in (H, log f); NaN
-        outside or beyond reach. grids: other arrays of the same grid."""
+        """(P_path, Lambda) at arrays of (H, f), bilinear in (H, log f).
+
+        NaN outside or beyond reach. grids: other arrays of the same grid.
+        """
         from scipy.interpolate import RegularGridInterpolator
         pts = np.column_stack([np.log(f), H])
         out = []
@@ -133,8 +144,11 @@ _GRIDS_MAX = 16
 
 
 def design_grid(material, h_range, f_range, progress=False):
-    """A DesignGrid covering the ranges, made once per material and ranges in
-    a process (a few seconds each)."""
+    """Return a DesignGrid covering the ranges (made once per material and ranges).
+
+    Return a DesignGrid covering the ranges, made once per material and ranges in a process (a
+    few seconds each).
+    """
     key = (material.spec(), round(h_range[1], 12), round(f_range[0], 12), round(f_range[1], 12))
     if key not in _GRIDS:
         if len(_GRIDS) >= _GRIDS_MAX:
@@ -160,8 +174,10 @@ def _check_range(name, rng, unit):
 
 
 def material_stretch_limit(material, max_stretch):
-    """The design's stretch limit: the given one, or a Gent sheet's locking
-    (equibiaxial) if that is lower."""
+    """Return the design's stretch limit.
+
+    The given one, or a Gent sheet's locking (equibiaxial) if that is lower.
+    """
     limit = max_stretch
     lock = getattr(material, "limit_stretch", None)
     if lock is not None:
@@ -170,10 +186,12 @@ def material_stretch_limit(material, max_stretch):
 
 
 def _candidates(name, lo, hi, anchor, per_decade):
-    """Candidates over [lo, hi] (m): the points of one log lattice (anchor *
-    10^(k / per_decade), the default range's own points) inside it, and its
-    ends, so that any range holds the default range's candidates that fall
-    in it; a range over more than MAX_DECADES refused, naming the widest."""
+    """Candidates over [lo, hi] (m).
+
+    The points of one log lattice (anchor * 10^(k / per_decade), the default range's own
+    points) inside it, and its ends, so that any range holds the default range's candidates
+    that fall in it; a range over more than MAX_DECADES refused, naming the widest.
+    """
     decades = math.log10(hi / lo)
     if decades > MAX_DECADES * (1 + 1e-12):
         raise InvalidInputError(
@@ -194,12 +212,14 @@ def _candidates(name, lo, hi, anchor, per_decade):
 def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANGE,
            thickness_range=DEFAULT_THICKNESS_RANGE, max_stretch=DEFAULT_MAX_STRETCH,
            contact=None, radii=None, thicknesses=None, progress=False):
-    """The smallest-radius membrane (ties: the thinner) that lifts force (N)
-    by at least stroke (m) at a pressure <= p_max (Pa) with no stretch above
-    max_stretch, among radii and thicknesses log-spaced over the ranges (m);
-    the radius of the best is then refined by bisection on direct solves.
-    progress: bars of the grid's loads and the candidates confirmed, on
-    stderr (None: if stderr is a terminal)."""
+    """Return the smallest membrane that lifts a load by a stroke within a pressure budget.
+
+    Return the smallest-radius membrane (ties: the thinner) that lifts force (N) by at least
+    stroke (m) at a pressure <= p_max (Pa) with no stretch above max_stretch, among radii and
+    thicknesses log-spaced over the ranges (m); the radius of the best is then refined by
+    bisection on direct solves. progress: bars of the grid's loads and the candidates
+    confirmed, on stderr (None: if stderr is a terminal).
+    """
     force = _check("force", force, "N")
     stroke = _check("stroke", stroke, "m")
     p_max = _check("pressure budget", p_max, "Pa")
@@ -263,10 +283,12 @@ def _classify(rr, tt, p_need, p_min, stretch, p_max, limit):
 
 
 def confirm(radius, thickness, material, force, stroke, p_max, limit, rising=False):
-    """A direct solve of one design: (pressure Pa on the path, largest
-    stretch, p_min, reason). The path's pressure: the largest of five states
-    up to the stroke (where p(h0) turns, the hump), or with rising (the grid
-    shows p(h0) rising all the way there) the state at the stroke."""
+    """Return a direct solve of one design: (pressure Pa on the path, largest stretch, p_min, reason).
+
+    The path's pressure: the largest of five states up to the stroke (where p(h0) turns, the
+    hump), or with rising (the grid shows p(h0) rising all the way there) the state at the
+    stroke.
+    """
     m = Membrane(radius, thickness, material)
     p_min = m.p_min(force)
     if p_min > p_max:
@@ -307,8 +329,10 @@ def _choose(table, force, stroke, p_max, limit, material, progress=False):
 
 
 def _confirm_row(row, table, force, stroke, p_max, limit, material, feasible_rows):
-    """A grid candidate confirmed by a direct solve: into feasible_rows, or
-    its row of the table corrected (the grid was optimistic there)."""
+    """Return a grid candidate confirmed by a direct solve.
+
+    Into feasible_rows, or its row of the table corrected (the grid was optimistic there).
+    """
     p, s, pm, why = confirm(row.radius_mm * 1e-3, row.thickness_mm * 1e-3, material, force,
                             stroke, p_max, limit, rising=row.rising)
     if why == "feasible":
@@ -318,11 +342,13 @@ def _confirm_row(row, table, force, stroke, p_max, limit, material, feasible_row
 
 
 def _refine(feasible, table, force, stroke, p_max, limit, material):
-    """The best grid design's radius, refined by bisection on direct solves
-    between the next smaller grid radius (infeasible at that thickness) and
-    it, for every thickness whose smallest feasible grid radius is within
-    one grid step of the overall smallest; the smallest refined radius wins,
-    ties to the thinner sheet."""
+    """Return the best grid design's radius, refined by bisection on direct solves.
+
+    Return the best grid design's radius, refined by bisection on direct solves between the
+    next smaller grid radius (infeasible at that thickness) and it, for every thickness whose
+    smallest feasible grid radius is within one grid step of the overall smallest; the smallest
+    refined radius wins, ties to the thinner sheet.
+    """
     radii = np.sort(table.radius_mm.unique()) * 1e-3
     by_t = feasible.groupby("thickness_mm").radius_mm.min() * 1e-3
     r_best = by_t.min()
@@ -349,8 +375,10 @@ def _refine(feasible, table, force, stroke, p_max, limit, material):
 
 
 def _nearest_miss(table, p_max, limit):
-    """The infeasible candidate closest to feasible: the least excess of
-    pressure over the budget or of stretch over the limit (relative)."""
+    """Return the infeasible candidate closest to feasible.
+
+    The least excess of pressure over the budget or of stretch over the limit (relative).
+    """
     t = table[table.reason.isin(["pressure budget", "stretch limit", "p_min above budget"])]
     if t.empty:
         return None

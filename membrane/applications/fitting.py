@@ -47,9 +47,12 @@ STRESS_MAX = 1e9  # Pa: a test stress beyond 1 GPa is no elastomer's (they tear 
 
 @dataclass
 class FitResult:
-    """What ``fit`` found. parameters and stderr are keyed by the law's spec
-    keys (moduli in Pa); r2 and rms_pa are of the unweighted residuals in Pa
-    over every point; curves holds, per data set, the data and the fit."""
+    """What ``fit`` found.
+
+    parameters and stderr are keyed by the law's spec keys (moduli in Pa); r2 and rms_pa are of
+    the unweighted residuals in Pa over every point; curves holds, per data set, the data and
+    the fit.
+    """
 
     law: str
     material: object
@@ -64,6 +67,7 @@ class FitResult:
     covariance: list = field(default_factory=list)  # rows and columns in parameters' order
 
     def to_json(self):
+        """Give the fit as JSON-ready values."""
         return {"law": self.law, "parameters": self.parameters, "stderr": self.stderr,
                 "covariance": self.covariance,
                 "r2": self.r2, "rms_pa": self.rms_pa, "n_points": self.n_points,
@@ -73,8 +77,10 @@ class FitResult:
 
 # --------------------------------------------------------------- data
 def check_data(kind, frame, source="data"):
-    """The data set's columns as float arrays, checked: one InvalidInputError
-    naming the file and the offending value otherwise."""
+    """Return the data set's columns as float arrays, checked.
+
+    One InvalidInputError naming the file and the offending value otherwise.
+    """
     if kind not in KINDS:
         raise InvalidInputError(f"{source}: unknown data kind {kind!r} (one of {', '.join(KINDS)})")
     need = COLUMNS[kind]
@@ -109,7 +115,7 @@ def check_data(kind, frame, source="data"):
 
 
 def read_data(kind, path):
-    """A data set from a CSV file (columns as in COLUMNS[kind])."""
+    """Return a data set from a CSV file (columns as in COLUMNS[kind])."""
     import io
     import os
 
@@ -135,7 +141,7 @@ def homogeneous_stretches(kind, stretch):
 
 
 def nominal_stress(material, kind, stretch):
-    """The law's nominal stress (Pa) of a homogeneous test at stretch l."""
+    """Return the law's nominal stress (Pa) of a homogeneous test at stretch l."""
     l1, l2 = homogeneous_stretches(kind, np.asarray(stretch, float))
     return material.modulus * np.asarray(material.reduced_energy(l1, l2)[1], float)
 
@@ -203,7 +209,7 @@ class _Model:
 
 
 def _neo_hookean_c1(data, geometry):
-    """The least-squares c1 of a neo-Hookean law (its stress is linear in c1)."""
+    """Return the least-squares c1 of a neo-Hookean law (its stress is linear in c1)."""
     num = den = 0.0
     unit = NeoHookean(1.0)
     for kind, d in data:
@@ -230,15 +236,14 @@ def _neo_hookean_c1(data, geometry):
 
 def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=None,
         progress=False):
-    """Fit law (one of membrane.materials.law_names()) to data: a list of
-    (kind, arrays) pairs as check_data returns them. max_stretch: use
-    homogeneous points up to this stretch only. terms: Ogden terms (1 to 3).
-    geometry: (radius, thickness) in m of the membrane the inflation data come
-    from (default: the paper's). Returns a FitResult; raises InvalidInputError
-    on unusable input.
-    progress: with inflation data, where each evaluation solves the membrane,
-    a count of the evaluations on stderr (None: if stderr is a terminal); a
-    fit to homogeneous tests alone takes milliseconds and shows none.
+    """Fit law (one of membrane.materials.law_names()) to data.
+
+    A list of (kind, arrays) pairs as check_data returns them. max_stretch: use homogeneous
+    points up to this stretch only. terms: Ogden terms (1 to 3). geometry: (radius, thickness)
+    in m of the membrane the inflation data come from (default: the paper's). Returns a
+    FitResult; raises InvalidInputError on unusable input. progress: with inflation data, where
+    each evaluation solves the membrane, a count of the evaluations on stderr (None: if stderr
+    is a terminal); a fit to homogeneous tests alone takes milliseconds and shows none.
     """
     from scipy.optimize import least_squares
 
@@ -314,8 +319,11 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
 
 
 def _stability_warnings(material, data):
-    """A fitted law that is not Drucker stable where a membrane or the data
-    take it is named (a negative Yeoh c2 or Ogden term can make one)."""
+    """Return warnings where a fitted law is not Drucker stable.
+
+    Return a fitted law that is not Drucker stable where a membrane or the data take it is
+    named (a negative Yeoh c2 or Ogden term can make one).
+    """
     from ..materials.stability import STRETCH_RANGE, drucker_violation, unstable_message
     top = max([STRETCH_RANGE] + [float(np.max(d["stretch"])) for k, d in data
                                  if k != "inflation"])
@@ -325,8 +333,10 @@ def _stability_warnings(material, data):
 
 
 def _refuse_unreachable(model, data):
-    """Most inflation points without an equilibrium at every constant the fit
-    tried: not a fit but a unit mistake, most likely (heights in mm for m)."""
+    """Most inflation points without an equilibrium at every constant the fit tried.
+
+    Not a fit but a unit mistake, most likely (heights in mm for m).
+    """
     offset, never = 0, 0
     total = 0
     for kind, d in data:
@@ -343,8 +353,11 @@ def _refuse_unreachable(model, data):
 
 
 def _within_stretch(data, max_stretch):
-    """The data sets with homogeneous points above max_stretch left out (a
-    set left empty is dropped); inflation data are kept whole."""
+    """Return the data sets without homogeneous points above ``max_stretch``.
+
+    Return the data sets with homogeneous points above max_stretch left out (a set left empty
+    is dropped); inflation data are kept whole.
+    """
     if max_stretch is None:
         return data
     if not (math.isfinite(max_stretch) and max_stretch > 1.0):
@@ -361,8 +374,11 @@ def _within_stretch(data, max_stretch):
 
 
 def _parameter_warnings(spec, x, stderr, x_scale):
-    """A parameter at one of its bounds is constrained there, not fitted; one
-    whose standard error is large against it is not determined."""
+    """Warn of parameters the fit did not determine.
+
+    A parameter at one of its bounds is constrained there, not fitted; one whose
+    standard error is large against it is not determined.
+    """
     warnings = []
     for i, key in enumerate(spec.keys):
         at_bound = False
@@ -380,14 +396,14 @@ def _parameter_warnings(spec, x, stderr, x_scale):
 
 
 def _covariance(sol, n_points):
-    """The parameters' covariance from the Jacobian at the solution: s^2
-    (J^T J)^-1 with s^2 the weighted residual variance (Gauss-Newton
-    linearisation), by the singular values of J, V diag(1/sv^2) V^T, so
-    that a combination the data cannot see (Mooney-Rivlin's C1 and C2 in
-    planar tension, where only C1 + C2 enters) gets an enormous variance
-    rather than the zero a pseudo-inverse would give it. Symmetric and
-    positive semi-definite by construction; its diagonal is the squared
-    standard errors."""
+    """Return the parameters' covariance from the Jacobian at the solution.
+
+    S^2 (J^T J)^-1 with s^2 the weighted residual variance (Gauss-Newton linearisation), by the
+    singular values of J, V diag(1/sv^2) V^T, so that a combination the data cannot see
+    (Mooney-Rivlin's C1 and C2 in planar tension, where only C1 + C2 enters) gets an enormous
+    variance rather than the zero a pseudo-inverse would give it. Symmetric and positive
+    semi-definite by construction; its diagonal is the squared standard errors.
+    """
     j = sol.jac
     dof = max(n_points - j.shape[1], 1)
     s2 = 2.0 * sol.cost / dof

@@ -71,6 +71,7 @@ class SolidState:
     the undeformed mid-surface (the membrane's h0). plate_height: the plate
     above the undeformed top surface. force: the plate's reaction (N).
     """
+
     pressure: float
     force: float
     mid_height: float
@@ -82,12 +83,14 @@ class SolidState:
     pole_thickness: float  # m, the sheet's thickness on the axis
 
     def mesh(self):
+        """Give the mesh's description, for the JSON."""
         return {"elements_through_thickness": self.elements_through_thickness,
                 "elements_radial": self.elements_radial,
                 "element": "quad9 u-p-J (axisymmetric)"}
 
 
 def require_felupe():
+    """Import felupe, or say how to install the ``fe`` extra."""
     try:
         import felupe
     except ImportError:
@@ -97,9 +100,10 @@ def require_felupe():
 
 
 def _solid_material(fem, material):
-    """The package's material as a felupe isochoric energy (MPa) and its shear
-    modulus, from the law's own solid form. The volumetric part is added by
-    the mixed formulation."""
+    """Return the package's material as a felupe isochoric energy (MPa) and its shear modulus.
+
+    From the law's own solid form. The volumetric part is added by the mixed formulation.
+    """
     import tensortrax.math as tm
     return material.solid_form(fem, tm)
 
@@ -174,8 +178,10 @@ class _Model:
             raise SolverError("no convergence")
 
     def go(self, plate_mm, pressure_mpa):
-        """Move to (plate, pressure) from the current state, subdividing the
-        step where Newton fails; SolverError if it cannot."""
+        """Move to (plate, pressure) from the current state.
+
+        Subdividing the step where Newton fails; SolverError if it cannot.
+        """
         start = (self.plate_mm, self.pressure_mpa)
         done, step = 0.0, 1.0
         for _ in range(64):
@@ -201,7 +207,7 @@ class _Model:
         raise SolverError("the solid FE model took too many substeps")
 
     def reaction(self):
-        """The plate's force on the sheet (N, >= 0)."""
+        """Return the plate's force on the sheet (N, >= 0)."""
         v = self.contact.assemble.vector()
         v = np.asarray(v.toarray() if hasattr(v, "toarray") else v).ravel()
         return -float(v[2 * self.centre])
@@ -219,16 +225,20 @@ class _Model:
 
 
 def _ramp(model, plate_mm, pressure_mpa):
-    """The pressure ramped with the plate held: small first steps, where the
-    flat sheet is soft and the first Newton steps are longest."""
+    """Ramp the pressure with the plate held.
+
+    Small first steps, where the flat sheet is soft and the first Newton steps are longest.
+    """
     model.go(plate_mm, 0.0)
     for fraction in (0.002, 0.02, 0.08, 0.2, 0.4, 0.6, 0.8, 1.0):
         model.go(plate_mm, fraction * pressure_mpa)
 
 
 def _plate_root(model, force, guess_mm):
-    """The plate height where the reaction equals force: bracket, then the
-    Illinois false position (the reaction falls as the plate rises)."""
+    """Return the plate height where the reaction equals force.
+
+    Bracket, then the Illinois false position (the reaction falls as the plate rises).
+    """
     p = model.pressure_mpa
     step = max(0.02 * guess_mm, 0.05)
 
@@ -272,10 +282,11 @@ def _plate_root(model, force, guess_mm):
 
 def solve_solid(membrane, pressure, force, elements_through_thickness=8, plate_guess=None,
                 radial=None, progress=False):
-    """The solid model's state at pressure (Pa) under force (N) on a
-    frictionless plate. plate_guess (m): where the plate starts (default: the
-    membrane model's plate height). progress: a count of the Newton solves on
-    stderr (None: if stderr is a terminal)."""
+    """Return the solid model's state at pressure (Pa) under force (N) on a frictionless plate.
+
+    plate_guess (m): where the plate starts (default: the membrane model's plate height).
+    progress: a count of the Newton solves on stderr (None: if stderr is a terminal).
+    """
     fem = require_felupe()
     from ..contact import Frictionless
     if not isinstance(membrane.contact, Frictionless):
@@ -311,10 +322,13 @@ def solve_solid(membrane, pressure, force, elements_through_thickness=8, plate_g
 
 
 def crosscheck(membrane, pressure, force, elements_through_thickness=8, progress=False):
-    """The state by membrane theory and by the solid model on two meshes (n
-    and n/2 through the thickness, radial elements in proportion): the fine
-    mesh's numbers, the membrane's, and how much the mesh halving moved them
-    (first-order convergence, so about the fine mesh's own error)."""
+    """Return the state by membrane theory and by the solid model on two meshes.
+
+    Return the state by membrane theory and by the solid model on two meshes (n and n/2 through
+    the thickness, radial elements in proportion): the fine mesh's numbers, the membrane's, and
+    how much the mesh halving moved them (first-order convergence, so about the fine mesh's own
+    error).
+    """
     n = int(elements_through_thickness)
     if n != elements_through_thickness or not 2 <= n <= 32:
         raise InvalidInputError(f"--elements-through-thickness {elements_through_thickness!r}: "
@@ -329,6 +343,7 @@ def crosscheck(membrane, pressure, force, elements_through_thickness=8, progress
 
 
 def crosscheck_json(eq, fine, coarse):
+    """Give the cross-check of ``eq`` against the ``fine`` and ``coarse`` meshes as JSON."""
     def rel(a, b):
         return abs(a - b) / abs(a) if a != 0.0 else float("inf")
     return {

@@ -12,25 +12,32 @@ from ..model import GRAVITY, Membrane
 
 @dataclass(frozen=True)
 class StackState:
+    """A stack of membranes at one pressure: each stage's equilibrium, from the top."""
+
     pressure: float
     stages: tuple  # Equilibrium per stage, from the top
 
     @property
     def heights(self):
+        """Give each stage's height h0, in m."""
         return [eq.height for eq in self.stages]
 
     @property
     def total_height(self):
+        """Give the stack's height, the stages' sum, in m."""
         return sum(self.heights)
 
     @property
     def plate_heights(self):
+        """Give each stage's plate height, in m."""
         return [eq.plate_height for eq in self.stages]
 
     @property
     def total_plate_height(self):
-        """What the rail sees: the stages' plate heights (each above its
-        sheet's undeformed top surface), summed."""
+        """What the rail sees.
+
+        The stages' plate heights (each above its sheet's undeformed top surface), summed.
+        """
         return sum(self.plate_heights)
 
 
@@ -62,6 +69,10 @@ class Stack:
 
     @classmethod
     def from_masses(cls, masses_kg, membranes=None):
+        """Give the stack of ``masses_kg``, from the top.
+
+        On ``membranes`` (default: the paper's, one per mass).
+        """
         return cls([m * GRAVITY for m in masses_kg], membranes)
 
     def p_min(self):

@@ -20,6 +20,7 @@ _CHECKED = []
 
 
 def sources_hash():
+    """Give the hash of every kernel source in this folder."""
     folder = os.path.dirname(os.path.abspath(__file__))
     digest = hashlib.sha256()
     for path in sorted(glob.glob(os.path.join(folder, "*.py"))):
@@ -29,8 +30,11 @@ def sources_hash():
 
 
 def check_once(kernel):
-    """Make the kernels' cache folder (kernel's, a dispatcher of this folder)
-    agree with the sources, once a process."""
+    """Make the kernels' cache folder agree with the sources, once a process.
+
+    Make the kernels' cache folder (kernel's, a dispatcher of this folder) agree with the
+    sources, once a process.
+    """
     if _CHECKED:
         return
     _CHECKED.append(True)

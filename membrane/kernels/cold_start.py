@@ -48,12 +48,12 @@ from .shooting import (BRENT_MAX, BRENT_RTOL, LOG_DELTA_MAX, LOG_DELTA_MIN, R_DE
                         ST_ITERATIONS, converged, finish, march_below, run_load_search, shoot,
                         solve_load, solve_load_below, stretch_guess, top_residual,
                         valley_roots)
-from .flags import FALSE, TRUE
+from .typed_booleans import FALSE, TRUE
 
 SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
 SF_HEAD = 6
 # the layers, each na * nb nodes (see the module's docstring)
-L_G, L_S, L_C, L_LH, L_LV, L_LW, L_D2 = (np.int64(k) for k in range(7))  # typed: flags.py
+L_G, L_S, L_C, L_LH, L_LV, L_LW, L_D2 = (np.int64(k) for k in range(7))  # typed: typed_booleans.py
 N_LAYERS = 7
 # what surface_read fills: the start, the slope and the curvature, their
 # estimated errors, the log-derivatives of h0, V and w and their
@@ -86,7 +86,7 @@ def _lagrange_at(x, z0, z1, z2, z3, w):
 
 @njit(cache=True)
 def node_a(surf, i):
-    """log P at node i of the surface's first axis."""
+    """Log P at node i of the surface's first axis."""
     n1 = surf[SF_N1]
     if i <= n1 - 1.0:
         return surf[SF_A0] + i * surf[SF_DA]
@@ -95,7 +95,7 @@ def node_a(surf, i):
 
 @njit(cache=True)
 def _cell_a(surf, a):
-    """The fractional node index of log P = a (piecewise linear in a)."""
+    """Return the fractional node index of log P = a (piecewise linear in a)."""
     a_break = node_a(surf, int(surf[SF_N1]) - 1)
     if a < a_break:
         return (a - surf[SF_A0]) / surf[SF_DA]
@@ -104,8 +104,10 @@ def _cell_a(surf, a):
 
 @njit(cache=True)
 def _stencil(surf, layer, i, j, wa, wb):
-    """The 4 x 4 Lagrange sum of one layer around cell (i, j); NaN if the
-    stencil holds a left-out node."""
+    """Return the 4 x 4 Lagrange sum of one layer around cell (i, j).
+
+    NaN if the stencil holds a left-out node.
+    """
     nb = int(surf[SF_NB])
     base = SF_HEAD + layer * int(surf[SF_NA]) * nb
     v = 0.0
@@ -118,9 +120,12 @@ def _stencil(surf, layer, i, j, wa, wb):
 
 @njit(cache=True)
 def _moved_change(surf, layer, v, i, j, i2, j2, wa, wb, wa2, wb2):
-    """How much the layer's read v at stencil (i, j) changes with the stencil
-    moved to (i2, j) and to (i, j2), summed: surface_read's error estimate
-    (infinite where a moved stencil holds a left-out node)."""
+    """Give how much a layer's read changes with its stencil moved.
+
+    How much the layer's read v at stencil (i, j) changes with the stencil moved to (i2, j) and
+    to (i, j2), summed: surface_read's error estimate (infinite where a moved stencil holds a
+    left-out node).
+    """
     e = (abs(_stencil(surf, layer, i2, j, wa2, wb) - v)
          + abs(_stencil(surf, layer, i, j2, wa, wb2) - v))
     return e if math.isfinite(e) else math.inf
@@ -134,9 +139,9 @@ def _weights_a(surf, a, i, w):
 
 @njit(cache=True)
 def surface_read(surf, P, omr, out):
-    """Fill out (N_READ, the O_ fields) at (P, 1 - rhoG = omr). Returns False
-    if the point is off the surface or the start's stencil holds a left-out
-    node.
+    """Fill out (N_READ, the O_ fields) at (P, 1 - rhoG = omr).
+
+    Returns False if the point is off the surface or the start's stencil holds a left-out node.
 
     The error estimates (O_SLOPE_ERR of log dR/du, O_CURV_ERR, O_DERIV_ERR the largest of
     the log-derivatives') are the change when the stencil moves one node
@@ -145,7 +150,8 @@ def surface_read(surf, P, omr, out):
     the first's own (x + 1) x (x - 1) (x - 2) h^4 f4 / 24 (cell coordinate x
     in [0, 1], f4 the fourth derivative), so the change is at least twice the
     read's error anywhere in the cell; a noisy node shows as a change too.
-    NaN estimates are made infinite (the read is then only a start)."""
+    NaN estimates are made infinite (the read is then only a start).
+    """
     if not (P > 0.0 and omr > 0.0 and omr <= 1.0):
         return False
     na, nb = int(surf[SF_NA]), int(surf[SF_NB])
@@ -205,7 +211,8 @@ def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold
     the surface's change between the two (its error varies slowly, so the
     difference is far better than either reading). Off the surface the
     search starts from the near root, or cold from delta_cold (NaN: the
-    material's fitted guess, from its coefficients `guess`), as solve_load."""
+    material's fitted guess, from its coefficients `guess`), as solve_load.
+    """
     read = np.empty(N_READ)
     near = math.isfinite(u_near)
     if not surface_read(surf, P, omr, read):
@@ -226,19 +233,18 @@ def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold
 
 @njit(cache=True)
 def accept_linear(res, u, step, r, read, tol):
-    """Accept the shot at u (residual r) moved by the Newton step `step` of
-    the surface's slope and curvature, if the root and the outputs it gives
-    are within the root tolerance tol of a shot at the root: the outputs h0,
-    V and w moved by their log-derivatives from the surface, the stretch to
-    the root. Bounds (a = |step|):
-      root:    a (e_s + NODE_NOISE) + a^2 (|c| + e_c)  (the slope's error,
-               and the quadratic model's with the whole curvature doubted)
-      outputs: a (e_d + NODE_NOISE) + d2 a^2 / 2       (the log-derivatives'
-               error, and the second-order term by the largest second
-               log-derivative d2 at the stencil's nodes)
-    with e_s, e_c, e_d the read's error estimates. Fills res as the root's
-    shot (its residual: the root bound times the slope, signed as the shot's)
-    and returns True; False leaves res as it was."""
+    """Accept a shot moved by the surface's Newton step, if its outputs stay in tolerance.
+
+    Accept the shot at u (residual r) moved by the Newton step `step` of the surface's slope
+    and curvature, if the root and the outputs it gives are within the root tolerance tol of a
+    shot at the root: the outputs h0, V and w moved by their log-derivatives from the surface,
+    the stretch to the root. Bounds (a = |step|): root:    a (e_s + NODE_NOISE) + a^2 (|c| +
+    e_c)  (the slope's error, and the quadratic model's with the whole curvature doubted)
+    outputs: a (e_d + NODE_NOISE) + d2 a^2 / 2       (the log-derivatives' error, and the
+    second-order term by the largest second log-derivative d2 at the stencil's nodes) with e_s,
+    e_c, e_d the read's error estimates. Fills res as the root's shot (its residual: the root
+    bound times the slope, signed as the shot's) and returns True; False leaves res as it was.
+    """
     a = abs(step)
     root_err = (a * (read[O_SLOPE_ERR] + NODE_NOISE)
                 + a * a * (abs(read[O_CURV]) + read[O_CURV_ERR]))
@@ -264,12 +270,13 @@ HANDED_OVER = -1  # _newton's code when it stopped without an answer
 @njit(cache=True, inline="always")
 def _newton(P, rhoG, omr, mat, contact, rtol, u0, read, hi, r_hi, problem, linear, stats,
             res, found):
-    """Newton from u0 with the surface's slope and curvature (read, a
-    quadratic model of R(u)), then the same with the slope from the last two
-    shots, inside the bracket the shots find (hi, r_hi: a shot above the
-    root already, or inf, NaN). Returns OK with the root's shot in res, or
-    HANDED_OVER with the bracket so far, the last shot and the last point in
-    found. linear: the first shot alone may be the answer (accept_linear)."""
+    """Newton from u0 with the surface's slope and curvature (read, a quadratic model of R(u)).
+
+    Then the same with the slope from the last two shots, inside the bracket the shots find
+    (hi, r_hi: a shot above the root already, or inf, NaN). Returns OK with the root's shot in
+    res, or HANDED_OVER with the bracket so far, the last shot and the last point in found.
+    linear: the first shot alone may be the answer (accept_linear).
+    """
     tol = ROOT_XTOL * rtol
     lo, r_lo = -math.inf, math.nan
     u, s, curv = u0, read[O_SLOPE], read[O_CURV]
@@ -336,9 +343,11 @@ def _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, problem):
 
 @njit(cache=True, inline="always")
 def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
-    """Load control by _newton from the surface's start; if a step is in
-    doubt, Brent inside the bracket its shots found, or the bracketed search
-    from its last point."""
+    """Load control by _newton from the surface's start.
+
+    If a step is in doubt, Brent inside the bracket its shots found, or the bracketed search
+    from its last point.
+    """
     found = np.empty(6)
     code = _newton(P, rhoG, omr, mat, contact, rtol, u0, read, math.inf, math.nan,
                    PROBLEM_MEMBRANE, TRUE, stats, res, found)
@@ -355,17 +364,19 @@ def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
 @njit(cache=True)
 def solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, surf, stats,
                              res):
-    """shooting.solve_load_below (the smallest-stretch root under a heavy
-    load, inside or next to a window of three equilibria), its march and
-    Brent replaced by _newton from the surface's start where the surface
-    reads one below the hump's top u_top.
+    """Solve load control below a heavy load's hump from the cold-start surface.
+
+    shooting.solve_load_below (the smallest-stretch root under a heavy load, inside or next to
+    a window of three equilibria), its march and Brent replaced by _newton from the surface's
+    start where the surface reads one below the hump's top u_top.
 
     R < 0 below the smallest root and > 0 from it up to u_top (see
     solve_load_below), so every bracket below u_top holds that root and no
     other: a node holding another branch's root costs shots, never the
     answer. No one-shot answer here (a window's nodes may mix branches, whose
     derivatives are not this root's); if the shots find no bracket, the
-    march down from the lowest shot above the root."""
+    march down from the lowest shot above the root.
+    """
     read = np.empty(N_READ)
     if not (surface_read(surf, P, omr, read) and read[O_U] < u_top):
         return solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, res)
@@ -389,13 +400,13 @@ def solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, 
 
 @njit(cache=True)
 def _difference(f2m, f1m, f1p, f2p, h):
-    """The fourth-order central first difference (error h^4 f5 / 30)."""
+    """Return the fourth-order central first difference (error h^4 f5 / 30)."""
     return (8.0 * (f1p - f1m) - (f2p - f2m)) / (12.0 * h)
 
 
 @njit(cache=True)
 def _second_difference(f2m, f1m, f0, f1p, f2p, h):
-    """The fourth-order central second difference."""
+    """Return the fourth-order central second difference."""
     return (16.0 * (f1p + f1m) - (f2p + f2m) - 30.0 * f0) / (12.0 * h * h)
 
 
@@ -410,10 +421,11 @@ def _record(rv, m, res):
 
 @njit(cache=True)
 def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stats, res):
-    """Fill surf (the layout above) with roots, slopes, curvatures and the
-    outputs' log-derivatives solved at every node; a node without a root
-    (or with a shot that fails around it) stays NaN. Returns the number of
-    nodes solved."""
+    """Fill surf (the layout above) with roots, slopes.
+
+    Curvatures and the outputs' log-derivatives solved at every node; a node without a root (or
+    with a shot that fails around it) stays NaN. Returns the number of nodes solved.
+    """
     surf[SF_A0] = a0
     surf[SF_DA] = da
     surf[SF_N1] = n1

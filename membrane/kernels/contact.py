@@ -1,5 +1,6 @@
-"""Compiled contact laws: how the sheet meets the plate, and where the free
-region's integration starts.
+"""Compiled contact laws.
+
+How the sheet meets the plate, and where the free region's integration starts.
 
 A law's parameters are a named tuple ``(law id, parameters...)``, one tuple
 type per law; compiled, :func:`edge_state`, :func:`flat_contact` and
@@ -47,7 +48,7 @@ X_POLE = 1e-5  # free inflation starts this far (in r0) off the singular pole, f
 
 @njit(cache=True)
 def frictionless_start(P, delta, xG, mat, y):
-    """Initial free-region state of a frictionless plate; returns s0 = x0 - xG.
+    """Give the initial free-region state of a frictionless plate and s0 = x0 - xG.
 
     The frictionless disc under contact pressure p is stretched uniformly and
     equibiaxially, so with a contact disc wider than X_POLE the free region
@@ -79,17 +80,19 @@ def frictionless_start(P, delta, xG, mat, y):
 
 @njit(cache=True)
 def friction_disc(P, delta, rhoG, smu, mat, rtol, r_out, y_out, y, rk):
-    """Integrate the sliding contact disc (equations.friction_disc_rhs) from
-    the pole to its edge rho = rhoG; y gets the state there, y_out the states
-    at the deformed radii r_out (increasing, inside the disc). Returns the
-    integrator's status.
+    """Integrate the sliding contact disc from the pole to its edge.
+
+    Integrate the sliding contact disc (equations.friction_disc_rhs) from the pole to its edge
+    rho = rhoG; y gets the state there, y_out the states at the deformed radii r_out
+    (increasing, inside the disc). Returns the integrator's status.
 
     It starts at r_s = X_POLE l0 from the series about the pole: by symmetry
     l1 = l2 = l0 there, and with t1 = t2 at r = 0 the balance dt1/dr =
     (t2 - t1)/r + s mu P fixes the first-order terms e1 = delta + a r, e2 =
     delta + a r / 2 with a = 2 s mu P / (3 dt1/dl1) (dt1/dl2 cancels at the
     equibiaxial point, where dt2/dl1 = dt1/dl2); the neglected terms are
-    O(r_s^2) = 1e-10."""
+    O(r_s^2) = 1e-10.
+    """
     l0 = 1.0 + delta
     r_s = X_POLE * l0
     d11 = tensions(mat, delta, delta)[1]
@@ -115,8 +118,7 @@ def friction_disc(P, delta, rhoG, smu, mat, rtol, r_out, y_out, y, rk):
 
 @njit(cache=True)
 def frictionless_edge(P, delta, rhoG, omr, mat, y):
-    """edge_state() of a frictionless plate (and of a friction disc too narrow
-    to matter)."""
+    """edge_state() of a frictionless plate (and of a friction disc too narrow to matter)."""
     l0 = 1.0 + delta
     xG = rhoG / l0
     w = (delta + omr) / l0  # 1 - xG without cancellation
@@ -197,12 +199,14 @@ _KERNEL_OF_ID = {code: kernel for code, _, kernel in CONTACT_LAWS}
 
 
 def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
-    """(status, xG, w, s0): the free region runs from x = xG + s0 to the clamp,
-    w = 1 - xG wide, from the state written into y. rk accumulates the
-    integrator's counts of a contact region that must be integrated.
-    CURLED: no state of this law has this shooting variable; its residual
-    side is that of too little tension (rho(1) < 1). (Compiled, the overload
-    below chooses the law by the parameters' type; from Python, by the id.)"""
+    """(status, xG, w, s0).
+
+    The free region runs from x = xG + s0 to the clamp, w = 1 - xG wide, from the state written
+    into y. rk accumulates the integrator's counts of a contact region that must be integrated.
+    CURLED: no state of this law has this shooting variable; its residual side is that of too
+    little tension (rho(1) < 1). (Compiled, the overload below chooses the law by the
+    parameters' type; from Python, by the id.)
+    """
     kernel = _KERNEL_OF_ID.get(int(contact[0]))
     if kernel is None:
         return S.UNKNOWN_LAW, math.nan, math.nan, 0.0
@@ -211,8 +215,11 @@ def edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
 
 @njit(cache=True)
 def edge_state_by_id(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
-    """edge_state() of a plain array [law id, ...], the law chosen at run time
-    (CONTACT_LAWS by hand)."""
+    """Give edge_state() of a plain array, the law chosen by its id at run time.
+
+    edge_state() of a plain array [law id, ...], the law chosen at run time (CONTACT_LAWS by
+    hand).
+    """
     law = int(contact[0])
     if law == FRICTIONLESS:
         return _frictionless(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
@@ -224,7 +231,7 @@ def edge_state_by_id(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
 
 
 def _law_of(contact):
-    """The parameter type's class, or None for an array (dispatch by id)."""
+    """Return the parameter type's class, or None for an array (dispatch by id)."""
     return getattr(contact, "instance_class", None) \
         if isinstance(contact, types.BaseNamedTuple) else None
 
@@ -243,9 +250,11 @@ def _edge_state_compiled(contact, P, delta, rhoG, omr, mat, rtol, rk, y):
 
 @njit(cache=True)
 def flat_contact(contact, f):
-    """(xG, rhoG) of the flat state under load f: the plate rests on the whole
-    sheet (or, without a load, touches nothing); a bonded disc is its own
-    contact, loaded or not."""
+    """(xG, rhoG) of the flat state under load f.
+
+    The plate rests on the whole sheet (or, without a load, touches nothing); a bonded disc is
+    its own contact, loaded or not.
+    """
     if int(contact[0]) == BONDED_DISC:
         return contact[-1], contact[-1]
     if f > 0.0:
@@ -255,7 +264,7 @@ def flat_contact(contact, f):
 
 @njit(cache=True)
 def _disc_points(xG, delta, n):
-    """A uniformly stretched disc of reference radius xG sampled at n radii."""
+    """Return a uniformly stretched disc of reference radius xG sampled at n radii."""
     x = np.empty(n)
     e1 = np.empty(n)
     e2 = np.empty(n)
@@ -268,7 +277,7 @@ def _disc_points(xG, delta, n):
 
 @njit(cache=True)
 def _friction_disc_points(smu, P, delta, rhoG, mat, rtol, n):
-    """The sliding disc's own integration, sampled evenly in r."""
+    """Return the sliding disc's own integration, sampled evenly in r."""
     l0 = 1.0 + delta
     xG = rhoG / l0
     if xG < X_POLE or n < 2:
@@ -295,9 +304,11 @@ def _friction_disc_points(smu, P, delta, rhoG, mat, rtol, n):
 
 
 def disc_profile(contact, P, delta, rhoG, omr, mat, rtol, n):
-    """(x, e1, e2) at n reference radii of the contact region, from the pole
-    up to (not including) its edge; empty where the law has none to show (a
-    disc narrower than X_POLE). The region is flat, at the plate's height."""
+    """(x, e1, e2) at n reference radii of the contact region.
+
+    From the pole up to (not including) its edge; empty where the law has none to show (a disc
+    narrower than X_POLE). The region is flat, at the plate's height.
+    """
     law = int(contact[0])
     if law == BONDED_DISC:
         return _disc_points(contact[1], 0.0, n)

@@ -32,17 +32,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import (
-    N_STATE,
-    P_CONTACT_X,
-    P_PRESSURE,
-    P_SLIDING_MU,
-    Y_DISP,
-    Y_E1,
-    Y_HEIGHT,
-    Y_THETA,
-    Y_VOLUME,
-)
+from .layout import (N_STATE, P_CONTACT_X, P_PRESSURE, P_SLIDING_MU, Y_DISP, Y_E1, Y_HEIGHT,
+                     Y_THETA, Y_VOLUME)
 from .materials import tension, tensions
 
 PROBLEM_MEMBRANE = np.int64(0)
@@ -67,8 +58,11 @@ NONFINITE = 2
 
 @njit(cache=True, inline="always")
 def membrane_rhs(s, y, params, mat, out, row):
-    """Writes y' into out[row]: the integrator's stage array, indexed rather
-    than sliced, so the hot loop makes no array views."""
+    """Write y' into out[row].
+
+    The integrator's stage array, indexed rather than sliced, so the hot loop makes no array
+    views.
+    """
     P = params[P_PRESSURE]
     x = params[P_CONTACT_X] + s
     e1 = y[Y_E1]
@@ -115,7 +109,7 @@ def membrane_check(s, y, params, mat, theta_max=math.pi):
 # for a problem only friction solves integrate)
 @njit(cache=True)
 def friction_disc_rhs(r, y, params, mat, out, row):
-    """The contact disc sliding over the plate, over the deformed radius r.
+    """Give the right-hand side of the contact disc sliding over the plate, in r.
 
     Flat (theta = 0, rho' = l1 with ' = d/dx), under the contact pressure p
     and the friction traction s mu p opposing the sliding (s = +1 outward).
@@ -144,8 +138,11 @@ def friction_disc_rhs(r, y, params, mat, out, row):
 
 @njit(cache=True)
 def friction_disc_check(r, y, mat):
-    """Stop codes for the disc: past the clamp (x >= 1) or without tension
-    (inward sliding sheds it towards the edge) is no disc of an equilibrium."""
+    """Stop codes for the disc.
+
+    Past the clamp (x >= 1) or without tension (inward sliding sheds it towards the edge) is no
+    disc of an equilibrium.
+    """
     for i in range(N_STATE):
         if not math.isfinite(y[i]):
             return NONFINITE
@@ -159,9 +156,11 @@ def friction_disc_check(r, y, mat):
 
 @njit(cache=True)
 def rhs(problem, s, y, params, mat, out, row):
-    """y' of the selected problem into out[row] (out is 2-D). Called, not
-    inlined, by the integrator's seven stages: one copy compiles in a third
-    of the time, for a call a stage."""
+    """Y' of the selected problem into out[row] (out is 2-D).
+
+    Called, not inlined, by the integrator's seven stages: one copy compiles in a third of the
+    time, for a call a stage.
+    """
     if problem == PROBLEM_MEMBRANE or problem == PROBLEM_MEMBRANE_FOLDING:
         membrane_rhs(s, y, params, mat, out, row)
     elif problem == PROBLEM_DISC_FRICTION:
@@ -175,6 +174,7 @@ def rhs(problem, s, y, params, mat, out, row):
 
 @njit(cache=True, inline="always")
 def check(problem, s, y, params, mat):
+    """Give the stop code of ``problem``'s state ``y`` at ``s`` (CONTINUE: go on)."""
     if problem == PROBLEM_MEMBRANE:
         return membrane_check(s, y, params, mat)
     if problem == PROBLEM_MEMBRANE_FOLDING:

@@ -1,6 +1,7 @@
-"""Displacement control, (h, P) -> (f, l0): the force of a sheet on a plate
-held at a height (compiled): an outer search on the contact radius, an inner
-load-control solve, a warm-started Newton step where a guess is near.
+"""Displacement control, (h, P) -> (f, l0).
+
+The force of a sheet on a plate held at a height (compiled): an outer search on the contact radius,
+an inner load-control solve, a warm-started Newton step where a guess is near.
 """
 import math
 
@@ -8,27 +9,20 @@ from numba import njit
 
 from . import status as S
 from .equations import PROBLEM_MEMBRANE, PROBLEM_MEMBRANE_FOLDING
-from .flags import TRUE
+from .typed_booleans import TRUE
 from .heavy_loads import solve_force_by_load
 from .layout import R_DELTA, R_HEIGHT, R_INNER, R_OMR, R_RESIDUAL, R_SHOT_STATUS, ST_ITERATIONS
 from .load_control import solve_load, solve_load_scan
 from .pressure_control import log_height_resolved
 from .roots import search_accept, search_wants
-from .shot import (
-    LOG_DELTA_MIN,
-    ROOT_XTOL,
-    converged,
-    copy_into,
-    finish,
-    residual_scale,
-    shoot,
-    start,
-)
+from .shot import (LOG_DELTA_MIN, ROOT_XTOL, converged, copy_into, finish, residual_scale, shoot,
+                   start)
 
 
 # ------------------------------------------------------- displacement control
 @njit(cache=True)
 def solve_load_any(P, rhoG, omr, f, mat, contact, rtol, delta_guess, warm, scan, stats, res):
+    """Solve load control by the scanning solve where ``scan``, else the monotone one."""
     if scan:
         return solve_load_scan(P, f, mat, contact, rtol, stats, res)
     return solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res,
@@ -79,14 +73,15 @@ def _force_shot(P, u, t, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def solve_force_newton(P, h_target, u, t, mat, contact, rtol, stats, res):
-    """Displacement control from a nearby state: Newton on the contact
-    stretch u = log(l0 - 1) and contact radius t = log(1 - rhoG) at once,
-    for the residuals (rho(1) - 1) / scale and log(h0 / h_target), with a
-    finite-difference Jacobian and step halving. Three to four shots per
-    step where the nested searches take tens; from a state a tick away in a
-    replay it converges in one or two steps. The state at (h, P) is unique,
-    so a converged answer is the answer; anything else returns
-    NOT_CONVERGED and the caller takes the nested searches."""
+    """Displacement control from a nearby state.
+
+    Newton on the contact stretch u = log(l0 - 1) and contact radius t = log(1 - rhoG) at once,
+    for the residuals (rho(1) - 1) / scale and log(h0 / h_target), with a finite-difference
+    Jacobian and step halving. Three to four shots per step where the nested searches take
+    tens; from a state a tick away in a replay it converges in one or two steps. The state at
+    (h, P) is unique, so a converged answer is the answer; anything else returns NOT_CONVERGED
+    and the caller takes the nested searches.
+    """
     h_log = math.log(h_target)
     for _ in range(NEWTON_ITERS):
         if t >= 0.0:

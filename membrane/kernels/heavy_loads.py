@@ -12,29 +12,14 @@ from numba import njit
 
 from . import status as S
 from .equations import PROBLEM_MEMBRANE_FOLDING
-from .flags import FALSE, TRUE
+from .typed_booleans import FALSE, TRUE
 from .layout import R_DELTA, R_INNER, R_N_ROOTS, R_P, R_PEAK_P
 from .load_control import crossings, pressure_guess, scan_pressure, solve_load
-from .pressure_control import (
-    load_control_residual,
-    log_height_resolved,
-    solve_pressure_by_contact,
-    stretch_at_contact,
-)
+from .pressure_control import (load_control_residual, log_height_resolved,
+                               solve_pressure_by_contact, stretch_at_contact)
 from .roots import N_SEARCH, search_accept, search_start_bracket, search_wants
-from .shot import (
-    BRENT_MAX,
-    BRENT_RTOL,
-    GOLDEN_ITERS,
-    L0_MAX,
-    LOG_DELTA_MAX,
-    N_SCAN,
-    ROOT_XTOL,
-    SCAN_DELTA_LO,
-    UNREACHABLE_RESIDUAL,
-    finish,
-    start,
-)
+from .shot import (BRENT_MAX, BRENT_RTOL, GOLDEN_ITERS, L0_MAX, LOG_DELTA_MAX, N_SCAN, ROOT_XTOL,
+                   SCAN_DELTA_LO, UNREACHABLE_RESIDUAL, finish, start)
 
 # ------------------------------------------------------------------ heavy loads
 # Under a heavy load the pressure at a fixed stretch is not unique and the
@@ -50,8 +35,11 @@ V_SCAN_HI = 10.0  # xG = 0.0067: a contact spot
 
 @njit(cache=True)
 def path_pressure(f, v, u0, warm, mat, contact, rtol, stats, res):
-    """P on the equilibrium path under load f at contact variable v (NaN if
-    no stretch up to L0_MAX holds it there); res holds the state."""
+    """Give the pressure on the path under load ``f`` at contact variable ``v``.
+
+    P on the equilibrium path under load f at contact variable v (NaN if no stretch up to
+    L0_MAX holds it there); res holds the state.
+    """
     code = stretch_at_contact(f, v, u0, warm, mat, contact, rtol, stats, res)
     if code != S.OK:
         return math.nan
@@ -60,12 +48,14 @@ def path_pressure(f, v, u0, warm, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def sample_path(f, mat, contact, rtol, stats, res, p_stop=math.inf):
-    """(vs, ps, us): the pressure P and the stretch variable u along the path
-    under load f at N_CONTACT_SCAN contact variables v, each solve started
-    from the last (P NaN where no stretch up to L0_MAX holds the load). The
-    samples stop (NaN from there on) after the first above p_stop: towards a
-    contact spot the path climbs to pressures far beyond any asked for, and
-    its samples there cost a hundred times the others."""
+    """Sample the path under load ``f`` at N_CONTACT_SCAN contact variables.
+
+    (vs, ps, us): the pressure P and the stretch variable u along the path under load f at
+    N_CONTACT_SCAN contact variables v, each solve started from the last (P NaN where no
+    stretch up to L0_MAX holds the load). The samples stop (NaN from there on) after the first
+    above p_stop: towards a contact spot the path climbs to pressures far beyond any asked for,
+    and its samples there cost a hundred times the others.
+    """
     vs = np.linspace(V_SCAN_LO, V_SCAN_HI, N_CONTACT_SCAN)
     ps = np.full(N_CONTACT_SCAN, math.nan)
     us = np.full(N_CONTACT_SCAN, math.nan)
@@ -85,8 +75,11 @@ HUMP_BAND = 0.1  # relative distance from P within which a flattening of the sam
 
 @njit(cache=True)
 def golden_path_extreme(f, a, b, u, sign, mat, contact, rtol, stats, res):
-    """(v, P) at the top (sign = 1) or the bottom (sign = -1) of the path
-    under load f between v = a and b; res holds that state."""
+    """Find the top or the bottom of the path under load ``f`` between ``a`` and ``b``.
+
+    (v, P) at the top (sign = 1) or the bottom (sign = -1) of the path under load f between v =
+    a and b; res holds that state.
+    """
     gr = 0.5 * (math.sqrt(5.0) - 1.0)
     c = b - gr * (b - a)
     d = a + gr * (b - a)
@@ -115,7 +108,8 @@ def solve_load_by_contact(P, f, mat, contact, rtol, stats, res, p_stop=math.inf)
     largest pressure met. The root is refined along v, then solved at
     exactly P in load control from its stretch. p_stop: the samples may stop
     above it (the caller knows the path holds no crossing of P beyond the
-    first sample there)."""
+    first sample there).
+    """
     vs, ps, us = sample_path(f, mat, contact, rtol, stats, res, max(p_stop, P))
     n_roots, first, peak, _ = crossings(ps, P)
     res[R_PEAK_P] = peak
@@ -176,7 +170,7 @@ def solve_load_by_contact(P, f, mat, contact, rtol, stats, res, p_stop=math.inf)
 
 @njit(cache=True)
 def path_is_monotone(f, mat, contact, rtol, stats, res):
-    """True if P rises all along the path under load f (on the scan's samples)."""
+    """Return True if P rises all along the path under load f (on the scan's samples)."""
     ps = sample_path(f, mat, contact, rtol, stats, res)[1]
     prev = -math.inf
     for p in ps:
@@ -192,14 +186,16 @@ Y_LOAD_MAX = 40.0  # log(pi P / f - 1): loads down to 4e-18 pi P
 
 @njit(cache=True)
 def solve_force_by_load_control(P, h_target, delta_free, mat, contact, rtol, stats, res):
-    """(h, P) -> f by load control inside, for a bonded disc (whose contact
-    does not move, so the plate's searches along the contact radius do not
-    apply): outer y = log(pi P / f - 1) (f < pi P: a lifted disc needs p >
-    p_min), residual log(h0(f) / h_target), increasing as the load falls.
-    NO_CONTACT: the residual stays negative down to the lightest load, the
-    height lies above the free disc's (only a negative load would hold it).
-    delta_free: the free disc's stretch at P, the first inner start (the
-    search begins at a light load, f = pi P / 21, and walks in from there)."""
+    """Solve (h, P) -> f by load control inside, for a bonded disc.
+
+    (h, P) -> f by load control inside, for a bonded disc (whose contact does not move, so the
+    plate's searches along the contact radius do not apply): outer y = log(pi P / f - 1) (f <
+    pi P: a lifted disc needs p > p_min), residual log(h0(f) / h_target), increasing as the
+    load falls. NO_CONTACT: the residual stays negative down to the lightest load, the height
+    lies above the free disc's (only a negative load would hold it). delta_free: the free
+    disc's stretch at P, the first inner start (the search begins at a light load, f = pi P /
+    21, and walks in from there).
+    """
     h_log = math.log(h_target)
     sr = start(3.0, FALSE, 1.0, -Y_LOAD_MAX, Y_LOAD_MAX, FALSE, rtol)
     delta = delta_free
@@ -221,13 +217,15 @@ def solve_force_by_load_control(P, h_target, delta_free, mat, contact, rtol, sta
 
 @njit(cache=True)
 def solve_force_by_load(P, h_target, mat, contact, rtol, stats, res):
-    """(h, P) -> f for heavy loads: the load whose pressure at height h (found
-    along the contact radius, unique there) is P. Outer z = log f, residual
-    log(P(h, f) / P), increasing. Heavy loads bulge the sheet out past the
-    clamp, so the deformed contact radius may exceed r0 and f exceed pi P
-    (the load a flat sheet would carry): the search runs up to a contact
-    radius of L0_MAX r0. Down to 690 e-folds below that with the residual
-    still positive: the free membrane stays below the plate (NO_CONTACT)."""
+    """(h, P) -> f for heavy loads.
+
+    The load whose pressure at height h (found along the contact radius, unique there) is P.
+    Outer z = log f, residual log(P(h, f) / P), increasing. Heavy loads bulge the sheet out
+    past the clamp, so the deformed contact radius may exceed r0 and f exceed pi P (the load a
+    flat sheet would carry): the search runs up to a contact radius of L0_MAX r0. Down to 690
+    e-folds below that with the residual still positive: the free membrane stays below the
+    plate (NO_CONTACT).
+    """
     z_max = math.log(math.pi * P * L0_MAX * L0_MAX)
     z0 = math.log(math.pi * P)
     sr = start(z0 - 1.0, FALSE, 1.0, z_max - 690.0, z_max, FALSE, rtol)
@@ -248,11 +246,13 @@ def solve_force_by_load(P, h_target, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def free_path(mat, contact, rtol, stats, res):
-    """(us, ps): the free-inflation pressure P at N_SCAN contact stretches
-    1 + exp(u) up to L0_MAX (f = 0: the pressure at each stretch is unique;
-    NaN where none holds it). Where P falls somewhere, the law with these
-    parameters has a limit point and load control must take the scanning
-    solve; where it rises, the samples correct the cold-start guess."""
+    """Sample the free-inflation pressure at N_SCAN contact stretches.
+
+    (us, ps): the free-inflation pressure P at N_SCAN contact stretches 1 + exp(u) up to L0_MAX
+    (f = 0: the pressure at each stretch is unique; NaN where none holds it). Where P falls
+    somewhere, the law with these parameters has a limit point and load control must take the
+    scanning solve; where it rises, the samples correct the cold-start guess.
+    """
     us = np.empty(N_SCAN)
     ps = np.full(N_SCAN, math.nan)
     v = pressure_guess(0.0, SCAN_DELTA_LO)

@@ -1,5 +1,6 @@
-"""The integrator as one compiled C function per material law, which every
-kernel that shoots calls by its symbol.
+"""The integrator as one compiled C function per material law.
+
+Which every kernel that shoots calls by its symbol.
 
 numba copies a called function's code into each caller's library and emits
 machine code for it again there: the integrator, the largest kernel, was
@@ -46,8 +47,10 @@ def _run(problem, x0, x1, y_p, n, params_p, n_params, mat, rtol, atol_p, out_x_p
 
 @intrinsic
 def _parameters_at(typingctx, pointer, parameters):
-    """The law's named tuple of floats at ``pointer``: the inverse of the
-    intrinsic below, which passes the tuple's slot as a double pointer."""
+    """Return the law's named tuple of floats at ``pointer``.
+
+    The inverse of the intrinsic below, which passes the tuple's slot as a double pointer.
+    """
     cls = parameters.instance_class
     tuple_type = types.NamedUniTuple(types.float64, len(cls._fields), cls)
 
@@ -58,7 +61,7 @@ def _parameters_at(typingctx, pointer, parameters):
 
 
 def _wrapper(parameters):
-    """The C function's body for one law (decorated on first use: ensure)."""
+    """Return the C function's body for one law (decorated on first use: ensure)."""
     def integrate(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, atol, out_x, n_out,
                   out_y, stats):
         return _run(problem, x0, x1, y, n, params, n_params, _parameters_at(mat, parameters),
@@ -81,14 +84,16 @@ _COMPILED = {}  # parameter type -> its compiled C function
 
 
 def symbol(law):
+    """Give the C symbol of ``law``'s integrator."""
     return f"membrane_integrate_{law if law == ANY else law.__name__}_v{ABI}"
 
 
 def ensure(mat):
-    """Compile (or load from the cache) the integrator of mat's law and
-    register its symbol; mat: kernel parameters (a named tuple, or a plain
-    array for the shared compile), or their type. A no-op run as plain
-    Python."""
+    """Compile (or load from the cache) the integrator of mat's law and register its symbol; mat.
+
+    Kernel parameters (a named tuple, or a plain array for the shared compile), or their type.
+    A no-op run as plain Python.
+    """
     if isinstance(mat, (type, str)):
         law = mat
     else:

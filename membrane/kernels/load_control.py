@@ -13,45 +13,23 @@ from numba import njit
 
 from . import status as S
 from .equations import PROBLEM_MEMBRANE, PROBLEM_MEMBRANE_FOLDING
-from .flags import FALSE, TRUE
-from .layout import (
-    R_DELTA,
-    R_FIRST_MAX,
-    R_INNER,
-    R_N_ROOTS,
-    R_P,
-    R_PEAK_P,
-    R_RESIDUAL,
-    R_SHOT_STATUS,
-    ST_ITERATIONS,
-)
+from .typed_booleans import FALSE, TRUE
+from .layout import (R_DELTA, R_FIRST_MAX, R_INNER, R_N_ROOTS, R_P, R_PEAK_P, R_RESIDUAL,
+                     R_SHOT_STATUS, ST_ITERATIONS)
 from .roots import N_SEARCH, search_accept, search_bracketed, search_start_bracket, search_wants
-from .shot import (
-    BRENT_MAX,
-    BRENT_RTOL,
-    GOLDEN_ITERS,
-    LOG_DELTA_MAX,
-    LOG_DELTA_MIN,
-    LOG_E_MIN,
-    N_SCAN,
-    ROOT_XTOL,
-    SCAN_DELTA_LO,
-    V_MAX,
-    converged,
-    finish,
-    settled,
-    settled_at,
-    shoot,
-    start,
-)
+from .shot import (BRENT_MAX, BRENT_RTOL, GOLDEN_ITERS, LOG_DELTA_MAX, LOG_DELTA_MIN, LOG_E_MIN,
+                   N_SCAN, ROOT_XTOL, SCAN_DELTA_LO, V_MAX, converged, finish, settled,
+                   settled_at, shoot, start)
 
 
 # ---------------------------------------------------------------- load control
 @njit(cache=True)
 def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res, problem):
-    """Contact stretch for load control at (P, rhoG): u = log(l0 - 1), R(u)
-    increasing. Returns a status; res holds the root's shot. problem:
-    PROBLEM_MEMBRANE_FOLDING lets the meridian turn past pi (heavy loads)."""
+    """Contact stretch for load control at (P, rhoG): u = log(l0 - 1), R(u) increasing.
+
+    Returns a status; res holds the root's shot. problem: PROBLEM_MEMBRANE_FOLDING lets the
+    meridian turn past pi (heavy loads).
+    """
     sr = start(math.log(delta_guess), warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, FALSE, rtol)
     if run_load_search(sr, P, rhoG, omr, mat, contact, rtol, math.nan, math.nan, stats, res,
                        problem):
@@ -63,9 +41,11 @@ def solve_load(P, rhoG, omr, mat, contact, rtol, delta_guess, warm, stats, res, 
 def run_load_search(sr, P, rhoG, omr, mat, contact, rtol, u_prev, r_prev, stats, res,
                     problem):
     """Shoot a load-control search sr over u = log(l0 - 1) to its end.
-    (u_prev, r_prev): the last OK shot before it (NaN: none), for the slope
-    settled_at needs. True if a shot settled at the root (res holds it);
-    False when the search ended otherwise (finish(sr, ...) says how)."""
+
+    (u_prev, r_prev): the last OK shot before it (NaN: none), for the slope settled_at needs.
+    True if a shot settled at the root (res holds it); False when the search ended otherwise
+    (finish(sr, ...) says how).
+    """
     while search_wants(sr):
         stats[ST_ITERATIONS] += 1
         u = sr[1]
@@ -85,9 +65,10 @@ HUMP_STEP = 0.2
 
 @njit(cache=True)
 def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, res):
-    """Load control for the smallest-stretch root under a heavy load, given
-    u_top = log(l0 - 1) at the top of the path's hump under that load (from
-    Membrane's window table), below its stiffened branch.
+    """Load control for the smallest-stretch root under a heavy load.
+
+    Given u_top = log(l0 - 1) at the top of the path's hump under that load (from Membrane's
+    window table), below its stiffened branch.
 
     Under a load whose path turns, R(u) at fixed (P, rhoG) rises through the
     smallest-stretch root, falls through the unstable one and rises through
@@ -98,7 +79,8 @@ def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, r
     top of a window) returns UNRESOLVED: the caller then follows the path.
     res[R_N_ROOTS]: 3 if R < 0 at u_valley, the stretch at the path's
     valley (P above the valley's pressure: the unstable and the stiffened
-    states exist too), else 1."""
+    states exist too), else 1.
+    """
     n_roots = valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res)
     r_hi = top_residual(P, rhoG, omr, u_top, mat, contact, rtol, stats, res)
     if not r_hi > 0.0:
@@ -110,8 +92,10 @@ def solve_load_below(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, stats, r
 
 @njit(cache=True)
 def valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res):
-    """3.0 if R < 0 at the path's valley stretch u_valley (the pressure
-    holds three states), else 1.0: one shot (solve_load_below)."""
+    """3.0 if R < 0 at the path's valley stretch u_valley (the pressure holds three states).
+
+    Else 1.0: one shot (solve_load_below).
+    """
     stats[ST_ITERATIONS] += 1
     shoot(P, math.exp(u_valley), rhoG, omr, mat, contact, rtol, stats, res,
           PROBLEM_MEMBRANE_FOLDING)
@@ -120,8 +104,10 @@ def valley_roots(P, rhoG, omr, u_valley, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def top_residual(P, rhoG, omr, u_top, mat, contact, rtol, stats, res):
-    """R at the hump's top stretch u_top: one shot; NaN if it did not
-    complete (solve_load_below goes on only if it is positive)."""
+    """R at the hump's top stretch u_top.
+
+    One shot; NaN if it did not complete (solve_load_below goes on only if it is positive).
+    """
     stats[ST_ITERATIONS] += 1
     shoot(P, math.exp(u_top), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE_FOLDING)
     return res[R_RESIDUAL] if res[R_SHOT_STATUS] == S.OK else math.nan
@@ -129,9 +115,11 @@ def top_residual(P, rhoG, omr, u_top, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def march_below(P, rhoG, omr, u_hi, r_hi, mat, contact, rtol, stats, res):
-    """From a shot (u_hi, r_hi > 0) between the smallest-stretch root and the
-    hump's top, down in doubling steps to a shot below the root, then Brent
-    in that bracket (solve_load_below)."""
+    """From a shot (u_hi, r_hi > 0) between the smallest-stretch root and the hump's top.
+
+    Down in doubling steps to a shot below the root, then Brent in that bracket
+    (solve_load_below).
+    """
     step = HUMP_STEP
     while True:
         u_lo = u_hi - step
@@ -179,7 +167,7 @@ def pressure_shot(f, delta, v, mat, contact, rtol, stats, res, problem):
 
 @njit(cache=True)
 def pressure_variable(P, f, delta):
-    """The v for which pressure_shot(f, delta, v) shoots at pressure P."""
+    """Return the v for which pressure_shot(f, delta, v) shoots at pressure P."""
     if f == 0.0:
         return math.log(P)
     p_lo = f / (math.pi * (1.0 + delta) ** 2)
@@ -210,7 +198,7 @@ def solve_pressure_at_stretch(f, delta, v_guess, warm, mat, contact, rtol, stats
 
 @njit(cache=True)
 def pressure_guess(f, delta):
-    """A cold starting value of the inner log variable for a contact stretch."""
+    """Return a cold starting value of the inner log variable for a contact stretch."""
     if f == 0.0:
         return math.log(4.0 * delta + 1e-300)
     return math.log(1.0)  # P = 2 P_lo: contact disc at 1/sqrt(2) of the radius
@@ -249,10 +237,12 @@ def _golden_peak(f, a, b, v, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def crossings(ps, P):
-    """Where samples of the pressure along the path (NaN: none there) meet P:
-    (crossings, first sample at or above P after one below, or -1, the
-    largest sample, its index). The path starts below every lifted
-    equilibrium, so the first crossing is counted from below."""
+    """Find where samples of the pressure along the path meet ``P``.
+
+    Where samples of the pressure along the path (NaN: none there) meet P: (crossings, first
+    sample at or above P after one below, or -1, the largest sample, its index). The path
+    starts below every lifted equilibrium, so the first crossing is counted from below.
+    """
     n_roots = 0
     first = -1
     prev = -1.0
@@ -275,8 +265,10 @@ def crossings(ps, P):
 
 @njit(cache=True)
 def _scan_root(P, f, lo_u, hi_u, mat, contact, rtol, stats, res):
-    """The search on g(u) = P(u) - P inside the scan's rising bracket [lo_u,
-    hi_u]; res holds the root's shot. Returns a status code."""
+    """Return the search on g(u) = P(u) - P inside the scan's rising bracket [lo_u, hi_u].
+
+    Res holds the root's shot. Returns a status code.
+    """
     g_lo = scan_pressure(f, lo_u, pressure_guess(f, math.exp(lo_u)), mat, contact, rtol, stats,
                           res) - P
     v = res[R_INNER]
@@ -367,8 +359,11 @@ def solve_load_scan(P, f, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def first_maximum(ps):
-    """The first local maximum of the finite samples (the limit point, where
-    the path first turns), or -1 if they never fall."""
+    """Return the first local maximum of the finite samples, or -1.
+
+    Return the first local maximum of the finite samples (the limit point, where the path first
+    turns), or -1 if they never fall.
+    """
     prev = math.nan
     for i in range(ps.shape[0]):
         if not math.isfinite(ps[i]):

@@ -37,8 +37,11 @@ OgdenParameters = namedtuple("OgdenParameters", ["law", "terms", "k1", "alpha1",
 
 @njit(cache=True, inline="always")
 def _excess(e1, e2):
-    """l1^4 l2^2 - 1 for l = 1 + e, as A + B + A B with A = (1 + e1)^4 - 1 and
-    B = (1 + e2)^2 - 1 expanded (Horner), so small strains keep their digits."""
+    """Give l1^4 l2^2 - 1 for l = 1 + e without cancellation.
+
+    l1^4 l2^2 - 1 for l = 1 + e, as A + B + A B with A = (1 + e1)^4 - 1 and B = (1 + e2)^2 - 1
+    expanded (Horner), so small strains keep their digits.
+    """
     a4 = e1 * (4.0 + e1 * (6.0 + e1 * (4.0 + e1)))
     b2 = e2 * (2.0 + e2)
     return a4 + b2 + a4 * b2
@@ -88,8 +91,11 @@ def mooney_rivlin_tensions(a, e1, e2):
 
 @njit(cache=True, inline="always")
 def _i1_excess(e1, e2):
-    """I1 - 3 = l1^2 + l2^2 + 1/(l1 l2)^2 - 3 (its small absolute error, eps e,
-    matters nowhere: it enters the laws only as 1 + O(I1 - 3))."""
+    """Give I1 - 3 at stretches (1 + e1, 1 + e2).
+
+    I1 - 3 = l1^2 + l2^2 + 1/(l1 l2)^2 - 3 (its small absolute error, eps e, matters nowhere:
+    it enters the laws only as 1 + O(I1 - 3)).
+    """
     a2 = e1 * (2.0 + e1)
     b2 = e2 * (2.0 + e2)
     return a2 + b2 - (a2 + b2 + a2 * b2) / ((1.0 + a2) * (1.0 + b2))
@@ -97,8 +103,11 @@ def _i1_excess(e1, e2):
 
 @njit(cache=True, inline="always")
 def _i1_based(stiff, dstiff, e1, e2):
-    """(t1, dt1/dl1, dt1/dl2, t2) of a law W(I1) whose tension is the
-    neo-Hookean core times stiff(I1 - 3) (dstiff its derivative in I1)."""
+    """Give the tensions of a law W(I1) from its stiffness factor.
+
+    (t1, dt1/dl1, dt1/dl2, t2) of a law W(I1) whose tension is the neo-Hookean core times
+    stiff(I1 - 3) (dstiff its derivative in I1).
+    """
     l1 = 1.0 + e1
     l2 = 1.0 + e2
     inv = 1.0 / (l1 * l1 * l1 * l2 * l2 * l2)
@@ -114,8 +123,9 @@ def _i1_based(stiff, dstiff, e1, e2):
 
 @njit(cache=True, inline="always")
 def gent_tensions(jm, e1, e2):
-    """Gent, W = -(mu jm / 2) ln(1 - (I1 - 3)/jm): the neo-Hookean core times
-    g = jm / (jm - X), X = I1 - 3.
+    """Gent, W = -(mu jm / 2) ln(1 - (I1 - 3)/jm).
+
+    The neo-Hookean core times g = jm / (jm - X), X = I1 - 3.
 
     g has a pole at the locking X = jm, where no finite tension exists. The
     shooting's trial states cross it freely (a wrong guess of the contact
@@ -141,8 +151,10 @@ def gent_tensions(jm, e1, e2):
 
 @njit(cache=True, inline="always")
 def yeoh_tensions(b2, b3, e1, e2):
-    """Yeoh, W = c1 X + c2 X^2 + c3 X^3 with X = I1 - 3 (b2 = c2/c1, b3 = c3/c1):
-    the neo-Hookean core times 1 + 2 b2 X + 3 b3 X^2."""
+    """Yeoh, W = c1 X + c2 X^2 + c3 X^3 with X = I1 - 3 (b2 = c2/c1, b3 = c3/c1).
+
+    The neo-Hookean core times 1 + 2 b2 X + 3 b3 X^2.
+    """
     x = _i1_excess(e1, e2)
     return _i1_based(1.0 + x * (2.0 * b2 + 3.0 * b3 * x), 2.0 * b2 + 6.0 * b3 * x, e1, e2)
 
@@ -230,9 +242,10 @@ _KERNEL_OF_ID = {code: kernel for code, _, kernel in LAWS}
 
 @njit(cache=True)
 def other_tensions(mat, e1, e2):
-    """tensions_by_id() of every law but Mooney-Rivlin's, called rather than
-    inlined: inlined at the integrator's stages, the three laws tripled its
-    compile time (LAWS by hand)."""
+    """tensions_by_id() of every law but Mooney-Rivlin's, called rather than inlined.
+
+    Inlined at the integrator's stages, the three laws tripled its compile time (LAWS by hand).
+    """
     law = int(mat[0])
     if law == GENT:
         return _gent(mat, e1, e2)
@@ -253,14 +266,15 @@ def tensions_by_id(mat, e1, e2):
 
 
 def tensions(mat, e1, e2):
-    """Meridian tension with its derivatives, and the hoop tension:
-    (t1, dt1/dl1, dt1/dl2, t2) at stretches (1 + e1, 1 + e2). The right-hand
-    side's path: one call, shared work. An unknown id gives NaN, which the
-    integrator reports as a non-finite state (status code), never as a
-    silent number. (Compiled, the overload below chooses by the parameters'
-    type; from Python, this chooses by the id, compiling the one law, and
-    takes a law's named tuple as well as an array, which tensions_by_id's
-    call of the other laws together could not type.)"""
+    """Meridian tension with its derivatives, and the hoop tension.
+
+    (t1, dt1/dl1, dt1/dl2, t2) at stretches (1 + e1, 1 + e2). The right-hand side's path: one
+    call, shared work. An unknown id gives NaN, which the integrator reports as a non-finite
+    state (status code), never as a silent number. (Compiled, the overload below chooses by the
+    parameters' type; from Python, this chooses by the id, compiling the one law, and takes a
+    law's named tuple as well as an array, which tensions_by_id's call of the other laws
+    together could not type.)
+    """
     kernel = _KERNEL_OF_ID.get(int(mat[0]))
     if kernel is None:
         nan = float("nan")
@@ -278,8 +292,10 @@ def tension_by_id(mat, e1, e2):
 
 
 def tension(mat, e1, e2):
-    """Tension t1 at stretches (1 + e1, 1 + e2), and dt1/dl1, dt1/dl2, for the
-    law in ``mat`` (compiled: the overload below, by the parameters' type)."""
+    """Tension t1 at stretches (1 + e1, 1 + e2), and dt1/dl1, dt1/dl2.
+
+    For the law in ``mat`` (compiled: the overload below, by the parameters' type).
+    """
     if int(mat[0]) == MOONEY_RIVLIN:
         return mooney_rivlin_tension(mat[1], e1, e2)
     t1, d1, d2, _ = tensions(mat, e1, e2)
@@ -287,7 +303,7 @@ def tension(mat, e1, e2):
 
 
 def _law_of(mat):
-    """The parameter type's class, or None for an array (dispatch by id)."""
+    """Return the parameter type's class, or None for an array (dispatch by id)."""
     return getattr(mat, "instance_class", None) if isinstance(mat, types.BaseNamedTuple) \
         else None
 

@@ -1,7 +1,7 @@
-"""The inverse mode, (h, f) -> (P, l0): the pressure that holds a load at a
-height (compiled). The outer search is on the contact stretch (or the load
-or the contact radius where the stretch is not unique), the inner one on the
-pressure at that stretch.
+"""The inverse mode, (h, f) -> (P, l0): the pressure that holds a load at a height (compiled).
+
+The outer search is on the contact stretch (or the load or the contact radius where the stretch is
+not unique), the inner one on the pressure at that stretch.
 """
 import math
 
@@ -10,37 +10,23 @@ from numba import njit
 from . import status as S
 from .contact import FRICTIONLESS
 from .equations import PROBLEM_MEMBRANE, PROBLEM_MEMBRANE_FOLDING
-from .flags import FALSE
+from .typed_booleans import FALSE
 from .layout import R_DELTA, R_HEIGHT, R_INNER, R_P, R_RESIDUAL, R_SHOT_STATUS
-from .load_control import (
-    pressure_guess,
-    pressure_shot,
-    pressure_variable,
-    solve_load,
-    solve_pressure_at_stretch,
-)
+from .load_control import (pressure_guess, pressure_shot, pressure_variable, solve_load,
+                           solve_pressure_at_stretch)
 from .roots import search_accept, search_wants
-from .shot import (
-    LOG_DELTA_MAX,
-    LOG_DELTA_MIN,
-    LOG_E_MIN,
-    RESIDUAL_FACTOR,
-    UNREACHABLE_RESIDUAL,
-    V_MAX,
-    converged,
-    copy_into,
-    finish,
-    height_stretch_guess,
-    settled_at,
-    start,
-)
+from .shot import (LOG_DELTA_MAX, LOG_DELTA_MIN, LOG_E_MIN, RESIDUAL_FACTOR, UNREACHABLE_RESIDUAL,
+                   V_MAX, converged, copy_into, finish, height_stretch_guess, settled_at, start)
 
 
 # ------------------------------------------------- height target (inverse mode)
 @njit(cache=True)
 def log_height_resolved(r, rtol):
-    """The outer searches' acceptance: the log-height residual at the root is
-    resolved (its inner solve converged by construction)."""
+    """Return the outer searches' acceptance.
+
+    The log-height residual at the root is resolved (its inner solve converged by
+    construction).
+    """
     return abs(r) <= RESIDUAL_FACTOR * rtol
 
 
@@ -75,12 +61,13 @@ Z_MIN = -36.0  # log(P / P_min - 1): P within 2e-16 of p_min
 
 @njit(cache=True)
 def load_control_residual(P, q, h_log, h_target, delta, warm, mat, contact, rtol, stats, res):
-    """(code, log(h0 / h_target)) of load control at P with rhoG^2 = q, for
-    the outer searches on the pressure or the load: -UNREACHABLE_RESIDUAL
-    where the load is not lifted (a bonded disc hanging at or below the
-    clamp plane) or no sliding state exists yet (friction: the disc
-    sticks), below; UNREACHABLE_RESIDUAL past every stretch, above. A code
-    other than OK ends the outer search. delta, warm: the inner start."""
+    """(code, log(h0 / h_target)) of load control at P with rhoG^2 = q.
+
+    For the outer searches on the pressure or the load: -UNREACHABLE_RESIDUAL where the load is
+    not lifted (a bonded disc hanging at or below the clamp plane) or no sliding state exists
+    yet (friction: the disc sticks), below; UNREACHABLE_RESIDUAL past every stretch, above. A
+    code other than OK ends the outer search. delta, warm: the inner start.
+    """
     rhoG = math.sqrt(q)
     omr = (1.0 - q) / (1.0 + rhoG)
     guess = delta if warm else max(min(h_target * h_target, 1.0), 1e-12)
@@ -96,14 +83,15 @@ def load_control_residual(P, q, h_log, h_target, delta, warm, mat, contact, rtol
 
 @njit(cache=True)
 def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
-    """(h, f) -> P by load control inside: outer z = log(P / P_min - 1)
-    (P_min = f / pi, the pressure that just lifts the load), residual
-    log(h0(P) / h_target), increasing below the turning load. Slower than the
-    searches along the stretch or the contact radius (a load-control solve
-    per outer step), it needs neither to be monotone: a contact law with
-    friction can make the pressure at a fixed stretch, or at a fixed contact
-    radius, hold a window of states (inward sliding sheds the disc's tension
-    over a wide disc, so the state curls on both sides of the root)."""
+    """(h, f) -> P by load control inside.
+
+    Outer z = log(P / P_min - 1) (P_min = f / pi, the pressure that just lifts the load),
+    residual log(h0(P) / h_target), increasing below the turning load. Slower than the searches
+    along the stretch or the contact radius (a load-control solve per outer step), it needs
+    neither to be monotone: a contact law with friction can make the pressure at a fixed
+    stretch, or at a fixed contact radius, hold a window of states (inward sliding sheds the
+    disc's tension over a wide disc, so the state curls on both sides of the root).
+    """
     p_min = f / math.pi
     h_log = math.log(h_target)
     sr = start(0.0, FALSE, 1.0, Z_MIN, V_MAX, FALSE, rtol)
@@ -128,9 +116,12 @@ def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def stretch_at_contact(f, v, u0, warm, mat, contact, rtol, stats, res):
-    """The contact stretch at which the reference contact radius
-    xG = 1 / sqrt(1 + exp(v)) holds load f: u = log(l0 - 1), R(u) increasing
-    (more stretch and less pressure both open the meridian). Returns a status."""
+    """Find the contact stretch at which a reference contact radius holds load ``f``.
+
+    Return the contact stretch at which the reference contact radius xG = 1 / sqrt(1 + exp(v))
+    holds load f: u = log(l0 - 1), R(u) increasing (more stretch and less pressure both open
+    the meridian). Returns a status.
+    """
     sr = start(u0, warm, 1.0, LOG_DELTA_MIN, LOG_DELTA_MAX, FALSE, rtol)
     u_prev, r_prev = math.nan, math.nan
     while search_wants(sr):

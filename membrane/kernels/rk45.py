@@ -52,7 +52,7 @@ STEP_UNDERFLOW = 3
 NONFINITE_STEP = 4
 
 # the stage rows as typed integers: a literal row would compile one right-hand
-# side per stage (flags.py)
+# side per stage (typed_booleans.py)
 ROWS = tuple(np.int64(k) for k in range(7))
 
 
@@ -129,7 +129,9 @@ def _rms_scaled(v, scale):
 @njit(cache=True, error_model="numpy")
 def initial_step(problem, x0, y0, k, span, params, mat, rtol, atol, stats):
     """First step size, scipy's select_initial_step (Hairer, Norsett, Wanner II.4).
-    k[0] holds f(x0, y0); k[1] is used as scratch."""
+
+    k[0] holds f(x0, y0); k[1] is used as scratch.
+    """
     n = y0.shape[0]
     f0 = k[0]
     scale = np.empty(n)

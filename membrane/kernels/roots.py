@@ -11,7 +11,7 @@ import math
 
 from numba import njit
 
-from .flags import FALSE
+from .typed_booleans import FALSE
 
 # state layout
 X_PRE, X_CUR, X_BLK, F_PRE, F_CUR, F_BLK, S_PRE, S_CUR, X_TOL, R_TOL = range(10)
@@ -38,8 +38,11 @@ def brent_start(st, a, fa, b, fb, xtol, rtol):
 
 @njit(cache=True)
 def brent_propose(st):
-    """Return (converged, x). If converged, x is the root estimate (where the
-    function was last accepted); otherwise evaluate at x and call brent_accept."""
+    """Return (converged, x).
+
+    If converged, x is the root estimate (where the function was last accepted); otherwise
+    evaluate at x and call brent_accept.
+    """
     xpre, xcur, xblk = st[X_PRE], st[X_CUR], st[X_BLK]
     fpre, fcur, fblk = st[F_PRE], st[F_CUR], st[F_BLK]
     spre, scur = st[S_PRE], st[S_CUR]
@@ -123,9 +126,11 @@ _FIRST, _UP, _DOWN, _BRENT = 0.0, 1.0, 2.0, 3.0
 
 @njit(cache=True)
 def search_start(sr, x0, step, sign, x_min, x_max, clamp_max, xtol, rtol, max_proposals):
-    """Start a search at x0 with a first bracket step. clamp_max: the upper
-    end is a physical limit to clamp at (and report SEARCH_CAPPED there)
-    rather than a search range to give up beyond (SEARCH_ABOVE)."""
+    """Start a search at x0 with a first bracket step.
+
+    clamp_max: the upper end is a physical limit to clamp at (and report SEARCH_CAPPED there)
+    rather than a search range to give up beyond (SEARCH_ABOVE).
+    """
     sr[SR_ACTION], sr[SR_X], sr[SR_PHASE], sr[SR_STEP] = SEARCH_EVAL, x0, _FIRST, step
     sr[SR_X_MIN], sr[SR_X_MAX], sr[SR_SIGN] = x_min, x_max, sign
     sr[SR_CLAMP] = 1.0 if clamp_max else 0.0
@@ -136,15 +141,19 @@ def search_start(sr, x0, step, sign, x_min, x_max, clamp_max, xtol, rtol, max_pr
 
 @njit(cache=True)
 def search_start_bracket(sr, lo, rlo, hi, rhi, sign, xtol, rtol, max_proposals):
-    """Start a search from a known bracket (residuals rlo, rhi of opposite sign),
-    the last evaluation being at hi."""
+    """Start a search from a known bracket (residuals rlo, rhi of opposite sign).
+
+    The last evaluation being at hi.
+    """
     search_start_bracket_at(sr, lo, rlo, hi, rhi, hi, sign, xtol, rtol, max_proposals)
 
 
 @njit(cache=True)
 def search_start_bracket_at(sr, lo, rlo, hi, rhi, last, sign, xtol, rtol, max_proposals):
-    """search_start_bracket with the last evaluation at `last` (lo, hi or
-    elsewhere): a root Brent finds at once is re-evaluated unless it is there."""
+    """search_start_bracket with the last evaluation at `last` (lo, hi or elsewhere).
+
+    A root Brent finds at once is re-evaluated unless it is there.
+    """
     search_start(sr, hi, 0.0, sign, lo, hi, FALSE, xtol, rtol, max_proposals)
     sr[SR_LAST] = last
     _begin_brent(sr, lo, sign * rlo, hi, sign * rhi)
@@ -152,19 +161,19 @@ def search_start_bracket_at(sr, lo, rlo, hi, rhi, last, sign, xtol, rtol, max_pr
 
 @njit(cache=True)
 def search_next(sr):
-    """(action, x): see the SEARCH_* codes."""
+    """Return (action, x): see the SEARCH_* codes."""
     return int(sr[SR_ACTION]), sr[SR_X]
 
 
 @njit(cache=True)
 def search_wants(sr):
-    """True while the search asks for an evaluation."""
+    """Return True while the search asks for an evaluation."""
     return sr[SR_ACTION] <= SEARCH_FINAL
 
 
 @njit(cache=True)
 def search_bracketed(sr):
-    """True once the bracket is closed around a sign change (Brent's phase)."""
+    """Return True once the bracket is closed around a sign change (Brent's phase)."""
     return sr[SR_PHASE] == _BRENT
 
 

@@ -13,36 +13,11 @@ from numba import njit
 from . import status as S
 from .contact import edge_state
 from .integrator import integrate_law
-from .layout import (
-    N_STATE,
-    N_STATS,
-    P_CONTACT_X,
-    P_PRESSURE,
-    R_DELTA,
-    R_HEIGHT,
-    R_L1_END,
-    R_OMR,
-    R_P,
-    R_RESIDUAL,
-    R_RHOG,
-    R_SHOT_STATUS,
-    R_THETA_END,
-    R_VOLUME,
-    R_W,
-    R_XG,
-    ST_FEV,
-    ST_INTEGRATIONS,
-    ST_RK_ACCEPTED,
-    ST_RK_REJECTED,
-    STATS_ACCEPTED,
-    STATS_FEV,
-    STATS_REJECTED,
-    Y_DISP,
-    Y_E1,
-    Y_HEIGHT,
-    Y_THETA,
-    Y_VOLUME,
-)
+from .layout import (N_STATE, N_STATS, P_CONTACT_X, P_PRESSURE, R_DELTA, R_HEIGHT, R_L1_END,
+                     R_OMR, R_P, R_RESIDUAL, R_RHOG, R_SHOT_STATUS, R_THETA_END, R_VOLUME, R_W,
+                     R_XG, ST_FEV, ST_INTEGRATIONS, ST_RK_ACCEPTED, ST_RK_REJECTED,
+                     STATS_ACCEPTED, STATS_FEV, STATS_REJECTED, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA,
+                     Y_VOLUME)
 from .rk45 import OK, STOPPED
 from .roots import N_SEARCH, SEARCH_ABOVE, SEARCH_BELOW, SEARCH_CAPPED, SEARCH_DONE, search_start
 
@@ -69,9 +44,12 @@ ATOL_ANGLE = 1e-2  # absolute tolerance on theta (and h, V per unit annulus) in 
 
 @njit(cache=True)
 def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res, problem):
-    """Integrate the free region for contact stretch 1 + delta and contact
-    radius rhoG (omr = 1 - rhoG, given exactly). Fills res; returns a status
-    (OK, CURLED, INTEGRATION_FAILED or UNKNOWN_LAW)."""
+    """Integrate the free region from the contact edge to the clamp.
+
+    Integrate the free region for contact stretch 1 + delta and contact radius rhoG (omr = 1 -
+    rhoG, given exactly). Fills res; returns a status (OK, CURLED, INTEGRATION_FAILED or
+    UNKNOWN_LAW).
+    """
     y = np.empty(N_STATE)
     rk = np.zeros(N_STATS)
     code, xG, w, s0 = edge_state(contact, P, delta, rhoG, omr, mat, rtol, rk, y)
@@ -132,24 +110,31 @@ def shoot_to(P, delta, rhoG, omr, mat, contact, rtol, out_s, out_y, stats, res, 
 
 @njit(cache=True, inline="always")
 def copy_into(dst, src):
-    """dst[:] = src element by element (an array assignment compiles its
-    shape-mismatch message, string formatting and all)."""
+    """Copy ``src`` into ``dst`` element by element.
+
+    dst[:] = src element by element (an array assignment compiles its shape-mismatch message,
+    string formatting and all).
+    """
     for i in range(src.shape[0]):
         dst[i] = src[i]
 
 
 @njit(cache=True, inline="always")
 def residual_scale(res):
-    """The size rho(1) - 1 is measured against for the last shot: the free
-    annulus or the strain, whichever is larger (a thin annulus just above
-    p_min has a tiny residual at every candidate stretch), at most 1."""
+    """Return the size rho(1) - 1 is measured against for the last shot.
+
+    The free annulus or the strain, whichever is larger (a thin annulus just above p_min has a
+    tiny residual at every candidate stretch), at most 1.
+    """
     return min(1.0, max(res[R_W], min(res[R_DELTA], 1.0)))
 
 
 @njit(cache=True, inline="always")
 def settled(res, rtol):
-    """True if the last shot's residual is already below the integration's own
-    noise: a root search may stop there without closing its bracket."""
+    """Return True if the last shot's residual is already below the integration's own noise.
+
+    A root search may stop there without closing its bracket.
+    """
     if res[R_SHOT_STATUS] != S.OK:
         return False
     return abs(res[R_RESIDUAL]) <= RESIDUAL_STOP * rtol * residual_scale(res)
@@ -157,11 +142,13 @@ def settled(res, rtol):
 
 @njit(cache=True, inline="always")
 def settled_at(res, rtol, u, u_prev, r_prev):
-    """settled, and the root no further than the root tolerance in u by the
-    slope from the previous shot (u_prev, r_prev; NaN: none yet). A residual
-    at the noise alone is not enough where dR/du is small against the
-    residual's scale (a light load on a wide annulus, l0 - 1 ~ 1e-4): there
-    such a shot was measured 2e-7 off in u, h0 1e-8 off at rtol 1e-9."""
+    """Say whether a shot is settled and the root within the tolerance from the last.
+
+    settled, and the root no further than the root tolerance in u by the slope from the
+    previous shot (u_prev, r_prev; NaN: none yet). A residual at the noise alone is not enough
+    where dR/du is small against the residual's scale (a light load on a wide annulus, l0 - 1 ~
+    1e-4): there such a shot was measured 2e-7 off in u, h0 1e-8 off at rtol 1e-9.
+    """
     if not settled(res, rtol):
         return False
     slope = (res[R_RESIDUAL] - r_prev) / (u - u_prev)
@@ -170,7 +157,7 @@ def settled_at(res, rtol, u, u_prev, r_prev):
 
 @njit(cache=True, inline="always")
 def converged(res, rtol):
-    """True if the last shot is a genuine, resolved zero of the residual.
+    """Return True if the last shot is a genuine, resolved zero of the residual.
 
     Brent converges to any sign change, including the jump between a curled
     shot (R = -1) and a positive residual; this rejects that case.
@@ -182,6 +169,7 @@ def converged(res, rtol):
 
 @njit(cache=True)
 def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, problem):
+    """Shoot once from the contact edge to the clamp; fills ``res``, gives a status."""
     empty_s = np.empty(0)
     empty_y = np.empty((0, N_STATE))
     return shoot_to(P, delta, rhoG, omr, mat, contact, rtol, empty_s, empty_y, stats, res,
@@ -190,7 +178,7 @@ def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, problem):
 
 @njit(cache=True)
 def finish(sr, resolved):
-    """The status of a finished search: its root if resolved, else why not."""
+    """Return the status of a finished search: its root if resolved, else why not."""
     action = int(sr[0])
     if action == SEARCH_DONE:
         return S.OK if resolved else S.NOT_CONVERGED
@@ -205,7 +193,7 @@ def finish(sr, resolved):
 
 @njit(cache=True)
 def start(x0, warm, sign, x_min, x_max, clamp_max, rtol):
-    """A new search with this package's bracket steps and root tolerances."""
+    """Return a new search with this package's bracket steps and root tolerances."""
     sr = np.empty(N_SEARCH)
     search_start(sr, x0, STEP_WARM if warm else STEP_COLD, sign, x_min, x_max, clamp_max,
                  ROOT_XTOL * rtol, BRENT_RTOL, BRENT_MAX)
@@ -230,8 +218,10 @@ GUESS_LOG_P_HI = 3.0
 
 @njit(cache=True)
 def stretch_guess(P, omr, c):
-    """Cold guess of l0 - 1 for load control at pressure P with 1 - rhoG = omr,
-    from a material's guess coefficients c (the form of GUESS)."""
+    """Cold guess of l0 - 1 for load control at pressure P with 1 - rhoG = omr.
+
+    From a material's guess coefficients c (the form of GUESS).
+    """
     a = min(max(math.log(P) + c[10], GUESS_LOG_P_LO), GUESS_LOG_P_HI)
     b = omr
     g = (c[0] + c[1] * a + c[2] * b + c[3] * a * a + c[4] * a * b + c[5] * b * b

@@ -22,7 +22,7 @@ from numba import njit, prange
 from . import shooting as K
 from . import status as S
 from .contact import flat_contact
-from .flags import FALSE, TRUE
+from .typed_booleans import FALSE, TRUE
 from .layout import N_OUT, O_DELTA, O_HEIGHT, O_PRESSURE, O_RHOG, O_SHOTS, O_VOLUME, O_XG
 
 # node status: a code of status.py (OK, NOT_LIFTED, NO_EQUILIBRIUM for a
@@ -42,13 +42,13 @@ FD_STEP = 1e-6  # finite-difference step in the log variables for a fresh Jacobi
 
 @njit(cache=True)
 def _inverse_shot(f, u, v, mat, contact, rtol, stats, res):
-    """The solver's pressure_shot, with the stretch as u = log(l0 - 1)."""
+    """Return the solver's pressure_shot, with the stretch as u = log(l0 - 1)."""
     return K.pressure_shot(f, math.exp(u), v, mat, contact, rtol, stats, res, K.PROBLEM_MEMBRANE)
 
 
 @njit(cache=True)
 def _g(res, scale):
-    """The inverse node's raw equations: (rho(1) - 1) / scale and log h0."""
+    """Return the inverse node's raw equations: (rho(1) - 1) / scale and log h0."""
     h = res[K.R_HEIGHT]
     return res[K.R_RESIDUAL] / scale, math.log(h) if h > 0.0 else -1e3
 
@@ -113,10 +113,12 @@ def _fd_jacobian(f, u, v, scale, mat, contact, rtol, stats, res, jac):
 
 @njit(cache=True)
 def _newton_node(f, h, u, v, jac, have_jac, mat, contact, rtol, stats, res):
-    """Newton iterations with Broyden updates of jac for the node (f, h) from
-    (u, v). A fresh finite-difference Jacobian is made first if not have_jac.
-    Returns (done, u, v); res holds the last shot, jac the updated Jacobian
-    of (R / scale, log h0) with scale = res's scale at exit."""
+    """Newton iterations with Broyden updates of jac for the node (f, h) from (u, v).
+
+    A fresh finite-difference Jacobian is made first if not have_jac. Returns (done, u, v); res
+    holds the last shot, jac the updated Jacobian of (R / scale, log h0) with scale = res's
+    scale at exit.
+    """
     s = math.log(h)
     _inverse_shot(f, u, v, mat, contact, rtol, stats, res)
     if res[K.R_SHOT_STATUS] != S.OK:
@@ -161,7 +163,7 @@ def _newton_node(f, h, u, v, jac, have_jac, mat, contact, rtol, stats, res):
 
 @njit(cache=True)
 def _robust_node(f, h, d0, v0, warm, mat, contact, rtol, stats, res, jac):
-    """The nested solve, then a fresh Jacobian at its root. Returns (code, u, v)."""
+    """Run the nested solve, then a fresh Jacobian at its root. Returns (code, u, v)."""
     code = K.solve_pressure(f, h, mat, contact, rtol, d0, v0, warm, stats, res)
     if code != S.OK:
         return code, 0.0, 0.0
@@ -174,9 +176,11 @@ def _robust_node(f, h, d0, v0, warm, mat, contact, rtol, stats, res, jac):
 
 @njit(cache=True)
 def inverse_seeds(forces, h, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_code):
-    """The first lifted node (height h) of every column, sequentially in force
-    so that each starts from its neighbour; deterministic, so the parallel
-    columns that start from these seeds do not depend on the thread count."""
+    """Return the first lifted node (height h) of every column.
+
+    Sequentially in force so that each starts from its neighbour; deterministic, so the
+    parallel columns that start from these seeds do not depend on the thread count.
+    """
     stats = np.zeros(K.N_SOLVE_STATS)
     res = np.zeros(K.N_RESULT)
     jac = np.zeros((2, 2))
@@ -215,8 +219,10 @@ def inverse_seeds(forces, h, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_
 @njit(cache=True)
 def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, contact, rtol, out,
                    status):
-    """Pressure at every height of one column (load f), heights ascending,
-    starting from the seed at the first positive height."""
+    """Pressure at every height of one column (load f), heights ascending.
+
+    Starting from the seed at the first positive height.
+    """
     n = heights.shape[0]
     stats = np.zeros(K.N_SOLVE_STATS)
     res = np.zeros(K.N_RESULT)
@@ -348,5 +354,6 @@ def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
 
 @njit(cache=True, parallel=True)
 def forward_columns(forces, pressures, mat, contact, guess, rtol, out, status):
+    """Fill a forward table's columns, one per force, in parallel."""
     for j in prange(forces.shape[0]):
         forward_column(forces[j], pressures, mat, contact, guess, rtol, out[j], status[j])

@@ -1,5 +1,8 @@
-"""Material laws, one a file, and the registry every part of the package
-reads them from (law.py says what a law supplies)."""
+"""Material laws, one a file, and the registry every part of the package reads.
+
+Material laws, one a file, and the registry every part of the package reads them from (law.py says
+what a law supplies).
+"""
 from .law import (ALIASES, ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, MATERIALS, FitSpace, Material,
                   law_factory, law_names)
 from .mooney_rivlin import MooneyRivlin, NeoHookean

@@ -18,8 +18,9 @@ JM_FIT_ROOM = 1e-3  # a fitted jm lies this far (relative) above the data's larg
 @register
 @dataclass(frozen=True)
 class Gent(Material):
-    """Gent, W = -(mu jm / 2) ln(1 - (I1 - 3)/jm): neo-Hookean (C1 = mu/2) at
-    small strain, locking as I1 - 3 -> jm.
+    """Gent, W = -(mu jm / 2) ln(1 - (I1 - 3)/jm).
+
+    Neo-Hookean (C1 = mu/2) at small strain, locking as I1 - 3 -> jm.
 
     Parameters
     ----------
@@ -42,6 +43,7 @@ class Gent(Material):
     may_have_limit_point = None  # a large jm turns (a thin sphere for jm above ~18)
 
     def __post_init__(self):
+        """Check mu and jm."""
         object.__setattr__(self, "mu", modulus("mu", self.mu))
         jm = float(self.jm)
         if not (math.isfinite(jm) and 0 < jm <= JM_MAX):
@@ -51,19 +53,22 @@ class Gent(Material):
 
     @property
     def modulus(self) -> float:
+        """Give the modulus scale, mu / 2, in Pa."""
         return self.mu / 2.0
 
     def parameters(self) -> GentParameters:
+        """Give the kernels' parameters: the law id and jm."""
         return GentParameters(float(GENT), self.jm)
 
     @property
     def limit_stretch(self) -> float:
-        """The equibiaxial stretch at which I1 - 3 = jm (1 - GENT_LOCK_MARGIN):
-        the kernels continue the law's pole there (see
-        membrane.kernels.materials.gent_tensions), so a state stretched that
-        far is no Gent state and is refused. The stretch peaks at the pole or
-        in the contact disc, where it is equibiaxial (checked along profiles
-        in tests/test_materials.py)."""
+        """The equibiaxial stretch at which I1 - 3 = jm (1 - GENT_LOCK_MARGIN).
+
+        The kernels continue the law's pole there (see
+        membrane.kernels.materials.gent_tensions), so a state stretched that far is no Gent
+        state and is refused. The stretch peaks at the pole or in the contact disc, where
+        it is equibiaxial (checked along profiles in tests/test_materials.py).
+        """
         target = self.jm * (1.0 - GENT_LOCK_MARGIN)
         lo, hi = 1.0, 2.0
         while 2 * hi ** 2 + hi ** -4 - 3 < target:
@@ -76,24 +81,28 @@ class Gent(Material):
         return lo
 
     def dimensionless(self) -> dict:
+        """Give jm, the law's dimensionless parameter."""
         return {"jm": self.jm}
 
     def metadata(self) -> dict:
+        """Give the law as a table's metadata."""
         return {"material": "Gent", "law": self.name, "mu_pa": self.mu, "jm": self.jm}
 
     @classmethod
     def from_metadata(cls, meta: dict) -> Gent:
+        """Give the law of a table's metadata ``meta``."""
         return cls(meta["mu_pa"], meta["jm"])
 
     def reduced_energy(self, l1, l2):
-        """w = W / (mu/2) = -jm ln(1 - X/jm), X = I1 - 3, and its derivatives.
+        """W = W / (mu/2) = -jm ln(1 - X/jm), X = I1 - 3, and its derivatives.
 
         Within GENT_LOCK_MARGIN of the locking, w continues as the kernels'
         tension does (dw/dX along its tangent, so w quadratic in X): finite
         and convex, so a minimiser's trial step past the locking is merely
         expensive. States there are refused (limit_stretch); the continuation
         only keeps searches well defined. At the stretches l1, l2 (l3 =
-        1/(l1 l2)); returns w, dw/dl1, dw/dl2."""
+        1/(l1 l2)); returns w, dw/dl1, dw/dl2.
+        """
         x = i1_excess(l1, l2)
         d1, d2 = i1_excess_derivatives(l1, l2)
         jm, margin = self.jm, GENT_LOCK_MARGIN
@@ -111,20 +120,24 @@ class Gent(Material):
     @classmethod
     def fit_space(cls, terms: int, i1_max: float) -> FitSpace:
         # jm above the data's largest I1 - 3: the data lie below the locking
+        """Give the fit's parameter space (``terms`` unused; ``i1_max`` bounds jm from below)."""
         jm_min = max(i1_max * (1.0 + JM_FIT_ROOM) / (1.0 - JM_FIT_ROOM), 1e-3)
         return FitSpace(keys=("mu", "jm"), lower=(MODULUS_MIN, jm_min), upper=(np.inf, JM_MAX),
                         start=lambda c1: [2.0 * c1, max(50.0, 2.0 * jm_min)],
                         build=lambda v: cls(v[0], v[1]), dimensionless=frozenset({"jm"}))
 
     def solid_form(self, fem, tm):
+        """Give felupe's form of the law for ``fem`` with ``tm`` (tensortrax)."""
         def energy(C, mu, jm):
             i1 = tm.linalg.det(C) ** (-1.0 / 3.0) * tm.trace(C)  # (0.29 moved det to linalg)
             return -mu * jm / 2.0 * tm.log(1.0 - (i1 - 3.0) / jm)
         return fem.Hyperelastic(energy, mu=self.mu * MPA, jm=self.jm), self.mu * MPA
 
     def describe(self) -> str:
+        """Give one line for people."""
         return f"Gent (mu = {self.mu:g} Pa, Jm = {self.jm:g})"
 
     @classmethod
     def example(cls) -> list:
+        """Give examples for the tests."""
         return [cls(16e3, 40.0), cls(16e3, 5.0), cls(16e3, 200.0)]

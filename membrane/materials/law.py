@@ -1,5 +1,8 @@
-"""What a material law supplies, and the registry every part of the package
-reads laws from.
+"""What a material law supplies, and the registry of laws.
+
+What a material law supplies, and the registry every part of the package reads laws from.
+
+
 
 A law is a frozen dataclass deriving from :class:`Material` and registered
 with :func:`register`. It supplies (checked when it registers):
@@ -62,10 +65,12 @@ MPA = 1e-6  # felupe's solid model works in mm, N and MPa
 
 @dataclass(frozen=True)
 class FitSpace:
-    """What ``cli.py fit`` fits for one law: the spec keys it varies, their
-    bounds, a starting point from the best neo-Hookean c1, and the law a
-    parameter vector makes. ``dimensionless`` are the keys not scaled by the
-    modulus; ``bound_hints`` say what a parameter stuck at a bound means."""
+    """What ``cli.py fit`` fits for one law.
+
+    The spec keys it varies, their bounds, a starting point from the best neo-Hookean c1, and
+    the law a parameter vector makes. ``dimensionless`` are the keys not scaled by the modulus;
+    ``bound_hints`` say what a parameter stuck at a bound means.
+    """
 
     keys: tuple
     lower: tuple
@@ -77,6 +82,7 @@ class FitSpace:
 
 
 def check_modulus(name, value, allow_zero):
+    """Refuse a modulus ``value`` that is not finite and > 0 (>= 0 with ``allow_zero``)."""
     ok = math.isfinite(value) and (value >= 0.0 if allow_zero else value > 0.0)
     if not ok:
         bound = ">= 0" if allow_zero else "> 0"
@@ -84,14 +90,14 @@ def check_modulus(name, value, allow_zero):
 
 
 def modulus(name, value):
-    """value as a float, checked finite and > 0 (a modulus in Pa)."""
+    """Value as a float, checked finite and > 0 (a modulus in Pa)."""
     value = float(value)
     check_modulus(name, value, allow_zero=False)
     return value
 
 
 def take(params, law, keys):
-    """The spec's values for keys (all required), removed from params."""
+    """Return the spec's values for keys (all required), removed from params."""
     missing = [k for k in keys if k not in params]
     if missing:
         raise InvalidInputError(f"{law}: missing {', '.join(missing)}")
@@ -104,6 +110,7 @@ def i1_excess(l1, l2):
 
 
 def i1_excess_derivatives(l1, l2):
+    """Give I1 - 3 and its derivatives in ``l1`` and ``l2``."""
     return 2 * l1 - 2 / (l1 ** 3 * l2 ** 2), 2 * l2 - 2 / (l2 ** 3 * l1 ** 2)
 
 
@@ -116,7 +123,7 @@ class Material:
     limit_stretch = None  # no finite limit (Gent overrides)
 
     def parameters(self) -> tuple:
-        """The kernels' parameters.
+        """Return the kernels' parameters.
 
         Returns
         -------
@@ -128,20 +135,26 @@ class Material:
 
     @property
     def modulus(self) -> float:
-        """The small-strain modulus scale in Pa: tensions scale with
-        ``2 h modulus``, and pressures with ``modulus h / r0``."""
+        """The small-strain modulus scale in Pa.
+
+        Tensions scale with ``2 h modulus``, and pressures with ``modulus h / r0``.
+        """
         raise NotImplementedError
 
     @property
     def may_have_limit_point(self) -> bool | None:
-        """Whether the pressure-stretch path of free inflation may turn, so
-        that load control needs the scanning solve; None when only a scan of
-        the free path can tell (Membrane does it once)."""
+        """Whether the pressure-stretch path of free inflation may turn.
+
+        So that load control needs the scanning solve; None when only a scan of the free
+        path can tell (Membrane does it once).
+        """
         raise NotImplementedError
 
     def dimensionless(self) -> dict:
-        """The law's dimensionless parameters, by key (one non-dimensional
-        table serves every material with the same ones).
+        """Return the law's dimensionless parameters, by key.
+
+        Return the law's dimensionless parameters, by key (one non-dimensional table serves
+        every material with the same ones).
 
         Returns
         -------
@@ -151,8 +164,10 @@ class Material:
         raise NotImplementedError
 
     def metadata(self) -> dict:
-        """The law as a table's metadata: JSON-ready, and read back by
-        :meth:`from_metadata`.
+        """Return the law as a table's metadata.
+
+        JSON-ready, and read back by :meth:`from_metadata`.
+
 
         Returns
         -------
@@ -164,7 +179,7 @@ class Material:
 
     @classmethod
     def from_metadata(cls, meta: dict) -> Material:
-        """The law from its :meth:`metadata`.
+        """Return the law from its :meth:`metadata`.
 
         Parameters
         ----------
@@ -178,7 +193,7 @@ class Material:
         raise NotImplementedError
 
     def spec(self) -> str:
-        """The law as the CLI and scenes write it.
+        """Return the law as the CLI and scenes write it.
 
         Returns
         -------
@@ -191,7 +206,7 @@ class Material:
 
     @classmethod
     def from_spec(cls, params: dict) -> Material:
-        """The law from a spec's parameters.
+        """Return the law from a spec's parameters.
 
         Parameters
         ----------
@@ -207,8 +222,9 @@ class Material:
         return cls(*take(params, cls.name, cls.spec_keys))
 
     def reduced_energy(self, l1, l2):
-        """The strain energy in units of the modulus, in plain numpy, from the
-        energy alone (for oracles, fitting and tests, not the kernels).
+        """Return the strain energy in units of the modulus, in plain numpy.
+
+        From the energy alone (for oracles, fitting and tests, not the kernels).
 
         Parameters
         ----------
@@ -223,7 +239,7 @@ class Material:
         raise NotImplementedError
 
     def strain_energy(self, l1, l2):
-        """The strain energy W in Pa (J/m^3 of reference volume).
+        """Return the strain energy W in Pa (J/m^3 of reference volume).
 
         Parameters
         ----------
@@ -233,14 +249,16 @@ class Material:
         return self.modulus * self.reduced_energy(l1, l2)[0]
 
     def guess_coefficients(self) -> np.ndarray:
-        """The cold-start guess (membrane.kernels.shooting.stretch_guess's form).
-        A law scaled by its small-strain modulus mu/2 reads the Ecoflex fit at
-        the pressure of the Ecoflex sheet with the same mu."""
+        """Return the cold-start guess (membrane.kernels.shooting.stretch_guess's form).
+
+        A law scaled by its small-strain modulus mu/2 reads the Ecoflex fit at the pressure
+        of the Ecoflex sheet with the same mu.
+        """
         return np.array(ECOFLEX_GUESS + (MU_SCALE_SHIFT,))
 
     @classmethod
     def fit_space(cls, terms: int, i1_max: float) -> FitSpace:
-        """What ``membrane-actuator fit`` varies for this law.
+        """Return what ``membrane-actuator fit`` varies for this law.
 
         Parameters
         ----------
@@ -257,7 +275,7 @@ class Material:
         raise NotImplementedError
 
     def solid_form(self, fem, tm):
-        """The law as a felupe material, for the solid FE cross-check.
+        """Return the law as a felupe material, for the solid FE cross-check.
 
         Parameters
         ----------
@@ -283,8 +301,10 @@ class Material:
 
     @classmethod
     def example(cls) -> list:
-        """Instances of the law for the tests that loop over every
-        registered law: the defaults first, then harder cases."""
+        """Instances of the law for the tests that loop over every registered law.
+
+        The defaults first, then harder cases.
+        """
         raise NotImplementedError
 
 
@@ -299,9 +319,11 @@ def _defined_in(cls, name):
 
 
 def register(cls):
-    """Class decorator: add a law to MATERIALS, checking that it supplies
-    every part of the interface (a forgotten method fails at import, not in
-    the middle of a fit or a cross-check)."""
+    """Class decorator.
+
+    Add a law to MATERIALS, checking that it supplies every part of the interface (a forgotten
+    method fails at import, not in the middle of a fit or a cross-check).
+    """
     missing = [n for n in REQUIRED if _defined_in(cls, n) is Material]
     if missing or not cls.name or not cls.spec_keys:
         raise TypeError(f"material law {cls.__name__}: does not supply "
@@ -311,8 +333,11 @@ def register(cls):
 
 
 def register_alias(alias):
-    """Add a spec name that builds a registered law (an object with name,
-    spec_keys, from_spec and fit_space)."""
+    """Add a spec name that builds a registered law.
+
+    Add a spec name that builds a registered law (an object with name, spec_keys, from_spec and
+    fit_space).
+    """
     ALIASES[alias.name] = alias
     return alias
 
@@ -323,7 +348,7 @@ def law_names() -> tuple:
 
 
 def law_factory(name, what="material"):
-    """The class (or alias) that builds law `name` from its spec's keys."""
+    """Return the class (or alias) that builds law `name` from its spec's keys."""
     factory = MATERIALS.get(name) or ALIASES.get(name)
     if factory is None:
         raise InvalidInputError(f"{what}: unknown law {name!r}; known: {', '.join(law_names())}")

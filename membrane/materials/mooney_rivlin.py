@@ -41,13 +41,14 @@ class MooneyRivlin(Material):
     dimensionless_labels = {"c2_over_c1": "C2/C1"}
 
     def __post_init__(self):
+        """Check C1 and C2."""
         object.__setattr__(self, "c1", float(self.c1))
         object.__setattr__(self, "c2", float(self.c2))
         check_modulus("C1", self.c1, allow_zero=False)
         check_modulus("C2", self.c2, allow_zero=True)
 
     def guess_coefficients(self) -> np.ndarray:
-        """The Ecoflex fit in its own variable (P in units of C1)."""
+        """Return the Ecoflex fit in its own variable (P in units of C1)."""
         return np.array(ECOFLEX_GUESS + (0.0,))
 
     @property
@@ -62,26 +63,32 @@ class MooneyRivlin(Material):
 
     @property
     def may_have_limit_point(self) -> bool:
+        """Say whether the free path may turn: False (it rises for C1, C2 >= 0)."""
         return self.ratio < LIMIT_POINT_RATIO
 
     def parameters(self) -> MooneyRivlinParameters:
-        """The kernels' parameters: (law id, C2/C1)."""
+        """Return the kernels' parameters: (law id, C2/C1)."""
         return MooneyRivlinParameters(float(MOONEY_RIVLIN), self.ratio)
 
     def dimensionless(self) -> dict:
+        """Give C2/C1, the law's dimensionless parameter."""
         return {"c2_over_c1": self.ratio}
 
     def metadata(self) -> dict:
+        """Give the law as a table's metadata."""
         return {"material": "MooneyRivlin", "law": self.name, "c1_pa": self.c1,
                 "c2_pa": self.c2, "c2_over_c1": self.ratio}
 
     @classmethod
     def from_metadata(cls, meta: dict) -> MooneyRivlin:
+        """Give the law of a table's metadata ``meta``."""
         return cls(meta["c1_pa"], meta["c2_pa"])
 
     def reduced_energy(self, l1, l2):
-        """w = W / C1 = (I1 - 3) + (C2/C1)(I2 - 3) and dw/dl1, dw/dl2 at the
-        stretches l1, l2 (l3 = 1/(l1 l2))."""
+        """W = W / C1 = (I1 - 3) + (C2/C1)(I2 - 3) and dw/dl1, dw/dl2 at the stretches l1.
+
+        L2 (l3 = 1/(l1 l2)).
+        """
         a = self.ratio
         i1 = l1 ** 2 + l2 ** 2 + 1.0 / (l1 ** 2 * l2 ** 2)
         i2 = 1.0 / l1 ** 2 + 1.0 / l2 ** 2 + l1 ** 2 * l2 ** 2
@@ -92,6 +99,7 @@ class MooneyRivlin(Material):
 
     @classmethod
     def fit_space(cls, terms: int, i1_max: float) -> FitSpace:
+        """Give the fit's parameter space (``terms`` unused; ``i1_max`` unused)."""
         return FitSpace(
             keys=("c1", "c2"), lower=(MODULUS_MIN, 0.0), upper=(np.inf, np.inf),
             start=lambda c1: [0.8 * c1, 0.2 * c1], build=lambda v: cls(v[0], v[1]),
@@ -99,23 +107,29 @@ class MooneyRivlin(Material):
                                "cannot give; try yeoh or ogden"})
 
     def solid_form(self, fem, tm):
+        """Give felupe's form of the law for ``fem`` with ``tm`` (tensortrax)."""
         law = fem.Hyperelastic(fem.mooney_rivlin, C10=self.c1 * MPA, C01=self.c2 * MPA)
         return law, 2.0 * (self.c1 + self.c2) * MPA
 
     def spec(self) -> str:
-        """``mooney-rivlin:c1=...,c2=...``, or ``neo-hookean:c1=...`` when
-        C2 = 0 (the same law, by the name the user knows it by)."""
+        """Give the law's spec, by the name the user knows it by.
+
+        ``mooney-rivlin:c1=...,c2=...``, or ``neo-hookean:c1=...`` when C2 = 0 (the same
+        law, by the name the user knows it by).
+        """
         if self.c2 == 0.0:
             return f"neo-hookean:c1={self.c1:.17g}"
         return super().spec()
 
     def describe(self) -> str:
+        """Give one line for people."""
         if self.c2 == 0.0:
             return f"neo-Hookean (C1 = {self.c1:g} Pa)"
         return f"Mooney-Rivlin (C1 = {self.c1:g} Pa, C2 = {self.c2:g} Pa)"
 
     @classmethod
     def example(cls) -> list:
+        """Give examples for the tests."""
         return [cls(), cls(8045.0, 0.0), cls(1.0e5, 2.0e5)]
 
 
@@ -149,9 +163,11 @@ class NeoHookeanSpec:
 
     @staticmethod
     def from_spec(params):
+        """Give the neo-Hookean law of spec ``params`` (c1)."""
         return NeoHookean(*take(params, "neo-hookean", ("c1",)))
 
     @staticmethod
     def fit_space(terms, i1_max):
+        """Give the neo-Hookean fit's parameter space (``terms``, ``i1_max`` unused)."""
         return FitSpace(keys=("c1",), lower=(MODULUS_MIN,), upper=(np.inf,),
                         start=lambda c1: [c1], build=lambda v: NeoHookean(v[0]))

@@ -37,6 +37,7 @@ class Ogden(Material):
     may_have_limit_point = None
 
     def __post_init__(self):
+        """Check the terms."""
         mu = tuple(float(m) for m in np.atleast_1d(self.mu))
         alpha = tuple(float(a) for a in np.atleast_1d(self.alpha))
         if len(mu) not in TERMS or len(mu) != len(alpha):
@@ -51,13 +52,16 @@ class Ogden(Material):
 
     @property
     def dimensionless_labels(self) -> dict:
+        """Give the dimensionless parameters' labels."""
         return {f"k{i}": f"mu{i}/M" for i in range(1, len(self.mu) + 1)}
 
     @property
     def modulus(self) -> float:
+        """Give the modulus scale, sum mu_i alpha_i / 4, in Pa."""
         return sum(m * a for m, a in zip(self.mu, self.alpha)) / 4.0
 
     def parameters(self) -> OgdenParameters:
+        """Give the kernels' parameters: the law id, the number of terms, each k and alpha."""
         out = np.zeros(8)
         out[0], out[1] = float(OGDEN), len(self.mu)
         for i, (m, a) in enumerate(zip(self.mu, self.alpha)):
@@ -65,25 +69,30 @@ class Ogden(Material):
         return OgdenParameters(*(float(v) for v in out))
 
     def dimensionless(self) -> dict:
+        """Give the law's dimensionless parameters."""
         d = {}
         for i, (m, a) in enumerate(zip(self.mu, self.alpha), 1):
             d[f"k{i}"], d[f"alpha{i}"] = m / self.modulus, a
         return d
 
     def metadata(self) -> dict:
+        """Give the law as a table's metadata."""
         return {"material": "Ogden", "law": self.name, "mu_pa": list(self.mu),
                 "alpha": list(self.alpha)}
 
     @classmethod
     def from_metadata(cls, meta: dict) -> Ogden:
+        """Give the law of a table's metadata ``meta``."""
         return cls(tuple(meta["mu_pa"]), tuple(meta["alpha"]))
 
     def spec(self) -> str:
+        """Give the law's spec."""
         return f"{self.name}:" + ",".join(f"mu{i}={m:.17g},alpha{i}={a:.17g}" for i, (m, a)
                                           in enumerate(zip(self.mu, self.alpha), 1))
 
     @classmethod
     def from_spec(cls, params: dict) -> Ogden:
+        """Give the law of spec ``params`` (mu1, alpha1, ...)."""
         mu, alpha = [], []
         for i in TERMS:
             if f"mu{i}" in params or f"alpha{i}" in params:
@@ -98,6 +107,7 @@ class Ogden(Material):
         return cls(tuple(mu), tuple(alpha))
 
     def reduced_energy(self, l1, l2):
+        """Give the energy over the modulus at stretches ``l1``, ``l2``."""
         l3 = 1.0 / (l1 * l2)
         w = d1 = d2 = 0.0
         for m, a in zip(self.mu, self.alpha):
@@ -108,6 +118,7 @@ class Ogden(Material):
 
     @classmethod
     def fit_space(cls, terms: int, i1_max: float) -> FitSpace:
+        """Give the fit's parameter space for ``terms`` terms (``i1_max`` unused)."""
         if not (isinstance(terms, int) and terms in TERMS):
             raise InvalidInputError(f"Ogden terms = {terms!r}: one to three")
         keys, lower, upper, hints = [], [], [], {}
@@ -142,15 +153,18 @@ class Ogden(Material):
 
     def solid_form(self, fem, tm):
         # ours: mu_i / alpha_i (sum l^alpha_i - 3); felupe's: 2 m_i / alpha_i^2 (...)
+        """Give felupe's form of the law for ``fem`` with ``tm`` (tensortrax)."""
         m = [mi * ai / 2.0 * MPA for mi, ai in zip(self.mu, self.alpha)]
         return fem.Hyperelastic(fem.ogden, mu=m, alpha=list(self.alpha)), sum(m)
 
     def describe(self) -> str:
+        """Give one line for people."""
         terms = ", ".join(f"mu{i} = {m:g} Pa, alpha{i} = {a:g}" for i, (m, a)
                           in enumerate(zip(self.mu, self.alpha), 1))
         return f"Ogden ({terms})"
 
     @classmethod
     def example(cls) -> list:
+        """Give examples for the tests."""
         return [cls((2 * 8045.0, -2 * 5015.0), (2.0, -2.0)), cls((12e3,), (3.0,)),
                 cls((10e3, 50.0, -100.0), (1.5, 5.0, -2.0))]

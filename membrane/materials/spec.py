@@ -1,5 +1,8 @@
-"""A material from text: the ``law:key=value`` spec of the command line and
-scenes, a material file's ``[material]`` table, a table's metadata."""
+"""A material from text.
+
+The ``law:key=value`` spec of the command line and scenes, a material file's ``[material]`` table,
+a table's metadata.
+"""
 from __future__ import annotations
 
 from ..errors import InvalidInputError
@@ -7,9 +10,11 @@ from .law import MATERIALS, Material, law_factory, law_names
 
 
 def parse_material(text: str) -> Material:
-    """A material from its spec, ``NAME`` or ``NAME:key=value,...`` (values in
-    Pa for moduli), e.g. ``mooney-rivlin:c1=8045,c2=5015`` or
-    ``neo-hookean:c1=8045``. Raises InvalidInputError naming what is wrong.
+    """Return a material from its spec, ``NAME`` or ``NAME:key=value,...``.
+
+    Return a material from its spec, ``NAME`` or ``NAME:key=value,...`` (values in Pa for
+    moduli), e.g. ``mooney-rivlin:c1=8045,c2=5015`` or ``neo-hookean:c1=8045``. Raises
+    InvalidInputError naming what is wrong.
 
     Examples
     --------
@@ -49,8 +54,11 @@ def _build(factory, name, params, what):
 
 
 def material_from_mapping(table: dict, what: str = "[material]") -> Material:
-    """A material from a mapping with ``law`` and the spec's keys (the
-    ``[material]`` table of a material file)."""
+    """Return a material from a mapping with ``law`` and the spec's keys.
+
+    Return a material from a mapping with ``law`` and the spec's keys (the ``[material]`` table
+    of a material file).
+    """
     if not isinstance(table, dict):
         raise InvalidInputError(f"{what}: must be a table with law = \"...\" and its keys")
     params = dict(table)
@@ -68,9 +76,12 @@ def material_from_mapping(table: dict, what: str = "[material]") -> Material:
 
 
 def read_material_file(path) -> Material:
-    """The material of a TOML file's ``[material]`` table (``law = "gent"``,
-    ``mu = 16000.0``, ``jm = 40.0``: the spec's keys, moduli in Pa), as
-    ``cli.py fit --out`` writes it."""
+    """Return the material of a TOML file's ``[material]`` table.
+
+    Return the material of a TOML file's ``[material]`` table (``law = "gent"``, ``mu =
+    16000.0``, ``jm = 40.0``: the spec's keys, moduli in Pa), as ``cli.py fit --out`` writes
+    it.
+    """
     import tomllib
 
     from ..io import TEXT_LIMIT, read_limited
@@ -87,7 +98,7 @@ def read_material_file(path) -> Material:
 
 
 def material_toml(material: Material, comment: str = "") -> str:
-    """The text of a material file for this material (read_material_file's form)."""
+    """Return the text of a material file for this material (read_material_file's form)."""
     name, _, rest = material.spec().partition(":")
     lines = [f"# {line}" for line in comment.splitlines()]
     lines += ["[material]", f'law = "{name}"']
@@ -98,8 +109,11 @@ def material_toml(material: Material, comment: str = "") -> str:
 
 
 def material_from_metadata(meta: dict) -> Material:
-    """The material a table's membrane metadata describes (tables made before
-    the ``law`` key was recorded are Mooney-Rivlin)."""
+    """Return the material a table's membrane metadata describes.
+
+    Return the material a table's membrane metadata describes (tables made before the ``law``
+    key was recorded are Mooney-Rivlin).
+    """
     name = meta.get("law")
     if name is None and meta.get("material") == "MooneyRivlin":
         name = "mooney-rivlin"

@@ -1,5 +1,6 @@
-"""Drucker stability: whether a law's stress grows with its strain over the
-range of stretches a membrane uses.
+"""Drucker stability.
+
+Whether a law's stress grows with its strain over the range of stretches a membrane uses.
 
 For an incompressible sheet under plane stress, with W(l1, l2) the energy
 at l3 = 1 / (l1 l2), the true stresses are s_i = l_i dW/dl_i and the
@@ -29,9 +30,12 @@ STEP = 1e-5  # relative central-difference step of the Hessian
 
 
 def drucker_violation(material, stretch_max: float = STRETCH_RANGE, grid: int = GRID):
-    """The first (l1, l2) on a grid of [1, stretch_max]^2 where material is
-    not Drucker stable, or None if it is stable there (for a law with a
-    locking stretch, up to just below it)."""
+    """Return the first stretches where ``material`` is not Drucker stable, or None.
+
+    Return the first (l1, l2) on a grid of [1, stretch_max]^2 where material is not Drucker
+    stable, or None if it is stable there (for a law with a locking stretch, up to just below
+    it).
+    """
     top = float(stretch_max)
     limit = getattr(material, "limit_stretch", None)
     if limit is not None:
@@ -60,8 +64,10 @@ def drucker_violation(material, stretch_max: float = STRETCH_RANGE, grid: int = 
 
 
 def check_stable(material, stretch_max: float = STRETCH_RANGE):
-    """material, if Drucker stable up to stretch_max; InvalidInputError
-    naming where it is not otherwise."""
+    """material, if Drucker stable up to stretch_max.
+
+    InvalidInputError naming where it is not otherwise.
+    """
     where = drucker_violation(material, stretch_max)
     if where is not None:
         raise InvalidInputError(unstable_message(material, where, stretch_max))
@@ -69,6 +75,7 @@ def check_stable(material, stretch_max: float = STRETCH_RANGE):
 
 
 def unstable_message(material, where, stretch_max: float = STRETCH_RANGE) -> str:
+    """Give the message for a law not Drucker stable at ``where`` (up to ``stretch_max``)."""
     l1, l2 = where
     return (f"{material.describe()} is not a stable material at stretches up to "
             f"{stretch_max:g} (Drucker): at l1 = {l1:.3g}, l2 = {l2:.3g} its stress stops "

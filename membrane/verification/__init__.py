@@ -1,4 +1,5 @@
-"""Second methods the model is checked against: the total potential energy
-of a polyline (energy_oracle, no code shared with the solver) and load
-control inside windows of three equilibria against the path solve
-(window_check)."""
+"""Second methods the model is checked against.
+
+The total potential energy of a polyline (energy_oracle, no code shared with the solver) and load
+control inside windows of three equilibria against the path solve (window_check).
+"""

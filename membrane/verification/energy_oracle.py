@@ -30,8 +30,10 @@ LOCKED_ENERGY = 1e30  # the potential of a state where W is not finite
 
 
 def as_material(material):
-    """A material law; a bare number is Mooney-Rivlin's C2/C1 (the form in
-    which the oracle was first written)."""
+    """Return a material law.
+
+    A bare number is Mooney-Rivlin's C2/C1 (the form in which the oracle was first written).
+    """
     if isinstance(material, Material):
         return material
     return MooneyRivlin(1.0, float(material))
@@ -65,10 +67,12 @@ def potential(z, x, P, f, material):
 
 
 def graded_mesh(P, f, n):
-    """n elements, three quarters of them outside 0.9 rhoG: the deformed
-    contact radius rhoG = sqrt(f / (pi P)) follows from the inputs alone and
-    bounds the reference one (xG = rhoG / l0 <= rhoG), so a thin free annulus
-    gets its share of elements without any knowledge of the solution."""
+    """N elements, three quarters of them outside 0.9 rhoG.
+
+    The deformed contact radius rhoG = sqrt(f / (pi P)) follows from the inputs alone and
+    bounds the reference one (xG = rhoG / l0 <= rhoG), so a thin free annulus gets its share of
+    elements without any knowledge of the solution.
+    """
     rho_g = np.sqrt(f / (np.pi * P)) if f > 0 else 0.0
     if rho_g < 0.2:
         return np.linspace(0.0, 1.0, n + 1)
@@ -79,9 +83,12 @@ def graded_mesh(P, f, n):
 
 
 def minimise_refined(P, f, material, levels=(100, 200, 400), h_guess=0.5, graded=True):
-    """minimise on successively finer meshes, each started from the previous
-    minimum interpolated onto it (a cold start on a fine mesh can stall far
-    from the minimum). Returns [(h0, xG, result)] per level."""
+    """Minimise the energy on successively finer meshes.
+
+    Minimise on successively finer meshes, each started from the previous minimum interpolated
+    onto it (a cold start on a fine mesh can stall far from the minimum). Returns [(h0, xG,
+    result)] per level.
+    """
     out = []
     start = None
     for n in levels:
@@ -102,8 +109,10 @@ def minimise_refined(P, f, material, levels=(100, 200, 400), h_guess=0.5, graded
 
 
 def minimise(P, f, material, n=400, h_guess=0.5, x=None, z0=None):
-    """Minimum-energy state for pressure P and load f (non-dimensional) of a
-    sheet of the given material (any membrane.materials law).
+    """Give the minimum-energy state for pressure ``P`` and load ``f``.
+
+    Minimum-energy state for pressure P and load f (non-dimensional) of a sheet of the given
+    material (any membrane.materials law).
 
     x: the reference node radii (default: uniform with n elements).
     Returns (h0, xG, result) with xG the reference radius of the last node
@@ -155,19 +164,22 @@ def minimise(P, f, material, n=400, h_guess=0.5, x=None, z0=None):
 
 # ------------------------------------------------------------ a bonded disc
 def bonded_mesh(rc, n, n_disc=4):
-    """Nodes with the disc's edge rc as one of them: n_disc elements on the
-    (unstrained, energy-free) disc, the rest on the free annulus."""
+    """Nodes with the disc's edge rc as one of them.
+
+    N_disc elements on the (unstrained, energy-free) disc, the rest on the free annulus.
+    """
     return np.concatenate((np.linspace(0.0, rc, n_disc + 1),
                            np.linspace(rc, 1.0, n - n_disc + 1)[1:]))
 
 
 def potential_bonded(z, x, m, P, f, material):
-    """Pi and its gradient for a rigid disc bonded over nodes 0..m (x_m =
-    rc): those stay at rho = x (unstrained) and at the disc's height H; z =
-    (rho_m+1..rho_N-1, eta_m+1..eta_N-1, H). The annulus has no plate above
-    it (it may rise above the disc near its edge). The frustum volume sum is
-    the whole volume under the sheet, the cylinder under the disc included,
-    so P V needs no separate disc term."""
+    """Pi and its gradient for a rigid disc bonded over nodes 0..m (x_m = rc).
+
+    Those stay at rho = x (unstrained) and at the disc's height H; z = (rho_m+1..rho_N-1,
+    eta_m+1..eta_N-1, H). The annulus has no plate above it (it may rise above the disc near
+    its edge). The frustum volume sum is the whole volume under the sheet, the cylinder under
+    the disc included, so P V needs no separate disc term.
+    """
     n = x.size - 1
     k = n - 1 - m  # free nodes
     rho = x.copy()
@@ -223,9 +235,10 @@ def _node_energy(rho, eta, x, P, material):
 
 
 def minimise_bonded(P, f, material, rc, n=400, h_guess=0.5):
-    """Minimum-energy height of a disc of reference radius rc (in r0)
-    bonded to the sheet, under pressure P and load f (non-dimensional).
-    Returns (H, result)."""
+    """Minimum-energy height of a disc of reference radius rc (in r0) bonded to the sheet.
+
+    Under pressure P and load f (non-dimensional). Returns (H, result).
+    """
     material = as_material(material)
     x = bonded_mesh(rc, n)
     m = int(np.flatnonzero(x == rc)[0])

@@ -4,7 +4,7 @@
 
 For laws whose path turns under working loads (a Yeoh fit of Ecoflex 00-50,
 Gent jm = 40 and 17.7), random heavy states in and around the windows of
-membrane/_windows.py: Membrane.solve (the fast search, the march down from
+membrane/multi_root_windows.py: Membrane.solve (the fast search, the march down from
 the hump's top or Newton from the material's cold-start surface below it,
 or the path, as it picks; --no-surface: without the surface) against the path solve along the
 contact radius called directly (kernels.shooting.solve_load_by_contact, a second
@@ -29,7 +29,7 @@ P_TOP = 60e3  # Pa
 
 
 def _first_crossing_height(m, p, F):
-    """The smallest height on a fine grid whose inverse pressure reaches p."""
+    """Return the smallest height on a fine grid whose inverse pressure reaches p."""
     hs = np.geomspace(1e-4, 0.03, 400)
     for h in hs:
         if m.pressure_for(h, F).pressure >= p:
@@ -38,6 +38,7 @@ def _first_crossing_height(m, p, F):
 
 
 def check(material, n, rng, surface=True):
+    """Compare ``n`` random heavy states of ``material`` with the path solve (``rng``)."""
     m = Membrane(material=material)
     if surface:  # (what a process has after BUILD_AFTER cold solves of the material)
         m.prepare_cold_start()
@@ -68,6 +69,7 @@ def check(material, n, rng, surface=True):
 
 
 def main(argv=None):
+    """Run the check from the command line (``argv``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--states", type=int, default=300, help="random draws per law")
     ap.add_argument("--seed", type=int, default=1)

@@ -14,15 +14,17 @@ bench accuracy --out docs/accuracy
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("what", choices=("accuracy",), help="the report: accuracy")
     p.add_argument("--out", default="out/bench-accuracy", help="report folder")
     p.add_argument("--quick", action="store_true", help="fewer tolerances and densities")
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane import MooneyRivlin
     announce_compile(args, MooneyRivlin())
-    from membrane_actuator.reports.accuracy import OUTPUTS, report
+    from membrane_actuator.studies.accuracy import OUTPUTS, report
     check_outputs(folder_outputs("--out", args.out, OUTPUTS))
     report(args.out, quick=args.quick)
     print(f"wrote {args.out}/report.md, solver_pareto.png, table_pareto.png")

@@ -1,5 +1,4 @@
-"""``calibrate``: a rig's sensors from its own readings, into a copy of the
-device profile."""
+"""``calibrate``: a rig's sensors from its own readings, into a copy of the device profile."""
 import os
 
 from .errors import UsageError
@@ -26,6 +25,7 @@ SETTLE_S = (0.0, 60.0)
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--port", required=True,
                    help="serial device or pty path (Modbus RTU), socket://HOST:PORT (RTU over "
                         "TCP) or, for modbus, tcp://HOST:PORT (Modbus TCP)")
@@ -56,13 +56,14 @@ def _out_path(args, profile):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     import time
 
     from controller import open_regulator
     from controller.link.calibration import (G_STANDARD, height_offset, read_counts, rewrite,
                                              span, tare, within_register)
     from controller.link.register_map import load_profile
-    from membrane_actuator.shipped import find
+    from membrane_actuator.data_paths import find
     sensors_protocol(args, "calibrate")
     mass = number(args, "span_mass_g", positive=True, bounds=MASS_G)
     height = number(args, "height_mm", bounds=HEIGHT_MM)
@@ -116,14 +117,17 @@ def run(args):
 
 
 def _now(sensor, key):
-    """A sensor's present value of a profile key (min and max are low, high;
-    nan for a key the profile has not set)."""
+    """Return a sensor's present value of a profile key.
+
+    Return a sensor's present value of a profile key (min and max are low, high; nan for a key
+    the profile has not set).
+    """
     value = getattr(sensor, {"min": "low", "max": "high"}.get(key, key))
     return float("nan") if value is None else value
 
 
 def _write(source, out, changes, rewrite):
-    """The calibrated copy, parsed again before it takes its name."""
+    """Return the calibrated copy, parsed again before it takes its name."""
     import datetime
     import tomllib
 

@@ -20,6 +20,7 @@ ELEMENTS = (2, 32)
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     add_load(p)
     p.add_argument("--elements-through-thickness", type=int, default=8,
                    help="quad9 elements through the sheet; the check also solves half as many")
@@ -28,6 +29,7 @@ def add_arguments(p):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     pressure = number(args, "pressure_kpa", positive=True)
     if pressure is None:
         raise UsageError("--pressure-kpa is required")

@@ -20,11 +20,13 @@ HEADINGS = {"scenes": "scenes (replay --scene, stream --scene)",
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     add_json(p, "a list of {kind, name, path, description}")
 
 
 def run(args):
-    from membrane_actuator.shipped import describe, listing
+    """Run the command with the parsed ``args``; give its exit status."""
+    from membrane_actuator.data_paths import describe, listing
     rows = [{"kind": kind, "name": name, "path": path, "description": describe(path)}
             for kind, name, path in listing()]
     if args.json:

@@ -1,5 +1,4 @@
-"""``design``: the membrane (radius, thickness) for a load, a stroke and a
-pressure budget."""
+"""``design``: the membrane (radius, thickness) for a load, a stroke and a pressure budget."""
 import json
 import math
 import sys
@@ -22,6 +21,7 @@ design --mass-g 100 --stroke-mm 12 --p-max-kpa 10 --material gent:mu=14332,jm=50
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     add_load(p, pressure=False, force_help="the load F")
     p.add_argument("--stroke-mm", type=float, help="the height the load must be lifted by")
     p.add_argument("--p-max-kpa", type=float, help="the pressure budget (the regulator's)")
@@ -70,6 +70,7 @@ def _demands(args):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane.applications.design import (DEFAULT_RADIUS_RANGE, DEFAULT_THICKNESS_RANGE,
                                               design)
     force, stroke, p_max, limit = _demands(args)
@@ -87,7 +88,7 @@ def run(args):
     if rise is not None and result.best is not None:
         _within_rise(result, material, force, stroke * 1e-3, rise * 1e-3)
     if args.plot:
-        from membrane_actuator.reports.design_plot import design_plot
+        from membrane_actuator.plots.design import design_plot
         design_plot(result, args.plot)
     if result.best is None:
         return _no_design(args, result, force, stroke, p_max)
@@ -114,15 +115,17 @@ RISE_CANDIDATES = 30  # feasible designs tried, smallest first, for a rise time
 
 
 def _within_rise(result, material, force, stroke, rise_s):
-    """The best design becomes the smallest feasible one (radius, then
-    thickness; grid designs, not refined) whose force step rises within
-    rise_s, tried smallest first (each is a step simulation: at most
-    RISE_CANDIDATES); those that do not are marked "rise time", and the
-    feasible list is the one found. None rises in time: no design, the
-    nearest miss the fastest tried."""
+    """Make the best design the smallest whose force step rises within ``rise_s``.
+
+    Return the best design becomes the smallest feasible one (radius, then thickness; grid
+    designs, not refined) whose force step rises within rise_s, tried smallest first (each is a
+    step simulation: at most RISE_CANDIDATES); those that do not are marked "rise time", and
+    the feasible list is the one found. None rises in time: no design, the nearest miss the
+    fastest tried.
+    """
     from controller.plant.step_response import force_rise_s
     from membrane import Membrane
-    from membrane_actuator.shipped import find
+    from membrane_actuator.data_paths import find
     from .step import load_pneumatics
     par = load_pneumatics(find("pneumatics_k8p", "devices"))
     rows = result.feasible.sort_values(["radius_mm", "thickness_mm"]).head(RISE_CANDIDATES)

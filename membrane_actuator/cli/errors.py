@@ -1,5 +1,7 @@
-"""How the command line ends: exit statuses (the table in docs/cli.md) and
-the two exceptions a command raises for them."""
+"""How the command line ends.
+
+Exit statuses (the table in docs/cli.md) and the two exceptions a command raises for them.
+"""
 
 EXIT_OK = 0
 EXIT_DEVICE = 1  # the regulator stopped answering properly (or a stream had to stop)

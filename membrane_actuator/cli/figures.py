@@ -17,17 +17,19 @@ QUICK_TRIAL_S = 20.0
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--out", default="docs/figures", help="figure folder")
     p.add_argument("--doc", default="docs/validation.md", help="report")
     p.add_argument("--quick", action="store_true", help="coarser curves, short replays")
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane import MooneyRivlin
     announce_compile(args, MooneyRivlin())
     from controller.replay import load_scene, run_replay
-    from membrane_actuator.reports.figures import FIGURES, make_figures
-    from membrane_actuator.shipped import default_table, scene_path
+    from membrane_actuator.studies.paper_figures import FIGURES, make_figures
+    from membrane_actuator.data_paths import default_table, scene_path
     check_outputs(folder_outputs("--out", args.out, FIGURES) + [("--doc", args.doc, False)])
 
     def log(msg):

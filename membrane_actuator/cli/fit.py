@@ -26,6 +26,7 @@ OGDEN_DEFAULT_TERMS = 2
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--law", required=True, choices=LawNames(), metavar="LAW",
                    help="the material law: %(choices)s")
     for kind, what in KINDS:
@@ -67,6 +68,7 @@ def _data_sets(args):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane.applications.fitting import fit, read_data
     sets = _data_sets(args)
     r0 = number(args, "radius_mm", positive=True)
@@ -81,7 +83,7 @@ def run(args):
     if args.out:
         _write_material(args, result, sets)
     if args.plot:
-        from membrane_actuator.reports.fit_plot import plot_fit
+        from membrane_actuator.plots.fit import plot_fit
         plot_fit(result, args.plot)
     if args.json:
         print(json.dumps(result.to_json()))

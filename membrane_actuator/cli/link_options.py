@@ -1,6 +1,10 @@
-"""Options of the commands that talk to a device: the protocol (from the
-registry, controller.link.protocols), the Modbus module's register map and
-unit id, a rig's sensors and the simulated regulator's effects."""
+"""Options of the commands that talk to a device.
+
+The protocol (from the registry, controller.link.protocols), the Modbus module's register map and
+unit id, a rig's sensors and the simulated regulator's effects.
+"""
+import math
+
 from .data_files import data_file
 from .errors import UsageError
 
@@ -25,8 +29,10 @@ def sensors_protocol(args, what, sensors="the sensors"):
 
 
 def device_profile_from_args(args):
-    """(register map path or None, unit id or None) of --protocol modbus;
-    the map checked (the shipped one if none is named)."""
+    """(register map path or None, unit id or None) of --protocol modbus.
+
+    The map checked (the shipped one if none is named).
+    """
     from controller.link.protocols import PROTOCOLS, info
     if "device_profile" not in info(args.protocol).options:
         if args.unit_id is not None or args.device_profile:
@@ -36,7 +42,7 @@ def device_profile_from_args(args):
         return None, None
     from controller.errors import InvalidSetting
     from controller.link.register_map import profile_for_options
-    from membrane_actuator.shipped import device_profile_path
+    from membrane_actuator.data_paths import device_profile_path
     path = device_profile_path(args.device_profile)
     try:
         profile_for_options(path, args.unit_id)
@@ -46,7 +52,7 @@ def device_profile_from_args(args):
 
 
 def regulator_effects(text):
-    """The --effects comma list, each a known regulator effect."""
+    """Return the --effects comma list, each a known regulator effect."""
     from controller.link.sim.regulator import ALL_EFFECTS
     effects = tuple(e for e in text.split(",") if e)
     unknown = set(effects) - set(ALL_EFFECTS)
@@ -54,3 +60,31 @@ def regulator_effects(text):
         raise UsageError(f"--effects {text!r}: unknown {sorted(unknown)}; known: "
                          f"{','.join(ALL_EFFECTS)}")
     return effects
+
+
+def check_module(path, ceiling_pa, rate_hz, sensors=False, port=""):
+    """Refuse a module that cannot carry the stream, before any port is opened.
+
+    One that cannot command up to the ceiling ``ceiling_pa``, or only coarsely; one without
+    both sensors where ``sensors``; or one whose RS-485 line cannot carry a tick's exchange
+    within a tick at ``rate_hz`` (Modbus TCP, a ``port`` of tcp://, has no such line).
+    ``path`` is the module's register map.
+    """
+    from controller.errors import InvalidSetting
+    from controller.link.register_map import check_reach, load_profile
+    try:
+        device = load_profile(path)
+        check_reach(device, ceiling_pa)
+    except InvalidSetting as exc:
+        raise UsageError(f"--device-profile: {exc} (--ceiling-kpa "
+                         f"{ceiling_pa * 1e-3:g})") from None
+    missing = [name for name in ("height", "force") if device.sensor(name) is None]
+    if sensors and missing:
+        raise UsageError(f"--sensors: {device.path} has no [inputs.{missing[0]}] (the shipped "
+                         "generic_aio_rig has both)")
+    exchange = device.exchange_time_s(sensors)
+    if exchange > 1.0 / rate_hz and not port.startswith("tcp://"):
+        raise UsageError(f"--rate-hz {rate_hz:g}: a tick's exchange takes {exchange * 1e3:.3g} ms "
+                         f"on the module's {device.baud}-baud line ({device.path}), longer "
+                         f"than the {1e3 / rate_hz:.3g} ms tick: at most "
+                         f"{math.floor(1.0 / exchange):g} Hz")

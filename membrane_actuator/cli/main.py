@@ -1,5 +1,7 @@
-"""The command line's entry point: the parser, --version, and how a command
-ends (exit statuses, one line on stderr, no traceback without --debug).
+"""The command line's entry point.
+
+The parser, --version, and how a command ends (exit statuses, one line on stderr, no traceback
+without --debug).
 
 Each command is a module of this package with NAME, HELP, DESCRIPTION,
 EXAMPLES, add_arguments(parser) and run(args) -> exit status.
@@ -25,18 +27,21 @@ TAGLINE = ("Inflation of a clamped elastic membrane under a rigid load: solve it
 
 
 class Parser(argparse.ArgumentParser):
+    """argparse's parser, each error one line and exit status 2."""
+
     def error(self, message):  # one line, status 2 (argparse's own contract)
+        """Print ``message`` as one line and exit with status 2."""
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
 def program_name(argv0=None):
-    """The program as the user typed it: cli.py, membrane-actuator, or
-    python -m membrane_actuator."""
+    """Return the program as the user typed it: cli.py, membrane-actuator, or python -m membrane_actuator."""
     name = os.path.basename(argv0 if argv0 is not None else sys.argv[0])
     return "python -m membrane_actuator" if name in ("__main__.py", "-m", "") else name
 
 
 def version():
+    """Give the package's version."""
     from membrane import __version__
     return __version__
 
@@ -53,6 +58,7 @@ class _Version(argparse.Action):
 
 
 def build_parser(prog=None):
+    """Build the command line's parser, every command in it, named ``prog``."""
     prog = prog or program_name()
     epilog = "commands' own help: " + f"{prog} COMMAND --help; every exit status: docs/cli.md"
     parser = Parser(prog=prog, description=TAGLINE, epilog=epilog,
@@ -90,6 +96,7 @@ def _on_sigint(signum, frame):
 
 
 def main(argv=None):
+    """Run the command line on ``argv`` (default: sys.argv); give the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     name = args.prog_name = f"{parser.prog} {args.command}"

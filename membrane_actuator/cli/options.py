@@ -17,10 +17,12 @@ RTOL_BOUNDS = (1e-14, 1e-3)
 
 
 class HelpFormatter(argparse.HelpFormatter):
-    """Descriptions wrap; examples (text of several lines) keep their lines;
-    every option with a default says it the same way, "(default: X)" (an
-    option whose default depends on others says so in its own help, in the
-    same form)."""
+    """Descriptions wrap.
+
+    Examples (text of several lines) keep their lines; every option with a default says it the
+    same way, "(default: X)" (an option whose default depends on others says so in its own
+    help, in the same form).
+    """
 
     def _fill_text(self, text, width, indent):
         if "\n" in text:
@@ -38,12 +40,15 @@ class HelpFormatter(argparse.HelpFormatter):
 
 
 def flag(name):
+    """Give the command-line flag of an argparse dest ``name``."""
     return "--" + name.replace("_", "-")
 
 
 def number(args, name, positive=False, bounds=None):
-    """The option's value checked finite and >= 0 (> 0 if positive, inside
-    bounds if given); None if the option was not given."""
+    """Return the option's value checked finite and >= 0 (> 0 if positive, inside bounds if given).
+
+    None if the option was not given.
+    """
     value = getattr(args, name)
     if value is None:
         return None
@@ -57,7 +62,7 @@ def number(args, name, positive=False, bounds=None):
 
 
 def integer(args, name, lo, hi, what=""):
-    """The integer option checked inside [lo, hi] (None if not given)."""
+    """Return the integer option checked inside [lo, hi] (None if not given)."""
     value = getattr(args, name)
     if value is not None and not lo <= value <= hi:
         raise UsageError(f"{flag(name)} {value}: {what or f'must be {lo} to {hi}'}")
@@ -65,6 +70,7 @@ def integer(args, name, lo, hi, what=""):
 
 
 def add_json(p, what="print one JSON object"):
+    """Add --json to ``p``: ``what`` it prints."""
     p.add_argument("--json", action="store_true", help=what)
 
 
@@ -79,7 +85,7 @@ def add_load(p, pressure=True, height=False, force_help="force F on the plate"):
 
 
 def force_from_args(args, required=True):
-    """The load in N from --force-n or --mass-g (at most one of them)."""
+    """Return the load in N from --force-n or --mass-g (at most one of them)."""
     force, mass = number(args, "force_n"), number(args, "mass_g")
     if force is not None and mass is not None:
         raise UsageError("give --force-n or --mass-g, not both")
@@ -92,22 +98,27 @@ def force_from_args(args, required=True):
 
 
 class LawNames:
-    """The registered material laws' names as argparse choices, read from the
-    registry only when argparse asks (a value to check, a usage line to
-    print): building the parser imports no law."""
+    """The registered material laws' names as argparse choices.
+
+    Read from the registry only when argparse asks (a value to check, a usage line to print):
+    building the parser imports no law.
+    """
 
     def _names(self):
         from membrane.materials import law_names
         return law_names()
 
     def __contains__(self, name):
+        """Say whether ``name`` is a registered law."""
         return name in self._names()
 
     def __iter__(self):
+        """Iterate over the registered laws' names."""
         return iter(self._names())
 
 
 def add_material_options(p, title=f"material (default: {ECOFLEX_00_50})"):
+    """Add the material's options to ``p`` under ``title``."""
     g = p.add_argument_group(title)
     g.add_argument("--c1", type=float, default=None, help="Mooney-Rivlin C1 in Pa (default: 8045)")
     g.add_argument("--c2", type=float, default=None, help="Mooney-Rivlin C2 in Pa (default: 5015)")
@@ -122,7 +133,7 @@ def add_material_options(p, title=f"material (default: {ECOFLEX_00_50})"):
 
 
 def add_membrane_options(p, contact=True):
-    """The membrane's size, material, solver tolerance and (optionally) contact law."""
+    """Add the membrane's options: size, material, solver tolerance and (optionally) contact law."""
     g = p.add_argument_group("membrane (default: the paper's: r0 = 15 mm, h = 2 mm)")
     g.add_argument("--radius-mm", type=float, default=15.0, help="clamp radius r0")
     g.add_argument("--thickness-mm", type=float, default=2.0, help="thickness h")
@@ -140,8 +151,10 @@ def add_membrane_options(p, contact=True):
 
 
 def material_from_args(args):
-    """--material SPEC or --material-file FILE (any registered law), or
-    Mooney-Rivlin from --c1/--c2."""
+    """--material SPEC or --material-file FILE (any registered law).
+
+    Or Mooney-Rivlin from --c1/--c2.
+    """
     from membrane import MembraneError, MooneyRivlin
     from membrane.materials import (ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, check_stable,
                                     parse_material, read_material_file)
@@ -166,7 +179,7 @@ def _flag_dest(name):
 
 
 def contact_from_args(args, r0_mm):
-    """The contact law whose options were given (each law's ``flags``), or the frictionless plate."""
+    """Return the contact law whose options were given (each law's ``flags``), or the frictionless plate."""
     from membrane import Frictionless, MembraneError
     from membrane.contact import CONTACTS
     chosen = {}
@@ -188,6 +201,7 @@ def contact_from_args(args, r0_mm):
 
 
 def membrane_from_args(args):
+    """Give the Membrane of the parsed ``args``, every value checked."""
     from membrane import DEFAULT_RTOL, Membrane
     r0 = number(args, "radius_mm", positive=True)
     h = number(args, "thickness_mm", positive=True)
@@ -201,11 +215,13 @@ def membrane_from_args(args):
 
 
 def announce_compile(args, material, contact=None, radius=0.015):
-    """One line on stderr when the solver's kernels for this material and
-    contact law are not compiled for this processor yet (a new install, a
-    new law): the wait that follows is said, once. The estimate is the
-    command's (COMPILE_S: benchmarks/startup.py, on 2 cores)."""
-    from membrane.compiled import solver_cached
+    """Say on stderr, once, that the solver is about to compile.
+
+    One line on stderr when the solver's kernels for this material and contact law are not
+    compiled for this processor yet (a new install, a new law): the wait that follows is said,
+    once. The estimate is the command's (COMPILE_S: benchmarks/startup.py, on 2 cores).
+    """
+    from membrane.compile_cache import solver_cached
     if not solver_cached(material, contact, radius):
         print(f"{args.prog_name}: compiling the solver for this processor, once: about "
               f"{args.compile_s:g} s", file=sys.stderr, flush=True)
@@ -232,8 +248,10 @@ def _same_file(a, b):
 
 
 def check_outputs(outputs, inputs=()):
-    """Refuse, before any work starts, an output that would overwrite an
-    input, or that cannot be written. outputs: (flag, path, is_folder)."""
+    """Refuse, before any work starts, an output that would overwrite an input.
+
+    Or that cannot be written. outputs: (flag, path, is_folder).
+    """
     inputs = [p for p in inputs if p]
     for name, path, is_folder in outputs:
         for given in inputs:
@@ -257,5 +275,5 @@ def check_outputs(outputs, inputs=()):
 
 
 def folder_outputs(name, folder, files):
-    """The files a folder output will hold, for check_outputs."""
+    """Return the files a folder output will hold, for check_outputs."""
     return [(name, folder, True)] + [(name, os.path.join(folder, f), False) for f in files]

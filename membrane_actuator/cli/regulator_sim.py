@@ -23,6 +23,7 @@ regulator-sim --protocol modbus --port tcp://127.0.0.1:5020 --rig exp2_closed_lo
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--port", default="pty",
                    help="'pty' (a new pseudo-terminal) or socket://HOST:PORT; modbus: "
                         "socket:// is RTU framing over TCP, tcp://HOST:PORT Modbus TCP")
@@ -68,6 +69,7 @@ def add_arguments(p):
 
 
 def settings_from_args(args):
+    """Give the SimSettings of the parsed ``args``, every value checked."""
     from controller.link.sim.regulator import ALL_EFFECTS
     from controller.link.sim.serve import SimSettings
     effects = () if args.ideal else ALL_EFFECTS
@@ -92,13 +94,13 @@ def settings_from_args(args):
 
 
 def _rig(args, settings):
-    """The module with a scene's rig on its inputs (--rig SCENE)."""
+    """Return the module with a scene's rig on its inputs (--rig SCENE)."""
     import dataclasses
 
     from controller.errors import SceneError
     from controller.replay.rig import build_rig
     from controller.replay.scene import load_scene
-    from membrane_actuator.shipped import find
+    from membrane_actuator.data_paths import find
     sensors_protocol(args, "--rig", "the rig's sensors")
     if not args.device_profile:
         settings = dataclasses.replace(settings, device_profile=find(RIG_PROFILE, "devices"))
@@ -123,6 +125,7 @@ def _rig(args, settings):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from controller.errors import InvalidSetting
     from controller.link.sim.serve import build_server, serve
     settings = settings_from_args(args)  # every option checked before a port is opened

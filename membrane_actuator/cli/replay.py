@@ -23,16 +23,17 @@ COMPILE_S = 30  # from an empty cache (benchmarks/startup.py)
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--scene", metavar="FILE", type=data_file("scenes"),
                    help="scene, a file or a shipped name (default: exp2_paper)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<the scene's name>)")
 
 
 def load(path):
-    """A scene file (default: the shipped paper-like one), or UsageError."""
+    """Return a scene file (default: the shipped paper-like one), or UsageError."""
     from controller.errors import SceneError
     from controller.replay import load_scene
-    from membrane_actuator.shipped import DEFAULT_SCENE_NAME, scene_path
+    from membrane_actuator.data_paths import DEFAULT_SCENE_NAME, scene_path
     try:
         return load_scene(path or scene_path(DEFAULT_SCENE_NAME))
     except SceneError as exc:
@@ -40,24 +41,28 @@ def load(path):
 
 
 def table_for(scene, log):
-    """The scene's table (a file or a shipped name), or the shipped default
-    table (made first if missing)."""
+    """Return the scene's table (a file or a shipped name).
+
+    Or the shipped default table (made first if missing).
+    """
     from controller.replay import scene_membrane
-    from membrane_actuator.shipped import default_table, find
+    from membrane_actuator.data_paths import default_table, find
     named = scene.membrane.table
     return find(named, "tables") if named else default_table(scene_membrane(scene), log)
 
 
 def write_run(frame, summary, out):
+    """Write a replay's ``frame`` and ``summary`` into the folder ``out``."""
     from controller.replay import write_outputs
-    from membrane_actuator.reports.replay_plots import replay_figures
+    from membrane_actuator.plots.replay import replay_figures
     write_outputs(frame, summary, out)
     replay_figures(frame, out)
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from controller.replay import ReplayStopped, run_replay, summary_table
-    from membrane_actuator.reports.replay_plots import FIGURES
+    from membrane_actuator.plots.replay import FIGURES
     scene = load(args.scene)
     out = args.out or os.path.join("out", scene.run.name)
     check_outputs(folder_outputs("--out", out, DATA_OUTPUTS + FIGURES),

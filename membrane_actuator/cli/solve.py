@@ -23,6 +23,7 @@ COMPILE_S = 20  # from an empty cache, on 2 cores (benchmarks/startup.py)
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     add_load(p, height=True)
     add_membrane_options(p)
     add_json(p)
@@ -33,6 +34,7 @@ def add_arguments(p):
 
 
 def equilibrium_json(eq):
+    """Give ``eq`` as the command's JSON object (mm, kPa, N)."""
     return {
         "height_mm": eq.height * 1e3,
         "plate_height_mm": eq.plate_height * 1e3,
@@ -51,6 +53,7 @@ def equilibrium_json(eq):
 
 
 def equilibrium_summary(eq, membrane):
+    """Give ``eq`` on ``membrane`` as the command's lines for people."""
     lines = [
         f"membrane     r0 = {membrane.radius * 1e3:g} mm, h = {membrane.thickness * 1e3:g} mm, "
         f"{membrane.material.describe()}, {membrane.contact.describe()}",
@@ -71,6 +74,7 @@ def equilibrium_summary(eq, membrane):
 
 
 def write_profile(frame, path):
+    """Write a profile ``frame`` to ``path`` (CSV or Parquet by its suffix), atomically."""
     from membrane.io import atomic_write
     if os.path.splitext(path)[1].lower() == ".csv":
         atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False))
@@ -93,6 +97,7 @@ def _two_of(args):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     pressure, force, height = _two_of(args)
     if args.profile_points < PROFILE_POINTS_MIN:
         raise UsageError(f"--profile-points {args.profile_points}: need at least "
@@ -114,7 +119,7 @@ def run(args):
     if args.profile:
         write_profile(eq.profile(args.profile_points), args.profile)
     if args.plot:
-        from membrane_actuator.reports.plots import pyplot, save_figure
+        from membrane_actuator.plots.figure import pyplot, save_figure
         pyplot()
         save_figure(eq.plot().figure, args.plot)
     print(json.dumps(equilibrium_json(eq)) if args.json else equilibrium_summary(eq, m))

@@ -17,6 +17,7 @@ stack --masses-g 100,100 --pressure-kpa 8 --json
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--masses-g", required=True,
                    help="load on each stage from the top, e.g. 200,220,240")
     p.add_argument("--pressure-kpa", type=float, help="the pressure in every stage")
@@ -25,6 +26,7 @@ def add_arguments(p):
 
 
 def masses_from_args(args):
+    """Give the masses of --masses-g in ``args``, in kg, checked."""
     try:
         masses = [float(m) for m in args.masses_g.split(",")]
     except ValueError:
@@ -36,6 +38,7 @@ def masses_from_args(args):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane.applications.stack import Stack
     masses = masses_from_args(args)
     pressure = number(args, "pressure_kpa")

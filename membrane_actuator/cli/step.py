@@ -1,5 +1,7 @@
-"""``step``: how fast the actuator goes from one pressure or force to another,
-from the air's mass balance and the membrane's own volume."""
+"""``step``: how fast the actuator goes from one pressure or force to another.
+
+From the air's mass balance and the membrane's own volume.
+"""
 import json
 
 from .data_files import data_file
@@ -30,6 +32,7 @@ MAX_TAUS = 400  # a step not settled after this many time constants is reported 
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--from-kpa", type=float, help="the setpoint before the step")
     p.add_argument("--to-kpa", type=float, help="the setpoint after it")
     p.add_argument("--from-n", type=float, help="or the force before (plate held; the table)")
@@ -88,7 +91,7 @@ def _setpoints(args, height):
         raise UsageError("--from-n/--to-n: force targets need the plate held (--height-mm)")
     from controller import ForceController, OutOfTableError
     from membrane import load_table
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     fc = ForceController(load_table(args.table or default_table_path()))
     try:
         return fc.pressure(height, newtons[0]), fc.pressure(height, newtons[1]), newtons
@@ -97,8 +100,9 @@ def _setpoints(args, height):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane import Membrane
-    from membrane_actuator.shipped import find
+    from membrane_actuator.data_paths import find
     height = number(args, "height_mm", positive=True, bounds=HEIGHT_MM)
     mass = number(args, "mass_g", positive=True, bounds=MASS_G)
     if (height is None) == (mass is None):
@@ -129,7 +133,7 @@ def run(args):
     else:
         _print(out, height is not None)
     if args.plot:
-        from membrane_actuator.reports.step_plot import step_figure
+        from membrane_actuator.plots.step import step_figure
         step_figure(result, args.plot)
         if not args.json:
             print(f"plot               {args.plot}")

@@ -1,12 +1,11 @@
 """``stream``: force-control setpoints to a regulator, at a fixed rate."""
-import math
 import sys
 
 from .errors import EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
 from .data_files import data_file
-from .link_options import add_link_options, device_profile_from_args
+from .link_options import add_link_options, check_module, device_profile_from_args
 from .options import check_outputs, ends_with, integer, number
-from .rig import RigPlan, add_rig_arguments, check_rig_options
+from .rig_options import RigPlan, add_rig_arguments, check_rig_options
 
 NAME = "stream"
 HELP = "stream force-control setpoints to a regulator"
@@ -32,6 +31,7 @@ LOG_BYTES_PER_TICK = 64
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--port", required=True,
                    help="serial device or pty path (Modbus RTU), socket://HOST:PORT (RTU over "
                         "TCP) or, for modbus, tcp://HOST:PORT (Modbus TCP)")
@@ -83,7 +83,7 @@ def _scene_and_force(args):
 
 
 def _heights(args, scene):
-    """The plate's trajectory: --heights, or one trial of the scene's."""
+    """Return the plate's trajectory: --heights, or one trial of the scene's."""
     from controller import HeightSource
     try:
         if scene is None:
@@ -107,16 +107,18 @@ def _check_length(args, seconds, rate):
 
 
 def _table(args, scene, default):
-    """The controller's table: --table; else the scene's membrane.table (a
-    file or a shipped name, refused where it does not exist, as replay
-    refuses it); else the shipped default."""
+    """Return the controller's table.
+
+    --table; else the scene's membrane.table (a file or a shipped name, refused where it does
+    not exist, as replay refuses it); else the shipped default.
+    """
     import os
     if args.table is not None:
         return args.table
     named = scene.membrane.table if scene is not None else None
     if not named:
         return default()
-    from membrane_actuator.shipped import find
+    from membrane_actuator.data_paths import find
     path = find(named, "tables")
     if not os.path.isfile(path):
         raise UsageError(f"--scene: membrane.table {named!r}: no such file")
@@ -124,7 +126,7 @@ def _table(args, scene, default):
 
 
 def _controller(args, table, heights, force):
-    """The table's ForceController, checked to cover the trajectory and the force."""
+    """Return the table's ForceController, checked to cover the trajectory and the force."""
     from controller import ForceController, OutOfTableError
     from controller.errors import TableMismatch
     from membrane import load_table
@@ -145,30 +147,6 @@ def _controller(args, table, heights, force):
     return controller
 
 
-def _check_module(path, ceiling_pa, rate_hz, sensors=False, port=""):
-    """A module that cannot command up to the ceiling, or only coarsely, or
-    whose RS-485 line cannot carry a tick's exchange within the tick, is
-    refused before any port is opened (Modbus TCP has no such line)."""
-    from controller.errors import InvalidSetting
-    from controller.link.register_map import check_reach, load_profile
-    try:
-        device = load_profile(path)
-        check_reach(device, ceiling_pa)
-    except InvalidSetting as exc:
-        raise UsageError(f"--device-profile: {exc} (--ceiling-kpa "
-                         f"{ceiling_pa * 1e-3:g})") from None
-    missing = [name for name in ("height", "force") if device.sensor(name) is None]
-    if sensors and missing:
-        raise UsageError(f"--sensors: {device.path} has no [inputs.{missing[0]}] (the shipped "
-                         "generic_aio_rig has both)")
-    exchange = device.exchange_time_s(sensors)
-    if exchange > 1.0 / rate_hz and not port.startswith("tcp://"):
-        raise UsageError(f"--rate-hz {rate_hz:g}: a tick's exchange takes {exchange * 1e3:.3g} ms "
-                         f"on the module's {device.baud}-baud line ({device.path}), longer "
-                         f"than the {1e3 / rate_hz:.3g} ms tick: at most "
-                         f"{math.floor(1.0 / exchange):g} Hz")
-
-
 def _rate(args, scene):
     """--rate-hz, or on a rig with a scene the scene's rate (its timeline's)."""
     if args.sensors and scene is not None:
@@ -182,8 +160,9 @@ def _rate(args, scene):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from controller import K8P
-    from membrane_actuator.shipped import default_table_path
+    from membrane_actuator.data_paths import default_table_path
     check_rig_options(args)
     scene, force = _scene_and_force(args)
     rate = _rate(args, scene)
@@ -212,7 +191,7 @@ def run(args):
                               log_path=args.log, status=status)
     device, unit_id = device_profile_from_args(args)
     if device is not None:
-        _check_module(device, ceiling * 1e3, rate, args.sensors, args.port)
+        check_module(device, ceiling * 1e3, rate, args.sensors, args.port)
     report, identity = _stream(args, body, dict(
         rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
         device=device, unit_id=unit_id,
@@ -228,7 +207,7 @@ def run(args):
     if args.sensors:
         plan.finish(report)
     if args.plot:
-        from membrane_actuator.reports.stream_plot import stream_figure
+        from membrane_actuator.plots.stream import stream_figure
         stream_figure(report.log, args.plot, force if force is not None else
                       float(report.log.force_target_n.iloc[0]))
         print(f"plot         {args.plot}")
@@ -236,7 +215,7 @@ def run(args):
 
 
 def _link_line(counts):
-    """What the link discarded, if anything: late replies, stray frames."""
+    """Return what the link discarded, if anything: late replies, stray frames."""
     if not counts or not (counts["late"] or counts["discarded"] or counts["garbage_bytes"]):
         return ""
     return (f"; link: {counts['late']} late replies, {counts['discarded']} stray frames and "
@@ -244,8 +223,10 @@ def _link_line(counts):
 
 
 def _status_line():
-    """A live line on stderr for a person watching (a terminal only): the
-    stream's time, height, setpoint and read-back, and the late ticks."""
+    """Return a live line on stderr for a person watching (a terminal only).
+
+    The stream's time, height, setpoint and read-back, and the late ticks.
+    """
     if not sys.stderr.isatty():
         return None
 
@@ -284,7 +265,7 @@ def _stream(args, body, how):
         # (a port that never opened leaves an earlier log as it was)
         if args.log and opened and not isinstance(exc, StreamAborted):
             if args.sensors:
-                from controller.link.sensed import write_empty_sensed_log as write_empty_log
+                from controller.link.rig_stream import write_empty_sensed_log as write_empty_log
             else:
                 from controller.link.stream import write_empty_log
             write_empty_log(args.log)

@@ -22,6 +22,7 @@ WORKERS = (1, 1024)
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("campaign", metavar="CAMPAIGN.toml", help="the campaign (docs/replay.md)")
     p.add_argument("--out", required=True, metavar="DIR", help="the campaign's folder")
     p.add_argument("--scheduler", metavar="ADDRESS",
@@ -39,7 +40,7 @@ def _campaign(args):
     from controller.errors import SceneError
     from controller.replay.campaign import Campaign
     from membrane.io import TEXT_LIMIT, read_limited
-    from membrane_actuator.shipped import default_table_path, find
+    from membrane_actuator.data_paths import default_table_path, find
     data = read_limited(args.campaign, TEXT_LIMIT, UsageError, "the campaign")
     try:
         return Campaign(data.decode("utf-8", errors="replace"), args.campaign, find=find,
@@ -53,8 +54,11 @@ PARTS = {"scene": "its base scene", "tables": "its controller's table",
 
 
 def _check_folder(args, campaign):
-    """The folder, checked to hold no campaign (or, with --resume, this one)
-    before anything is written: the marker's path, and whether it exists."""
+    """Check the folder holds no campaign, or this one with --resume.
+
+    Return the folder, checked to hold no campaign (or, with --resume, this one) before
+    anything is written: the marker's path, and whether it exists.
+    """
     import json
     marker = os.path.join(args.out, "campaign.json")
     if not os.path.exists(marker):
@@ -88,7 +92,7 @@ def _write_marker(marker, args, campaign):
 
 
 def _check_scheduler(address):
-    """A scheduler's address, checked in form before anything starts."""
+    """Return a scheduler's address, checked in form before anything starts."""
     import re
     if address is None:
         return
@@ -98,6 +102,7 @@ def _check_scheduler(address):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane_actuator.distributed import MissingExtra, need_dask
     try:
         need_dask()
@@ -129,7 +134,7 @@ def run(args):
     from membrane.io import atomic_write
     out = os.path.join(args.out, "runs.parquet")
     atomic_write(out, lambda tmp: frame.to_parquet(tmp, index=False), suffix=".parquet")
-    from membrane_actuator.reports.sweep_plot import sweep_figure
+    from membrane_actuator.plots.sweep import sweep_figure
     figure = os.path.join(args.out, "sweep.png")
     sweep_figure(frame, list(campaign.vary), figure)
     print(f"wrote {out} ({len(frame)} rows), {figure}")
@@ -163,9 +168,11 @@ def _run(args, campaign, store, pending, marker):
 
 
 def _collect(campaign, store):
-    """runs.parquet's frame, in the campaign's order of runs: each stored
-    row read and checked to be its key's run (UsageError naming a file that
-    is damaged, or holds another run's row)."""
+    """runs.parquet's frame, in the campaign's order of runs.
+
+    Each stored row read and checked to be its key's run (UsageError naming a file that is
+    damaged, or holds another run's row).
+    """
     import pandas as pd
     from membrane_actuator.distributed import DamagedResult
     rows = []

@@ -25,6 +25,7 @@ GRIDS = {"inverse": (("h_max_mm", 20.0, "h_max", 1e-3), ("h_count", 201)),
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("--kind", choices=tuple(GRIDS), default="inverse",
                    help="inverse (h0, F) -> p0 or forward (p0, F) -> h0")
     p.add_argument("--h-max-mm", type=float, default=None,
@@ -53,7 +54,7 @@ def add_arguments(p):
 
 
 def grid_from_args(args):
-    """The grid keywords of tables.generate, the other kind's options refused."""
+    """Return the grid keywords of tables.generate, the other kind's options refused."""
     other = "forward" if args.kind == "inverse" else "inverse"
     for name, *_ in GRIDS[other]:
         if getattr(args, name) is not None:
@@ -73,6 +74,7 @@ def grid_from_args(args):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane import tables
     m = membrane_from_args(args)
     grid, nodes = grid_from_args(args)
@@ -107,7 +109,7 @@ def run(args):
 
 
 def _default_output(args):
-    from membrane_actuator.shipped import default_table_output
+    from membrane_actuator.data_paths import default_table_output
     if args.kind == "inverse" and not args.nondim:
         return default_table_output()
     return f"tables/{args.kind}{'-nondim' if args.nondim else ''}.parquet"

@@ -16,6 +16,7 @@ table-info tables/default.parquet --json
 
 
 def add_arguments(p):
+    """Add the command's options to ``p``."""
     p.add_argument("file", type=data_file("tables"),
                    help="a table file (.parquet) written by the table command, or a shipped "
                         "name (default)")
@@ -23,6 +24,7 @@ def add_arguments(p):
 
 
 def run(args):
+    """Run the command with the parsed ``args``; give its exit status."""
     from membrane import tables
     from membrane.materials import material_from_metadata
     meta = tables.load_table(args.file).metadata

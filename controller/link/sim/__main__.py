@@ -1,6 +1,8 @@
-"""The replay's simulated regulator as its own process:
-``python -m controller.link.sim '{"effects": ["lag"], ...}'`` (SimSettings
-as JSON; the command line's regulator-sim is the user's door)."""
+"""The replay's simulated regulator as its own process.
+
+``python -m controller.link.sim '{"effects": ["lag"], ...}'`` (SimSettings as JSON; the command
+line's regulator-sim is the user's door).
+"""
 import json
 import sys
 

@@ -1,5 +1,8 @@
-"""The simulated regulator behind the serial bridge's ASCII wire format, on a
-real port.
+"""The simulated regulator behind the serial bridge's ASCII wire format.
+
+The simulated regulator behind the serial bridge's ASCII wire format, on a real port.
+
+
 
 AsciiFrontEnd puts a device (device.SimulatedDevice) behind the wire format
 of controller/link/ascii_codec.py; the serving loops here put that on a
@@ -21,10 +24,13 @@ from .device import SimulatedDevice
 
 
 class AsciiFrontEnd:
-    """The ASCII wire format of controller/link/ascii_codec.py in front of a device
-    (controller.link.sim.device.SimulatedDevice): decodes request frames, dispatches
-    them, encodes the replies. Fault: garble_after N requests, replies fail
-    their checksum (a wire-level fault, so it lives here)."""
+    """The ASCII wire format in front of a simulated device.
+
+    The ASCII wire format of controller/link/ascii_codec.py in front of a device
+    (controller.link.sim.device.SimulatedDevice): decodes request frames, dispatches them,
+    encodes the replies. Fault: garble_after N requests, replies fail their checksum (a
+    wire-level fault, so it lives here).
+    """
 
     def __init__(self, device, garble_after=None):
         self.device = device
@@ -42,12 +48,14 @@ class AsciiFrontEnd:
         self.device.watchdog()
 
     def disconnected(self):
-        """The client went away: the device's own safe state."""
+        """Note that the client went away: the device's own safe state."""
         self.device.disconnected()
 
     def handle(self, seq, fields):
-        """Reply bytes for one valid request frame (or b'' to stay silent):
-        ``seq`` its sequence number, ``fields`` the command and its arguments."""
+        """Reply bytes for one valid request frame (or b'' to stay silent).
+
+        ``seq`` its sequence number, ``fields`` the command and its arguments.
+        """
         if not self.device.admit():
             return b""
         cmd, args = fields[0], fields[1:]
@@ -73,8 +81,11 @@ class AsciiFrontEnd:
         return frame
 
     def feed(self, data):
-        """The reply bytes for the request bytes ``data`` (any split of the
-        stream: a partial frame waits for the rest)."""
+        """Return the reply bytes for the request bytes ``data``.
+
+        Return the reply bytes for the request bytes ``data`` (any split of the stream: a
+        partial frame waits for the rest).
+        """
         out = b""
         for seq, fields in self.decoder.feed(data):
             out += self.handle(seq, fields)
@@ -84,13 +95,14 @@ class AsciiFrontEnd:
 def RegulatorServer(model, watchdog_s=None, garble_after=None, stall_after=None,
                     exit_after=None, clock=time.monotonic, stuck_after=None,
                     disconnect_vent=True, state_log=None):
-    """The model behind the ASCII wire protocol, with a watchdog and fault
-    injection (for tests of the controller's error handling): garble_after N
-    requests, replies fail their checksum; stall_after N, no more replies;
-    exit_after N, the server stops (the port vanishes); stuck_after N, the
-    output stops following commands and vents. watchdog_s: vent
-    after this long with no request (None: no watchdog); clock: seconds;
-    disconnect_vent, state_log: as SimulatedDevice's."""
+    """Return the model behind the ASCII wire protocol.
+
+    With a watchdog and fault injection (for tests of the controller's error handling):
+    garble_after N requests, replies fail their checksum; stall_after N, no more replies;
+    exit_after N, the server stops (the port vanishes); stuck_after N, the output stops
+    following commands and vents. watchdog_s: vent after this long with no request (None: no
+    watchdog); clock: seconds; disconnect_vent, state_log: as SimulatedDevice's.
+    """
     device = SimulatedDevice(model, watchdog_s=watchdog_s, stall_after=stall_after,
                              exit_after=exit_after, clock=clock, stuck_after=stuck_after,
                              disconnect_vent=disconnect_vent, state_log=state_log)
@@ -98,17 +110,21 @@ def RegulatorServer(model, watchdog_s=None, garble_after=None, stall_after=None,
 
 
 def open_pty():
-    """(master fd, slave fd, slave path): the slave set raw so that nothing is
-    echoed before the controller configures it."""
+    """(master fd, slave fd, slave path).
+
+    The slave set raw so that nothing is echoed before the controller configures it.
+    """
     master, slave = os.openpty()
     tty.setraw(slave)
     return master, slave, os.ttyname(slave)
 
 
 def serve_pty(server, master, slave=None, poll_s=0.005):
-    """Serve on the master side of a pseudo-terminal until server.stopped;
-    then close both sides at once, so the controller sees the port vanish
-    (as when a device is unplugged) rather than a silent one."""
+    """Serve on the master side of a pseudo-terminal until server.stopped.
+
+    Then close both sides at once, so the controller sees the port vanish (as when a device is
+    unplugged) rather than a silent one.
+    """
     try:
         _serve_pty(server, master, poll_s)
     finally:
@@ -134,6 +150,7 @@ def _serve_pty(server, master, poll_s):
 
 
 def listen_socket(host="127.0.0.1", port=0):
+    """Listen on ``host``:``port`` (0: a free port); give the socket and its URL."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     sock.bind((host, port))
@@ -142,10 +159,12 @@ def listen_socket(host="127.0.0.1", port=0):
 
 
 def serve_socket(server, sock, poll_s=0.005, log=None):
-    """Serve one client at a time on a listening TCP socket until stopped. A
-    client that goes away (closes, or dies: a connection reset) leaves the
-    device vented and the server waiting for the next one, as a real device
-    behind a network bridge would; log(message) hears of it."""
+    """Serve one client at a time on a listening TCP socket until stopped.
+
+    A client that goes away (closes, or dies: a connection reset) leaves the device vented and
+    the server waiting for the next one, as a real device behind a network bridge would;
+    log(message) hears of it.
+    """
     log = log or (lambda message: print(f"regulator-sim: {message}", file=sys.stderr,
                                         flush=True))
     while not server.stopped:

@@ -1,7 +1,8 @@
-"""The simulated regulator as a device, apart from any wire format: the
-regulator model (regulator.RegulatorModel), its watchdog and the device-level
-faults. A protocol front end (ascii_server.AsciiFrontEnd, or the Modbus
-module in modbus_module.py) decodes requests and calls these methods.
+"""The simulated regulator as a device, apart from any wire format.
+
+The regulator model (regulator.RegulatorModel), its watchdog and the device-level faults. A
+protocol front end (ascii_server.AsciiFrontEnd, or the Modbus module in modbus_module.py) decodes
+requests and calls these methods.
 
 For tests that must tell a controller's vent from the device's own, the
 device can keep its output when its client goes away (``disconnect_vent``
@@ -9,18 +10,21 @@ False) and write what vented it to a state log (``state_log``, JSON lines):
 ``command`` when a command first raises the output from vented, ``vent``
 for a commanded vent, ``watchdog`` and ``disconnect`` for its own, ``stuck``
 when an injected stuck valve takes hold, and ``exit`` with the output when
-it stops."""
+it stops.
+"""
 import json
 import math
 import time
 
 
 class SimulatedDevice:
-    """stall_after N requests: no more replies; exit_after N: the device
-    stops (its port vanishes); stuck_after N: the output holds whatever it
-    is, commands and vents notwithstanding, while replies go on (a stuck
-    valve). watchdog_s: no valid setpoint for this long vents the output
-    (default: the profile's)."""
+    """stall_after N requests.
+
+    No more replies; exit_after N: the device stops (its port vanishes); stuck_after N: the
+    output holds whatever it is, commands and vents notwithstanding, while replies go on (a
+    stuck valve). watchdog_s: no valid setpoint for this long vents the output (default: the
+    profile's).
+    """
 
     def __init__(self, model, watchdog_s=None, stall_after=None, exit_after=None,
                  clock=time.monotonic, stuck_after=None, disconnect_vent=True, state_log=None):
@@ -51,9 +55,11 @@ class SimulatedDevice:
 
     @property
     def stuck(self):
+        """Say whether the output has stuck (the stuck_after fault)."""
         return self.stuck_after is not None and self.requests > self.stuck_after
 
     def watchdog(self):
+        """Vent if no request came within the watchdog's time."""
         if self.stuck:
             return
         now = self.clock()
@@ -64,11 +70,12 @@ class SimulatedDevice:
             self._record("watchdog")
 
     def identify(self):
+        """Give the device's identity line."""
         p = self.model.profile
         return f"K8P-SIM,{p.full_scale_pa:g},{p.resolution_pa:.6g}"
 
     def set(self, value):
-        """The output pressure after commanding value Pa; None if out of range."""
+        """Return the output pressure after commanding value Pa; None if out of range."""
         now = self.clock()
         if not (math.isfinite(value) and 0.0 <= value <= self.model.profile.full_scale_pa):
             return None
@@ -81,6 +88,7 @@ class SimulatedDevice:
         return self.model.set(value, now)
 
     def get(self):
+        """Give the output pressure now, in Pa."""
         return self.model.read(self.clock())
 
     def vent(self, why="vent"):
@@ -90,8 +98,10 @@ class SimulatedDevice:
         self._record(why)
 
     def disconnected(self):
-        """The client's link went away: vent, as a bridge would (unless
-        ``disconnect_vent`` is off)."""
+        """Note that the client's link went away.
+
+        Vent, as a bridge would (unless ``disconnect_vent`` is off).
+        """
         self.disconnects += 1
         if self.disconnect_vent:
             self.vent("disconnect")
@@ -105,7 +115,7 @@ class SimulatedDevice:
                                         "output_pa": self.model.read(now), **fields}) + "\n")
 
     def finish(self):
-        """The device stops: its last state logged."""
+        """Stop the device: its last state logged."""
         if self._log is not None:
             self._record("exit")
             self._log.close()

@@ -1,8 +1,9 @@
-"""The simulated regulator where no port is wanted: the regulator model on
-the replay's simulated time as a control loop's port (InProcessRegulator),
-and the simulator as its own process on a pseudo-terminal in real time
-(pty_regulator), which a replay with ``regulator = "pty"`` drives through
-the same driver as a stream."""
+"""The simulated regulator where no port is wanted.
+
+The regulator model on the replay's simulated time as a control loop's port (InProcessRegulator),
+and the simulator as its own process on a pseudo-terminal in real time (pty_regulator), which a
+replay with ``regulator = "pty"`` drives through the same driver as a stream.
+"""
 import contextlib
 import dataclasses
 import json
@@ -16,9 +17,10 @@ from .serve import SimSettings
 
 
 class InProcessRegulator:
-    """The regulator model on simulated time, with optional command latency,
-    as a control loop's port: apply(command, t) is the output pressure at t
-    after commanding at t.
+    """The regulator model on simulated time, with optional command latency.
+
+    As a control loop's port: apply(command, t) is the output pressure at t after commanding at
+    t.
 
     Parameters
     ----------
@@ -42,7 +44,7 @@ class InProcessRegulator:
         return self.model.read(self.now)
 
     def output(self, t):
-        """The output pressure at ``t`` (s), the delayed commands applied."""
+        """Return the output pressure at ``t`` (s), the delayed commands applied."""
         self.now = t
         due = [c for c in self.pending if c[0] <= t]
         self.pending = [c for c in self.pending if c[0] > t]
@@ -55,7 +57,7 @@ class InProcessRegulator:
         self.model.vent(self.now)
 
     def wire_value(self, command):
-        """The command as sent: in-process, no encoding."""
+        """Return the command as sent: in-process, no encoding."""
         return command
 
     def apply(self, command, t):
@@ -66,8 +68,11 @@ class InProcessRegulator:
 
 
 def _die_with_parent():
-    """In the child, before exec: ask Linux for SIGTERM when the parent dies,
-    so that not even a SIGKILL of the replay leaves the simulator running."""
+    """In the child, before exec.
+
+    Ask Linux for SIGTERM when the parent dies, so that not even a SIGKILL of the replay leaves
+    the simulator running.
+    """
     try:
         import ctypes
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
@@ -77,9 +82,10 @@ def _die_with_parent():
 
 @contextlib.contextmanager
 def pty_regulator(profile, reg_effects, seed=0):
-    """The simulator as its own process on a pseudo-terminal (real time),
-    started through its module entry point, driven over the ASCII protocol;
-    the process never outlives this block.
+    """Return the simulator as its own process on a pseudo-terminal (real time).
+
+    Started through its module entry point, driven over the ASCII protocol; the process never
+    outlives this block.
 
     Parameters
     ----------

@@ -56,8 +56,10 @@ ILLEGAL_FUNCTION, ILLEGAL_ADDRESS, ILLEGAL_VALUE, DEVICE_FAILURE = 1, 2, 3, 4
 
 
 class ModbusModule:
-    """The module's registers in front of a SimulatedDevice (the K8P model
-    with its watchdog and faults).
+    """The module's registers in front of a simulated device.
+
+    The module's registers in front of a SimulatedDevice (the K8P model with its watchdog and
+    faults).
 
     Parameters
     ----------
@@ -101,8 +103,11 @@ class ModbusModule:
 
     # ------------------------------------------------------------- requests
     def answer(self, unit, pdu):
-        """The reply PDU to a request ``pdu`` addressed to ``unit``, or None
-        (not ours, a broadcast, or a fault says to stay silent)."""
+        """Return the reply PDU to a request ``pdu`` addressed to ``unit``, or None.
+
+        Return the reply PDU to a request ``pdu`` addressed to ``unit``, or None (not ours,
+        a broadcast, or a fault says to stay silent).
+        """
         if unit not in (self.unit, BROADCAST) or not pdu:
             return None
         if not self.device.admit():
@@ -177,7 +182,7 @@ class ModbusModule:
         return pdu[:5]
 
     def _command(self, counts):
-        """A write of the output register: the K8P's command."""
+        """Return a write of the output register: the K8P's command."""
         p = self.profile
         if self.rig is not None:
             self.rig.started()
@@ -188,16 +193,22 @@ class ModbusModule:
 
     # ------------------------------------------------------------- the module's own
     def watchdog(self):
-        """The communication watchdog: after watchdog_s without a valid write
-        the output register holds the safe counts and the K8P vents."""
+        """Run the communication watchdog.
+
+        After watchdog_s without a valid write the output register holds the safe counts
+        and the K8P vents.
+        """
         self.device.watchdog()
         if self.device.watchdog_vents != self._vents_seen:
             self._vents_seen = self.device.watchdog_vents
             self.holding[self.profile.out_register] = self.profile.out_safe_counts
 
     def disconnected(self):
-        """A TCP client went away: the safe output, as a module would (unless
-        the device keeps its output then, for tests)."""
+        """Note that a TCP client went away.
+
+        The safe output, as a module would (unless the device keeps its output then, for
+        tests).
+        """
         self.device.disconnected()
         if self.device.disconnect_vent:
             self.holding[self.profile.out_register] = self.profile.out_safe_counts
@@ -210,7 +221,7 @@ class ModbusModule:
 
     # ------------------------------------------------------------- frames
     def rtu_reply(self, frame):
-        """The RTU reply frame to one received frame (b"" if none)."""
+        """Return the RTU reply frame to one received frame (b"" if none)."""
         if not rtu_valid(frame):
             return b""
         pdu = self.answer(frame[0], frame[1:-2])
@@ -222,9 +233,11 @@ class ModbusModule:
         return reply
 
     def rtu_chunk(self, data):
-        """The replies to the bytes one silence closed: one frame, or frames
-        that came together, taken apart by their lengths; bytes that form no
-        frame cost themselves only."""
+        """Return the replies to the bytes one silence closed.
+
+        One frame, or frames that came together, taken apart by their lengths; bytes that
+        form no frame cost themselves only.
+        """
         if rtu_valid(data):
             return self.rtu_reply(data)
         replies, rest = [], bytes(data)
@@ -237,7 +250,7 @@ class ModbusModule:
         return b"".join(replies)
 
     def tcp_reply(self, transaction, unit, pdu):
-        """The Modbus TCP reply frame to one request (b"" if none)."""
+        """Return the Modbus TCP reply frame to one request (b"" if none)."""
         reply = self.answer(unit, pdu)
         if reply is None:
             return b""
@@ -255,7 +268,7 @@ class _Refused(Exception):
 def build_module(model, profile, unit_id=None, watchdog_s=None, garble_after=None,
                  stall_after=None, exit_after=None, stuck_after=None, line_echo=False,
                  disconnect_vent=True, state_log=None):
-    """The module of ``profile`` with the regulator ``model`` behind it."""
+    """Return the module of ``profile`` with the regulator ``model`` behind it."""
     device = SimulatedDevice(model, watchdog_s=profile.watchdog_s if watchdog_s is None
                              else watchdog_s, stall_after=stall_after, exit_after=exit_after,
                              stuck_after=stuck_after, disconnect_vent=disconnect_vent,
@@ -272,10 +285,11 @@ def _raw_pty():
 
 
 class PtyLine:
-    """Two pseudo-terminals joined by a relay thread: the RS-485 line. Each
-    chunk is passed on after its bytes' time on the wire (byte_time_s);
-    with ``echo`` the controller's chunks also come back to it, as a
-    2-wire adapter hears its own transmission."""
+    """Two pseudo-terminals joined by a relay thread: the RS-485 line.
+
+    Each chunk is passed on after its bytes' time on the wire (byte_time_s); with ``echo`` the
+    controller's chunks also come back to it, as a 2-wire adapter hears its own transmission.
+    """
 
     def __init__(self, byte_time_s, echo=False):
         self.byte_time = byte_time_s
@@ -288,10 +302,12 @@ class PtyLine:
 
     @property
     def server_fd(self):
+        """Give the file descriptor the module reads and writes."""
         return self.a[1]
 
     @property
     def client_path(self):
+        """Give the path a controller opens."""
         return self.b[2]
 
     def _relay(self):
@@ -328,6 +344,7 @@ class PtyLine:
 
 
 def free_port(host):
+    """Give a TCP port number free on ``host`` now."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((host, 0))
         return s.getsockname()[1]
@@ -378,10 +395,13 @@ def _log(message):
 
 
 def serve(module, port, announce=print, log=_log):
-    """Serve the module on ``port`` ('pty', socket://HOST:PORT for RTU over
-    TCP or tcp://HOST:PORT for Modbus TCP; PORT 0 for a free one) until it
-    stops or the process is interrupted; announce(url) hears the port the
-    controller should open, once the module is ready to answer."""
+    """Serve the module on ``port`` until it stops or the process is interrupted.
+
+    Serve the module on ``port`` ('pty', socket://HOST:PORT for RTU over TCP or tcp://HOST:PORT
+    for Modbus TCP; PORT 0 for a free one) until it stops or the process is interrupted;
+    announce(url) hears the port the controller should open, once the module is ready to
+    answer.
+    """
     p = module.profile
     gap = max(silence_s(p.baud, p.byte_time_s()), 1.75e-3)
     if module.rig is not None:
@@ -415,8 +435,10 @@ def serve(module, port, announce=print, log=_log):
 
 
 def _loop(module, listener, clients, log, framing="rtu", gap=1.75e-3):
-    """The one serving loop: requests answered as their frames close, the
-    watchdog kept, until the module stops."""
+    """Run the one serving loop.
+
+    Requests answered as their frames close, the watchdog kept, until the module stops.
+    """
     while not module.device.stopped:
         now = time.monotonic()
         waits = [c.gap_s - (now - c.last) for c in clients.values() if c.buffer]

@@ -1,7 +1,8 @@
-"""A simulated proportional pressure regulator (modelled on the Camozzi K8P):
-the device physics, usable in-process (the replay) or behind a wire
-(device.SimulatedDevice adds the watchdog and faults; ascii_server and
-modbus_module put it on a real port)."""
+"""A simulated proportional pressure regulator (modelled on the Camozzi K8P).
+
+The device physics, usable in-process (the replay) or behind a wire (device.SimulatedDevice adds
+the watchdog and faults; ascii_server and modbus_module put it on a real port).
+"""
 import math
 
 import numpy as np
@@ -103,13 +104,12 @@ class RegulatorModel:
         return self.read(t)
 
     def read(self, t):
-        """The output pressure (Pa) at time ``t`` (s)."""
+        """Return the output pressure (Pa) at time ``t`` (s)."""
         self._advance(t)
         return self.output
 
     def vent(self, t):
-        """Vent at time ``t`` (s): the target goes to 0 (with the lag, the
-        output follows)."""
+        """Vent at time ``t`` (s): the target goes to 0 (with the lag, the output follows)."""
         self._advance(t)
         self.command = 0.0
         self._played = 0.0

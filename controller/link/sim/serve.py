@@ -1,6 +1,7 @@
-"""A simulated regulator on a port, as its own process: what the command
-line's ``regulator-sim`` serves, and the replay's regulator over a
-pseudo-terminal (``python -m controller.link.sim SETTINGS_JSON``).
+"""A simulated regulator on a port, as its own process.
+
+What the command line's ``regulator-sim`` serves, and the replay's regulator over a pseudo-terminal
+(``python -m controller.link.sim SETTINGS_JSON``).
 
 It prints the port as the first line of standard output, then serves until
 interrupted (SIGINT or SIGTERM).
@@ -19,14 +20,15 @@ from .regulator import ALL_EFFECTS, RegulatorModel
 
 @dataclasses.dataclass(frozen=True)
 class SimSettings:
-    """What a simulated regulator is: its port ("pty" or socket://HOST:PORT),
-    protocol, the regulator effects it simulates and their seed, overrides of
-    the K8P profile's figures, its watchdog (None: the protocol's), injected
-    faults (after N requests: garble, stall, exit) and, for modbus, the
-    module's register map (a TOML path), unit id and whether its
-    pseudo-terminal line echoes (a 2-wire RS-485 adapter); for tests that
-    must tell a controller's vent from the device's own, whether a client
-    going away vents it, and a file for its state log (device.py)."""
+    """What a simulated regulator is.
+
+    Its port ("pty" or socket://HOST:PORT), protocol, the regulator effects it simulates and
+    their seed, overrides of the K8P profile's figures, its watchdog (None: the protocol's),
+    injected faults (after N requests: garble, stall, exit) and, for modbus, the module's
+    register map (a TOML path), unit id and whether its pseudo-terminal line echoes (a 2-wire
+    RS-485 adapter); for tests that must tell a controller's vent from the device's own,
+    whether a client going away vents it, and a file for its state log (device.py).
+    """
 
     port: str = "pty"
     protocol: str = "ascii"
@@ -49,7 +51,7 @@ class SimSettings:
 
 
 def regulator_model(settings: SimSettings) -> RegulatorModel:
-    """The K8P model with the settings' effects and profile overrides."""
+    """Return the K8P model with the settings' effects and profile overrides."""
     profile = K8P
     for name, field in (("time_constant_s", "response_time_s"),
                         ("dead_band_pa", "dead_band_pa"), ("hysteresis_pa", "hysteresis_pa"),
@@ -107,14 +109,16 @@ def run(settings: SimSettings, announce=lambda line: print(line, flush=True)) ->
 
 def serve(server, port: str, protocol: str = "ascii",
           announce=lambda line: print(line, flush=True)) -> int:
-    """Serve until interrupted; announce(port) first. Returns the exit status
-    (130 after Ctrl-C, 143 after SIGTERM, as for every command); raises
+    """Serve until interrupted; announce(port) first.
+
+    Returns the exit status (130 after Ctrl-C, 143 after SIGTERM, as for every command); raises
     InvalidSetting for a port it cannot serve on.
 
     A signal stops the device, and the serving loop, which polls it, ends
     at its next turn and closes its port: raised inside the loop instead,
     it could land in the middle of a reply being written, or of a
-    library's own callbacks, which then printed their tracebacks."""
+    library's own callbacks, which then printed their tracebacks.
+    """
     status = []
 
     def stop(signum, _frame):

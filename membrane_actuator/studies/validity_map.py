@@ -1,10 +1,10 @@
 """Where membrane theory fails on a thick sheet: the solid FE map.
 
-    python -m membrane_actuator.reports.validity_map            # ~5 min on 2 cores, needs felupe
-    python -m membrane_actuator.reports.validity_map --quick    # three sheets, four pressures
-    python -m membrane_actuator.reports.validity_map --replot   # the figure from the CSV only
-    python -m membrane_actuator.reports.validity_map --workers 2            # on dask: a LocalCluster
-    python -m membrane_actuator.reports.validity_map --scheduler tcp://HOST:8786   # or a cluster's
+    python -m membrane_actuator.studies.validity_map            # ~5 min on 2 cores, needs felupe
+    python -m membrane_actuator.studies.validity_map --quick    # three sheets, four pressures
+    python -m membrane_actuator.studies.validity_map --replot   # the figure from the CSV only
+    python -m membrane_actuator.studies.validity_map --workers 2            # on dask: a LocalCluster
+    python -m membrane_actuator.studies.validity_map --scheduler tcp://HOST:8786   # or a cluster's
 
 With --workers or --scheduler each case (one membrane solve and the solid
 model's two meshes) is one task on dask.distributed (the sweep extra), as
@@ -30,7 +30,7 @@ from membrane import GRAVITY, Membrane
 from membrane.errors import MembraneError
 from membrane.io import atomic_write
 
-from .plots import save_figure
+from ..plots.figure import save_figure
 from membrane.validity import ring_width_in_thicknesses
 
 R0 = 0.015
@@ -42,12 +42,14 @@ QUICK = dict(thicknesses=(0.75, 2.0, 3.0), masses=(100.0,), above=(0.1, 0.5, 2.0
 # the paper's sheets (~0.5 % mesh change), 2 on thin ones, whose radial
 # count (square elements) would otherwise reach 200
 def elements_for(h_mm):
+    """Give the elements through the thickness for a sheet ``h_mm`` thick."""
     return 2 if h_mm < 1.0 else 4
 CSV = os.path.join("docs", "validity_map.csv")
 FIGURE = os.path.join("docs", "figures", "validity_map.png")
 
 
 def cases(thicknesses=THICKNESSES_MM, masses=MASSES_G, above=ABOVE_P_MIN):
+    """Give the map's cases (``thicknesses``, ``masses``, ``above`` p_min)."""
     for h_mm in thicknesses:
         for m_g in masses:
             for s in above:
@@ -55,6 +57,7 @@ def cases(thicknesses=THICKNESSES_MM, masses=MASSES_G, above=ABOVE_P_MIN):
 
 
 def run_case(h_mm, m_g, s, elements=None):
+    """Run one case: a sheet ``h_mm`` thick, ``m_g`` on it, ``s`` above p_min (``elements``)."""
     from membrane.applications import solid_fe
     membrane = Membrane(R0, h_mm * 1e-3)
     force = m_g * 1e-3 * GRAVITY * h_mm / 2.0
@@ -86,15 +89,19 @@ def run_case(h_mm, m_g, s, elements=None):
 
 
 def measured_ring_scale(frame):
-    """The widest free ring, in sqrt(h r0), among mapped cases where membrane
-    and solid disagree by more than RELIABLE_ERROR (or the solid model found
-    no lifted state): what membrane.validity.RING_SCALE must exceed."""
+    """Return the widest free ring among mapped cases where the models disagree.
+
+    Return the widest free ring, in sqrt(h r0), among mapped cases where membrane and solid
+    disagree by more than RELIABLE_ERROR (or the solid model found no lifted state): what
+    membrane.validity.RING_SCALE must exceed.
+    """
     from membrane.validity import RELIABLE_ERROR
     bad = ~frame.fe_ok.astype(bool) | (frame.rel_diff_mid.abs() > RELIABLE_ERROR)
     return float(frame.ring_over_sqrt_hr0[bad].max()) if bad.any() else 0.0
 
 
 def figure(frame, path):
+    """Draw the map of ``frame`` to ``path`` (PNG)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -136,7 +143,7 @@ def figure(frame, path):
 
 
 def distributed_rows(chosen, scheduler=None, workers=None):
-    """The cases' rows, one task each on dask.distributed, in their order."""
+    """Return the cases' rows, one task each on dask.distributed, in their order."""
     import tempfile
 
     from membrane_actuator.distributed import MissingExtra, ResultStore, client, run_keyed
@@ -154,6 +161,7 @@ def distributed_rows(chosen, scheduler=None, workers=None):
 
 
 def main(argv=None):
+    """Run the map from the command line (``argv``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="three sheets, four pressures")
     parser.add_argument("--csv", default=CSV)

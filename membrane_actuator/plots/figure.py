@@ -1,5 +1,7 @@
-"""Figures to PNG, for every report and command that draws one: matplotlib
-without a screen (Agg), imported only when a figure is made."""
+"""Figures to PNG, for every report and command that draws one.
+
+Matplotlib without a screen (Agg), imported only when a figure is made.
+"""
 from membrane.io import atomic_write
 
 
@@ -12,6 +14,6 @@ def pyplot():
 
 
 def save_figure(fig, path, dpi=110):
-    """A matplotlib figure to PNG, atomically, then closed."""
+    """Save a matplotlib figure to PNG, atomically, then close it."""
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"), suffix=".png")
     pyplot().close(fig)

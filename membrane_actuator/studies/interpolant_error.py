@@ -1,6 +1,6 @@
 """The inverse interpolant's error by force decade, graded and uniform axes.
 
-    python -m membrane_actuator.reports.interpolant_error        # about a minute
+    python -m membrane_actuator.studies.interpolant_error        # about a minute
 
 For the default table (force axis graded towards 0) and the same grid on a
 uniform force axis (made here, about 2 s): the largest relative error in p0
@@ -23,6 +23,10 @@ POINTS = 60
 
 
 def errors(fc, membrane, f_lo, f_hi, seed):
+    """Give the interpolant ``fc``'s errors against ``membrane``.
+
+    On loads from ``f_lo`` to ``f_hi``, drawn with ``seed``.
+    """
     rng = np.random.default_rng(seed)
     p_err = f_err = 0.0
     for _ in range(POINTS):
@@ -35,6 +39,7 @@ def errors(fc, membrane, f_lo, f_hi, seed):
 
 
 def main():
+    """Run the study and print its table."""
     m = Membrane()
     graded = ForceController(load_table(tb.DEFAULT_TABLE))
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,6 +1,6 @@
 """Hysteresis of Experiment 2 against the plate's friction coefficient.
 
-    python -m membrane_actuator.reports.friction_sweep [--mu 0.1,0.2,...] [--trials N]
+    python -m membrane_actuator.studies.friction_sweep [--mu 0.1,0.2,...] [--trials N]
 
 Replays scenes/exp2_friction.toml (plate friction only: an ideal regulator and
 sensors) at each mu and prints the hysteresis at 1 N and 2 N beside the
@@ -14,12 +14,13 @@ import numpy as np
 
 from controller.replay.run import run_replay
 from controller.replay.scene import parse_scene
-from membrane_actuator.shipped import scene_path
+from membrane_actuator.data_paths import scene_path
 
 PAPER = {1.0: 0.1284, 2.0: 0.2247}  # the paper's hysteresis, Experiment 2
 
 
 def hysteresis_at(mu, trials):
+    """Give the replay's hysteresis per target with friction ``mu`` over ``trials`` trials."""
     text = open(scene_path("exp2_friction.toml")).read()
     text = re.sub(r"(?m)^mu = .*$", f"mu = {mu!r}", text)
     text = re.sub(r"(?m)^trials = .*$", f"trials = {trials}", text)
@@ -28,6 +29,7 @@ def hysteresis_at(mu, trials):
 
 
 def main(argv=None):
+    """Run the sweep from the command line (``argv``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mu", default="0.05,0.15,0.3,0.45,0.6,0.8")
     ap.add_argument("--trials", type=int, default=1, help="trials per replay (1: they repeat)")

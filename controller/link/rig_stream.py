@@ -1,6 +1,7 @@
-"""Streaming on a rig (issue 27): each tick reads the plate's height and the
-force from the module's inputs, the law commands at the measured height (open
-loop: the table's feed-forward; closed loop: plus a PI on the measured
+"""Streaming on a rig (issue 27).
+
+Each tick reads the plate's height and the force from the module's inputs, the law commands at the
+measured height (open loop: the table's feed-forward; closed loop: plus a PI on the measured
 force), and the readings are watched.
 
 The watch stops the stream (the regulator vents, the log is written, the
@@ -59,9 +60,11 @@ class SensorWatch:
         self.values = {}
 
     def check(self, readings, pressure=None, command=None, target=None):
-        """One tick's ``readings`` ({name: value}, m and N), the pressure read
-        back with them (Pa; None before the first command), the last command
-        sent and its target force (a scored tick of a closed loop)."""
+        """One tick's ``readings`` ({name: value}, m and N).
+
+        The pressure read back with them (Pa; None before the first command), the last
+        command sent and its target force (a scored tick of a closed loop).
+        """
         force = readings.get("force")
         if force is not None and force > self.limit:
             raise RigLimit(f"force sensor: reads {force:.4g} N, above the force limit "
@@ -104,8 +107,10 @@ class SteadySchedule:
         self.targets, self.ticks = (float(force_n),), int(ticks)
 
     def at(self, k):
-        """(target index, trial, stage) of tick ``k``: trial 0 is not scored
-        (the closed loop sees no force there)."""
+        """(target index, trial, stage) of tick ``k``.
+
+        Trial 0 is not scored (the closed loop sees no force there).
+        """
         return 0, 1, ""
 
 
@@ -127,6 +132,7 @@ class SensedWorld(StreamWorld):
         self._tick = None
 
     def observe(self, k, t):
+        """Read the rig's sensors for tick ``k`` at time ``t``: the height the law commands at."""
         readings = self.driver.read_sensors()
         self.sensors.check(readings, self._readback, self._last, self._scored)
         h, f = readings["height"], readings["force"]
@@ -139,6 +145,10 @@ class SensedWorld(StreamWorld):
         return min(max(h, self.h_lo), self.h_hi), (f if trial else math.nan)
 
     def respond(self, k, t, command, pressure, lateness):
+        """Log tick ``k`` at ``t``.
+
+        ``command`` sent, ``pressure`` read back and the tick's ``lateness``.
+        """
         h, f, target, trial, stage = self._tick
         self._last, self._readback = command, pressure
         self._scored = self.schedule.targets[target] if trial else None
@@ -148,18 +158,22 @@ class SensedWorld(StreamWorld):
 
 
 def write_empty_sensed_log(path):
-    """A rig's log of no ticks, with its columns (a stream on a rig that
-    stopped before its first tick)."""
+    """Write a rig's log of no ticks, with its columns.
+
+    Return a rig's log of no ticks, with its columns (a stream on a rig that stopped before its
+    first tick).
+    """
     SensedWorld.write_empty(path)
 
 
 def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path=None,
                       force_limit_n=None, clamp=False, vent_at_end=True, clock=None,
                       max_gap_s=None, status=None, closed_loop=False, ceiling_pa=None):
-    """Stream on a rig: each tick reads the sensors, then commands ``law``
-    at the measured height (and, on scored ticks, the measured force).
-    Every way out vents, as :func:`run_stream`'s does; a force above the
-    limit, a sensor fault or a plate outside the table stops the stream
+    """Stream on a rig.
+
+    Each tick reads the sensors, then commands ``law`` at the measured height (and, on scored
+    ticks, the measured force). Every way out vents, as :func:`run_stream`'s does; a force
+    above the limit, a sensor fault or a plate outside the table stops the stream
     (StreamAborted, naming the sensor).
 
     Parameters

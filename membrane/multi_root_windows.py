@@ -45,8 +45,12 @@ VALLEY_CLEARANCE = 0.1
 
 @dataclass(frozen=True)
 class Windows:
-    """Per scanned load: the window of P / f (NaN where the path holds one
-    state), the stretch variable u = log(l0 - 1) at its top and at its valley."""
+    """Per scanned load.
+
+    The window of P / f (NaN where the path holds one state), the stretch variable u = log(l0 -
+    1) at its top and at its valley.
+    """
+
     loads: np.ndarray
     lows: np.ndarray
     highs: np.ndarray
@@ -54,10 +58,13 @@ class Windows:
     u_valleys: np.ndarray
 
     def single_root(self, P, f):
-        """True if pressure P under the heavy load f lies clear of the union
-        of the windows at the nearest scanned loads below and above f that
-        show one (the windows fall steadily with the load). False where
-        unsure: past the last window, or before the first with P above it."""
+        """Return True if pressure ``P`` under load ``f`` lies clear of the windows.
+
+        Return True if pressure P under the heavy load f lies clear of the union of the
+        windows at the nearest scanned loads below and above f that show one (the windows
+        fall steadily with the load). False where unsure: past the last window, or before
+        the first with P above it.
+        """
         loads, lows, highs = self.loads, self.lows, self.highs
         i = int(np.searchsorted(loads, f))
         if i == 0 or i >= loads.size:
@@ -81,9 +88,12 @@ class Windows:
         return q < lo or q > hi
 
     def hump_top(self, f):
-        """u at the top of the hump under load f, interpolated in log f
-        between the scanned loads either side, or None where either has no
-        window or the top comes within VALLEY_CLEARANCE of a valley."""
+        """Give the stretch variable at the top of the hump under load ``f``, or None.
+
+        U at the top of the hump under load f, interpolated in log f between the scanned
+        loads either side, or None where either has no window or the top comes within
+        VALLEY_CLEARANCE of a valley.
+        """
         i = int(np.searchsorted(self.loads, f))
         if i == 0 or i >= self.loads.size:
             return None
@@ -96,7 +106,7 @@ class Windows:
         return u
 
     def valley(self, f):
-        """u at the valley under load f, interpolated as hump_top's."""
+        """U at the valley under load f, interpolated as hump_top's."""
         return self._interpolate(self.u_valleys, f)
 
     def _interpolate(self, col, f):
@@ -106,9 +116,11 @@ class Windows:
         return (1.0 - w) * col[a] + w * col[b]
 
     def top(self, f):
-        """P above which the path samples under load f may stop:
-        WINDOW_TOP_FACTOR times the top of the nearest windows below and
-        above f (inf where unsure)."""
+        """P above which the path samples under load f may stop.
+
+        WINDOW_TOP_FACTOR times the top of the nearest windows below and above f (inf where
+        unsure).
+        """
         i = int(np.searchsorted(self.loads, f))
         finite = ~np.isnan(self.highs)
         if i == 0 or i >= self.loads.size or not finite[i:].any() or not finite[:i].any():
@@ -117,9 +129,12 @@ class Windows:
 
 
 def _hump(q):
-    """Index k of the flattest dip of the sampled slope (q[k + 1] - q[k]
-    below HUMP_SLOPE_DROP of the slope before and no more than the one
-    after), or -1: a top narrower than the samples may sit there."""
+    """Give the index of the flattest dip of the sampled slope, or -1.
+
+    Index k of the flattest dip of the sampled slope (q[k + 1] - q[k] below HUMP_SLOPE_DROP of
+    the slope before and no more than the one after), or -1: a top narrower than the samples
+    may sit there.
+    """
     s = np.diff(q)
     best, k_best = HUMP_SLOPE_DROP, -1
     for k in range(1, s.size - 1):
@@ -129,9 +144,11 @@ def _hump(q):
 
 
 def path_window(f, mat, contact, rtol, stats, res):
-    """(low, high, u_top, u_valley) of the window under load f, all NaN if
-    the path holds one state there (as far as its samples and one search at
-    the flattest dip of their slope show)."""
+    """(low, high, u_top, u_valley) of the window under load f.
+
+    All NaN if the path holds one state there (as far as its samples and one search at the
+    flattest dip of their slope show).
+    """
     none = (math.nan,) * 4
     vs, ps, us = shooting.sample_path(f, mat, contact, rtol, stats, res, WINDOW_SCAN_TOP * f)
     idx = np.flatnonzero(np.isfinite(ps))
@@ -163,12 +180,14 @@ def path_window(f, mat, contact, rtol, stats, res):
 
 
 def multi_root_windows(mat, contact, heavy, rtol):
-    """The Windows of loads from just below the heavy threshold up (NaN
-    where the samples show none: below the turning load, or past the loads
-    where the window stays inside the samples). Samples stop above P =
-    WINDOW_SCAN_TOP f: every window measured lies below 1.8 f, and the
-    samples towards a contact spot, far above, cost a hundred times the
-    others. About 0.5 to 1.5 s per material and contact law, once."""
+    """Return the windows of three equilibria over the heavy loads.
+
+    Return the Windows of loads from just below the heavy threshold up (NaN where the samples
+    show none: below the turning load, or past the loads where the window stays inside the
+    samples). Samples stop above P = WINDOW_SCAN_TOP f: every window measured lies below 1.8 f,
+    and the samples towards a contact spot, far above, cost a hundred times the others. About
+    0.5 to 1.5 s per material and contact law, once.
+    """
     loads = WINDOW_LOADS[WINDOW_LOADS >= heavy / math.sqrt(2.0)]
     cols = np.full((4, loads.size), math.nan)
     stats, res = buffers()

@@ -1,6 +1,9 @@
-"""The design space of cli.py design --plot: radius against thickness,
-coloured by the pressure a design needs, the infeasible ones marked by why."""
-from .plots import save_figure
+"""The design space of cli.py design --plot.
+
+Radius against thickness, coloured by the pressure a design needs, the infeasible ones marked by
+why.
+"""
+from .figure import save_figure
 
 MARKERS = {"pressure budget": ("x", "tab:red"), "stretch limit": ("^", "tab:purple"),
            "p_min above budget": ("s", "tab:gray"), "no equilibrium": (".", "k"),
@@ -8,6 +11,7 @@ MARKERS = {"pressure budget": ("x", "tab:red"), "stretch limit": ("^", "tab:purp
 
 
 def design_plot(result, path):
+    """Draw the design space of ``result`` to ``path`` (PNG)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -1,6 +1,8 @@
-"""A stream's log drawn at its end (stream --plot): the plate's height, and
-the setpoint sent with the pressure the regulator read back, against time."""
-from .plots import pyplot, save_figure
+"""A stream's log drawn at its end (stream --plot).
+
+The plate's height, and the setpoint sent with the pressure the regulator read back, against time.
+"""
+from .figure import pyplot, save_figure
 
 
 def stream_figure(log, path, force_n):

@@ -1,9 +1,12 @@
-"""A step's three traces (step --plot): the pressure, the force or height,
-and the air's flow, against time."""
-from .plots import pyplot, save_figure
+"""A step's three traces (step --plot).
+
+The pressure, the force or height, and the air's flow, against time.
+"""
+from .figure import pyplot, save_figure
 
 
 def step_figure(result, path):
+    """Draw the step ``result``'s traces to ``path`` (PNG)."""
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 6.0), sharex=True)
     t = result.t * 1e3

@@ -1,13 +1,14 @@
 """The figure of ``cli.py fit --plot``: each data set beside its fit."""
 import numpy as np
 
-from .plots import save_figure
+from .figure import save_figure
 
 TITLES = {"uniaxial": "uniaxial tension", "equibiaxial": "equibiaxial tension",
           "planar": "planar tension (pure shear)", "inflation": "inflation"}
 
 
 def plot_fit(result, path):
+    """Draw each data set of ``result`` beside its fit to ``path`` (PNG)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

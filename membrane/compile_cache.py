@@ -1,13 +1,18 @@
-"""Whether compiled kernels are in numba's cache for this processor yet: a
-command about to compile for half a minute says so first."""
+"""Whether compiled kernels are in numba's cache for this processor yet.
+
+A command about to compile for half a minute says so first.
+"""
 import numpy as np
 
 
 def in_cache(kernel, *args) -> bool:
-    """True if kernel (a numba dispatcher) has these arguments' signature in
-    its on-disk cache for this processor; also True when that cannot be told
-    (plain Python under NUMBA_DISABLE_JIT, or numba's cache layout changed):
-    the question only decides whether to print a line."""
+    """Return True if ``kernel`` has these arguments' signature in its on-disk cache.
+
+    Return True if kernel (a numba dispatcher) has these arguments' signature in its on-disk
+    cache for this processor; also True when that cannot be told (plain Python under
+    NUMBA_DISABLE_JIT, or numba's cache layout changed): the question only decides whether to
+    print a line.
+    """
     try:
         import numba
         signature = tuple(numba.typeof(a) for a in args)
@@ -19,10 +24,13 @@ def in_cache(kernel, *args) -> bool:
 
 
 def solver_cached(material, contact=None, radius=0.015) -> bool:
-    """True if the shooting of this material on this contact law (default:
-    a frictionless plate), the core of every solve, is compiled for this
-    processor already. Asked before a Membrane is made: making one may
-    compile (a law whose free path is scanned for a limit point)."""
+    """Return True if the shooting of this material and contact law is compiled already.
+
+    Return True if the shooting of this material on this contact law (default: a frictionless
+    plate), the core of every solve, is compiled for this processor already. Asked before a
+    Membrane is made: making one may compile (a law whose free path is scanned for a limit
+    point).
+    """
     from .contact import Frictionless
     from .kernels import shooting
     from .model import kernel_parameters

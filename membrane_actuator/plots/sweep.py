@@ -1,13 +1,17 @@
-"""A campaign's main figures against its varied values (sweep's
-DIR/sweep.png): per target, the max error and the hysteresis of the
-measured force, the mean over the other keys' values and the seeds, with
-the range of the runs."""
-from .plots import pyplot, save_figure
+"""A campaign's main figures against its varied values (sweep's DIR/sweep.png).
+
+Per target, the max error and the hysteresis of the measured force, the mean over the other keys'
+values and the seeds, with the range of the runs.
+"""
+from .figure import pyplot, save_figure
 
 
 def sweep_figure(frame, varied, path):
-    """frame: runs.parquet's rows; varied: the campaign's [vary] keys (none:
-    one panel of the figures' spread over seeds or materials)."""
+    """frame: runs.parquet's rows.
+
+    Varied: the campaign's [vary] keys (none: one panel of the figures' spread over seeds or
+    materials).
+    """
     plt = pyplot()
     columns = [c for c in frame.columns if c.startswith(("max_rel_error_", "hysteresis_"))]
     keys = list(varied) or [None]

@@ -18,7 +18,7 @@ import numpy as np
 from membrane import DEFAULT_RTOL, Membrane
 from membrane.io import atomic_write
 
-from .plots import save_figure
+from ..plots.figure import save_figure
 
 from membrane.verification import energy_oracle
 
@@ -47,6 +47,7 @@ def _time(fn, min_s=0.05):
 
 
 def solver_sweep(rtols=RTOLS):
+    """Give the solver's error and time at each tolerance of ``rtols``."""
     ref = Membrane(rtol=REFERENCE_RTOL)
     refs = []
     for _, p, F in CASES:
@@ -68,6 +69,10 @@ def solver_sweep(rtols=RTOLS):
 
 
 def table_sweep(densities=DENSITIES, n_points=80, seed=0):
+    """Give the table's error and time at each density of ``densities``.
+
+    ``n_points`` random states, drawn with ``seed``.
+    """
     from controller import ForceController
 
     from membrane.tables import generate, load_table, write_table
@@ -119,10 +124,13 @@ def _plots(solver_rows, table_rows, out):
 
 
 def oracle_check(cases=((5e3, F100, 0.5), (8e3, 0.0, 0.5)), n=200):
-    """The reference against the independent energy minimisation of
+    """Check the reference against the independent energy minimisation.
+
+    Return the reference against the independent energy minimisation of
     membrane/verification/energy_oracle.py (shares no code with the solver; its own error is
-    O(dx^2), about 1e-5 at 200 elements). Rows of (case, reference h0, oracle
-    h0, relative gap)."""
+    O(dx^2), about 1e-5 at 200 elements). Rows of (case, reference h0, oracle h0, relative
+    gap).
+    """
     ref = Membrane(rtol=REFERENCE_RTOL)
     rows = []
     for p, F, h_guess in cases:
@@ -135,6 +143,7 @@ def oracle_check(cases=((5e3, F100, 0.5), (8e3, 0.0, 0.5)), n=200):
 
 
 def report(out, quick=False):
+    """Write the accuracy report to ``out`` (``quick``: fewer points)."""
     os.makedirs(out, exist_ok=True)
     rtols = RTOLS[::3] + (DEFAULT_RTOL,) if quick else RTOLS
     solver_rows = solver_sweep(sorted(set(rtols), reverse=True))

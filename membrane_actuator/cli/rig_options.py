@@ -1,5 +1,7 @@
-"""``stream --sensors``: streaming on a rig, its height sensor and load cell
-read over the module's inputs (issue 27); the options and the plan of a run.
+"""``stream --sensors``.
+
+Streaming on a rig, its height sensor and load cell read over the module's inputs (issue 27); the
+options and the plan of a run.
 """
 import os
 
@@ -13,6 +15,7 @@ GAIN_MAX = 1e9  # Pa/N, Pa/(N s): far past any membrane's dp/dF
 
 
 def add_rig_arguments(p):
+    """Add a stream on a rig's options to ``p``."""
     g = p.add_argument_group("on a rig (--sensors: Modbus, a profile with [inputs.height] and "
                              "[inputs.force])")
     g.add_argument("--sensors", action="store_true",
@@ -36,8 +39,10 @@ def add_rig_arguments(p):
 
 
 def check_rig_options(args):
-    """Options that need --sensors are refused without it; with it, the
-    module, the trajectory and the targets are the rig's and the scene's."""
+    """Options that need --sensors are refused without it.
+
+    With it, the module, the trajectory and the targets are the rig's and the scene's.
+    """
     if not args.sensors:
         for name in ("summary", "force_limit_n", "duration_s", "kp_pa_per_n", "ki_pa_per_n_s"):
             if getattr(args, name) is not None:
@@ -59,13 +64,16 @@ def check_rig_options(args):
     if args.summary:
         ends_with("--summary", args.summary, ".json")
     if not args.device_profile:
-        from membrane_actuator.shipped import find
+        from membrane_actuator.data_paths import find
         args.device_profile = find(RIG_PROFILE, "devices")
 
 
 def summary_path(args):
-    """Where the summary goes: --summary, else the log's path with
-    .summary.json, else nowhere (the table is still printed)."""
+    """Where the summary goes.
+
+    --summary, else the log's path with .summary.json, else nowhere (the table is still
+    printed).
+    """
     if args.summary:
         return args.summary
     if args.log and args.scene is not None:
@@ -74,9 +82,11 @@ def summary_path(args):
 
 
 def resolve_mode(args, scene, kp, ki):
-    """(mode, where it came from): --mode; else the scene's [control] mode;
-    else closed loop where gains are given, open loop otherwise. Gains with
-    --mode open-loop (or a scene's open loop) would be dropped: refused."""
+    """(mode, where it came from).
+
+    --mode; else the scene's [control] mode; else closed loop where gains are given, open loop
+    otherwise. Gains with --mode open-loop (or a scene's open loop) would be dropped: refused.
+    """
     gains = kp is not None or ki is not None
     if args.mode is not None:
         mode, where = args.mode, "--mode"
@@ -96,8 +106,10 @@ def resolve_mode(args, scene, kp, ki):
 
 
 class RigPlan:
-    """What a stream on a rig runs, checked before any port is opened; its
-    ``body(driver, chain, status)`` streams once the driver is open."""
+    """What a stream on a rig runs, checked before any port is opened.
+
+    Its ``body(driver, chain, status)`` streams once the driver is open.
+    """
 
     def __init__(self, args, scene, force, table):
         from controller import ForceController
@@ -111,7 +123,7 @@ class RigPlan:
         try:
             if scene is not None:
                 from controller.replay.assembly import scene_table
-                from controller.replay.wire import check_scene_table, scene_over_wire
+                from controller.replay.scene_on_rig import check_scene_table, scene_over_wire
                 self.scene, self.base_profile = scene_over_wire(scene, args.mode, kp, ki)
                 membrane = self.scene.membrane.membrane()
                 self.controller = ForceController(scene_table(self.scene, membrane, table),
@@ -140,11 +152,11 @@ class RigPlan:
 
     def body(self, driver, chain, status):
         """Stream on the open driver; the report."""
-        from controller.link.sensed import SteadySchedule, run_sensed_stream
+        from controller.link.rig_stream import SteadySchedule, run_sensed_stream
         rate = self.args.rate_hz
         print(f"mode: {self.mode} ({self.mode_from})", flush=True)
         if self.scene is not None:
-            from controller.replay.wire import scene_laws
+            from controller.replay.scene_on_rig import scene_laws
             law, self.control, schedule = scene_laws(self.scene, self.controller, chain,
                                                      self.base_profile)
         else:
@@ -170,11 +182,11 @@ class RigPlan:
         return ClosedLoop(self.controller, chain, self.force, kp, ki)
 
     def finish(self, report):
-        """The summary (with a scene): printed, and written where it goes."""
+        """Report the summary (with a scene): printed, and written where it goes."""
         if self.scene is None or not len(report.log):
             return
         from controller.replay.summary import summary_table
-        from controller.replay.wire import wire_summary
+        from controller.replay.scene_on_rig import wire_summary
         from membrane.io import atomic_write_json
         summary = wire_summary(report.log, self.scene, self.control)
         print(summary_table(summary))

@@ -1,6 +1,6 @@
 """What limits closed-loop force control on the paper-like scene.
 
-    python -m membrane_actuator.reports.closed_loop          # about a minute
+    python -m membrane_actuator.studies.closed_loop          # about a minute
 
 Runs scenes/exp2_closed_loop.toml open and closed loop, first with all its
 effects, then with one noise source at a time removed, and prints the
@@ -11,7 +11,7 @@ import re
 
 from controller.replay.run import run_replay
 from controller.replay.scene import parse_scene
-from membrane_actuator.shipped import scene_path
+from membrane_actuator.data_paths import scene_path
 
 CASES = (("all effects", ()), ("no supply noise", ("supply_noise",)),
          ("no height-sensor noise", ("position_noise",)),
@@ -20,12 +20,14 @@ CASES = (("all effects", ()), ("no supply noise", ("supply_noise",)),
 
 
 def without(text, effects):
+    """Give the scene ``text`` without the ``effects`` named."""
     for name in effects:
         text = re.sub(r"\[effects\.%s\][^\[]*" % name, "", text)
     return text
 
 
 def rows():
+    """Give the study's rows, one per case."""
     base = open(scene_path("exp2_closed_loop.toml")).read()
     for label, dropped in CASES:
         text = without(base, dropped)
@@ -37,6 +39,7 @@ def rows():
 
 
 def main():
+    """Run the study and print its table."""
     print("| effects | target | open max | closed max | ratio | open hysteresis | "
           "closed hysteresis | ratio |")
     print("|---|---|---|---|---|---|---|---|")

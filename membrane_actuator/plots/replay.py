@@ -1,15 +1,21 @@
-"""The figures of a replay's output folder: force over time (the paper's Fig.
-5a), force and pressure against the plate's displacement (Fig. 5b)."""
+"""The figures of a replay's output folder.
+
+Force over time (the paper's Fig. 5a), force and pressure against the plate's displacement (Fig.
+5b).
+"""
 import os
 
-from .plots import pyplot, save_figure
+from .figure import pyplot, save_figure
 
 FIGURES = ("force_time.png", "force_displacement.png", "pressure_displacement.png")
 
 
 def replay_figures(frame, out_dir):
-    """Draw the replay's time series (controller.replay.run_replay's frame)
-    into out_dir as FIGURES."""
+    """Draw the replay's time series into ``out_dir``.
+
+    Draw the replay's time series (controller.replay.run_replay's frame) into out_dir as
+    FIGURES.
+    """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4))
     for F, g in frame.groupby("force_target_n", observed=True):

@@ -1,5 +1,6 @@
-"""A scene over the wire (issue 27, item 3): what ``stream --sensors --scene``
-takes from a scene, and the summary it writes.
+"""A scene over the wire (issue 27, item 3).
+
+What ``stream --sensors --scene`` takes from a scene, and the summary it writes.
 
 The scene gives the targets, in turn, and the timing: the stream runs the
 replay's clock (timeline.SceneTimeline), as the rig simulator's stage does,
@@ -14,8 +15,9 @@ from .timeline import SceneTimeline
 
 
 class SceneSchedule:
-    """A scene's run as a stream's schedule: ``ticks``, ``targets`` and
-    ``at(k) -> (target index, trial, stage)``.
+    """A scene's run as a stream's schedule.
+
+    ``ticks``, ``targets`` and ``at(k) -> (target index, trial, stage)``.
 
     Parameters
     ----------
@@ -49,14 +51,13 @@ class PerTarget:
         self.chain = laws[0].chain
 
     def command(self, t, height_m, force_measured_n=float("nan")):
-        """The command of the law whose target tick ``t`` (s) belongs to."""
+        """Return the command of the law whose target tick ``t`` (s) belongs to."""
         k = int(round(t / self.timeline.period))
         law = self.laws[min(k // self.timeline.per_target, len(self.laws) - 1)]
         return law.command(t, height_m, force_measured_n)
 
     def reset(self):
-        """Start again from the first target: every law's integrator and
-        filter, and the chain."""
+        """Start again from the first target: every law's integrator and filter, and the chain."""
         for law in self.laws:
             law.reset()
 
@@ -66,9 +67,11 @@ class PerTarget:
 
 
 def scene_over_wire(scene, mode=None, kp=None, ki=None):
-    """The scene as a stream takes it: a copy with the control mode and
-    gains given (None: the scene's), and the regulator profile its effects
-    describe (the lag the default gains are derived from)."""
+    """Return the scene as a stream takes it.
+
+    A copy with the control mode and gains given (None: the scene's), and the regulator profile
+    its effects describe (the lag the default gains are derived from).
+    """
     changes = {key: value for key, value in (("mode", mode), ("kp_pa_per_n", kp),
                                              ("ki_pa_per_n_s", ki)) if value is not None}
     scene = scene.replace(control=changes) if changes else scene
@@ -77,16 +80,20 @@ def scene_over_wire(scene, mode=None, kp=None, ki=None):
 
 
 def check_scene_table(scene, controller):
-    """The scene's targets and trajectory inside the table (SceneError
-    otherwise), as a replay checks them."""
+    """Return the scene's targets and trajectory inside the table (SceneError otherwise).
+
+    As a replay checks them.
+    """
     check_targets(scene, controller)
     check_trajectory(scene, controller, SceneTimeline(scene).h_pts)
 
 
 def scene_laws(scene, controller, chain, profile, log=print):
-    """(PerTarget law, {target: law}, SceneSchedule) for a scene over the
-    wire: the replay's law for each target, its feed-forward with friction
-    where the scene asks for it."""
+    """Return the laws of a scene over the wire, one per target, and its schedule.
+
+    (PerTarget law, {target: law}, SceneSchedule) for a scene over the wire: the replay's law
+    for each target, its feed-forward with friction where the scene asks for it.
+    """
     schedule = SceneSchedule(scene)
     tl = schedule.timeline
     feed = feed_forward(scene, scene.membrane.membrane(), controller, log)
@@ -96,15 +103,17 @@ def scene_laws(scene, controller, chain, profile, log=print):
 
 
 def wire_summary(log, scene, control):
-    """The replay summary's figures for a stream's log (the measured force):
-    per target ``force_n``, ``max_rel_error``, ``mean_rel_error``,
-    ``hysteresis``, ``stages``, from the scored ticks (trial >= 1).
+    """Return the replay summary's figures for a stream's log (the measured force).
+
+    Per target ``force_n``, ``max_rel_error``, ``mean_rel_error``, ``hysteresis``, ``stages``,
+    from the scored ticks (trial >= 1).
 
     The hysteresis compares the two stages at equal displacement, as a
     replay's does: the stage's height on the scene's clock at each tick (the
     trajectory's, which the replay bins by), not the height sensor's
     reading, whose noise would thin the end bins to a few ticks and pose as
-    hysteresis there."""
+    hysteresis there.
+    """
     import numpy as np
     scored = log[log.trial >= 1]
     tl = SceneTimeline(scene)

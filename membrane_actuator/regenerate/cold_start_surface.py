@@ -1,7 +1,9 @@
-"""Regenerate the shipped cold-start surface of the default membrane
-(membrane/cold_start_default.npz: Ecoflex 00-50 on a frictionless plate).
+"""Regenerate the shipped cold-start surface of the default membrane.
 
-    python -m membrane_actuator.reports.cold_start [--out FILE]     # about 1.5 s
+Regenerate the shipped cold-start surface of the default membrane (membrane/cold_start_default.npz:
+Ecoflex 00-50 on a frictionless plate).
+
+    python -m membrane_actuator.regenerate.cold_start_surface [--out FILE]     # about 1.5 s
 """
 import argparse
 import sys
@@ -10,6 +12,7 @@ from membrane import Membrane, cold_start
 
 
 def main(argv=None):
+    """Regenerate the surface (``argv``: --out FILE)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=cold_start.SHIPPED, help="where to write it "
                     "(default: the shipped file)")

@@ -1,6 +1,8 @@
-"""Where the shipped data (the default table, the scenes, the device
-profiles) and the user's own data live. The lower floors never guess a
-file: they take paths, and the commands and reports resolve them here.
+"""Where the shipped data and the user's own data live.
+
+Where the shipped data (the default table, the scenes, the device profiles) and the user's own data
+live. The lower floors never guess a file: they take paths, and the commands and reports resolve
+them here.
 
 In a checkout (an editable install included) the data are the folders
 ``tables/``, ``scenes/``, ``examples/`` and ``devices/`` beside the packages. An installed
@@ -32,7 +34,7 @@ DESCRIPTIONS = {
 
 
 def is_checkout():
-    """True when running from the source tree (not from an installed wheel)."""
+    """Return True when running from the source tree (not from an installed wheel)."""
     return os.path.exists(os.path.join(SOURCE_ROOT, "pyproject.toml"))
 
 
@@ -43,6 +45,7 @@ def shipped(kind, name=""):
 
 
 def user_data_dir():
+    """Give the per-user data folder ($MEMBRANE_ACTUATOR_DATA, else XDG's)."""
     explicit = os.environ.get("MEMBRANE_ACTUATOR_DATA")
     if explicit:
         return explicit
@@ -52,8 +55,7 @@ def user_data_dir():
 
 
 def inside_installation(path):
-    """True if path lies inside the installed package's own files, where
-    nothing may be written."""
+    """Return True if path lies inside the installed package's own files, where nothing may be written."""
     if is_checkout():
         return False
     here = os.path.realpath(PACKAGE_DATA)
@@ -61,9 +63,11 @@ def inside_installation(path):
 
 
 def default_table_path():
-    """The table the controller uses when none is named: in a checkout
-    tables/default.parquet; installed, the user's own regenerated one if it
-    exists, else the shipped one."""
+    """Return the table the controller uses when none is named.
+
+    In a checkout tables/default.parquet; installed, the user's own regenerated one if it
+    exists, else the shipped one.
+    """
     if not is_checkout():
         mine = os.path.join(user_data_dir(), DEFAULT_TABLE_NAME)
         if os.path.exists(mine):
@@ -79,14 +83,18 @@ def default_table_output():
 
 
 def writable(path):
-    """path itself, or for a path inside the installation the same file name
-    in the user data folder."""
+    """Give ``path``, or for a path inside the installation the user data folder's.
+
+    Path itself, or for a path inside the installation the same file name in the user data
+    folder.
+    """
     if inside_installation(path):
         return os.path.join(user_data_dir(), os.path.basename(path))
     return path
 
 
 def scene_path(name):
+    """Give the path of scene ``name`` (a shipped scene's name, or a path)."""
     return shipped("scenes", name)
 
 
@@ -96,9 +104,12 @@ def device_profile_path(path=None):
 
 
 def default_table(membrane=None, log=print):
-    """The default table's path, made first if it is missing (a checkout
-    whose tables/default.parquet was removed): for membrane (default: the
-    paper's), written where the user's data go, never into an installation."""
+    """Return the default table's path, made first if it is missing.
+
+    Return the default table's path, made first if it is missing (a checkout whose
+    tables/default.parquet was removed): for membrane (default: the paper's), written where the
+    user's data go, never into an installation.
+    """
     path = default_table_path()
     if not os.path.exists(path):
         from membrane import Membrane
@@ -111,11 +122,13 @@ def default_table(membrane=None, log=print):
 
 
 def find(value, *kinds):
-    """A data file the user named: value itself where a file of that path
-    exists; else, for a bare name (``exp2_ideal``, ``exp2_ideal.toml``) or a
-    path under a kind's own folder as the docs write them
-    (``scenes/exp2_ideal.toml``), the shipped file of that name among kinds;
-    else value unchanged, for the reader to say it does not exist."""
+    """Return a data file the user named.
+
+    Value itself where a file of that path exists; else, for a bare name (``exp2_ideal``,
+    ``exp2_ideal.toml``) or a path under a kind's own folder as the docs write them
+    (``scenes/exp2_ideal.toml``), the shipped file of that name among kinds; else value
+    unchanged, for the reader to say it does not exist.
+    """
     if value is None or os.path.exists(value):
         return value
     folder, base = os.path.split(os.path.normpath(str(value)))

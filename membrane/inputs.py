@@ -1,0 +1,89 @@
+"""A membrane's inputs: the defaults, their validation and the kernels' form.
+
+What :class:`membrane.Membrane` checks before any kernel runs (a value that
+is not a finite number >= 0, a law that is not a law, a tolerance outside
+its range) and how its laws' parameters reach the compiled kernels.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .limits import LENGTH_RANGE, MODULUS_RANGE, in_range
+from .kernels.contact import FrictionlessParameters
+from .kernels.materials import MooneyRivlinParameters
+
+DEFAULT_RADIUS = 0.015  # m, the paper's membrane
+DEFAULT_THICKNESS = 0.002  # m
+DEFAULT_RTOL = 1e-9  # RK45 relative tolerance: h0 to ~1e-9 relative (tests/test_accuracy.py)
+RTOL_RANGE = (1e-14, 1e-3)
+GRAVITY = 9.81  # m/s^2, as in the paper (F = m g)
+
+
+def kernel_parameters(mat, contact):
+    """Return the kernels' form of a material's and a contact law's parameters.
+
+    The default pairing, Mooney-Rivlin on a frictionless plate (the paper's, and every
+    default), keeps its named tuples, whose types select kernels compiled for it alone; any
+    other passes plain arrays, which share one compile choosing the law at run time: a compile
+    of its own for every pairing would multiply what a user trying laws, and the test suite,
+    wait for (docs/accuracy-and-speed.md, "Time to first result").
+    """
+    if isinstance(mat, MooneyRivlinParameters) and isinstance(contact, FrictionlessParameters):
+        return mat, contact
+    return np.asarray(mat, dtype=float), np.asarray(contact, dtype=float)
+
+
+def finite_nonneg(name, value, unit):
+    """Give ``value`` as a float, refusing what is not a finite number >= 0 (naming it)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name} = {value!r}: not a number") from None
+    if not math.isfinite(v) or v < 0.0:
+        raise InvalidInputError(f"{name} = {v!r} {unit}: must be finite and >= 0")
+    return v
+
+
+class KernelInputs(NamedTuple):
+    """What :attr:`Membrane.kernels` returns: the compiled kernels' inputs."""
+
+    mat: np.ndarray
+    contact: np.ndarray
+    guess: np.ndarray
+    key: tuple
+
+
+def checked_inputs(radius, thickness, material, contact, rtol):
+    """Give (radius, thickness, material, contact, rtol) checked, the defaults filled in.
+
+    Raises InvalidInputError naming the first value that is not a finite
+    number in its range, or a law that is not one.
+    """
+    from .contact import ContactLaw, Frictionless
+    from .materials import Material, MooneyRivlin
+    radius = finite_nonneg("radius", radius, "m")
+    thickness = finite_nonneg("thickness", thickness, "m")
+    if radius == 0.0 or thickness == 0.0:
+        raise InvalidInputError(
+            f"radius = {radius!r} m, thickness = {thickness!r} m: both must be > 0")
+    in_range("radius", radius, LENGTH_RANGE, "m")
+    in_range("thickness", thickness, LENGTH_RANGE, "m")
+    law = MooneyRivlin() if material is None else material
+    if not isinstance(law, Material):
+        raise InvalidInputError(f"material = {material!r}: must be a membrane.materials "
+                                "law (e.g. MooneyRivlin(c1, c2))")
+    in_range(f"{law.describe()}: modulus", law.modulus, MODULUS_RANGE, "Pa")
+    plate = Frictionless() if contact is None else contact
+    if not isinstance(plate, ContactLaw):
+        raise InvalidInputError(f"contact = {contact!r}: must be a membrane.contact law "
+                                "(e.g. Frictionless())")
+    rtol = float(rtol)
+    if not (RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]):
+        raise InvalidInputError(
+            f"rtol = {rtol!r}: must lie in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g}]")
+    plate.check(radius)
+    return radius, thickness, law, plate, rtol
