@@ -26,6 +26,8 @@ class GarbledReply(ProtocolError):
 class DeviceError(ProtocolError):
     """The device answered with an error (ER)."""
 
+    code: int | None = None  # a Modbus exception reply's code, where one came
+
 
 class PortVanished(ProtocolError):
     """The port went away (device unplugged, simulator gone)."""
@@ -81,7 +83,7 @@ class StreamStopped(KeyboardInterrupt):
     ticks so far were logged.
     """
 
-    def __init__(self, message, ticks, vented, terminated):
+    def __init__(self, message: str, ticks, vented, terminated) -> None:
         super().__init__(message)
         self.ticks, self.vented, self.terminated = ticks, vented, terminated
 

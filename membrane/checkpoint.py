@@ -40,7 +40,7 @@ def _inside(path, folder):
 class Checkpoint:
     """The saved columns of an interrupted table, and the record they belong to."""
 
-    def __init__(self, folder, record_json, created_folder):
+    def __init__(self, folder, record_json, created_folder) -> None:
         self.folder, self.record_json, self.created_folder = folder, record_json, created_folder
 
     @classmethod
@@ -95,13 +95,13 @@ class Checkpoint:
 
     @classmethod
     def _start(cls, folder, record_json, created_folder):
-        def marker(tmp):
+        def marker(tmp) -> None:
             with open(tmp, "w") as fh:
                 json.dump({"made_by": "membrane-actuator table", "created_folder":
                            created_folder}, fh)
         atomic_write(os.path.join(folder, MARKER), marker)
 
-        def spec(tmp):
+        def spec(tmp) -> None:
             with open(tmp, "w") as fh:
                 fh.write(record_json)
         atomic_write(os.path.join(folder, SPEC), spec)
@@ -110,14 +110,14 @@ class Checkpoint:
     def _chunk(self, k):
         return os.path.join(self.folder, f"chunk-{k:05d}.npz")
 
-    def save(self, k, out, status):
+    def save(self, k: int, out, status) -> None:
         """Save chunk ``k``'s outputs ``out`` and ``status``, atomically, with their digest."""
         digest = _digest(self.record_json, k, out, status)
         atomic_write(self._chunk(k), lambda tmp: np.savez(tmp, out=out, status=status,
                                                           digest=np.array(digest)),
                      suffix=".npz")
 
-    def load(self, k, out_shape, status_shape):
+    def load(self, k: int, out_shape, status_shape):
         """(out, status, note).
 
         The chunk's arrays if it is whole and this table's; otherwise None arrays and a
@@ -138,13 +138,13 @@ class Checkpoint:
             return None, None, f"chunk {k} of {self.folder!r} {why}: recomputed"
         return out, status, None
 
-    def _clear(self):
+    def _clear(self) -> None:
         for path in glob.glob(os.path.join(self.folder, "chunk-*.npz")) + [
                 os.path.join(self.folder, SPEC)]:
             if os.path.exists(path):
                 os.unlink(path)
 
-    def remove(self):
+    def remove(self) -> None:
         """Remove what this program put there, and the folder if it made it."""
         self._clear()
         marker = os.path.join(self.folder, MARKER)

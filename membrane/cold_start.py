@@ -46,9 +46,9 @@ BUILD_RTOL = 1e-9
 BUILD_AFTER = 1000
 SHIPPED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "cold_start_default.npz")
 
-_SURFACES = {}  # (material parameters, contact parameters) -> surface array
-_COLD_SOLVES = {}  # same key -> cold solves so far without a surface
-_SHIPPED = []  # [(key, surface)] once read, [] before; [None] if unreadable
+_SURFACES: dict = {}  # (material parameters, contact parameters) -> surface array
+_COLD_SOLVES: dict = {}  # same key -> cold solves so far without a surface
+_SHIPPED: list = []  # [(key, surface)] once read, [] before; [None] if unreadable
 
 
 def build(mat, contact, guess):
@@ -92,7 +92,7 @@ class disabled:
         self._after, BUILD_AFTER = BUILD_AFTER, math.inf
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc) -> None:
         """Put the surfaces back as they were, whatever ended the block (``exc``)."""
         global BUILD_AFTER
         BUILD_AFTER = self._after
@@ -101,7 +101,6 @@ class disabled:
         _COLD_SOLVES.clear()
         _COLD_SOLVES.update(self._saved[1])
         _SHIPPED[:] = self._saved[2]
-        return False
 
 
 def key_of(mat, contact):
@@ -138,7 +137,7 @@ def shipped_heavy_load(key):
     return shipped[2] if shipped is not None and shipped[0] == key else None
 
 
-def surface_for(key, make, count=True):
+def surface_for(key, make, count: bool = True):
     """Return the surface for key.
 
     Shipped, or built in this process; else count one cold solve and build it (make() ->
@@ -177,7 +176,7 @@ def start_near(guess):
     return math.log(delta), P, omr
 
 
-def working_states(membrane, n, seed=16):
+def working_states(membrane, n: int, seed: int = 16):
     """Give ``n`` (pressure, force) states drawn over the surface's working range.
 
     N (pressure Pa, force N) states drawn over the working range the surface is measured on
@@ -185,7 +184,7 @@ def working_states(membrane, n, seed=16):
     (p_min, 15 kPa].
     """
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[tuple[float, float]] = []
     while len(out) < n:
         F = math.exp(rng.uniform(math.log(0.05), math.log(4.0)))
         p = rng.uniform(membrane.p_min(F), 15e3)

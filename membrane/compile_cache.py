@@ -23,7 +23,7 @@ def in_cache(kernel, *args) -> bool:
         return True
 
 
-def solver_cached(material, contact=None, radius=0.015) -> bool:
+def solver_cached(material, contact=None, radius: float = 0.015) -> bool:
     """Return True if the shooting of this material and contact law is compiled already.
 
     Return True if the shooting of this material on this contact law (default: a frictionless

@@ -24,8 +24,11 @@ line adds them and asks the law, as it parses a material's spec.
 Adding a law is an id and a branch in kernels/contact.py plus a class here
 registered in ``CONTACTS``.
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +37,11 @@ import numpy as np
 from .kernels.layout import N_STATE, N_STATS, Y_DISP, Y_E1
 from .kernels import status as S
 from .errors import InvalidInputError
+
+if TYPE_CHECKING:  # the hints' types alone (model.py imports this module)
+    from ._results import Shot
+    from .equilibrium import Equilibrium
+    from .model import Membrane
 
 SLIDING_SENSES = ("outward", "inward")
 
@@ -82,11 +90,11 @@ class ContactLaw:
     rests_on_stop = False  # below its own lift-off the load rests on a stop, flat
 
     @property
-    def has_friction(self):
+    def has_friction(self) -> bool:
         """Whether the contact carries shear (states may then have no full slip)."""
         return False
 
-    def lift_pressure(self, membrane, force):
+    def lift_pressure(self, membrane: Membrane, force: float) -> float:
         """Give the pressure from which a load is lifted off the flat sheet.
 
         Parameters
@@ -104,7 +112,7 @@ class ContactLaw:
         """
         return membrane.p_min(force)
 
-    def flat_branch(self, in_contact):
+    def flat_branch(self, in_contact: bool) -> tuple[bool, str]:
         """Say whether a state not lifted touches its plate, and its branch.
 
         Parameters
@@ -119,7 +127,7 @@ class ContactLaw:
         """
         return in_contact, "flat"
 
-    def contact_edge(self, shot, in_contact):
+    def contact_edge(self, shot: Shot, in_contact: bool) -> tuple[bool, float]:
         """Give a lifted shot's contact.
 
         Parameters
@@ -136,7 +144,8 @@ class ContactLaw:
         """
         return in_contact, shot.rho_g
 
-    def thinning(self, membrane, pressure_nd, delta, rho_g, omr):
+    def thinning(self, membrane: Membrane, pressure_nd: float, delta: float, rho_g: float,
+                 omr: float) -> float:
         """Give how far the sheet's top surface lies below its mid-surface.
 
         That is (h - h_c) / 2 under the plate, h_c = h / (l1 l2) at the sheet's
@@ -157,7 +166,8 @@ class ContactLaw:
         """
         return 0.5 * membrane.thickness * (1.0 - 1.0 / (1.0 + delta) ** 2)
 
-    def plate_offsets(self, membrane, pressure_nd, delta, rho_g):
+    def plate_offsets(self, membrane: Membrane, pressure_nd: np.ndarray, delta: np.ndarray,
+                      rho_g: np.ndarray) -> np.ndarray:
         """Give the thinning (:meth:`thinning`) at a table's nodes.
 
         Parameters
@@ -179,7 +189,7 @@ class ContactLaw:
         out[good] = 0.5 * membrane.thickness * (1.0 - 1.0 / (l0 * l0))
         return out
 
-    def past_locking(self, l0, limit):
+    def past_locking(self, l0: float, limit: float) -> bool:
         """Say whether a state lies past a locking material's limit.
 
         Parameters
@@ -195,7 +205,7 @@ class ContactLaw:
         """
         return l0 >= limit
 
-    def unresolved_reason(self, what):
+    def unresolved_reason(self, what: str) -> str | None:
         """Say why a state has no resolvable solution, where the law knows.
 
         Parameters
@@ -210,7 +220,7 @@ class ContactLaw:
         """
         return None
 
-    def force_for(self, membrane, height, pressure):
+    def force_for(self, membrane: Membrane, height: float, pressure: float) -> Equilibrium | None:
         """Find the state holding the plate at a height, where the law has its own way.
 
         Parameters
@@ -230,7 +240,7 @@ class ContactLaw:
         return None
 
     @classmethod
-    def from_flags(cls, given, radius):
+    def from_flags(cls, given, radius: float):
         """Make the law from its command-line options' values.
 
         Parameters
@@ -270,7 +280,7 @@ class ContactLaw:
             raise InvalidInputError(f"{shown}: {exc}") from None
         return law
 
-    def parameters(self, radius):
+    def parameters(self, radius: float) -> tuple:
         """Return the kernels' parameters.
 
         Parameters
@@ -287,7 +297,7 @@ class ContactLaw:
         """
         raise NotImplementedError
 
-    def metadata(self):
+    def metadata(self) -> dict[str, Any]:
         """Return the law as a table's metadata (JSON-ready).
 
         Read back by :func:`contact_from_metadata`.
@@ -304,7 +314,7 @@ class ContactLaw:
         """One line for people, with the parameters and their units."""
         return self.name
 
-    def check(self, radius):
+    def check(self, radius: float) -> None:
         """Refuse a sheet this law cannot apply to.
 
         Parameters
@@ -329,7 +339,7 @@ class Frictionless(ContactLaw):
 
     name = "frictionless"
 
-    def parameters(self, radius=None):
+    def parameters(self, radius: float | None = None) -> tuple:
         """Give the kernels' parameters (``radius`` is not used: no length)."""
         from .kernels.contact import FRICTIONLESS, FrictionlessParameters
         return FrictionlessParameters(float(FRICTIONLESS))
@@ -376,16 +386,17 @@ class SlidingFriction(ContactLaw):
         object.__setattr__(self, "mu", mu)
 
     @property
-    def sign(self):
+    def sign(self) -> float:
         """+1 sliding outward, -1 inward: the sign of the shear traction."""
         return 1.0 if self.sliding == "outward" else -1.0
 
     @property
-    def has_friction(self):
+    def has_friction(self) -> bool:
         """Whether the contact carries shear: mu > 0."""
         return self.mu > 0.0
 
-    def thinning(self, membrane, pressure_nd, delta, rho_g, omr):
+    def thinning(self, membrane: Membrane, pressure_nd: float, delta: float, rho_g: float,
+                 omr: float) -> float:
         """Give the thinning of a sliding disc (see :meth:`ContactLaw.thinning`).
 
         A sliding disc's stretch varies monotonically from the pole to its edge:
@@ -404,7 +415,8 @@ class SlidingFriction(ContactLaw):
                 l1l2 = min(l1l2, (1.0 + y[Y_E1]) * (1.0 + y[Y_DISP] / x_g))
         return 0.5 * membrane.thickness * (1.0 - 1.0 / l1l2)
 
-    def plate_offsets(self, membrane, pressure_nd, delta, rho_g):
+    def plate_offsets(self, membrane: Membrane, pressure_nd: np.ndarray, delta: np.ndarray,
+                      rho_g: np.ndarray) -> np.ndarray:
         """Give the thinning at a table's nodes; sliding inward, node by node.
 
         ``membrane``, ``pressure_nd``, ``delta`` and ``rho_g`` as for
@@ -417,7 +429,7 @@ class SlidingFriction(ContactLaw):
                                        1.0 - rho_g[i])
         return out
 
-    def unresolved_reason(self, what):
+    def unresolved_reason(self, what: str) -> str | None:
         """Say why friction leaves a state at ``what`` unresolved: the disc sticks.
 
         Outward friction needs tension towards the disc's edge that a wide
@@ -430,16 +442,16 @@ class SlidingFriction(ContactLaw):
                 "unstretched at its centre, so the disc sticks (partial sticking is not "
                 "modelled)")
 
-    def parameters(self, radius=None):
+    def parameters(self, radius: float | None = None) -> tuple:
         """Give the kernels' parameters: the law id and the signed mu (``radius`` unused)."""
         from .kernels.contact import SLIDING_FRICTION, SlidingFrictionParameters
         return SlidingFrictionParameters(float(SLIDING_FRICTION), self.sign * self.mu)
 
-    def metadata(self):
+    def metadata(self) -> dict[str, Any]:
         """Give the law as a table's metadata."""
         return {"law": self.name, "mu": self.mu, "sliding": self.sliding}
 
-    def describe(self):
+    def describe(self) -> str:
         """Give one line for people."""
         return f"sliding friction mu={self.mu:g} {self.sliding}"
 
@@ -477,26 +489,26 @@ class BondedDisc(ContactLaw):
                                     "and > 0")
         object.__setattr__(self, "radius", r)
 
-    def check(self, radius):
+    def check(self, radius: float) -> None:
         """Refuse a disc not smaller than the sheet of ``radius`` (m)."""
         if not self.radius < radius:
             raise InvalidInputError(f"bonded disc radius = {self.radius!r} m: must be smaller "
                                     f"than the membrane's radius {radius!r} m")
 
-    def parameters(self, radius):
+    def parameters(self, radius: float) -> tuple:
         """Give the kernels' parameters: the law id and the disc's radius over ``radius``."""
         from .kernels.contact import BONDED_DISC, BondedDiscParameters
         return BondedDiscParameters(float(BONDED_DISC), self.radius / radius)
 
-    def metadata(self):
+    def metadata(self) -> dict[str, Any]:
         """Give the law as a table's metadata."""
         return {"law": self.name, "radius_m": self.radius}
 
-    def describe(self):
+    def describe(self) -> str:
         """Give one line for people."""
         return f"bonded disc {self.radius * 1e3:g} mm"
 
-    def lift_pressure(self, membrane, force):
+    def lift_pressure(self, membrane: Membrane, force: float) -> float:
         """Give the pressure at which the free disc under ``force`` rises off its stop.
 
         That is where ``membrane``'s free disc's height is 0, above p_min (at
@@ -504,19 +516,20 @@ class BondedDisc(ContactLaw):
         """
         return membrane.bonded_lift_pressure(force)
 
-    def flat_branch(self, in_contact):
+    def flat_branch(self, in_contact: bool) -> tuple[bool, str]:
         """Say that a disc not lifted rests on its stop, whatever ``in_contact`` says."""
         return True, ("not lifted: the bonded disc rests on its stop at the clamp plane (the "
                       "free disc would hang below it at this pressure)")
 
-    def contact_edge(self, shot, in_contact):
+    def contact_edge(self, shot: Shot, in_contact: bool) -> tuple[bool, float]:
         """Give the disc as the contact, unstrained: its reference radius.
 
         The ``shot``'s edge, always ``in_contact``.
         """
         return True, shot.x_g
 
-    def thinning(self, membrane, pressure_nd, delta, rho_g, omr):
+    def thinning(self, membrane: Membrane, pressure_nd: float, delta: float, rho_g: float,
+                 omr: float) -> float:
         """Give no offset: the sheet under a bonded disc is unstrained.
 
         (``membrane``, ``pressure_nd``, ``delta``, ``rho_g`` and ``omr`` as for
@@ -524,11 +537,12 @@ class BondedDisc(ContactLaw):
         """
         return 0.0
 
-    def plate_offsets(self, membrane, pressure_nd, delta, rho_g):
+    def plate_offsets(self, membrane: Membrane, pressure_nd: np.ndarray, delta: np.ndarray,
+                      rho_g: np.ndarray) -> np.ndarray:
         """Give no offset at any node (``membrane``, ``pressure_nd``, ``delta``, ``rho_g``)."""
         return np.where(np.isfinite(delta), 0.0, np.nan)
 
-    def past_locking(self, l0, limit):
+    def past_locking(self, l0: float, limit: float) -> bool:
         """Say whether the disc's edge lies past locking ``limit``.
 
         The edge's l1 (``l0``) with l2 = 1: its I1 - 3 against the equibiaxial
@@ -536,7 +550,7 @@ class BondedDisc(ContactLaw):
         """
         return l0 * l0 + 1.0 / (l0 * l0) - 2.0 >= 2.0 * limit * limit + limit ** -4 - 3.0
 
-    def force_for(self, membrane, height, pressure):
+    def force_for(self, membrane: Membrane, height: float, pressure: float) -> Equilibrium | None:
         """Find ``membrane``'s state at ``height`` under ``pressure`` by load control.
 
         A search on the load, each trial a load-controlled solve.

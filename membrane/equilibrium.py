@@ -18,6 +18,7 @@ from .validity import warnings_for
 
 if TYPE_CHECKING:
     import pandas as pd
+    from matplotlib.axes import Axes
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ class Equilibrium:
     residual: float = 0.0
     # the Membrane that solved it (Any: membrane.model imports this module, not the reverse)
     membrane: Any = field(default=None, repr=False, compare=False)
-    _shot: tuple = field(default=None, repr=False, compare=False)
+    _shot: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def shot(self) -> tuple | None:
@@ -165,7 +166,7 @@ class Equilibrium:
         """
         return profile_frame(self, _profile_points("profile", n))
 
-    def plot(self, ax=None, n: int = 201):
+    def plot(self, ax: Axes | None = None, n: int = 201) -> Axes:
         """Draw this state to scale.
 
         The sheet in section, the plate and the clamp, the plate's height marked
@@ -222,7 +223,7 @@ def _profile_points(what, n):
     return n
 
 
-def _first_clause(text, most=56):
+def _first_clause(text, most: int = 56):
     """Return a branch's description up to its first ':' or ';', at most most characters."""
     short = text.split(";")[0].split(":")[0].strip()
     return short if len(short) <= most else short[:most - 3].rsplit(" ", 1)[0] + " ..."
@@ -247,7 +248,7 @@ def new_equilibrium(**values):
     return eq
 
 
-def profile_frame(eq, n):
+def profile_frame(eq, n: int):
     """Return the profile of ``eq`` at ``n`` points as a DataFrame (Equilibrium.profile)."""
     m = eq.membrane
     r0 = m.radius
@@ -267,7 +268,7 @@ def profile_frame(eq, n):
         "T1": t1 * m.tension_scale, "T2": t2 * m.tension_scale, "theta": theta,
     })
 
-def shape(eq, n):
+def shape(eq, n: int):
     """(x, e1, e2, eta, theta), non-dimensional, from the pole to the clamp, of a lifted state.
 
     The profile's geometry and strains without its tensions.

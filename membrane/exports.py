@@ -13,7 +13,7 @@ def lazy_exports(package, where):
     Where maps name -> module path relative to the package.
     """
 
-    def __getattr__(name):
+    def __getattr__(name: str):
         if name in where:
             value = getattr(importlib.import_module(f".{where[name]}", package), name)
             vars(importlib.import_module(package))[name] = value

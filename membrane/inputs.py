@@ -37,7 +37,7 @@ def kernel_parameters(mat, contact):
     return np.asarray(mat, dtype=float), np.asarray(contact, dtype=float)
 
 
-def finite_nonneg(name, value, unit):
+def finite_nonneg(name: str, value, unit: str):
     """Give ``value`` as a float, refusing what is not a finite number >= 0 (naming it)."""
     try:
         v = float(value)
@@ -57,7 +57,7 @@ class KernelInputs(NamedTuple):
     key: tuple
 
 
-def checked_inputs(radius, thickness, material, contact, rtol):
+def checked_inputs(radius: float, thickness: float, material, contact, rtol: float):
     """Give (radius, thickness, material, contact, rtol) checked, the defaults filled in.
 
     Raises InvalidInputError naming the first value that is not a finite

@@ -12,7 +12,7 @@ def _umask():
     return mask
 
 
-def atomic_write(path, write, suffix=""):
+def atomic_write(path, write, suffix: str = ""):
     """Call write(tmp_path) then move tmp_path to path (same folder, so the rename is atomic).
 
     The file gets the usual permissions (0666 less umask), not mkstemp's 0600.
@@ -33,11 +33,11 @@ def atomic_write(path, write, suffix=""):
             os.unlink(tmp)
 
 
-def atomic_write_json(path, obj, indent=None):
+def atomic_write_json(path, obj, indent=None) -> None:
     """``obj`` as JSON at ``path``, written whole or not at all (atomic_write)."""
     import json
 
-    def dump(tmp):
+    def dump(tmp) -> None:
         with open(tmp, "w") as fh:
             json.dump(obj, fh, indent=indent)
     atomic_write(path, dump)
@@ -47,7 +47,7 @@ TEXT_LIMIT = 1 << 20  # bytes: a material, scene or device profile (TOML) is a f
 TABLE_TEXT_LIMIT = 64 << 20  # bytes: a CSV of heights or test data (an hour at 1 kHz)
 
 
-def read_limited(path, limit, error, what):
+def read_limited(path, limit, error, what: str):
     """Return the bytes of the file at ``path``, refusing one larger than ``limit``.
 
     Return the bytes of the file at path, read only if it holds at most limit bytes (a device

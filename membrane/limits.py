@@ -24,7 +24,7 @@ H_MAX = 40.0
 PROFILE_POINTS_MAX = 10000  # each output point is an integrator step end (MAX_STEPS 20000)
 
 
-def in_range(name, value, bounds, unit):
+def in_range(name: str, value, bounds, unit: str):
     """Refuse ``value`` outside ``bounds``, naming ``name`` and ``unit``."""
     lo, hi = bounds
     if not (lo <= value <= hi):
@@ -33,7 +33,8 @@ def in_range(name, value, bounds, unit):
     return value
 
 
-def check_nondimensional(membrane, P=None, f=None, H=None, what=""):
+def check_nondimensional(membrane, P: float | None = None, f: float | None = None, H=None,
+                         what: str = ""):
     """Refuse values far beyond the membrane's scales.
 
     Refuse a pressure, load or height so far beyond the membrane's scales that no equilibrium
@@ -70,7 +71,7 @@ def available_memory():
         return None
 
 
-def check_memory(what, needed_bytes):
+def check_memory(what: str, needed_bytes):
     """Refuse, with the estimate, work that needs more memory than is available."""
     available = available_memory()
     if available is not None and needed_bytes > 0.8 * available:
@@ -78,7 +79,7 @@ def check_memory(what, needed_bytes):
                                 f"machine has {_size(available)} available")
 
 
-def _size(n):
+def _size(n) -> str:
     for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
         if n < 1024 or unit == "TiB":
             return f"{n:.3g} {unit}"
@@ -86,7 +87,7 @@ def _size(n):
     return f"{n:.3g} B"
 
 
-def duration(seconds):
+def duration(seconds) -> str:
     """Give ``seconds`` as people read a duration."""
     if not math.isfinite(seconds):
         return "forever"

@@ -30,6 +30,7 @@ from .kernels import integrator, shooting, status
 from .kernels.contact import flat_contact
 from .limits import P_MAX, check_nondimensional
 from .materials import Material
+from .multi_root_windows import Windows
 from .strategy import attempt, is_warm
 from .strategy import first_turning_load as _first_turning_load  # noqa: F401 (tests)
 
@@ -59,7 +60,7 @@ class Membrane:
 
     def __init__(self, radius: float = DEFAULT_RADIUS, thickness: float = DEFAULT_THICKNESS,
                  material: Material | None = None, rtol: float = DEFAULT_RTOL,
-                 contact: ContactLaw | None = None):
+                 contact: ContactLaw | None = None) -> None:
         self.radius, self.thickness, self.material, self.contact, self.rtol = checked_inputs(
             radius, thickness, material, contact, rtol)
         self._mat, self._contact = kernel_parameters(self.material.parameters(),
@@ -72,8 +73,8 @@ class Membrane:
         if turns is None:  # the law cannot say from its parameters alone: scan, once
             turns, self._guess_shift = strategy.path_facts(self._mat, self._contact, self._guess)
         self._scan = bool(turns)
-        self._heavy = None  # heavy_load(), found on first use
-        self._windows = None  # multi_root_windows(), found on the first heavy solve
+        self._heavy: float | None = None  # heavy_load(), found on first use
+        self._windows: Windows | None = None  # multi_root_windows(), on the first heavy solve
         self._limit = self.material.limit_stretch  # None, or Gent's locking stretch
         # scales of the non-dimensional problem
         self.tension_scale = 2.0 * self.thickness * self.material.modulus  # N/m
@@ -92,12 +93,13 @@ class Membrane:
         """
         return KernelInputs(self._mat, self._contact, self._guess, self._key)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         """Give the call that makes this membrane."""
         return (f"Membrane(radius={self.radius!r}, thickness={self.thickness!r}, "
                 f"material={self.material!r}, rtol={self.rtol!r}, contact={self.contact!r})")
 
-    def sweep(self, pressure=None, force=None, height=None) -> pd.DataFrame:
+    def sweep(self, pressure: float | None = None, force: float | None = None,
+              height: float | None = None) -> pd.DataFrame:
         """Many states at once.
 
         Two of pressure (Pa), force (N) and height (m), scalars or arrays that broadcast,
@@ -255,8 +257,8 @@ class Membrane:
             volume=0.0, lifted=False, in_contact=in_contact, branch=branch,
             membrane=self)
 
-    def _equilibrium(self, res, stats, pressure=None, force=None, branch="unique",
-                     in_contact=None, unreachable=False, shot=None):
+    def _equilibrium(self, res, stats, pressure=None, force=None, branch: str = "unique",
+                     in_contact=None, unreachable: bool = False, shot=None):
         r0 = self.radius
         shot = read_shot(res) if shot is None else shot
         iterations, integrations, rk_steps, rk_rejected = stats_counts(stats)
@@ -314,7 +316,8 @@ class Membrane:
         """
         return self.contact.thinning(self, pressure_nd, delta, rho_g, omr)
 
-    def plate_offsets(self, pressure_nd, delta, rho_g):
+    def plate_offsets(self, pressure_nd: np.ndarray, delta: np.ndarray,
+                      rho_g: np.ndarray) -> np.ndarray:
         """Mid-surface height minus plate height at a table's nodes.
 
         Parameters
@@ -340,7 +343,7 @@ class Membrane:
         """
         return self.contact.past_locking(l0, self._limit)
 
-    def _raise(self, code, res, what, stable_branch=False):
+    def _raise(self, code, res, what, stable_branch: bool = False):
         shot = read_shot(res)
         if code == status.NO_EQUILIBRIUM:
             if self._scan and shot.peak_pressure > 0.0:
@@ -451,7 +454,7 @@ class Membrane:
                 self._mat, self._contact, cold_start.shipped_heavy_load(self._key))
         return self._heavy
 
-    def window_table(self):
+    def window_table(self) -> Windows:
         """Return the heavy-load windows of this membrane's multi-root region.
 
         Found once per material and contact (by scanning the path past
@@ -522,11 +525,11 @@ class Membrane:
         if is_warm(guess):
             warm = lambda st, r: shooting.solve_load(P, rhoG, omr, mat, contact, rtol,  # noqa: E731
                                               guess.stretch0 - 1.0, True, st, r, shooting.PROBLEM_MEMBRANE)
-        if heavy and windows.single_root(P, f):
+        if windows is not None and windows.single_root(P, f):
             # a heavy load, but a pressure outside every window where its path
             # holds more than one equilibrium: the fast search finds the one
             code, stats, res = self._unique_root(P, rhoG, omr, guess, warm)
-        elif heavy and windows.hump_top(f) is not None:
+        elif windows is not None and windows.hump_top(f) is not None:
             # inside or next to a window: down from the top of the hump to
             # the smallest-stretch root, then one shot at the valley's
             # stretch says whether the pressure holds three states
@@ -538,7 +541,7 @@ class Membrane:
                                                   rtol, st, r)) if surf is None else
                 (lambda st, r: surface_kernels.solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat,
                                                           contact, rtol, surf, st, r)))
-        if heavy:
+        if windows is not None:
             if code != status.OK:  # inside a window, at its top, or unsure: follow the path
                 p_stop = windows.top(f)
                 code, stats, res = attempt(

@@ -57,7 +57,7 @@ class Windows:
     u_tops: np.ndarray
     u_valleys: np.ndarray
 
-    def single_root(self, P, f):
+    def single_root(self, P: float, f: float):
         """Return True if pressure ``P`` under load ``f`` lies clear of the windows.
 
         Return True if pressure P under the heavy load f lies clear of the union of the
@@ -87,7 +87,7 @@ class Windows:
             hi = max(highs[jb], highs[ja]) * (1.0 + TOP_MARGIN)
         return q < lo or q > hi
 
-    def hump_top(self, f):
+    def hump_top(self, f: float):
         """Give the stretch variable at the top of the hump under load ``f``, or None.
 
         U at the top of the hump under load f, interpolated in log f between the scanned
@@ -105,7 +105,7 @@ class Windows:
             return None
         return u
 
-    def valley(self, f):
+    def valley(self, f: float):
         """U at the valley under load f, interpolated as hump_top's."""
         return self._interpolate(self.u_valleys, f)
 
@@ -115,7 +115,7 @@ class Windows:
         w = math.log(f / self.loads[a]) / math.log(self.loads[b] / self.loads[a])
         return (1.0 - w) * col[a] + w * col[b]
 
-    def top(self, f):
+    def top(self, f: float):
         """P above which the path samples under load f may stop.
 
         WINDOW_TOP_FACTOR times the top of the nearest windows below and above f (inf where
@@ -143,7 +143,7 @@ def _hump(q):
     return k_best
 
 
-def path_window(f, mat, contact, rtol, stats, res):
+def path_window(f: float, mat, contact, rtol: float, stats, res):
     """(low, high, u_top, u_valley) of the window under load f.
 
     All NaN if the path holds one state there (as far as its samples and one search at the
@@ -179,7 +179,7 @@ def path_window(f, mat, contact, rtol, stats, res):
     return p_val / f, p_top / f, u_top, u_valley
 
 
-def multi_root_windows(mat, contact, heavy, rtol):
+def multi_root_windows(mat, contact, heavy, rtol: float):
     """Return the windows of three equilibria over the heavy loads.
 
     Return the Windows of loads from just below the heavy threshold up (NaN where the samples

@@ -10,7 +10,7 @@ STEEL = "#6b6f76"  # the clamp
 PLATE = "#4a78b0"
 
 
-def plot_profile(eq, ax=None, n=201):
+def plot_profile(eq, ax=None, n: int = 201):
     """Draw eq (an Equilibrium) on ax (a new figure's if None); returns ax.
 
     The sheet is drawn in section across both halves, its local thickness

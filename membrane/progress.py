@@ -6,7 +6,7 @@ import shutil
 import sys
 
 
-def bar(total, unit, progress=None, desc=None, initial=0):
+def bar(total, unit: str, progress=None, desc: str | None = None, initial: int = 0):
     """Return a tqdm bar of total units; progress None.
 
     Only if stderr is a terminal. A terminal that reports no size (a fresh pseudo-terminal, a

@@ -7,6 +7,7 @@ solve tried warm, then cold.
 from __future__ import annotations
 
 import math
+from typing import TypeGuard
 
 import numpy as np
 
@@ -17,8 +18,8 @@ from .kernels import shooting
 from .kernels import status
 from .multi_root_windows import multi_root_windows
 
-_HEAVY = {}  # (material, contact) parameters -> heavy_load()
-_TURNS = {}  # (material, contact) parameters -> free_path_facts()
+_HEAVY: dict = {}  # (material, contact) parameters -> heavy_load()
+_TURNS: dict = {}  # (material, contact) parameters -> free_path_facts()
 FREE_PATH_RTOL = 1e-7  # the free path's scan: it decides a limit point and starts, never an answer
 HEAVY_LOADS = 2.0 ** np.arange(-2, 13)  # non-dimensional loads scanned: 0.25 to 4096
 HEAVY_MARGIN = 0.9  # the fast search only below 0.9 of the first turning load
@@ -56,7 +57,7 @@ def first_turning_load(mat, contact):
     """
     stats, res = buffers()
 
-    def monotone(f):
+    def monotone(f: float):
         try:
             return shooting.path_is_monotone(f, mat, contact, HEAVY_RTOL, stats, res)
         except ArithmeticError:
@@ -75,7 +76,7 @@ def first_turning_load(mat, contact):
     return math.inf
 
 
-_WINDOWS = {}  # (material, contact) parameters -> multi_root_windows()
+_WINDOWS: dict = {}  # (material, contact) parameters -> multi_root_windows()
 
 
 def attempt(cold, warm=None):
@@ -103,7 +104,7 @@ def attempt(cold, warm=None):
     return code, stats, res
 
 
-def is_warm(guess):
+def is_warm(guess: object) -> TypeGuard[Equilibrium]:
     """Whether ``guess`` is a lifted Equilibrium to start from (None: no; else refused)."""
     if guess is None:
         return False

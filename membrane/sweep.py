@@ -13,7 +13,7 @@ import numpy as np
 from .errors import InvalidInputError, NoEquilibriumError, SolverError
 
 # the two given quantities -> the method that solves for the third
-MODES = {("pressure", "force"): "solve", ("height", "force"): "pressure_for",
+MODES: dict[tuple[str, ...], str] = {("pressure", "force"): "solve", ("height", "force"): "pressure_for",
          ("height", "pressure"): "force_for"}
 COLUMNS = ("pressure_pa", "force_n", "height_m", "plate_height_m", "stretch0",
            "contact_radius_m", "volume_m3", "status")
@@ -35,7 +35,8 @@ def _checked(name, value):
     return array
 
 
-def sweep(membrane, pressure=None, force=None, height=None):
+def sweep(membrane, pressure: float | None = None, force: float | None = None,
+          height: float | None = None):
     """Return the states of membrane at every combination of two broadcast inputs.
 
     (pressure, force) solves for the height, (height, force) for the pressure, (height,

@@ -167,11 +167,11 @@ class Table:
 
 # ------------------------------------------------------------------ generation
 def _checked_grid(kind, spec):
-    def positive(name, value, unit):
+    def positive(name: str, value, unit: str):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise InvalidInputError(f"{name} = {value!r} {unit}: must be finite and > 0")
 
-    def count(name, value):
+    def count(name: str, value):
         if not (isinstance(value, (int, np.integer)) and value >= 2):
             raise InvalidInputError(f"{name} = {value!r}: need at least 2 nodes")
 
@@ -212,7 +212,7 @@ def _checked_range(kind, spec, membrane):
                  spec["f_count"] * spec[name[0] + "_count"] * BYTES_PER_NODE)
 
 
-def table_spec(membrane, kind="inverse", nondim=False, f_grading=DEFAULT_F_GRADING,
+def table_spec(membrane, kind: str = "inverse", nondim: bool = False, f_grading=DEFAULT_F_GRADING,
                **grid):
     """Return the full description of a table to generate (what metadata records).
 
@@ -286,7 +286,7 @@ def _grid_axes(spec, membrane):
     return forces / membrane.force_scale, inner / _inner_scale(spec["kind"], membrane)
 
 
-def remove_checkpoint(folder):
+def remove_checkpoint(folder) -> None:
     """Remove a finished run's checkpoint: only what this program put there."""
     marker = os.path.join(folder, MARKER)
     if os.path.exists(marker):
@@ -304,8 +304,8 @@ def _set_workers(workers):
     return min(int(workers), available)
 
 
-def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=None,
-             resume=False, chunk_columns=DEFAULT_CHUNK_COLUMNS, progress=None, notes=None,
+def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None, checkpoint=None,
+             resume: bool = False, chunk_columns=DEFAULT_CHUNK_COLUMNS, progress=None, notes=None,
              protect=(), **grid):
     """Solve every node of a table; returns (frame, spec, seconds, reused chunks).
 
@@ -361,7 +361,7 @@ def generate(membrane, kind="inverse", nondim=False, workers=None, checkpoint=No
     return _frame(out, status, forces, inner, kind, nondim, membrane), spec, seconds, reused
 
 
-def node_status_index(codes, kind, sticks=False):
+def node_status_index(codes, kind: str, sticks: bool = False):
     """Index into STATUS_NAMES of the kernels' node codes (kernels/status.py).
 
     A height out of reach is 'unreachable' in an inverse table; every other failure (and any in
@@ -596,7 +596,7 @@ def read_metadata(path):
 
 def _check_structure(meta):
     """Return the metadata fields the loader relies on, with their types."""
-    def number(value, positive=True):
+    def number(value, positive: bool = True):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                 not math.isfinite(value) or (positive and value <= 0):
             raise ValueError(f"{value!r} is not a {'positive ' if positive else ''}number")
@@ -719,7 +719,7 @@ def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Tab
     return Table(frame, meta, path)
 
 
-def _same_record(a, b):
+def _same_record(a, b) -> bool:
     """Two metadata records agree: the same keys, numbers to 1e-12 relative."""
     if set(a) != set(b):
         return False
@@ -733,7 +733,7 @@ def _same_record(a, b):
     return True
 
 
-def _describe_membrane(m):
+def _describe_membrane(m) -> str:
     contact = (m.get("contact") or {}).get("law", "frictionless")
     return (f"r0 = {m['radius_m']} m, h = {m['thickness_m']} m, "
             f"{material_from_metadata(m).describe()}, {contact}")

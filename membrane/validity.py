@@ -26,7 +26,7 @@ RELIABLE_ERROR = 0.05
 RING_SCALE = 1.35
 
 
-def ring_limit(radius, thickness):
+def ring_limit(radius: float, thickness: float):
     """Return the narrowest reliable free ring (m) on this sheet: RING_SCALE sqrt(h r0)."""
     return RING_SCALE * math.sqrt(thickness * radius)
 
@@ -59,7 +59,7 @@ def warnings_for(eq):
     return ()
 
 
-def table_summary(frame, radius, thickness, nondim):
+def table_summary(frame, radius: float, thickness: float, nondim):
     """Return the share of a table's solved nodes in the unreliable region.
 
     For its metadata (the same test as warnings_for, on the columns).

@@ -38,7 +38,7 @@ def is_checkout():
     return os.path.exists(os.path.join(SOURCE_ROOT, "pyproject.toml"))
 
 
-def shipped(kind, name=""):
+def shipped(kind: str, name: str = ""):
     """Path of a shipped data file (kind: a key of KINDS)."""
     base = SOURCE_ROOT if is_checkout() else PACKAGE_DATA
     return os.path.join(base, kind, name)
@@ -93,7 +93,7 @@ def writable(path):
     return path
 
 
-def scene_path(name):
+def scene_path(name: str):
     """Give the path of scene ``name`` (a shipped scene's name, or a path)."""
     return shipped("scenes", name)
 

@@ -48,12 +48,12 @@ class ResultStore:
         Make the folder now (else at :meth:`create`, once the work starts).
     """
 
-    def __init__(self, folder, create=True):
+    def __init__(self, folder, create: bool = True) -> None:
         self.folder = os.fspath(folder)
         if create:
             self.create()
 
-    def create(self):
+    def create(self) -> None:
         """Make the folder, if missing."""
         os.makedirs(self.folder, exist_ok=True)
 
@@ -68,7 +68,7 @@ class ResultStore:
         return {name[:-5] for name in os.listdir(self.folder)
                 if name.endswith(".json") and not name.startswith(".")}
 
-    def put(self, key, row):
+    def put(self, key, row) -> None:
         """Write one result under its key (whole or not at all)."""
         from membrane.io import atomic_write_json
         atomic_write_json(self.path(key), row)
@@ -128,7 +128,7 @@ def dashboard(c):
         return None
 
 
-def run_keyed(c, fn, items, store, progress=None, what="run"):
+def run_keyed(c, fn, items, store, progress=None, what: str = "run") -> None:
     """Run ``fn(*args)`` for each ``(key, args)`` of ``items`` on the cluster.
 
     Each result stored under its key as it arrives. A task that raises stops the rest (the

@@ -61,12 +61,26 @@ def sources():
 MODULES = dict(sources())
 
 
-def imports(module, path):
+def _type_checking_only(tree):
+    """The import nodes under `if TYPE_CHECKING:` (read by a type checker, never run)."""
+    inert = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING",
+                                                                    "typing.TYPE_CHECKING"):
+            inert.update(id(n) for stmt in node.body for n in ast.walk(stmt))
+    return inert
+
+
+def imports(module, path, executed_only=False):
     """(line, imported module, imported names) of every import in the file,
-    at any depth; `from A import b` also yields A.b (a module or a name)."""
+    at any depth; `from A import b` also yields A.b (a module or a name).
+    executed_only: leave out the imports a type checker alone reads."""
     tree = ast.parse(open(path).read(), path)
+    inert = _type_checking_only(tree) if executed_only else set()
     package = module if path.endswith("__init__.py") else module.rpartition(".")[0]
     for node in ast.walk(tree):
+        if id(node) in inert:
+            continue
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield node.lineno, alias.name, ()
@@ -162,7 +176,7 @@ def import_graph():
         if path.endswith("__init__.py"):
             own.add(module)
         edges = set()
-        for _, target, _ in imports(module, path):
+        for _, target, _ in imports(module, path, executed_only=True):
             while target and target not in MODULES:
                 target = target.rpartition(".")[0]  # a name imported from a module
             parts = target.split(".") if target else []
@@ -209,6 +223,17 @@ def test_no_import_cycle_anywhere():
     """Imports inside functions count: a cycle that only closes at run time
     is still two modules that cannot be understood, or moved, apart."""
     assert cycles(import_graph()) == []
+
+
+def test_type_checking_imports_close_no_cycle_but_still_point_down(tmp_path):
+    """An import under `if TYPE_CHECKING:` never runs, so it is no edge of the
+    import graph; it is still an import for the floors."""
+    hinted = tmp_path / "hinted.py"
+    hinted.write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+                      "    from controller import ForceController\nimport math\n")
+    every = [t for _, t, _ in imports("membrane.hinted", str(hinted))]
+    run = [t for _, t, _ in imports("membrane.hinted", str(hinted), executed_only=True)]
+    assert "controller" in every and "controller" not in run and "math" in run
 
 
 def test_the_cycle_search_finds_one():

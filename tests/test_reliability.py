@@ -122,6 +122,22 @@ def test_a_readback_that_follows_the_command_does_not_trip_the_watch():
     assert k >= 100 + 15  # not before the settling time (0.15 s of 10 ms ticks)
 
 
+def test_a_regulator_faster_than_its_datasheet_is_not_a_fault_but_overshoot_is():
+    """An ideal output (the command at once) through a steep ramp lies
+    ahead of the datasheet's first order by far more than the tolerance: no
+    fault. An output that holds 600 Pa beyond its command does fault."""
+    tau, dt = 0.05, 0.01
+    ideal = ReadbackWatch(424.0, 3 * tau, tau)
+    for k in range(100):
+        command = 65000.0 * k * dt  # 650 Pa a tick: 3.25 kPa ahead of the first order
+        ideal.check(k * dt, command, command)
+    over = ReadbackWatch(424.0, 3 * tau, tau)
+    with pytest.raises(ReadbackFault, match="off its response"):
+        for k in range(100):
+            over.check(k * dt, 6000.0, 6600.0)
+    assert k * dt > 3 * tau
+
+
 @pytest.mark.parametrize("protocol", ["ascii", "modbus"])
 def test_a_stuck_regulator_is_a_fault_and_is_not_reported_vented(heights, protocol):
     """After 60 requests the simulated output holds, vents included: the

@@ -12,6 +12,8 @@ table's pressure, as the plant's force does there (effects.PlateFriction).
 The sense switches when the measured height has moved SWITCH_M the other way
 from its last extreme, so sensor noise does not flip it every tick.
 """
+from typing import Any
+
 from membrane import SlidingFriction
 from membrane import tables as tb
 from membrane.tables import Table
@@ -19,11 +21,11 @@ from membrane.tables import Table
 from .interpolant import ForceController
 
 SWITCH_M = 0.2e-3  # measured travel that counts as a reversal (assumed: above the sensor noise)
-GRID = {"h_count": 81, "f_count": 41}  # a coarser grid than the default table: the branch
+GRID: dict[str, Any] = {"h_count": 81, "f_count": 41}  # a coarser grid than the default table: the branch
 # tables are made at every replay that asks for them (about 10 s for both)
 
 
-def branch_controller(membrane, mu, sliding, frictionless, log=print):
+def branch_controller(membrane, mu, sliding: str, frictionless, log=print):
     """Return the ForceController of one friction branch.
 
     On the frictionless controller's height and force ranges.
@@ -49,7 +51,7 @@ class FrictionFeedForward:
     measures it.
     """
 
-    def __init__(self, membrane, mu, frictionless, log=print):
+    def __init__(self, membrane, mu, frictionless, log=print) -> None:
         self.branches = {}
         self.filled = {}
         for sense, name in ((1, "outward"), (-1, "inward")):
@@ -58,12 +60,12 @@ class FrictionFeedForward:
         self.h_range, self.f_range = frictionless.h_range, frictionless.f_range
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the sense of sliding: the plate starts inflated, sliding outward."""
         self.sense = 1  # inflated to get to the start: sliding outward
-        self.extreme = None
+        self.extreme: float | None = None
 
-    def pressure(self, height, force):
+    def pressure(self, height: float, force: float):
         """Give the feed-forward pressure (Pa) at ``height`` (m) under ``force`` (N)."""
         h = float(height)
         if self.extreme is None:

@@ -52,7 +52,7 @@ class ForceController:
                 f"({self.height}), forces {self.f_range[0]:g}-{self.f_range[1]:g} N "
                 f"({self.grading}), clamp={self.clamp}, table={self.table.path or '(in memory)'!r})")
 
-    def __init__(self, table: Table, clamp: bool = False, height: str = "mid-surface"):
+    def __init__(self, table: Table, clamp: bool = False, height: str = "mid-surface") -> None:
         meta = table.metadata
         if meta.get("kind") != "inverse":
             raise TableMismatch(f"{table.path or 'table'}: kind {meta.get('kind')!r}; the "

@@ -6,10 +6,16 @@ is read) and returns the command in Pa, already through its setpoint chain.
 OpenLoop is the paper's; ClosedLoop adds a PI correction on the measured
 force to the same feed-forward.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 from ..errors import InvalidSetting
-from .setpoints import DeviceRange, RateLimiter, SafetyCeiling
+from .setpoints import DeviceRange, RateLimiter, SafetyCeiling, SetpointChain
+
+if TYPE_CHECKING:
+    from .interpolant import ForceController
 
 # the stages that saturate (the integrator must not wind up against them);
 # a quantiser or a dead band changes a command by less than a step
@@ -19,9 +25,9 @@ SATURATING = (SafetyCeiling, DeviceRange, RateLimiter)
 class ControlLaw:
     """What a control loop asks of a law (OpenLoop, ClosedLoop)."""
 
-    chain = None
+    chain: SetpointChain  # (every law has one: set by its __init__)
 
-    def command(self, t, height_m, force_measured_n=float("nan")):
+    def command(self, t: float, height_m: float, force_measured_n: float = math.nan) -> float:
         """Return the command for this tick.
 
         Parameters
@@ -40,9 +46,13 @@ class ControlLaw:
         """
         raise NotImplementedError
 
-    def limited(self):
+    def limited(self) -> dict[str, int]:
         """How many commands each stage of the chain changed, by stage."""
         return self.chain.limited()
+
+    def reset(self) -> None:
+        """Start again (the chain's counts and rate limit; a law's own state too)."""
+        self.chain.reset()
 
 
 class OpenLoop(ControlLaw):
@@ -59,21 +69,19 @@ class OpenLoop(ControlLaw):
         N, the force to hold.
     """
 
-    def __init__(self, controller, chain, force_n):
+    def __init__(self, controller: ForceController, chain: SetpointChain, force_n: float) -> None:
         self.controller = controller
         self.chain = chain
         self.force_n = float(force_n)
 
-    def command(self, t, height_m, force_measured_n=float("nan")):
+    def command(self, t: float, height_m: float, force_measured_n: float = math.nan) -> float:
         """Give the command (Pa) at time ``t`` for ``height_m``; ``force_measured_n`` is unused."""
-        return self.chain(self.controller.pressure(height_m, self.force_n), t)
-
-    def reset(self):
-        """Start again (the chain's counts and rate limit)."""
-        self.chain.reset()
+        return self.chain(float(self.controller.pressure(height_m, self.force_n)), t)
 
 
-def default_gains(controller, height_m, force_n, lag_s, delay_s):
+
+def default_gains(controller: ForceController, height_m: float, force_n: float, lag_s: float,
+                  delay_s: float):
     """PI gains from the plant at the operating point.
 
     The inverse table's slope there, G = dF/dp = 1 / (dp/dF) (N/Pa), the regulator's
@@ -124,7 +132,8 @@ class ClosedLoop(ControlLaw):
         Hz, the cut-off of the measured force's low-pass.
     """
 
-    def __init__(self, controller, chain, force_n, kp, ki, force_filter_hz=None):
+    def __init__(self, controller: ForceController, chain: SetpointChain, force_n: float,
+                 kp: float, ki: float, force_filter_hz: float | None = None) -> None:
         for name, v in (("kp", kp), ("ki", ki)):
             if not (math.isfinite(v) and v >= 0.0):
                 raise InvalidSetting(f"{name} = {v!r}: must be finite and >= 0")
@@ -137,12 +146,12 @@ class ClosedLoop(ControlLaw):
         self.filter_hz = force_filter_hz
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Start again: the integrator, the filter and the chain."""
         self.chain.reset()
         self.integral = 0.0  # Pa
-        self.filtered = None  # N, None before the first measurement
-        self._t = None
+        self.filtered: float | None = None  # N, None before the first measurement
+        self._t: float | None = None
         self.held = 0  # ticks the integrator held against a saturated chain
 
     def _filter(self, f, t):
@@ -157,7 +166,7 @@ class ClosedLoop(ControlLaw):
     def _saturated(self):
         return sum(s.limited for s in self.chain.stages if isinstance(s, SATURATING))
 
-    def command(self, t, height_m, force_measured_n=float("nan")):
+    def command(self, t: float, height_m: float, force_measured_n: float = math.nan) -> float:
         """Give the command (Pa) at time ``t`` from ``height_m`` and ``force_measured_n``."""
         p_ff = self.controller.pressure(height_m, self.force_n)
         if math.isnan(force_measured_n):  # nothing measured yet: feed-forward alone

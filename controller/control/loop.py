@@ -17,10 +17,44 @@ hiccup the loop skips the ticks whose period has gone by (counted in
 ``max_gap_s`` (the regulator's watchdog, which has vented it meanwhile) it
 stops with Stalled rather than re-pressurise the rig unannounced.
 """
+from __future__ import annotations
+
 import math
 import time
+from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING, Protocol
 
 from ..errors import Stalled
+
+if TYPE_CHECKING:
+    from .law import ControlLaw
+
+
+class Regulator(Protocol):
+    """What a port needs of a regulator driver (``controller.RegulatorDriver``)."""
+
+    def wire_value(self, pressure_pa: float) -> float: ...  # noqa: D102
+
+    def set_pressure(self, pressure_pa: float) -> float: ...  # noqa: D102
+
+    def vent(self) -> None: ...  # noqa: D102
+
+
+class Port(Protocol):
+    """Where a loop's commands go: a driver's port or a simulated plant."""
+
+    def apply(self, command: float, t: float) -> float: ...  # noqa: D102
+
+    def vent(self) -> None: ...  # noqa: D102
+
+
+class World(Protocol):
+    """What a loop observes and where it logs (a stream's, a rig's, a replay's)."""
+
+    def observe(self, k: int, t: float) -> tuple[float, float]: ...  # noqa: D102
+
+    def respond(self, k: int, t: float, command: float, pressure: float,  # noqa: D102
+                lateness: float) -> None: ...
 
 SPIN_S = 0.001  # the last millisecond before a tick is waited by spinning, not sleeping
 
@@ -39,13 +73,13 @@ _venting = False
 _held = None
 
 
-def note_signal(exc_type):
+def note_signal(exc_type) -> None:
     """Record that a signal asked for exc_type (KeyboardInterrupt, Terminated)."""
     global _pending_signal
     _pending_signal = exc_type
 
 
-def signal_may_raise(exc_type):
+def signal_may_raise(exc_type) -> bool:
     """Asked by a signal handler before it raises exc_type.
 
     True the first time (the command stops); False while a stop or a vent is under way, the
@@ -59,7 +93,7 @@ def signal_may_raise(exc_type):
     return True
 
 
-def reset_signals():
+def reset_signals() -> None:
     """Say whether a command has ended: no signal pending, held or stopping."""
     global _pending_signal, _stopping, _venting, _held
     _pending_signal, _stopping, _venting, _held = None, False, False, None
@@ -72,7 +106,7 @@ def _raise_pending():
         raise exc_type()
 
 
-def wait_until(target, clock):
+def wait_until(target, clock) -> None:
     """Sleep, then spin, until ``clock()`` reads ``target``."""
     remaining = target - clock()
     if remaining > SPIN_S:
@@ -92,10 +126,10 @@ class DriverPort:
         An open driver (:func:`controller.open_regulator`).
     """
 
-    def __init__(self, driver):
+    def __init__(self, driver: Regulator) -> None:
         self.driver = driver
 
-    def wire_value(self, command):
+    def wire_value(self, command: float) -> float:
         """Return the command exactly as the link carries it (what is logged).
 
         Parameters
@@ -110,7 +144,7 @@ class DriverPort:
         """
         return self.driver.wire_value(command)
 
-    def apply(self, command, t):
+    def apply(self, command: float, t: float) -> float:
         """Send one command; the pressure the regulator reads back (Pa).
 
         Parameters
@@ -122,7 +156,7 @@ class DriverPort:
         """
         return self.driver.set_pressure(command)
 
-    def vent(self):
+    def vent(self) -> None:
         """Vent the regulator (the driver reads the vent back)."""
         self.driver.vent()
 
@@ -150,7 +184,10 @@ class ControlLoop:
         with ``Stalled`` (the regulator's watchdog).
     """
 
-    def __init__(self, law, port, world, clock=None, vent_errors=(Exception,), max_gap_s=None):
+    def __init__(self, law: ControlLaw, port: Port, world: World,
+                 clock: Callable[[], float] | None = None,
+                 vent_errors: tuple[type[BaseException], ...] = (Exception,),
+                 max_gap_s: float | None = None) -> None:
         self.law, self.port, self.world, self.clock = law, port, world, clock
         self.vent_errors = vent_errors
         self.max_gap_s = max_gap_s
@@ -158,10 +195,10 @@ class ControlLoop:
         self._wire = getattr(port, "wire_value", float)
         self.ticks_done = 0  # ticks sent (the log's rows)
         self.skipped = 0  # ticks whose time had passed before they could be sent
-        self.vented = None
-        self.vent_error = None  # why the vent failed, if it did
+        self.vented: bool | None = None
+        self.vent_error: BaseException | None = None  # why the vent failed, if it did
 
-    def run(self, times, period, vent_at_end=True):
+    def run(self, times: Iterable[float], period: float, vent_at_end: bool = True) -> int:
         """Run the ticks.
 
         Parameters
@@ -200,7 +237,7 @@ class ControlLoop:
                 sent = self._wire(command)
                 writing = self.clock() if self.clock is not None else None
                 pressure = self.port.apply(sent, t)
-                if self.clock is not None:
+                if self.clock is not None and start is not None:
                     done = self.clock()
                     lateness = done - (start + t + period)
                 self.world.respond(k, t, sent, pressure, lateness)
@@ -231,7 +268,7 @@ class ControlLoop:
             f"t = {t:.3f} s), longer than the regulator's {self.max_gap_s:g} s watchdog: "
             "it has vented, and the stream stops rather than re-pressurise the rig unannounced")
 
-    def _vent(self):
+    def _vent(self) -> bool:
         """Vent through the port, every signal held meanwhile."""
         global _venting
         _venting = True

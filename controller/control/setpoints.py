@@ -8,15 +8,25 @@ Every stage returns the value it lets through and counts how often it had to
 change one (``limited``). The quantiser never rounds above the ceiling, so
 no command above it is ever produced.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 from ..errors import InvalidSetting
+
+if TYPE_CHECKING:
+    from .datasheet import RegulatorProfile
 
 
 class _Stage:
     limited = 0
 
-    def reset(self):
+    def __call__(self, p: float, t: float) -> float:
+        raise NotImplementedError
+
+    def reset(self) -> None:
         """Forget the past.
 
         The count of changed commands (and a rate limiter's last command) start again.
@@ -44,12 +54,12 @@ class SafetyCeiling(_Stage):
     20000.0
     """
 
-    def __init__(self, max_pa=20e3):
+    def __init__(self, max_pa: float = 20e3) -> None:
         if not (math.isfinite(max_pa) and max_pa > 0):
             raise InvalidSetting(f"safety ceiling {max_pa!r} Pa: must be finite and > 0")
         self.max_pa = float(max_pa)
 
-    def __call__(self, p, t):
+    def __call__(self, p: float, t: float) -> float:
         """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "safety ceiling")
         if p > self.max_pa:
@@ -67,12 +77,12 @@ class DeviceRange(_Stage):
         Pa, finite, min_pa < max_pa.
     """
 
-    def __init__(self, min_pa, max_pa):
+    def __init__(self, min_pa: float, max_pa: float) -> None:
         if not (math.isfinite(min_pa) and math.isfinite(max_pa) and min_pa < max_pa):
             raise InvalidSetting(f"device range [{min_pa!r}, {max_pa!r}] Pa: must be finite, min < max")
         self.min_pa, self.max_pa = float(min_pa), float(max_pa)
 
-    def __call__(self, p, t):
+    def __call__(self, p: float, t: float) -> float:
         """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "device range")
         if p < self.min_pa or p > self.max_pa:
@@ -99,20 +109,20 @@ class RateLimiter(_Stage):
     (0.0, 500.0, 1000.0)
     """
 
-    def __init__(self, rate_pa_s, initial=None):
+    def __init__(self, rate_pa_s: float, initial: float | None = None) -> None:
         if not (math.isfinite(rate_pa_s) and rate_pa_s > 0):
             raise InvalidSetting(f"rate limit {rate_pa_s!r} Pa/s: must be finite and > 0")
         self.rate = float(rate_pa_s)
         self.initial = initial
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the past: the next command is limited from ``initial``."""
         self.limited = 0
-        self._last = self.initial
-        self._t = None
+        self._last: float | None = self.initial
+        self._t: float | None = None
 
-    def __call__(self, p, t):
+    def __call__(self, p: float, t: float) -> float:
         """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "rate limiter")
         if self._last is None:
@@ -138,13 +148,13 @@ class Quantiser(_Stage):
         Pa; a command that rounds above it takes the step below.
     """
 
-    def __init__(self, step_pa, ceiling=math.inf):
+    def __init__(self, step_pa: float, ceiling: float = math.inf) -> None:
         if not (math.isfinite(step_pa) and step_pa > 0):
             raise InvalidSetting(f"resolution {step_pa!r} Pa: must be finite and > 0")
         self.step = float(step_pa)
         self.ceiling = float(ceiling)
 
-    def __call__(self, p, t):
+    def __call__(self, p: float, t: float) -> float:
         """Give the command ``p`` (Pa) at time ``t`` through this stage."""
         _finite(p, "quantiser")
         q = round(p / self.step) * self.step
@@ -173,26 +183,26 @@ class SetpointChain:
     {'SafetyCeiling': 1, 'Quantiser': 1}
     """
 
-    def __init__(self, stages):
+    def __init__(self, stages: Iterable[_Stage]) -> None:
         self.stages = list(stages)
 
-    def __call__(self, p, t):
+    def __call__(self, p: float, t: float) -> float:
         """Give the command ``p`` (Pa) at time ``t`` through every stage in turn."""
         for stage in self.stages:
             p = stage(p, t)
         return p
 
-    def reset(self):
+    def reset(self) -> None:
         """Reset every stage (before a new run)."""
         for stage in self.stages:
             stage.reset()
 
-    def limited(self):
+    def limited(self) -> dict[str, int]:
         """How many commands each stage changed, by the stage's class name."""
         return {type(s).__name__: s.limited for s in self.stages}
 
     @property
-    def ceiling_pa(self):
+    def ceiling_pa(self) -> float:
         """Give the highest command the chain lets through, in Pa.
 
         Pa, the highest command the chain lets through (its ceiling's and its device
@@ -202,7 +212,8 @@ class SetpointChain:
         return min(tops) if tops else math.inf
 
     @classmethod
-    def for_profile(cls, profile, ceiling_pa=20e3, rate_kpa_s=None):
+    def for_profile(cls, profile: RegulatorProfile, ceiling_pa: float = 20e3,
+                    rate_kpa_s: float | None = None) -> SetpointChain:
         """Return the standard chain for a regulator.
 
         The ceiling, the device's range, an optional rate limit and its resolution (never

@@ -12,8 +12,11 @@ Requests: ID, SET:<pa>, GET, VENT. Replies echo SS: 'SS:OK[:VALUE]' or
 'SS:ER:REASON'. CRC-32 detects every error burst up to 32 bits and all but
 2^-32 of random corruption; the decoder resynchronises on the next '$'.
 """
+from __future__ import annotations
+
 import time
 import zlib
+from typing import Protocol
 
 MAX_BODY = 48
 MAX_FRAME = MAX_BODY + 11  # '$' + body + '*' + 8 hex + '\n'
@@ -44,7 +47,7 @@ class Decoder:
     Never raises on input, keeps a bounded buffer, and counts what it had to throw away.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._buf = bytearray()
         self.rejected = 0  # frames dropped: bad checksum, bad layout, too long
 
@@ -112,6 +115,14 @@ def parse(frame):
     return seq, fields[1:]
 
 
+class Transport(Protocol):
+    """Bytes both ways: ``SerialTransport``, or a test's own."""
+
+    def write(self, data: bytes) -> None: ...  # noqa: D102
+
+    def read_available(self, timeout_s: float) -> bytes: ...  # noqa: D102
+
+
 class Codec:
     """Request/response over a transport, with matching, timeouts and retries.
 
@@ -129,7 +140,7 @@ class Codec:
         Tries after the first before the request fails.
     """
 
-    def __init__(self, transport, timeout_s=0.05, retries=2):
+    def __init__(self, transport: Transport, timeout_s: float = 0.05, retries: int = 2) -> None:
         self.transport = transport
         self.timeout_s = float(timeout_s)
         self.retries = int(retries)
@@ -138,7 +149,7 @@ class Codec:
         self.sent = 0
         self.retried = 0
 
-    def request(self, cmd, arg=None):
+    def request(self, cmd: str, arg: str | None = None) -> list[str]:
         """One request and its matching reply.
 
         Parameters

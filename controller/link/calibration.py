@@ -74,7 +74,7 @@ def tare(sensor, mean_counts):
     return {"offset": -sensor.scale * mean_counts, "tared_counts": mean_counts}
 
 
-def span(sensor, mean_counts, mass_kg, sd_counts=0.0):
+def span(sensor, mean_counts, mass_kg: float, sd_counts: float = 0.0):
     """{"scale": N per count, "offset": N}: ``mass_kg`` on the load cell reads its weight.
 
     The zero (the counts of the profile's 0 N) kept at 0 N.
@@ -113,7 +113,7 @@ def span(sensor, mean_counts, mass_kg, sd_counts=0.0):
     return {"scale": scale, "offset": -scale * zero}
 
 
-def height_offset(sensor, mean_counts, height_m):
+def height_offset(sensor, mean_counts, height_m: float):
     """{"offset": m}: the height sensor reads ``height_m`` at ``mean_counts``."""
     if not (math.isfinite(height_m) and height_m >= 0.0):
         raise InvalidSetting(f"height {height_m!r} m: must be finite and >= 0")
@@ -142,7 +142,7 @@ def within_register(sensor, values):
 _HEADER = re.compile(r"^\s*\[([^\]]+)\]")
 
 
-def rewrite(text, changes):
+def rewrite(text: str, changes):
     """Return the profile's text with ``changes`` set, comments kept.
 
     Return the profile's text with ``changes`` ({"inputs.force": {"offset": -0.01}}) set: a

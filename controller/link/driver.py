@@ -10,33 +10,42 @@ base answers with "none"); :class:`K8PDriver` implements it over any codec with
 second protocol (Modbus RTU to an analogue-output module) is a codec or a
 driver of its own plus an entry in controller.link.PROTOCOLS.
 """
+from __future__ import annotations
+
 import math
 import time
+from typing import TYPE_CHECKING
 
+from ..control.datasheet import RegulatorProfile
 from ..errors import GarbledReply, InvalidSetting, NotVented
+
+if TYPE_CHECKING:
+    from .ascii_codec import Codec
+    from .sensors import SensorInput
+    from .transport import SerialTransport
 
 
 class RegulatorDriver:
     """What a control loop needs of a pressure regulator (pressures in Pa)."""
 
-    profile = None  # the controller.control.datasheet.RegulatorProfile it drives
-    sensors = ()  # a rig's sensors on the same device (SensorInput); a bare regulator has none
+    profile: RegulatorProfile | None = None  # the regulator's datasheet figures
+    sensors: tuple = ()  # a rig's sensors on the same device (SensorInput); a bare regulator has none
 
     @property
-    def source(self):
+    def source(self) -> str:
         """What messages name the device by (its profile's path, its port)."""
         return getattr(self, "port", type(self).__name__)
 
     @property
-    def readback_step_pa(self):
-        """Pa, the smallest step the pressure read back moves by."""
-        return self.profile.resolution_pa
+    def readback_step_pa(self) -> float:
+        """Pa, the smallest step the pressure read back moves by (0 without a profile)."""
+        return 0.0 if self.profile is None else self.profile.resolution_pa
 
-    def sensor(self, name):
+    def sensor(self, name: str) -> SensorInput | None:
         """Give the sensor called ``name`` ("height" or "force"), or None if the device has none."""
         return next((s for s in self.sensors if s.name == name), None)
 
-    def read_sensors(self):
+    def read_sensors(self) -> dict[str, float]:
         """Read the rig's sensors: ``{name: value}`` in m or N.
 
         Raises
@@ -49,7 +58,7 @@ class RegulatorDriver:
         """
         raise InvalidSetting(f"{self.source}: this {type(self).__name__} reads no sensors")
 
-    def read_sensor_counts(self, sensor):
+    def read_sensor_counts(self, sensor: SensorInput) -> float:
         """Read the raw number on a sensor's register(s), before its scale and offset.
 
         Parameters
@@ -64,11 +73,11 @@ class RegulatorDriver:
         """
         raise InvalidSetting(f"{self.source}: this {type(self).__name__} reads no sensors")
 
-    def identify(self):
+    def identify(self) -> str:
         """Return a one-line identity string of the device."""
         raise NotImplementedError
 
-    def wire_value(self, pressure_pa):
+    def wire_value(self, pressure_pa: float) -> float:
         """Return the command as the link will carry it, and what a log records.
 
         Parameters
@@ -83,7 +92,7 @@ class RegulatorDriver:
         """
         return float(pressure_pa)
 
-    def set_pressure(self, pressure_pa):
+    def set_pressure(self, pressure_pa: float) -> float:
         """Command a pressure.
 
         Parameters
@@ -105,11 +114,11 @@ class RegulatorDriver:
         """
         raise NotImplementedError
 
-    def read_pressure(self):
+    def read_pressure(self) -> float:
         """Return the output pressure the device reads back, in Pa."""
         raise NotImplementedError
 
-    def vent(self):
+    def vent(self) -> None:
         """Command the safe output (0 Pa) and read it back.
 
         Raises
@@ -125,14 +134,17 @@ class RegulatorDriver:
     VENT_POLL_S = 0.005  # s between readbacks while a vent settles
     VENT_LINK_S = 0.05  # s the link's exchanges may add to a vent's settling
 
-    def _confirm_vented(self, read, what="the output"):
+    def _confirm_vented(self, read, what: str = "the output"):
         """Poll read() (Pa) until it reads as vented.
 
         NotVented if it does not within the regulator's vent time.
         """
-        limit = self.profile.vented_pa
+        profile = self.profile
+        if profile is None:
+            raise InvalidSetting(f"{self.source}: no regulator profile to tell a vent by")
+        limit = profile.vented_pa
         start = time.perf_counter()
-        deadline = start + self.profile.vent_time_s + self.VENT_LINK_S
+        deadline = start + profile.vent_time_s + self.VENT_LINK_S
         while True:
             pressure = read()
             if pressure <= limit:
@@ -143,14 +155,14 @@ class RegulatorDriver:
                                 f"{limit:.6g} Pa of a vented regulator")
             time.sleep(self.VENT_POLL_S)
 
-    def close(self):
+    def close(self) -> None:
         """Release the link (the transport); the driver is unusable after."""
 
     def __enter__(self):
         """Enter the driver's context; leaving it closes the link."""
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc) -> None:
         """Close the link, whatever ended the block (``exc``)."""
         self.close()
 
@@ -168,7 +180,10 @@ class K8PDriver(RegulatorDriver):
         Closed with the driver, if given.
     """
 
-    def __init__(self, codec, profile, transport=None):
+    profile: RegulatorProfile  # (always set: the datasheet figures it drives by)
+
+    def __init__(self, codec: Codec, profile: RegulatorProfile,
+                 transport: SerialTransport | None = None) -> None:
         self.codec = codec
         self.profile = profile
         self.transport = transport  # closed with the driver, if given
@@ -182,14 +197,14 @@ class K8PDriver(RegulatorDriver):
             raise GarbledReply(f"{cmd}: reply value {value!r} is not finite")
         return value
 
-    def identify(self):
+    def identify(self) -> str:
         """Give the bridge's identity line."""
         fields = self.codec.request("ID")
         return ":".join(fields)
 
     WIRE_DECIMALS = 3  # SET:<pa> carries mPa
 
-    def wire_value(self, pressure_pa):
+    def wire_value(self, pressure_pa: float) -> float:
         """Round a command down to the wire's 3 decimals.
 
         Round down to the wire's 3 decimals, so that the value sent is never above the one
@@ -211,7 +226,7 @@ class K8PDriver(RegulatorDriver):
             k -= 1  # the product or the decimal rounded up
         return float(f"{max(k, 0) / scale:.{self.WIRE_DECIMALS}f}")
 
-    def set_pressure(self, pressure_pa):
+    def set_pressure(self, pressure_pa: float) -> float:
         """Command a pressure; the value sent is ``wire_value(pressure_pa)``.
 
         Parameters
@@ -230,16 +245,16 @@ class K8PDriver(RegulatorDriver):
         sent = self.wire_value(pressure_pa)
         return self._value(self.codec.request("SET", f"{sent:.{self.WIRE_DECIMALS}f}"), "SET")
 
-    def read_pressure(self):
+    def read_pressure(self) -> float:
         """Read the output pressure back, in Pa."""
         return self._value(self.codec.request("GET"), "GET")
 
-    def vent(self):
+    def vent(self) -> None:
         """VENT, then GET until the output reads as vented (NotVented if not)."""
         self.codec.request("VENT")
         self._confirm_vented(self.read_pressure)
 
-    def close(self):
+    def close(self) -> None:
         """Close the transport."""
         if self.transport is not None:
             self.transport.close()

@@ -36,7 +36,7 @@ from .modbus_line import open_line
 from .modbus_master import ModbusMaster
 from .modbus_plan import read_blocks
 from .register_map import DeviceProfile, load_profile
-from ..control.datasheet import K8P
+from ..control.datasheet import K8P, RegulatorProfile
 from ..errors import DeviceError, GarbledReply, InvalidSetting, NotVented, SensorFault
 
 
@@ -80,8 +80,10 @@ class ModbusDriver(RegulatorDriver):
         for benchmarks/link.py's baseline).
     """
 
-    def __init__(self, port, device, timeout_s=0.05, retries=2, unit_id=None,
-                 base_profile=K8P, merged=True):
+    profile: RegulatorProfile  # (always set: the module's scaling of the K8P's figures)
+
+    def __init__(self, port, device, timeout_s: float = 0.05, retries: int = 2, unit_id=None,
+                 base_profile=K8P, merged: bool = True) -> None:
         self.device = device if isinstance(device, DeviceProfile) else load_profile(device)
         self.unit = self.device.unit_id if unit_id is None else int(unit_id)
         if not 1 <= self.unit <= 247:
@@ -95,7 +97,7 @@ class ModbusDriver(RegulatorDriver):
         # after every write, and the sensors in it kept for the next tick
         self._blocks = read_blocks(d.inputs(sensors=True), merged)
         self._monitor_block = next((b for b in self._blocks if b.holds("monitor")), None)
-        self._fresh = {}  # sensor registers read with the last monitor read, not yet used
+        self._fresh: dict = {}  # sensor registers read with the last monitor read, not yet used
 
     # ------------------------------------------------------------- requests
     def _read_block(self, block):
@@ -126,7 +128,7 @@ class ModbusDriver(RegulatorDriver):
             return SensorFault(f"{culprit} sensor: {error}")
         return error
 
-    def _write(self, counts):
+    def _write(self, counts) -> None:
         d = self.device
         request = Request.write(self.unit, d.out_function, d.out_register, [counts])
         self.master.transact(request)
@@ -152,7 +154,7 @@ class ModbusDriver(RegulatorDriver):
         return request.registers(self.master.transact(request))[0]
 
     # ------------------------------------------------------------- the regulator
-    def identify(self):
+    def identify(self) -> str:
         """Return the module as the profile names it.
 
         One real exchange (a read of the monitor input, or of the output register) proves
@@ -167,14 +169,14 @@ class ModbusDriver(RegulatorDriver):
         return f"{d.name},unit {self.unit},{self.profile.resolution_pa:.6g} Pa per count," \
                f"{framing}"
 
-    def wire_value(self, pressure_pa):
+    def wire_value(self, pressure_pa: float):
         """Return the pressure of the counts the module will be written.
 
         Rounded down, never above the asked pressure.
         """
         return self.device.pressure_of_output(self.device.counts_for(pressure_pa))
 
-    def set_pressure(self, pressure_pa):
+    def set_pressure(self, pressure_pa: float):
         """Write the command's counts and read the monitor back: the pressure, in Pa."""
         if not (math.isfinite(pressure_pa) and 0.0 <= pressure_pa <= self.profile.full_scale_pa):
             raise InvalidSetting(f"set_pressure({pressure_pa!r} Pa): outside the device range "
@@ -310,7 +312,7 @@ class ModbusDriver(RegulatorDriver):
         return {"late": m.late, "discarded": m.discarded, "garbage_bytes": m.garbage_bytes,
                 "exchanges": m.exchanges}
 
-    def close(self):
+    def close(self) -> None:
         """Close the line."""
         self.line.close()
 

@@ -72,7 +72,7 @@ class SerialLine:
 
     framing = "rtu"
 
-    def __init__(self, url, profile):
+    def __init__(self, url: str, profile) -> None:
         self.url = url
         self.byte_time_s = profile.byte_time_s()
         self.silence_s = silence_s(profile.baud, self.byte_time_s)
@@ -152,7 +152,7 @@ class TcpLine:
     silence_s = 0.0
     byte_time_s = 0.0
 
-    def __init__(self, url, profile=None):
+    def __init__(self, url: str, profile=None) -> None:
         self.url = url
         host, number = host_and_port(url, TCP_SCHEME)
         try:

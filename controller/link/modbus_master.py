@@ -92,13 +92,14 @@ class ModbusMaster:
         timeout (default LATE_S).
     """
 
-    def __init__(self, line, timeout_s, retries, echo=False, late_s=LATE_S):
+    def __init__(self, line, timeout_s: float, retries: int, echo: bool = False,
+                 late_s=LATE_S) -> None:
         self.line = line
         self.framing = line.framing
         self.timeout_s, self.retries = float(timeout_s), int(retries)
         self.echo = bool(echo) and self.framing == "rtu"
         self.late_s = max(float(late_s), self.timeout_s)
-        self.waiting = deque()  # _Sent whose replies may still come, oldest first
+        self.waiting: deque = deque()  # _Sent whose replies may still come, oldest first
         self.buffer = bytearray()
         self._transaction = 0
         # what the line brought that was not an answer (for reports and tests)
@@ -147,7 +148,7 @@ class ModbusMaster:
             return outcome
 
     # ------------------------------------------------------------- sending
-    def _settle(self):
+    def _settle(self) -> None:
         """Before a request goes.
 
         Forget requests past their late window, and sort what has arrived (the drain).
@@ -158,7 +159,7 @@ class ModbusMaster:
             self.waiting.popleft()
         self._sort_received(until=now)
 
-    def _sort_received(self, until):
+    def _sort_received(self, until) -> None:
         """Read what has arrived and give every whole frame to its waiting request.
 
         Read what has arrived (until ``until``), assign every whole frame to its waiting
@@ -331,11 +332,11 @@ class ModbusMaster:
 class _Came:
     """What came back over a request's attempts, for the error that ends it."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.garbled = 0  # bytes that formed no frame
-        self.reasons = []  # why the frames that answered nothing did not answer it
+        self.reasons: list[str] = []  # why the frames that answered nothing did not answer it
 
-    def refused(self, request, frame):
+    def refused(self, request, frame) -> None:
         unit, _, pdu = frame
         self.reasons.append(request.mismatch(unit, pdu) or "an answer to nothing waiting")
 

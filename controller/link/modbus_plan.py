@@ -52,7 +52,7 @@ def read_blocks(inputs, merged: bool = True) -> list:
     """
     if not merged:
         return [ReadBlock(f, r, w, ((name, 0, w),)) for name, f, r, w in inputs]
-    blocks = []
+    blocks: list[ReadBlock] = []
     for name, function, register, width in sorted(inputs, key=lambda x: (x[1], x[2])):
         last = blocks[-1] if blocks else None
         if last is not None and last.function == function \

@@ -82,8 +82,9 @@ class ModelCheck:
         Pa, one count of the monitor input (the read-back's quantisation).
     """
 
-    def __init__(self, controller, period, pressure_tol_pa, force_scale_n, height_scale_m,
-                 pressure_step_pa=0.0):
+    def __init__(self, controller, period: float, pressure_tol_pa: float, force_scale_n: float,
+                 height_scale_m: float,
+                 pressure_step_pa: float = 0.0) -> None:
         self.controller = controller
         self.p_step = float(pressure_step_pa)  # one count of the monitor
         self.window = max(int(math.ceil(MODEL_S / period - 1e-9)), MODEL_READS)
@@ -92,11 +93,11 @@ class ModelCheck:
         self.f_lo, self.f_hi = controller.f_range
         self.h_lo, self.h_hi = controller.query_range
         self._last_pressure = 0.0
-        self.outside = deque(maxlen=self.window)  # ticks outside the band, in a row
-        self.history = deque(maxlen=2 * self.window)  # (force, height, model force, model height)
+        self.outside: deque = deque(maxlen=self.window)  # ticks outside the band, in a row
+        self.history: deque = deque(maxlen=2 * self.window)  # (force, height, model force, model height)
 
     # ------------------------------------------------------------- the model
-    def force_at(self, h, p):
+    def force_at(self, h: float, p):
         """N, the force the model's sheet exerts at height ``h`` and pressure ``p``.
 
         Within the table's forces (the table's ends where ``p`` lies beyond them).
@@ -109,7 +110,7 @@ class ModelCheck:
             return self.f_hi
         return _bisect(lambda f: pressure(h, f) - p, self.f_lo, self.f_hi)
 
-    def height_at(self, p, f):
+    def height_at(self, p, f: float):
         """Give the height, in m, at which the model's sheet exerts ``f`` at ``p``.
 
         m, the height at which the model's sheet exerts force ``f`` at pressure ``p``
@@ -123,7 +124,7 @@ class ModelCheck:
             return self.h_hi
         return _bisect(lambda h: pressure(h, f) - p, self.h_lo, self.h_hi)
 
-    def band(self, h, p, f_model, f_measured):
+    def band(self, h: float, p, f_model, f_measured):
         """N, how far a measured force may lie from the model's."""
         dp = max(self.p_tol, 1.0)
         df_dp = abs(self.force_at(h, p + dp) - self.force_at(h, max(p - dp, 0.0))) / 2.0
@@ -131,7 +132,7 @@ class ModelCheck:
         return MODEL_REL * max(f_model, f_measured) + df_dp + df_dh + NOISE_COUNTS * self.f_count
 
     # ------------------------------------------------------------- a tick
-    def check(self, height, force, pressure):
+    def check(self, height: float, force: float, pressure: float):
         """One tick's height (m) and force (N) with the pressure read back with them (Pa).
 
         SensorFault when the model has disagreed for MODEL_S.
@@ -167,7 +168,7 @@ class ModelCheck:
         df = abs(self.height_at(p, force + self.f_count) - self.height_at(p, force))
         return math.sqrt(self.h_count ** 2 + dp ** 2 + df ** 2)
 
-    def frozen(self, name, values):
+    def frozen(self, name: str, values):
         """Say whether ``values``, all equal, are a frozen reading.
 
         Whether ``values`` (the last window of one sensor's readings, all equal) are a
@@ -216,13 +217,13 @@ class SaturationCheck:
         Pa, one step of command.
     """
 
-    def __init__(self, period, ceiling_pa, resolution_pa):
+    def __init__(self, period: float, ceiling_pa: float, resolution_pa: float) -> None:
         self.ticks = max(int(math.ceil(SATURATED_S / period)), 2)
         self.top, self.step = float(ceiling_pa), max(float(resolution_pa), 1e-9)
-        self.errors = deque(maxlen=self.ticks)
-        self.side = None
+        self.errors: deque = deque(maxlen=self.ticks)
+        self.side: str | None = None
 
-    def check(self, command, target, force):
+    def check(self, command: float, target, force: float):
         """One scored tick of a closed loop.
 
         The command sent, its target and the force measured (N).
@@ -245,7 +246,7 @@ class SaturationCheck:
                 "the regulator")
 
 
-def _bisect(fn, lo, hi, iterations=48):
+def _bisect(fn, lo, hi, iterations: int = 48):
     """Return the root of an increasing fn on [lo, hi] (fn(lo) < 0 < fn(hi))."""
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)

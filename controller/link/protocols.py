@@ -62,7 +62,8 @@ class ProtocolInfo:
 PROTOCOLS: dict[str, Opener] = {}
 
 
-def protocol(name: str, device: str, summary: str, *, options: tuple[str, ...] = (), sensors: bool = False,
+def protocol(name: str, device: str, summary: str, *, options: tuple[str, ...] = (),
+             sensors: bool = False,
              simulator: str) -> Callable[[Opener], Opener]:
     """Register a driver factory in PROTOCOLS under ``name``.
 

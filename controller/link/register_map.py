@@ -24,7 +24,7 @@ import tomllib
 from dataclasses import dataclass
 
 from ..errors import InvalidSetting
-from .sensors import REGISTER_MAX, parse_sensors
+from .sensors import REGISTER_MAX, SensorInput, parse_sensors
 
 _SCHEMA = {
     "module": {"name": str, "unit_id": int, "baud": int, "parity": str, "stopbits": int,
@@ -182,7 +182,7 @@ class DeviceProfile:
         """The pressure of one output count."""
         return self.pressure_of_output(1) - self.pressure_of_output(0)
 
-    def sensor(self, name: str):
+    def sensor(self, name: str) -> SensorInput | None:
         """Return the SensorInput called ``name`` ("height", "force"), or None."""
         return next((s for s in self.sensors if s.name == name), None)
 
@@ -291,7 +291,7 @@ def _check_scalings(o, i, r, check):
     return safe, unit, key, at_zero, full
 
 
-def _check_line(m, check):
+def _check_line(m, check) -> None:
     """Read [module]: the unit id and the serial line's settings."""
     check(1 <= m["unit_id"] <= 247, f"module.unit_id = {m['unit_id']}: 1 to 247")
     check(m["baud"] in BAUDS, f"module.baud = {m['baud']}: one of {BAUDS}")
@@ -329,7 +329,7 @@ def parse_profile(raw: dict, source: str = "device profile") -> DeviceProfile:
     got = _sections(raw, source)
     m, o, i, r = (got[s] for s in ("module", "output", "input", "regulator"))
 
-    def check(ok, what):
+    def check(ok, what: str):
         if not ok:
             raise InvalidSetting(f"{source}: {what}")
     _check_line(m, check)

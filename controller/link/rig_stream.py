@@ -19,12 +19,22 @@ command line exits 1), naming the sensor:
   (RigLimit, ``model_check.SaturationCheck``);
 - a plate outside the table's heights (RigLimit), unless clamping was asked.
 """
+from __future__ import annotations
+
 import math
+import os
 from collections import deque
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol
 
 from ..errors import RigLimit, SensorFault
 from .model_check import ModelCheck, SaturationCheck
-from .stream import STATUS_HZ, StreamWorld, drive, readback_watch
+from .stream import STATUS_HZ, Status, StreamReport, StreamWorld, drive, readback_watch
+
+if TYPE_CHECKING:
+    from ..control.interpolant import ForceController
+    from ..control.law import ControlLaw
+    from .driver import RegulatorDriver
 
 SENSED_COLUMNS = ("t_s", "height_m", "force_n", "force_target_n", "pressure_setpoint_pa",
                   "pressure_readback_pa", "late", "trial", "stage")
@@ -52,14 +62,15 @@ class SensorWatch:
         A closed loop's limits (None: an open loop).
     """
 
-    def __init__(self, force_limit_n, period, model=None, saturation=None):
+    def __init__(self, force_limit_n: float, period: float, model=None, saturation=None) -> None:
         self.limit = float(force_limit_n)
         self.period = float(period)
         self.window = max(int(math.ceil(FROZEN_S / period - 1e-9)), FROZEN_READS)
         self.model, self.saturation = model, saturation
-        self.values = {}
+        self.values: dict = {}
 
-    def check(self, readings, pressure=None, command=None, target=None):
+    def check(self, readings, pressure: float | None = None, command: float | None = None,
+              target=None):
         """One tick's ``readings`` ({name: value}, m and N).
 
         The pressure read back with them (Pa; None before the first command), the last
@@ -92,6 +103,15 @@ class SensorWatch:
                               f"({self.window * self.period:.3g} s) {why}")
 
 
+class Schedule(Protocol):
+    """A stream's targets over its ticks (SteadySchedule, a scene's)."""
+
+    ticks: int
+    targets: tuple[float, ...]
+
+    def at(self, k: int) -> tuple[int, int, str]: ...  # noqa: D102
+
+
 class SteadySchedule:
     """One force target for ``ticks`` ticks, every tick scored.
 
@@ -103,10 +123,10 @@ class SteadySchedule:
         Ticks of the stream.
     """
 
-    def __init__(self, force_n, ticks):
+    def __init__(self, force_n: float, ticks: int) -> None:
         self.targets, self.ticks = (float(force_n),), int(ticks)
 
-    def at(self, k):
+    def at(self, k: int) -> tuple[int, int, str]:
         """(target index, trial, stage) of tick ``k``.
 
         Trial 0 is not scored (the closed loop sees no force there).
@@ -120,18 +140,18 @@ class SensedWorld(StreamWorld):
     columns = SENSED_COLUMNS
     kinds = {"late": bool, "trial": int, "stage": str}
 
-    def __init__(self, driver, controller, schedule, watch, n, clamp, status=None,
-                 status_every=1, readback=None):
+    def __init__(self, driver, controller, schedule, watch, n: int, clamp, status=None,
+                 status_every: float = 1, readback=None) -> None:
         super().__init__(None, math.nan, n, status, status_every, readback)
         self.driver, self.schedule, self.sensors = driver, schedule, watch
         self.h_lo, self.h_hi = controller.query_range
         self.clamp = clamp
-        self._last = None  # the last command sent
-        self._readback = None  # the pressure read back with the last readings
+        self._last: float | None = None  # the last command sent
+        self._readback: float | None = None  # the pressure read back with the last readings
         self._scored = None  # the last tick's target, where a closed loop scored it
-        self._tick = None
+        self._tick: tuple = ()  # (h, f, target, trial, stage) of the tick observed
 
-    def observe(self, k, t):
+    def observe(self, k: int, t: float):
         """Read the rig's sensors for tick ``k`` at time ``t``: the height the law commands at."""
         readings = self.driver.read_sensors()
         self.sensors.check(readings, self._readback, self._last, self._scored)
@@ -144,7 +164,7 @@ class SensedWorld(StreamWorld):
         self._tick = (h, f, target, trial, stage)
         return min(max(h, self.h_lo), self.h_hi), (f if trial else math.nan)
 
-    def respond(self, k, t, command, pressure, lateness):
+    def respond(self, k: int, t: float, command: float, pressure: float, lateness: float) -> None:
         """Log tick ``k`` at ``t``.
 
         ``command`` sent, ``pressure`` read back and the tick's ``lateness``.
@@ -157,7 +177,7 @@ class SensedWorld(StreamWorld):
                       lateness > 0.0, trial, stage))
 
 
-def write_empty_sensed_log(path):
+def write_empty_sensed_log(path) -> None:
     """Write a rig's log of no ticks, with its columns.
 
     Return a rig's log of no ticks, with its columns (a stream on a rig that stopped before its
@@ -166,9 +186,13 @@ def write_empty_sensed_log(path):
     SensedWorld.write_empty(path)
 
 
-def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path=None,
-                      force_limit_n=None, clamp=False, vent_at_end=True, clock=None,
-                      max_gap_s=None, status=None, closed_loop=False, ceiling_pa=None):
+def run_sensed_stream(driver: RegulatorDriver, controller: ForceController, law: ControlLaw,
+                      schedule: Schedule, rate_hz: float = 100.0,
+                      log_path: str | os.PathLike | None = None,
+                      force_limit_n: float | None = None, clamp: bool = False,
+                      vent_at_end: bool = True, clock: Callable[[], float] | None = None,
+                      max_gap_s: float | None = None, status: Status | None = None,
+                      closed_loop: bool = False, ceiling_pa: float | None = None) -> StreamReport:
     """Stream on a rig.
 
     Each tick reads the sensors, then commands ``law`` at the measured height (and, on scored
@@ -212,16 +236,20 @@ def run_sensed_stream(driver, controller, law, schedule, rate_hz=100.0, log_path
     StreamReport
     """
     import time
-    missing = [name for name in ("height", "force") if driver.sensor(name) is None]
-    if missing:
-        from ..errors import InvalidSetting
+    from ..errors import InvalidSetting
+    height, force = driver.sensor("height"), driver.sensor("force")
+    if height is None or force is None:
         raise InvalidSetting(f"{driver.source}: streaming on a rig needs "
-                             f"[inputs.{missing[0]}] in the device profile")
+                             f"[inputs.{'height' if height is None else 'force'}] in the "
+                             "device profile")
+    profile = driver.profile
+    if profile is None:
+        raise InvalidSetting(f"{driver.source}: streaming on a rig needs the regulator's "
+                             "profile (its read-back tolerance and range)")
     limit = controller.f_range[1] if force_limit_n is None else force_limit_n
-    period, profile = 1.0 / rate_hz, driver.profile
-    model = ModelCheck(controller, period, profile.readback_tolerance_pa,
-                       driver.sensor("force").scale, driver.sensor("height").scale,
-                       driver.readback_step_pa)
+    period = 1.0 / rate_hz
+    model = ModelCheck(controller, period, profile.readback_tolerance_pa, force.scale,
+                       height.scale, driver.readback_step_pa)
     saturation = SaturationCheck(period, profile.full_scale_pa if ceiling_pa is None
                                  else ceiling_pa, profile.resolution_pa) if closed_loop else None
     watch = SensorWatch(limit, period, model, saturation)

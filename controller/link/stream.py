@@ -1,9 +1,15 @@
 """Streaming setpoints at a fixed control rate, with logging and fault handling."""
+from __future__ import annotations
+
 import math
+import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 import pandas as pd
 import serial
 
@@ -13,6 +19,13 @@ from ..errors import (InvalidSetting, ProtocolError, ReadbackFault, Stalled,  # 
                       StreamAborted, StreamStopped, Terminated)
 from ..control.law import OpenLoop
 from ..control.loop import SPIN_S, ControlLoop, DriverPort  # noqa: F401
+
+if TYPE_CHECKING:
+    from ..control.interpolant import ForceController
+    from ..control.setpoints import SetpointChain
+    from .driver import RegulatorDriver
+
+Status = Callable[[float, float, float, float, int], None]  # t, height, setpoint, readback, late
 
 LOG_COLUMNS = ("t_s", "height_m", "force_target_n", "pressure_setpoint_pa",
                "pressure_readback_pa", "late")
@@ -33,7 +46,7 @@ class HeightSource:
         m, >= 0, one per time.
     """
 
-    def __init__(self, t_s, height_m):
+    def __init__(self, t_s: ArrayLike, height_m: ArrayLike) -> None:
         t = np.asarray(t_s, dtype=float)
         h = np.asarray(height_m, dtype=float)
         if t.ndim != 1 or t.size < 2 or t.shape != h.shape:
@@ -47,12 +60,12 @@ class HeightSource:
         self.t, self.h = t, h
         self.duration = float(t[-1])
 
-    def __call__(self, t):
+    def __call__(self, t: float):
         """Give the height (m) at time ``t`` (s), linear between the samples."""
         return float(np.interp(t, self.t, self.h))
 
     @classmethod
-    def from_csv(cls, path):
+    def from_csv(cls, path: str | os.PathLike) -> HeightSource:
         """Return the trajectory of a CSV file with columns ``t_s`` and ``height_mm``.
 
         Return the trajectory of a CSV file ``path`` with columns ``t_s`` and ``height_mm``
@@ -108,12 +121,12 @@ class StreamReport:
     rate_hz: float
     max_lateness_s: float
     limited: dict = field(default_factory=dict)
-    log: pd.DataFrame = None
+    log: pd.DataFrame | None = None
     skipped: int = 0  # ticks not sent because their time had gone by (counted in late)
-    link: dict = None  # what the link discarded (ModbusDriver.link_counts), where it counts
+    link: dict | None = None  # what the link discarded (ModbusDriver.link_counts), where it counts
 
     @property
-    def late_fraction(self):
+    def late_fraction(self) -> float:
         """The fraction of ticks that were late (0 for no ticks)."""
         return self.late / self.ticks if self.ticks else 0.0
 
@@ -121,9 +134,10 @@ class StreamReport:
 class ReadbackWatch:
     """A regulator that does not do what it is told.
 
-    The pressure read back further than ``tolerance_pa`` from the command, as a first-order
-    output with the regulator's time constant follows it, for longer than ``settle_s`` raises
-    ReadbackFault (the stream vents and stops).
+    The pressure read back further than ``tolerance_pa`` outside the band from a first-order
+    output with the regulator's time constant (the slowest response the datasheet allows) to
+    the command itself, for longer than ``settle_s``, raises ReadbackFault (the stream vents
+    and stops).
 
     Parameters
     ----------
@@ -137,20 +151,24 @@ class ReadbackWatch:
         s, the regulator's first-order response time (0: it follows at once).
     """
 
-    def __init__(self, tolerance_pa, settle_s, time_constant_s=0.0):
+    def __init__(self, tolerance_pa: float, settle_s: float, time_constant_s: float = 0.0) -> None:
         self.tolerance, self.settle = float(tolerance_pa), float(settle_s)
         self.tau = float(time_constant_s)
         self._followed = 0.0  # Pa, the command as the output follows it (vented: 0)
-        self._t = None
-        self._since = None  # when the readback left the band
+        self._t: float | None = None
+        self._since: float | None = None  # when the readback left the band
 
-    def check(self, t, command, pressure):
+    def check(self, t: float, command: float, pressure: float):
         """One tick at ``t`` (s): ``command`` sent, ``pressure`` read back (Pa)."""
         dt = 0.0 if self._t is None else max(t - self._t, 0.0)
         self._t = t
         follow = 1.0 if self.tau <= 0.0 else -math.expm1(-dt / self.tau)
         self._followed += follow * (command - self._followed)
-        if abs(pressure - self._followed) <= self.tolerance:
+        # A regulator faster than its datasheet's first order (an ideal one reads
+        # the command at once) is not a fault: the band runs from the slow
+        # response to the command itself, widened by the tolerance.
+        low, high = sorted((self._followed, command))
+        if max(low - pressure, pressure - high) <= self.tolerance:
             self._since = None
             return
         if self._since is None:
@@ -171,10 +189,11 @@ class StreamWorld:
     ``kinds`` (float unless named), observes its own way and logs through ``_record``.
     """
 
-    columns = LOG_COLUMNS
-    kinds = {"late": bool}
+    columns: tuple[str, ...] = LOG_COLUMNS
+    kinds: dict[str, type] = {"late": bool}
 
-    def __init__(self, heights, force_n, n, status=None, status_every=1, watch=None):
+    def __init__(self, heights, force_n: float, n: int, status=None, status_every: float = 1,
+                 watch=None) -> None:
         self.heights, self.force_n = heights, force_n
         self.watch = watch
         self.status, self.status_every = status, max(int(status_every), 1)
@@ -186,12 +205,12 @@ class StreamWorld:
         self.worst = 0.0
         self._h = 0.0
 
-    def observe(self, k, t):
+    def observe(self, k: int, t: float):
         """Give the trajectory's height for tick ``k`` at time ``t``."""
         self._h = self.heights(t)
         return self._h, math.nan
 
-    def respond(self, k, t, command, pressure, lateness):
+    def respond(self, k: int, t: float, command: float, pressure: float, lateness: float) -> None:
         """Log tick ``k`` at ``t``.
 
         ``command`` sent, ``pressure`` read back and the tick's ``lateness``.
@@ -199,7 +218,7 @@ class StreamWorld:
         self._record(t, self._h, command, pressure, lateness,
                      (t, self._h, self.force_n, command, pressure, lateness > 0.0))
 
-    def _record(self, t, h, command, pressure, lateness, row):
+    def _record(self, t, h, command, pressure, lateness, row) -> None:
         """One tick sent.
 
         Its row (the columns' values) logged, its lateness counted, the status line and the
@@ -213,11 +232,12 @@ class StreamWorld:
         if self.status is not None and self.n % self.status_every == 0:
             self.status(t, h, command, pressure, self.late)
         if self.watch is not None:
-            # the read-back's own time (a late tick's output had longer to follow)
-            self.watch.check(t + lateness if math.isfinite(lateness) else t, command, pressure)
+            # a late tick's output had longer to follow (an early one no less than t)
+            late = lateness if math.isfinite(lateness) and lateness > 0.0 else 0.0
+            self.watch.check(t + late, command, pressure)
 
     @classmethod
-    def write_empty(cls, path):
+    def write_empty(cls, path) -> None:
         """Return a log of this kind of stream with no ticks, its columns and types."""
         empty = cls.__new__(cls)
         StreamWorld.__init__(empty, None, math.nan, 0)
@@ -235,13 +255,16 @@ class StreamWorld:
         return frame
 
 
-def write_empty_log(path):
+def write_empty_log(path) -> None:
     """Return a log of no ticks, with the log's columns (a stream that stopped before its first tick)."""
     StreamWorld.write_empty(path)
 
 
-def run_stream(driver, controller, chain, heights, force_n, rate_hz=100.0, log_path=None,
-               vent_at_end=True, clock=time.perf_counter, max_gap_s=None, status=None):
+def run_stream(driver: RegulatorDriver, controller: ForceController, chain: SetpointChain,
+               heights: HeightSource, force_n: float, rate_hz: float = 100.0,
+               log_path: str | os.PathLike | None = None, vent_at_end: bool = True,
+               clock: Callable[[], float] = time.perf_counter, max_gap_s: float | None = None,
+               status: Status | None = None) -> StreamReport:
     """Stream the table's pressure for a height trajectory to a driver.
 
     Stream p0 = controller.pressure(h(t), F) through the setpoint chain to the driver at
@@ -304,8 +327,9 @@ def readback_watch(driver):
         profile.readback_tolerance_pa, profile.settling_time_s, profile.response_time_s)
 
 
-def drive(driver, law, world, n, rate_hz, log_path, vent_at_end=True, clock=time.perf_counter,
-          max_gap_s=None):
+def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: bool = True,
+          clock=time.perf_counter,
+          max_gap_s: float | None = None):
     """Run ``n`` ticks of ``law`` on ``driver`` at ``rate_hz``.
 
     ``world`` observing and logging (``n``, ``late``, ``worst``, ``log(path)``): the one way a
@@ -318,7 +342,7 @@ def drive(driver, law, world, n, rate_hz, log_path, vent_at_end=True, clock=time
     loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS,
                        max_gap_s=max_gap_s)
 
-    def done():
+    def done() -> str:
         vent = "vented the regulator" if loop.vented else \
             f"could not vent ({loop.vent_error})" if loop.vent_error else "could not vent"
         return f"{vent}; {world.n} ticks logged"

@@ -18,7 +18,7 @@ IN_USE = ("in use by another program (another stream?): a regulator takes comman
           "one controller at a time")
 
 
-def port_in_use(url):
+def port_in_use(url: str) -> bool:
     """Return True if the device path ``url`` is locked by another process.
 
     Return True if the device path url is locked by another process (the flock that pyserial's
@@ -58,7 +58,7 @@ class SerialTransport:
         The port cannot be opened.
     """
 
-    def __init__(self, url, baudrate=115200):
+    def __init__(self, url: str, baudrate: int = 115200) -> None:
         self.url = url
         # a device path is locked for this process alone (flock), as the Modbus line
         # locks its ports: two controllers on one regulator would interleave
@@ -72,14 +72,14 @@ class SerialTransport:
                 raise PortVanished(f"cannot open port {url!r}: {IN_USE}") from None
             raise PortVanished(f"cannot open port {url!r}: {exc}") from None
 
-    def write(self, data):
+    def write(self, data: bytes) -> None:
         """Write the bytes ``data``; PortVanished if the port has gone."""
         try:
             self.port.write(data)
         except (serial.SerialException, OSError) as exc:
             raise PortVanished(f"port {self.url!r} vanished while writing: {exc}") from None
 
-    def read_available(self, timeout_s):
+    def read_available(self, timeout_s: float) -> bytes:
         """Return the bytes that arrive within ``timeout_s``.
 
         Bytes that arrive within timeout_s (s; returns as soon as any do, b"" if none);
@@ -97,7 +97,7 @@ class SerialTransport:
             # "device reports readiness to read but returned no data"
             raise PortVanished(f"port {self.url!r} vanished while reading: {exc}") from None
 
-    def close(self):
+    def close(self) -> None:
         """Close the port (closing a vanished one is not an error)."""
         try:
             self.port.close()
@@ -108,6 +108,6 @@ class SerialTransport:
         """Enter the transport's context; leaving it closes the port."""
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc) -> None:
         """Close the port, whatever ended the block (``exc``)."""
         self.close()

@@ -16,16 +16,17 @@ link.
 """
 import math
 import zlib
+from typing import ClassVar
 
 import numpy as np
 
 
-def effect_seed(seed, name):
+def effect_seed(seed, name: str):
     """Give one effect's seed: the scene's ``seed`` and the effect's ``name`` together."""
     return [int(seed), zlib.crc32(name.encode())]
 
 
-def effect_rng(seed, name):
+def effect_rng(seed, name: str):
     """Give the random generator of one effect (only ever made for named effects).
 
     Parameters
@@ -66,15 +67,15 @@ UNIT_MAX = {"Pa": 100e3, "s": 60.0, "m": 0.02, "N": 20.0, "-": 10.0, "Hz": 1e3,
 class Effect:
     """Base of the effects: parameters with their defaults, units and notes, and the stage."""
 
-    params = {}  # name -> (default, unit, note)
-    positive = ()  # parameters that must be > 0 (not only >= 0)
-    stage = None
-    profile_field = None  # regulator effects: (profile field, parameter)
-    replaces = ()  # effects it takes the place of (not to be named with it)
-    in_process_only = None  # why it cannot act behind a pseudo-terminal's regulator, if so
+    params: ClassVar[dict[str, tuple]] = {}  # name -> (default, unit, note)
+    positive: ClassVar[tuple[str, ...]] = ()  # parameters that must be > 0 (not only >= 0)
+    stage: ClassVar[str | None] = None
+    profile_field: ClassVar[tuple[str, str] | None] = None  # regulator: (profile field, parameter)
+    replaces: ClassVar[tuple[str, ...]] = ()  # effects it takes the place of (not named with it)
+    in_process_only: ClassVar[str | None] = None  # why it cannot act behind a pty's regulator
 
     @classmethod
-    def check(cls, name, given, error):
+    def check(cls, name: str, given, error):
         """Give an effect's parameters, defaults filled in.
 
         ``name``'s parameters from ``given``; a bad one raises ``error`` naming it.
@@ -148,7 +149,7 @@ class Resolution(Effect):
     stage = "command"
 
     @staticmethod
-    def chain_stage(params, ceiling_pa):
+    def chain_stage(params, ceiling_pa: float):
         """Give the setpoint-chain stage of ``params`` below ``ceiling_pa``."""
         from ..control.setpoints import Quantiser
         return Quantiser(params["step_pa"], ceiling=ceiling_pa)
@@ -162,10 +163,10 @@ class SupplyNoise(Effect):
               "ripple_hz": (2.0, "Hz", "assumed, compressor cycling")}
     positive = ("ripple_hz",)
 
-    def __init__(self, p, rng):
+    def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
 
-    def __call__(self, t):
+    def __call__(self, t: float):
         """Give the supply's deviation (Pa) at time ``t``."""
         ripple = self.p["ripple_pa"] * math.sin(2 * math.pi * self.p["ripple_hz"] * t)
         return ripple + self.rng.normal(0.0, self.p["sigma_pa"])
@@ -179,7 +180,7 @@ class SerialLatency(Effect):
                        "simulated there")
     params = {"mean_s": (0.002, "s", "assumed"), "jitter_s": (0.001, "s", "assumed")}
 
-    def __init__(self, p, rng):
+    def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
 
     def __call__(self):
@@ -194,7 +195,7 @@ class PositionNoise(Effect):
     params = {"sigma_m": (0.1e-3, "m", "assumed: of the order of an Aurora's 0.5 mm RMS, "
                                          "filtered")}
 
-    def __init__(self, p, rng):
+    def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
 
     def __call__(self):
@@ -208,7 +209,7 @@ class ForceNoise(Effect):
     stage = "force_sensor"
     params = {"sigma_n": (0.02, "N", "assumed")}
 
-    def __init__(self, p, rng):
+    def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
 
     def __call__(self):
@@ -273,7 +274,7 @@ class PneumaticsEffect(Effect):
                 "proportional_band_kpa", "temperature_k")
 
     @classmethod
-    def check(cls, name, given, error):
+    def check(cls, name: str, given, error):
         """Give an effect's parameters, checked as a plant.
 
         ``name``'s parameters from ``given``; a bad one raises ``error`` naming it.
@@ -287,7 +288,7 @@ class PneumaticsEffect(Effect):
         return out
 
 
-EFFECTS = {
+EFFECTS: dict[str, type[Effect]] = {
     "pneumatics": PneumaticsEffect,
     "lag": Lag, "dead_band": DeadBand, "hysteresis": Hysteresis,
     "repeatability": Repeatability, "resolution": Resolution,

@@ -9,11 +9,11 @@ from membrane import NoEquilibriumError, SlidingFriction
 class FrictionlessPlant:
     """The membrane as it is: force_for, warm-started from the last tick."""
 
-    def __init__(self, membrane):
+    def __init__(self, membrane) -> None:
         self.membrane = membrane
         self.guess = None
 
-    def force(self, h, p):
+    def force(self, h: float, p):
         """Give the force (N) the sheet exerts at height ``h`` (m) under pressure ``p`` (Pa)."""
         eq = self.membrane.force_for(h, p, guess=self.guess)
         self.guess = eq if eq.in_contact else None
@@ -31,11 +31,11 @@ class PlateHeightPlant:
     TOL = 1e-12  # m
     ITERATIONS = 30
 
-    def __init__(self, membrane):
+    def __init__(self, membrane) -> None:
         self.inner = FrictionlessPlant(membrane)
         self.offset = 0.0
 
-    def force(self, h_plate, p):
+    def force(self, h_plate: float, p):
         """Give the force (N) with the plate at ``h_plate`` (m) under pressure ``p`` (Pa)."""
         h = h_plate + self.offset
         for _ in range(self.ITERATIONS):
@@ -58,18 +58,18 @@ class FrictionPlant:
     reversal the force passes linearly from the old branch to the new over stick_m of travel.
     """
 
-    def __init__(self, membrane, mu, stick_m):
+    def __init__(self, membrane, mu, stick_m: float) -> None:
         self.stick_m = stick_m
         self.branches = {s: FrictionlessPlant(membrane.with_contact(SlidingFriction(mu, name)))
                          for s, name in ((1, "outward"), (-1, "inward"))}
         self.frictionless = FrictionlessPlant(membrane)
         self.sense = 1
-        self.old_sense = None
-        self.h_prev = None
-        self.h_reversal = None
+        self.old_sense: int | None = None
+        self.h_prev: float | None = None
+        self.h_reversal: float | None = None
         self.stuck = 0  # ticks on which a branch had no full-slip state
 
-    def branch_force(self, sense, h, p):
+    def branch_force(self, sense, h: float, p):
         """Give the force (N) on the full-slip branch ``sense`` at ``h`` (m) and ``p`` (Pa)."""
         try:
             return self.branches[sense].force(h, p)
@@ -78,7 +78,7 @@ class FrictionPlant:
             self.branches[sense].guess = None
             return self.frictionless.force(h, p)
 
-    def force(self, h, p):
+    def force(self, h: float, p):
         """Give the force (N) at ``h`` (m) and ``p`` (Pa), following the sense of sliding."""
         if self.h_prev is not None and h != self.h_prev:
             sense = 1 if h > self.h_prev else -1

@@ -132,10 +132,10 @@ class SubstepBudget(ValueError):
 class RigidVolume:
     """A chamber of fixed volume (the checks' closed forms)."""
 
-    def __init__(self, volume_m3):
+    def __init__(self, volume_m3: float) -> None:
         self.v = float(volume_m3)
 
-    def __call__(self, p_gauge, h=None):
+    def __call__(self, p_gauge: float, h: float | None = None):
         """(V, dV/dp, dV/dh) at gauge pressure ``p_gauge``."""
         return self.v, 0.0, 0.0
 
@@ -156,7 +156,7 @@ class Pneumatics:
     # kinks (the valve off its stop, the laminar switch) make the error second order
     # there; 80 keeps the mass balance within 1e-6 (20: 9e-6, 40: 2e-6)
 
-    def __init__(self, parameters, volume):
+    def __init__(self, parameters, volume) -> None:
         self.par = parameters.check()
         self.volume = volume
         self.cs = parameters.supply_conductance_dm3_s_bar * 1e-3 / 1e5  # m^3/(s Pa)
@@ -168,9 +168,9 @@ class Pneumatics:
         self.mass_out = 0.0  # kg that left to the atmosphere
         self.peak_flow = 0.0  # kg/s, the largest |q_m| seen
         self.substeps = 0  # RK4 substeps taken
-        self.max_substeps = None  # past this many, SubstepBudget (None: no limit)
+        self.max_substeps: int | None = None  # past this many, SubstepBudget (None: no limit)
 
-    def flows(self, p, p_set):
+    def flows(self, p, p_set: float):
         """Give the mass flows in from the supply and out to the atmosphere.
 
         (kg/s in from the supply, kg/s out to the atmosphere) at gauge pressure ``p`` with
@@ -199,7 +199,7 @@ class Pneumatics:
         dp = n * (R_AIR * T * (q_in - q_out) - P * dv_dh * dh_dt) / (V + n * P * dv_dp)
         return dp, q_in, q_out
 
-    def local_time_constant(self, p, p_set, h=None, rate=None):
+    def local_time_constant(self, p, p_set: float, h: float | None = None, rate=None):
         """s, the chamber's response to its valve here.
 
         Its capacity over the flow's slope in pressure (a step's resolution scale). rate:
@@ -211,7 +211,8 @@ class Pneumatics:
         slope = abs(b - a) / dp
         return 1.0 / slope if slope > 0.0 else math.inf
 
-    def advance(self, p_set, dt, h=None, dh_dt=0.0, fast=False):
+    def advance(self, p_set: float, dt: float, h: float | None = None, dh_dt: float = 0.0,
+                fast: bool = False):
         """Integrate ``dt`` seconds toward the setpoint ``p_set``.
 
         Integrate ``dt`` s toward setpoint ``p_set`` (Pa gauge) with the plate at ``h``
@@ -277,17 +278,17 @@ class Pneumatics:
         self.mass_out += dt * (o1 + 2 * o2 + 2 * o3 + o4) / 6.0
         self.peak_flow = max(self.peak_flow, i1, o1, i4, o4)
 
-    def gas_mass(self, h=None):
+    def gas_mass(self, h: float | None = None):
         """Kg of air in the chamber now (at its temperature)."""
         v, _, _ = self.volume(self.p, h)
         return (self.p + P_ATM) * (self.dead + v) / (R_AIR * self.par.temperature_k)
 
-    def capacity(self, p, h=None):
+    def capacity(self, p, h: float | None = None):
         """m^3, the chamber's capacity at gauge pressure ``p``: V + n P dV/dp."""
         v, dv_dp, _ = self.volume(p, h)
         return self.dead + v + self.par.polytropic_index * (p + P_ATM) * dv_dp
 
-    def time_constant(self, p_op, h=None, side="fill"):
+    def time_constant(self, p_op, h: float | None = None, side: str = "fill"):
         """s, the first-order time constant of small steps about gauge pressure ``p_op``.
 
         The chamber's capacity (V + n P dV/dp) over n R T times the valve's flow gain, the
@@ -329,7 +330,8 @@ class MembraneVolume:
         Grid nodes.
     """
 
-    def __init__(self, membrane, p_max_pa, height_m=None, force_n=None, nodes=161):
+    def __init__(self, membrane, p_max_pa: float, height_m: float | None = None,
+                 force_n: float | None = None, nodes: int = 161) -> None:
         import numpy as np
         from scipy.interpolate import CubicSpline
         self.p = np.linspace(0.0, float(p_max_pa), int(nodes))
@@ -350,7 +352,7 @@ class MembraneVolume:
             return 0.0  # the plate still holds the sheet flat
         return membrane.solve(p, force_n).volume
 
-    def __call__(self, p_gauge, h=None):
+    def __call__(self, p_gauge: float, h: float | None = None):
         """Give the membrane's volume (m^3) at gauge pressure ``p_gauge``, free or at ``h``."""
         p = min(max(p_gauge, 0.0), self.p[-1])
         if p < self.lift:  # the free plate not yet lifted: the sheet lies flat
@@ -378,7 +380,8 @@ class MembraneVolumeMap:
         Grid nodes.
     """
 
-    def __init__(self, membrane, p_max_pa, h_lo, h_hi, nodes_p=41, nodes_h=21):
+    def __init__(self, membrane, p_max_pa: float, h_lo, h_hi, nodes_p: int = 41,
+                 nodes_h: int = 21) -> None:
         import numpy as np
         from scipy.interpolate import RectBivariateSpline
         self.p = np.linspace(0.0, float(p_max_pa), int(nodes_p))
@@ -388,7 +391,7 @@ class MembraneVolumeMap:
                       for p in self.p])
         self.spline = RectBivariateSpline(self.p, self.h, v)
 
-    def __call__(self, p_gauge, h):
+    def __call__(self, p_gauge: float, h: float):
         """Give the membrane's volume (m^3) at ``p_gauge`` with the plate at ``h``."""
         p = min(max(p_gauge, self.p[0]), self.p[-1])
         h = min(max(h, self.h[0]), self.h[-1])

@@ -76,7 +76,7 @@ def _finite(value):
     return float(value) if math.isfinite(value) else None
 
 
-def rise_time(t, y, target=None):
+def rise_time(t: float, y, target=None):
     """S from 10 % to 90 % of the way from y[0] to ``target`` (default y[-1]; either sense).
 
     Each crossing interpolated between its samples; None for no change, or if the 90 % is never
@@ -99,7 +99,7 @@ def rise_time(t, y, target=None):
     return crossing(0.9) - crossing(0.1)
 
 
-def settle_time(t, y, band, target=None):
+def settle_time(t: np.ndarray, y: np.ndarray, band: float, target: float | None = None):
     """S until y stays within ``band`` of the step of ``target`` (default y[-1]).
 
     None if the last sample is outside (not settled).
@@ -115,8 +115,9 @@ def settle_time(t, y, band, target=None):
     return float(t[last + 1]) if last + 1 < len(t) else None
 
 
-def step_response(membrane, parameters, p_from, p_to, height_m=None, force_n=None,
-                  band=0.02, samples_per_tau=50, max_taus=400, volume=None):
+def step_response(membrane, parameters, p_from: float, p_to: float, height_m: float | None = None,
+                  force_n: float | None = None,
+                  band: float = 0.02, samples_per_tau: int = 50, max_taus: int = 400, volume=None):
     """Return a pressure step's response through the pneumatic plant.
 
     Return the step from gauge pressure ``p_from`` to ``p_to`` (Pa) with the plate held at
@@ -196,7 +197,7 @@ def _gas(plant, p, h):
     return (p + P_ATM) * (plant.dead + v) / (R_AIR * plant.par.temperature_k)
 
 
-def force_rise_s(membrane, parameters, height_m, force_n):
+def force_rise_s(membrane, parameters, height_m: float, force_n: float):
     """Give the 10-90 % rise time of the force for a touch-to-hold step.
 
     s, the 10-90 % rise of the force when the setpoint steps from the pressure at which the

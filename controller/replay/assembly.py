@@ -187,7 +187,8 @@ def operating_height(fc, h_pts):
     return min(max(0.5 * (float(min(h_pts)) + float(max(h_pts))), lo), hi)
 
 
-def closed_loop_gains(fc, height_m, force_n, lag_s, period_s, kp=None, ki=None):
+def closed_loop_gains(fc, height_m: float, force_n: float, lag_s: float, period_s: float,
+                      kp: float | None = None, ki: float | None = None):
     """(kp Pa/N, ki Pa/(N s)).
 
     Those given, the others derived at the operating point from the table's slope, the
@@ -200,7 +201,7 @@ def closed_loop_gains(fc, height_m, force_n, lag_s, period_s, kp=None, ki=None):
     return kp, ki
 
 
-def scene_law(scene, feed, fc, chain, force_n, profile, h_pts, period):
+def scene_law(scene, feed, fc, chain, force_n: float, profile, h_pts, period: float):
     """Return the scene's control law for one target.
 
     Open loop, or closed loop with the scene's gains or ones derived at the operating point
@@ -214,7 +215,7 @@ def scene_law(scene, feed, fc, chain, force_n, profile, h_pts, period):
     return ClosedLoop(feed, chain, force_n, kp, ki, c.force_filter_hz)
 
 
-def scene_pneumatics(scene, volume, fc, force_n, h_pts, profile, reg_effects):
+def scene_pneumatics(scene, volume, fc, force_n: float, h_pts, profile, reg_effects):
     """Return the pneumatic plant of the scene and the profile for the default gains.
 
     Return (a fresh Pneumatics plant of effects.pneumatics into ``volume``, the membrane's over

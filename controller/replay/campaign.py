@@ -47,7 +47,7 @@ class Run:
     and what the campaign's runs share (its base scene's and table's hashes).
     """
 
-    def __init__(self, values, seed, material=None, sample=None, context=""):
+    def __init__(self, values, seed, material=None, sample=None, context: str = "") -> None:
         self.values, self.seed, self.material, self.sample = dict(values), int(seed), \
             material, sample
         self.context = context
@@ -102,7 +102,8 @@ class Campaign:
         The controller's table where the scene names none.
     """
 
-    def __init__(self, text, source="campaign", find=None, read_fit=None, table=None):
+    def __init__(self, text: str, source: str = "campaign", find=None, read_fit=None,
+                 table=None) -> None:
         raw = self._parse(text, source)
         self.source = source
         self.folder = os.path.dirname(os.path.abspath(source)) if source != "campaign" \
@@ -126,7 +127,7 @@ class Campaign:
                              f"above the {MAX_RUNS} a campaign may hold")
         self.base_seed = self.base.get("run", {}).get("seed", 0)
         self.default_table, self.find = table, find  # the table where the scene names none
-        self._tables = {}  # a grid point's table: path, and its contents' hash
+        self._tables: dict = {}  # a grid point's table: path, and its contents' hash
         self.refused = None  # draws refused, where materials are drawn from a fit
         self.materials = self._draws(given, read_fit)
         self.runs = self._runs()
@@ -265,7 +266,7 @@ class Campaign:
             raise SceneError(f"{self.source}: the scene with {values or 'no change'}: {exc}") \
                 from None
 
-    def _check_every_point(self):
+    def _check_every_point(self) -> None:
         seen = set()
         for run in self.runs:
             point = json.dumps(run.values, sort_keys=True)
@@ -289,7 +290,7 @@ class Campaign:
                 "runs": digest([r.to_json() for r in self.runs])}
 
 
-def read_limited_text(path, what):
+def read_limited_text(path, what: str):
     """Return a small text file's contents; SceneError naming it."""
     from membrane.io import TEXT_LIMIT, read_limited
     data = read_limited(path, TEXT_LIMIT, SceneError, what)
@@ -319,7 +320,7 @@ def _read_fit(path):
         raise SceneError(f"{path}: not fit --json's output: {exc}") from None
 
 
-def draw_materials(fit, n, rng, where="the fit"):
+def draw_materials(fit, n: int, rng, where: str = "the fit"):
     """(n material specs, draws refused).
 
     A multivariate normal about fit --json's parameters with its covariance; a draw the law
@@ -338,7 +339,8 @@ def draw_materials(fit, n, rng, where="the fit"):
     if cov.shape != (len(keys), len(keys)) or not np.isfinite(cov).all():
         raise SceneError(f"{where}: covariance must be a finite {len(keys)} x {len(keys)} "
                          "matrix in the parameters' order")
-    specs, refused = [], 0
+    specs: list = []
+    refused = 0
     for _ in range(MAX_DRAW_FACTOR * n):
         if len(specs) == n:
             break
@@ -356,7 +358,7 @@ def draw_materials(fit, n, rng, where="the fit"):
     return specs, refused
 
 
-def figure_name(target):
+def figure_name(target) -> str:
     """Return the column suffix of a target: ``1.0N``."""
     return f"{float(target)!r}N"
 

@@ -46,7 +46,7 @@ class Rig:
         A fault to inject.
     """
 
-    def __init__(self, scene, device, profile, fault=None):
+    def __init__(self, scene, device, profile, fault=None) -> None:
         self.device, self.profile = device, profile
         self.timeline = SceneTimeline(scene)
         self.fault = fault
@@ -60,7 +60,7 @@ class Rig:
         self.supply_noise = effects.supply
         self.start = None  # the clock at the first setpoint: the stage starts then
 
-    def restart(self):
+    def restart(self) -> None:
         """Back to the start.
 
         The stage waits for the next first setpoint (and an injected fault times itself
@@ -69,12 +69,12 @@ class Rig:
         self.start = None
         self._frozen = None
 
-    def started(self):
+    def started(self) -> None:
         """Note a setpoint (called at each): the first starts the stage."""
         if self.start is None:
             self.start = self.device.clock()
 
-    def height(self, now):
+    def height(self, now: float):
         """m, the stage's plate height at ``now``.
 
         The trajectory's start until the first setpoint, then the scene's run on its
@@ -84,7 +84,7 @@ class Rig:
             return float(self.timeline.h_pts[0])
         return self.timeline.height(now - self.start)
 
-    def force(self, now):
+    def force(self, now: float):
         """N, the force the sheet exerts on the plate at ``now``."""
         from membrane import MembraneError
         p = self.device.get()
@@ -96,7 +96,7 @@ class Rig:
             force = 0.0
         return force
 
-    def faulty(self, sensor, now):
+    def faulty(self, sensor, now: float):
         """Return the injected fault's kind if it acts on ``sensor`` at ``now``, else None."""
         f = self.fault
         if f is None or f.sensor != sensor.name or self.start is None \
@@ -131,7 +131,7 @@ class Rig:
             self._frozen = counts  # the last reading before the fault, kept
         return counts
 
-    def prepare(self, log):
+    def prepare(self, log) -> None:
         """Solve the membrane once, before the module answers anything.
 
         On a fresh install that compiles the model's kernels (tens of seconds), which
@@ -166,7 +166,7 @@ class SensorFaultPlan:
         s, from the first setpoint.
     """
 
-    def __init__(self, spec, after_s):
+    def __init__(self, spec: str, after_s: float) -> None:
         from ..errors import InvalidSetting
         from ..link.sensors import SENSORS
         sensor, _, kind = str(spec).partition(":")

@@ -11,9 +11,13 @@ interpolant), gives the force exerted; the force sensor reads it.
 Time is simulated in-process (deterministic, as fast as the plant solves)
 and real over the pseudo-terminal (the simulator keeps wall-clock time).
 """
+from __future__ import annotations
+
 import math
 import os
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -35,6 +39,11 @@ from ..plant.friction import FrictionlessPlant
 from .summary import summarise
 from .timeline import stage_of as _stage, trajectory  # noqa: F401 (re-exported)
 
+if TYPE_CHECKING:
+    from membrane import Membrane
+
+    from .scene import Scene
+
 COLUMNS = ("t_s", "trial", "stage", "height_m", "height_measured_m", "pressure_setpoint_pa",
            "pressure_pa", "force_target_n", "force_exerted_n", "force_measured_n")
 
@@ -49,12 +58,12 @@ class ReplayWorld:
     drawn, solved or logged there.
     """
 
-    def __init__(self, membrane, fc, effects, t_pts, h_pts, ticks, force_n, rows, plant=None,
-                 on_tick=None, on_height=None):
+    def __init__(self, membrane, fc, effects, t_pts, h_pts, ticks, force_n: float, rows, plant=None,
+                 on_tick=None, on_height=None) -> None:
         self.membrane = membrane
         self.on_tick = on_tick  # called once a tick (a progress bar's update)
         self.on_height = on_height  # called with the plate's height and speed each tick
-        self._h_prev = None
+        self._h_prev: tuple[float, float] | None = None
         self.t_pts, self.h_pts = t_pts, h_pts
         self.ticks, self.force_n, self.rows = ticks, force_n, rows
         self.h_lo, self.h_hi = fc.query_range  # the heights the controller takes
@@ -63,9 +72,9 @@ class ReplayWorld:
         self.supply_noise = effects.supply
         self.plant = FrictionlessPlant(membrane) if plant is None else plant
         self.force_measured = math.nan  # nothing measured before the first logged tick
-        self._tick = None
+        self._tick: tuple | None = None
 
-    def observe(self, k, t):
+    def observe(self, k: int, t: float):
         """Give the height the controller sees for tick ``k`` at time ``t``."""
         if self.ticks[k] is None:
             self._tick = None
@@ -83,7 +92,7 @@ class ReplayWorld:
         self._tick = (trial, tl, h, h_meas)
         return h_meas, self.force_measured
 
-    def respond(self, k, t, command, p, lateness):
+    def respond(self, k: int, t: float, command: float, p, lateness: float) -> None:
         """Apply tick ``k`` at ``t``: the plant's force at the pressure ``p`` reached, logged."""
         if self.on_tick is not None:
             self.on_tick()
@@ -117,7 +126,9 @@ def _tick_times(scene, period, n_tick):
     return times, ticks
 
 
-def run_replay(scene, log=print, table=None, progress=False, plant=None):
+def run_replay(scene: Scene, log: Callable[[str], object] = print,
+               table: str | os.PathLike | None = None, progress: bool | None = False,
+               plant: Membrane | None = None) -> tuple[pd.DataFrame, dict]:
     """Replay a scene.
 
     The controller, the simulated regulator and sensors and the membrane model as the plant,
@@ -162,7 +173,7 @@ def run_replay(scene, log=print, table=None, progress=False, plant=None):
     period = scene.run.period_s
     n_tick = int(math.floor(t_pts[-1] / period + 1e-9)) + 1
     times, ticks = _tick_times(scene, period, n_tick)
-    rows = {c: [] for c in COLUMNS}
+    rows: dict[str, list] = {c: [] for c in COLUMNS}
     control = {}  # per target: the law and its gains
     from membrane.progress import bar as progress_bar
     ticked = progress_bar(len(times) * len(scene.targets), "tick", progress)
@@ -186,7 +197,7 @@ def run_replay(scene, log=print, table=None, progress=False, plant=None):
                     scene, volume, fc, F, h_pts, profile, reg_effects)
                 model.plate_height = float(h_pts[0])
 
-                def follow(h, speed, model=model):
+                def follow(h: float, speed, model=model) -> None:
                     model.plate_height, model.plate_speed = h, speed
                 world.on_height = follow
             law = scene_law(scene, feed, fc, chain, F, law_profile, h_pts, period)
@@ -226,12 +237,12 @@ class ReplayStopped(KeyboardInterrupt):
     there are none).
     """
 
-    def __init__(self, frame, summary, terminated):
+    def __init__(self, frame, summary, terminated) -> None:
         super().__init__("replay stopped")
         self.frame, self.summary, self.terminated = frame, summary, terminated
 
 
-def write_outputs(frame, summary, out_dir):
+def write_outputs(frame, summary, out_dir) -> None:
     """Return the run's data.
 
     Timeseries.parquet and summary.json in out_dir (written whole or not at all; the command

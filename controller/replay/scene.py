@@ -33,6 +33,7 @@ import re
 import tomllib
 import types
 import warnings
+from typing import Any
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -190,9 +191,10 @@ class Scene:
 
 def as_tables(scene: Scene) -> dict:
     """Return the scene as plain tables (each section a dict), as TOML has them."""
-    out = {name: {k: v for k, v in dataclasses.asdict(getattr(scene, name)).items()
-                  if v is not None}
-           for name in ("run", "membrane", "trajectory", "control")}
+    out: dict[str, Any] = {
+        name: {k: v for k, v in dataclasses.asdict(getattr(scene, name)).items()
+               if v is not None}
+        for name in ("run", "membrane", "trajectory", "control")}
     out["targets"] = {"force_n": list(scene.targets)}
     out["effects"] = {name: dict(params) for name, params in scene.effects.items()}
     if scene.source is not None:

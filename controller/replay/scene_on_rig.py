@@ -25,11 +25,11 @@ class SceneSchedule:
         From :func:`load_scene`.
     """
 
-    def __init__(self, scene):
+    def __init__(self, scene) -> None:
         self.timeline = SceneTimeline(scene)
         self.targets, self.ticks = self.timeline.targets, self.timeline.ticks
 
-    def at(self, k):
+    def at(self, k: int):
         """(target index, trial, stage) of tick ``k``; trial 0 while settling."""
         target, trial, _ = self.timeline.tick(k)
         return target, trial, self.timeline.stage(k)
@@ -46,17 +46,17 @@ class PerTarget:
         Which tick belongs to which target.
     """
 
-    def __init__(self, laws, timeline):
+    def __init__(self, laws, timeline) -> None:
         self.laws, self.timeline = laws, timeline
         self.chain = laws[0].chain
 
-    def command(self, t, height_m, force_measured_n=float("nan")):
+    def command(self, t: float, height_m: float, force_measured_n=float("nan")):
         """Return the command of the law whose target tick ``t`` (s) belongs to."""
         k = int(round(t / self.timeline.period))
         law = self.laws[min(k // self.timeline.per_target, len(self.laws) - 1)]
         return law.command(t, height_m, force_measured_n)
 
-    def reset(self):
+    def reset(self) -> None:
         """Start again from the first target: every law's integrator and filter, and the chain."""
         for law in self.laws:
             law.reset()
@@ -66,7 +66,7 @@ class PerTarget:
         return self.chain.limited()
 
 
-def scene_over_wire(scene, mode=None, kp=None, ki=None):
+def scene_over_wire(scene, mode=None, kp: float | None = None, ki: float | None = None):
     """Return the scene as a stream takes it.
 
     A copy with the control mode and gains given (None: the scene's), and the regulator profile
@@ -79,7 +79,7 @@ def scene_over_wire(scene, mode=None, kp=None, ki=None):
     return scene, profile
 
 
-def check_scene_table(scene, controller):
+def check_scene_table(scene, controller) -> None:
     """Return the scene's targets and trajectory inside the table (SceneError otherwise).
 
     As a replay checks them.

@@ -59,7 +59,7 @@ def summarise(frame, scene, control=None):
 HYSTERESIS_BINS = 50  # height bins over the overlap of the two stages
 
 
-def _hysteresis(g, column="force_measured_n"):
+def _hysteresis(g, column: str = "force_measured_n"):
     """Largest gap between the unloading and the loading force at equal displacement.
 
     The mean measured force of each stage in HYSTERESIS_BINS height bins (so that sensor noise

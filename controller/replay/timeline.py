@@ -24,12 +24,12 @@ def trajectory(scene):
     return t, h
 
 
-def stage_of(t_pts, h_pts, t):
+def stage_of(t_pts, h_pts, t: float):
     """Give the stage of a trial at time ``t``: unloading, loading or hold.
 
     "unloading" (the plate rising), "loading" (falling) or "hold" at time ``t`` within a trial.
     """
-    k = min(max(np.searchsorted(t_pts, t, side="right") - 1, 0), len(t_pts) - 2)
+    k = min(max(int(np.searchsorted(t_pts, t, side="right")) - 1, 0), len(t_pts) - 2)
     dh = h_pts[k + 1] - h_pts[k]
     return "unloading" if dh > 0 else ("loading" if dh < 0 else "hold")
 
@@ -52,7 +52,7 @@ class SceneTimeline:
         Ticks of the whole run.
     """
 
-    def __init__(self, scene):
+    def __init__(self, scene) -> None:
         self.t_pts, self.h_pts = trajectory(scene)
         self.period = scene.run.period_s
         self.trials = scene.run.trials
@@ -68,7 +68,7 @@ class SceneTimeline:
         """s, the whole run."""
         return self.ticks * self.period
 
-    def tick(self, k):
+    def tick(self, k: int):
         """(target index, trial, time within the trial s) of tick ``k``.
 
         Trial 0 while the target settles.
@@ -79,7 +79,7 @@ class SceneTimeline:
         trial, i = divmod(j - self.n_settle, self.n_trial)
         return target, trial + 1, i * self.period
 
-    def height(self, t):
+    def height(self, t: float):
         """m, the stage's plate height ``t`` s into the run.
 
         The start while a target settles, the trajectory in its trials, its end after the
@@ -96,7 +96,7 @@ class SceneTimeline:
         local = tl + (t - k * self.period)
         return float(np.interp(local, self.t_pts, self.h_pts))
 
-    def stage(self, k):
+    def stage(self, k: int):
         """Return the stage of tick ``k`` ("settle" while a target settles)."""
         _, trial, tl = self.tick(k)
         return "settle" if trial == 0 else stage_of(self.t_pts, self.h_pts, tl)

@@ -67,11 +67,11 @@ class DesignResult:
     candidate with its grid estimate and reason; evaluated: how many.
     """
 
-    best: dict
+    best: dict | None
     feasible: pd.DataFrame
     table: pd.DataFrame
     evaluated: int
-    nearest_miss: dict = None
+    nearest_miss: dict | None = None
     inputs: dict = field(default_factory=dict)
 
 
@@ -87,7 +87,8 @@ class DesignGrid:
     on a reference sheet, used for all).
     """
 
-    def __init__(self, material, h_range, f_range, n_h=None, n_f=None, progress=False):
+    def __init__(self, material, h_range, f_range, n_h=None, n_f=None,
+                 progress: bool | None = False) -> None:
         self.ref = Membrane(0.015, 0.002, material)
         top = h_range[1] * 1.02
         lo_f, hi_f = math.log(f_range[0] / 1.05), math.log(f_range[1] * 1.05)
@@ -110,7 +111,7 @@ class DesignGrid:
         self.P[np.isnan(P)] = np.nan
         self.L[np.isnan(L)] = np.nan
 
-    def _row(self, i, lf, fs, r0, ps, P, L):
+    def _row(self, i, lf, fs, r0, ps, P, L) -> None:
         """One load's row of the grid, up the heights until out of reach."""
         force = math.exp(lf) * fs
         eq = None
@@ -124,7 +125,7 @@ class DesignGrid:
             except MembraneError:
                 break  # out of reach from here up: NaN on
 
-    def __call__(self, H, f, grids=None):
+    def __call__(self, H, f: float, grids=None):
         """(P_path, Lambda) at arrays of (H, f), bilinear in (H, log f).
 
         NaN outside or beyond reach. grids: other arrays of the same grid.
@@ -139,11 +140,11 @@ class DesignGrid:
         return out
 
 
-_GRIDS = {}  # (material, H and f bounds) -> DesignGrid: a budget or limit changes no node
+_GRIDS: dict = {}  # (material, H and f bounds) -> DesignGrid: a budget or limit changes no node
 _GRIDS_MAX = 16
 
 
-def design_grid(material, h_range, f_range, progress=False):
+def design_grid(material, h_range, f_range, progress: bool | None = False):
     """Return a DesignGrid covering the ranges (made once per material and ranges).
 
     Return a DesignGrid covering the ranges, made once per material and ranges in a process (a
@@ -173,7 +174,7 @@ def _check_range(name, rng, unit):
     return float(lo), float(hi)
 
 
-def material_stretch_limit(material, max_stretch):
+def material_stretch_limit(material, max_stretch: float):
     """Return the design's stretch limit.
 
     The given one, or a Gent sheet's locking (equibiaxial) if that is lower.
@@ -209,9 +210,10 @@ def _candidates(name, lo, hi, anchor, per_decade):
     return np.array(merged)
 
 
-def design(force, stroke, p_max, material=None, radius_range=DEFAULT_RADIUS_RANGE,
+def design(force: float, stroke: float, p_max: float, material=None,
+           radius_range=DEFAULT_RADIUS_RANGE,
            thickness_range=DEFAULT_THICKNESS_RANGE, max_stretch=DEFAULT_MAX_STRETCH,
-           contact=None, radii=None, thicknesses=None, progress=False):
+           contact=None, radii=None, thicknesses=None, progress: bool | None = False):
     """Return the smallest membrane that lifts a load by a stroke within a pressure budget.
 
     Return the smallest-radius membrane (ties: the thinner) that lifts force (N) by at least
@@ -282,7 +284,8 @@ def _classify(rr, tt, p_need, p_min, stretch, p_max, limit):
                          "max_stretch": stretch.ravel(), "reason": reason.ravel()})
 
 
-def confirm(radius, thickness, material, force, stroke, p_max, limit, rising=False):
+def confirm(radius: float, thickness: float, material, force: float, stroke: float, p_max: float,
+            limit, rising: bool = False):
     """Return a direct solve of one design: (pressure Pa on the path, largest stretch, p_min, reason).
 
     The path's pressure: the largest of five states up to the stroke (where p(h0) turns, the
@@ -312,9 +315,9 @@ def _record(radius, thickness, p, p_min, stretch):
             "p_min_kpa": p_min * 1e-3, "max_stretch": stretch}
 
 
-def _choose(table, force, stroke, p_max, limit, material, progress=False):
+def _choose(table, force, stroke, p_max, limit, material, progress: bool | None = False):
     from ..progress import bar
-    feasible_rows = []
+    feasible_rows: list = []
     candidates = table[table.reason == "feasible"]
     with bar(len(candidates), "design", progress, desc="confirming") as confirmed:
         for row in candidates.itertuples():
@@ -328,7 +331,7 @@ def _choose(table, force, stroke, p_max, limit, material, progress=False):
     return DesignResult(best, feasible, table, 0)
 
 
-def _confirm_row(row, table, force, stroke, p_max, limit, material, feasible_rows):
+def _confirm_row(row, table, force, stroke, p_max, limit, material, feasible_rows) -> None:
     """Return a grid candidate confirmed by a direct solve.
 
     Into feasible_rows, or its row of the table corrected (the grid was optimistic there).

@@ -34,7 +34,7 @@ from ..materials.law import i1_excess
 
 HOMOGENEOUS = ("uniaxial", "equibiaxial", "planar")
 KINDS = HOMOGENEOUS + ("inflation",)
-COLUMNS = {k: ("stretch", "stress_pa") for k in HOMOGENEOUS}
+COLUMNS: dict[str, tuple[str, ...]] = {k: ("stretch", "stress_pa") for k in HOMOGENEOUS}
 COLUMNS["inflation"] = ("pressure_pa", "force_n", "height_m")
 WEIGHTINGS = ("relative", "absolute")
 RELATIVE_FLOOR = 0.01  # of a data set's largest |value|: the relative weighting's floor
@@ -76,7 +76,7 @@ class FitResult:
 
 
 # --------------------------------------------------------------- data
-def check_data(kind, frame, source="data"):
+def check_data(kind: str, frame, source: str = "data"):
     """Return the data set's columns as float arrays, checked.
 
     One InvalidInputError naming the file and the offending value otherwise.
@@ -114,7 +114,7 @@ def check_data(kind, frame, source="data"):
     return out
 
 
-def read_data(kind, path):
+def read_data(kind: str, path):
     """Return a data set from a CSV file (columns as in COLUMNS[kind])."""
     import io
     import os
@@ -131,7 +131,7 @@ def read_data(kind, path):
     return check_data(kind, frame, f"--{kind} {str(path)!r}")
 
 
-def homogeneous_stretches(kind, stretch):
+def homogeneous_stretches(kind: str, stretch):
     """(l1, l2) of a homogeneous test at stretch l."""
     if kind == "uniaxial":
         return stretch, stretch ** -0.5
@@ -140,7 +140,7 @@ def homogeneous_stretches(kind, stretch):
     return stretch, np.ones_like(stretch)
 
 
-def nominal_stress(material, kind, stretch):
+def nominal_stress(material, kind: str, stretch):
     """Return the law's nominal stress (Pa) of a homogeneous test at stretch l."""
     l1, l2 = homogeneous_stretches(kind, np.asarray(stretch, float))
     return material.modulus * np.asarray(material.reduced_energy(l1, l2)[1], float)
@@ -154,7 +154,7 @@ def _i1_excess(kind, stretch):
 class _Model:
     """The residuals of every data set for a parameter vector."""
 
-    def __init__(self, data, weighting, geometry):
+    def __init__(self, data, weighting, geometry) -> None:
         self.data = data
         self.weighting = weighting
         self.geometry = geometry
@@ -166,7 +166,7 @@ class _Model:
             scales.append(np.maximum(np.abs(y), floor) if weighting == "relative"
                           else np.ones_like(y))
         self.scale = np.concatenate(scales)
-        self._guesses = {}
+        self._guesses: dict = {}
         # the points with an equilibrium at some constants the fit tried
         self.ever_solved = np.zeros(self.observed.shape, dtype=bool)
 
@@ -174,7 +174,7 @@ class _Model:
     def _observed(kind, d):
         return d["pressure_pa"] if kind == "inflation" else d["stress_pa"]
 
-    def predict(self, material, kind, d):
+    def predict(self, material, kind: str, d):
         if kind != "inflation":
             return nominal_stress(material, kind, d["stretch"])
         return self._inflation(material, d)
@@ -234,8 +234,9 @@ def _neo_hookean_c1(data, geometry):
     return 8045.0 * float(np.median(model.observed[ok] / predicted[ok]))
 
 
-def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=None,
-        progress=False):
+def fit(law, data, weighting: str = "relative", max_stretch: float | None = None, terms: int = 2,
+        geometry=None,
+        progress: bool | None = False):
     """Fit law (one of membrane.materials.law_names()) to data.
 
     A list of (kind, arrays) pairs as check_data returns them. max_stretch: use homogeneous
@@ -303,7 +304,7 @@ def fit(law, data, weighting="relative", max_stretch=None, terms=2, geometry=Non
     stderr = np.sqrt(np.diag(covariance))
     warnings += _parameter_warnings(spec, sol.x, stderr, x_scale)
     warnings += _stability_warnings(material, data)
-    curves = {}
+    curves: dict = {}
     offset = 0
     for kind, d in data:
         n = len(next(iter(d.values())))

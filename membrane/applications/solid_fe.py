@@ -108,7 +108,7 @@ def _solid_material(fem, material):
     return material.solid_form(fem, tm)
 
 
-def radial_elements(radius, thickness, through):
+def radial_elements(radius: float, thickness: float, through):
     """Square elements (through-thickness size) up to MAX_RADIAL_ELEMENTS."""
     return int(min(MAX_RADIAL_ELEMENTS, max(8, round(radius / thickness * through))))
 
@@ -116,7 +116,7 @@ def radial_elements(radius, thickness, through):
 class _Model:
     """The meshed sheet, its items and boundaries; one field, solved in place."""
 
-    def __init__(self, fem, membrane, through, radial):
+    def __init__(self, fem, membrane, through, radial) -> None:
         self.fem = fem
         r0, h = membrane.radius * 1e3, membrane.thickness * 1e3
         self.r0, self.h = r0, h
@@ -159,7 +159,7 @@ class _Model:
     def _values(self):
         return [f.values.copy() for f in self.field.fields]
 
-    def _restore(self, values):
+    def _restore(self, values) -> None:
         for f, v in zip(self.field.fields, values):
             f.values[...] = v
 
@@ -177,7 +177,7 @@ class _Model:
         if not res.success or not np.all(np.isfinite(self.field[0].values)):
             raise SolverError("no convergence")
 
-    def go(self, plate_mm, pressure_mpa):
+    def go(self, plate_mm: float, pressure_mpa):
         """Move to (plate, pressure) from the current state.
 
         Subdividing the step where Newton fails; SolverError if it cannot.
@@ -224,7 +224,7 @@ class _Model:
         return max(0.0, float(np.max(z)) - (self.h + self.plate_mm))
 
 
-def _ramp(model, plate_mm, pressure_mpa):
+def _ramp(model, plate_mm, pressure_mpa) -> None:
     """Ramp the pressure with the plate held.
 
     Small first steps, where the flat sheet is soft and the first Newton steps are longest.
@@ -280,8 +280,9 @@ def _plate_root(model, force, guess_mm):
     raise SolverError("the solid model's plate search did not converge")
 
 
-def solve_solid(membrane, pressure, force, elements_through_thickness=8, plate_guess=None,
-                radial=None, progress=False):
+def solve_solid(membrane, pressure: float, force: float, elements_through_thickness: int = 8,
+                plate_guess=None,
+                radial=None, progress: bool | None = False):
     """Return the solid model's state at pressure (Pa) under force (N) on a frictionless plate.
 
     plate_guess (m): where the plate starts (default: the membrane model's plate height).
@@ -321,7 +322,8 @@ def solve_solid(membrane, pressure, force, elements_through_thickness=8, plate_g
                       pole_thickness=model.pole_thickness_mm() * 1e-3)
 
 
-def crosscheck(membrane, pressure, force, elements_through_thickness=8, progress=False):
+def crosscheck(membrane, pressure: float, force: float, elements_through_thickness: int = 8,
+               progress: bool | None = False):
     """Return the state by membrane theory and by the solid model on two meshes.
 
     Return the state by membrane theory and by the solid model on two meshes (n and n/2 through

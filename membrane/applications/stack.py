@@ -52,7 +52,7 @@ class Stack:
         One for all stages (default: the Ecoflex membrane) or one per stage.
     """
 
-    def __init__(self, loads, membranes=None):
+    def __init__(self, loads, membranes=None) -> None:
         loads = [float(f) for f in loads]
         if not loads:
             raise InvalidInputError("a stack needs at least one stage")
@@ -79,7 +79,7 @@ class Stack:
         """Pressure at which the first stage (the lightest load) lifts, Pa."""
         return min(m.p_min(f) for m, f in zip(self.membranes, self.loads))
 
-    def solve(self, pressure):
+    def solve(self, pressure: float):
         """Every stage at one pressure (Pa): a StackState, stages from the top."""
         stages = tuple(m.solve(pressure, f) for m, f in zip(self.membranes, self.loads))
         return StackState(float(pressure), stages)

@@ -16,7 +16,7 @@ import os
 import tempfile
 
 MARKER = "membrane-kernels.sha256"
-_CHECKED = []
+_CHECKED: list[bool] = []
 
 
 def sources_hash():

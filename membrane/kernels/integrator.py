@@ -78,9 +78,9 @@ def _integrate_any(problem, x0, x1, y, n, params, n_params, mat, n_mat, rtol, at
 
 
 ANY = "any"  # the key of the plain array's integrator
-WRAPPERS = {parameters: _wrapper(parameters) for _, parameters, _ in LAWS}  # one a law
+WRAPPERS: dict = {parameters: _wrapper(parameters) for _, parameters, _ in LAWS}  # one a law
 WRAPPERS[ANY] = _integrate_any
-_COMPILED = {}  # parameter type -> its compiled C function
+_COMPILED: dict = {}  # parameter type -> its compiled C function
 
 
 def symbol(law):
@@ -146,4 +146,4 @@ def _integrate_law(typingctx, problem, x0, x1, y, params, mat, rtol, atol, out_x
     return signature, codegen
 
 
-integrate_law = integrate if config.DISABLE_JIT else intrinsic(_integrate_law)
+integrate_law = integrate if config.DISABLE_JIT else intrinsic(_integrate_law)  # type: ignore[attr-defined]  # (numba's config is dynamic)

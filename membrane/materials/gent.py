@@ -3,12 +3,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
 from ..errors import InvalidInputError
 from ..kernels.materials import GENT, GENT_LOCK_MARGIN, GentParameters
-from .law import (MODULUS_MIN, MPA, FitSpace, Material, i1_excess, i1_excess_derivatives,
+from .law import (Stretches, MODULUS_MIN, MPA, FitSpace, Material, i1_excess, i1_excess_derivatives,
+
                   modulus, register)
 
 JM_MAX = 1e6  # the fit's upper bound of jm: far past any elastomer's locking
@@ -93,7 +96,8 @@ class Gent(Material):
         """Give the law of a table's metadata ``meta``."""
         return cls(meta["mu_pa"], meta["jm"])
 
-    def reduced_energy(self, l1, l2):
+    def reduced_energy(self, l1: Stretches,
+                       l2: Stretches) -> tuple[Stretches, Stretches, Stretches]:
         """W = W / (mu/2) = -jm ln(1 - X/jm), X = I1 - 3, and its derivatives.
 
         Within GENT_LOCK_MARGIN of the locking, w continues as the kernels'
@@ -126,7 +130,7 @@ class Gent(Material):
                         start=lambda c1: [2.0 * c1, max(50.0, 2.0 * jm_min)],
                         build=lambda v: cls(v[0], v[1]), dimensionless=frozenset({"jm"}))
 
-    def solid_form(self, fem, tm):
+    def solid_form(self, fem: ModuleType, tm: ModuleType) -> tuple[Any, float]:
         """Give felupe's form of the law for ``fem`` with ``tm`` (tensortrax)."""
         def energy(C, mu, jm):
             i1 = tm.linalg.det(C) ** (-1.0 / 3.0) * tm.trace(C)  # (0.29 moved det to linalg)

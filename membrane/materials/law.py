@@ -43,11 +43,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, ClassVar
+from types import ModuleType
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
 from ..errors import InvalidInputError
+
+Stretches = float | np.ndarray  # one stretch or an array of them (the energies are elementwise)
 
 ECOFLEX_00_50_C1 = 8045.0  # Pa, the source paper's Ecoflex 00-50 fit
 ECOFLEX_00_50_C2 = 5015.0  # Pa
@@ -81,7 +84,7 @@ class FitSpace:
     bound_hints: dict = field(default_factory=dict)
 
 
-def check_modulus(name, value, allow_zero):
+def check_modulus(name: str, value, allow_zero):
     """Refuse a modulus ``value`` that is not finite and > 0 (>= 0 with ``allow_zero``)."""
     ok = math.isfinite(value) and (value >= 0.0 if allow_zero else value > 0.0)
     if not ok:
@@ -89,7 +92,7 @@ def check_modulus(name, value, allow_zero):
         raise InvalidInputError(f"{name} = {value!r} Pa: must be finite and {bound}")
 
 
-def modulus(name, value):
+def modulus(name: str, value):
     """Value as a float, checked finite and > 0 (a modulus in Pa)."""
     value = float(value)
     check_modulus(name, value, allow_zero=False)
@@ -104,12 +107,12 @@ def take(params, law, keys):
     return [params.pop(k) for k in keys]
 
 
-def i1_excess(l1, l2):
+def i1_excess(l1: Stretches, l2: Stretches) -> Stretches:
     """I1 - 3 of the incompressible state (l1, l2, 1 / (l1 l2))."""
     return l1 ** 2 + l2 ** 2 + 1.0 / (l1 ** 2 * l2 ** 2) - 3.0
 
 
-def i1_excess_derivatives(l1, l2):
+def i1_excess_derivatives(l1: Stretches, l2: Stretches) -> tuple[Stretches, Stretches]:
     """Give I1 - 3 and its derivatives in ``l1`` and ``l2``."""
     return 2 * l1 - 2 / (l1 ** 3 * l2 ** 2), 2 * l2 - 2 / (l2 ** 3 * l1 ** 2)
 
@@ -119,8 +122,15 @@ class Material:
 
     name: ClassVar[str] = ""
     spec_keys: ClassVar[tuple] = ()  # the spec's keys, in order (moduli in Pa)
-    dimensionless_labels: ClassVar[dict] = {}  # display names of the dimensionless parameters
-    limit_stretch = None  # no finite limit (Gent overrides)
+    @property
+    def dimensionless_labels(self) -> dict:
+        """Give the display names of the dimensionless parameters, by key."""
+        return {}
+
+    @property
+    def limit_stretch(self) -> float | None:
+        """Give the equibiaxial stretch from which the law no longer holds (None: no limit)."""
+        return None
 
     def parameters(self) -> tuple:
         """Return the kernels' parameters.
@@ -221,7 +231,8 @@ class Material:
         """
         return cls(*take(params, cls.name, cls.spec_keys))
 
-    def reduced_energy(self, l1, l2):
+    def reduced_energy(self, l1: Stretches,
+                       l2: Stretches) -> tuple[Stretches, Stretches, Stretches]:
         """Return the strain energy in units of the modulus, in plain numpy.
 
         From the energy alone (for oracles, fitting and tests, not the kernels).
@@ -238,7 +249,7 @@ class Material:
         """
         raise NotImplementedError
 
-    def strain_energy(self, l1, l2):
+    def strain_energy(self, l1: Stretches, l2: Stretches) -> Stretches:
         """Return the strain energy W in Pa (J/m^3 of reference volume).
 
         Parameters
@@ -274,7 +285,7 @@ class Material:
         """
         raise NotImplementedError
 
-    def solid_form(self, fem, tm):
+    def solid_form(self, fem: ModuleType, tm: ModuleType) -> tuple[Any, float]:
         """Return the law as a felupe material, for the solid FE cross-check.
 
         Parameters
@@ -347,7 +358,7 @@ def law_names() -> tuple:
     return tuple(sorted(set(MATERIALS) | set(ALIASES)))
 
 
-def law_factory(name, what="material"):
+def law_factory(name: str, what: str = "material"):
     """Return the class (or alias) that builds law `name` from its spec's keys."""
     factory = MATERIALS.get(name) or ALIASES.get(name)
     if factory is None:

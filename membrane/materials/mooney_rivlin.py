@@ -2,11 +2,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
 from ..kernels.materials import MOONEY_RIVLIN, MooneyRivlinParameters
-from .law import (ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, ECOFLEX_GUESS, MODULUS_MIN, MPA, FitSpace,
+from .law import (Stretches, ECOFLEX_00_50_C1, ECOFLEX_00_50_C2, ECOFLEX_GUESS, MODULUS_MIN, MPA, FitSpace,
+
                   Material, check_modulus, register, register_alias, take)
 
 # Below this C2/C1 the pressure-stretch path of free inflation may turn (a
@@ -40,7 +43,7 @@ class MooneyRivlin(Material):
     spec_defaults = {"c1": ECOFLEX_00_50_C1, "c2": ECOFLEX_00_50_C2}  # the bare name
     dimensionless_labels = {"c2_over_c1": "C2/C1"}
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Check C1 and C2."""
         object.__setattr__(self, "c1", float(self.c1))
         object.__setattr__(self, "c2", float(self.c2))
@@ -84,7 +87,8 @@ class MooneyRivlin(Material):
         """Give the law of a table's metadata ``meta``."""
         return cls(meta["c1_pa"], meta["c2_pa"])
 
-    def reduced_energy(self, l1, l2):
+    def reduced_energy(self, l1: Stretches,
+                       l2: Stretches) -> tuple[Stretches, Stretches, Stretches]:
         """W = W / C1 = (I1 - 3) + (C2/C1)(I2 - 3) and dw/dl1, dw/dl2 at the stretches l1.
 
         L2 (l3 = 1/(l1 l2)).
@@ -106,7 +110,7 @@ class MooneyRivlin(Material):
             bound_hints={"c2": "the data want a negative c2, which Mooney-Rivlin with c2 >= 0 "
                                "cannot give; try yeoh or ogden"})
 
-    def solid_form(self, fem, tm):
+    def solid_form(self, fem: ModuleType, tm: ModuleType) -> tuple[Any, float]:
         """Give felupe's form of the law for ``fem`` with ``tm`` (tensortrax)."""
         law = fem.Hyperelastic(fem.mooney_rivlin, C10=self.c1 * MPA, C01=self.c2 * MPA)
         return law, 2.0 * (self.c1 + self.c2) * MPA
@@ -167,7 +171,7 @@ class NeoHookeanSpec:
         return NeoHookean(*take(params, "neo-hookean", ("c1",)))
 
     @staticmethod
-    def fit_space(terms, i1_max):
+    def fit_space(terms: int, i1_max):
         """Give the neo-Hookean fit's parameter space (``terms``, ``i1_max`` unused)."""
         return FitSpace(keys=("c1",), lower=(MODULUS_MIN,), upper=(np.inf,),
                         start=lambda c1: [c1], build=lambda v: NeoHookean(v[0]))

@@ -3,12 +3,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
 from ..errors import InvalidInputError
 from ..kernels.materials import OGDEN, OgdenParameters
-from .law import MODULUS_MIN, MPA, FitSpace, Material, register, take
+from .law import Stretches, MODULUS_MIN, MPA, FitSpace, Material, register, take
+
 
 ALPHA_RANGE = (0.05, 30.0)  # |alpha_i| a fitted Ogden term may take
 TERMS = (1, 2, 3)
@@ -93,7 +96,8 @@ class Ogden(Material):
     @classmethod
     def from_spec(cls, params: dict) -> Ogden:
         """Give the law of spec ``params`` (mu1, alpha1, ...)."""
-        mu, alpha = [], []
+        mu: list[float] = []
+        alpha: list[float] = []
         for i in TERMS:
             if f"mu{i}" in params or f"alpha{i}" in params:
                 if len(mu) != i - 1:  # a term after a gap would be renumbered
@@ -106,7 +110,8 @@ class Ogden(Material):
             raise InvalidInputError("material ogden: missing mu1, alpha1")
         return cls(tuple(mu), tuple(alpha))
 
-    def reduced_energy(self, l1, l2):
+    def reduced_energy(self, l1: Stretches,
+                       l2: Stretches) -> tuple[Stretches, Stretches, Stretches]:
         """Give the energy over the modulus at stretches ``l1``, ``l2``."""
         l3 = 1.0 / (l1 * l2)
         w = d1 = d2 = 0.0
@@ -151,7 +156,7 @@ class Ogden(Material):
                         dimensionless=frozenset(k for k in keys if k.startswith("alpha")),
                         bound_hints=hints)
 
-    def solid_form(self, fem, tm):
+    def solid_form(self, fem: ModuleType, tm: ModuleType) -> tuple[Any, float]:
         # ours: mu_i / alpha_i (sum l^alpha_i - 3); felupe's: 2 m_i / alpha_i^2 (...)
         """Give felupe's form of the law for ``fem`` with ``tm`` (tensortrax)."""
         m = [mi * ai / 2.0 * MPA for mi, ai in zip(self.mu, self.alpha)]

@@ -3,12 +3,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
 from ..errors import InvalidInputError
 from ..kernels.materials import YEOH, YeohParameters
-from .law import (MODULUS_MIN, MPA, FitSpace, Material, i1_excess, i1_excess_derivatives,
+from .law import (Stretches, MODULUS_MIN, MPA, FitSpace, Material, i1_excess, i1_excess_derivatives,
+
                   modulus, register)
 
 
@@ -70,7 +73,8 @@ class Yeoh(Material):
         """Give the law of a table's metadata ``meta``."""
         return cls(meta["c1_pa"], meta["c2_pa"], meta["c3_pa"])
 
-    def reduced_energy(self, l1, l2):
+    def reduced_energy(self, l1: Stretches,
+                       l2: Stretches) -> tuple[Stretches, Stretches, Stretches]:
         """Give the energy over c1 at stretches ``l1``, ``l2``."""
         b2, b3 = self.c2 / self.c1, self.c3 / self.c1
         x = i1_excess(l1, l2)
@@ -85,7 +89,7 @@ class Yeoh(Material):
                         upper=(np.inf, np.inf, np.inf), start=lambda c1: [c1, 0.0, 0.01 * c1],
                         build=lambda v: cls(v[0], v[1], v[2]))
 
-    def solid_form(self, fem, tm):
+    def solid_form(self, fem: ModuleType, tm: ModuleType) -> tuple[Any, float]:
         """Give felupe's form of the law for ``fem`` with ``tm`` (tensortrax)."""
         law = fem.Hyperelastic(fem.yeoh, C10=self.c1 * MPA, C20=self.c2 * MPA,
                                C30=self.c3 * MPA)

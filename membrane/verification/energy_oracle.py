@@ -39,7 +39,7 @@ def as_material(material):
     return MooneyRivlin(1.0, float(material))
 
 
-def potential(z, x, P, f, material):
+def potential(z, x, P: float, f: float, material):
     """Pi and its gradient; z = (rho_1..rho_N-1, g_0..g_N-1, H)."""
     material = as_material(material)
     n = x.size - 1
@@ -66,7 +66,7 @@ def potential(z, x, P, f, material):
     return pi_total, grad
 
 
-def graded_mesh(P, f, n):
+def graded_mesh(P: float, f: float, n: int):
     """N elements, three quarters of them outside 0.9 rhoG.
 
     The deformed contact radius rhoG = sqrt(f / (pi P)) follows from the inputs alone and
@@ -82,7 +82,8 @@ def graded_mesh(P, f, n):
                            np.linspace(cut, 1.0, n - inner + 1)))
 
 
-def minimise_refined(P, f, material, levels=(100, 200, 400), h_guess=0.5, graded=True):
+def minimise_refined(P: float, f: float, material, levels=(100, 200, 400), h_guess: float = 0.5,
+                     graded: bool = True):
     """Minimise the energy on successively finer meshes.
 
     Minimise on successively finer meshes, each started from the previous minimum interpolated
@@ -93,6 +94,7 @@ def minimise_refined(P, f, material, levels=(100, 200, 400), h_guess=0.5, graded
     start = None
     for n in levels:
         x = graded_mesh(P, f, n) if graded else np.linspace(0.0, 1.0, n + 1)
+        z_start: np.ndarray | None = None
         if start is not None:
             x_old, z_old = start
             m = x_old.size - 1
@@ -100,15 +102,13 @@ def minimise_refined(P, f, material, levels=(100, 200, 400), h_guess=0.5, graded
             g_old = np.concatenate((z_old[m - 1:2 * m - 1], [z_old[-1]]))
             z_start = np.concatenate((np.interp(x[1:-1], x_old, rho_old),
                                       np.interp(x[:-1], x_old, g_old), [z_old[-1]]))
-        else:
-            z_start = None
         h0, xg, result = minimise(P, f, material, h_guess=h_guess, x=x, z0=z_start)
         out.append((h0, xg, result))
         start = (x, result.x)
     return out
 
 
-def minimise(P, f, material, n=400, h_guess=0.5, x=None, z0=None):
+def minimise(P: float, f: float, material, n: int = 400, h_guess: float = 0.5, x=None, z0=None):
     """Give the minimum-energy state for pressure ``P`` and load ``f``.
 
     Minimum-energy state for pressure P and load f (non-dimensional) of a sheet of the given
@@ -163,7 +163,7 @@ def minimise(P, f, material, n=400, h_guess=0.5, x=None, z0=None):
 
 
 # ------------------------------------------------------------ a bonded disc
-def bonded_mesh(rc, n, n_disc=4):
+def bonded_mesh(rc, n: int, n_disc: int = 4):
     """Nodes with the disc's edge rc as one of them.
 
     N_disc elements on the (unstrained, energy-free) disc, the rest on the free annulus.
@@ -172,7 +172,7 @@ def bonded_mesh(rc, n, n_disc=4):
                            np.linspace(rc, 1.0, n - n_disc + 1)[1:]))
 
 
-def potential_bonded(z, x, m, P, f, material):
+def potential_bonded(z, x, m, P: float, f: float, material):
     """Pi and its gradient for a rigid disc bonded over nodes 0..m (x_m = rc).
 
     Those stay at rho = x (unstrained) and at the disc's height H; z = (rho_m+1..rho_N-1,
@@ -234,7 +234,7 @@ def _node_energy(rho, eta, x, P, material):
     return value, g_rho, g_eta
 
 
-def minimise_bonded(P, f, material, rc, n=400, h_guess=0.5):
+def minimise_bonded(P: float, f: float, material, rc, n: int = 400, h_guess: float = 0.5):
     """Minimum-energy height of a disc of reference radius rc (in r0) bonded to the sheet.
 
     Under pressure P and load f (non-dimensional). Returns (H, result).

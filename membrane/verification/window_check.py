@@ -37,7 +37,7 @@ def _first_crossing_height(m, p, F):
     return math.inf
 
 
-def check(material, n, rng, surface=True):
+def check(material, n: int, rng, surface: bool = True):
     """Compare ``n`` random heavy states of ``material`` with the path solve (``rng``)."""
     m = Membrane(material=material)
     if surface:  # (what a process has after BUILD_AFTER cold solves of the material)
@@ -68,7 +68,7 @@ def check(material, n, rng, surface=True):
     return compared, np.array(its), disagree
 
 
-def main(argv=None):
+def main(argv=None) -> None:
     """Run the check from the command line (``argv``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--states", type=int, default=300, help="random draws per law")

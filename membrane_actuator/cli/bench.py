@@ -1,4 +1,5 @@
 """``bench``: what accuracy costs in time, as a report folder."""
+import argparse
 from .options import announce_compile, check_outputs, folder_outputs
 
 NAME = "bench"
@@ -13,14 +14,14 @@ bench accuracy --out docs/accuracy
 """
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("what", choices=("accuracy",), help="the report: accuracy")
     p.add_argument("--out", default="out/bench-accuracy", help="report folder")
     p.add_argument("--quick", action="store_true", help="fewer tolerances and densities")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane import MooneyRivlin
     announce_compile(args, MooneyRivlin())

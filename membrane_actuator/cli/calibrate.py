@@ -1,4 +1,5 @@
 """``calibrate``: a rig's sensors from its own readings, into a copy of the device profile."""
+import argparse
 import os
 
 from .errors import UsageError
@@ -24,7 +25,7 @@ HEIGHT_MM = (0.0, 1e3)
 SETTLE_S = (0.0, 60.0)
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--port", required=True,
                    help="serial device or pty path (Modbus RTU), socket://HOST:PORT (RTU over "
@@ -55,7 +56,7 @@ def _out_path(args, profile):
     return out
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     import time
 
@@ -144,7 +145,7 @@ def _write(source, out, changes, rewrite):
     except (InvalidSetting, tomllib.TOMLDecodeError) as exc:
         raise UsageError(f"the calibrated profile would not load: {exc}") from None
 
-    def dump(tmp):
+    def dump(tmp) -> None:
         with open(tmp, "w") as fh:
             fh.write(new)
     atomic_write(out, dump)

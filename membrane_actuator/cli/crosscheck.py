@@ -1,4 +1,5 @@
 """``crosscheck``: the same state by membrane theory and a solid FE model."""
+import argparse
 import json
 
 from .errors import UsageError
@@ -19,7 +20,7 @@ crosscheck --pressure-kpa 12 --force-n 1.962 --json --elements-through-thickness
 ELEMENTS = (2, 32)
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     add_load(p)
     p.add_argument("--elements-through-thickness", type=int, default=8,
@@ -28,7 +29,7 @@ def add_arguments(p):
     add_membrane_options(p)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     pressure = number(args, "pressure_kpa", positive=True)
     if pressure is None:

@@ -1,4 +1,5 @@
 """``data``: what ships with the package, by name."""
+import argparse
 import json
 
 from .options import add_json
@@ -19,12 +20,12 @@ HEADINGS = {"scenes": "scenes (replay --scene, stream --scene)",
             "devices": "device profiles (--device-profile)"}
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     add_json(p, "a list of {kind, name, path, description}")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane_actuator.data_paths import describe, listing
     rows = [{"kind": kind, "name": name, "path": path, "description": describe(path)}

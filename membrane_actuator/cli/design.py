@@ -1,4 +1,5 @@
 """``design``: the membrane (radius, thickness) for a load, a stroke and a pressure budget."""
+import argparse
 import json
 import math
 import sys
@@ -20,7 +21,7 @@ design --mass-g 100 --stroke-mm 12 --p-max-kpa 10 --material gent:mu=14332,jm=50
 """
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     add_load(p, pressure=False, force_help="the load F")
     p.add_argument("--stroke-mm", type=float, help="the height the load must be lifted by")
@@ -40,7 +41,7 @@ def add_arguments(p):
     add_material_options(p)
 
 
-def mm_range(args, name, default_m):
+def mm_range(args: argparse.Namespace, name: str, default_m: tuple[float, float]):
     """A,B in mm from an option, as metres; the default if not given."""
     text = getattr(args, name)
     if text is None:
@@ -69,7 +70,7 @@ def _demands(args):
     return force, stroke, p_max, limit
 
 
-def run(args):
+def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane.applications.design import (DEFAULT_RADIUS_RANGE, DEFAULT_THICKNESS_RANGE,
                                               design)
@@ -114,7 +115,7 @@ def run(args):
 RISE_CANDIDATES = 30  # feasible designs tried, smallest first, for a rise time
 
 
-def _within_rise(result, material, force, stroke, rise_s):
+def _within_rise(result, material, force, stroke, rise_s) -> None:
     """Make the best design the smallest whose force step rises within ``rise_s``.
 
     Return the best design becomes the smallest feasible one (radius, then thickness; grid

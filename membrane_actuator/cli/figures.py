@@ -1,4 +1,5 @@
 """``figures``: the paper's figures from the model, and docs/validation.md."""
+import argparse
 import sys
 
 from .options import announce_compile, check_outputs, folder_outputs
@@ -16,14 +17,14 @@ REPLAYS = ("exp2_ideal", "exp2_paper", "exp2_closed_loop")
 QUICK_TRIAL_S = 20.0
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--out", default="docs/figures", help="figure folder")
     p.add_argument("--doc", default="docs/validation.md", help="report")
     p.add_argument("--quick", action="store_true", help="coarser curves, short replays")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane import MooneyRivlin
     announce_compile(args, MooneyRivlin())
@@ -32,7 +33,7 @@ def run(args):
     from membrane_actuator.data_paths import default_table, scene_path
     check_outputs(folder_outputs("--out", args.out, FIGURES) + [("--doc", args.doc, False)])
 
-    def log(msg):
+    def log(msg) -> None:
         print(msg, file=sys.stderr)
     summaries = {}
     for name in REPLAYS:

@@ -1,4 +1,5 @@
 """``fit``: material constants from a user's own test data."""
+import argparse
 import json
 import math
 import os
@@ -25,7 +26,7 @@ OGDEN_TERMS = (1, 3)
 OGDEN_DEFAULT_TERMS = 2
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--law", required=True, choices=LawNames(), metavar="LAW",
                    help="the material law: %(choices)s")
@@ -67,7 +68,7 @@ def _data_sets(args):
     return sets
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane.applications.fitting import fit, read_data
     sets = _data_sets(args)
@@ -102,7 +103,7 @@ def run(args):
     return 0
 
 
-def _write_material(args, result, sets):
+def _write_material(args, result, sets) -> None:
     from membrane.io import atomic_write
     from membrane.materials import material_toml
     note = (f"fitted by cli.py fit --law {args.law} ({args.weighting} weighting) to "

@@ -3,13 +3,14 @@
 The protocol (from the registry, controller.link.protocols), the Modbus module's register map and
 unit id, a rig's sensors and the simulated regulator's effects.
 """
+import argparse
 import math
 
 from .data_files import data_file
 from .errors import UsageError
 
 
-def add_link_options(p):
+def add_link_options(p: argparse.ArgumentParser) -> None:
     """--protocol, and the Modbus module's --device-profile and --unit-id."""
     from controller.link.protocols import PROTOCOLS, info
     p.add_argument("--protocol", choices=tuple(PROTOCOLS), default="ascii",
@@ -20,7 +21,7 @@ def add_link_options(p):
                                                "profile's)")
 
 
-def sensors_protocol(args, what, sensors="the sensors"):
+def sensors_protocol(args: argparse.Namespace, what: str, sensors: str = "the sensors"):
     """Refuse ``what`` (an option) unless --protocol's devices carry ``sensors``."""
     from controller.link.protocols import info, with_sensors
     if not info(args.protocol).sensors:
@@ -28,7 +29,7 @@ def sensors_protocol(args, what, sensors="the sensors"):
         raise UsageError(f"{what}: {sensors} are on {where}")
 
 
-def device_profile_from_args(args):
+def device_profile_from_args(args: argparse.Namespace):
     """(register map path or None, unit id or None) of --protocol modbus.
 
     The map checked (the shipped one if none is named).
@@ -51,7 +52,7 @@ def device_profile_from_args(args):
     return path, args.unit_id
 
 
-def regulator_effects(text):
+def regulator_effects(text: str):
     """Return the --effects comma list, each a known regulator effect."""
     from controller.link.sim.regulator import ALL_EFFECTS
     effects = tuple(e for e in text.split(",") if e)
@@ -62,7 +63,7 @@ def regulator_effects(text):
     return effects
 
 
-def check_module(path, ceiling_pa, rate_hz, sensors=False, port=""):
+def check_module(path, ceiling_pa: float, rate_hz: float, sensors: bool = False, port: str = ""):
     """Refuse a module that cannot carry the stream, before any port is opened.
 
     One that cannot command up to the ceiling ``ceiling_pa``, or only coarsely; one without

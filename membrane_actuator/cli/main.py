@@ -11,6 +11,7 @@ import os
 import signal
 import sys
 import traceback
+from typing import NoReturn
 
 from . import (bench, calibrate, crosscheck, data, design, figures, fit, regulator_sim, replay,
                solve, stack, step, stream, sweep, table, table_info)
@@ -29,7 +30,7 @@ TAGLINE = ("Inflation of a clamped elastic membrane under a rigid load: solve it
 class Parser(argparse.ArgumentParser):
     """argparse's parser, each error one line and exit status 2."""
 
-    def error(self, message):  # one line, status 2 (argparse's own contract)
+    def error(self, message: str) -> NoReturn:  # one line, status 2 (argparse's own contract)
         """Print ``message`` as one line and exit with status 2."""
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
@@ -49,15 +50,15 @@ def version():
 class _Version(argparse.Action):
     """--version without importing the model until it is asked for."""
 
-    def __init__(self, option_strings, dest, **kwargs):
+    def __init__(self, option_strings, dest, **kwargs) -> None:
         super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
 
-    def __call__(self, parser, namespace, values, option_string=None):
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
         print(f"{parser.prog} {version()}")
         parser.exit(0)
 
 
-def build_parser(prog=None):
+def build_parser(prog: str | None = None):
     """Build the command line's parser, every command in it, named ``prog``."""
     prog = prog or program_name()
     epilog = "commands' own help: " + f"{prog} COMMAND --help; every exit status: docs/cli.md"
@@ -66,7 +67,7 @@ def build_parser(prog=None):
     parser.add_argument("--version", action=_Version, help="print the version and exit")
     debug = "on an internal error, print the traceback"
     parser.add_argument("--debug", action="store_true", help=debug)
-    common = argparse.ArgumentParser(add_help=False)  # --debug after the command's name too
+    common = Parser(add_help=False)  # --debug after the command's name too
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=debug)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser,
                                 metavar="COMMAND")

@@ -39,12 +39,12 @@ class HelpFormatter(argparse.HelpFormatter):
             else f"{text} (default: {default})"
 
 
-def flag(name):
+def flag(name: str):
     """Give the command-line flag of an argparse dest ``name``."""
     return "--" + name.replace("_", "-")
 
 
-def number(args, name, positive=False, bounds=None):
+def number(args: argparse.Namespace, name: str, positive: bool = False, bounds=None):
     """Return the option's value checked finite and >= 0 (> 0 if positive, inside bounds if given).
 
     None if the option was not given.
@@ -61,7 +61,7 @@ def number(args, name, positive=False, bounds=None):
     return value
 
 
-def integer(args, name, lo, hi, what=""):
+def integer(args: argparse.Namespace, name: str, lo, hi, what: str = ""):
     """Return the integer option checked inside [lo, hi] (None if not given)."""
     value = getattr(args, name)
     if value is not None and not lo <= value <= hi:
@@ -69,12 +69,13 @@ def integer(args, name, lo, hi, what=""):
     return value
 
 
-def add_json(p, what="print one JSON object"):
+def add_json(p: argparse.ArgumentParser, what: str = "print one JSON object") -> None:
     """Add --json to ``p``: ``what`` it prints."""
     p.add_argument("--json", action="store_true", help=what)
 
 
-def add_load(p, pressure=True, height=False, force_help="force F on the plate"):
+def add_load(p: argparse.ArgumentParser, pressure: bool = True, height: bool = False,
+             force_help: str = "force F on the plate") -> None:
     """--pressure-kpa, --force-n or --mass-g, and --height-mm."""
     if pressure:
         p.add_argument("--pressure-kpa", type=float, help="inflation pressure p0")
@@ -84,7 +85,7 @@ def add_load(p, pressure=True, height=False, force_help="force F on the plate"):
         p.add_argument("--height-mm", type=float, help="plate height h0")
 
 
-def force_from_args(args, required=True):
+def force_from_args(args: argparse.Namespace, required: bool = True):
     """Return the load in N from --force-n or --mass-g (at most one of them)."""
     force, mass = number(args, "force_n"), number(args, "mass_g")
     if force is not None and mass is not None:
@@ -108,7 +109,7 @@ class LawNames:
         from membrane.materials import law_names
         return law_names()
 
-    def __contains__(self, name):
+    def __contains__(self, name: str) -> bool:
         """Say whether ``name`` is a registered law."""
         return name in self._names()
 
@@ -117,7 +118,8 @@ class LawNames:
         return iter(self._names())
 
 
-def add_material_options(p, title=f"material (default: {ECOFLEX_00_50})"):
+def add_material_options(p: argparse.ArgumentParser,
+                         title: str = f"material (default: {ECOFLEX_00_50})"):
     """Add the material's options to ``p`` under ``title``."""
     g = p.add_argument_group(title)
     g.add_argument("--c1", type=float, default=None, help="Mooney-Rivlin C1 in Pa (default: 8045)")
@@ -132,7 +134,7 @@ def add_material_options(p, title=f"material (default: {ECOFLEX_00_50})"):
     return g
 
 
-def add_membrane_options(p, contact=True):
+def add_membrane_options(p: argparse.ArgumentParser, contact: bool = True) -> None:
     """Add the membrane's options: size, material, solver tolerance and (optionally) contact law."""
     g = p.add_argument_group("membrane (default: the paper's: r0 = 15 mm, h = 2 mm)")
     g.add_argument("--radius-mm", type=float, default=15.0, help="clamp radius r0")
@@ -150,7 +152,7 @@ def add_membrane_options(p, contact=True):
                            choices=f.choices or None, help=f.help)
 
 
-def material_from_args(args):
+def material_from_args(args: argparse.Namespace):
     """--material SPEC or --material-file FILE (any registered law).
 
     Or Mooney-Rivlin from --c1/--c2.
@@ -178,7 +180,7 @@ def _flag_dest(name):
     return name.lstrip("-").replace("-", "_")
 
 
-def contact_from_args(args, r0_mm):
+def contact_from_args(args: argparse.Namespace, r0_mm: float):
     """Return the contact law whose options were given (each law's ``flags``), or the frictionless plate."""
     from membrane import Frictionless, MembraneError
     from membrane.contact import CONTACTS
@@ -200,7 +202,7 @@ def contact_from_args(args, r0_mm):
         raise UsageError(str(exc)) from None
 
 
-def membrane_from_args(args):
+def membrane_from_args(args: argparse.Namespace):
     """Give the Membrane of the parsed ``args``, every value checked."""
     from membrane import DEFAULT_RTOL, Membrane
     r0 = number(args, "radius_mm", positive=True)
@@ -214,7 +216,8 @@ def membrane_from_args(args):
     return Membrane(r0 * 1e-3, h * 1e-3, material, rtol=rtol, contact=contact)
 
 
-def announce_compile(args, material, contact=None, radius=0.015):
+def announce_compile(args: argparse.Namespace, material, contact=None,
+                     radius: float = 0.015) -> None:
     """Say on stderr, once, that the solver is about to compile.
 
     One line on stderr when the solver's kernels for this material and contact law are not
@@ -227,7 +230,7 @@ def announce_compile(args, material, contact=None, radius=0.015):
               f"{args.compile_s:g} s", file=sys.stderr, flush=True)
 
 
-def ends_with(flag_name, path, *extensions):
+def ends_with(flag_name: str, path, *extensions):
     """Refuse an output path whose extension is not one of extensions."""
     if path and not path.lower().endswith(extensions):
         raise UsageError(f"{flag_name} {path!r}: the file must end in {' or '.join(extensions)}")
@@ -274,6 +277,6 @@ def check_outputs(outputs, inputs=()):
                              f"{parent!r})")
 
 
-def folder_outputs(name, folder, files):
+def folder_outputs(name: str, folder, files):
     """Return the files a folder output will hold, for check_outputs."""
     return [(name, folder, True)] + [(name, os.path.join(folder, f), False) for f in files]

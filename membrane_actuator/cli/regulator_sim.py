@@ -1,4 +1,5 @@
 """``regulator-sim``: a simulated K8P on a port, for ``stream`` (and tests)."""
+import argparse
 import os
 
 from .data_files import data_file
@@ -22,7 +23,7 @@ regulator-sim --protocol modbus --port tcp://127.0.0.1:5020 --rig exp2_closed_lo
 """
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--port", default="pty",
                    help="'pty' (a new pseudo-terminal) or socket://HOST:PORT; modbus: "
@@ -68,7 +69,7 @@ def add_arguments(p):
                                                    "commands and vents notwithstanding")
 
 
-def settings_from_args(args):
+def settings_from_args(args: argparse.Namespace):
     """Give the SimSettings of the parsed ``args``, every value checked."""
     from controller.link.sim.regulator import ALL_EFFECTS
     from controller.link.sim.serve import SimSettings
@@ -124,7 +125,7 @@ def _rig(args, settings):
     return rig
 
 
-def run(args):
+def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller.errors import InvalidSetting
     from controller.link.sim.serve import build_server, serve

@@ -1,4 +1,5 @@
 """``replay``: the paper's Experiment 2 from a scene, with its figures."""
+import argparse
 import os
 import sys
 
@@ -22,7 +23,7 @@ DATA_OUTPUTS = ("timeseries.parquet", "summary.json")
 COMPILE_S = 30  # from an empty cache (benchmarks/startup.py)
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--scene", metavar="FILE", type=data_file("scenes"),
                    help="scene, a file or a shipped name (default: exp2_paper)")
@@ -51,7 +52,7 @@ def table_for(scene, log):
     return find(named, "tables") if named else default_table(scene_membrane(scene), log)
 
 
-def write_run(frame, summary, out):
+def write_run(frame, summary, out) -> None:
     """Write a replay's ``frame`` and ``summary`` into the folder ``out``."""
     from controller.replay import write_outputs
     from membrane_actuator.plots.replay import replay_figures
@@ -59,7 +60,7 @@ def write_run(frame, summary, out):
     replay_figures(frame, out)
 
 
-def run(args):
+def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller.replay import ReplayStopped, run_replay, summary_table
     from membrane_actuator.plots.replay import FIGURES
@@ -68,7 +69,7 @@ def run(args):
     check_outputs(folder_outputs("--out", out, DATA_OUTPUTS + FIGURES),
                   inputs=(scene.source, scene.membrane.table))
 
-    def log(msg):
+    def log(msg) -> None:
         print(msg, file=sys.stderr)
     from controller.replay import scene_material
     announce_compile(args, scene_material(scene))

@@ -3,6 +3,7 @@
 Streaming on a rig, its height sensor and load cell read over the module's inputs (issue 27); the
 options and the plan of a run.
 """
+import argparse
 import os
 
 from .errors import UsageError
@@ -14,7 +15,7 @@ MODES = ("open-loop", "closed-loop")
 GAIN_MAX = 1e9  # Pa/N, Pa/(N s): far past any membrane's dp/dF
 
 
-def add_rig_arguments(p):
+def add_rig_arguments(p: argparse.ArgumentParser) -> None:
     """Add a stream on a rig's options to ``p``."""
     g = p.add_argument_group("on a rig (--sensors: Modbus, a profile with [inputs.height] and "
                              "[inputs.force])")
@@ -38,7 +39,7 @@ def add_rig_arguments(p):
                                                        "(default: derived, as replay's)")
 
 
-def check_rig_options(args):
+def check_rig_options(args: argparse.Namespace):
     """Options that need --sensors are refused without it.
 
     With it, the module, the trajectory and the targets are the rig's and the scene's.
@@ -68,7 +69,7 @@ def check_rig_options(args):
         args.device_profile = find(RIG_PROFILE, "devices")
 
 
-def summary_path(args):
+def summary_path(args: argparse.Namespace):
     """Where the summary goes.
 
     --summary, else the log's path with .summary.json, else nowhere (the table is still
@@ -81,7 +82,7 @@ def summary_path(args):
     return None
 
 
-def resolve_mode(args, scene, kp, ki):
+def resolve_mode(args: argparse.Namespace, scene, kp: float, ki: float):
     """(mode, where it came from).
 
     --mode; else the scene's [control] mode; else closed loop where gains are given, open loop
@@ -111,7 +112,7 @@ class RigPlan:
     Its ``body(driver, chain, status)`` streams once the driver is open.
     """
 
-    def __init__(self, args, scene, force, table):
+    def __init__(self, args: argparse.Namespace, scene, force: float, table) -> None:
         from controller import ForceController
         from controller.errors import InvalidSetting, SceneError, TableMismatch
         from membrane import load_table
@@ -181,7 +182,7 @@ class RigPlan:
             period, self.kp, self.ki)
         return ClosedLoop(self.controller, chain, self.force, kp, ki)
 
-    def finish(self, report):
+    def finish(self, report) -> None:
         """Report the summary (with a scene): printed, and written where it goes."""
         if self.scene is None or not len(report.log):
             return

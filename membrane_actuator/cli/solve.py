@@ -1,4 +1,5 @@
 """``solve``: one equilibrium from two of pressure, force and height."""
+import argparse
 import json
 import os
 
@@ -22,7 +23,7 @@ PROFILE_POINTS_MIN = 4
 COMPILE_S = 20  # from an empty cache, on 2 cores (benchmarks/startup.py)
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     add_load(p, height=True)
     add_membrane_options(p)
@@ -73,7 +74,7 @@ def equilibrium_summary(eq, membrane):
     return "\n".join(lines)
 
 
-def write_profile(frame, path):
+def write_profile(frame, path) -> None:
     """Write a profile ``frame`` to ``path`` (CSV or Parquet by its suffix), atomically."""
     from membrane.io import atomic_write
     if os.path.splitext(path)[1].lower() == ".csv":
@@ -96,7 +97,7 @@ def _two_of(args):
     return pressure, force, height
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     pressure, force, height = _two_of(args)
     if args.profile_points < PROFILE_POINTS_MIN:

@@ -1,4 +1,5 @@
 """``stack``: actuators stacked under one pressure (the paper's Experiment 3)."""
+import argparse
 import json
 import math
 
@@ -16,7 +17,7 @@ stack --masses-g 100,100 --pressure-kpa 8 --json
 """
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--masses-g", required=True,
                    help="load on each stage from the top, e.g. 200,220,240")
@@ -25,7 +26,7 @@ def add_arguments(p):
     add_membrane_options(p)
 
 
-def masses_from_args(args):
+def masses_from_args(args: argparse.Namespace):
     """Give the masses of --masses-g in ``args``, in kg, checked."""
     try:
         masses = [float(m) for m in args.masses_g.split(",")]
@@ -37,7 +38,7 @@ def masses_from_args(args):
     return masses
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane.applications.stack import Stack
     masses = masses_from_args(args)

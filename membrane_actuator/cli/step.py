@@ -2,7 +2,9 @@
 
 From the air's mass balance and the membrane's own volume.
 """
+import argparse
 import json
+from typing import Any
 
 from .data_files import data_file
 from .errors import UsageError
@@ -31,7 +33,7 @@ SAMPLES_PER_TAU = 50
 MAX_TAUS = 400  # a step not settled after this many time constants is reported unsettled
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--from-kpa", type=float, help="the setpoint before the step")
     p.add_argument("--to-kpa", type=float, help="the setpoint after it")
@@ -49,7 +51,7 @@ def add_arguments(p):
     add_json(p)
 
 
-def load_pneumatics(path, dead_volume_ml=None):
+def load_pneumatics(path, dead_volume_ml: float | None = None):
     """PneumaticParameters from a profile's [pneumatics] (UsageError naming a bad key)."""
     import dataclasses
     import tomllib
@@ -74,7 +76,8 @@ def load_pneumatics(path, dead_volume_ml=None):
     if dead_volume_ml is not None:
         raw["dead_volume_ml"] = dead_volume_ml
     try:
-        return PneumaticParameters(**{k: float(v) for k, v in raw.items()}).check()
+        values: dict[str, Any] = {k: float(v) for k, v in raw.items()}
+        return PneumaticParameters(**values).check()
     except ValueError as exc:
         raise UsageError(f"--pneumatics {path}: {exc}") from None
 
@@ -99,7 +102,7 @@ def _setpoints(args, height):
         raise UsageError(f"--from-n/--to-n: {exc}") from None
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane import Membrane
     from membrane_actuator.data_paths import find
@@ -140,7 +143,7 @@ def run(args):
     return 0
 
 
-def _print(out, held):
+def _print(out, held) -> None:
     def s(v):
         return "not settled" if v is None else f"{v * 1e3:.3g} ms"
     what, way = ("force" if held else "height"), out["direction"]

@@ -1,4 +1,5 @@
 """``stream``: force-control setpoints to a regulator, at a fixed rate."""
+import argparse
 import sys
 
 from .errors import EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
@@ -30,7 +31,7 @@ STREAM_MAX_S = 24 * 3600.0  # a documented limit on a stream's length; --allow-l
 LOG_BYTES_PER_TICK = 64
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--port", required=True,
                    help="serial device or pty path (Modbus RTU), socket://HOST:PORT (RTU over "
@@ -159,7 +160,7 @@ def _rate(args, scene):
     return number(args, "rate_hz", positive=True, bounds=RATE_HZ)
 
 
-def run(args):
+def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller import K8P
     from membrane_actuator.data_paths import default_table_path
@@ -214,7 +215,7 @@ def run(args):
     return 0
 
 
-def _link_line(counts):
+def _link_line(counts) -> str:
     """Return what the link discarded, if anything: late replies, stray frames."""
     if not counts or not (counts["late"] or counts["discarded"] or counts["garbage_bytes"]):
         return ""
@@ -230,7 +231,7 @@ def _status_line():
     if not sys.stderr.isatty():
         return None
 
-    def status(t, h, setpoint, readback, late):
+    def status(t: float, h: float, setpoint, readback, late) -> None:
         sys.stderr.write(f"\r  t {t:7.2f} s   h {h * 1e3:6.2f} mm   setpoint "
                          f"{setpoint * 1e-3:6.3f} kPa   read {readback * 1e-3:6.3f} kPa   "
                          f"late {late}   ")

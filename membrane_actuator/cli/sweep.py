@@ -1,4 +1,5 @@
 """``sweep``: a campaign of replays on dask.distributed."""
+import argparse
 import os
 
 from .errors import UsageError
@@ -21,7 +22,7 @@ sweep campaign.toml --out out/campaign --resume
 WORKERS = (1, 1024)
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("campaign", metavar="CAMPAIGN.toml", help="the campaign (docs/replay.md)")
     p.add_argument("--out", required=True, metavar="DIR", help="the campaign's folder")
@@ -83,7 +84,7 @@ def _check_folder(args, campaign):
     return marker
 
 
-def _write_marker(marker, args, campaign):
+def _write_marker(marker, args, campaign) -> None:
     from membrane.io import atomic_write_json
     atomic_write_json(marker, {"identity": campaign.identity,
                                "campaign": os.path.abspath(args.campaign),
@@ -101,7 +102,7 @@ def _check_scheduler(address):
                          "scheduler's, as dask scheduler prints it)")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane_actuator.distributed import MissingExtra, need_dask
     try:

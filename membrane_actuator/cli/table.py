@@ -1,4 +1,5 @@
 """``table``: a dense lookup table of solved nodes, written as Parquet."""
+import argparse
 import os
 import sys
 
@@ -24,7 +25,7 @@ GRIDS = {"inverse": (("h_max_mm", 20.0, "h_max", 1e-3), ("h_count", 201)),
          "forward": (("p_max_kpa", 15.0, "p_max", 1e3), ("p_count", 151))}
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("--kind", choices=tuple(GRIDS), default="inverse",
                    help="inverse (h0, F) -> p0 or forward (p0, F) -> h0")
@@ -53,7 +54,7 @@ def add_arguments(p):
     add_membrane_options(p)
 
 
-def grid_from_args(args):
+def grid_from_args(args: argparse.Namespace):
     """Return the grid keywords of tables.generate, the other kind's options refused."""
     other = "forward" if args.kind == "inverse" else "inverse"
     for name, *_ in GRIDS[other]:
@@ -73,7 +74,7 @@ def grid_from_args(args):
     return grid, args.f_count * getattr(args, count)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane import tables
     m = membrane_from_args(args)
@@ -93,7 +94,7 @@ def run(args):
     if args.resume and not os.path.isdir(checkpoint):
         raise UsageError(f"--resume: no checkpoint folder {checkpoint!r} to resume from")
     check_outputs([("--out", out, False), ("--checkpoint", checkpoint, True)])
-    notes = []
+    notes: list[str] = []
     frame, spec, seconds, reused = tables.generate(
         m, kind=args.kind, nondim=args.nondim, workers=args.workers, checkpoint=checkpoint,
         resume=args.resume, chunk_columns=args.chunk_columns, notes=notes, protect=(out,),

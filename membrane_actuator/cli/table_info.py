@@ -1,4 +1,5 @@
 """``table-info``: what a table holds, its metadata checked."""
+import argparse
 import json
 
 from .data_files import data_file
@@ -15,7 +16,7 @@ table-info tables/default.parquet --json
 """
 
 
-def add_arguments(p):
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("file", type=data_file("tables"),
                    help="a table file (.parquet) written by the table command, or a shipped "
@@ -23,7 +24,7 @@ def add_arguments(p):
     add_json(p, "the metadata as JSON")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
     from membrane import tables
     from membrane.materials import material_from_metadata

@@ -10,7 +10,7 @@ MARKERS = {"pressure budget": ("x", "tab:red"), "stretch limit": ("^", "tab:purp
            "rise time": ("v", "tab:orange")}
 
 
-def design_plot(result, path):
+def design_plot(result, path) -> None:
     """Draw the design space of ``result`` to ``path`` (PNG)."""
     import matplotlib
     matplotlib.use("Agg")

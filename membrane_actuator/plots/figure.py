@@ -13,7 +13,7 @@ def pyplot():
     return plt
 
 
-def save_figure(fig, path, dpi=110):
+def save_figure(fig, path, dpi: int = 110) -> None:
     """Save a matplotlib figure to PNG, atomically, then close it."""
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"), suffix=".png")
     pyplot().close(fig)

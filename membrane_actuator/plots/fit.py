@@ -7,7 +7,7 @@ TITLES = {"uniaxial": "uniaxial tension", "equibiaxial": "equibiaxial tension",
           "planar": "planar tension (pure shear)", "inflation": "inflation"}
 
 
-def plot_fit(result, path):
+def plot_fit(result, path) -> None:
     """Draw each data set of ``result`` beside its fit to ``path`` (PNG)."""
     import matplotlib
     matplotlib.use("Agg")

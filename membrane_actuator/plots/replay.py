@@ -10,7 +10,7 @@ from .figure import pyplot, save_figure
 FIGURES = ("force_time.png", "force_displacement.png", "pressure_displacement.png")
 
 
-def replay_figures(frame, out_dir):
+def replay_figures(frame, out_dir) -> None:
     """Draw the replay's time series into ``out_dir``.
 
     Draw the replay's time series (controller.replay.run_replay's frame) into out_dir as

@@ -5,7 +5,7 @@ The pressure, the force or height, and the air's flow, against time.
 from .figure import pyplot, save_figure
 
 
-def step_figure(result, path):
+def step_figure(result, path) -> None:
     """Draw the step ``result``'s traces to ``path`` (PNG)."""
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 6.0), sharex=True)

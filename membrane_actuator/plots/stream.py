@@ -5,7 +5,7 @@ The plate's height, and the setpoint sent with the pressure the regulator read b
 from .figure import pyplot, save_figure
 
 
-def stream_figure(log, path, force_n):
+def stream_figure(log, path, force_n: float) -> None:
     """log: the stream's tick log (LOG_COLUMNS); written to path (PNG)."""
     plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 4.2), sharex=True)

@@ -6,7 +6,7 @@ values and the seeds, with the range of the runs.
 from .figure import pyplot, save_figure
 
 
-def sweep_figure(frame, varied, path):
+def sweep_figure(frame, varied, path) -> None:
     """frame: runs.parquet's rows.
 
     Varied: the campaign's [vary] keys (none: one panel of the figures' spread over seeds or

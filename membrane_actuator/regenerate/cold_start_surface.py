@@ -11,7 +11,7 @@ import sys
 from membrane import Membrane, cold_start
 
 
-def main(argv=None):
+def main(argv=None) -> int:
     """Regenerate the surface (``argv``: --out FILE)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=cold_start.SHIPPED, help="where to write it "

@@ -35,7 +35,7 @@ DENSITIES = (26, 51, 101, 201, 401)
 OUTPUTS = ("report.md", "solver_pareto.png", "table_pareto.png")
 
 
-def _time(fn, min_s=0.05):
+def _time(fn, min_s: float = 0.05):
     fn()
     n, t0 = 0, time.perf_counter()
     while True:
@@ -68,7 +68,7 @@ def solver_sweep(rtols=RTOLS):
     return rows
 
 
-def table_sweep(densities=DENSITIES, n_points=80, seed=0):
+def table_sweep(densities=DENSITIES, n_points: int = 80, seed: int = 0):
     """Give the table's error and time at each density of ``densities``.
 
     ``n_points`` random states, drawn with ``seed``.
@@ -96,7 +96,7 @@ def table_sweep(densities=DENSITIES, n_points=80, seed=0):
     return rows
 
 
-def _plots(solver_rows, table_rows, out):
+def _plots(solver_rows, table_rows, out) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -123,7 +123,7 @@ def _plots(solver_rows, table_rows, out):
     save_figure(fig, os.path.join(out, "table_pareto.png"))
 
 
-def oracle_check(cases=((5e3, F100, 0.5), (8e3, 0.0, 0.5)), n=200):
+def oracle_check(cases=((5e3, F100, 0.5), (8e3, 0.0, 0.5)), n: int = 200):
     """Check the reference against the independent energy minimisation.
 
     Return the reference against the independent energy minimisation of
@@ -142,7 +142,7 @@ def oracle_check(cases=((5e3, F100, 0.5), (8e3, 0.0, 0.5)), n=200):
     return rows
 
 
-def report(out, quick=False):
+def report(out, quick: bool = False):
     """Write the accuracy report to ``out`` (``quick``: fewer points)."""
     os.makedirs(out, exist_ok=True)
     rtols = RTOLS[::3] + (DEFAULT_RTOL,) if quick else RTOLS
@@ -201,7 +201,7 @@ def report(out, quick=False):
               "already far below a force sensor's resolution."]
     text = "\n".join(lines) + "\n"
 
-    def write(tmp):
+    def write(tmp) -> None:
         with open(tmp, "w") as fh:
             fh.write(text)
     atomic_write(os.path.join(out, "report.md"), write)

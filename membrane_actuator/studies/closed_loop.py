@@ -19,7 +19,7 @@ CASES = (("all effects", ()), ("no supply noise", ("supply_noise",)),
          ("no supply or height-sensor noise", ("supply_noise", "position_noise")))
 
 
-def without(text, effects):
+def without(text: str, effects):
     """Give the scene ``text`` without the ``effects`` named."""
     for name in effects:
         text = re.sub(r"\[effects\.%s\][^\[]*" % name, "", text)
@@ -38,7 +38,7 @@ def rows():
         yield label, out
 
 
-def main():
+def main() -> None:
     """Run the study and print its table."""
     print("| effects | target | open max | closed max | ratio | open hysteresis | "
           "closed hysteresis | ratio |")

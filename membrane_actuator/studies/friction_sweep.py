@@ -19,7 +19,7 @@ from membrane_actuator.data_paths import scene_path
 PAPER = {1.0: 0.1284, 2.0: 0.2247}  # the paper's hysteresis, Experiment 2
 
 
-def hysteresis_at(mu, trials):
+def hysteresis_at(mu, trials: int):
     """Give the replay's hysteresis per target with friction ``mu`` over ``trials`` trials."""
     text = open(scene_path("exp2_friction.toml")).read()
     text = re.sub(r"(?m)^mu = .*$", f"mu = {mu!r}", text)
@@ -28,7 +28,7 @@ def hysteresis_at(mu, trials):
     return {t["force_n"]: t["hysteresis"] for t in summary["targets"]}
 
 
-def main(argv=None):
+def main(argv=None) -> None:
     """Run the sweep from the command line (``argv``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mu", default="0.05,0.15,0.3,0.45,0.6,0.8")

@@ -17,6 +17,7 @@ import numpy as np
 from controller import ForceController
 from membrane import Membrane, load_table
 from membrane import tables as tb
+from membrane_actuator.data_paths import default_table
 
 REGIONS = ((0.01, 0.025), (0.025, 0.1), (0.1, 1.0), (1.0, 4.0))
 POINTS = 60
@@ -38,10 +39,10 @@ def errors(fc, membrane, f_lo, f_hi, seed):
     return p_err, f_err
 
 
-def main():
+def main() -> None:
     """Run the study and print its table."""
     m = Membrane()
-    graded = ForceController(load_table(tb.DEFAULT_TABLE))
+    graded = ForceController(load_table(default_table()))
     with tempfile.TemporaryDirectory() as tmp:
         frame, spec = tb.generate(m, kind="inverse", f_grading="uniform")[:2]
         path = os.path.join(tmp, "uniform.parquet")

@@ -26,7 +26,7 @@ def _plt():
     return plt
 
 
-def fig3c(out, n=61):
+def fig3c(out, n: int = 61):
     """h0 against p, 0 to 15 kPa, r0 = 10 and 15 mm, 100 g and 200 g."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
@@ -47,7 +47,7 @@ def fig3c(out, n=61):
     return rows
 
 
-def fig3b(out):
+def fig3b(out) -> None:
     """Profiles of the 15 mm membrane under 100 g at 2, 4, 6, 8, 10 kPa."""
     plt = _plt()
     m = Membrane()
@@ -66,7 +66,7 @@ def fig3b(out):
     save_figure(fig, os.path.join(out, "fig3b_profiles.png"))
 
 
-def fig6b(out, n_p=61, n_f=41):
+def fig6b(out, n_p: int = 61, n_f: int = 41) -> None:
     """Return the (p0, F) -> h0 surface, F 0 to 4 N, p 0 to 15 kPa."""
     from membrane.tables import generate
     plt = _plt()
@@ -83,7 +83,7 @@ def fig6b(out, n_p=61, n_f=41):
     save_figure(fig, os.path.join(out, "fig6b_surface.png"))
 
 
-def fig6c(out, n=61):
+def fig6c(out, n: int = 61):
     """Total height of the three-actuator stack against pressure."""
     plt = _plt()
     stack = Stack.from_masses([g * 1e-3 for g in STACK_MASSES_G])
@@ -303,7 +303,7 @@ FIGURES = ("fig3c_height_pressure.png", "fig3b_profiles.png", "fig6b_surface.png
            "fig6c_stack.png")
 
 
-def make_figures(out_dir, docs_path, replay_summaries, quick=False):
+def make_figures(out_dir, docs_path, replay_summaries, quick: bool = False):
     """Make the figures into ``out_dir`` and write ``docs_path``.
 
     ``replay_summaries``: the replays' summaries; ``quick``: fewer points.
@@ -323,7 +323,7 @@ def make_figures(out_dir, docs_path, replay_summaries, quick=False):
                 f"{rel}/validity_map.png")]
     text = validation_markdown(p_rows, stack, state, replay_summaries, figures)
 
-    def write(tmp):
+    def write(tmp) -> None:
         with open(tmp, "w") as fh:
             fh.write(text)
     atomic_write(docs_path, write)

@@ -41,7 +41,7 @@ QUICK = dict(thicknesses=(0.75, 2.0, 3.0), masses=(100.0,), above=(0.1, 0.5, 2.0
 # elements through the thickness (the check also solves half as many): 4 on
 # the paper's sheets (~0.5 % mesh change), 2 on thin ones, whose radial
 # count (square elements) would otherwise reach 200
-def elements_for(h_mm):
+def elements_for(h_mm: float):
     """Give the elements through the thickness for a sheet ``h_mm`` thick."""
     return 2 if h_mm < 1.0 else 4
 CSV = os.path.join("docs", "validity_map.csv")
@@ -56,7 +56,7 @@ def cases(thicknesses=THICKNESSES_MM, masses=MASSES_G, above=ABOVE_P_MIN):
                 yield h_mm, m_g, s
 
 
-def run_case(h_mm, m_g, s, elements=None):
+def run_case(h_mm: float, m_g: float, s, elements=None):
     """Run one case: a sheet ``h_mm`` thick, ``m_g`` on it, ``s`` above p_min (``elements``)."""
     from membrane.applications import solid_fe
     membrane = Membrane(R0, h_mm * 1e-3)
@@ -100,7 +100,7 @@ def measured_ring_scale(frame):
     return float(frame.ring_over_sqrt_hr0[bad].max()) if bad.any() else 0.0
 
 
-def figure(frame, path):
+def figure(frame, path) -> None:
     """Draw the map of ``frame`` to ``path`` (PNG)."""
     import matplotlib
     matplotlib.use("Agg")
@@ -160,7 +160,7 @@ def distributed_rows(chosen, scheduler=None, workers=None):
         raise SystemExit(2) from None
 
 
-def main(argv=None):
+def main(argv=None) -> None:
     """Run the map from the command line (``argv``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="three sheets, four pressures")

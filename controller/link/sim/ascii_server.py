@@ -11,6 +11,8 @@ pyserial as it would open /dev/ttyUSB0) or a TCP socket
 (socket://127.0.0.1:PORT). The controller cannot tell it from hardware
 behind a serial bridge.
 """
+from __future__ import annotations
+
 import math
 import os
 import select
@@ -18,9 +20,14 @@ import socket
 import sys
 import time
 import tty
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from ..ascii_codec import Decoder, encode
 from .device import SimulatedDevice
+
+if TYPE_CHECKING:
+    from .regulator import RegulatorModel
 
 
 class AsciiFrontEnd:
@@ -32,26 +39,26 @@ class AsciiFrontEnd:
     wire-level fault, so it lives here).
     """
 
-    def __init__(self, device, garble_after=None):
+    def __init__(self, device: SimulatedDevice, garble_after: int | None = None) -> None:
         self.device = device
         self.garble_after = garble_after
         self.decoder = Decoder()
 
     # what the serving loops ask of a server
     @property
-    def stopped(self):
+    def stopped(self) -> bool:
         """The device has stopped (the serving loop ends)."""
         return self.device.stopped
 
-    def watchdog(self):
+    def watchdog(self) -> None:
         """Let the device's watchdog look at the time (vents when it bites)."""
         self.device.watchdog()
 
-    def disconnected(self):
+    def disconnected(self) -> None:
         """Note that the client went away: the device's own safe state."""
         self.device.disconnected()
 
-    def handle(self, seq, fields):
+    def handle(self, seq: int, fields: list[str]) -> bytes:
         """Reply bytes for one valid request frame (or b'' to stay silent).
 
         ``seq`` its sequence number, ``fields`` the command and its arguments.
@@ -80,7 +87,7 @@ class AsciiFrontEnd:
             frame = frame[:-3] + (b"00" if frame[-3:-1] != b"00" else b"11") + b"\n"
         return frame
 
-    def feed(self, data):
+    def feed(self, data: bytes) -> bytes:
         """Return the reply bytes for the request bytes ``data``.
 
         Return the reply bytes for the request bytes ``data`` (any split of the stream: a
@@ -92,9 +99,11 @@ class AsciiFrontEnd:
         return out
 
 
-def RegulatorServer(model, watchdog_s=None, garble_after=None, stall_after=None,
-                    exit_after=None, clock=time.monotonic, stuck_after=None,
-                    disconnect_vent=True, state_log=None):
+def RegulatorServer(model: RegulatorModel, watchdog_s: float | None = None,
+                    garble_after: int | None = None, stall_after: int | None = None,
+                    exit_after: int | None = None, clock: Callable[[], float] = time.monotonic,
+                    stuck_after: int | None = None, disconnect_vent: bool = True,
+                    state_log: str | None = None) -> AsciiFrontEnd:
     """Return the model behind the ASCII wire protocol.
 
     With a watchdog and fault injection (for tests of the controller's error handling):
@@ -119,7 +128,7 @@ def open_pty():
     return master, slave, os.ttyname(slave)
 
 
-def serve_pty(server, master, slave=None, poll_s=0.005):
+def serve_pty(server, master, slave=None, poll_s: float = 0.005) -> None:
     """Serve on the master side of a pseudo-terminal until server.stopped.
 
     Then close both sides at once, so the controller sees the port vanish (as when a device is
@@ -133,7 +142,7 @@ def serve_pty(server, master, slave=None, poll_s=0.005):
             os.close(slave)
 
 
-def _serve_pty(server, master, poll_s):
+def _serve_pty(server, master, poll_s) -> None:
     while not server.stopped:
         ready, _, _ = select.select([master], [], [], poll_s)
         server.watchdog()
@@ -149,7 +158,7 @@ def _serve_pty(server, master, poll_s):
             os.write(master, reply)
 
 
-def listen_socket(host="127.0.0.1", port=0):
+def listen_socket(host: str = "127.0.0.1", port: int = 0):
     """Listen on ``host``:``port`` (0: a free port); give the socket and its URL."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -158,7 +167,7 @@ def listen_socket(host="127.0.0.1", port=0):
     return sock, f"socket://{host}:{sock.getsockname()[1]}"
 
 
-def serve_socket(server, sock, poll_s=0.005, log=None):
+def serve_socket(server, sock, poll_s: float = 0.005, log=None) -> None:
     """Serve one client at a time on a listening TCP socket until stopped.
 
     A client that goes away (closes, or dies: a connection reset) leaves the device vented and
@@ -219,7 +228,7 @@ def simulated(settings, model):
                            state_log=settings.state_log)
 
 
-def serve_on(server, port, announce):
+def serve_on(server, port, announce) -> int:
     """Serve ``server`` on ``port`` ("pty" or socket://HOST:PORT); ``announce`` the path.
 
     Returns 0 when the device stops; InvalidSetting for a port it cannot

@@ -26,8 +26,8 @@ class SimulatedDevice:
     profile's).
     """
 
-    def __init__(self, model, watchdog_s=None, stall_after=None, exit_after=None,
-                 clock=time.monotonic, stuck_after=None, disconnect_vent=True, state_log=None):
+    def __init__(self, model, watchdog_s: float | None = None, stall_after=None, exit_after=None,
+                 clock=time.monotonic, stuck_after=None, disconnect_vent: bool = True, state_log=None) -> None:
         self.model = model
         self.disconnect_vent = disconnect_vent
         self._log = open(state_log, "a", buffering=1) if state_log else None
@@ -58,7 +58,7 @@ class SimulatedDevice:
         """Say whether the output has stuck (the stuck_after fault)."""
         return self.stuck_after is not None and self.requests > self.stuck_after
 
-    def watchdog(self):
+    def watchdog(self) -> None:
         """Vent if no request came within the watchdog's time."""
         if self.stuck:
             return
@@ -69,7 +69,7 @@ class SimulatedDevice:
             self.watchdog_vents += 1
             self._record("watchdog")
 
-    def identify(self):
+    def identify(self) -> str:
         """Give the device's identity line."""
         p = self.model.profile
         return f"K8P-SIM,{p.full_scale_pa:g},{p.resolution_pa:.6g}"
@@ -91,13 +91,13 @@ class SimulatedDevice:
         """Give the output pressure now, in Pa."""
         return self.model.read(self.clock())
 
-    def vent(self, why="vent"):
+    def vent(self, why: str = "vent") -> None:
         """Vent (unless stuck): a commanded vent, or the device's own (``why``)."""
         if not self.stuck:
             self.model.vent(self.clock())
         self._record(why)
 
-    def disconnected(self):
+    def disconnected(self) -> None:
         """Note that the client's link went away.
 
         Vent, as a bridge would (unless ``disconnect_vent`` is off).
@@ -106,7 +106,7 @@ class SimulatedDevice:
         if self.disconnect_vent:
             self.vent("disconnect")
 
-    def _record(self, event, **fields):
+    def _record(self, event, **fields) -> None:
         if event not in ("command", "stuck"):
             self._raised = False
         if self._log is not None:
@@ -114,7 +114,7 @@ class SimulatedDevice:
             self._log.write(json.dumps({"t_s": now, "event": event, "stuck": self.stuck,
                                         "output_pa": self.model.read(now), **fields}) + "\n")
 
-    def finish(self):
+    def finish(self) -> None:
         """Stop the device: its last state logged."""
         if self._log is not None:
             self._record("exit")

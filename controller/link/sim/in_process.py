@@ -30,12 +30,12 @@ class InProcessRegulator:
         s, a draw of each command's delay (the link effect).
     """
 
-    def __init__(self, model, latency=None):
+    def __init__(self, model, latency=None) -> None:
         self.model, self.latency = model, latency
-        self.pending = []
+        self.pending: list = []
         self.now = 0.0
 
-    def set_pressure(self, pressure_pa):
+    def set_pressure(self, pressure_pa: float):
         """Command a pressure now (after the link's delay); the output now."""
         delay = self.latency() if self.latency is not None else 0.0
         if delay == 0.0:
@@ -43,7 +43,7 @@ class InProcessRegulator:
         self.pending.append((self.now + delay, pressure_pa))
         return self.model.read(self.now)
 
-    def output(self, t):
+    def output(self, t: float):
         """Return the output pressure at ``t`` (s), the delayed commands applied."""
         self.now = t
         due = [c for c in self.pending if c[0] <= t]
@@ -52,22 +52,22 @@ class InProcessRegulator:
             self.model.set(p, t_apply)
         return self.model.read(t)
 
-    def vent(self):
+    def vent(self) -> None:
         """Vent now."""
         self.model.vent(self.now)
 
-    def wire_value(self, command):
+    def wire_value(self, command: float):
         """Return the command as sent: in-process, no encoding."""
         return command
 
-    def apply(self, command, t):
+    def apply(self, command: float, t: float):
         """One tick's command at ``t``; the output then."""
         self.now = t
         self.set_pressure(command)
         return self.output(t)
 
 
-def _die_with_parent():
+def _die_with_parent() -> None:
     """In the child, before exec.
 
     Ask Linux for SIGTERM when the parent dies, so that not even a SIGKILL of the replay leaves
@@ -81,7 +81,7 @@ def _die_with_parent():
 
 
 @contextlib.contextmanager
-def pty_regulator(profile, reg_effects, seed=0):
+def pty_regulator(profile, reg_effects, seed: int = 0):
     """Return the simulator as its own process on a pseudo-terminal (real time).
 
     Started through its module entry point, driven over the ASCII protocol; the process never
@@ -109,6 +109,7 @@ def pty_regulator(profile, reg_effects, seed=0):
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True, env=env,
                             preexec_fn=_die_with_parent)
     try:
+        assert proc.stdout is not None  # (stdout=PIPE)
         port = proc.stdout.readline().strip()
         with open_regulator(port, profile=profile, timeout_s=0.1) as driver:
             driver.identify()

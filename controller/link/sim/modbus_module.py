@@ -77,7 +77,8 @@ class ModbusModule:
 
     CHANNELS = 8
 
-    def __init__(self, device, profile, unit_id=None, garble_after=None, line_echo=False):
+    def __init__(self, device, profile, unit_id=None, garble_after=None,
+                 line_echo: bool = False) -> None:
         self.device, self.profile = device, profile
         self.rig = None  # a rig's sensors on the spare inputs (controller.replay.rig.Rig)
         self.unit = profile.unit_id if unit_id is None else unit_id
@@ -102,7 +103,7 @@ class ModbusModule:
         return self.holding[self.profile.out_register]
 
     # ------------------------------------------------------------- requests
-    def answer(self, unit, pdu):
+    def answer(self, unit: int, pdu: bytes) -> bytes | None:
         """Return the reply PDU to a request ``pdu`` addressed to ``unit``, or None.
 
         Return the reply PDU to a request ``pdu`` addressed to ``unit``, or None (not ours,
@@ -181,7 +182,7 @@ class ModbusModule:
             self._command(self.holding[p.out_register])
         return pdu[:5]
 
-    def _command(self, counts):
+    def _command(self, counts) -> None:
         """Return a write of the output register: the K8P's command."""
         p = self.profile
         if self.rig is not None:
@@ -192,7 +193,7 @@ class ModbusModule:
             self.device.set(p.pressure_of_output(counts))
 
     # ------------------------------------------------------------- the module's own
-    def watchdog(self):
+    def watchdog(self) -> None:
         """Run the communication watchdog.
 
         After watchdog_s without a valid write the output register holds the safe counts
@@ -203,7 +204,7 @@ class ModbusModule:
             self._vents_seen = self.device.watchdog_vents
             self.holding[self.profile.out_register] = self.profile.out_safe_counts
 
-    def disconnected(self):
+    def disconnected(self) -> None:
         """Note that a TCP client went away.
 
         The safe output, as a module would (unless the device keeps its output then, for
@@ -249,7 +250,7 @@ class ModbusModule:
             rest = rest[length:]
         return b"".join(replies)
 
-    def tcp_reply(self, transaction, unit, pdu):
+    def tcp_reply(self, transaction: int, unit: int, pdu: bytes) -> bytes:
         """Return the Modbus TCP reply frame to one request (b"" if none)."""
         reply = self.answer(unit, pdu)
         if reply is None:
@@ -261,13 +262,13 @@ class ModbusModule:
 
 
 class _Refused(Exception):
-    def __init__(self, code):
+    def __init__(self, code) -> None:
         self.code = code
 
 
-def build_module(model, profile, unit_id=None, watchdog_s=None, garble_after=None,
-                 stall_after=None, exit_after=None, stuck_after=None, line_echo=False,
-                 disconnect_vent=True, state_log=None):
+def build_module(model, profile, unit_id=None, watchdog_s: float | None = None, garble_after=None,
+                 stall_after=None, exit_after=None, stuck_after=None, line_echo: bool = False,
+                 disconnect_vent: bool = True, state_log=None):
     """Return the module of ``profile`` with the regulator ``model`` behind it."""
     device = SimulatedDevice(model, watchdog_s=profile.watchdog_s if watchdog_s is None
                              else watchdog_s, stall_after=stall_after, exit_after=exit_after,
@@ -291,7 +292,7 @@ class PtyLine:
     controller's chunks also come back to it, as a 2-wire adapter hears its own transmission.
     """
 
-    def __init__(self, byte_time_s, echo=False):
+    def __init__(self, byte_time_s: float, echo: bool = False) -> None:
         self.byte_time = byte_time_s
         self.echo = echo
         self.a = _raw_pty()  # the server's side
@@ -310,7 +311,7 @@ class PtyLine:
         """Give the path a controller opens."""
         return self.b[2]
 
-    def _relay(self):
+    def _relay(self) -> None:
         ma, mb = self.a[0], self.b[0]
         while not self.closed:
             try:
@@ -332,7 +333,7 @@ class PtyLine:
                     except OSError:
                         pass
 
-    def close(self):
+    def close(self) -> None:
         """Both ends at once: the controller sees its port vanish."""
         self.closed = True
         for master, slave, _ in (self.b, self.a):
@@ -353,23 +354,23 @@ def free_port(host):
 class _Client:
     """One connection (or the pseudo-terminal): bytes in, frames out."""
 
-    def __init__(self, read, write, framing, gap_s, peer=None):
+    def __init__(self, read, write, framing: str, gap_s: float, peer=None) -> None:
         self.read, self.write, self.framing, self.gap_s = read, write, framing, gap_s
         self.peer = peer
         self.buffer = bytearray()
         self.last = 0.0  # when the last byte came
 
-    def feed(self, module, data, now):
+    def feed(self, module, data, now: float) -> None:
         self.buffer += data
         self.last = now
         if self.framing == "tcp":
             self._tcp(module)
 
-    def due(self, now):
+    def due(self, now: float):
         """On RTU: the silence after the buffered bytes has closed a frame."""
         return self.framing == "rtu" and self.buffer and now - self.last >= self.gap_s
 
-    def close_frame(self, module):
+    def close_frame(self, module) -> None:
         data, self.buffer = bytes(self.buffer), bytearray()
         reply = module.rtu_chunk(data)
         if reply:
@@ -390,11 +391,11 @@ class _Client:
                 self.write(reply)
 
 
-def _log(message):
+def _log(message) -> None:
     print(f"regulator-sim: {message}", file=sys.stderr, flush=True)
 
 
-def serve(module, port, announce=print, log=_log):
+def serve(module, port, announce=print, log=_log) -> None:
     """Serve the module on ``port`` until it stops or the process is interrupted.
 
     Serve the module on ``port`` ('pty', socket://HOST:PORT for RTU over TCP or tcp://HOST:PORT
@@ -411,7 +412,7 @@ def serve(module, port, announce=print, log=_log):
         fd = line.server_fd
         os.set_blocking(fd, False)
 
-        def write(data):
+        def write(data) -> None:
             os.write(fd, data)
         client = _Client(lambda: os.read(fd, 4096), write, "rtu", gap)
         announce(line.client_path)
@@ -434,7 +435,7 @@ def serve(module, port, announce=print, log=_log):
         listener.close()
 
 
-def _loop(module, listener, clients, log, framing="rtu", gap=1.75e-3):
+def _loop(module, listener, clients, log, framing: str = "rtu", gap: float = 1.75e-3) -> None:
     """Run the one serving loop.
 
     Requests answered as their frames close, the watchdog kept, until the module stops.
@@ -479,7 +480,7 @@ def _loop(module, listener, clients, log, framing="rtu", gap=1.75e-3):
             fd.close()
 
 
-def _accept(listener, clients, framing, gap):
+def _accept(listener, clients, framing, gap) -> None:
     try:
         conn, peer = listener.accept()
     except OSError:
@@ -489,7 +490,7 @@ def _accept(listener, clients, framing, gap):
     clients[conn] = _Client(lambda c=conn: c.recv(4096), conn.sendall, framing, gap, peer)
 
 
-def _drop(module, clients, conn, reason, log):
+def _drop(module, clients, conn, reason, log) -> None:
     client = clients.pop(conn)
     try:
         conn.close()
@@ -522,7 +523,7 @@ def simulated(settings, model):
                         state_log=settings.state_log)
 
 
-def serve_on(module, port, announce):
+def serve_on(module, port, announce) -> int:
     """Serve ``module`` on ``port``: "pty", socket://HOST:PORT (RTU) or tcp://HOST:PORT.
 
     ``announce`` gets the port's path or URL first. Returns 0 when the device

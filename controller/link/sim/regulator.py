@@ -3,12 +3,19 @@
 The device physics, usable in-process (the replay) or behind a wire (device.SimulatedDevice adds
 the watchdog and faults; ascii_server and modbus_module put it on a real port).
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import InvalidSetting
 from ...plant.effects import REGULATOR_EFFECTS, regulator_figures
+
+if TYPE_CHECKING:
+    from ...control.datasheet import RegulatorProfile
 
 ALL_EFFECTS = REGULATOR_EFFECTS  # ("lag", "dead_band", "hysteresis", "repeatability")
 
@@ -25,7 +32,8 @@ class RegulatorModel:
     N(0, repeatability_pa) (seeded; drawn only when the effect is on).
     """
 
-    def __init__(self, profile, effects=ALL_EFFECTS, seed=0):
+    def __init__(self, profile: RegulatorProfile, effects: Iterable[str] = ALL_EFFECTS,
+                 seed: int | list[int] = 0) -> None:
         try:
             regulator_figures(profile, effects)
         except ValueError as exc:
@@ -42,15 +50,16 @@ class RegulatorModel:
         # the air's mass balance in place of the lag (controller/plant/pneumatics.py):
         # a Pneumatics plant, with the plate's height and speed where it needs them
         self.pneumatics = None
-        self.plate_height, self.plate_speed = None, 0.0
+        self.plate_height: float | None = None
+        self.plate_speed = 0.0
 
     @property
-    def profile(self):
+    def profile(self) -> RegulatorProfile:
         """The RegulatorProfile whose figures the effects act with."""
         return self._profile
 
     @profile.setter
-    def profile(self, profile):
+    def profile(self, profile: RegulatorProfile) -> None:
         self._profile = profile
         # an effect that is off acts with 0: no lag, no band, no play, no scatter
         figures = regulator_figures(profile, self.effects)
@@ -63,7 +72,7 @@ class RegulatorModel:
     def _dynamic(self):
         return self.response_time_s > 0.0 or self.pneumatics is not None
 
-    def _advance(self, t):
+    def _advance(self, t) -> None:
         if self._t is None:
             self._t = t
         dt = max(t - self._t, 0.0)
@@ -87,7 +96,7 @@ class RegulatorModel:
                 new = math.copysign(db, err)  # correction stops at the band's edge
         self.output = self._target + new
 
-    def set(self, pressure_pa, t):
+    def set(self, pressure_pa: float, t: float) -> float:
         """Command ``pressure_pa`` (Pa) at time ``t`` (s); the output then (Pa)."""
         self._advance(t)
         self.command = pressure_pa
@@ -103,12 +112,12 @@ class RegulatorModel:
             self.output = self._target
         return self.read(t)
 
-    def read(self, t):
+    def read(self, t: float) -> float:
         """Return the output pressure (Pa) at time ``t`` (s)."""
         self._advance(t)
         return self.output
 
-    def vent(self, t):
+    def vent(self, t: float) -> None:
         """Vent at time ``t`` (s): the target goes to 0 (with the lag, the output follows)."""
         self._advance(t)
         self.command = 0.0

@@ -121,7 +121,7 @@ def serve(server, port: str, protocol: str = "ascii",
     """
     status = []
 
-    def stop(signum, _frame):
+    def stop(signum, _frame) -> None:
         status.append(128 + signum)  # the command line's statuses (docs/cli.md)
         server.device.stopped = True
     for sig in (signal.SIGINT, signal.SIGTERM):
