@@ -6,11 +6,13 @@ them here.
 
 In a checkout (an editable install included) the data are the folders
 ``tables/``, ``scenes/``, ``examples/`` and ``devices/`` beside the packages. An installed
-wheel carries them as package data under ``membrane_actuator/data/`` and
-never writes there: what the package makes for the user (a regenerated default table)
-goes to the per-user data folder, ``$MEMBRANE_ACTUATOR_DATA`` if set, else
-``$XDG_DATA_HOME/membrane-actuator`` (``~/.local/share/membrane-actuator``),
-which is also searched first for the default table.
+wheel carries them as package data under ``membrane_actuator/data/``. No command writes a
+shipped file. The default table is the shipped one unless the user sets their own with
+``table --as-default``, which writes it to the per-user data folder,
+``$MEMBRANE_ACTUATOR_DATA`` if set, else ``$XDG_DATA_HOME/membrane-actuator``
+(``~/.local/share/membrane-actuator``); that file, where it exists, is then every command's
+default, in a checkout and from a wheel alike (``table-info default`` and ``data`` say which
+is in use and where).
 """
 import os
 
@@ -54,6 +56,17 @@ def user_data_dir():
     return os.path.join(xdg, "membrane-actuator")
 
 
+def is_shipped(path) -> bool:
+    """Return True if ``path`` is, or lies in, one of the shipped data folders.
+
+    (Or inside the installed package.) No command writes there.
+    """
+    real = os.path.realpath(os.path.abspath(path))
+    roots = [os.path.realpath(shipped(kind)) for kind in KINDS]
+    roots.append(os.path.realpath(os.path.dirname(os.path.abspath(__file__))))
+    return any(real == root or real.startswith(root + os.sep) for root in roots)
+
+
 def inside_installation(path):
     """Return True if path lies inside the installed package's own files, where nothing may be written."""
     if is_checkout():
@@ -62,24 +75,30 @@ def inside_installation(path):
     return os.path.realpath(os.path.abspath(path)).startswith(here + os.sep)
 
 
-def default_table_path():
+def user_default_table() -> str:
+    """Return where ``table --as-default`` writes the user's own default table."""
+    return os.path.join(user_data_dir(), DEFAULT_TABLE_NAME)
+
+
+def default_table_path() -> str:
     """Return the table the controller uses when none is named.
 
-    In a checkout tables/default.parquet; installed, the user's own regenerated one if it
-    exists, else the shipped one.
+    The user's own (``table --as-default``) where it exists, else the shipped one.
     """
-    if not is_checkout():
-        mine = os.path.join(user_data_dir(), DEFAULT_TABLE_NAME)
-        if os.path.exists(mine):
-            return mine
+    mine = user_default_table()
+    if os.path.exists(mine):
+        return mine
     return shipped("tables", DEFAULT_TABLE_NAME)
 
 
-def default_table_output():
-    """Where `table` writes the default table: never into an installation."""
-    if is_checkout():
-        return shipped("tables", DEFAULT_TABLE_NAME)
-    return os.path.join(user_data_dir(), DEFAULT_TABLE_NAME)
+def default_table_origin(path: str) -> str | None:
+    """Say which default table ``path`` is: "shipped", "user" (``--as-default``) or None."""
+    real = os.path.realpath(path)
+    if real == os.path.realpath(shipped("tables", DEFAULT_TABLE_NAME)):
+        return "shipped"
+    if real == os.path.realpath(user_default_table()):
+        return "user"
+    return None
 
 
 def writable(path):

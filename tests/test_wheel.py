@@ -116,6 +116,12 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     assert all(p.startswith(site) for p in listed.values()), listed
     out = _run([exe, "table-info", "default"], cwd=work, env=env)
     assert "(checked)" in out.stdout
+    # a table without --out lands in the working folder; the default stays the shipped one
+    _run([exe, "table", "--h-count", "3", "--f-count", "2"], cwd=work, env=env)
+    assert (work / "inverse.parquet").exists()
+    out = _run([exe, "table-info", "default"], cwd=work, env=env)
+    assert "yes: the shipped table" in out.stdout and "x 201" in out.stdout
+    assert not os.path.exists(tmp_path / "userdata" / "default.parquet")
     out = _run([exe, "fit", "--law", "gent", "--uniaxial", "ecoflex0030_uniaxial"], cwd=work,
                env=env)
     assert "r2 = 0.98" in out.stdout

@@ -4,7 +4,7 @@ import os
 
 from .errors import UsageError
 from .link_options import add_link_options, sensors_protocol
-from .options import ends_with, integer, number
+from .options import check_outputs, ends_with, integer, number
 
 NAME = "calibrate"
 HELP = "calibrate a rig's force and height sensors into a copy of its device profile"
@@ -88,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         if device.sensor(name) is None:
             raise UsageError(f"--device-profile {path}: no [inputs.{name}] to calibrate")
     out = _out_path(args, path)
+    check_outputs([("--out", out, False)], inputs=[path])
     changes, lines = {}, []
     with open_regulator(args.port, args.protocol, timeout_s=timeout * 1e-3, device_profile=device,
                         unit_id=args.unit_id) as driver:

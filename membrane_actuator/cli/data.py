@@ -27,9 +27,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
-    from membrane_actuator.data_paths import describe, listing
+    from membrane_actuator.data_paths import (default_table_origin, default_table_path,
+                                              describe, listing)
     rows = [{"kind": kind, "name": name, "path": path, "description": describe(path)}
             for kind, name, path in listing()]
+    mine = default_table_path()
+    if default_table_origin(mine) == "user":  # the name "default" now means the user's table
+        for r in rows:
+            if (r["kind"], r["name"]) == ("tables", "default"):
+                r["name"], r["description"] = "default (shipped)", (
+                    r["description"] + "; not in use: your own table is the default")
+        rows.insert(next(i for i, r in enumerate(rows) if r["kind"] == "tables"),
+                    {"kind": "tables", "name": "default", "path": mine,
+                     "description": "your own default table (table --as-default), every "
+                                    "command's in place of the shipped one"})
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0

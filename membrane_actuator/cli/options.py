@@ -255,8 +255,12 @@ def check_outputs(outputs, inputs=()):
 
     Or that cannot be written. outputs: (flag, path, is_folder).
     """
+    from membrane_actuator.data_paths import is_shipped
     inputs = [p for p in inputs if p]
     for name, path, is_folder in outputs:
+        if is_shipped(path):
+            raise UsageError(f"{name} {path!r}: lies among the files the package ships, which "
+                             "no command writes (name a file elsewhere)")
         for given in inputs:
             if _same_file(given, path):
                 raise UsageError(f"{name} {path!r} is also an input ({given!r}): refusing to "

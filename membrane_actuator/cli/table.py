@@ -10,13 +10,16 @@ NAME = "table"
 HELP = "generate a dense lookup table (Parquet)"
 DESCRIPTION = ("Solve every node of a rectangular grid. --kind inverse (the default): (h0, F) "
                "-> p0 over heights 0..--h-max-mm and forces 0..--f-max-n, the controller's "
-               "table; --kind forward: (p0, F) -> h0 over pressures 0..--p-max-kpa. Killed, it "
-               "resumes from its checkpoint folder with --resume.")
+               "table; --kind forward: (p0, F) -> h0 over pressures 0..--p-max-kpa. Written to "
+               "the working folder unless --out names a file; it becomes the default table of "
+               "every command only with --as-default (the shipped table stays untouched). "
+               "Killed, it resumes from its checkpoint folder with --resume.")
 EXAMPLES = """
 table
-table --h-count 51 --f-count 41 --out tables/coarse.parquet
-table --kind forward --p-max-kpa 12 --out tables/forward.parquet
-table --material yeoh:c1=13871.8,c2=-1132.6,c3=125.8 --out tables/yeoh.parquet
+table --h-count 51 --f-count 41 --out coarse.parquet
+table --material gent:mu=16000,jm=40 --as-default
+table --kind forward --p-max-kpa 12 --out forward.parquet
+table --material yeoh:c1=13871.8,c2=-1132.6,c3=125.8 --out yeoh.parquet
 """
 # per kind: (option of the largest value, its default, generate's keyword, to SI),
 # (option of the node count, its default)
@@ -43,7 +46,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-large", action="store_true",
                    help="allow more than 20 million nodes (memory is still checked)")
     p.add_argument("--out", metavar="FILE",
-                   help="output (default: tables/default.parquet for the default inverse table)")
+                   help="output (default: inverse.parquet or forward.parquet in the working "
+                        "folder; never a shipped file)")
+    p.add_argument("--as-default", action="store_true",
+                   help="make this inverse table every command's default: written to the "
+                        "user's data folder (table-info default shows it; delete the file to "
+                        "go back to the shipped table)")
     p.add_argument("--nondim", action="store_true",
                    help="store P = p r0/(2 h C1), F/(2 h C1 r0), h0/r0 (one C2/C1 serves all)")
     p.add_argument("--workers", type=int, default=None, help="threads (default: all cores)")
@@ -87,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.chunk_columns < 1:
         raise UsageError(f"--chunk-columns {args.chunk_columns}: must be >= 1")
-    out = args.out or _default_output(args)
+    out = _output(args)
     if not out.endswith(".parquet"):
         raise UsageError(f"--out {out!r}: the table file must end in .parquet")
     checkpoint = args.checkpoint or out + ".chunks"
@@ -106,11 +114,24 @@ def run(args: argparse.Namespace) -> int:
     counts = ", ".join(f"{k} {v}" for k, v in meta["status_counts"].items())
     resumed = f"; resumed {reused} finished chunks" if args.resume else ""
     print(f"wrote {out}: {meta['rows']} nodes ({counts}) in {seconds:.2f} s{resumed}")
+    if args.as_default:
+        print(f"{args.prog_name}: it is now the default table of every command (table-info "
+              f"default); delete {out} to go back to the shipped one", file=sys.stderr)
     return 0
 
 
-def _default_output(args):
-    from membrane_actuator.data_paths import default_table_output
-    if args.kind == "inverse" and not args.nondim:
-        return default_table_output()
-    return f"tables/{args.kind}{'-nondim' if args.nondim else ''}.parquet"
+def _output(args: argparse.Namespace) -> str:
+    """Where the table goes: --out, the user's default (--as-default) or the working folder.
+
+    A shipped file is never written, in a checkout or an installation.
+    """
+    from membrane_actuator import data_paths
+    if args.as_default:
+        if args.out:
+            raise UsageError(f"--as-default with --out {args.out!r}: the default table goes to "
+                             f"{data_paths.user_default_table()}; give one or the other")
+        if args.kind != "inverse" or args.nondim:
+            raise UsageError("--as-default: the default table is the controller's dimensional "
+                             "inverse table (not --kind forward or --nondim)")
+        return data_paths.user_default_table()
+    return args.out or f"{args.kind}{'-nondim' if args.nondim else ''}.parquet"

@@ -1,6 +1,7 @@
 """``table-info``: what a table holds, its metadata checked."""
 import argparse
 import json
+import os
 
 from .data_files import data_file
 from .options import add_json
@@ -35,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
     m, g = meta["membrane"], meta["grid"]
     contact = (m.get("contact") or {}).get("law", "frictionless")
     print(f"file          {args.file}")
+    role = _default_role(args.file)
+    if role:
+        print(f"default       {role}")
     print(f"kind          {meta['kind']}{' (non-dimensional)' if meta['nondimensional'] else ''}")
     print(f"membrane      r0 = {m['radius_m'] * 1e3:g} mm, h = {m['thickness_m'] * 1e3:g} mm, "
           f"{material_from_metadata(m).describe()}, {contact} contact")
@@ -58,3 +62,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"metadata hash none: a format-{meta['format_version']} file, whose description "
               "is not protected (the table command makes a new one)")
     return 0
+
+
+def _default_role(path: str) -> str | None:
+    """Say whether ``path`` is the default table every command uses, and whose."""
+    from membrane_actuator.data_paths import default_table_origin, default_table_path
+    origin = default_table_origin(path)
+    in_use = os.path.realpath(default_table_path()) == os.path.realpath(path)
+    if origin == "user":
+        return ("yes: your own, set by table --as-default (delete this file to go back to "
+                "the shipped table)")
+    if origin == "shipped":
+        return ("yes: the shipped table" if in_use else
+                f"no: the shipped table, in place of which your own {default_table_path()} "
+                "(table --as-default) is every command's default")
+    return None
