@@ -15,6 +15,8 @@ from .exports import lazy_exports
 _WHERE = {
     "MembraneError": "errors", "InvalidInputError": "errors",
     "NoEquilibriumError": "errors", "SolverError": "errors", "UnreachableError": "errors",
+    "InputTypeError": "errors", "MembraneWarning": "errors", "ThickSheetWarning": "errors",
+    "NotLiftedWarning": "errors",
     "Frictionless": "contact", "SlidingFriction": "contact", "BondedDisc": "contact",
     "MooneyRivlin": "materials", "NeoHookean": "materials", "Gent": "materials",
     "Yeoh": "materials", "Ogden": "materials",

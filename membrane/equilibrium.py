@@ -85,6 +85,8 @@ class Equilibrium:
     # the Membrane that solved it (Any: membrane.model imports this module, not the reverse)
     membrane: Any = field(default=None, repr=False, compare=False)
     _shot: tuple | None = field(default=None, repr=False, compare=False)
+    # what the solve itself noticed (a pressure below lift-off): (warning class, text)
+    _notes: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def shot(self) -> tuple | None:
@@ -97,12 +99,27 @@ class Equilibrium:
 
     @property
     def warnings(self) -> list[str]:
-        """Why not to trust this state on this sheet, one sentence each.
+        """Why not to trust this state, or what it likely means, one sentence each.
 
-        Empty unless it lies where the solid FE map finds membrane theory unreliable
-        (:mod:`membrane.validity`).
+        A pressure below the lift-off pressure of its load (the plate rests: a
+        pressure meant in kPa given in Pa?), and a state where the solid FE map
+        finds membrane theory unreliable (:mod:`membrane.validity`). The API's
+        solves also issue each through :func:`warnings.warn`
+        (:class:`~membrane.errors.MembraneWarning` and its subclasses).
         """
-        return list(warnings_for(self))
+        return [text for _, text in self.warning_items()]
+
+    def warning_items(self) -> list[tuple[type[Warning], str]]:
+        """Give :attr:`warnings` with each one's warning class."""
+        from .errors import ThickSheetWarning
+        return list(self._notes) + [(ThickSheetWarning, w) for w in warnings_for(self)]
+
+    def issue_warnings(self, stacklevel: int = 2) -> Equilibrium:
+        """Issue every one of :attr:`warnings` through :func:`warnings.warn`; give self."""
+        import warnings
+        for category, text in self.warning_items():
+            warnings.warn(text, category, stacklevel=stacklevel + 1)
+        return self
 
     def __repr__(self) -> str:
         """Give the state in one line, in mm and kPa-sized units."""

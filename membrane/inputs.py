@@ -7,12 +7,13 @@ its range) and how its laws' parameters reach the compiled kernels.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import NamedTuple
 
 import numpy as np
 
-from .errors import InvalidInputError
-from .limits import LENGTH_RANGE, MODULUS_RANGE, in_range
+from .errors import InputTypeError, InvalidInputError
+from .limits import MODULUS_RANGE, RADIUS_RANGE, THICKNESS_RANGE, in_range, plausible
 from .kernels.contact import FrictionlessParameters
 from .kernels.materials import MooneyRivlinParameters
 
@@ -37,12 +38,23 @@ def kernel_parameters(mat, contact):
     return np.asarray(mat, dtype=float), np.asarray(contact, dtype=float)
 
 
-def finite_nonneg(name: str, value, unit: str):
+def as_number(name: str, value, unit: str) -> float:
+    """Give ``value`` as a float; anything but a real number is an InputTypeError.
+
+    A string ("5e3"), None, a bool or a sequence is refused, naming the value
+    and its type, as numpy and scipy refuse them: nothing is parsed.
+    """
+    real = isinstance(value, numbers.Real) or (
+        isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu")
+    if not real or isinstance(value, (bool, np.bool_)):
+        raise InputTypeError(f"{name} = {value!r}: must be a number in {unit}, not "
+                             f"{type(value).__name__}")
+    return float(value)
+
+
+def finite_nonneg(name: str, value, unit: str) -> float:
     """Give ``value`` as a float, refusing what is not a finite number >= 0 (naming it)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} = {value!r}: not a number") from None
+    v = as_number(name, value, unit)
     if not math.isfinite(v) or v < 0.0:
         raise InvalidInputError(f"{name} = {v!r} {unit}: must be finite and >= 0")
     return v
@@ -70,8 +82,8 @@ def checked_inputs(radius: float, thickness: float, material, contact, rtol: flo
     if radius == 0.0 or thickness == 0.0:
         raise InvalidInputError(
             f"radius = {radius!r} m, thickness = {thickness!r} m: both must be > 0")
-    in_range("radius", radius, LENGTH_RANGE, "m")
-    in_range("thickness", thickness, LENGTH_RANGE, "m")
+    plausible("radius", radius, RADIUS_RANGE, "m")
+    plausible("thickness", thickness, THICKNESS_RANGE, "m")
     law = MooneyRivlin() if material is None else material
     if not isinstance(law, Material):
         raise InvalidInputError(f"material = {material!r}: must be a membrane.materials "

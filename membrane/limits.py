@@ -10,7 +10,11 @@ import os
 
 from .errors import InvalidInputError, NoEquilibriumError, UnreachableError
 
-LENGTH_RANGE = (1e-12, 1e6)  # m: radius and thickness (nanometre films to kilometre sheets)
+# Plausible sizes of a membrane actuator (assumed: the field's range with room to spare,
+# from MEMS diaphragms of tens of micrometres to sheets of a metre). A value outside is
+# far more likely a unit slip (a radius of 15 given in mm as m) than a real membrane.
+RADIUS_RANGE = (1e-5, 1.0)  # m
+THICKNESS_RANGE = (1e-6, 0.1)  # m
 MODULUS_RANGE = (1e-6, 1e15)  # Pa: any solid's small-strain modulus lies inside
 # Non-dimensional bounds (P = p r0 / (2 h C1), f = F / (2 h C1 r0), H = h0 / r0).
 # With contact stretches up to L0_MAX = 20 the equilibrium path stays far
@@ -30,6 +34,16 @@ def in_range(name: str, value, bounds, unit: str):
     if not (lo <= value <= hi):
         raise InvalidInputError(f"{name} = {value!r} {unit}: outside the range this model "
                                 f"computes in [{lo:g}, {hi:g}] {unit}")
+    return value
+
+
+def plausible(name: str, value: float, bounds: tuple[float, float], unit: str) -> float:
+    """Refuse ``value`` outside the plausible ``bounds``, naming the unit (a likely slip)."""
+    lo, hi = bounds
+    if not (lo <= value <= hi):
+        raise InvalidInputError(f"{name} = {value!r} {unit}: outside the plausible {lo:g} to "
+                                f"{hi:g} {unit} of a membrane actuator (the API takes SI "
+                                f"units: a value in mm given as {unit}?)")
     return value
 
 

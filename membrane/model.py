@@ -22,7 +22,7 @@ from . import cold_start, strategy
 from ._results import buffers, read_shot, stats_counts
 from .contact import ContactLaw
 from .equilibrium import EQ_NAMES, Equilibrium, new_equilibrium  # noqa: F401 (re-exported)
-from .errors import NoEquilibriumError, SolverError, UnreachableError
+from .errors import NoEquilibriumError, NotLiftedWarning, SolverError, UnreachableError
 from .inputs import (DEFAULT_RADIUS, DEFAULT_RTOL, DEFAULT_THICKNESS, GRAVITY,  # noqa: F401
                      RTOL_RANGE, KernelInputs, checked_inputs, finite_nonneg, kernel_parameters)
 from .kernels import cold_start as surface_kernels
@@ -247,7 +247,7 @@ class Membrane:
                 break
         return p_min * (1.0 + math.exp(hi))
 
-    def _flat(self, pressure, force, in_contact):
+    def _flat(self, pressure, force, in_contact, notes=()):
         r0 = self.radius
         x_g, rho_g = flat_contact(self._contact, force / self.force_scale if in_contact else 0.0)
         in_contact, branch = self.contact.flat_branch(in_contact)
@@ -255,7 +255,15 @@ class Membrane:
             pressure=pressure, force=force, height=0.0, stretch0=1.0,
             contact_radius=x_g * r0, contact_radius_deformed=rho_g * r0,
             volume=0.0, lifted=False, in_contact=in_contact, branch=branch,
-            membrane=self)
+            membrane=self, _notes=notes)
+
+    def _resting(self, pressure: float, force: float) -> tuple:
+        """Give the note of a pressure below the lift-off of its load (the plate rests)."""
+        lift = self.lift_pressure(force)
+        return ((NotLiftedWarning,
+                 f"pressure {pressure:g} Pa is below the {lift:.6g} Pa that lifts a load of "
+                 f"{force:g} N: the plate rests on the flat sheet (a pressure meant in kPa? "
+                 "the API takes Pa)"),)
 
     def _equilibrium(self, res, stats, pressure=None, force=None, branch: str = "unique",
                      in_contact=None, unreachable: bool = False, shot=None):
@@ -466,7 +474,8 @@ class Membrane:
 
     # ------------------------------------------------------------ load control
     def solve(self, pressure: float, force: float = 0.0,
-              guess: Equilibrium | None = None) -> Equilibrium:
+              guess: Equilibrium | None = None,
+              warn: bool = True) -> Equilibrium:
         """Return the equilibrium under a pressure with a load on the plate (load control).
 
         Parameters
@@ -478,6 +487,11 @@ class Membrane:
         guess : Equilibrium, optional
             A nearby lifted state to start from (continuation); it may only
             speed the solve up, never change its answer.
+
+        warn : bool
+            Issue the state's :attr:`~Equilibrium.warnings` through
+            :func:`warnings.warn` too (default); False for a loop that reads
+            them itself.
 
         Returns
         -------
@@ -503,11 +517,18 @@ class Membrane:
         >>> round(eq.height * 1e3, 5), round(eq.stretch0, 7)
         (5.01195, 1.1341333)
         """
+        eq = self._solve(pressure, force, guess)
+        return eq.issue_warnings(stacklevel=2) if warn else eq
+
+    def _solve(self, pressure: float, force: float = 0.0,
+               guess: Equilibrium | None = None) -> Equilibrium:
+        """Solve under load control, no warnings issued (:meth:`solve`)."""
         p = finite_nonneg("pressure", pressure, "Pa")
         F = finite_nonneg("force", force, "N")
         area_p = math.pi * self.radius ** 2 * p
         if p == 0.0 or area_p <= F:
-            return self._flat(p, F, in_contact=F > 0.0)
+            return self._flat(p, F, in_contact=F > 0.0,
+                              notes=self._resting(p, F) if p > 0.0 else ())
         P = p / self.pressure_scale
         f = F / self.force_scale
         if not P <= P_MAX:  # (the check itself only when it may refuse: every solve passes)
@@ -573,12 +594,13 @@ class Membrane:
                       "pressure; the others are unstable under pressure control")
         eq = self._equilibrium(res, stats, pressure=p, force=F, branch=branch, shot=shot)
         if self.contact.rests_on_stop and not eq.lifted:
-            return self._flat(p, F, in_contact=True)
+            return self._flat(p, F, in_contact=True, notes=self._resting(p, F) if F > 0.0 else ())
         return eq
 
     # --------------------------------------------------------- inverse modes
     def pressure_for(self, height: float, force: float = 0.0,
-                     guess: Equilibrium | None = None) -> Equilibrium:
+                     guess: Equilibrium | None = None,
+                     warn: bool = True) -> Equilibrium:
         """Return the state in which a load is held with the plate at a given height.
 
         The controller's question.
@@ -591,6 +613,11 @@ class Membrane:
             N, the load on the plate.
         guess : Equilibrium, optional
             A nearby lifted state to start from (continuation).
+
+        warn : bool
+            Issue the state's :attr:`~Equilibrium.warnings` through
+            :func:`warnings.warn` too (default); False for a loop that reads
+            them itself.
 
         Returns
         -------
@@ -611,6 +638,12 @@ class Membrane:
         >>> round(Membrane().pressure_for(height=0.010, force=1.0).pressure)
         9088
         """
+        eq = self._pressure_for(height, force, guess)
+        return eq.issue_warnings(stacklevel=2) if warn else eq
+
+    def _pressure_for(self, height: float, force: float = 0.0,
+                      guess: Equilibrium | None = None) -> Equilibrium:
+        """Find the pressure at a height, no warnings issued (:meth:`pressure_for`)."""
         h = finite_nonneg("height", height, "m")
         F = finite_nonneg("force", force, "N")
         if h == 0.0:
@@ -642,7 +675,8 @@ class Membrane:
         return self._equilibrium(res, stats, force=F, unreachable=True)
 
     def force_for(self, height: float, pressure: float,
-                  guess: Equilibrium | None = None) -> Equilibrium:
+                  guess: Equilibrium | None = None,
+                  warn: bool = True) -> Equilibrium:
         """Return the state of a sheet pressing on a plate held at a given height.
 
         Parameters
@@ -652,6 +686,11 @@ class Membrane:
             pressure under the sheet.
         guess : Equilibrium, optional
             A lifted state near the answer, to start from (a continuation's last).
+
+        warn : bool
+            Issue the state's :attr:`~Equilibrium.warnings` through
+            :func:`warnings.warn` too (default); False for a loop that reads
+            them itself.
 
         Returns
         -------
@@ -672,6 +711,12 @@ class Membrane:
         >>> round(Membrane().force_for(height=0.010, pressure=9e3).force, 4)
         0.9621
         """
+        eq = self._force_for(height, pressure, guess)
+        return eq.issue_warnings(stacklevel=2) if warn else eq
+
+    def _force_for(self, height: float, pressure: float,
+                   guess: Equilibrium | None = None) -> Equilibrium:
+        """Find the force at a height, no warnings issued (:meth:`force_for`)."""
         h = finite_nonneg("height", height, "m")
         p = finite_nonneg("pressure", pressure, "Pa")
         if p == 0.0:
@@ -722,7 +767,7 @@ class Membrane:
         """
         h, p = height, pressure
         P, H = p / self.pressure_scale, h / self.radius
-        free = self.solve(p, 0.0)
+        free = self._solve(p, 0.0)
         if abs(h - free.height) <= BONDED_FREE_MATCH * self.rtol * free.height:
             return free
         if h > free.height:

@@ -64,7 +64,8 @@ def sweep(membrane, pressure: float | None = None, force: float | None = None,
     rows, guess = [], None
     for values in zip(*flat):
         try:
-            eq = solve(*values, guess=guess) if mode == "pressure_for" else solve(*values)
+            eq = (solve(*values, guess=guess, warn=False) if mode == "pressure_for"
+                  else solve(*values, warn=False))
         except (NoEquilibriumError, SolverError) as exc:
             named = dict(zip(given, values))  # the given inputs in their columns, NaN the rest
             rows.append(tuple(named.get(k, math.nan) for k in ("pressure", "force", "height"))

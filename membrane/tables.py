@@ -646,7 +646,9 @@ def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Tab
     Parameters
     ----------
     path : str or os.PathLike
-        A table file written by ``membrane-actuator table`` (Parquet).
+        A table file written by ``membrane-actuator table`` (Parquet), or a
+        shipped table's name (``default``: the default table, the user's own
+        where ``table --as-default`` set one).
     membrane : Membrane, optional
         For a non-dimensional table, rescale it to this membrane (its C2/C1
         must match); for a dimensional one, require that it was made for
@@ -667,11 +669,11 @@ def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Tab
     Examples
     --------
     >>> from membrane import load_table
-    >>> from membrane_actuator.data_paths import find
-    >>> load_table(find("default", "tables")).shape
+    >>> load_table("default").shape  # a shipped name, as the command line takes it
     (161, 201)
     """
-    path = os.fspath(path)
+    from .shipped_names import resolve
+    path = os.fspath(resolve(path, "tables"))
     meta = read_metadata(path)
     try:
         frame = pq.read_table(path).to_pandas()

@@ -157,12 +157,13 @@ def test_readme_quick_start_runs_and_prints_what_it_says(tmp_path, monkeypatch, 
     assert f"{pressure} Pa" in said
 
 
-def test_the_guides_python_runs(monkeypatch):
-    """docs/guide.md's Python, from the checkout's root (its table path)."""
+def test_the_guides_python_runs(monkeypatch, tmp_path):
+    """docs/guide.md's Python, from an empty folder (shipped names resolve
+    from anywhere; tests/test_wheel.py: from a wheel too)."""
     text = open(os.path.join(ROOT, "docs", "guide.md"), encoding="utf-8").read()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks
-    monkeypatch.chdir(ROOT)
+    assert blocks and 'load_table("default")' in blocks[0]
+    monkeypatch.chdir(tmp_path)
     for code in blocks:
         exec(compile(code, "docs/guide.md", "exec"), {})
 

@@ -116,6 +116,13 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     assert all(p.startswith(site) for p in listed.values()), listed
     out = _run([exe, "table-info", "default"], cwd=work, env=env)
     assert "(checked)" in out.stdout
+    # shipped names in Python, as the command line takes them
+    out = _run([str(py), "-c", "from membrane import load_table; "
+                "from controller.replay.scene import load_scene; "
+                "from controller.link.register_map import load_profile; "
+                "print(load_table('default').shape, load_scene('exp2_ideal').run.name, "
+                "len(load_profile('generic_aio_rig').sensors))"], cwd=work, env=env)
+    assert out.stdout.split() == ["(161,", "201)", "exp2_ideal", "2"], out.stdout
     # a table without --out lands in the working folder; the default stays the shipped one
     _run([exe, "table", "--h-count", "3", "--f-count", "2"], cwd=work, env=env)
     assert (work / "inverse.parquet").exists()

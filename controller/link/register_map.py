@@ -398,12 +398,14 @@ def check_reach(profile: DeviceProfile, ceiling_pa: float) -> None:
 def load_profile(path: str | os.PathLike) -> DeviceProfile:
     """Load a device profile (a module's register map) from a TOML file.
 
-    Return a device profile file (the shipped generic module's is devices/generic_ao.toml; the
-    command line finds it by name).
+    Return a device profile file, or a shipped profile's name (``generic_ao``,
+    ``generic_aio_rig``: ``membrane-actuator data`` lists them).
     """
     if path is None:
         raise InvalidSetting("device profile: none given (a register map TOML file, e.g. the "
                              "shipped devices/generic_ao.toml)")
+    from membrane.shipped_names import resolve
+    path = resolve(path, "devices")
     if not os.path.exists(path):
         raise InvalidSetting(f"device profile {path!r}: no such file")
     from membrane.io import TEXT_LIMIT, read_limited

@@ -15,7 +15,7 @@ class FrictionlessPlant:
 
     def force(self, h: float, p):
         """Give the force (N) the sheet exerts at height ``h`` (m) under pressure ``p`` (Pa)."""
-        eq = self.membrane.force_for(h, p, guess=self.guess)
+        eq = self.membrane.force_for(h, p, guess=self.guess, warn=False)
         self.guess = eq if eq.in_contact else None
         return eq.force
 
@@ -39,7 +39,7 @@ class PlateHeightPlant:
         """Give the force (N) with the plate at ``h_plate`` (m) under pressure ``p`` (Pa)."""
         h = h_plate + self.offset
         for _ in range(self.ITERATIONS):
-            eq = self.inner.membrane.force_for(h, p, guess=self.inner.guess)
+            eq = self.inner.membrane.force_for(h, p, guess=self.inner.guess, warn=False)
             self.inner.guess = eq if eq.in_contact else None
             self.offset = eq.height - eq.plate_height
             if abs(h_plate + self.offset - h) <= self.TOL:

@@ -347,10 +347,10 @@ class MembraneVolume:
         if p <= 0.0:
             return 0.0
         if height_m is not None:
-            return membrane.force_for(height_m, p).volume
+            return membrane.force_for(height_m, p, warn=False).volume
         if p <= membrane.p_min(force_n):
             return 0.0  # the plate still holds the sheet flat
-        return membrane.solve(p, force_n).volume
+        return membrane.solve(p, force_n, warn=False).volume
 
     def __call__(self, p_gauge: float, h: float | None = None):
         """Give the membrane's volume (m^3) at gauge pressure ``p_gauge``, free or at ``h``."""
@@ -387,7 +387,8 @@ class MembraneVolumeMap:
         self.p = np.linspace(0.0, float(p_max_pa), int(nodes_p))
         pad = 0.02 * (h_hi - h_lo) + 1e-4
         self.h = np.linspace(max(h_lo - pad, 1e-4), h_hi + pad, int(nodes_h))
-        v = np.array([[membrane.force_for(h, p).volume if p > 0.0 else 0.0 for h in self.h]
+        v = np.array([[membrane.force_for(h, p, warn=False).volume if p > 0.0 else 0.0
+                        for h in self.h]
                       for p in self.p])
         self.spline = RectBivariateSpline(self.p, self.h, v)
 

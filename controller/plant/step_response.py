@@ -154,10 +154,10 @@ def step_response(membrane, parameters, p_from: float, p_to: float, height_m: fl
 
     def output(p):
         if height_m is not None:
-            return membrane.force_for(height_m, p).force if p > 0.0 else 0.0
+            return membrane.force_for(height_m, p, warn=False).force if p > 0.0 else 0.0
         if p <= membrane.p_min(force_n):
             return 0.0
-        return membrane.solve(p, force_n).height
+        return membrane.solve(p, force_n, warn=False).height
 
     t, ps, flows = [0.0], [p_from], [0.0]
     settled_for = 0
@@ -204,7 +204,7 @@ def force_rise_s(membrane, parameters, height_m: float, force_n: float):
     sheet just touches the plate held at ``height_m`` (0 N) to the one that holds ``force_n``
     there (``design --rise-ms``).
     """
-    p0 = membrane.pressure_for(height_m, 0.0).pressure
-    p1 = membrane.pressure_for(height_m, force_n).pressure
+    p0 = membrane.pressure_for(height_m, 0.0, warn=False).pressure
+    p1 = membrane.pressure_for(height_m, force_n, warn=False).pressure
     return step_response(membrane, parameters, p0, p1, height_m=height_m).summary()[
         "force_rise_s"]

@@ -460,7 +460,7 @@ def load_scene(path: str | os.PathLike) -> Scene:
     Parameters
     ----------
     path : str or os.PathLike
-        The scene's file (the command line also takes a shipped scene's name:
+        The scene's file, or a shipped scene's name (``exp2_ideal``:
         ``membrane-actuator data`` lists them).
 
     Returns
@@ -474,6 +474,8 @@ def load_scene(path: str | os.PathLike) -> Scene:
         The file cannot be read, or a key or value is wrong (named).
     """
     from membrane.io import TEXT_LIMIT, read_limited
+    from membrane.shipped_names import resolve
+    path = resolve(path, "scenes")
     data = read_limited(path, TEXT_LIMIT, SceneError, "the scene")
     try:
         text = data.decode("utf-8")

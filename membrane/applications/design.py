@@ -120,7 +120,7 @@ class DesignGrid:
                 P[i, j], L[i, j] = self.ref.p_min(force) / ps, 1.0
                 continue
             try:  # each height from the one below it (continuation)
-                eq = self.ref.pressure_for(H * r0, force, guess=eq)
+                eq = self.ref.pressure_for(H * r0, force, guess=eq, warn=False)
                 P[i, j], L[i, j] = eq.pressure / ps, largest_stretch(eq)
             except MembraneError:
                 break  # out of reach from here up: NaN on
@@ -298,7 +298,7 @@ def confirm(radius: float, thickness: float, material, force: float, stroke: flo
         return math.nan, math.nan, p_min, "p_min above budget"
     try:
         heights = [stroke] if rising else np.linspace(0.0, stroke, 6)[1:]
-        states = [m.pressure_for(h, force) for h in heights]
+        states = [m.pressure_for(h, force, warn=False) for h in heights]
     except MembraneError:
         return math.nan, math.nan, p_min, "no equilibrium"
     p_path = max(eq.pressure for eq in states)

@@ -188,7 +188,8 @@ class _Model:
         prev = None
         for i in order:
             try:
-                eq = membrane.pressure_for(d["height_m"][i], d["force_n"][i], guess=prev)
+                eq = membrane.pressure_for(d["height_m"][i], d["force_n"][i], guess=prev,
+                                           warn=False)
             except MembraneError:
                 prev = None
                 continue

@@ -81,5 +81,6 @@ class Stack:
 
     def solve(self, pressure: float):
         """Every stage at one pressure (Pa): a StackState, stages from the top."""
-        stages = tuple(m.solve(pressure, f) for m, f in zip(self.membranes, self.loads))
+        stages = tuple(m.solve(pressure, f, warn=False)
+                       for m, f in zip(self.membranes, self.loads))
         return StackState(float(pressure), stages)

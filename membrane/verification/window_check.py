@@ -32,7 +32,7 @@ def _first_crossing_height(m, p, F):
     """Return the smallest height on a fine grid whose inverse pressure reaches p."""
     hs = np.geomspace(1e-4, 0.03, 400)
     for h in hs:
-        if m.pressure_for(h, F).pressure >= p:
+        if m.pressure_for(h, F, warn=False).pressure >= p:
             return h
     return math.inf
 
@@ -54,7 +54,7 @@ def check(material, n: int, rng, surface: bool = True):
         p, F = P * m.pressure_scale, f * m.force_scale
         if p > P_TOP:
             continue
-        eq = m.solve(p, F)
+        eq = m.solve(p, F, warn=False)
         stats, res = buffers()
         if shooting.solve_load_by_contact(P, f, m.kernels.mat, m.kernels.contact, m.rtol, stats, res,
                                    math.inf) != status.OK:

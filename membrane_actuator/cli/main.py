@@ -28,7 +28,16 @@ TAGLINE = ("Inflation of a clamped elastic membrane under a rigid load: solve it
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse's parser, each error one line and exit status 2."""
+    """argparse's parser, each error one line and exit status 2.
+
+    No abbreviations: ``--pressure 5`` is not ``--pressure-kpa 5`` (an option's unit is
+    part of its name, and a prefix that works today would stop working, or change
+    meaning, when another option is added).
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:  # one line, status 2 (argparse's own contract)
         """Print ``message`` as one line and exit with status 2."""
@@ -116,8 +125,13 @@ def main(argv=None):
 
 
 def _run(args, name):
+    import warnings
+
     from controller.errors import ControllerError, ProtocolError, Terminated
     from membrane import MembraneError
+    from membrane.errors import MembraneWarning
+    # the commands print a state's warnings in their own words (solve's "warning" lines)
+    warnings.simplefilter("ignore", MembraneWarning)
     try:
         return args.run(args)
     except (DeviceFault, ProtocolError) as exc:
