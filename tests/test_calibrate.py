@@ -120,6 +120,32 @@ def test_calibrate_then_stream_over_modbus_tcp(tmp_path, scene):
     assert (frame.force_n.iloc[1:] - 1.0).abs().max() < 0.01, frame.force_n.describe()
 
 
+def test_the_sensors_imply_modbus_and_the_line_sets_the_default_rate(tmp_path, scene):
+    """No --protocol anywhere (issue 39, item 7): --rig, calibrate and
+    --sensors each imply the protocol whose devices carry sensors; without
+    --rate-hz the stream runs at the most the rig module's RS-485 line
+    carries (socket:// is RTU framing, the line's timing), says so, and
+    streams. A stream without sensors or a profile stays ASCII."""
+    import pandas as pd
+    from cli_helpers import run_cli as cli
+    log = tmp_path / "run.parquet"
+    line_hz = int(1.0 / load_profile(RIG).exchange_time_s(True))
+    assert line_hz < 100  # the shipped rig's line: the default 100 Hz would not fit
+    with regulator_sim("--port", "socket://127.0.0.1:0", "--ideal", "--rig", scene) as (port, _):
+        out = cli("calibrate", "--port", port, "--tare", "--reads", 5,
+                  "--out", tmp_path / "rig.toml")
+        assert out.returncode == 0, out.stdout + out.stderr
+        out = cli("stream", "--port", port, "--sensors", "--device-profile",
+                  tmp_path / "rig.toml", "--force-n", 1, "--duration-s", 1, "--log", log)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert f"--rate-hz {line_hz}: the most the module's line carries" in out.stderr
+    assert f"at {line_hz} Hz" in out.stdout
+    assert len(pd.read_parquet(log)) >= 2
+    out = cli("stream", "--port", "/dev/null", "--protocol", "ascii", "--sensors", "--force-n", 1,
+              "--duration-s", 1)
+    assert out.returncode == 2 and "--sensors: the sensors are on" in out.stderr
+
+
 @pytest.mark.parametrize("case, needle", [
     ("span without the mass", "force sensor: the mass moves the reading"),
     ("span from a wrong zero", "force sensor: the span would change the scale"),

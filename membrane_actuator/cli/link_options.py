@@ -12,18 +12,41 @@ from .errors import UsageError
 
 def add_link_options(p: argparse.ArgumentParser) -> None:
     """--protocol, and the Modbus module's --device-profile and --unit-id."""
-    from controller.link.protocols import PROTOCOLS, info
-    p.add_argument("--protocol", choices=tuple(PROTOCOLS), default="ascii",
-                   help="; ".join(f"{name}: {info(name).summary}" for name in PROTOCOLS))
+    from controller.link.protocols import PROTOCOLS, info, with_sensors
+    sensing = " or ".join(with_sensors())
+    p.add_argument("--protocol", choices=tuple(PROTOCOLS), default=None,
+                   help="; ".join(f"{name}: {info(name).summary}" for name in PROTOCOLS)
+                   + f" (default: {sensing} where the sensors, a --device-profile or a "
+                     "--unit-id are asked for, else ascii)")
     p.add_argument("--device-profile", metavar="FILE.toml", type=data_file("devices"),
-                   help="modbus: the module's register map (default: devices/generic_ao.toml)")
+                   help="modbus: the module's register map (default: devices/generic_ao.toml; "
+                        "on a rig, with the sensors, devices/generic_aio_rig.toml)")
     p.add_argument("--unit-id", type=int, help="modbus: the module's unit id (default: the "
                                                "profile's)")
 
 
+def implied_protocol(args: argparse.Namespace, needs_sensors: bool = False) -> str:
+    """Give --protocol, set to what the options imply where it was not given.
+
+    The protocol whose devices carry sensors where they are needed (``calibrate``,
+    ``--sensors``, ``--rig``) or a register map or unit id is named; else ``ascii``.
+    """
+    from controller.link.protocols import PROTOCOLS, info, with_sensors
+    if args.protocol is None:
+        mapped = args.device_profile or getattr(args, "unit_id", None) is not None
+        takes = with_sensors() if needs_sensors else [
+            n for n in PROTOCOLS if "device_profile" in info(n).options] if mapped else []
+        args.protocol = takes[0] if takes else "ascii"
+    return args.protocol
+
+
 def sensors_protocol(args: argparse.Namespace, what: str, sensors: str = "the sensors"):
-    """Refuse ``what`` (an option) unless --protocol's devices carry ``sensors``."""
+    """Refuse ``what`` (an option) unless --protocol's devices carry ``sensors``.
+
+    An unset --protocol becomes the one whose devices carry them.
+    """
     from controller.link.protocols import info, with_sensors
+    implied_protocol(args, needs_sensors=True)
     if not info(args.protocol).sensors:
         where = " or ".join(f"{info(n).device} (--protocol {n})" for n in with_sensors())
         raise UsageError(f"{what}: {sensors} are on {where}")
@@ -35,6 +58,7 @@ def device_profile_from_args(args: argparse.Namespace):
     The map checked (the shipped one if none is named).
     """
     from controller.link.protocols import PROTOCOLS, info
+    implied_protocol(args)
     if "device_profile" not in info(args.protocol).options:
         if args.unit_id is not None or args.device_profile:
             takes = [n for n in PROTOCOLS if "device_profile" in info(n).options]
@@ -61,6 +85,22 @@ def regulator_effects(text: str):
         raise UsageError(f"--effects {text!r}: unknown {sorted(unknown)}; known: "
                          f"{','.join(ALL_EFFECTS)}")
     return effects
+
+
+def line_rate_hz(path, sensors: bool, port: str = "") -> float | None:
+    """Give the most ticks a second the module's RS-485 line carries (None over Modbus TCP).
+
+    A tick's exchange (the command, its read-back and, with ``sensors``, the
+    sensors' registers) at the line's baud rate, from the register map ``path``.
+    """
+    from controller.errors import InvalidSetting
+    from controller.link.register_map import load_profile
+    if port.startswith("tcp://"):
+        return None
+    try:
+        return 1.0 / load_profile(path).exchange_time_s(sensors)
+    except InvalidSetting as exc:
+        raise UsageError(f"--device-profile: {exc}") from None
 
 
 def check_module(path, ceiling_pa: float, rate_hz: float, sensors: bool = False, port: str = ""):

@@ -4,7 +4,8 @@ import os
 
 from .data_files import data_file
 from .errors import UsageError
-from .link_options import (add_link_options, device_profile_from_args, regulator_effects,
+from .link_options import (add_link_options, device_profile_from_args, implied_protocol,
+                           regulator_effects,
                            sensors_protocol)
 from .options import ends_with, integer, number
 
@@ -73,6 +74,7 @@ def settings_from_args(args: argparse.Namespace):
     """Give the SimSettings of the parsed ``args``, every value checked."""
     from controller.link.sim.regulator import ALL_EFFECTS
     from controller.link.sim.serve import SimSettings
+    implied_protocol(args, needs_sensors=args.rig is not None)
     effects = () if args.ideal else ALL_EFFECTS
     if args.effects is not None:
         effects = regulator_effects(args.effects)

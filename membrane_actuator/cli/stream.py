@@ -1,10 +1,12 @@
 """``stream``: force-control setpoints to a regulator, at a fixed rate."""
 import argparse
+import math
 import sys
 
 from .errors import EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
 from .data_files import data_file
-from .link_options import add_link_options, check_module, device_profile_from_args
+from .link_options import (add_link_options, check_module, device_profile_from_args,
+                           implied_protocol, line_rate_hz)
 from .options import check_outputs, ends_with, integer, number
 from .rig_options import RigPlan, add_rig_arguments, check_rig_options
 
@@ -24,6 +26,7 @@ stream --port /dev/pts/3 --force-n 1 --heights exp2_heights --plot run.png
 stream --protocol modbus --port socket://127.0.0.1:5020 --sensors --scene exp2_closed_loop --mode closed-loop --log rig.parquet
 """
 RATE_HZ = (0.01, 1000.0)
+DEFAULT_RATE_HZ = 100.0  # Hz, where the line allows it
 TIMEOUT_MS = (0.1, 60e3)  # a reply later than a minute is no reply
 RATE_LIMIT_KPA_S = (1e-6, 1e9)
 RETRIES = (0, 100)
@@ -45,10 +48,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log", metavar="FILE.parquet", help="tick log (Parquet)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the log at the end: height, "
                                                       "setpoint and read-back against time")
-    p.add_argument("--rate-hz", type=float, help="control rate, at most 1000 (default: 100); "
-                                                 "on a rig with a scene, the scene's")
+    p.add_argument("--rate-hz", type=float, help="control rate, at most 1000 (default: 100, or "
+                                                 "the most a module's RS-485 line carries "
+                                                 "where less; on a rig with a scene, the "
+                                                 "scene's)")
     p.add_argument("--table", default=None, type=data_file("tables"),
-                   help="(h0, F) table (default: tables/default.parquet)")
+                   help="(h0, F) table (default: the default table, table-info default)")
     p.add_argument("--ceiling-kpa", type=float, default=20.0, help="safety ceiling")
     p.add_argument("--rate-limit-kpa-s", type=float, default=None, help="setpoint rate limit")
     p.add_argument("--timeout-ms", type=float, default=50.0, help="reply timeout")
@@ -148,15 +153,24 @@ def _controller(args, table, heights, force):
     return controller
 
 
-def _rate(args, scene):
-    """--rate-hz, or on a rig with a scene the scene's rate (its timeline's)."""
+def _rate(args, scene, device):
+    """--rate-hz, or on a rig with a scene the scene's rate (its timeline's).
+
+    Without either: 100 Hz, or the most a module's RS-485 line carries where that is
+    less (said on stderr).
+    """
     if args.sensors and scene is not None:
         if args.rate_hz is not None and args.rate_hz != scene.run.rate_hz:
             raise UsageError(f"--rate-hz {args.rate_hz:g}: the scene runs at "
                              f"{scene.run.rate_hz:g} Hz (its run.rate_hz); drop it")
         args.rate_hz = float(scene.run.rate_hz)
     elif args.rate_hz is None:
-        args.rate_hz = 100.0
+        args.rate_hz = DEFAULT_RATE_HZ
+        line = None if device is None else line_rate_hz(device, args.sensors, args.port)
+        if line is not None and line < DEFAULT_RATE_HZ:
+            args.rate_hz = float(math.floor(line))
+            print(f"{args.prog_name}: --rate-hz {args.rate_hz:g}: the most the module's line "
+                  f"carries ({device}); give --rate-hz to choose", file=sys.stderr)
     return number(args, "rate_hz", positive=True, bounds=RATE_HZ)
 
 
@@ -164,9 +178,11 @@ def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller import K8P
     from membrane_actuator.data_paths import default_table_path
+    implied_protocol(args, needs_sensors=args.sensors)
     check_rig_options(args)
     scene, force = _scene_and_force(args)
-    rate = _rate(args, scene)
+    device, unit_id = device_profile_from_args(args)
+    rate = _rate(args, scene, device)
     ceiling = number(args, "ceiling_kpa", positive=True, bounds=(1e-6, K8P.full_scale_pa * 1e-3))
     rate_limit = number(args, "rate_limit_kpa_s", positive=True, bounds=RATE_LIMIT_KPA_S)
     timeout = number(args, "timeout_ms", positive=True, bounds=TIMEOUT_MS)
@@ -190,7 +206,6 @@ def run(args: argparse.Namespace):
             from controller import run_stream
             return run_stream(driver, controller, chain, heights, force, rate_hz=rate,
                               log_path=args.log, status=status)
-    device, unit_id = device_profile_from_args(args)
     if device is not None:
         check_module(device, ceiling * 1e3, rate, args.sensors, args.port)
     report, identity = _stream(args, body, dict(
