@@ -115,7 +115,13 @@ class Equilibrium:
         return list(self._notes) + [(ThickSheetWarning, w) for w in warnings_for(self)]
 
     def issue_warnings(self, stacklevel: int = 2) -> Equilibrium:
-        """Issue every one of :attr:`warnings` through :func:`warnings.warn`; give self."""
+        """Issue every one of :attr:`warnings` through :func:`warnings.warn`; give self.
+
+        Parameters
+        ----------
+        stacklevel : int
+            As :func:`warnings.warn`'s, counted from the caller of this method.
+        """
         import warnings
         for category, text in self.warning_items():
             warnings.warn(text, category, stacklevel=stacklevel + 1)

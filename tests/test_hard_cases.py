@@ -74,9 +74,11 @@ def test_default_material_has_no_limit_point():
         assert a.height == pytest.approx(b.height, rel=1e-8)
 
 
-@pytest.mark.parametrize("scale", [1e-3, 1e-6, 1e2])
+@pytest.mark.parametrize("scale", [1e-3, 1e-2, 10.0])
 def test_scale_invariance(ecoflex, scale):
-    """r0 and h scaled together (micrometres to metres): same non-dimensional answer."""
+    """r0 and h scaled together over the sizes a membrane actuator has (15 um
+    to 15 cm): the same non-dimensional answer. (Sizes outside them, 15 nm or
+    1.5 m, are refused as the likely unit slips they are: test_api_refusals.)"""
     m = Membrane(ecoflex.radius * scale, ecoflex.thickness * scale)
     base = ecoflex.solve(5e3, 0.981)
     eq = m.solve(5e3, 0.981 * scale ** 2)  # same P and f: p fixed, F ~ r0^2

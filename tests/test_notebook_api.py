@@ -102,7 +102,7 @@ def test_reprs_are_short_and_rounded():
 def test_to_dict_is_public_and_json():
     eq = Membrane().solve(5e3, 0.981)
     d = eq.to_dict()
-    public = {f.name for f in dataclasses.fields(eq)} - {"membrane", "_shot"}
+    public = {f.name for f in dataclasses.fields(eq) if not f.name.startswith("_")} - {"membrane"}
     assert set(d) == public | {"warnings"}
     assert json.loads(json.dumps(d)) == d
     assert d["height"] == eq.height and d["lifted"] is True and isinstance(d["iterations"], int)

@@ -255,7 +255,7 @@ BAD = [
     (["stream", "--protocol", "modbus", "--device-profile", "/dev/zero", "--port", "/dev/null",
       "--force-n", 1, "--heights", "exp2_heights"], "larger than the 1 MiB"),
     (["stream", "--protocol", "modbus", "--device-profile", "{slow_line}", "--port", "/dev/null",
-      "--force-n", 1, "--heights", "exp2_heights"], "1200-baud line"),
+      "--force-n", 1, "--heights", "exp2_heights", "--rate-hz", 100], "1200-baud line"),
     (["fit", "--law", "gent", "--uniaxial", "{csv:stretch,stress_pa\n1.1,nan\n1.2,5\n1.3,8\n}"],
      "row 1, stress_pa = nan: not a finite number"),
     (["stream", "--port", "/dev/null", "--force-n", 1, "--heights", "{csv:t_s,height_mm\n0,5\n1,-1\n}"],

@@ -250,7 +250,8 @@ def test_a_fault_vents_logs_and_exits_1_within_a_second(scene, tmp_path, fault):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--sensors", "--scene", "exp2_ideal"], "--sensors: the sensors are on a Modbus module"),
+    (["--protocol", "ascii", "--sensors", "--scene", "exp2_ideal"],
+     "--sensors: the sensors are on a Modbus module"),
     (["--protocol", "modbus", "--sensors", "--heights", "exp2_heights"],
      "--sensors measures the plate's height"),
     (["--protocol", "modbus", "--sensors", "--force-n", "1"],

@@ -98,11 +98,17 @@ def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path, startup_s):
     assert gaps.max() < 0.1, gaps.max()
 
 
-def test_a_short_hiccup_skips_to_the_present(tmp_path, startup_s):
-    log = tmp_path / "log.parquet"
-    with regulator_sim("--ideal") as (port, sim):
+def test_a_short_hiccup_skips_to_the_present(tmp_path):
+    """Stopped for a quarter second mid-stream: the ticks whose time went by
+    are skipped, not sent late in a burst. The hiccup comes once the
+    simulator has seen the stream's first command (however long a loaded
+    machine took to start it), well inside the 8 s trajectory."""
+    from sim_helpers import wait_for_event
+    log, state = tmp_path / "log.parquet", tmp_path / "state.jsonl"
+    with regulator_sim("--ideal", "--state-log", state) as (port, sim):
         proc = _start_stream(port, _heights(tmp_path, seconds=8.0), log)
-        _until_streaming(startup_s)
+        wait_for_event(state, "command")
+        time.sleep(0.5)
         assert proc.poll() is None, proc.communicate()
         _stop_for(proc, 0.25)  # half the watchdog
         out, err = proc.communicate(timeout=60)

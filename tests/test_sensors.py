@@ -137,7 +137,8 @@ def test_the_rig_simulator_serves_the_stage_and_the_membranes_force(tmp_path):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--rig", "exp2_ideal"], "--rig: the rig's sensors are on a Modbus module"),
+    (["--protocol", "ascii", "--rig", "exp2_ideal"],
+     "--rig: the rig's sensors are on a Modbus module"),
     (["--protocol", "modbus", "--rig", "exp2_ideal", "--device-profile", "generic_ao"],
      "a rig needs [inputs.height]"),
     (["--protocol", "modbus", "--rig", "no_such_scene"], "--rig"),

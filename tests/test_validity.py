@@ -37,7 +37,9 @@ def test_the_narrow_ring_warns_and_the_paper_case_does_not():
     assert m.solve(8e3, 0.1 * GRAVITY).warnings == []
     assert m.solve(12e3, 0.2 * GRAVITY).warnings == []
     # the flat state and the free bubble: nothing of the sort to warn about
-    assert m.solve(500.0, 0.2 * GRAVITY).warnings == []  # below p_min: not lifted
+    # below p_min, not lifted: no thick sheet, only the lift-off note (issue 39)
+    [rests] = m.solve(500.0, 0.2 * GRAVITY, warn=False).warnings
+    assert "below the" in rests and "that lifts a load" in rests
     assert m.solve(3e3, 0.0).warnings == []
 
 

@@ -16,8 +16,8 @@ def add_link_options(p: argparse.ArgumentParser) -> None:
     sensing = " or ".join(with_sensors())
     p.add_argument("--protocol", choices=tuple(PROTOCOLS), default=None,
                    help="; ".join(f"{name}: {info(name).summary}" for name in PROTOCOLS)
-                   + f" (default: {sensing} where the sensors, a --device-profile or a "
-                     "--unit-id are asked for, else ascii)")
+                   + f" (default: {sensing} where the sensors or a --device-profile are asked "
+                     "for, else ascii)")
     p.add_argument("--device-profile", metavar="FILE.toml", type=data_file("devices"),
                    help="modbus: the module's register map (default: devices/generic_ao.toml; "
                         "on a rig, with the sensors, devices/generic_aio_rig.toml)")
@@ -29,13 +29,14 @@ def implied_protocol(args: argparse.Namespace, needs_sensors: bool = False) -> s
     """Give --protocol, set to what the options imply where it was not given.
 
     The protocol whose devices carry sensors where they are needed (``calibrate``,
-    ``--sensors``, ``--rig``) or a register map or unit id is named; else ``ascii``.
+    ``--sensors``, ``--rig``), or the one that reads a register map where one is named;
+    else ``ascii`` (where a ``--unit-id`` alone is refused, naming the protocol it needs).
     """
     from controller.link.protocols import PROTOCOLS, info, with_sensors
     if args.protocol is None:
-        mapped = args.device_profile or getattr(args, "unit_id", None) is not None
         takes = with_sensors() if needs_sensors else [
-            n for n in PROTOCOLS if "device_profile" in info(n).options] if mapped else []
+            n for n in PROTOCOLS if "device_profile" in info(n).options
+        ] if args.device_profile else []
         args.protocol = takes[0] if takes else "ascii"
     return args.protocol
 

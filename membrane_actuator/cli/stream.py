@@ -48,10 +48,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log", metavar="FILE.parquet", help="tick log (Parquet)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the log at the end: height, "
                                                       "setpoint and read-back against time")
-    p.add_argument("--rate-hz", type=float, help="control rate, at most 1000 (default: 100, or "
-                                                 "the most a module's RS-485 line carries "
-                                                 "where less; on a rig with a scene, the "
-                                                 "scene's)")
+    p.add_argument("--rate-hz", type=float, help="control rate, at most 1000; where a module's "
+                                                 "RS-485 line carries less, the most it carries; "
+                                                 "on a rig with a scene, the scene's "
+                                                 "(default: 100)")
     p.add_argument("--table", default=None, type=data_file("tables"),
                    help="(h0, F) table (default: the default table, table-info default)")
     p.add_argument("--ceiling-kpa", type=float, default=20.0, help="safety ceiling")
@@ -169,8 +169,8 @@ def _rate(args, scene, device):
         line = None if device is None else line_rate_hz(device, args.sensors, args.port)
         if line is not None and line < DEFAULT_RATE_HZ:
             args.rate_hz = float(math.floor(line))
-            print(f"{args.prog_name}: --rate-hz {args.rate_hz:g}: the most the module's line "
-                  f"carries ({device}); give --rate-hz to choose", file=sys.stderr)
+            args.rate_note = (f"{args.prog_name}: --rate-hz {args.rate_hz:g}: the most the "
+                              f"module's line carries ({device}); give --rate-hz to choose")
     return number(args, "rate_hz", positive=True, bounds=RATE_HZ)
 
 
@@ -208,6 +208,8 @@ def run(args: argparse.Namespace):
                               log_path=args.log, status=status)
     if device is not None:
         check_module(device, ceiling * 1e3, rate, args.sensors, args.port)
+    if getattr(args, "rate_note", None):  # said once every check has passed
+        print(args.rate_note, file=sys.stderr)
     report, identity = _stream(args, body, dict(
         rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
         device=device, unit_id=unit_id,
