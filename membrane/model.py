@@ -20,6 +20,7 @@ if TYPE_CHECKING:
 
 from . import cold_start, strategy
 from ._results import buffers, read_shot, stats_counts
+from .compile_notice import compiling, install as _install_compile_notice
 from .contact import ContactLaw
 from .equilibrium import EQ_NAMES, Equilibrium, new_equilibrium  # noqa: F401 (re-exported)
 from .errors import NoEquilibriumError, NotLiftedWarning, SolverError, UnreachableError
@@ -39,6 +40,8 @@ from .strategy import first_turning_load as _first_turning_load  # noqa: F401 (t
 BONDED_FREE_MATCH = 1e3
 NEGLIGIBLE_LOAD = 1e-150  # f = F / (2 h C1 r0) below which a load changes no digit
 
+
+_install_compile_notice()  # a kernel that compiles says so (membrane/compile_notice.py)
 
 class Membrane:
     """A clamped circular membrane inflated under a rigid, flat plate.
@@ -65,7 +68,8 @@ class Membrane:
             radius, thickness, material, contact, rtol)
         self._mat, self._contact = kernel_parameters(self.material.parameters(),
                                                      self.contact.parameters(self.radius))
-        integrator.ensure(self._mat)  # the law's integrator, by symbol, before any kernel runs
+        with compiling("the solver", self._laws()):  # said when it compiles first here
+            integrator.ensure(self._mat)  # the law's integrator, by symbol, before any kernel
         self._key = cold_start.key_of(self._mat, self._contact)  # the cold-start surface's
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
         turns = self.material.may_have_limit_point
@@ -256,6 +260,10 @@ class Membrane:
             contact_radius=x_g * r0, contact_radius_deformed=rho_g * r0,
             volume=0.0, lifted=False, in_contact=in_contact, branch=branch,
             membrane=self, _notes=notes)
+
+    def _laws(self) -> str:
+        """Say which law and contact law this membrane's kernels are compiled for."""
+        return f"{self.material.name}, {self.contact.name or 'a loose plate'}"
 
     def _resting(self, pressure: float, force: float) -> tuple:
         """Give the note of a pressure below the lift-off of its load (the plate rests)."""
@@ -517,7 +525,8 @@ class Membrane:
         >>> round(eq.height * 1e3, 5), round(eq.stretch0, 7)
         (5.01195, 1.1341333)
         """
-        eq = self._solve(pressure, force, guess)
+        with compiling("the solver", self._laws()):
+            eq = self._solve(pressure, force, guess)
         return eq.issue_warnings(stacklevel=2) if warn else eq
 
     def _solve(self, pressure: float, force: float = 0.0,
@@ -638,7 +647,8 @@ class Membrane:
         >>> round(Membrane().pressure_for(height=0.010, force=1.0).pressure)
         9088
         """
-        eq = self._pressure_for(height, force, guess)
+        with compiling("the inverse solve", self._laws()):
+            eq = self._pressure_for(height, force, guess)
         return eq.issue_warnings(stacklevel=2) if warn else eq
 
     def _pressure_for(self, height: float, force: float = 0.0,
@@ -711,7 +721,8 @@ class Membrane:
         >>> round(Membrane().force_for(height=0.010, pressure=9e3).force, 4)
         0.9621
         """
-        eq = self._force_for(height, pressure, guess)
+        with compiling("the force solve", self._laws()):
+            eq = self._force_for(height, pressure, guess)
         return eq.issue_warnings(stacklevel=2) if warn else eq
 
     def _force_for(self, height: float, pressure: float,

@@ -31,6 +31,7 @@ import pyarrow.parquet as pq
 
 from .kernels import status as S
 from .kernels import tables as T
+from .compile_notice import compiling
 from .checkpoint import MARKER, Checkpoint
 from ._version import __version__
 from .io import atomic_write
@@ -325,37 +326,38 @@ def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None
         store = Checkpoint.prepare(checkpoint, dict(spec, chunk_columns=int(chunk_columns)),
                                    resume, protect=protect)
     _set_workers(workers)
-    forces, inner = _grid_axes(spec, membrane)
-    n_f, n_i = forces.size, inner.size
-    mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
-    t0 = time.perf_counter()
-    seed_u, seed_v = np.zeros(n_f), np.zeros(n_f)  # inverse tables' column seeds
-    seed_jac, seed_code = np.zeros((n_f, 2, 2)), np.zeros(n_f, np.int64)
-    if kind == "inverse":
-        first = inner[1] if n_i > 1 else inner[0]
-        T.inverse_seeds(forces, first, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_code)
-    out = np.empty((n_f, n_i, T.N_OUT))
-    status = np.empty((n_f, n_i), np.int64)
-    chunks = [(a, min(a + chunk_columns, n_f)) for a in range(0, n_f, chunk_columns)]
-    from .progress import bar as progress_bar
-    bar = progress_bar(n_f * n_i, "node", progress)
-    reused = 0
-    for k, (a, b) in enumerate(chunks):
-        done = None
-        if store is not None and resume:
-            done_out, done_status, note = store.load(k, out[a:b].shape, status[a:b].shape)
-            if note and notes is not None:
-                notes.append(note)
-            done = None if done_out is None else (done_out, done_status)
-        if done is not None:
-            out[a:b], status[a:b] = done
-            reused += 1
-        else:
-            _solve_chunk(kind, forces[a:b], inner, seed_u[a:b], seed_v[a:b], seed_jac[a:b],
-                         seed_code[a:b], membrane, out[a:b], status[a:b])
-            if store is not None:
-                store.save(k, out[a:b], status[a:b])
-        bar.update((b - a) * n_i)
+    with compiling("a table's columns", membrane._laws()):
+        forces, inner = _grid_axes(spec, membrane)
+        n_f, n_i = forces.size, inner.size
+        mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
+        t0 = time.perf_counter()
+        seed_u, seed_v = np.zeros(n_f), np.zeros(n_f)  # inverse tables' column seeds
+        seed_jac, seed_code = np.zeros((n_f, 2, 2)), np.zeros(n_f, np.int64)
+        if kind == "inverse":
+            first = inner[1] if n_i > 1 else inner[0]
+            T.inverse_seeds(forces, first, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_code)
+        out = np.empty((n_f, n_i, T.N_OUT))
+        status = np.empty((n_f, n_i), np.int64)
+        chunks = [(a, min(a + chunk_columns, n_f)) for a in range(0, n_f, chunk_columns)]
+        from .progress import bar as progress_bar
+        bar = progress_bar(n_f * n_i, "node", progress)
+        reused = 0
+        for k, (a, b) in enumerate(chunks):
+            done = None
+            if store is not None and resume:
+                done_out, done_status, note = store.load(k, out[a:b].shape, status[a:b].shape)
+                if note and notes is not None:
+                    notes.append(note)
+                done = None if done_out is None else (done_out, done_status)
+            if done is not None:
+                out[a:b], status[a:b] = done
+                reused += 1
+            else:
+                _solve_chunk(kind, forces[a:b], inner, seed_u[a:b], seed_v[a:b], seed_jac[a:b],
+                             seed_code[a:b], membrane, out[a:b], status[a:b])
+                if store is not None:
+                    store.save(k, out[a:b], status[a:b])
+            bar.update((b - a) * n_i)
     bar.close()
     seconds = time.perf_counter() - t0
     return _frame(out, status, forces, inner, kind, nondim, membrane), spec, seconds, reused

@@ -21,6 +21,41 @@ def test_a_cold_cache_says_it_compiles_once(tmp_path):
     again = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 100, "--json", env=env)
     assert again.returncode == 0 and again.stderr == ""
     assert json.loads(again.stdout) == json.loads(first.stdout)
+    # a later command's first compile says so too (issue 39, item 3), once
+    inverse = run_cli("solve", "--height-mm", 10, "--force-n", 1, env=env)
+    assert inverse.returncode == 0, inverse.stderr
+    assert inverse.stderr.strip().splitlines() == [
+        "cli.py solve: compiling the inverse solve for this processor, once: about 6 s "
+        "(mooney-rivlin, frictionless; numba's cache keeps it)"]
+    assert run_cli("solve", "--height-mm", 12, "--force-n", 1, env=env).stderr == ""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(JIT_DISABLED, reason="compiles: JIT run only")
+def test_the_python_api_says_when_a_mode_compiles(tmp_path):
+    """In Python, through logging (shown with no logging set up), the first
+    time a mode compiles; nothing the second time; nothing when its logger
+    is silenced (which here compiles the solver and the force solve)."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    code = ("import logging, sys\n"
+            "from membrane import Membrane\n"
+            "if sys.argv[1] == 'quiet':\n"
+            "    logging.getLogger('membrane.compile').setLevel(logging.ERROR)\n"
+            "getattr(Membrane(), sys.argv[2])(0.010, 1.0, warn=False)\n")
+
+    def python(*args):
+        proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
+                              text=True, env=env, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stderr
+    assert python("quiet", "force_for") == ""
+    said = python("say", "pressure_for").strip().splitlines()
+    assert said == ["compiling the inverse solve for this processor, once: about 6 s "
+                    "(mooney-rivlin, frictionless; numba's cache keeps it)"]
+    assert python("say", "pressure_for") == ""
 
 
 def test_one_stamp_for_every_kernel_cache(tmp_path, monkeypatch):

@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from membrane.compile_notice import install as _install_compile_notice
+
 from ..kernels import interpolant as kernel
 from ..errors import OutOfTableError, TableMismatch  # noqa: F401
 
@@ -16,6 +18,8 @@ if TYPE_CHECKING:
 log = logging.getLogger("controller")
 _SCALARS = (float, int, np.floating, np.integer)  # isinstance is ~20x cheaper than np.ndim
 
+
+_install_compile_notice()  # its kernels say when they compile (membrane/compile_notice.py)
 
 class ForceController:
     """Pressure that makes the membrane exert a force F on a plate at height h0.

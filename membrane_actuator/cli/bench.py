@@ -1,6 +1,6 @@
 """``bench``: what accuracy costs in time, as a report folder."""
 import argparse
-from .options import announce_compile, check_outputs, folder_outputs
+from .options import check_outputs, folder_outputs
 
 NAME = "bench"
 HELP = "what accuracy costs in time (report folder)"
@@ -23,8 +23,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
-    from membrane import MooneyRivlin
-    announce_compile(args, MooneyRivlin())
     from membrane_actuator.studies.accuracy import OUTPUTS, report
     check_outputs(folder_outputs("--out", args.out, OUTPUTS))
     report(args.out, quick=args.quick)

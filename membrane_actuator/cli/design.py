@@ -5,7 +5,7 @@ import math
 import sys
 
 from .errors import EXIT_NO_DESIGN, UsageError
-from .options import (add_json, add_load, add_material_options, announce_compile, check_outputs,
+from .options import (add_json, add_load, add_material_options, check_outputs,
                       ends_with, flag, force_from_args, material_from_args, number)
 
 NAME = "design"
@@ -81,7 +81,6 @@ def run(args: argparse.Namespace):
         ends_with("--plot", args.plot, ".png")
         check_outputs([("--plot", args.plot, False)])
     material = material_from_args(args)
-    announce_compile(args, material)
     result = design(force, stroke * 1e-3, p_max * 1e3, material=material, radius_range=radii,
                     thickness_range=thicknesses, max_stretch=limit,
                     progress=False if args.json else None)

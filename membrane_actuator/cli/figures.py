@@ -2,7 +2,7 @@
 import argparse
 import sys
 
-from .options import announce_compile, check_outputs, folder_outputs
+from .options import check_outputs, folder_outputs
 
 NAME = "figures"
 HELP = "the paper's figures and docs/validation.md"
@@ -26,8 +26,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command with the parsed ``args``; give its exit status."""
-    from membrane import MooneyRivlin
-    announce_compile(args, MooneyRivlin())
     from controller.replay import load_scene, run_replay
     from membrane_actuator.studies.paper_figures import FIGURES, make_figures
     from membrane_actuator.data_paths import default_table, scene_path

@@ -86,7 +86,7 @@ def build_parser(prog: str | None = None):
                            epilog="examples:\n" + examples, parents=[common],
                            formatter_class=HelpFormatter)
         module.add_arguments(p)
-        p.set_defaults(run=module.run, compile_s=getattr(module, "COMPILE_S", 20))
+        p.set_defaults(run=module.run)
     return parser
 
 
@@ -124,6 +124,16 @@ def main(argv=None):
             sys.modules["controller.control.loop"].reset_signals()  # pending for a later one
 
 
+def _compile_notices_on_stderr(name: str) -> None:
+    """Print membrane/compile_notice.py's lines as the command's own, on stderr."""
+    import logging
+    log = logging.getLogger("membrane.compile")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{name}: %(message)s"))
+    log.handlers[:] = [handler]
+    log.propagate = False
+
+
 def _run(args, name):
     import warnings
 
@@ -132,6 +142,7 @@ def _run(args, name):
     from membrane.errors import MembraneWarning
     # the commands print a state's warnings in their own words (solve's "warning" lines)
     warnings.simplefilter("ignore", MembraneWarning)
+    _compile_notices_on_stderr(name)
     try:
         return args.run(args)
     except (DeviceFault, ProtocolError) as exc:

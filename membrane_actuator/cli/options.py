@@ -7,7 +7,6 @@ imports the model at module level: building the parser stays cheap.
 import argparse
 import math
 import os
-import sys
 
 from .data_files import data_file
 from .errors import UsageError
@@ -212,22 +211,7 @@ def membrane_from_args(args: argparse.Namespace):
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     if not (math.isfinite(rtol) and RTOL_BOUNDS[0] <= rtol <= RTOL_BOUNDS[1]):
         raise UsageError(f"--rtol {rtol!r}: must lie in [{RTOL_BOUNDS[0]:g}, {RTOL_BOUNDS[1]:g}]")
-    announce_compile(args, material, contact, r0 * 1e-3)
     return Membrane(r0 * 1e-3, h * 1e-3, material, rtol=rtol, contact=contact)
-
-
-def announce_compile(args: argparse.Namespace, material, contact=None,
-                     radius: float = 0.015) -> None:
-    """Say on stderr, once, that the solver is about to compile.
-
-    One line on stderr when the solver's kernels for this material and contact law are not
-    compiled for this processor yet (a new install, a new law): the wait that follows is said,
-    once. The estimate is the command's (COMPILE_S: benchmarks/startup.py, on 2 cores).
-    """
-    from membrane.compile_cache import solver_cached
-    if not solver_cached(material, contact, radius):
-        print(f"{args.prog_name}: compiling the solver for this processor, once: about "
-              f"{args.compile_s:g} s", file=sys.stderr, flush=True)
 
 
 def ends_with(flag_name: str, path, *extensions):

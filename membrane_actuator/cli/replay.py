@@ -5,7 +5,7 @@ import sys
 
 from .errors import EXIT_SIGINT, EXIT_SIGTERM, UsageError
 from .data_files import data_file
-from .options import announce_compile, check_outputs, folder_outputs
+from .options import check_outputs, folder_outputs
 
 NAME = "replay"
 HELP = "replay the paper's Experiment 2 from a scene"
@@ -20,7 +20,6 @@ replay --scene scenes/exp2_ideal.toml
 replay --scene scenes/exp2_closed_loop.toml --out out/closed
 """
 DATA_OUTPUTS = ("timeseries.parquet", "summary.json")
-COMPILE_S = 30  # from an empty cache (benchmarks/startup.py)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -71,8 +70,6 @@ def run(args: argparse.Namespace):
 
     def log(msg) -> None:
         print(msg, file=sys.stderr)
-    from controller.replay import scene_material
-    announce_compile(args, scene_material(scene))
     try:
         frame, summary = run_replay(scene, log=log, table=table_for(scene, log), progress=None)
     except FileNotFoundError as exc:

@@ -20,7 +20,6 @@ solve --pressure-kpa 8 --force-n 1 --plot state.png
 solve --material gent:mu=14332,jm=50 --pressure-kpa 3 --force-n 0.5
 """
 PROFILE_POINTS_MIN = 4
-COMPILE_S = 20  # from an empty cache, on 2 cores (benchmarks/startup.py)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

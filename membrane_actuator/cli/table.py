@@ -23,7 +23,6 @@ table --material yeoh:c1=13871.8,c2=-1132.6,c3=125.8 --out yeoh.parquet
 """
 # per kind: (option of the largest value, its default, generate's keyword, to SI),
 # (option of the node count, its default)
-COMPILE_S = 30  # from an empty cache: the solver and the table columns (benchmarks/startup.py)
 GRIDS = {"inverse": (("h_max_mm", 20.0, "h_max", 1e-3), ("h_count", 201)),
          "forward": (("p_max_kpa", 15.0, "p_max", 1e3), ("p_count", 151))}
 
