@@ -58,7 +58,12 @@ class ReadbackFault(ProtocolError):
 
 
 class StreamAborted(ControllerError):
-    """A device fault stopped the stream (after a vent was attempted)."""
+    """A device fault stopped the stream (after a vent was attempted).
+
+    ``log``: the ticks logged before it stopped (a DataFrame), where there were any.
+    """
+
+    log = None
 
 
 class Stalled(ControllerError):
@@ -86,6 +91,7 @@ class StreamStopped(KeyboardInterrupt):
     def __init__(self, message: str, ticks, vented, terminated) -> None:
         super().__init__(message)
         self.ticks, self.vented, self.terminated = ticks, vented, terminated
+        self.log = None  # the ticks logged (a DataFrame), set by the stream
 
 
 class OutOfTableError(ControllerError, ValueError):

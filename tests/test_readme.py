@@ -90,9 +90,11 @@ def test_readme_stream_example_runs(stream, tmp_path):
 
 @pytest.mark.parametrize("args", COMMANDS, ids=[" ".join(c) for c in COMMANDS])
 def test_readme_command_runs(args, tmp_path, monkeypatch):
-    # file outputs (e.g. --profile shape.csv, --out tables/x.parquet) land in a
-    # temporary folder; so does `table` without --out, which would otherwise
-    # rewrite the shipped default table
+    # file outputs (e.g. --profile shape.csv, --out x.parquet) land in a
+    # temporary folder, as does `table` without --out (the working folder's)
+    if args[0] in ("crosscheck",):  # the solid FE cross-check: the fe extra's
+        pytest.importorskip("felupe", reason="crosscheck needs the fe extra "
+                                             "(pip install -e '.[fe]')")
     if args[0] == "table-info":
         pass
     else:
@@ -101,8 +103,6 @@ def test_readme_command_runs(args, tmp_path, monkeypatch):
         args = [str(tmp_path / os.path.basename(a))
                 if a.endswith((".csv", ".parquet", ".toml", ".png"))
                 and not os.path.exists(os.path.join(ROOT, a)) else a for a in args]
-        if args[0] == "table" and "--out" not in args:
-            args += ["--out", str(tmp_path / "default.parquet")]
         if args[0] == "figures":  # not over the committed docs/
             args += ["--quick", "--out", str(tmp_path / "figs"), "--doc",
                      str(tmp_path / "validation.md")]

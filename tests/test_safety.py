@@ -24,25 +24,14 @@ def _heights(tmp_path, seconds=20.0):
 
 
 @pytest.fixture(scope="module", autouse=True)
-def startup_s(tmp_path_factory):
-    """One short stream first, so that the kernels are compiled and cached and
-    the timed streams below are streaming when their signals arrive; returns
-    how long that warm start took here, which the tests wait for (a loaded
-    machine takes longer to import and load the kernels)."""
+def warm_kernels(tmp_path_factory):
+    """One short stream first, so that the kernels are compiled and cached
+    before the streams below (which wait for the simulator to see their
+    first command, not for a time)."""
     tmp = tmp_path_factory.mktemp("warm")
     with regulator_sim("--ideal") as (port, sim):
         assert run_cli("stream", "--port", port, "--force-n", 1, "--heights",
                        _heights(tmp, seconds=0.2)).returncode == 0
-        t0 = time.monotonic()  # a fresh interpreter, as the timed streams start
-        assert run_cli("stream", "--port", port, "--force-n", 1, "--heights",
-                       _heights(tmp, seconds=0.2), fresh=True).returncode == 0
-    return time.monotonic() - t0
-
-
-def _until_streaming(startup_s):
-    """Long enough for a stream started now to be streaming: twice a warm
-    start, and at least the 2 s these tests were written with."""
-    time.sleep(max(2.0, 2.0 * startup_s))
 
 
 def _start_stream(port, heights, log, *extra):
@@ -54,11 +43,16 @@ def _start_stream(port, heights, log, *extra):
 
 @pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
                                                (signal.SIGTERM, 143, "terminated")])
-def test_a_signal_vents_logs_and_exits_with_its_status(tmp_path, sig, status, word, startup_s):
-    log = tmp_path / "log.parquet"
-    with regulator_sim("--ideal", "--watchdog-s", 60) as (port, sim):
-        proc = _start_stream(port, _heights(tmp_path), log)
-        _until_streaming(startup_s)  # loads the kernels, then streams (the trajectory is 20 s)
+def test_a_signal_vents_logs_and_exits_with_its_status(tmp_path, sig, status, word):
+    """Signalled mid-stream (once the simulator has seen its first command,
+    however long a loaded machine took to start it): vented, read back over
+    a new link, logged, the plot drawn, the signal's exit status."""
+    from sim_helpers import wait_for_event
+    log, state, plot = tmp_path / "log.parquet", tmp_path / "state.jsonl", tmp_path / "p.png"
+    with regulator_sim("--ideal", "--watchdog-s", 60, "--state-log", state) as (port, sim):
+        proc = _start_stream(port, _heights(tmp_path), log, "--plot", plot)
+        wait_for_event(state, "command")  # streaming (the trajectory is 20 s)
+        time.sleep(0.5)
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=30)
@@ -69,6 +63,7 @@ def test_a_signal_vents_logs_and_exits_with_its_status(tmp_path, sig, status, wo
             assert driver.read_pressure() == 0.0
     frame = pd.read_parquet(log)
     assert len(frame) > 10 and frame.pressure_readback_pa.iloc[-1] > 3e3
+    assert plot.stat().st_size > 0 and f"plot         {plot}" in out  # drawn on the way out
 
 
 def _stop_for(proc, seconds):
@@ -77,13 +72,15 @@ def _stop_for(proc, seconds):
     proc.send_signal(signal.SIGCONT)
 
 
-def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path, startup_s):
+def test_a_stall_longer_than_the_watchdog_stops_the_stream(tmp_path):
     """Stopped for 1.5 s against the regulator's 0.5 s watchdog: the simulator
     vented meanwhile, so the stream stops with exit 1 instead of re-pressurising."""
-    log = tmp_path / "log.parquet"
-    with regulator_sim("--ideal") as (port, sim):
+    from sim_helpers import wait_for_event
+    log, state = tmp_path / "log.parquet", tmp_path / "state.jsonl"
+    with regulator_sim("--ideal", "--state-log", state) as (port, sim):
         proc = _start_stream(port, _heights(tmp_path), log)
-        _until_streaming(startup_s)
+        wait_for_event(state, "command")
+        time.sleep(0.5)
         assert proc.poll() is None, proc.communicate()
         _stop_for(proc, 1.5)
         out, err = proc.communicate(timeout=30)

@@ -176,6 +176,11 @@ class SensedWorld(StreamWorld):
                      (t, h, f, self.schedule.targets[target], command, pressure,
                       lateness > 0.0, trial, stage))
 
+    def _status_extra(self) -> tuple:
+        """(force, target, trial, stage) of the tick: what the status line shows on a rig."""
+        h, f, target, trial, stage = self._tick
+        return f, self.schedule.targets[target], trial, stage
+
 
 def write_empty_sensed_log(path) -> None:
     """Write a rig's log of no ticks, with its columns.
@@ -225,7 +230,8 @@ def run_sensed_stream(driver: RegulatorDriver, controller: ForceController, law:
     max_gap_s : float, optional
         s, the longest stall before the stream stops.
     status : callable, optional
-        The live status line's callback.
+        The live status line's callback, given a :class:`~controller.link.stream.TickStatus`
+        with the measured force, the target, the trial and the stage.
     closed_loop : bool
         The law corrects on the measured force: its limits are watched.
     ceiling_pa : float, optional
@@ -255,6 +261,7 @@ def run_sensed_stream(driver: RegulatorDriver, controller: ForceController, law:
     watch = SensorWatch(limit, period, model, saturation)
     world = SensedWorld(driver, controller, schedule, watch, schedule.ticks, clamp, status,
                          status_every=rate_hz / STATUS_HZ, readback=readback_watch(driver))
+    world.duration = (schedule.ticks - 1) / rate_hz
     law.reset()
     return drive(driver, law, world, schedule.ticks, rate_hz, log_path, vent_at_end,
                  clock or time.perf_counter, max_gap_s)

@@ -6,7 +6,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,7 +25,28 @@ if TYPE_CHECKING:
     from ..control.setpoints import SetpointChain
     from .driver import RegulatorDriver
 
-Status = Callable[[float, float, float, float, int], None]  # t, height, setpoint, readback, late
+
+
+class TickStatus(NamedTuple):
+    """What a person watching a stream is shown, about four times a second.
+
+    Times in s, the height in m, pressures in Pa, forces in N (NaN where the stream has
+    none: no force sensor, no target); ``trial`` None and ``stage`` "" off a rig.
+    """
+
+    t: float
+    duration: float
+    height: float
+    setpoint: float
+    readback: float
+    late: int
+    force: float = math.nan
+    target: float = math.nan
+    trial: int | None = None
+    stage: str = ""
+
+
+Status = Callable[[TickStatus], None]
 
 LOG_COLUMNS = ("t_s", "height_m", "force_target_n", "pressure_setpoint_pa",
                "pressure_readback_pa", "late")
@@ -197,6 +218,7 @@ class StreamWorld:
         self.heights, self.force_n = heights, force_n
         self.watch = watch
         self.status, self.status_every = status, max(int(status_every), 1)
+        self.duration = math.nan  # s, the stream's length (its driver sets it)
         self.rows = {name: np.empty(n, dtype=object) if self.kinds.get(name) is str
                      else np.zeros(n, dtype=self.kinds.get(name, float))
                      for name in self.columns}
@@ -209,6 +231,10 @@ class StreamWorld:
         """Give the trajectory's height for tick ``k`` at time ``t``."""
         self._h = self.heights(t)
         return self._h, math.nan
+
+    def _status_extra(self) -> tuple:
+        """(force, target, trial, stage) for the status line: a plain stream's one target."""
+        return math.nan, self.force_n, None, ""
 
     def respond(self, k: int, t: float, command: float, pressure: float, lateness: float) -> None:
         """Log tick ``k`` at ``t``.
@@ -230,7 +256,8 @@ class StreamWorld:
             self.rows[name][self.n] = value
         self.n += 1
         if self.status is not None and self.n % self.status_every == 0:
-            self.status(t, h, command, pressure, self.late)
+            self.status(TickStatus(t, self.duration, h, command, pressure, self.late,
+                                   *self._status_extra()))
         if self.watch is not None:
             # a late tick's output had longer to follow (an early one no less than t)
             late = lateness if math.isfinite(lateness) and lateness > 0.0 else 0.0
@@ -277,8 +304,9 @@ def run_stream(driver: RegulatorDriver, controller: ForceController, chain: Setp
     far are logged. A device fault, or a stall longer than max_gap_s
     (default: the regulator's watchdog), raises StreamAborted; Ctrl-C or
     SIGTERM raise StreamStopped (a KeyboardInterrupt) saying what was done.
-    status: called as status(t, height, setpoint, readback, late ticks) about
-    four times a second of the stream (a live line for a person watching).
+    status: called with a :class:`TickStatus` (the time and the stream's length,
+    the height, setpoint and read-back, the late ticks, the target) about four
+    times a second of the stream (a live line for a person watching).
 
     Parameters
     ----------
@@ -304,7 +332,7 @@ def run_stream(driver: RegulatorDriver, controller: ForceController, chain: Setp
     max_gap_s : float, optional
         s, the longest stall before the stream stops.
     status : callable, optional
-        The live status line's callback.
+        The live status line's callback, given a :class:`TickStatus`.
 
     Returns
     -------
@@ -317,6 +345,7 @@ def run_stream(driver: RegulatorDriver, controller: ForceController, chain: Setp
     law.reset()
     world = StreamWorld(heights, force_n, n, status, status_every=rate_hz / STATUS_HZ,
                          watch=readback_watch(driver))
+    world.duration = heights.duration
     return drive(driver, law, world, n, rate_hz, log_path, vent_at_end, clock, max_gap_s)
 
 
@@ -349,22 +378,29 @@ def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: boo
     try:
         loop.run((k * period for k in range(n)), period, vent_at_end=vent_at_end)
     except DEVICE_FAULTS + (Stalled,) as exc:
-        world.log(log_path)
+        frame = world.log(log_path)
         k = loop.ticks_done + loop.skipped
-        raise StreamAborted(f"stopped at tick {k} (t = {k * period:.3f} s): {exc}; "
-                            f"{done()}") from None
+        aborted = StreamAborted(f"stopped at tick {k} (t = {k * period:.3f} s): {exc}; "
+                                f"{done()}")
+        aborted.log = frame  # the ticks so far (a plot of how it ended)
+        raise aborted from None
     except KeyboardInterrupt as exc:
-        world.log(log_path)
+        frame = world.log(log_path)
         terminated = isinstance(exc, Terminated)
-        raise StreamStopped(f"{'terminated (SIGTERM)' if terminated else 'interrupted (Ctrl-C)'}"
-                            f" at t = {(loop.ticks_done + loop.skipped) * period:.3f} s; "
-                            f"{done()}", world.n, loop.vented, terminated) from None
+        stopped = StreamStopped(
+            f"{'terminated (SIGTERM)' if terminated else 'interrupted (Ctrl-C)'} at t = "
+            f"{(loop.ticks_done + loop.skipped) * period:.3f} s; {done()}", world.n,
+            loop.vented, terminated)
+        stopped.log = frame
+        raise stopped from None
     except BaseException:
         world.log(log_path)
         raise
     frame = world.log(log_path)
     if vent_at_end and not loop.vented:
-        raise StreamAborted(f"the stream ran to its end, then {done()}")
+        aborted = StreamAborted(f"the stream ran to its end, then {done()}")
+        aborted.log = frame
+        raise aborted
     return StreamReport(ticks=world.n, late=int(world.late) + loop.skipped, rate_hz=rate_hz,
                         max_lateness_s=max(world.worst, 0.0), limited=law.limited(), log=frame,
                         skipped=loop.skipped)

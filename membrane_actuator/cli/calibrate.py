@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         if device.sensor(name) is None:
             raise UsageError(f"--device-profile {path}: no [inputs.{name}] to calibrate")
     out = _out_path(args, path)
-    check_outputs([("--out", out, False)], inputs=[path])
+    check_outputs([("--out", out, False)])  # (--out may name the profile itself: it is read first)
     changes, lines = {}, []
     with open_regulator(args.port, args.protocol, timeout_s=timeout * 1e-3, device_profile=device,
                         unit_id=args.unit_id) as driver:

@@ -106,6 +106,15 @@ def resolve_mode(args: argparse.Namespace, scene, kp: float, ki: float):
     return mode, where
 
 
+def scene_length(scene, seconds: float) -> str:
+    """Say how long a scene runs, and of what, before it starts."""
+    run, n = scene.run, len(scene.targets)
+    minutes = f" ({seconds / 60:.1f} min)" if seconds >= 120 else ""
+    return (f"scene {run.name}: {n} target{'s' if n > 1 else ''} x ({run.settle_s:g} s "
+            f"settling + {run.trials} trials x {scene.trajectory.trial_s:g} s) = "
+            f"{seconds:.0f} s{minutes} at {run.rate_hz:g} Hz")
+
+
 class RigPlan:
     """What a stream on a rig runs, checked before any port is opened.
 
@@ -160,6 +169,7 @@ class RigPlan:
             from controller.replay.scene_on_rig import scene_laws
             law, self.control, schedule = scene_laws(self.scene, self.controller, chain,
                                                      self.base_profile)
+            print(scene_length(self.scene, schedule.ticks / rate), flush=True)
         else:
             law = self._steady_law(chain, driver.profile, 1.0 / rate)
             ticks = int(self.args.duration_s * rate) + 1

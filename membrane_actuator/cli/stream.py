@@ -212,7 +212,7 @@ def run(args: argparse.Namespace):
         print(args.rate_note, file=sys.stderr)
     report, identity = _stream(args, body, dict(
         rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
-        device=device, unit_id=unit_id,
+        device=device, unit_id=unit_id, force=force,
         profile=plan.base_profile if args.sensors else K8P))
     if report is None:
         return identity  # stopped by a signal: its exit status
@@ -224,12 +224,18 @@ def run(args: argparse.Namespace):
           + _link_line(report.link) + (f"; log {args.log}" if args.log else ""))
     if args.sensors:
         plan.finish(report)
-    if args.plot:
-        from membrane_actuator.plots.stream import stream_figure
-        stream_figure(report.log, args.plot, force if force is not None else
-                      float(report.log.force_target_n.iloc[0]))
-        print(f"plot         {args.plot}")
+    _draw(args, report.log, force)
     return 0
+
+
+def _draw(args, frame, force) -> None:
+    """Draw --plot from the ticks logged, however the stream ended (none: nothing to draw)."""
+    if not args.plot or frame is None or len(frame) == 0:
+        return
+    from membrane_actuator.plots.stream import stream_figure
+    stream_figure(frame, args.plot, force if force is not None else
+                  float(frame.force_target_n.iloc[0]))
+    print(f"plot         {args.plot}", file=sys.stdout)
 
 
 def _link_line(counts) -> str:
@@ -240,18 +246,32 @@ def _link_line(counts) -> str:
             f"{counts['garbage_bytes']} bytes of noise discarded, never used")
 
 
-def _status_line():
-    """Return a live line on stderr for a person watching (a terminal only).
+def status_text(s) -> str:
+    """Give one status line of a :class:`~controller.link.stream.TickStatus`.
 
-    The stream's time, height, setpoint and read-back, and the late ticks.
+    The time and what is left, the trial and stage (on a rig), the target and the measured
+    force, the pressure set and read back, the height, the late ticks.
     """
+    parts = [f"t {s.t:6.1f}/{s.duration:.0f} s ({max(s.duration - s.t, 0.0):5.1f} s left)"]
+    if s.trial is not None:
+        parts.append(f"trial {s.trial}" + (f" {s.stage}" if s.stage else "")
+                     + (" (settling)" if s.trial == 0 else ""))
+    if math.isfinite(s.force):
+        parts.append(f"force {s.force:6.3f} N of {s.target:.3g}")
+    elif math.isfinite(s.target):
+        parts.append(f"target {s.target:.3g} N")
+    parts += [f"p set {s.setpoint * 1e-3:6.3f} read {s.readback * 1e-3:6.3f} kPa",
+              f"h {s.height * 1e3:5.2f} mm", f"late {s.late}"]
+    return "  ".join(parts)
+
+
+def _status_line():
+    """Return a live line on stderr for a person watching (a terminal only)."""
     if not sys.stderr.isatty():
         return None
 
-    def status(t: float, h: float, setpoint, readback, late) -> None:
-        sys.stderr.write(f"\r  t {t:7.2f} s   h {h * 1e3:6.2f} mm   setpoint "
-                         f"{setpoint * 1e-3:6.3f} kPa   read {readback * 1e-3:6.3f} kPa   "
-                         f"late {late}   ")
+    def status(tick) -> None:
+        sys.stderr.write("\r  " + status_text(tick) + "   ")
         sys.stderr.flush()
     return status
 
@@ -287,10 +307,12 @@ def _stream(args, body, how):
             else:
                 from controller.link.stream import write_empty_log
             write_empty_log(args.log)
+        _draw(args, getattr(exc, "log", None), how["force"])
         raise DeviceFault(str(exc)) from None
     except StreamStopped as exc:
         print(f"{args.prog_name}: {exc}" + (f"; log {args.log}" if args.log else ""),
               file=sys.stderr)
+        _draw(args, exc.log, how["force"])
         if not exc.vented:  # a signal's status would hide a regulator left pressurised
             return None, EXIT_DEVICE
         return None, EXIT_SIGTERM if exc.terminated else EXIT_SIGINT
