@@ -136,3 +136,21 @@ def test_a_stream_that_never_opens_its_port_keeps_the_old_log(tmp_path, heights,
     out = run_cli("stream", "--port", port, "--force-n", 1, "--heights", heights, "--log", log)
     assert out.returncode == 1, out.stderr
     pd.testing.assert_frame_equal(pd.read_parquet(log), before)
+
+
+@pytest.mark.nojit
+def test_the_status_line_says_what_a_rig_engineer_watches():
+    """Time and time left, trial and stage, measured force against target,
+    pressures set and read back, height, late ticks; a plain stream's line
+    names its target instead of a force it does not measure."""
+    from controller.link.stream import TickStatus
+    from membrane_actuator.cli.stream import status_text
+    rig = status_text(TickStatus(12.5, 25.0, 6.2e-3, 5123.0, 5101.0, 3, 0.987, 1.0, 1,
+                                 "loading"))
+    for part in ("t   12.5/25 s ( 12.5 s left)", "trial 1 loading", "force  0.987 N of 1",
+                 "p set  5.123 read  5.101 kPa", "h  6.20 mm", "late 3"):
+        assert part in rig, rig
+    settling = status_text(TickStatus(1.0, 25.0, 6e-3, 5e3, 5e3, 0, 0.5, 1.0, 0, ""))
+    assert "trial 0 (settling)" in settling
+    plain = status_text(TickStatus(1.0, 8.0, 6e-3, 5e3, 5e3, 0, target=1.0))
+    assert "target 1 N" in plain and "force" not in plain and "trial" not in plain
