@@ -89,3 +89,34 @@ def test_help_imports_no_model():
                          text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
 
+
+
+def test_no_option_takes_pascals_and_old_names_still_work(capsys):
+    """Every pressure option is in kPa (issue 39): no --help names an option
+    ending in -pa; an old name (--dead-band-pa, table's --workers) still
+    works for one release, converted, with a notice, and is not in --help."""
+    import re
+
+    from membrane_actuator.cli.main import build_parser
+    parser = build_parser("x")
+    helps = {name: p.format_help() for name, p in _subparsers(parser).items()}
+    assert not [(n, o) for n, h in helps.items() for o in re.findall(r"--[\w-]+-pa(?![\w-])", h)]
+    args = parser.parse_args(["regulator-sim", "--dead-band-pa", "50", "--hysteresis-pa", "150"])
+    assert args.dead_band_kpa == 0.05 and args.hysteresis_kpa == 0.15
+    err = capsys.readouterr().err
+    assert "--dead-band-pa is the old name of --dead-band-kpa" in err and "x 0.001" in err
+    assert parser.parse_args(["table", "--workers", "3"]).threads == 3
+    assert "--workers" not in helps["table"] and "--threads" in helps["table"]
+
+
+def test_effect_names_take_hyphens(capsys):
+    """--effects dead-band, as every typed name; the old dead_band still works,
+    with a notice; an unknown one is named with hyphens."""
+    from membrane_actuator.cli.errors import UsageError
+    from membrane_actuator.cli.link_options import regulator_effects
+    assert regulator_effects("lag,dead-band") == ("lag", "dead_band")
+    assert capsys.readouterr().err == ""
+    assert regulator_effects("dead_band", "x") == ("dead_band",)
+    assert "type dead-band" in capsys.readouterr().err
+    with pytest.raises(UsageError, match=r"unknown \['dead-zone'\]; known: lag,dead-band"):
+        regulator_effects("dead-zone")

@@ -144,7 +144,7 @@ def test_the_status_line_says_what_a_rig_engineer_watches():
     pressures set and read back, height, late ticks; a plain stream's line
     names its target instead of a force it does not measure."""
     from controller.link.stream import TickStatus
-    from membrane_actuator.cli.stream import status_text
+    from membrane_actuator.cli.stream_status import status_text
     rig = status_text(TickStatus(12.5, 25.0, 6.2e-3, 5123.0, 5101.0, 3, 0.987, 1.0, 1,
                                  "loading"))
     for part in ("t   12.5/25 s ( 12.5 s left)", "trial 1 loading", "force  0.987 N of 1",

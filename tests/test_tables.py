@@ -177,7 +177,7 @@ def test_killed_run_resumes_to_the_same_table(tmp_path):
     out = tmp_path / "big.parquet"
     chunks = tmp_path / "big.parquet.chunks"
     args = [sys.executable, os.path.join(ROOT, "cli.py"), "table", "--out", str(out),
-            "--chunk-columns", "1", "--workers", "1"]
+            "--chunk-columns", "1", "--threads", "1"]
     proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 120
     seen = []
@@ -206,7 +206,7 @@ def test_killed_run_resumes_to_the_same_table(tmp_path):
     (["--h-count", 1], "--h-count 1"), (["--f-count", 0], "--f-count 0"),
     (["--f-max-n", -1], "--f-max-n -1.0"), (["--rtol", 1e-20], "--rtol 1e-20"),
     (["--rtol", 0.5], "--rtol 0.5"), (["--kind", "forward", "--p-max-kpa", 0], "--p-max-kpa 0.0"),
-    (["--workers", 0], "--workers 0"), (["--out", "x.csv"], ".parquet"),
+    (["--threads", 0], "--threads 0"), (["--workers", 0], "--threads 0"), (["--out", "x.csv"], ".parquet"),
     (["--resume", "--out", "/nonexistent/t.parquet"], "no checkpoint folder"),
 ])
 def test_bad_table_requests_exit_2(args, needle):

@@ -5,6 +5,7 @@ unit id, a rig's sensors and the simulated regulator's effects.
 """
 import argparse
 import math
+import sys
 
 from .data_files import data_file
 from .errors import UsageError
@@ -77,14 +78,25 @@ def device_profile_from_args(args: argparse.Namespace):
     return path, args.unit_id
 
 
-def regulator_effects(text: str):
-    """Return the --effects comma list, each a known regulator effect."""
+def regulator_effects(text: str, prog: str = "") -> tuple[str, ...]:
+    """Return the --effects comma list, each a known regulator effect (the registry's name).
+
+    Typed with hyphens (``dead-band``), as every name a user types; the registry's
+    underscores (``dead_band``) still work for one release, with a notice.
+    """
     from controller.link.sim.regulator import ALL_EFFECTS
-    effects = tuple(e for e in text.split(",") if e)
+    typed = tuple(e for e in text.split(",") if e)
+    old = [e for e in typed if "_" in e]
+    if old:
+        print(f"{prog or 'membrane-actuator'}: --effects {','.join(old)}: the names with "
+              "underscores go in the next release; type "
+              f"{','.join(e.replace('_', '-') for e in old)}", file=sys.stderr)
+    effects = tuple(e.replace("-", "_") for e in typed)
     unknown = set(effects) - set(ALL_EFFECTS)
     if unknown:
-        raise UsageError(f"--effects {text!r}: unknown {sorted(unknown)}; known: "
-                         f"{','.join(ALL_EFFECTS)}")
+        raise UsageError(f"--effects {text!r}: unknown "
+                         f"{sorted(e.replace('_', '-') for e in unknown)}; known: "
+                         f"{','.join(e.replace('_', '-') for e in ALL_EFFECTS)}")
     return effects
 
 

@@ -7,12 +7,39 @@ imports the model at module level: building the parser stays cheap.
 import argparse
 import math
 import os
+import sys
 
 from .data_files import data_file
 from .errors import UsageError
 
 ECOFLEX_00_50 = "the paper's Ecoflex 00-50: C1 = 8045 Pa, C2 = 5015 Pa"
 RTOL_BOUNDS = (1e-14, 1e-3)
+
+
+class RenamedOption(argparse.Action):
+    """An option's old name, kept for one release: its value goes to the new name's.
+
+    Converted by ``scale`` (a unit that changed, Pa to kPa), with a notice on stderr; the
+    old name is not in ``--help``.
+    """
+
+    def __init__(self, option_strings, dest, new: str = "", scale: float = 1.0, **kw) -> None:
+        super().__init__(option_strings, dest, help=argparse.SUPPRESS, **kw)
+        self.new, self.scale = new, scale
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        """Store ``values`` under the new name's destination, saying so."""
+        print(f"{parser.prog}: {option_string} is the old name of {self.new} and goes in the "
+              f"next release" + (f" (in {self.new}'s unit: x {self.scale:g})"
+                                 if self.scale != 1.0 else ""), file=sys.stderr)
+        setattr(namespace, self.dest, values * self.scale if self.scale != 1.0 else values)
+
+
+def add_renamed(p: argparse.ArgumentParser, old: str, new: str, scale: float = 1.0,
+                type=float) -> None:
+    """Keep ``old`` working as ``new`` (whose destination it fills) for one release."""
+    dest = new.lstrip("-").replace("-", "_")
+    p.add_argument(old, dest=dest, action=RenamedOption, new=new, scale=scale, type=type)
 
 
 class HelpFormatter(argparse.HelpFormatter):

@@ -7,7 +7,7 @@ from .errors import UsageError
 from .link_options import (add_link_options, device_profile_from_args, implied_protocol,
                            regulator_effects,
                            sensors_protocol)
-from .options import ends_with, integer, number
+from .options import add_renamed, ends_with, integer, number
 
 RIG_PROFILE = "generic_aio_rig"
 NAME = "regulator-sim"
@@ -31,15 +31,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "socket:// is RTU framing over TCP, tcp://HOST:PORT Modbus TCP")
     add_link_options(p)
     p.add_argument("--ideal", action="store_true", help="no device effects: output = command")
-    p.add_argument("--effects", help="comma list of lag,dead_band,hysteresis,repeatability "
+    p.add_argument("--effects", help="comma list of lag,dead-band,hysteresis,repeatability "
                                      "(default: all of them)")
     p.add_argument("--seed", type=int, default=0, help="repeatability noise seed")
     p.add_argument("--watchdog-s", type=float, default=None,
                    help="vent after this long without a valid setpoint (default: 0.5; modbus: "
                         "the module's watchdog, the profile's)")
     p.add_argument("--time-constant-s", type=float, help="override the profile's response time")
-    p.add_argument("--dead-band-pa", type=float, help="override the profile's dead band")
-    p.add_argument("--hysteresis-pa", type=float, help="override the profile's hysteresis")
+    p.add_argument("--dead-band-kpa", type=float, help="override the profile's dead band")
+    p.add_argument("--hysteresis-kpa", type=float, help="override the profile's hysteresis")
+    add_renamed(p, "--dead-band-pa", "--dead-band-kpa", scale=1e-3)
+    add_renamed(p, "--hysteresis-pa", "--hysteresis-kpa", scale=1e-3)
     p.add_argument("--rig", metavar="SCENE", type=data_file("scenes"),
                    help="modbus: a rig on the module's inputs, as the scene has it: the stage "
                         "moves the plate along its trajectory from the first setpoint, its "
@@ -77,14 +79,16 @@ def settings_from_args(args: argparse.Namespace):
     implied_protocol(args, needs_sensors=args.rig is not None)
     effects = () if args.ideal else ALL_EFFECTS
     if args.effects is not None:
-        effects = regulator_effects(args.effects)
+        effects = regulator_effects(args.effects, args.prog_name)
     faults = {name: integer(args, name, 0, 2 ** 62, "must be >= 0")
               for name in ("garble_after", "stall_after", "exit_after", "stuck_after")}
     if args.seed < 0:
         raise UsageError(f"--seed {args.seed}: must be >= 0")
     # a time constant of 0 would divide by zero: no lag is --effects without lag
-    overrides = {name: number(args, name, positive=name == "time_constant_s")
-                 for name in ("time_constant_s", "dead_band_pa", "hysteresis_pa")}
+    overrides = {"time_constant_s": number(args, "time_constant_s", positive=True)}
+    for name in ("dead_band", "hysteresis"):  # kPa on the command line, Pa in the settings
+        kpa = number(args, f"{name}_kpa")
+        overrides[f"{name}_pa"] = None if kpa is None else kpa * 1e3
     device, unit_id = device_profile_from_args(args)
     if args.line_echo and (args.protocol != "modbus" or args.port != "pty"):
         raise UsageError("--line-echo: the echo of an RS-485 line (--protocol modbus on a pty)")

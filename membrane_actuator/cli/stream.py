@@ -9,6 +9,7 @@ from .link_options import (add_link_options, check_module, device_profile_from_a
                            implied_protocol, line_rate_hz)
 from .options import check_outputs, ends_with, integer, number
 from .rig_options import RigPlan, add_rig_arguments, check_rig_options
+from .stream_status import status_line
 
 NAME = "stream"
 HELP = "stream force-control setpoints to a regulator"
@@ -246,36 +247,6 @@ def _link_line(counts) -> str:
             f"{counts['garbage_bytes']} bytes of noise discarded, never used")
 
 
-def status_text(s) -> str:
-    """Give one status line of a :class:`~controller.link.stream.TickStatus`.
-
-    The time and what is left, the trial and stage (on a rig), the target and the measured
-    force, the pressure set and read back, the height, the late ticks.
-    """
-    parts = [f"t {s.t:6.1f}/{s.duration:.0f} s ({max(s.duration - s.t, 0.0):5.1f} s left)"]
-    if s.trial is not None:
-        parts.append(f"trial {s.trial}" + (f" {s.stage}" if s.stage else "")
-                     + (" (settling)" if s.trial == 0 else ""))
-    if math.isfinite(s.force):
-        parts.append(f"force {s.force:6.3f} N of {s.target:.3g}")
-    elif math.isfinite(s.target):
-        parts.append(f"target {s.target:.3g} N")
-    parts += [f"p set {s.setpoint * 1e-3:6.3f} read {s.readback * 1e-3:6.3f} kPa",
-              f"h {s.height * 1e3:5.2f} mm", f"late {s.late}"]
-    return "  ".join(parts)
-
-
-def _status_line():
-    """Return a live line on stderr for a person watching (a terminal only)."""
-    if not sys.stderr.isatty():
-        return None
-
-    def status(tick) -> None:
-        sys.stderr.write("\r  " + status_text(tick) + "   ")
-        sys.stderr.flush()
-    return status
-
-
 def _stream(args, body, how):
     """(report, regulator identity), or (None, exit status) if a signal stopped it."""
     from controller import SetpointChain, StreamAborted, open_regulator
@@ -291,7 +262,7 @@ def _stream(args, body, how):
             chain = SetpointChain.for_profile(driver.profile, ceiling_pa=how["ceiling_pa"],
                                               rate_kpa_s=how["rate_limit"])
             identity = driver.identify()
-            status = _status_line()
+            status = status_line()
             try:
                 report = body(driver, chain, status)
             finally:

@@ -4,7 +4,8 @@ import os
 import sys
 
 from .errors import UsageError
-from .options import add_membrane_options, check_outputs, flag, membrane_from_args, number
+from .options import (add_membrane_options, add_renamed, check_outputs, flag, membrane_from_args,
+                      number)
 
 NAME = "table"
 HELP = "generate a dense lookup table (Parquet)"
@@ -53,7 +54,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "go back to the shipped table)")
     p.add_argument("--nondim", action="store_true",
                    help="store P = p r0/(2 h C1), F/(2 h C1 r0), h0/r0 (one C2/C1 serves all)")
-    p.add_argument("--workers", type=int, default=None, help="threads (default: all cores)")
+    p.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
+    add_renamed(p, "--workers", "--threads", type=int)  # (sweep's --workers are processes)
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint folder")
     p.add_argument("--checkpoint", metavar="DIR",
                    help="checkpoint folder (default: the output's path + .chunks)")
@@ -90,8 +92,8 @@ def run(args: argparse.Namespace) -> int:
         from membrane.limits import duration
         raise UsageError(f"{nodes} nodes: above the {tables.NODES_MAX} a table may have without "
                          f"--allow-large (about {duration(nodes * 40e-6 / 2)} on 2 cores)")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if args.threads is not None and args.threads < 1:
+        raise UsageError(f"--threads {args.threads}: must be >= 1")
     if args.chunk_columns < 1:
         raise UsageError(f"--chunk-columns {args.chunk_columns}: must be >= 1")
     out = _output(args)
@@ -103,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs([("--out", out, False), ("--checkpoint", checkpoint, True)])
     notes: list[str] = []
     frame, spec, seconds, reused = tables.generate(
-        m, kind=args.kind, nondim=args.nondim, workers=args.workers, checkpoint=checkpoint,
+        m, kind=args.kind, nondim=args.nondim, workers=args.threads, checkpoint=checkpoint,
         resume=args.resume, chunk_columns=args.chunk_columns, notes=notes, protect=(out,),
         **grid)
     meta = tables.write_table(frame, spec, out, seconds)
