@@ -21,7 +21,8 @@ _WHERE = {
     "MooneyRivlin": "materials", "NeoHookean": "materials", "Gent": "materials",
     "Yeoh": "materials", "Ogden": "materials",
     "Membrane": "model", "Equilibrium": "model", "DEFAULT_RADIUS": "model",
-    "DEFAULT_THICKNESS": "model", "DEFAULT_RTOL": "model", "GRAVITY": "model",
+    "DEFAULT_THICKNESS": "model", "DEFAULT_RTOL": "model", "GRAVITY": "constants",
+    "PAPER_GRAVITY": "constants",
     "Table": "tables", "TableError": "tables", "load_table": "tables",
 }
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _WHERE)

@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .constants import GRAVITY, PAPER_GRAVITY  # noqa: F401 (re-exported)
 from .errors import InputTypeError, InvalidInputError
 from .limits import MODULUS_RANGE, RADIUS_RANGE, THICKNESS_RANGE, in_range, plausible
 from .kernels.contact import FrictionlessParameters
@@ -21,7 +22,6 @@ DEFAULT_RADIUS = 0.015  # m, the paper's membrane
 DEFAULT_THICKNESS = 0.002  # m
 DEFAULT_RTOL = 1e-9  # RK45 relative tolerance: h0 to ~1e-9 relative (tests/test_accuracy.py)
 RTOL_RANGE = (1e-14, 1e-3)
-GRAVITY = 9.81  # m/s^2, as in the paper (F = m g)
 
 
 def kernel_parameters(mat, contact):

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from cli_helpers import run_cli, run_json
-from membrane import Membrane
+from membrane import GRAVITY, Membrane
 
 KEYS = {"height_mm", "plate_height_mm", "pressure_kpa", "force_n", "stretch0",
         "contact_radius_mm", "contact_radius_deformed_mm", "volume_mm3", "lifted", "material",
@@ -16,11 +16,11 @@ KEYS = {"height_mm", "plate_height_mm", "pressure_kpa", "force_n", "stretch0",
 def test_solve_json_matches_the_api():
     out = run_json("solve", "--pressure-kpa", 5, "--mass-g", 100)
     assert set(out) == KEYS
-    eq = Membrane().solve(5e3, 0.1 * 9.81)
+    eq = Membrane().solve(5e3, 0.1 * GRAVITY)  # --mass-g: standard gravity
     assert out["height_mm"] == pytest.approx(eq.height * 1e3, rel=1e-12)
     assert out["contact_radius_mm"] == pytest.approx(eq.contact_radius * 1e3, rel=1e-12)
     assert out["volume_mm3"] == pytest.approx(eq.volume * 1e9, rel=1e-12)
-    assert out["lifted"] is True and out["force_n"] == pytest.approx(0.981)
+    assert out["lifted"] is True and out["force_n"] == pytest.approx(0.1 * GRAVITY, rel=1e-12)
 
 
 def test_three_modes_agree():
@@ -35,7 +35,7 @@ def test_membrane_options():
     small = run_json("solve", "--pressure-kpa", 5, "--mass-g", 100, "--radius-mm", 10,
                      "--thickness-mm", 1.5, "--c1", 9000, "--c2", 4000)
     eq = Membrane(0.010, 0.0015).__class__(
-        0.010, 0.0015, __import__("membrane").MooneyRivlin(9000, 4000)).solve(5e3, 0.981)
+        0.010, 0.0015, __import__("membrane").MooneyRivlin(9000, 4000)).solve(5e3, 0.1 * GRAVITY)
     assert small["height_mm"] == pytest.approx(eq.height * 1e3, rel=1e-12)
 
 

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from cli_helpers import run_cli
-from membrane import GRAVITY, Membrane
+from membrane import GRAVITY, PAPER_GRAVITY, Membrane
 from membrane.applications.stack import Stack
 
 
@@ -27,8 +27,8 @@ def test_stack_generalises():
     mixed = Stack([0.5, 1.0], membranes=[Membrane(radius=0.010), Membrane()])
     state = mixed.solve(6e3)
     assert state.heights[0] == Membrane(radius=0.010).solve(6e3, 0.5).height
-    stack = Stack.from_masses([0.2, 0.22, 0.24])
-    assert stack.p_min() == pytest.approx(0.2 * GRAVITY / (math.pi * 0.015 ** 2))
+    stack = Stack.from_masses([0.2, 0.22, 0.24], gravity=PAPER_GRAVITY)
+    assert stack.p_min() == pytest.approx(0.2 * PAPER_GRAVITY / (math.pi * 0.015 ** 2))
     below = stack.solve(stack.p_min() * 0.999)
     assert below.total_height == 0.0
     above = stack.solve(stack.p_min() * 1.05)  # only the top stage lifts first
@@ -57,9 +57,9 @@ def test_figures_and_validation_report(tmp_path):
     for number in ("2.98", "1.41", "5.34", "2.56", "3.23", "51.23", "12.84", "22.47"):
         assert number in text
     m = Membrane()
-    total = sum(m.solve(15e3, g * 1e-3 * GRAVITY).height for g in (200, 220, 240)) * 1e3
+    total = sum(m.solve(15e3, g * 1e-3 * PAPER_GRAVITY).height for g in (200, 220, 240)) * 1e3
     assert f"{total:.2f} mm" in text
-    assert f"{0.1 * GRAVITY / (math.pi * 0.01 ** 2) / 1e3:.2f} kPa" in text  # 10 mm, 100 g
+    assert f"{0.1 * PAPER_GRAVITY / (math.pi * 0.01 ** 2) / 1e3:.2f} kPa" in text  # 10 mm, 100 g
     assert "Misprints" in text and "rhoG = l0 xG" in text
     for png in ("fig3c_height_pressure.png", "fig3b_profiles.png", "fig6b_surface.png",
                 "fig6c_stack.png"):

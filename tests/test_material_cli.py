@@ -7,7 +7,7 @@ import pytest
 
 from cli_helpers import run_cli
 from controller.replay.scene import SceneError, parse_scene, scene_membrane
-from membrane import Gent, Membrane, MooneyRivlin, NeoHookean, Ogden, Yeoh
+from membrane import GRAVITY, Gent, Membrane, MooneyRivlin, NeoHookean, Ogden, Yeoh
 from membrane.materials import parse_material
 
 SPECS = [
@@ -47,7 +47,7 @@ def test_every_membrane_command_takes_a_material(tmp_path):
     assert r.returncode == 0, r.stderr
     heights = json.loads(r.stdout)["heights_mm"]
     m = Membrane(material=parse_material(spec))
-    assert heights[0] == pytest.approx(m.solve(10e3, 0.1 * 9.81).height * 1e3, rel=1e-9)
+    assert heights[0] == pytest.approx(m.solve(10e3, 0.1 * GRAVITY).height * 1e3, rel=1e-9)
     out = tmp_path / "t.parquet"
     r = run_cli("table", "--material", spec, "--h-count", "11", "--f-count", "5", "--out", out)
     assert r.returncode == 0, r.stderr

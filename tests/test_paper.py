@@ -27,7 +27,7 @@ outside the radius band and is not asserted: docs/validation.md lists it.
 """
 import pytest
 
-from membrane import GRAVITY, Membrane
+from membrane import PAPER_GRAVITY, Membrane
 from membrane.applications.stack import Stack
 
 HALF_THICKNESS_MM = 1.0  # the effective clamped radius's uncertainty: half the 2 mm sheet
@@ -41,7 +41,7 @@ STACK_AGREEMENT = 0.10
 @pytest.mark.parametrize("case", sorted(EXPERIMENT_1))
 def test_experiment_1_thresholds_within_the_clamped_radius_band(case):
     r0_mm, mass_g = case
-    force = mass_g * 1e-3 * GRAVITY
+    force = mass_g * 1e-3 * PAPER_GRAVITY
     low = Membrane(radius=(r0_mm + HALF_THICKNESS_MM) * 1e-3).p_min(force)
     high = Membrane(radius=(r0_mm - HALF_THICKNESS_MM) * 1e-3).p_min(force)
     measured = EXPERIMENT_1[case] * 1e3
@@ -49,6 +49,6 @@ def test_experiment_1_thresholds_within_the_clamped_radius_band(case):
 
 
 def test_experiment_3_stack_height_at_15_kpa():
-    state = Stack.from_masses(STACK_MASSES_KG).solve(15e3)
+    state = Stack.from_masses(STACK_MASSES_KG, gravity=PAPER_GRAVITY).solve(15e3)
     model = state.total_plate_height * 1e3
     assert STACK_HEIGHT_MM <= model <= STACK_HEIGHT_MM * (1 + STACK_AGREEMENT), model

@@ -6,7 +6,7 @@ import os
 import pytest
 
 from cli_helpers import ROOT
-from membrane import BondedDisc, Membrane, SlidingFriction
+from membrane import GRAVITY, PAPER_GRAVITY, BondedDisc, Membrane, SlidingFriction
 from membrane.applications.stack import Stack
 from conftest import DEFAULT_TABLE
 
@@ -48,7 +48,7 @@ def test_stack_plate_heights_at_15_kpa():
     56.99 mm mid-surface total, pinned as regression values (a change to
     the model shows here); the model against the measured 51.23 mm, with
     its bound, is tests/test_paper.py."""
-    state = Stack.from_masses([0.2, 0.22, 0.24]).solve(15e3)
+    state = Stack.from_masses([0.2, 0.22, 0.24], gravity=PAPER_GRAVITY).solve(15e3)
     assert state.total_height * 1e3 == pytest.approx(56.99, abs=0.01)
     assert state.total_plate_height * 1e3 == pytest.approx(54.69, abs=0.01)
 
@@ -56,7 +56,7 @@ def test_stack_plate_heights_at_15_kpa():
 def test_cli_reports_plate_heights():
     from cli_helpers import run_json
     out = run_json("solve", "--pressure-kpa", "8", "--mass-g", "100")
-    eq = Membrane().solve(8e3, 0.1 * 9.81)
+    eq = Membrane().solve(8e3, 0.1 * GRAVITY)  # --mass-g: standard gravity
     assert out["plate_height_mm"] == pytest.approx(eq.plate_height * 1e3, rel=1e-12)
     st = run_json("stack", "--masses-g", "200,220,240", "--pressure-kpa", "15")
     assert st["total_plate_height_mm"] == pytest.approx(sum(st["plate_heights_mm"]), rel=1e-12)

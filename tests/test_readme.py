@@ -120,7 +120,7 @@ def test_readme_command_runs(args, tmp_path, monkeypatch):
 
 def test_main_command_prints_what_the_readme_says():
     proc = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 100)
-    assert "5.01195 mm" in proc.stdout and "1.1341333" in proc.stdout
+    assert "5.01293 mm" in proc.stdout and "1.1341594" in proc.stdout  # 100 g at 9.80665
 
 
 def test_readme_is_a_first_page():

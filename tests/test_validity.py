@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from cli_helpers import ROOT, run_cli
-from membrane import GRAVITY, Membrane
+from membrane import GRAVITY, PAPER_GRAVITY, Membrane
 from membrane.tables import generate, read_metadata, write_table
 from membrane.validity import RELIABLE_ERROR, RING_SCALE, ring_limit, warnings_for
 
@@ -103,7 +103,7 @@ def test_the_map_is_of_todays_membrane_model(fe_map):
         m = Membrane(0.015, r.thickness_mm * 1e-3)
         # the case as the script sets it (the CSV's 6 digits of p would move
         # a near-p_min height by more than that)
-        force = r.mass_g_at_2mm * 1e-3 * GRAVITY * r.thickness_mm / 2.0
+        force = r.mass_g_at_2mm * 1e-3 * PAPER_GRAVITY * r.thickness_mm / 2.0  # the paper's g
         assert force == pytest.approx(r.force_n, rel=1e-5)
         eq = m.solve(m.p_min(force) * (1.0 + r.above_p_min), force)
         assert eq.height * 1e3 == pytest.approx(r.membrane_height_mm, rel=2e-5)

@@ -94,7 +94,7 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     before = _tree(site)
     exe = str(venv / "bin" / "membrane-actuator")
     out = _run([exe, "solve", "--pressure-kpa", "5", "--mass-g", "100"], cwd=work, env=env)
-    assert "5.01195 mm" in out.stdout
+    assert "5.01293 mm" in out.stdout  # 100 g at standard gravity
     out = _run([exe, "--version"], cwd=work, env=env)
     assert out.stdout.strip() == f"membrane-actuator {_version()}"
     bad = subprocess.run([exe, "solve", "--pressure-kpa", "-1", "--mass-g", "1"], cwd=work,

@@ -21,7 +21,7 @@ import statistics
 
 from ..errors import InvalidSetting, SensorFault
 
-G_STANDARD = 9.80665  # m/s^2, standard gravity (ISO 80000-3): a mass's weight
+from membrane.constants import GRAVITY as G_STANDARD  # 9.80665 m/s^2: the package's one g
 READS = 20  # reads averaged per figure: the counts' noise falls by sqrt(READS)
 # Assumed: a span is measured only where the mass moves the reading by at
 # least this many times the reads' own standard deviation (and by more than

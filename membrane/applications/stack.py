@@ -68,12 +68,13 @@ class Stack:
         self.membranes = membranes
 
     @classmethod
-    def from_masses(cls, masses_kg, membranes=None):
+    def from_masses(cls, masses_kg, membranes=None, gravity: float = GRAVITY):
         """Give the stack of ``masses_kg``, from the top.
 
-        On ``membranes`` (default: the paper's, one per mass).
+        On ``membranes`` (default: the paper's, one per mass); each weighs m ``gravity``
+        (standard gravity; the paper's checks pass its 9.81).
         """
-        return cls([m * GRAVITY for m in masses_kg], membranes)
+        return cls([m * gravity for m in masses_kg], membranes)
 
     def p_min(self):
         """Pressure at which the first stage (the lightest load) lifts, Pa."""

@@ -106,7 +106,7 @@ def add_load(p: argparse.ArgumentParser, pressure: bool = True, height: bool = F
     if pressure:
         p.add_argument("--pressure-kpa", type=float, help="inflation pressure p0")
     p.add_argument("--force-n", type=float, help=force_help)
-    p.add_argument("--mass-g", type=float, help="or the load's mass m (F = m * 9.81 m/s^2)")
+    p.add_argument("--mass-g", type=float, help="or the load's mass m (F = m * 9.80665 m/s^2, standard gravity)")
     if height:
         p.add_argument("--height-mm", type=float, help="plate height h0")
 

@@ -6,6 +6,8 @@ import argparse
 import json
 from typing import Any
 
+from membrane.constants import GRAVITY
+
 from .data_files import data_file
 from .errors import UsageError
 from .options import add_json, check_outputs, ends_with, number
@@ -120,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
         ends_with("--plot", args.plot, ".png")
         check_outputs([("--plot", args.plot, False)])
     membrane = Membrane()
-    force = None if mass is None else mass * 1e-3 * 9.80665
+    force = None if mass is None else mass * 1e-3 * GRAVITY
     from controller.plant.step_response import step_response
     try:
         result = step_response(membrane, par, p_from, p_to, height_m=height, force_n=force,

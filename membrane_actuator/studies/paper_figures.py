@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from membrane import GRAVITY, Membrane
+from membrane import PAPER_GRAVITY, Membrane
 from membrane.io import atomic_write
 
 from ..plots.figure import save_figure
@@ -35,7 +35,7 @@ def fig3c(out, n: int = 61):
     for r0_mm, style in ((10, "--"), (15, "-")):
         m = Membrane(radius=r0_mm * 1e-3)
         for mass_g in (100, 200):
-            F = mass_g * 1e-3 * GRAVITY
+            F = mass_g * 1e-3 * PAPER_GRAVITY
             h = [m.solve(p, F).height * 1e3 for p in pressures]
             rows[(r0_mm, mass_g)] = (m.p_min(F), h)
             line, = ax.plot(pressures / 1e3, h, style, label=f"r0 = {r0_mm} mm, {mass_g} g")
@@ -51,7 +51,7 @@ def fig3b(out) -> None:
     """Profiles of the 15 mm membrane under 100 g at 2, 4, 6, 8, 10 kPa."""
     plt = _plt()
     m = Membrane()
-    F = 0.1 * GRAVITY
+    F = 0.1 * PAPER_GRAVITY
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for p_kpa in (2, 4, 6, 8, 10):
         eq = m.solve(p_kpa * 1e3, F)
@@ -86,7 +86,7 @@ def fig6b(out, n_p: int = 61, n_f: int = 41) -> None:
 def fig6c(out, n: int = 61):
     """Total height of the three-actuator stack against pressure."""
     plt = _plt()
-    stack = Stack.from_masses([g * 1e-3 for g in STACK_MASSES_G])
+    stack = Stack.from_masses([g * 1e-3 for g in STACK_MASSES_G], gravity=PAPER_GRAVITY)
     pressures = np.linspace(0, 15e3, n)
     states = [stack.solve(p) for p in pressures]
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
@@ -151,7 +151,7 @@ def validity_markdown(figures_rel):
         "`python -m membrane_actuator.studies.validity_map` (about 5 minutes).", ""]
     for m_g, group in d.groupby("mass_g_at_2mm"):
         above = sorted(group.above_p_min.unique())
-        p_min = Membrane().p_min(m_g * 1e-3 * GRAVITY)
+        p_min = Membrane().p_min(m_g * 1e-3 * PAPER_GRAVITY)
         lines += [f"**{m_g:g} g at h = 2 mm** (p_min {p_min / 1e3:.3g} kPa there; s = "
                   "p / p_min - 1)", "",
                   "| h/r0 | " + " | ".join(f"s = {s:g}" for s in above) + " |",
@@ -170,7 +170,7 @@ def validity_markdown(figures_rel):
     warned = d.ring_over_sqrt_hr0 < RING_SCALE
     top = d[(d.mass_g_at_2mm == d.mass_g_at_2mm.max()) & (d.above_p_min == d.above_p_min.max())]
     corner = top.loc[top.h_over_r0.idxmax()]
-    paper = Membrane().solve(8e3, 0.1 * GRAVITY)
+    paper = Membrane().solve(8e3, 0.1 * PAPER_GRAVITY)
     paper_ring = paper.membrane.radius - paper.contact_radius_deformed
     lines += [
         f"Near p_min membrane theory is wrong by up to a factor "

@@ -26,7 +26,7 @@ import time
 
 import pandas as pd
 
-from membrane import GRAVITY, Membrane
+from membrane import PAPER_GRAVITY, Membrane
 from membrane.errors import MembraneError
 from membrane.io import atomic_write
 
@@ -60,7 +60,7 @@ def run_case(h_mm: float, m_g: float, s, elements=None):
     """Run one case: a sheet ``h_mm`` thick, ``m_g`` on it, ``s`` above p_min (``elements``)."""
     from membrane.applications import solid_fe
     membrane = Membrane(R0, h_mm * 1e-3)
-    force = m_g * 1e-3 * GRAVITY * h_mm / 2.0
+    force = m_g * 1e-3 * PAPER_GRAVITY * h_mm / 2.0
     pressure = membrane.p_min(force) * (1.0 + s)
     eq = membrane.solve(pressure, force)
     row = {"h_over_r0": h_mm * 1e-3 / R0, "thickness_mm": h_mm, "mass_g_at_2mm": m_g,
