@@ -39,13 +39,13 @@ def test_stream_shows_a_live_line_on_a_terminal_and_draws_its_log(tmp_path):
         shown = _on_a_terminal("stream", "--port", port, "--force-n", 1, "--heights", heights,
                                "--plot", tmp_path / "run.png")
         quiet = run_cli("stream", "--port", port, "--force-n", 1, "--heights", heights)
-    lines = [seg for seg in shown.split("\r") if "setpoint" in seg]
+    lines = [seg for seg in shown.split("\r") if "p set" in seg]
     assert len(lines) >= 4, shown  # about four a second over the 2 s
     import re
     seen = [float(x) for x in re.findall(r" h +([\d.]+) mm", shown)]
     assert 5.0 <= min(seen) < 7.0 and 10.0 < max(seen) <= 12.0, seen  # the trajectory, live
     assert "streamed" in shown and (tmp_path / "run.png").read_bytes()[:4] == b"\x89PNG"
-    assert quiet.returncode == 0 and "setpoint" not in quiet.stderr  # not in a pipe
+    assert quiet.returncode == 0 and "p set" not in quiet.stderr  # not in a pipe
 
 
 def test_crosscheck_counts_its_fe_solves_on_a_terminal():
