@@ -106,6 +106,8 @@ def test_no_option_takes_pascals_and_old_names_still_work(capsys):
     err = capsys.readouterr().err
     assert "--dead-band-pa is the old name of --dead-band-kpa" in err and "x 0.001" in err
     assert parser.parse_args(["table", "--workers", "3"]).threads == 3
+    step = parser.parse_args(["step", "--from-kpa", "5", "--to-n", "2"])
+    assert step.from_pressure_kpa == 5.0 and step.to_force_n == 2.0
     assert "--workers" not in helps["table"] and "--threads" in helps["table"]
 
 

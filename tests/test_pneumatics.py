@@ -124,7 +124,7 @@ def test_small_steps_follow_the_reported_time_constant():
 def test_step_command_json():
     """step --json's keys (contract), from force targets through the table;
     the force reaches its targets."""
-    out = run_cli("step", "--from-n", 0.5, "--to-n", 2, "--height-mm", 10, "--json")
+    out = run_cli("step", "--from-force-n", 0.5, "--to-force-n", 2, "--height-mm", 10, "--json")
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout)
     assert {"pressure_rise_s", "pressure_settle_s", "force_rise_s", "force_settle_s",
@@ -132,17 +132,18 @@ def test_step_command_json():
     assert got["force_from"] == pytest.approx(0.5, rel=1e-3)
     assert got["force_to"] == pytest.approx(2.0, rel=1e-3)
     assert 0 < got["pressure_rise_s"] < got["pressure_settle_s"]
-    free = json.loads(run_cli("step", "--from-kpa", 2, "--to-kpa", 8, "--mass-g", 100,
+    free = json.loads(run_cli("step", "--from-pressure-kpa", 2, "--to-pressure-kpa", 8, "--mass-g", 100,
                               "--json").stdout)
     assert {"height_rise_s", "height_settle_s"} <= set(free)
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--from-kpa", "5", "--to-kpa", "10"], "--height-mm"),
-    (["--from-kpa", "5", "--height-mm", "10"], "give --from-kpa and --to-kpa"),
-    (["--from-n", "1", "--to-n", "2", "--mass-g", "100"], "force targets need the plate held"),
-    (["--from-kpa", "5", "--to-kpa", "5", "--height-mm", "10"], "is no step"),
-    (["--from-kpa", "5", "--to-kpa", "10", "--height-mm", "10", "--dead-volume-ml", "-1"],
+    (["--from-pressure-kpa", "5", "--to-pressure-kpa", "10"], "--height-mm"),
+    (["--from-pressure-kpa", "5", "--height-mm", "10"],
+     "give --from-pressure-kpa and --to-pressure-kpa"),
+    (["--from-force-n", "1", "--to-force-n", "2", "--mass-g", "100"], "force targets need the plate held"),
+    (["--from-pressure-kpa", "5", "--to-pressure-kpa", "5", "--height-mm", "10"], "is no step"),
+    (["--from-pressure-kpa", "5", "--to-pressure-kpa", "10", "--height-mm", "10", "--dead-volume-ml", "-1"],
      "--dead-volume-ml"),
 ])
 def test_bad_steps_exit_2(args, needle):
@@ -279,7 +280,7 @@ def test_closed_loop_gains_come_from_the_plants_time_constant(tmp_path):
     assert control["kp_pa_per_n"] == pytest.approx(kp, rel=1e-3)
     assert control["ki_pa_per_n_s"] == pytest.approx(ki, rel=1e-3)
     png = tmp_path / "step.png"
-    out = run_cli("step", "--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10, "--plot", png)
+    out = run_cli("step", "--from-pressure-kpa", 5, "--to-pressure-kpa", 10, "--height-mm", 10, "--plot", png)
     assert out.returncode == 0 and png.stat().st_size > 10_000, out.stderr
 
 
@@ -320,19 +321,19 @@ def test_a_step_to_0_gauge_settles_at_0_and_has_no_time_constant():
 
 
 @pytest.mark.parametrize("args, lines, needle", [
-    (["--from-kpa", 2, "--to-kpa", 8, "--height-mm", 10], "supply_kpa = 5",
+    (["--from-pressure-kpa", 2, "--to-pressure-kpa", 8, "--height-mm", 10], "supply_kpa = 5",
      "supply_kpa = 5: at or below the step's target 8 kPa"),
-    (["--from-kpa", 0, "--to-kpa", 5, "--mass-g", 100, "--dead-volume-ml", 0], "",
+    (["--from-pressure-kpa", 0, "--to-pressure-kpa", 5, "--mass-g", 100, "--dead-volume-ml", 0], "",
      "the chamber holds no air to move at 0 kPa"),
-    (["--from-kpa", 0.5, "--to-kpa", 5, "--mass-g", 100, "--dead-volume-ml", 0], "",
+    (["--from-pressure-kpa", 0.5, "--to-pressure-kpa", 5, "--mass-g", 100, "--dead-volume-ml", 0], "",
      "the chamber holds no air to move at 0.5 kPa"),
-    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "proportional_band_kpa = 0.01",
+    (["--from-pressure-kpa", 5, "--to-pressure-kpa", 10, "--height-mm", 10], "proportional_band_kpa = 0.01",
      "proportional_band_kpa = 0.01: 0.05 to 100"),
-    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "supply_conductance_dm3_s_bar = 1e-6",
+    (["--from-pressure-kpa", 5, "--to-pressure-kpa", 10, "--height-mm", 10], "supply_conductance_dm3_s_bar = 1e-6",
      "supply_conductance_dm3_s_bar = 1e-06: 0.001 to 10"),
-    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "supply_kpa = 1e12",
+    (["--from-pressure-kpa", 5, "--to-pressure-kpa", 10, "--height-mm", 10], "supply_kpa = 1e12",
      "supply_kpa = 1000000000000.0: 1 to 1000"),
-    (["--from-kpa", 5, "--to-kpa", 10, "--height-mm", 10], "temperature_k = 1e9",
+    (["--from-pressure-kpa", 5, "--to-pressure-kpa", 10, "--height-mm", 10], "temperature_k = 1e9",
      "temperature_k = 1000000000.0: 200 to 400"),
 ])
 def test_step_is_right_or_refuses(tmp_path, args, lines, needle):

@@ -10,21 +10,21 @@ from membrane.constants import GRAVITY
 
 from .data_files import data_file
 from .errors import UsageError
-from .options import add_json, check_outputs, ends_with, number
+from .options import add_json, add_renamed, check_outputs, ends_with, number
 
 NAME = "step"
 HELP = "the pressure, force or height response to a step, from the pneumatics"
-DESCRIPTION = ("A step of the regulator's setpoint, from --from-kpa to --to-kpa (or from "
-               "--from-n to --to-n through the table), with the plate held at --height-mm or "
+DESCRIPTION = ("A step of the regulator's setpoint, from --from-pressure-kpa to --to-pressure-kpa (or from "
+               "--from-force-n to --to-force-n through the table), with the plate held at --height-mm or "
                "free under --mass-g: the regulator's valve (ISO 6358 flow paths, its own "
                "pressure loop) fills or exhausts the tubing's dead volume and the membrane's "
                "volume, which the model gives at each pressure. Prints the 10-90 % rise and "
                "2 % settling times of the pressure and of the force (plate held) or the height "
                "(plate free), the air moved, the peak flow and the linear time constant.")
 EXAMPLES = """
-step --from-kpa 5 --to-kpa 10 --height-mm 10
-step --from-n 0.5 --to-n 2 --height-mm 10 --json
-step --from-kpa 2 --to-kpa 8 --mass-g 100 --dead-volume-ml 20 --plot step.png
+step --from-pressure-kpa 5 --to-pressure-kpa 10 --height-mm 10
+step --from-force-n 0.5 --to-force-n 2 --height-mm 10 --json
+step --from-pressure-kpa 2 --to-pressure-kpa 8 --mass-g 100 --dead-volume-ml 20 --plot step.png
 """
 PRESSURE_KPA = (0.0, 100.0)
 HEIGHT_MM = (0.0, 1e3)
@@ -37,17 +37,21 @@ MAX_TAUS = 400  # a step not settled after this many time constants is reported 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
-    p.add_argument("--from-kpa", type=float, help="the setpoint before the step")
-    p.add_argument("--to-kpa", type=float, help="the setpoint after it")
-    p.add_argument("--from-n", type=float, help="or the force before (plate held; the table)")
-    p.add_argument("--to-n", type=float, help="and after")
+    p.add_argument("--from-pressure-kpa", type=float, help="the setpoint before the step")
+    p.add_argument("--to-pressure-kpa", type=float, help="the setpoint after it")
+    p.add_argument("--from-force-n", type=float,
+                   help="or the force before (plate held; the table)")
+    p.add_argument("--to-force-n", type=float, help="and after")
+    for old, new in (("--from-kpa", "--from-pressure-kpa"), ("--to-kpa", "--to-pressure-kpa"),
+                     ("--from-n", "--from-force-n"), ("--to-n", "--to-force-n")):
+        add_renamed(p, old, new)  # issue 29's names, for one release
     p.add_argument("--height-mm", type=float, help="the plate held at this height")
     p.add_argument("--mass-g", type=float, help="or free under this mass")
     p.add_argument("--pneumatics", metavar="FILE.toml", type=data_file("devices"),
                    help="the valve, supply, tubing and gas (default: devices/pneumatics_k8p.toml)")
     p.add_argument("--dead-volume-ml", type=float, help="the tubing's volume, over the file's")
     p.add_argument("--table", default=None, type=data_file("tables"),
-                   help="for --from-n/--to-n (default: tables/default.parquet)")
+                   help="for --from-force-n/--to-force-n (default: tables/default.parquet)")
     p.add_argument("--plot", metavar="FILE.png", help="the pressure, the force or height and "
                                                       "the flow against time")
     add_json(p)
@@ -85,15 +89,17 @@ def load_pneumatics(path, dead_volume_ml: float | None = None):
 
 
 def _setpoints(args, height):
-    kpa = number(args, "from_kpa", bounds=PRESSURE_KPA), number(args, "to_kpa",
-                                                               bounds=PRESSURE_KPA)
-    newtons = number(args, "from_n"), number(args, "to_n")
+    kpa = (number(args, "from_pressure_kpa", bounds=PRESSURE_KPA),
+           number(args, "to_pressure_kpa", bounds=PRESSURE_KPA))
+    newtons = number(args, "from_force_n"), number(args, "to_force_n")
     if (None not in kpa) == (None not in newtons) or (None in kpa and None in newtons):
-        raise UsageError("give --from-kpa and --to-kpa, or --from-n and --to-n")
+        raise UsageError("give --from-pressure-kpa and --to-pressure-kpa, or --from-force-n "
+                         "and --to-force-n")
     if None not in kpa:
         return kpa[0] * 1e3, kpa[1] * 1e3, None
     if height is None:
-        raise UsageError("--from-n/--to-n: force targets need the plate held (--height-mm)")
+        raise UsageError("--from-force-n/--to-force-n: force targets need the plate held "
+                         "(--height-mm)")
     from controller import ForceController, OutOfTableError
     from membrane import load_table
     from membrane_actuator.data_paths import default_table_path
@@ -101,7 +107,7 @@ def _setpoints(args, height):
     try:
         return fc.pressure(height, newtons[0]), fc.pressure(height, newtons[1]), newtons
     except OutOfTableError as exc:
-        raise UsageError(f"--from-n/--to-n: {exc}") from None
+        raise UsageError(f"--from-force-n/--to-force-n: {exc}") from None
 
 
 def run(args: argparse.Namespace) -> int:
