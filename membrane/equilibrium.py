@@ -133,7 +133,7 @@ class Equilibrium:
                           if on) or "flat, no contact"
         return (f"Equilibrium(p={self.pressure:.6g} Pa, F={self.force:.6g} N, "
                 f"h0={self.height * 1e3:.6g} mm, l0={self.stretch0:.6g}, "
-                f"contact radius={self.contact_radius * 1e3:.4g} mm, "
+                f"contact radius={self.contact_radius_deformed * 1e3:.4g} mm (deformed), "
                 f"V={self.volume * 1e9:.5g} mm^3, {state}, {_first_clause(self.branch)})")
 
     def to_dict(self) -> dict:

@@ -108,7 +108,9 @@ def add_load(p: argparse.ArgumentParser, pressure: bool = True, height: bool = F
     p.add_argument("--force-n", type=float, help=force_help)
     p.add_argument("--mass-g", type=float, help="or the load's mass m (F = m * 9.80665 m/s^2, standard gravity)")
     if height:
-        p.add_argument("--height-mm", type=float, help="plate height h0")
+        p.add_argument("--height-mm", type=float,
+                       help="h0, the sheet's mid-surface under the plate (the output's plate "
+                            "height is the plate's face)")
 
 
 def force_from_args(args: argparse.Namespace, required: bool = True):

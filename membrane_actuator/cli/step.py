@@ -14,9 +14,9 @@ from .options import add_json, add_renamed, check_outputs, ends_with, number
 
 NAME = "step"
 HELP = "the pressure, force or height response to a step, from the pneumatics"
-DESCRIPTION = ("A step of the regulator's setpoint, from --from-pressure-kpa to --to-pressure-kpa (or from "
-               "--from-force-n to --to-force-n through the table), with the plate held at --height-mm or "
-               "free under --mass-g: the regulator's valve (ISO 6358 flow paths, its own "
+DESCRIPTION = ("A step of the regulator's setpoint, from --from-pressure-kpa to "
+               "--to-pressure-kpa (or from --from-force-n to --to-force-n through the table), "
+               "with the plate held at --height-mm or free under --mass-g: the regulator's valve (ISO 6358 flow paths, its own "
                "pressure loop) fills or exhausts the tubing's dead volume and the membrane's "
                "volume, which the model gives at each pressure. Prints the 10-90 % rise and "
                "2 % settling times of the pressure and of the force (plate held) or the height "
@@ -45,7 +45,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     for old, new in (("--from-kpa", "--from-pressure-kpa"), ("--to-kpa", "--to-pressure-kpa"),
                      ("--from-n", "--from-force-n"), ("--to-n", "--to-force-n")):
         add_renamed(p, old, new)  # issue 29's names, for one release
-    p.add_argument("--height-mm", type=float, help="the plate held at this height")
+    p.add_argument("--height-mm", type=float,
+                   help="the plate held with h0, the mid-surface under it, at this height")
     p.add_argument("--mass-g", type=float, help="or free under this mass")
     p.add_argument("--pneumatics", metavar="FILE.toml", type=data_file("devices"),
                    help="the valve, supply, tubing and gas (default: devices/pneumatics_k8p.toml)")

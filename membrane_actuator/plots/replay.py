@@ -32,6 +32,6 @@ def replay_figures(frame, out_dir) -> None:
         for (F, stage), g in frame.groupby(["force_target_n", "stage"], observed=True):
             y = g[col] / (1e3 if col == "pressure_pa" else 1.0)
             ax.plot(g.height_m * 1e3, y, ".", ms=1.5, label=f"{F:g} N, {stage}")
-        ax.set(xlabel="plate height h0 (mm)", ylabel=ylabel, title=title)
+        ax.set(xlabel="h0, the mid-surface under the plate (mm)", ylabel=ylabel, title=title)
         ax.legend(fontsize=8, markerscale=6)
         save_figure(fig, os.path.join(out_dir, name))

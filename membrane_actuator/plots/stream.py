@@ -10,7 +10,7 @@ def stream_figure(log, path, force_n: float) -> None:
     plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 4.2), sharex=True)
     top.plot(log.t_s, log.height_m * 1e3, color="k", lw=1)
-    top.set_ylabel("plate height (mm)")
+    top.set_ylabel("h0 (mm), mid-surface")
     top.set_title(f"stream: {force_n:g} N held, {len(log)} ticks, {int(log.late.sum())} late",
                   fontsize=9)
     bottom.plot(log.t_s, log.pressure_setpoint_pa * 1e-3, lw=1, label="setpoint sent")
