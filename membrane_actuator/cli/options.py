@@ -154,7 +154,8 @@ def add_material_options(p: argparse.ArgumentParser,
     g.add_argument("--c2", type=float, default=None, help="Mooney-Rivlin C2 in Pa (default: 5015)")
     g.add_argument("--material", metavar="SPEC", default=None,
                    help="any registered law as LAW:KEY=VALUE,..., moduli in Pa, e.g. "
-                        "gent:mu=14332,jm=50 (docs/cli.md lists the laws and their keys)")
+                        "gent:mu=14332,jm=50 (docs/cli.md lists the laws and their keys; "
+                        "default: the paper's Mooney-Rivlin, --c1 and --c2)")
     g.add_argument("--material-file", metavar="FILE.toml", default=None,
                    type=data_file("examples"),
                    help="a [material] table with law = \"...\" and the same keys (what fit "

@@ -37,9 +37,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--watchdog-s", type=float, default=None,
                    help="vent after this long without a valid setpoint (default: 0.5; modbus: "
                         "the module's watchdog, the profile's)")
-    p.add_argument("--time-constant-s", type=float, help="override the profile's response time")
-    p.add_argument("--dead-band-kpa", type=float, help="override the profile's dead band")
-    p.add_argument("--hysteresis-kpa", type=float, help="override the profile's hysteresis")
+    p.add_argument("--time-constant-s", type=float,
+                   help="override the profile's response time (default: the profile's)")
+    p.add_argument("--dead-band-kpa", type=float,
+                   help="override the profile's dead band (default: the profile's)")
+    p.add_argument("--hysteresis-kpa", type=float,
+                   help="override the profile's hysteresis (default: the profile's)")
     add_renamed(p, "--dead-band-pa", "--dead-band-kpa", scale=1e-3)
     add_renamed(p, "--hysteresis-pa", "--hysteresis-kpa", scale=1e-3)
     p.add_argument("--rig", metavar="SCENE", type=data_file("scenes"),

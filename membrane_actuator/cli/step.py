@@ -50,7 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mass-g", type=float, help="or free under this mass")
     p.add_argument("--pneumatics", metavar="FILE.toml", type=data_file("devices"),
                    help="the valve, supply, tubing and gas (default: devices/pneumatics_k8p.toml)")
-    p.add_argument("--dead-volume-ml", type=float, help="the tubing's volume, over the file's")
+    p.add_argument("--dead-volume-ml", type=float,
+                   help="the tubing's volume, over the file's (default: the file's)")
     p.add_argument("--table", default=None, type=data_file("tables"),
                    help="for --from-force-n/--to-force-n (default: tables/default.parquet)")
     p.add_argument("--plot", metavar="FILE.png", help="the pressure, the force or height and "

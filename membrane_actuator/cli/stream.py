@@ -56,7 +56,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--table", default=None, type=data_file("tables"),
                    help="(h0, F) table (default: the default table, table-info default)")
     p.add_argument("--ceiling-kpa", type=float, default=20.0, help="safety ceiling")
-    p.add_argument("--rate-limit-kpa-s", type=float, default=None, help="setpoint rate limit")
+    p.add_argument("--rate-limit-kpa-s", type=float, default=None,
+                   help="setpoint rate limit (default: none)")
     p.add_argument("--timeout-ms", type=float, default=50.0, help="reply timeout")
     p.add_argument("--retries", type=int, default=2, help="retries per request")
     p.add_argument("--clamp", action="store_true",
