@@ -7,6 +7,8 @@ import os
 import re
 import shlex
 import shutil
+import subprocess
+import sys
 
 import pandas as pd
 import pytest
@@ -62,14 +64,19 @@ def test_the_hardware_page_runs_as_written(tmp_path):
                                    "--port", "x"])) as (port, _):
         out = run_cli(*_on(span, port), cwd=tmp_path)
         assert out.returncode == 0, out.stdout + out.stderr
-    with regulator_sim(*_sim_args(["regulator-sim", *rig, "--port", "x"])) as (port, _):
+    # the rig's stream and the try-it pair at once (each on its own simulator):
+    # both stream in real time, and side by side they take the time of one
+    with regulator_sim(*_sim_args(["regulator-sim", *rig, "--port", "x"])) as (port, _), \
+            regulator_sim(*_sim_args(sim)) as (other, _):
+        trying = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"),
+                                   *_on(try_it, other)], cwd=tmp_path, text=True,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         out = run_cli(*_on(rig_stream, port), cwd=tmp_path, timeout=600)
+        tried_out, tried_err = trying.communicate(timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
     length = float(re.search(r"scene \S+: .* = (\d+) s", out.stdout).group(1))
     assert length < 60  # the page's try-it is under a minute of streaming
     assert (tmp_path / "run.png").exists() and len(pd.read_parquet(tmp_path / "run.parquet"))
-    with regulator_sim(*_sim_args(sim)) as (port, _):
-        out = run_cli(*_on(try_it, port), cwd=tmp_path, timeout=600)
-    assert out.returncode == 0, out.stdout + out.stderr
+    assert trying.returncode == 0, tried_out + tried_err
     frame = pd.read_parquet(tmp_path / "rig.parquet")
     assert frame.t_s.iloc[-1] == pytest.approx(length, abs=0.1)
