@@ -155,6 +155,7 @@ class _Model:
         self.plate_mm, self.pressure_mpa = self.zc0 - h, 0.0  # plate height above the top
         self.solves = 0
         self.on_solve = None  # called after each Newton solve (a progress bar's update)
+        self.max_subdivisions = MAX_SUBDIVISIONS
 
     def _values(self):
         return [f.values.copy() for f in self.field.fields]
@@ -193,7 +194,7 @@ class _Model:
             except SOLVER_FAILURES as exc:
                 self._restore(saved)
                 step /= 2.0
-                if step < 0.5 ** MAX_SUBDIVISIONS:
+                if step < 0.5 ** self.max_subdivisions:
                     raise SolverError(
                         f"the solid FE model did not converge between plate {start[0]:.4g} mm, "
                         f"{start[1] * 1e3:.4g} kPa and plate {plate_mm:.4g} mm, "
@@ -232,6 +233,34 @@ def _ramp(model, plate_mm, pressure_mpa) -> None:
     model.go(plate_mm, 0.0)
     for fraction in (0.002, 0.02, 0.08, 0.2, 0.4, 0.6, 0.8, 1.0):
         model.go(plate_mm, fraction * pressure_mpa)
+
+
+# mm the plate is held above the membrane model's guess for the pressure ramp, tried in
+# turn (assumed: a guess a few micrometres from where the sheet's contact with the plate
+# changes can make Newton cycle at every step size, as 12 kPa under 1.96133 N did at the
+# model's 11.26 mm; a plate a little higher leaves the sheet room, and the root search moves
+# it to the force from there)
+RAMP_LIFTS_MM = (0.0, 0.05, 0.25)
+RETRY_SUBDIVISIONS = 5  # halvings of a step before the next lift is tried (the last: all)
+
+
+def _ramped(fem, membrane, n, radial, guess_mm, pressure_mpa, on_solve):
+    """Return a model ramped to ``pressure_mpa`` with the plate held, and where it is held.
+
+    At the guess, else a little above it (RAMP_LIFTS_MM); the last failure if none converges.
+    """
+    failure = None
+    for k, lift in enumerate(RAMP_LIFTS_MM):
+        model = _Model(fem, membrane, n, radial)
+        model.on_solve = on_solve
+        if k < len(RAMP_LIFTS_MM) - 1:  # a ramp that needs this many halvings will not do
+            model.max_subdivisions = RETRY_SUBDIVISIONS
+        try:
+            _ramp(model, guess_mm + lift, pressure_mpa)
+            return model, guess_mm + lift
+        except SolverError as exc:
+            failure = exc
+    raise failure
 
 
 def _plate_root(model, force, guess_mm):
@@ -307,12 +336,10 @@ def solve_solid(membrane, pressure: float, force: float, elements_through_thickn
         warnings.simplefilter("ignore", RuntimeWarning)
         warnings.simplefilter("ignore", getattr(scipy.sparse.linalg, "MatrixRankWarning",
                                                 RuntimeWarning))
-        model = _Model(fem, membrane, n, radial)
         from ..progress import bar
         with bar(None, "FE solve", progress, desc=f"solid FE, {n} through") as solves:
-            model.on_solve = solves.update
-            guess_mm = max(plate_guess * 1e3, 0.0)
-            _ramp(model, guess_mm, pressure * 1e-6)
+            model, guess_mm = _ramped(fem, membrane, n, radial, max(plate_guess * 1e3, 0.0),
+                                      pressure * 1e-6, solves.update)
             model.solves = 0
             plate_mm = _plate_root(model, force, guess_mm)
     return SolidState(pressure=pressure, force=model.reaction(),
