@@ -68,7 +68,9 @@ class Membrane:
             radius, thickness, material, contact, rtol)
         self._mat, self._contact = kernel_parameters(self.material.parameters(),
                                                      self.contact.parameters(self.radius))
-        with compiling("the solver", self._laws()):  # said when it compiles first here
+        # which law and contact law the kernels compile for (the compile notice's words)
+        self._laws = f"{self.material.name}, {self.contact.name or 'a loose plate'}"
+        with compiling("the solver", self._laws):  # said when it compiles first here
             integrator.ensure(self._mat)  # the law's integrator, by symbol, before any kernel
         self._key = cold_start.key_of(self._mat, self._contact)  # the cold-start surface's
         self._guess = np.ascontiguousarray(self.material.guess_coefficients(), dtype=float)
@@ -261,9 +263,11 @@ class Membrane:
             volume=0.0, lifted=False, in_contact=in_contact, branch=branch,
             membrane=self, _notes=notes)
 
-    def _laws(self) -> str:
-        """Say which law and contact law this membrane's kernels are compiled for."""
-        return f"{self.material.name}, {self.contact.name or 'a loose plate'}"
+    def _answer(self, what: str, solve, args: tuple, warn: bool) -> Equilibrium:
+        """Run a public solve: what compiles said as ``what``, the warnings issued if ``warn``."""
+        with compiling(what, self._laws):
+            eq = solve(*args)
+        return eq.issue_warnings(stacklevel=3) if warn else eq
 
     def _resting(self, pressure: float, force: float) -> tuple:
         """Give the note of a pressure below the lift-off of its load (the plate rests)."""
@@ -525,9 +529,7 @@ class Membrane:
         >>> round(eq.height * 1e3, 5), round(eq.stretch0, 7)
         (5.01195, 1.1341333)
         """
-        with compiling("the solver", self._laws()):
-            eq = self._solve(pressure, force, guess)
-        return eq.issue_warnings(stacklevel=2) if warn else eq
+        return self._answer("the solver", self._solve, (pressure, force, guess), warn)
 
     def _solve(self, pressure: float, force: float = 0.0,
                guess: Equilibrium | None = None) -> Equilibrium:
@@ -647,9 +649,7 @@ class Membrane:
         >>> round(Membrane().pressure_for(height=0.010, force=1.0).pressure)
         9088
         """
-        with compiling("the inverse solve", self._laws()):
-            eq = self._pressure_for(height, force, guess)
-        return eq.issue_warnings(stacklevel=2) if warn else eq
+        return self._answer("the inverse solve", self._pressure_for, (height, force, guess), warn)
 
     def _pressure_for(self, height: float, force: float = 0.0,
                       guess: Equilibrium | None = None) -> Equilibrium:
@@ -721,9 +721,7 @@ class Membrane:
         >>> round(Membrane().force_for(height=0.010, pressure=9e3).force, 4)
         0.9621
         """
-        with compiling("the force solve", self._laws()):
-            eq = self._force_for(height, pressure, guess)
-        return eq.issue_warnings(stacklevel=2) if warn else eq
+        return self._answer("the force solve", self._force_for, (height, pressure, guess), warn)
 
     def _force_for(self, height: float, pressure: float,
                    guess: Equilibrium | None = None) -> Equilibrium:

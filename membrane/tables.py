@@ -326,7 +326,7 @@ def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None
         store = Checkpoint.prepare(checkpoint, dict(spec, chunk_columns=int(chunk_columns)),
                                    resume, protect=protect)
     _set_workers(workers)
-    with compiling("a table's columns", membrane._laws()):
+    with compiling("a table's columns", membrane._laws):
         forces, inner = _grid_axes(spec, membrane)
         n_f, n_i = forces.size, inner.size
         mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
