@@ -129,8 +129,10 @@ def test_step_command_json():
     got = json.loads(out.stdout)
     assert {"pressure_rise_s", "pressure_settle_s", "force_rise_s", "force_settle_s",
             "air_mass_kg", "peak_flow_kg_s", "time_constant_s"} <= set(got)
-    assert got["force_from"] == pytest.approx(0.5, rel=1e-3)
-    assert got["force_to"] == pytest.approx(2.0, rel=1e-3)
+    assert got["force_from_n"] == pytest.approx(0.5, rel=1e-3)
+    assert got["force_to_n"] == pytest.approx(2.0, rel=1e-3)
+    # every key that has a unit names it (issue 39): no bare ends
+    assert not {"force_from", "force_to"} & set(got)
     assert 0 < got["pressure_rise_s"] < got["pressure_settle_s"]
     free = json.loads(run_cli("step", "--from-pressure-kpa", 2, "--to-pressure-kpa", 8, "--mass-g", 100,
                               "--json").stdout)

@@ -1,33 +1,9 @@
 """Time to first result: what a new install says while it compiles
-(benchmarks/startup.py measures how long)."""
-import json
-
+(benchmarks/startup.py measures how long). The command line's notices on an
+empty cache are checked from the installed wheel (tests/test_wheel.py)."""
 import pytest
 
-from cli_helpers import run_cli
 from conftest import JIT_DISABLED
-
-@pytest.mark.slow
-@pytest.mark.skipif(JIT_DISABLED, reason="compiles: JIT run only")
-def test_a_cold_cache_says_it_compiles_once(tmp_path):
-    """The first solve on an empty numba cache says, in one line on stderr,
-    that it compiles; the JSON on stdout stays clean; the second says nothing."""
-    env = {"NUMBA_CACHE_DIR": str(tmp_path)}
-    first = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 100, "--json", env=env)
-    assert first.returncode == 0, first.stderr
-    assert "compiling the solver for this processor, once: about" in first.stderr
-    assert len(first.stderr.strip().splitlines()) == 1
-    assert json.loads(first.stdout)["height_mm"] > 0
-    again = run_cli("solve", "--pressure-kpa", 5, "--mass-g", 100, "--json", env=env)
-    assert again.returncode == 0 and again.stderr == ""
-    assert json.loads(again.stdout) == json.loads(first.stdout)
-    # a later command's first compile says so too (issue 39, item 3), once
-    inverse = run_cli("solve", "--height-mm", 10, "--force-n", 1, env=env)
-    assert inverse.returncode == 0, inverse.stderr
-    assert inverse.stderr.strip().splitlines() == [
-        "cli.py solve: compiling the inverse solve for this processor, once: about 6 s "
-        "(mooney-rivlin, frictionless; numba's cache keeps it)"]
-    assert run_cli("solve", "--height-mm", 12, "--force-n", 1, env=env).stderr == ""
 
 
 @pytest.mark.slow

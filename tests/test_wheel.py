@@ -142,5 +142,30 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
     assert len(readme) >= 3
     for command in readme:
         _run([exe, *command], cwd=work, env=env)
+    _compile_notices(exe, work, env, tmp_path / "numba-cache")
     after = [f for f in _tree(site) if "__pycache__" not in f]
     assert after == [f for f in before if "__pycache__" not in f]  # nothing written there
+
+
+def _compile_notices(exe, work, env, cache):
+    """Compiled, on an empty numba cache, from the installed wheel (issue 39):
+    the first solve says in one line on stderr that it compiles, its JSON on
+    stdout stays clean, the second says nothing; a later command's first
+    compile (the inverse solve) says so too, once."""
+    env = {k: v for k, v in env.items() if k != "NUMBA_DISABLE_JIT"}
+    env["NUMBA_CACHE_DIR"] = str(cache)
+    first = _run([exe, "solve", "--pressure-kpa", "5", "--mass-g", "100", "--json"], cwd=work,
+                 env=env)
+    assert first.stderr.startswith("membrane-actuator solve: compiling the solver for this "
+                                   "processor, once: about"), first.stderr
+    assert len(first.stderr.strip().splitlines()) == 1
+    assert json.loads(first.stdout)["height_mm"] > 0
+    again = _run([exe, "solve", "--pressure-kpa", "5", "--mass-g", "100", "--json"], cwd=work,
+                 env=env)
+    assert again.stderr == "" and json.loads(again.stdout) == json.loads(first.stdout)
+    inverse = _run([exe, "solve", "--height-mm", "10", "--force-n", "1"], cwd=work, env=env)
+    assert inverse.stderr.strip().splitlines() == [
+        "membrane-actuator solve: compiling the inverse solve for this processor, once: "
+        "about 6 s (mooney-rivlin, frictionless; numba's cache keeps it)"]
+    assert _run([exe, "solve", "--height-mm", "12", "--force-n", "1"], cwd=work,
+                env=env).stderr == ""

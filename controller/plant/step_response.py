@@ -64,11 +64,9 @@ class StepResponse:
                "time_constant_s": _finite(self.time_constant_s),
                "time_constant_fill_s": _finite(self.time_constant_fill_s),
                "time_constant_exhaust_s": _finite(self.time_constant_exhaust_s)}
-        # issue 29's names, kept for one release (docs/cli.md): the transition
-        # time as a "rise" whatever its sense, the output's ends without a unit
-        out.update({"pressure_rise_s": pressure, f"{name}_rise_s": output,
-                    f"{name}_from": out[f"{name}_from_{unit}"],
-                    f"{name}_to": out[f"{name}_to_{unit}"]})
+        # issue 29's names (its contract), kept for one release (docs/cli.md):
+        # the transition time as a "rise" whatever its sense
+        out.update({"pressure_rise_s": pressure, f"{name}_rise_s": output})
         return out
 
 
