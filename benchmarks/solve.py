@@ -17,6 +17,10 @@ issue names, with every route's largest h0 error.
     python benchmarks/solve.py            # about two minutes
     python benchmarks/solve.py --quick    # fewer repetitions
 
+Then the inverse modes over issue 40's working range (40 states): integrations per cold
+solve by Newton from the cold-start surface and by the nested searches, time against the
+scipy route (nested brentq).
+
 Then one row per material law: each law fitted (membrane.applications.fitting, relative
 weighting) to the uniaxial and equibiaxial curves of the paper's Ecoflex
 00-50 Mooney-Rivlin constants up to stretch 3 (the same silicone in each
@@ -179,6 +183,7 @@ def main(argv=None):
     one = per_call(lambda: m.solve(p, F, guess=near), reps)
     print(f"forward solve (warm-started load control): {one * 1e6:.0f} us")
     working_range(args.quick)
+    inverse_modes(args.quick)
     law_rows(max(reps // 20, 2))
 
 
@@ -248,6 +253,64 @@ def working_range(quick):
     saved = old[0]["t"] - new[0]["t"]
     if saved > 0:
         print(f"the surface pays for its build after {t / saved:.0f} cold solves")
+
+
+# ------------------------------------------- the inverse modes (issue 40)
+def inverse_states(n=40, seed=40):
+    """Issue 40's working range: h0 uniform on 3-20 mm, F log-uniform on 0.05-3 N."""
+    rng = np.random.default_rng(seed)
+    return [(rng.uniform(3e-3, 20e-3), math.exp(rng.uniform(math.log(0.05), math.log(3.0))))
+            for _ in range(n)]
+
+
+def _inverse_route(m, states, reps):
+    """Integrations (median, mean, max) and seconds per call of both inverse modes, cold."""
+    pf = [m.pressure_for(h, F, warn=False) for h, F in states]
+    ff = [m.force_for(h, e.pressure, warn=False) for (h, _), e in zip(states, pf)]
+    t_p = per_call(lambda: [m.pressure_for(h, F, warn=False) for h, F in states], reps) / len(states)
+    t_f = per_call(lambda: [m.force_for(h, e.pressure, warn=False) for (h, _), e in zip(states, pf)],
+                   reps) / len(states)
+
+    def counts(eqs):
+        its = [e.integrations for e in eqs]
+        return np.median(its), np.mean(its), max(its)
+    return {"pressure_for": (counts(pf), t_p, pf), "force_for": (counts(ff), t_f, ff)}
+
+
+def inverse_modes(quick):
+    """Integrations and time per cold inverse solve over issue 40's working range: Newton on
+    both unknowns from the cold-start surface against the nested searches it replaces (the
+    same code with no surface) and against the scipy route (nested brentq) on a subset;
+    with the largest difference between the two routes' answers."""
+    m = Membrane()
+    states = inverse_states()
+    reps = 1 if quick else 3
+    with cold_start.disabled():
+        nested = _inverse_route(m, states, reps)
+    newton = _inverse_route(m, states, reps)
+    a = m.material.ratio
+    sub = states[:2 if quick else 5]
+    t0 = time.perf_counter()
+    for h, F in sub:
+        scipy_pressure_for(h / m.radius, F / m.force_scale, a, DEFAULT_RTOL)
+    t_sp_p = (time.perf_counter() - t0) / len(sub)
+    t0 = time.perf_counter()
+    for (h, _), e in zip(sub, newton["pressure_for"][2]):
+        scipy_force_for(h / m.radius, e.pressure / m.pressure_scale, a, DEFAULT_RTOL)
+    t_sp_f = (time.perf_counter() - t0) / len(sub)
+    print(f"\ninverse modes, cold, over {len(states)} states (h0 3-20 mm, F 0.05-3 N; "
+          f"force_for at the pressure pressure_for found); scipy (solve_ivp RK45 inside "
+          f"nested brentq, rtol {DEFAULT_RTOL:g}) on {len(sub)} of them")
+    print(f"{'mode':14s} {'route':24s} {'integrations med/mean/max':>26s} {'per solve':>10s} "
+          f"{'vs scipy':>9s}")
+    for mode, t_sp in (("pressure_for", t_sp_p), ("force_for", t_sp_f)):
+        for name, route in (("nested searches", nested), ("surface Newton", newton)):
+            (med, mean, top), t, _ = route[mode]
+            print(f"{mode:14s} {name:24s} {med:10.1f} {mean:7.2f} {top:6d} {t * 1e6:8.0f}us "
+                  f"{t_sp / t:8.0f}x")
+    worst = max(abs(x.pressure / y.pressure - 1) for x, y in
+                zip(nested["pressure_for"][2], newton["pressure_for"][2]))
+    print(f"largest relative pressure difference between the routes: {worst:.1e}")
 
 
 LAW_STATES = [(p, F) for p in (4e3, 8e3, 12e3) for F in (0.2, 1.0, 2.0)]

@@ -88,6 +88,10 @@ class ContactLaw:
     flags: tuple = ()  # the command-line options it is given by (none: the default law)
     loose = True  # the contact edge moves with the load (a heavy load's path may turn)
     rests_on_stop = False  # below its own lift-off the load rests on a stop, flat
+    # the inverse modes may start from the cold-start surface and take Newton on both
+    # unknowns (kernels/inverse_surface.py): true only where the state at a height is
+    # unique along the path, so that any converged state is the answer
+    inverse_from_surface = False
 
     @property
     def has_friction(self) -> bool:
@@ -338,6 +342,9 @@ class Frictionless(ContactLaw):
     """
 
     name = "frictionless"
+    # below the heavy-load turning the height rises along the path at a fixed load, and
+    # the state at (h, P) is unique (kernels/pressure_control.py, force_control.py)
+    inverse_from_surface = True
 
     def parameters(self, radius: float | None = None) -> tuple:
         """Give the kernels' parameters (``radius`` is not used: no length)."""

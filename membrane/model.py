@@ -27,17 +27,22 @@ from .errors import NoEquilibriumError, NotLiftedWarning, SolverError, Unreachab
 from .inputs import (DEFAULT_RADIUS, DEFAULT_RTOL, DEFAULT_THICKNESS, GRAVITY,  # noqa: F401
                      RTOL_RANGE, KernelInputs, checked_inputs, finite_nonneg, kernel_parameters)
 from .kernels import cold_start as surface_kernels
+from .kernels import inverse_surface
 from .kernels import integrator, shooting, status
 from .kernels.contact import flat_contact
 from .limits import P_MAX, check_nondimensional
 from .materials import Material
 from .multi_root_windows import Windows
-from .strategy import attempt, is_warm
+from .strategy import attempt, in_turn, is_warm
 from .strategy import first_turning_load as _first_turning_load  # noqa: F401 (tests)
 
 # a bonded disc's height within this many rtol of its free height is taken
 # as the free state (load 0): the search on the load cannot close there
 BONDED_FREE_MATCH = 1e3
+# the inverse modes start from the cold-start surface only for loads below this fraction
+# of the heavy-load turning, where load control's own fast search is trusted too
+# (Membrane.heavy_load): there the path is monotone and the state at a height unique
+HEAVY_FRACTION = 0.9
 NEGLIGIBLE_LOAD = 1e-150  # f = F / (2 h C1 r0) below which a load changes no digit
 
 
@@ -668,14 +673,19 @@ class Membrane:
             f = 0.0
         mat, contact, rtol = self._mat, self._contact, self.rtol
         warm = None
+        surf = self._inverse_surface(f, warm=is_warm(guess))
         if is_warm(guess):
             delta0 = guess.stretch0 - 1.0
             v0 = shooting.pressure_variable(guess.pressure / self.pressure_scale, f, delta0)
-            warm = lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol, delta0, v0,  # noqa
-                                                  True, st, r)
-        code, stats, res = attempt(
-            lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol, shooting.height_stretch_guess(H),
-                                           0.0, False, st, r), warm)
+            warm = in_turn(
+                self._inverse_newton(surf, inverse_surface.MODE_PRESSURE, f, H, guess),
+                lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol, delta0, v0,
+                                                      True, st, r))
+        code, stats, res = attempt(in_turn(
+            self._inverse_newton(surf, inverse_surface.MODE_PRESSURE, f, H),
+            lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol,
+                                                  shooting.height_stretch_guess(H), 0.0, False,
+                                                  st, r)), warm)
         if code == status.NO_EQUILIBRIUM:
             raise UnreachableError(
                 f"height {h!r} m under force {F!r} N is out of reach: it needs a contact "
@@ -737,31 +747,82 @@ class Membrane:
                              what=f"height {h!r} m, pressure {p!r} Pa")
         mat, contact, rtol, scan, H = self._mat, self._contact, self.rtol, self._scan, \
             h / self.radius
-        warm = None
-        if is_warm(guess) and guess.in_contact:
-            t0 = math.log(max(1.0 - guess.contact_radius_deformed / self.radius, 1e-300))
-            delta0 = guess.stretch0 - 1.0
-            u0 = math.log(max(delta0, 1e-300))
-
-            def warm(st, r):
-                # Newton on (stretch, contact radius) from the neighbour first:
-                # a few shots where the nested searches take tens or hundreds
-                code = shooting.solve_force_newton(P, H, u0, t0, mat, contact, rtol, st, r)
-                if code == status.OK:
-                    return code
-                return shooting.solve_force(P, H, mat, contact, rtol, scan, t0, delta0, True, st, r)
         own = self.contact.force_for(self, h, p)
         if own is not None:
             return own
-        code, stats, res = attempt(
-            lambda st, r: shooting.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False, st, r),
-            warm)
+        warm = None
+        warm_start = is_warm(guess) and guess.in_contact
+        surf = self._inverse_surface(0.0, warm=warm_start)
+        if warm_start:
+            assert guess is not None
+            t0 = math.log(max(1.0 - guess.contact_radius_deformed / self.radius, 1e-300))
+            delta0 = guess.stretch0 - 1.0
+            u0 = math.log(max(delta0, 1e-300))
+            # from the surface with the neighbour's offset; else Newton on (stretch,
+            # contact radius) from the neighbour with a difference Jacobian, a few shots
+            # where the nested searches take tens or hundreds; else those searches
+            warm = in_turn(
+                self._inverse_newton(surf, inverse_surface.MODE_FORCE, math.log(P), H, guess),
+                lambda st, r: shooting.solve_force_newton(P, H, u0, t0, mat, contact, rtol, st, r),
+                lambda st, r: shooting.solve_force(P, H, mat, contact, rtol, scan, t0, delta0, True,
+                                                   st, r))
+        code, stats, res = attempt(in_turn(
+            self._inverse_newton(surf, inverse_surface.MODE_FORCE, math.log(P), H),
+            lambda st, r: shooting.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False,
+                                               st, r)), warm)
+        if code == status.OK and surf is not None and self._heavy_result(res):
+            # a converged Newton state past the heavy-load turning need not be the
+            # stable one: the nested searches decide there
+            code, stats, res = attempt(
+                lambda st, r: shooting.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5,
+                                                   False, st, r))
         if code == status.NO_CONTACT:
             return self._equilibrium(res, stats, pressure=p, force=0.0, in_contact=False,
                                      branch="no contact: the plate is above the free membrane")
         if code != status.OK:
             self._raise(code, res, f"height {h!r} m, pressure {p!r} Pa", stable_branch=True)
         return self._equilibrium(res, stats, pressure=p)
+
+    def _inverse_surface(self, f: float, warm: bool):
+        """Return the cold-start surface the inverse modes may start from, or None.
+
+        Only where the contact law says the state at a height is unique
+        (ContactLaw.inverse_from_surface), for a load below the heavy-load
+        turning (``f``; force_for checks its answer's instead), and where this
+        material has a surface (shipped, or built after enough cold solves).
+        """
+        if not self.contact.inverse_from_surface or self._scan:
+            return None
+        surf = cold_start.surface_for(self._key, self._make_surface, count=not warm)
+        if surf is None or (f > 0.0 and f >= HEAVY_FRACTION * self.heavy_load()):
+            return None
+        return surf
+
+    def _heavy_result(self, res) -> bool:
+        """Say whether a force_for answer in ``res`` carries a load near the heavy-load turning."""
+        load = math.pi * res[shooting.R_P] * res[shooting.R_RHOG] ** 2
+        return load >= HEAVY_FRACTION * self.heavy_load()
+
+    def _inverse_newton(self, surf, mode: int, c: float, H: float,
+                        guess: Equilibrium | None = None):
+        """Return the surface's Newton on both unknowns as a compiled call (None: no surface).
+
+        ``mode`` and ``c`` as inverse_surface.solve_inverse_surface takes them;
+        ``guess``, a nearby state whose offset from the surface moves the start.
+        """
+        if surf is None:
+            return None
+        mat, contact, rtol = self._mat, self._contact, self.rtol
+        near = (math.nan,) * 4
+        if guess is not None and guess.shot is not None:
+            P_n, delta_n, rhoG_n, omr_n = guess.shot
+            if delta_n > 0.0 and omr_n > 0.0:
+                z_n = math.log(P_n) if mode == inverse_surface.MODE_PRESSURE else math.log(omr_n)
+                c_n = (math.pi * P_n * rhoG_n ** 2 if mode == inverse_surface.MODE_PRESSURE
+                       else math.log(P_n))
+                near = (math.log(delta_n), z_n, c_n, guess.height / self.radius)
+        return lambda st, r: inverse_surface.solve_inverse_surface(
+            mode, c, H, mat, contact, rtol, surf, *near, st, r)
 
     def bonded_force_for(self, height: float, pressure: float) -> Equilibrium:
         """force_for with a bonded disc (its law's :meth:`~membrane.contact.BondedDisc.force_for`).

@@ -104,6 +104,29 @@ def attempt(cold, warm=None):
     return code, stats, res
 
 
+def in_turn(*calls):
+    """One compiled solve made of several, tried in turn (None: left out).
+
+    The first that ends OK (or NO_CONTACT) is the answer; each starts from a cleared result
+    and all count in the same statistics; if none does, the last one's status. For
+    :func:`attempt`: a fast route first, the general one after it.
+    """
+    def run(stats, res):
+        code = status.NOT_CONVERGED
+        for call in calls:
+            if call is None:
+                continue
+            res[:] = 0.0
+            try:
+                code = call(stats, res)
+            except ArithmeticError:
+                code = status.INTEGRATION_FAILED
+            if code in (status.OK, status.NO_CONTACT):
+                return code
+        return code
+    return run
+
+
 def is_warm(guess: object) -> TypeGuard[Equilibrium]:
     """Whether ``guess`` is a lifted Equilibrium to start from (None: no; else refused)."""
     if guess is None:

@@ -20,15 +20,17 @@ shots found, a step longer than the surface can be that wrong) hands over to
 the bracketed search with what the shots found so far.
 
 Surface layout (one flat array, numba's cheapest container):
-    [a0, da, n1, da2, na, nb, then seven layers of na * nb nodes
-     (row-major in a): g, s, c, lh, lv, lw, d2]
+    [a0, da, n1, da2, na, nb, then eight layers of na * nb nodes
+     (row-major in a): g, s, c, lh, lv, lw, d2, hr]
 with a = log P on nodes a0 + i da up to node n1 - 1 and da2 apart from
 there (finer where the path steepens), and b = 1 - rhoG on j / (nb - 1);
 g = u - log(b), s = log(dR/du) - log(b) (both bounded as b -> 0, where
 l0 - 1 and the slope vanish like b), c = (d2R/du2) / (dR/du), lh, lv, lw =
 d log(h0, V, w) / du, and d2 the largest of |d2 log(h0, V, w) / du2|, by
-fourth-order central differences of shots either side of each node's root.
-NaN marks a node without a root. Under a heavy load a node's root is
+fourth-order central differences of shots either side of each node's root,
+and hr = log(h0) - log(b), the root's own height (bounded as b -> 0 like g:
+the free annulus and its height vanish together), which the inverse modes
+read to start both unknowns (kernels/inverse_surface.py). NaN marks a node without a root. Under a heavy load a node's root is
 whichever the bracketed search found, and the surface is read only where
 the state has one equilibrium, so a node on another branch costs shots,
 never the answer. docs/accuracy-and-speed.md ("Close to the floor") has the
@@ -53,8 +55,8 @@ from .typed_booleans import FALSE, TRUE
 SF_A0, SF_DA, SF_N1, SF_DA2, SF_NA, SF_NB = range(6)
 SF_HEAD = 6
 # the layers, each na * nb nodes (see the module's docstring)
-L_G, L_S, L_C, L_LH, L_LV, L_LW, L_D2 = (np.int64(k) for k in range(7))  # typed: typed_booleans.py
-N_LAYERS = 7
+L_G, L_S, L_C, L_LH, L_LV, L_LW, L_D2, L_HR = (np.int64(k) for k in range(8))  # typed_booleans.py
+N_LAYERS = 8
 # what surface_read fills: the start, the slope and the curvature, their
 # estimated errors, the log-derivatives of h0, V and w and their
 # largest estimated error, and the largest second log-derivative of the
@@ -477,5 +479,6 @@ def build_surface(mat, contact, rtol, guess, a0, da, n1, da2, na, nb, surf, stat
                 d2 = max(d2, abs(_second_difference(lf[0], lf[1], lf[2], lf[3], lf[4],
                                                     SLOPE_STEP)))
             surf[k + L_D2 * n] = d2
+            surf[k + L_HR * n] = math.log(rv[2, 1]) - math.log(b)
             solved += 1
     return solved

@@ -5,6 +5,7 @@ an inner load-control solve, a warm-started Newton step where a guess is near.
 """
 import math
 
+import numpy as np
 from numba import njit
 
 from . import status as S
@@ -77,12 +78,15 @@ def solve_force_newton(P, h_target, u, t, mat, contact, rtol, stats, res):
 
     Newton on the contact stretch u = log(l0 - 1) and contact radius t = log(1 - rhoG) at once,
     for the residuals (rho(1) - 1) / scale and log(h0 / h_target), with a finite-difference
-    Jacobian and step halving. Three to four shots per step where the nested searches take
-    tens; from a state a tick away in a replay it converges in one or two steps. The state at
+    Jacobian. Three shots per step where the nested searches take tens; from a state a tick
+    away in a replay it converges in two or three steps (the last one only to show that the
+    step from it is within the root tolerance). For materials without a cold-start surface;
+    with one, kernels/inverse_surface.py takes one shot per step. The state at
     (h, P) is unique, so a converged answer is the answer; anything else returns NOT_CONVERGED
     and the caller takes the nested searches.
     """
     h_log = math.log(h_target)
+    base = np.empty(res.shape[0])
     for _ in range(NEWTON_ITERS):
         if t >= 0.0:
             return S.NOT_CONVERGED
@@ -92,9 +96,8 @@ def solve_force_newton(P, h_target, u, t, mat, contact, rtol, stats, res):
         scale = residual_scale(res)
         g1 = res[R_RESIDUAL] / scale
         g2 = math.log(res[R_HEIGHT]) - h_log
-        if converged(res, rtol) and abs(g2) <= ROOT_XTOL * rtol:
-            res[R_INNER] = t
-            return S.OK
+        resolved = converged(res, rtol)
+        copy_into(base, res)  # (the differences' shots overwrite it)
         _force_shot(P, u + NEWTON_FD, t, mat, contact, rtol, stats, res)
         if res[R_SHOT_STATUS] != S.OK or res[R_HEIGHT] <= 0.0:
             return S.NOT_CONVERGED
@@ -113,6 +116,13 @@ def solve_force_newton(P, h_target, u, t, mat, contact, rtol, stats, res):
         dt = -(-a2 * g1 + a1 * g2) / det
         if not (math.isfinite(du) and math.isfinite(dt)):
             return S.NOT_CONVERGED
+        # the answer once the step from it is within the root tolerance in both
+        # unknowns, as every search here stops (a height residual alone let the
+        # stretch stay 1e-8 off where the residual's slope is small)
+        if resolved and abs(du) <= ROOT_XTOL * rtol and abs(dt) <= ROOT_XTOL * rtol:
+            copy_into(res, base)
+            res[R_INNER] = t
+            return S.OK
         # a step of more than one e-fold is no longer local: let the nested
         # searches take it
         if abs(du) > 1.0 or abs(dt) > 1.0:

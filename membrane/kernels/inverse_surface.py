@@ -1,0 +1,191 @@
+"""The inverse modes by Newton on both shooting unknowns, from the cold-start surface.
+
+``pressure_for`` (h, f) -> (P, l0) and ``force_for`` (h, P) -> (f, l0) each have
+two unknowns where load control has one: the contact stretch u = log(l0 - 1)
+and a second one z, log P at a fixed load (MODE_PRESSURE) or t = log(1 - rhoG)
+at a fixed pressure (MODE_FORCE). The nested searches (pressure_control.py,
+force_control.py) spend 50 to 60 integrations on them. Here the surface gives
+both at once: its root u*(a, b) and the root's height log h0*(a, b) (layer
+hr) are read along the line the fixed quantity traces (b = 1 - sqrt(f / (pi
+P)) for a load, a = log P for a pressure); the z at which that height is the
+target's is found on the interpolant alone (no shot), and Newton on (u, z)
+goes on from there with the true shots, its Jacobian from the surface:
+
+    dR/du = s,  dR/dz = -s G',   d log h0/du = lh,  d log h0/dz = K' - lh G'
+
+(s = dR/du and lh = d log h0/du at fixed (a, b), from the surface's layers;
+G(z) = u* and K(z) = log h0* along the line, differentiated on the
+interpolant). Its determinant is s K', so the step has a closed form. A shot
+is the answer when the Newton step from it is within the root tolerance in
+both unknowns (the tolerance the nested searches stop at) and its residual is
+resolved. Anything else (off the surface, a failed shot, a step longer than
+the surface can be wrong by, no convergence in NEWTON_MAX shots) returns
+NOT_CONVERGED and the caller takes the nested searches.
+
+Used only where the state at (h, f) and at (h, P) is unique along the path
+(a frictionless plate below the heavy-load turning: the contact law says so,
+ContactLaw.inverse_from_surface), so a converged state is the answer.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from . import status as S
+from .cold_start import (L_G, L_HR, N_READ, NEWTON_STEP_MAX, O_LH, O_SLOPE, SF_A0, SF_NA,
+                         SF_NB, B_FLOOR, _cell_a, _lagrange_at, _stencil, _weights_a, node_a,
+                         surface_read)
+from .equations import PROBLEM_MEMBRANE
+from .layout import R_DELTA, R_HEIGHT, R_INNER, R_RESIDUAL, R_SHOT_STATUS, ST_ITERATIONS
+from .load_control import pressure_variable
+from .shot import LOG_DELTA_MAX, LOG_DELTA_MIN, ROOT_XTOL, converged, shoot
+
+MODE_PRESSURE = 0  # (h, f) -> P: z = log P, the load fixed
+MODE_FORCE = 1  # (h, P) -> f: z = log(1 - rhoG), the pressure fixed
+NEWTON_MAX = 6  # shots before the nested searches take over
+D_READ = 1e-5  # difference step in z for the surface's derivatives along its line
+N_BISECT = 60  # bisections of the target's height on the interpolant (to ~1e-17 of the range)
+LIFT_MARGIN = 1e-9  # the lowest log P read above the lift-off pressure f / pi
+
+
+@njit(cache=True)
+def root_read(surf, P, omr, out):
+    """Read (u*, log h0*) at (P, 1 - rhoG = omr) into out[0:2]; False off the surface."""
+    if not (P > 0.0 and 0.0 < omr <= 1.0):
+        return False
+    na, nb = int(surf[SF_NA]), int(surf[SF_NB])
+    a = math.log(P)
+    x = _cell_a(surf, a)
+    if not (0.0 <= x <= na - 1.0):
+        return False
+    y = omr * (nb - 1)
+    i = min(max(int(math.floor(x)), 1), na - 3)
+    j = min(max(int(math.floor(y)), 1), nb - 3)
+    wa = np.empty(4)
+    wb = np.empty(4)
+    _weights_a(surf, a, i, wa)
+    _lagrange_at(y, j - 1.0, float(j), j + 1.0, j + 2.0, wb)
+    lb = math.log(omr)
+    out[0] = _stencil(surf, L_G, i, j, wa, wb) + lb
+    out[1] = _stencil(surf, L_HR, i, j, wa, wb) + lb
+    return math.isfinite(out[0]) and math.isfinite(out[1])
+
+
+@njit(cache=True)
+def line_state(mode, c, z):
+    """Give (P, rhoG, 1 - rhoG) at z on the line of the fixed c (a load f, or log P)."""
+    if mode == MODE_PRESSURE:
+        P = math.exp(z)
+        q = c / (math.pi * P)  # rhoG^2
+        rhoG = math.sqrt(q)
+        return P, rhoG, (1.0 - q) / (1.0 + rhoG)  # 1 - rhoG without cancellation
+    omr = math.exp(z)
+    return math.exp(c), 1.0 - omr, omr
+
+
+@njit(cache=True)
+def line_read(surf, mode, c, z, out):
+    """Read the surface (root_read) at z on the line of c."""
+    P, _, omr = line_state(mode, c, z)
+    return root_read(surf, P, omr, out)
+
+
+@njit(cache=True)
+def line_bounds(surf, mode, c):
+    """Give the z range of the line of c that the surface covers."""
+    if mode == MODE_PRESSURE:
+        lo = surf[SF_A0]
+        if c > 0.0:
+            lo = max(lo, math.log(c / math.pi) + LIFT_MARGIN)
+        return lo, node_a(surf, int(surf[SF_NA]) - 1)
+    return math.log(B_FLOOR), 0.0
+
+
+@njit(cache=True)
+def target_on_surface(surf, mode, c, h_log, out):
+    """Find the z on the line of c whose root the surface puts at log height h_log.
+
+    The root's height rises along the line (more pressure under a load, a
+    smaller contact under a pressure). Bisection on the interpolant; a read
+    that fails counts as above (the surface leaves out roots past its largest
+    stretch, which lie high). NaN if the height is not inside the line's range.
+    """
+    lo, hi = line_bounds(surf, mode, c)
+    if not (line_read(surf, mode, c, lo, out) and out[1] < h_log):
+        return math.nan
+    if line_read(surf, mode, c, hi, out) and out[1] < h_log:
+        return math.nan
+    for _ in range(N_BISECT):
+        mid = 0.5 * (lo + hi)
+        if line_read(surf, mode, c, mid, out) and out[1] < h_log:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def line_slopes(surf, mode, c, z, out):
+    """Give (G', K'), d u* / dz and d log h0* / dz along the line at z (central differences)."""
+    if not line_read(surf, mode, c, z + D_READ, out):
+        return math.nan, math.nan
+    g_hi, k_hi = out[0], out[1]
+    if not line_read(surf, mode, c, z - D_READ, out):
+        return math.nan, math.nan
+    return (g_hi - out[0]) / (2.0 * D_READ), (k_hi - out[1]) / (2.0 * D_READ)
+
+
+@njit(cache=True)
+def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, c_near, H_near,
+                          stats, res):
+    """Solve for (u, z), the state on the line of c (a load f, or log P) with its plate at H.
+
+    From the surface's target (u_near, z_near finite: a nearby state's root,
+    of targets c_near, H_near, moved by the surface's change between the two
+    targets, whose error varies slowly). Returns OK (res holds the root's
+    shot, res[R_INNER] the search variable the nested searches leave there)
+    or NOT_CONVERGED.
+    """
+    h_log = math.log(H)
+    out = np.empty(2)
+    z = target_on_surface(surf, mode, c, h_log, out)
+    if not math.isfinite(z):
+        return S.NOT_CONVERGED
+    u = out[0]
+    if math.isfinite(u_near) and math.isfinite(z_near):
+        z_ref = target_on_surface(surf, mode, c_near, math.log(H_near), out)
+        if math.isfinite(z_ref):
+            u_start = u_near + (u - out[0])
+            z = z_near + (z - z_ref)
+            if line_read(surf, mode, c, z, out):
+                u = u_start
+    read = np.empty(N_READ)
+    tol = ROOT_XTOL * rtol
+    lo, hi = line_bounds(surf, mode, c)
+    for _ in range(NEWTON_MAX):
+        if not (LOG_DELTA_MIN < u < LOG_DELTA_MAX and lo <= z <= hi):
+            return S.NOT_CONVERGED
+        P, rhoG, omr = line_state(mode, c, z)
+        stats[ST_ITERATIONS] += 1
+        shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
+        if res[R_SHOT_STATUS] != S.OK or not res[R_HEIGHT] > 0.0:
+            return S.NOT_CONVERGED
+        if not surface_read(surf, P, omr, read):
+            return S.NOT_CONVERGED
+        g_z, k_z = line_slopes(surf, mode, c, z, out)
+        s, lh = read[O_SLOPE], read[O_LH]
+        if not (s > 0.0 and k_z > 0.0 and math.isfinite(g_z)):
+            return S.NOT_CONVERGED
+        r = res[R_RESIDUAL]
+        g2 = math.log(res[R_HEIGHT]) - h_log
+        dz = (lh * r / s - g2) / k_z
+        du = g_z * dz - r / s
+        if abs(du) <= tol and abs(dz) <= tol and converged(res, rtol):
+            res[R_INNER] = (pressure_variable(P, c, res[R_DELTA]) if mode == MODE_PRESSURE
+                            else z)
+            return S.OK
+        if not (abs(du) <= NEWTON_STEP_MAX and abs(dz) <= NEWTON_STEP_MAX):
+            return S.NOT_CONVERGED
+        u += du
+        z += dz
+    return S.NOT_CONVERGED

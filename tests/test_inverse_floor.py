@@ -1,0 +1,119 @@
+"""Issue 40: the inverse modes at the floor. pressure_for and force_for by Newton on both
+shooting unknowns from the cold-start surface (membrane/kernels/inverse_surface.py) take a
+few integrations where the nested searches took fifty, and give the nested searches'
+answer; a guess changes neither the answer nor, beyond the tolerance, its digits.
+
+Agreement is asserted in the solver's own log variables (log P, log(l0 - 1), log(1 - rhoG)):
+each route stops within the root tolerance ROOT_XTOL * rtol (1e-10) of the same discrete
+root, so two answers lie within twice that of each other. (A force is pi P rhoG^2, so its
+relative difference is that in log(1 - rhoG) times 2 (1 - rhoG) / rhoG: larger for a light
+load's small contact, which is why forces are not compared directly.)
+"""
+import math
+
+import numpy as np
+import pytest
+
+from membrane import Membrane, SlidingFriction, cold_start
+from membrane.kernels.shot import ROOT_XTOL
+
+M = Membrane()
+TWO_TOL = 2.0 * ROOT_XTOL * M.rtol
+
+
+def _states(n=40, seed=40):
+    """Issue 40's working range: h0 uniform on 3-20 mm, F log-uniform on 0.05-3 N
+    (benchmarks/solve.py draws the same)."""
+    rng = np.random.default_rng(seed)
+    return [(rng.uniform(3e-3, 20e-3), math.exp(rng.uniform(math.log(0.05), math.log(3.0))))
+            for _ in range(n)]
+
+
+STATES = _states()
+
+
+def _logs(eq):
+    P, delta, _, omr = eq.shot
+    return np.array([math.log(P), math.log(delta), math.log(omr)])
+
+
+def _apart(a, b):
+    return float(np.abs(_logs(a) - _logs(b)).max())
+
+
+@pytest.fixture(scope="module")
+def both_routes():
+    """Each state's answers by the surface's Newton and by the nested searches."""
+    out = []
+    for h, F in STATES:
+        new_p = M.pressure_for(h, F, warn=False)
+        new_f = M.force_for(h, new_p.pressure, warn=False)
+        with cold_start.disabled():
+            old_p = M.pressure_for(h, F, warn=False)
+            old_f = M.force_for(h, new_p.pressure, warn=False)
+        out.append((new_p, new_f, old_p, old_f))
+    return out
+
+
+def test_the_inverse_modes_take_a_few_integrations(both_routes):
+    """Cold: at most 3 integrations at the median and 6 at most, each mode (the nested
+    searches: about 50)."""
+    for k in (0, 1):
+        its = [r[k].integrations for r in both_routes]
+        nested = [r[k + 2].integrations for r in both_routes]
+        assert np.median(its) <= 3 and max(its) <= 6, its
+        assert np.median(nested) > 20  # (the routes differ: the nested searches ran)
+
+
+def test_the_answer_is_the_nested_searches(both_routes):
+    for (h, F), (new_p, new_f, old_p, old_f) in zip(STATES, both_routes):
+        assert _apart(new_p, old_p) <= TWO_TOL, (h, F)
+        assert _apart(new_f, old_f) <= TWO_TOL, (h, F)
+        assert new_p.pressure == pytest.approx(old_p.pressure, rel=TWO_TOL)
+        assert new_f.height == pytest.approx(h, rel=1e3 * M.rtol)
+
+
+@pytest.mark.parametrize("surface", [True, False], ids=["surface", "nested"])
+def test_a_guess_leaves_the_digits(surface):
+    """Warm from a state 1 % away and cold agree to the root tolerance, with the surface
+    and without it (force_for's warm Newton once stopped on the height alone and left the
+    stretch 1e-8 off)."""
+    with (cold_start.disabled() if not surface else _nothing()):
+        for h, F in STATES[:12]:
+            cold_p = M.pressure_for(h, F, warn=False)
+            near_p = M.pressure_for(h * 1.01, F * 0.99, warn=False)
+            warm_p = M.pressure_for(h, F, guess=near_p, warn=False)
+            assert _apart(warm_p, cold_p) <= TWO_TOL, (h, F)
+            p = cold_p.pressure
+            cold_f = M.force_for(h, p, warn=False)
+            near_f = M.force_for(h * 1.01, p * 0.99, warn=False)
+            warm_f = M.force_for(h, p, guess=near_f, warn=False)
+            assert _apart(warm_f, cold_f) <= TWO_TOL, (h, p)
+            if surface:
+                assert warm_f.integrations <= 6 and warm_p.integrations <= 6
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_out_of_the_surfaces_reach_the_nested_searches_answer():
+    """No contact (the plate above the free sheet), a heavy load and a law with friction
+    take the nested searches, with their answers as before."""
+    free = M.solve(8e3, 0.0)
+    above = M.force_for(free.height * 1.1, 8e3, warn=False)
+    assert not above.in_contact and above.force == 0.0
+    heavy = M.pressure_for(0.012, 0.95 * M.heavy_load() * M.force_scale, warn=False)
+    with cold_start.disabled():
+        nested = M.pressure_for(0.012, 0.95 * M.heavy_load() * M.force_scale, warn=False)
+    assert _apart(heavy, nested) == 0.0 and heavy.integrations > 6
+    rough = Membrane(contact=SlidingFriction(mu=0.3))
+    assert not rough.contact.inverse_from_surface
+    state = rough.pressure_for(0.010, 1.0, warn=False)
+    assert state.integrations > 6  # the nested searches
+    assert rough.solve(state.pressure, 1.0, warn=False).height == pytest.approx(
+        0.010, rel=1e3 * M.rtol)
