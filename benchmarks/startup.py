@@ -21,8 +21,8 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLI = [sys.executable, os.path.join(ROOT, "cli.py")]
-TARGETS = {"solve": 20.0, "replay": 40.0, "then": 10.0, "warm solve": 1.0,  # CPU s (issue 24)
-           "readme": None}
+# CPU s: issue 40's (issue 24's were 20, 40, 10 and 1.0)
+TARGETS = {"solve": 8.0, "replay": 15.0, "then": 5.0, "warm solve": 0.9, "readme": None}
 
 
 def run(args, cache, cwd, stdin=None):
@@ -127,7 +127,7 @@ def main():
     print(f"{'first command on an empty cache':52} {'cold CPU':>9} {'cold wall':>10} "
           f"{'warm CPU':>9} {'warm wall':>10} {'compiling':>10} {'target':>8}")
     for label, kind, (c_cpu, c_wall), (w_cpu, w_wall) in rows:
-        target = "" if TARGETS[kind] is None else f"{TARGETS[kind]:7.0f}s"
+        target = "" if TARGETS[kind] is None else f"{TARGETS[kind]:7.1f}s"
         print(f"{label:52} {c_cpu:8.1f}s {c_wall:9.1f}s {w_cpu:8.2f}s {w_wall:9.2f}s "
               f"{c_cpu - w_cpu:9.1f}s {target:>8}")
     w_cpu = rows[0][3][0]
