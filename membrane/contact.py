@@ -14,8 +14,10 @@ rests on a stop until its own lift-off (``rests_on_stop``,
 (:meth:`thinning`, :meth:`plate_offsets`), where Gent's locking is checked
 (:meth:`past_locking`), why a state may have no solution
 (:meth:`unresolved_reason`), whether a heavy load's path is scanned for its
-turning (``loose``: the contact edge moves with the load) and how the force
-at a held height is found (:meth:`force_for`).
+turning (``loose``: the contact edge moves with the load), how the force
+at a held height is found (:meth:`force_for`), and whether the inverse modes
+may take Newton from the cold-start surface (``inverse_from_surface``: only
+where the state at a height is unique).
 
 A law also names the command-line options it is given by (``flags``, and
 :meth:`ContactLaw.from_flags` to make it from their values): the command

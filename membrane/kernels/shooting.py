@@ -21,6 +21,9 @@ and leaves its root's shot in res (read in Python by membrane._results):
                                             smallest-stretch stable root
   solve_pressure   (h, f)  -> (P, l0)       outer l0, inner P at fixed l0
   solve_force      (h, P)  -> (f, l0)       outer contact radius, inner l0
+With the cold-start surface, the inverse modes first take Newton on both
+unknowns at once from it (inverse_surface.py: two shots for most states),
+and these nested searches only where that cannot be trusted or fails.
 A root is accepted the same way in every mode: the search closed its bracket
 (or a shot already sits at the integration's noise) and the root's residual
 is resolved (:func:`converged`, or the log-height residual for the outer
