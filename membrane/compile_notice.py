@@ -21,8 +21,10 @@ LOG = logging.getLogger("membrane.compile")
 
 # CPU seconds each compiles on an empty cache, on the development machine's 2 cores
 # (benchmarks/startup.py, 2026-12-17 and 2026-12-21: its "compiling" column; measured, and
-# slower on a loaded or smaller machine: the notice says "about")
-ESTIMATE_S = {"the solver": 15.0, "the inverse solve": 6.0, "the force solve": 6.0,
+# slower on a loaded or smaller machine: the notice says "about"). The inverse and force
+# solves share one kernel since issue 40 (Newton from the surface): whichever comes first
+# compiles it, 2.8 s on a loaded machine; the nested searches compile only where needed
+ESTIMATE_S = {"the solver": 15.0, "the inverse solve": 3.0, "the force solve": 3.0,
               "a table's columns": 8.0, "the controller's interpolant": 2.0}
 
 # what a kernel compiled outside any labelled block serves, by its module

@@ -11,7 +11,7 @@ from conftest import JIT_DISABLED
 def test_the_python_api_says_when_a_mode_compiles(tmp_path):
     """In Python, through logging (shown with no logging set up), the first
     time a mode compiles; nothing the second time; nothing when its logger
-    is silenced (which here compiles the solver and the force solve)."""
+    is silenced (which here compiles the solver)."""
     import os
     import subprocess
     import sys
@@ -20,16 +20,18 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
             "from membrane import Membrane\n"
             "if sys.argv[1] == 'quiet':\n"
             "    logging.getLogger('membrane.compile').setLevel(logging.ERROR)\n"
-            "getattr(Membrane(), sys.argv[2])(0.010, 1.0, warn=False)\n")
+            "m = Membrane()\n"
+            "m.solve(5e3, 1.0, warn=False) if sys.argv[2] == 'solve' else "
+            "m.pressure_for(0.010, 1.0, warn=False)\n")
 
     def python(*args):
         proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
                               text=True, env=env, timeout=600)
         assert proc.returncode == 0, proc.stderr
         return proc.stderr
-    assert python("quiet", "force_for") == ""
+    assert python("quiet", "solve") == ""
     said = python("say", "pressure_for").strip().splitlines()
-    assert said == ["compiling the inverse solve for this processor, once: about 6 s "
+    assert said == ["compiling the inverse solve for this processor, once: about 3 s "
                     "(mooney-rivlin, frictionless; numba's cache keeps it)"]
     assert python("say", "pressure_for") == ""
 

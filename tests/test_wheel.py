@@ -166,6 +166,6 @@ def _compile_notices(exe, work, env, cache):
     inverse = _run([exe, "solve", "--height-mm", "10", "--force-n", "1"], cwd=work, env=env)
     assert inverse.stderr.strip().splitlines() == [
         "membrane-actuator solve: compiling the inverse solve for this processor, once: "
-        "about 6 s (mooney-rivlin, frictionless; numba's cache keeps it)"]
+        "about 3 s (mooney-rivlin, frictionless; numba's cache keeps it)"]
     assert _run([exe, "solve", "--height-mm", "12", "--force-n", "1"], cwd=work,
                 env=env).stderr == ""
