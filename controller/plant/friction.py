@@ -4,20 +4,29 @@ The force the membrane exerts at the plate's actual height and the regulator's a
 (Membrane.force_for), with or without friction at the plate.
 """
 from membrane import NoEquilibriumError, SlidingFriction
+from membrane.tracking import ForceTrack
 
 
 class FrictionlessPlant:
-    """The membrane as it is: force_for, warm-started from the last tick."""
+    """The membrane as it is: force_for, warm-started from the last tick (membrane.ForceTrack)."""
 
     def __init__(self, membrane) -> None:
         self.membrane = membrane
-        self.guess = None
+        self.track = ForceTrack(membrane)
+
+    @property
+    def guess(self):
+        """The last tick's state where force_for made it (None: none, or the track's own)."""
+        return self.track.guess
+
+    @guess.setter
+    def guess(self, eq) -> None:
+        """Start the next tick from ``eq`` (None: cold)."""
+        self.track.restart(eq)
 
     def force(self, h: float, p):
         """Give the force (N) the sheet exerts at height ``h`` (m) under pressure ``p`` (Pa)."""
-        eq = self.membrane.force_for(h, p, guess=self.guess, warn=False)
-        self.guess = eq if eq.in_contact else None
-        return eq.force
+        return self.track.force(h, p)
 
 
 class PlateHeightPlant:

@@ -44,7 +44,8 @@ MODE_PRESSURE = 0  # (h, f) -> P: z = log P, the load fixed
 MODE_FORCE = 1  # (h, P) -> f: z = log(1 - rhoG), the pressure fixed
 NEWTON_MAX = 6  # shots before the nested searches take over
 D_READ = 1e-5  # difference step in z for the surface's derivatives along its line
-N_BISECT = 60  # bisections of the target's height on the interpolant (to ~1e-17 of the range)
+N_TARGET = 60  # steps of the target's search on the interpolant (bisection's worst case)
+TARGET_XTOL = 1e-12  # in z: far below the surface's own error, far above the doubles' noise
 LIFT_MARGIN = 1e-9  # the lowest log P read above the lift-off pressure f / pi
 
 
@@ -106,22 +107,53 @@ def target_on_surface(surf, mode, c, h_log, out):
     """Find the z on the line of c whose root the surface puts at log height h_log.
 
     The root's height rises along the line (more pressure under a load, a
-    smaller contact under a pressure). Bisection on the interpolant; a read
-    that fails counts as above (the surface leaves out roots past its largest
-    stretch, which lie high). NaN if the height is not inside the line's range.
+    smaller contact under a pressure). Regula falsi (Illinois) on the
+    interpolant, bisecting wherever a read fails (counted as above: the
+    surface leaves out roots past its largest stretch, which lie high) or the
+    interpolated point would not shrink the bracket; out then holds the read
+    at the returned z. NaN if the height is not inside the line's range.
     """
     lo, hi = line_bounds(surf, mode, c)
     if not (line_read(surf, mode, c, lo, out) and out[1] < h_log):
         return math.nan
-    if line_read(surf, mode, c, hi, out) and out[1] < h_log:
-        return math.nan
-    for _ in range(N_BISECT):
-        mid = 0.5 * (lo + hi)
-        if line_read(surf, mode, c, mid, out) and out[1] < h_log:
-            lo = mid
+    f_lo = out[1] - h_log
+    if line_read(surf, mode, c, hi, out):
+        f_hi = out[1] - h_log
+        if f_hi < 0.0:
+            return math.nan
+    else:
+        f_hi = math.nan
+    side = 0
+    z_prev = math.nan
+    for _ in range(N_TARGET):
+        if math.isfinite(f_hi):
+            z = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            if not (lo < z < hi):
+                z = 0.5 * (lo + hi)
         else:
-            hi = mid
-    return 0.5 * (lo + hi)
+            z = 0.5 * (lo + hi)
+        if line_read(surf, mode, c, z, out):
+            g = out[1] - h_log
+        else:
+            g = math.nan
+        if g < 0.0:
+            lo, f_lo = z, g
+            if side == -1 and math.isfinite(f_hi):
+                f_hi *= 0.5  # (Illinois: the stale end's value halved)
+            side = -1
+        elif g >= 0.0:
+            hi, f_hi = z, g
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+        else:
+            hi, f_hi = z, math.nan
+        if hi - lo <= TARGET_XTOL or g == 0.0 or abs(z - z_prev) <= TARGET_XTOL:
+            break
+        z_prev = z
+    z = lo if abs(f_lo) <= abs(f_hi) or not math.isfinite(f_hi) else hi
+    line_read(surf, mode, c, z, out)
+    return z
 
 
 @njit(cache=True)

@@ -1,0 +1,99 @@
+"""force_for along a path, for a plant that asks it every tick.
+
+A replay's plant and the rig simulator ask :meth:`Membrane.force_for` for the force at the
+plate's height and the regulator's pressure on every tick, each state a tick away from the
+last. :class:`ForceTrack` answers the same question by the same compiled Newton from the
+cold-start surface, started from the last tick's state as force_for starts from a guess
+(kernels/inverse_surface.py), but keeps only the shot between ticks instead of building an
+:class:`Equilibrium` and its checks each time: the Python around the kernel was most of a
+tick's cost once the kernel took two shots (docs/accuracy-and-speed.md). Where that route
+does not apply (a law with friction, Gent's locking, no surface, a heavy load) or a tick's
+Newton does not converge, the tick is force_for's own, warm from the last state, and the
+track goes on from its answer. Either way the force is force_for's to the root tolerance.
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from ._results import buffers
+from .kernels import inverse_surface, status
+from .kernels.layout import R_DELTA, R_HEIGHT, R_OMR, R_P, R_RHOG
+from .limits import H_MAX, P_MAX
+
+if TYPE_CHECKING:
+    from .equilibrium import Equilibrium
+    from .model import Membrane
+
+
+class ForceTrack:
+    """The force a sheet exerts on a plate, tick after tick (:meth:`force`).
+
+    Parameters
+    ----------
+    membrane : Membrane
+        The sheet; its contact law and material decide whether the fast route applies.
+    """
+
+    def __init__(self, membrane: Membrane) -> None:
+        self.membrane = membrane
+        self.guess: Equilibrium | None = None  # the last state, when force_for made it
+        self._near: tuple | None = None  # the last state's (u, z, log P, H), when the kernel did
+        # (the route's own gates are Membrane._inverse_surface's; Gent's locking is
+        # checked in building an Equilibrium, which this route skips)
+        self._fast = membrane.contact.inverse_from_surface and membrane._limit is None
+        self._surf = None
+        self._stats, self._res = buffers()
+
+    def force(self, height: float, pressure: float) -> float:
+        """Give the force (N) on a plate held at ``height`` (m) under ``pressure`` (Pa)."""
+        m = self.membrane
+        if (self._near is not None and 0.0 < height < H_MAX * m.radius
+                and 0.0 < pressure < P_MAX * m.pressure_scale):
+            # (inputs force_for would refuse, or answer without a shot, are its own)
+            force = self._step(height, pressure)
+            if force is not None:
+                return force
+        # (after kernel ticks the kept state is older than the last tick's: a guess may
+        # only speed force_for up, never change its answer)
+        eq = self.membrane.force_for(height, pressure, guess=self.guess, warn=False)
+        self._remember(eq)
+        return eq.force
+
+    def restart(self, eq: Equilibrium | None) -> None:
+        """Go on from ``eq`` (a state force_for or solve made), or cold from None."""
+        if eq is None:
+            self.guess, self._near = None, None
+        else:
+            self._remember(eq)
+
+    def _remember(self, eq: Equilibrium) -> None:
+        self.guess = eq if eq.in_contact else None
+        self._near = None
+        if not (self._fast and eq.in_contact and eq.shot is not None):
+            return
+        surf = self.membrane._inverse_surface(0.0, warm=True)
+        if surf is None:
+            return
+        P, delta, _, omr = eq.shot
+        if delta > 0.0 and omr > 0.0:
+            self._surf = surf
+            self._near = (math.log(delta), math.log(omr), math.log(P),
+                          eq.height / self.membrane.radius)
+
+    def _step(self, height: float, pressure: float) -> float | None:
+        """Give the kernel's answer from the last state, or None (force_for takes the tick)."""
+        m = self.membrane
+        P = pressure / m.pressure_scale
+        H = height / m.radius
+        u, z, c_near, H_near = self._near  # type: ignore[misc]
+        stats, res = self._stats, self._res
+        code = inverse_surface.solve_inverse_surface(
+            inverse_surface.MODE_FORCE, math.log(P), H, m._mat, m._contact, m.rtol, self._surf,
+            u, z, c_near, H_near, stats, res)
+        if code != status.OK or m._heavy_result(res):
+            return None
+        rhoG = res[R_RHOG]
+        self._near = (math.log(res[R_DELTA]), math.log(res[R_OMR]), math.log(res[R_P]),
+                      res[R_HEIGHT])
+        return math.pi * res[R_P] * rhoG * rhoG * m.force_scale
