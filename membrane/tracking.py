@@ -44,6 +44,7 @@ class ForceTrack:
         self._fast = membrane.contact.inverse_from_surface and membrane._limit is None
         self._surf = None
         self._stats, self._res = buffers()
+        self.fast_ticks = 0  # ticks answered by the kernel alone (the rest: force_for)
 
     def force(self, height: float, pressure: float) -> float:
         """Give the force (N) on a plate held at ``height`` (m) under ``pressure`` (Pa)."""
@@ -94,6 +95,7 @@ class ForceTrack:
         if code != status.OK or m._heavy_result(res):
             return None
         rhoG = res[R_RHOG]
+        self.fast_ticks += 1
         self._near = (math.log(res[R_DELTA]), math.log(res[R_OMR]), math.log(res[R_P]),
                       res[R_HEIGHT])
         return math.pi * res[R_P] * rhoG * rhoG * m.force_scale

@@ -117,3 +117,35 @@ def test_out_of_the_surfaces_reach_the_nested_searches_answer():
     assert state.integrations > 6  # the nested searches
     assert rough.solve(state.pressure, 1.0, warn=False).height == pytest.approx(
         0.010, rel=1e3 * M.rtol)
+
+
+def test_a_track_answers_as_force_for_does():
+    """ForceTrack along a replay-like path (the plate through 4-16 mm and back, the pressure
+    following, through a stretch where the plate is above the free sheet) gives force_for's
+    forces to the root tolerance, on the fast route and, for a law with friction, on
+    force_for's own."""
+    from membrane.tracking import ForceTrack
+    t = np.linspace(0.0, 1.0, 200)
+    hs = 10e-3 + 6e-3 * np.sin(2 * np.pi * t)
+    ps = 7e3 + 3e3 * np.sin(2 * np.pi * t + 0.4)
+    ps[60:70] = 1e3  # free sheet below the plate: no contact, then contact again
+    fast, free = [], []
+    for m in (M, Membrane(contact=SlidingFriction(mu=0.3))):
+        track, guess = ForceTrack(m), None
+        free.append(0)
+        for h, p in zip(hs, ps):
+            eq = m.force_for(h, p, guess=guess, warn=False)
+            guess = eq if eq.in_contact else None
+            got = track.force(h, p)
+            free[-1] += not eq.in_contact
+            if eq.force == 0.0:
+                assert got == 0.0
+            else:
+                # (a force's relative digits: the root tolerance in log(1 - rhoG) times
+                # 2 (1 - rhoG) / rhoG, module docstring; rhoG >= 0.1 on this path)
+                assert got == pytest.approx(eq.force, rel=20 * TWO_TOL), (h, p)
+        fast.append(track.fast_ticks)
+    # the frictionless track took the kernel's route on all but the ticks out of contact
+    # and the first in it after them (each time: the first tick, and one back in contact);
+    # the one with friction never
+    assert free[0] > 20 and fast[0] >= len(hs) - free[0] - 3 and fast[1] == 0, (fast, free)
