@@ -149,3 +149,45 @@ def test_a_track_answers_as_force_for_does():
     # and the first in it after them (each time: the first tick, and one back in contact);
     # the one with friction never
     assert free[0] > 20 and fast[0] >= len(hs) - free[0] - 3 and fast[1] == 0, (fast, free)
+
+
+def _newton_step(eq, mode, c, H):
+    """The surface Newton's step from a state's own shot, on a fresh shot (kernels only)."""
+    from membrane._results import buffers
+    from membrane.kernels import cold_start as C
+    from membrane.kernels import inverse_surface as I
+    from membrane.kernels.shot import shoot
+    surf = cold_start.surface_for(M._key, M._make_surface)
+    P, delta, rhoG, omr = eq.shot
+    stats, res = buffers()
+    shoot(P, delta, rhoG, omr, M.kernels.mat, M.kernels.contact, M.rtol, stats, res, 0)
+    read = np.empty(C.N_READ)
+    assert C.surface_read(surf, P, omr, read)
+    z = math.log(P) if mode == I.MODE_PRESSURE else math.log(omr)
+    g_z, k_z = I.line_slopes(surf, mode, c, z, np.empty(2))
+    s, lh = read[C.O_SLOPE], read[C.O_LH]
+    dz = (lh * res[0] / s - (math.log(res[1]) - math.log(H))) / k_z
+    return max(abs(g_z * dz - res[0] / s), abs(dz))
+
+
+@pytest.mark.parametrize("h", [0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3, 25e-3])
+def test_every_answer_is_a_root_to_the_tolerance(h):
+    """Far outside the working range too (a micronewton on a 1 mm lift, 25 mm heights): the
+    Newton step from each answer's own shot is within the root tolerance (the nested
+    searches' answers were measured up to 1.6e-8 off by the same step, at 1 mm under 1 uN:
+    there the two routes differ, and it is the nested one that is off)."""
+    from membrane.kernels import inverse_surface as I
+    checked = 0
+    for F in (1e-6, 1e-3, 0.05, 1.0, 5.0):
+        eq = M.pressure_for(h, F, warn=False)
+        checked += eq.integrations <= 6
+        if eq.integrations <= 6:  # (the surface's route: those the nested searches took
+            #                        are held to the nested searches' own tolerances)
+            assert _newton_step(eq, I.MODE_PRESSURE, F / M.force_scale, h / M.radius) \
+                <= 2 * ROOT_XTOL * M.rtol, (h, F)
+        for p in (0.8 * eq.pressure, 1.2 * eq.pressure):
+            got = M.force_for(h, p, warn=False)
+            if got.in_contact and got.integrations <= 6 and got.shot[3] > 0.0:
+                assert _newton_step(got, I.MODE_FORCE, math.log(p / M.pressure_scale),
+                                    h / M.radius) <= 2 * ROOT_XTOL * M.rtol, (h, p)
+    assert checked >= 3  # most of the loads took the surface's route
