@@ -311,6 +311,47 @@ def inverse_modes(quick):
     worst = max(abs(x.pressure / y.pressure - 1) for x, y in
                 zip(nested["pressure_for"][2], newton["pressure_for"][2]))
     print(f"largest relative pressure difference between the routes: {worst:.1e}")
+    beyond_range(m)
+
+
+def beyond_range(m):
+    """pressure_for by both routes on a grid beyond the working range (heights 0.3-30 mm,
+    loads 0 to 9 N): the largest difference in the log variables, and where the routes
+    differ by more than twice the root tolerance, the Newton step from each answer's own
+    shot (how far each lies from its root)."""
+    from membrane._results import buffers
+    from membrane.kernels import inverse_surface as inv
+    from membrane.kernels.shot import ROOT_XTOL
+    surf = cold_start.surface_for(m._key, m._make_surface)
+
+    def logs(e):
+        P, d, rg, omr = e.shot
+        return np.array([math.log(P), math.log(d), math.log(omr)])
+
+    def step(e, F, h):
+        stats, res = buffers()
+        return inv.step_from_state(surf, inv.MODE_PRESSURE, F / m.force_scale, h / m.radius,
+                                   *e.shot, m.kernels.mat, m.kernels.contact, m.rtol, stats,
+                                   res)
+    n, worst, apart = 0, 0.0, []
+    for h in (0.3e-3, 0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3, 25e-3, 30e-3):
+        for F in (0.0, 1e-6, 1e-3, 0.05, 1.0, 5.0, 9.0):
+            try:
+                new = m.pressure_for(h, F, warn=False)
+                with cold_start.disabled():
+                    old = m.pressure_for(h, F, warn=False)
+            except MembraneError:
+                continue
+            n += 1
+            d = float(np.abs(logs(new) - logs(old)).max())
+            worst = max(worst, d)
+            if d > 2 * ROOT_XTOL * m.rtol:
+                apart.append((h, F, d, step(new, F, h), step(old, F, h)))
+    print(f"beyond the working range, {n} states: largest log-variable difference {worst:.1e}; "
+          f"{len(apart)} differ by more than {2 * ROOT_XTOL * m.rtol:.0e}:")
+    for h, F, d, s_new, s_old in apart:
+        print(f"  h0 {h * 1e3:g} mm, F {F:g} N: {d:.1e} apart; Newton step from the surface "
+              f"route's answer {s_new:.1e}, from the nested searches' {s_old:.1e}")
 
 
 LAW_STATES = [(p, F) for p in (4e3, 8e3, 12e3) for F in (0.2, 1.0, 2.0)]

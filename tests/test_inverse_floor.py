@@ -154,20 +154,13 @@ def test_a_track_answers_as_force_for_does():
 def _newton_step(eq, mode, c, H):
     """The surface Newton's step from a state's own shot, on a fresh shot (kernels only)."""
     from membrane._results import buffers
-    from membrane.kernels import cold_start as C
     from membrane.kernels import inverse_surface as I
-    from membrane.kernels.shot import shoot
     surf = cold_start.surface_for(M._key, M._make_surface)
-    P, delta, rhoG, omr = eq.shot
     stats, res = buffers()
-    shoot(P, delta, rhoG, omr, M.kernels.mat, M.kernels.contact, M.rtol, stats, res, 0)
-    read = np.empty(C.N_READ)
-    assert C.surface_read(surf, P, omr, read)
-    z = math.log(P) if mode == I.MODE_PRESSURE else math.log(omr)
-    g_z, k_z = I.line_slopes(surf, mode, c, z, np.empty(2))
-    s, lh = read[C.O_SLOPE], read[C.O_LH]
-    dz = (lh * res[0] / s - (math.log(res[1]) - math.log(H))) / k_z
-    return max(abs(g_z * dz - res[0] / s), abs(dz))
+    step = I.step_from_state(surf, mode, c, H, *eq.shot, M.kernels.mat, M.kernels.contact,
+                             M.rtol, stats, res)
+    assert math.isfinite(step)
+    return step
 
 
 @pytest.mark.parametrize("h", [0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3, 25e-3])

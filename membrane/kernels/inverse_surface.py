@@ -168,6 +168,40 @@ def line_slopes(surf, mode, c, z, out):
 
 
 @njit(cache=True)
+def newton_step(surf, mode, c, z, h_log, P, omr, res, read, out):
+    """Give the Newton step (du, dz) from the shot in res at z; NaN where the surface has none.
+
+    The closed form of the module's docstring, with the residual R and the log-height
+    residual of the shot; read and out are work arrays (N_READ and 2).
+    """
+    if not surface_read(surf, P, omr, read):
+        return math.nan, math.nan
+    g_z, k_z = line_slopes(surf, mode, c, z, out)
+    s, lh = read[O_SLOPE], read[O_LH]
+    if not (s > 0.0 and k_z > 0.0 and math.isfinite(g_z)):
+        return math.nan, math.nan
+    r = res[R_RESIDUAL]
+    dz = (lh * r / s - (math.log(res[R_HEIGHT]) - h_log)) / k_z
+    return g_z * dz - r / s, dz
+
+
+@njit(cache=True)
+def step_from_state(surf, mode, c, H, P, delta, rhoG, omr, mat, contact, rtol, stats, res):
+    """Give the larger of |du|, |dz| of the Newton step from a state, by a fresh shot at it.
+
+    How far a state (an answer of either route) lies from its root in the search variables
+    (tests/test_inverse_floor.py, benchmarks/solve.py); NaN where the surface has no step.
+    """
+    shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
+    if res[R_SHOT_STATUS] != S.OK or not res[R_HEIGHT] > 0.0:
+        return math.nan
+    z = math.log(P) if mode == MODE_PRESSURE else math.log(omr)
+    du, dz = newton_step(surf, mode, c, z, math.log(H), P, omr, res, np.empty(N_READ),
+                         np.empty(2))
+    return max(abs(du), abs(dz))
+
+
+@njit(cache=True)
 def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, c_near, H_near,
                           stats, res):
     """Solve for (u, z), the state on the line of c (a load f, or log P) with its plate at H.
@@ -202,16 +236,9 @@ def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, 
         shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
         if res[R_SHOT_STATUS] != S.OK or not res[R_HEIGHT] > 0.0:
             return S.NOT_CONVERGED
-        if not surface_read(surf, P, omr, read):
+        du, dz = newton_step(surf, mode, c, z, h_log, P, omr, res, read, out)
+        if not (math.isfinite(du) and math.isfinite(dz)):
             return S.NOT_CONVERGED
-        g_z, k_z = line_slopes(surf, mode, c, z, out)
-        s, lh = read[O_SLOPE], read[O_LH]
-        if not (s > 0.0 and k_z > 0.0 and math.isfinite(g_z)):
-            return S.NOT_CONVERGED
-        r = res[R_RESIDUAL]
-        g2 = math.log(res[R_HEIGHT]) - h_log
-        dz = (lh * r / s - g2) / k_z
-        du = g_z * dz - r / s
         if abs(du) <= tol and abs(dz) <= tol and converged(res, rtol):
             res[R_INNER] = (pressure_variable(P, c, res[R_DELTA]) if mode == MODE_PRESSURE
                             else z)
