@@ -184,3 +184,18 @@ def test_every_answer_is_a_root_to_the_tolerance(h):
                 assert _newton_step(got, I.MODE_FORCE, math.log(p / M.pressure_scale),
                                     h / M.radius) <= 2 * ROOT_XTOL * M.rtol, (h, p)
     assert checked >= 3  # most of the loads took the surface's route
+
+
+@pytest.mark.nojit
+def test_one_state_each_way_as_plain_python_too():
+    """The surface's Newton and the nested searches on one state, each mode, also run with
+    NUMBA_DISABLE_JIT=1 (the fast subset): a few integrations, the same root."""
+    h, F = 0.010, 1.0
+    new_p = M.pressure_for(h, F, warn=False)
+    new_f = M.force_for(h, new_p.pressure, warn=False)
+    with cold_start.disabled():
+        old_p = M.pressure_for(h, F, warn=False)
+        old_f = M.force_for(h, new_p.pressure, warn=False)
+    assert new_p.integrations <= 3 and new_f.integrations <= 3
+    assert old_p.integrations > 20 and old_f.integrations > 20
+    assert _apart(new_p, old_p) <= TWO_TOL and _apart(new_f, old_f) <= TWO_TOL
