@@ -222,9 +222,9 @@ def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, 
         z_ref = target_on_surface(surf, mode, c_near, math.log(H_near), out)
         if math.isfinite(z_ref):
             u_start = u_near + (u - out[0])
-            z = z_near + (z - z_ref)
-            if line_read(surf, mode, c, z, out):
-                u = u_start
+            z_start = z_near + (z - z_ref)
+            if line_read(surf, mode, c, z_start, out):  # (else the surface's own start)
+                u, z = u_start, z_start
     read = np.empty(N_READ)
     tol = ROOT_XTOL * rtol
     lo, hi = line_bounds(surf, mode, c)
