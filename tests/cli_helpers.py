@@ -10,6 +10,14 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
+COMPILE_NOTICE = "for this processor, once"  # (membrane/compile_notice.py's words)
+
+
+def error_lines(stderr):
+    """stderr's lines but a compile notice: on an empty cache (a clean clone's first run
+    of a kernel) the command says it compiles before its own message, a line of its own."""
+    return [line for line in stderr.strip().splitlines() if COMPILE_NOTICE not in line]
+
 
 def run_cli(*args, timeout=300, env=None, cwd=ROOT, fresh=False):
     """cli.py with these arguments in a process of its own: forked from the

@@ -4,7 +4,7 @@ counts of noise, as live inputs have: the figures are exact to the noise's
 mean over the reads, a count)."""
 import pytest
 
-from cli_helpers import run_cli
+from cli_helpers import run_cli, error_lines
 from controller.link.register_map import load_profile
 from membrane_actuator.data_paths import find
 from sim_helpers import regulator_sim
@@ -93,7 +93,7 @@ def test_tare_and_height_then_span(tmp_path, scene):
 def test_bad_calibrations_exit_2(args, needle):
     out = run_cli("calibrate", "--protocol", "modbus", "--port", "socket://127.0.0.1:9", *args)
     assert out.returncode == 2 and needle in out.stderr, out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert len(error_lines(out.stderr)) == 1, out.stderr
 
 
 def test_calibrate_then_stream_over_modbus_tcp(tmp_path, scene):
@@ -186,5 +186,5 @@ def test_calibrate_refuses_noise_a_rail_and_a_dead_input(tmp_path, scene, case, 
     with regulator_sim(*sim) as (port, _):
         out = run_cli(*calibrate[:1], "--port", port, *calibrate[1:])
     assert out.returncode == 1, out.stdout + out.stderr
-    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert needle in out.stderr and len(error_lines(out.stderr)) == 1, out.stderr
     assert not (tmp_path / "out.toml").exists()

@@ -5,7 +5,7 @@ import sys
 import pandas as pd
 import pytest
 
-from cli_helpers import run_cli, run_json
+from cli_helpers import run_cli, run_json, error_lines
 from membrane import GRAVITY, Membrane
 
 KEYS = {"height_mm", "plate_height_mm", "pressure_kpa", "force_n", "stretch0",
@@ -85,7 +85,7 @@ def test_bad_input_exits_2_with_one_line(args, needle):
 def test_limit_point_message():
     proc = run_cli("solve", "--pressure-kpa", 4.2, "--force-n", 0, "--c2", 0)
     assert proc.returncode == 2 and "limit point" in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1
+    assert len(error_lines(proc.stderr)) == 1
     assert math.isfinite(float(proc.stderr.split("about ")[1].split(" Pa")[0]))
 
 

@@ -16,6 +16,8 @@ import math
 import numpy as np
 import pytest
 
+from cli_helpers import error_lines
+
 from membrane import Frictionless, Membrane, NoEquilibriumError, SlidingFriction
 from membrane.errors import InvalidInputError
 
@@ -256,7 +258,7 @@ def test_cli_contact_mistakes_are_one_line_exit_2(args, words):
     proc = run_cli("solve", "--pressure-kpa", "8", "--force-n", "1", *args)
     assert proc.returncode == 2
     assert words in proc.stderr and "Traceback" not in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert len(error_lines(proc.stderr)) == 1, proc.stderr
 
 
 @pytest.mark.parametrize("contact", [SlidingFriction(0.2, "outward"), SlidingFriction(0.2, "inward"),

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from cli_helpers import run_cli
+from cli_helpers import run_cli, error_lines
 from membrane import GRAVITY, Membrane
 from membrane.applications.design import DEFAULT_MAX_STRETCH, confirm, design, largest_stretch
 
@@ -105,7 +105,7 @@ def test_no_design_is_exit_4_with_the_nearest_miss():
 def test_cli_bad_input(args, needle):
     r = run_cli("design", *args)
     assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
+    assert len(error_lines(r.stderr)) == 1
 
 
 def test_largest_stretch_is_the_profiles_largest():

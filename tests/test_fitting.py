@@ -18,7 +18,7 @@ from membrane.errors import InvalidInputError
 from membrane.applications.fitting import check_data, fit, nominal_stress
 from membrane.materials import read_material_file
 
-from cli_helpers import run_cli
+from cli_helpers import run_cli, error_lines
 
 STRETCH = np.linspace(1.02, 3.5, 40)
 NOISE = 0.005
@@ -225,7 +225,7 @@ def test_cli_fit_json_out_and_material_file(tmp_path):
 def test_cli_fit_bad_input_is_one_line(args, words):
     r = _run("fit", *args)
     assert r.returncode == 2
-    assert words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert words in r.stderr and len(error_lines(r.stderr)) == 1, r.stderr
 
 
 def test_real_ecoflex_0030_data():

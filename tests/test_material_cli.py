@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from cli_helpers import run_cli
+from cli_helpers import run_cli, error_lines
 from controller.replay.scene import SceneError, parse_scene, scene_membrane
 from membrane import GRAVITY, Gent, Membrane, MooneyRivlin, NeoHookean, Ogden, Yeoh
 from membrane.materials import parse_material
@@ -89,7 +89,7 @@ def test_material_file_mistakes(tmp_path, text, words):
     path.write_text(text)
     r = run_cli("solve", "--pressure-kpa", "5", "--material-file", path, "--force-n", "1")
     assert r.returncode == 2
-    assert words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert words in r.stderr and len(error_lines(r.stderr)) == 1, r.stderr
 
 
 def test_material_file_round_trip(tmp_path):

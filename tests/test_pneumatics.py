@@ -10,7 +10,7 @@ import pytest
 from controller.plant.pneumatics import (P_ATM, R_AIR, RHO0, T0, MembraneVolume,
                                            PneumaticParameters, Pneumatics, RigidVolume)
 from controller.plant.step_response import step_response
-from cli_helpers import run_cli
+from cli_helpers import run_cli, error_lines
 
 V_RIGID = 10e-6  # m^3
 OPEN = 1e9  # Pa: a setpoint far above, the valve wide open
@@ -347,4 +347,4 @@ def test_step_is_right_or_refuses(tmp_path, args, lines, needle):
     path.write_text("[pneumatics]\n" + lines + "\n")
     out = run_cli("step", *args, "--pneumatics", path)
     assert out.returncode == 2, out.stdout + out.stderr
-    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert needle in out.stderr and len(error_lines(out.stderr)) == 1, out.stderr

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cli_helpers import ROOT, run_cli
+from cli_helpers import ROOT, run_cli, error_lines
 from controller.errors import InvalidSetting, ReadbackFault
 from controller.link.register_map import check_reach, parse_profile
 from controller.link.stream import ReadbackWatch
@@ -96,7 +96,7 @@ def test_the_stream_refuses_such_a_profile_before_any_port(tmp_path, heights, ch
     out = run_cli("stream", "--protocol", "modbus", "--device-profile", profile, "--port",
                   "/dev/null", "--force-n", 1, "--heights", heights)
     assert out.returncode == 2, out.stderr
-    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert needle in out.stderr and len(error_lines(out.stderr)) == 1, out.stderr
 
 
 # ---------------------------------------------------------------- readback
@@ -193,7 +193,7 @@ def test_a_second_controller_on_the_port_is_refused_and_the_first_runs_on(tmp_pa
         out, err = first.communicate(timeout=60)
     assert second.returncode == 1, second.stderr
     assert "in use by another program" in second.stderr
-    assert len(second.stderr.strip().splitlines()) == 1
+    assert len(error_lines(second.stderr)) == 1
     assert first.returncode == 0, err
     frame = pd.read_parquet(log)
     # the first stream's own setpoint throughout: nothing of the second's 1.5 N
@@ -459,7 +459,7 @@ def test_a_range_too_wide_to_search_is_refused_with_the_widest_allowed():
                   "--radius-mm-range", "0.1,10000")
     assert out.returncode == 2, out.stderr
     assert "spans 5 decades: a bounded search spans at most 4 (from 0.1 mm: up to 1000 mm)" \
-        in out.stderr and len(out.stderr.strip().splitlines()) == 1
+        in out.stderr and len(error_lines(out.stderr)) == 1
 
 
 def test_no_design_json_has_no_nan():
@@ -502,7 +502,7 @@ def test_a_huge_effect_value_is_named_itself(tmp_path, effect, key, needle):
                      f"{key} = 1e300\n")
     out = run_cli("replay", "--scene", scene, "--out", tmp_path / "out")
     assert out.returncode == 2, out.stderr
-    assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert needle in out.stderr and len(error_lines(out.stderr)) == 1, out.stderr
 
 
 @pytest.mark.parametrize("protocol, port", [("ascii", "socket://8.8.8.8:5020"),
