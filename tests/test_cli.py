@@ -85,8 +85,8 @@ def test_bad_input_exits_2_with_one_line(args, needle):
 def test_limit_point_message():
     proc = run_cli("solve", "--pressure-kpa", 4.2, "--force-n", 0, "--c2", 0)
     assert proc.returncode == 2 and "limit point" in proc.stderr
-    assert len(error_lines(proc.stderr)) == 1
-    assert math.isfinite(float(proc.stderr.split("about ")[1].split(" Pa")[0]))
+    [line] = error_lines(proc.stderr)
+    assert math.isfinite(float(line.split("about ")[1].split(" Pa")[0]))
 
 
 def test_an_escaping_exception_is_one_line_and_exit_3(monkeypatch, capsys):
