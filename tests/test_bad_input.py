@@ -4,7 +4,7 @@ means a device fault). Sizes beyond the machine or a documented limit are
 refused with their estimate before any work starts."""
 import pytest
 
-from cli_helpers import run_cli
+from cli_helpers import run_cli, error_lines
 
 H = "examples/exp2_heights.csv"
 
@@ -94,7 +94,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, other_tables, args, needle):
         argv += ["--out", str(tmp_path / "out")]
     proc = run_cli(*argv, timeout=120)
     assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
+    lines = error_lines(proc.stderr)
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr, \
         proc.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "t.parquet").exists()

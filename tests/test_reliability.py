@@ -281,7 +281,7 @@ def test_bad_input_named_in_one_line(tmp_path, args, needle):
         argv.append(a.replace("{tmp}", str(tmp_path)))
     proc = run_cli(*argv, timeout=300)
     assert proc.returncode == 2, proc.stdout + proc.stderr
-    lines = proc.stderr.strip().splitlines()
+    lines = error_lines(proc.stderr)
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr, proc.stderr
     assert "np.float64" not in proc.stderr  # a number as the user wrote it, not numpy's repr
 
