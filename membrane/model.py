@@ -770,12 +770,6 @@ class Membrane:
             self._inverse_newton(surf, inverse_surface.MODE_FORCE, math.log(P), H),
             lambda st, r: shooting.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5, False,
                                                st, r)), warm)
-        if code == status.OK and surf is not None and self._heavy_result(res):
-            # a converged Newton state past the heavy-load turning need not be the
-            # stable one: the nested searches decide there
-            code, stats, res = attempt(
-                lambda st, r: shooting.solve_force(P, H, mat, contact, rtol, scan, 0.0, 0.5,
-                                                   False, st, r))
         if code == status.NO_CONTACT:
             return self._equilibrium(res, stats, pressure=p, force=0.0, in_contact=False,
                                      branch="no contact: the plate is above the free membrane")
@@ -798,10 +792,35 @@ class Membrane:
             return None
         return surf
 
-    def _heavy_result(self, res) -> bool:
-        """Say whether a force_for answer in ``res`` carries a load near the heavy-load turning."""
-        load = math.pi * res[shooting.R_P] * res[shooting.R_RHOG] ** 2
-        return load >= HEAVY_FRACTION * self.heavy_load()
+    def _surface_newton(self, surf, mode: int, c: float, H: float, near: tuple, stats,
+                        res) -> int:
+        """Run the surface's Newton on both unknowns (inverse_surface.solve_inverse_surface).
+
+        ``near``: a nearby state's (u, z, c, H) or NaNs (:meth:`_near_state`). A force_for
+        answer carrying a load from HEAVY_FRACTION of the heavy-load turning is not taken
+        (NOT_CONVERGED): past the turning a converged state need not be the stable one, and
+        the searches after this route decide there.
+        """
+        u_n, z_n, c_n, H_n = near
+        code = inverse_surface.solve_inverse_surface(mode, c, H, self._mat, self._contact,
+                                                     self.rtol, surf, u_n, z_n, c_n, H_n, stats,
+                                                     res)
+        if code == status.OK and mode == inverse_surface.MODE_FORCE:
+            load = math.pi * res[shooting.R_P] * res[shooting.R_RHOG] ** 2
+            if load >= HEAVY_FRACTION * self.heavy_load():
+                return status.NOT_CONVERGED
+        return code
+
+    def _near_state(self, eq: Equilibrium | None, mode: int) -> tuple:
+        """Give a lifted state's (u, z, c, H) as the surface's Newton starts from it, else NaNs."""
+        if eq is None or eq.shot is None:
+            return (math.nan,) * 4
+        P, delta, rhoG, omr = eq.shot
+        if not (delta > 0.0 and omr > 0.0):
+            return (math.nan,) * 4
+        if mode == inverse_surface.MODE_PRESSURE:
+            return math.log(delta), math.log(P), math.pi * P * rhoG ** 2, eq.height / self.radius
+        return math.log(delta), math.log(omr), math.log(P), eq.height / self.radius
 
     def _inverse_newton(self, surf, mode: int, c: float, H: float,
                         guess: Equilibrium | None = None):
@@ -812,17 +831,8 @@ class Membrane:
         """
         if surf is None:
             return None
-        mat, contact, rtol = self._mat, self._contact, self.rtol
-        near = (math.nan,) * 4
-        if guess is not None and guess.shot is not None:
-            P_n, delta_n, rhoG_n, omr_n = guess.shot
-            if delta_n > 0.0 and omr_n > 0.0:
-                z_n = math.log(P_n) if mode == inverse_surface.MODE_PRESSURE else math.log(omr_n)
-                c_n = (math.pi * P_n * rhoG_n ** 2 if mode == inverse_surface.MODE_PRESSURE
-                       else math.log(P_n))
-                near = (math.log(delta_n), z_n, c_n, guess.height / self.radius)
-        return lambda st, r: inverse_surface.solve_inverse_surface(
-            mode, c, H, mat, contact, rtol, surf, *near, st, r)
+        near = self._near_state(guess, mode)
+        return lambda st, r: self._surface_newton(surf, mode, c, H, near, st, r)
 
     def bonded_force_for(self, height: float, pressure: float) -> Equilibrium:
         """force_for with a bonded disc (its law's :meth:`~membrane.contact.BondedDisc.force_for`).

@@ -74,25 +74,21 @@ class ForceTrack:
         if not (self._fast and eq.in_contact and eq.shot is not None):
             return
         surf = self.membrane._inverse_surface(0.0, warm=True)
-        if surf is None:
-            return
-        P, delta, _, omr = eq.shot
-        if delta > 0.0 and omr > 0.0:
-            self._surf = surf
-            self._near = (math.log(delta), math.log(omr), math.log(P),
-                          eq.height / self.membrane.radius)
+        near = self.membrane._near_state(eq, inverse_surface.MODE_FORCE)
+        if surf is not None and math.isfinite(near[0]):
+            self._surf, self._near = surf, near
 
     def _step(self, height: float, pressure: float) -> float | None:
         """Give the kernel's answer from the last state, or None (force_for takes the tick)."""
         m = self.membrane
         P = pressure / m.pressure_scale
         H = height / m.radius
-        u, z, c_near, H_near = self._near  # type: ignore[misc]
         stats, res = self._stats, self._res
-        code = inverse_surface.solve_inverse_surface(
-            inverse_surface.MODE_FORCE, math.log(P), H, m._mat, m._contact, m.rtol, self._surf,
-            u, z, c_near, H_near, stats, res)
-        if code != status.OK or m._heavy_result(res):
+        near = self._near
+        assert near is not None  # (force() steps only from a kept state)
+        code = m._surface_newton(self._surf, inverse_surface.MODE_FORCE, math.log(P), H, near,
+                                 stats, res)
+        if code != status.OK:
             return None
         rhoG = res[R_RHOG]
         self.fast_ticks += 1

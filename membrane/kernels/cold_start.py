@@ -140,6 +140,28 @@ def _weights_a(surf, a, i, w):
 
 
 @njit(cache=True)
+def locate(surf, P, omr, wa, wb):
+    """Give the stencil of the point (P, 1 - rhoG = omr): (i, j, log P, y), weights in wa, wb.
+
+    i, j the stencil's cell (the cubics' second nodes), y = omr (nb - 1) the point's b in
+    index units; i = -1 if the point is off the surface.
+    """
+    if not (P > 0.0 and omr > 0.0 and omr <= 1.0):
+        return -1, -1, 0.0, 0.0
+    na, nb = int(surf[SF_NA]), int(surf[SF_NB])
+    a = math.log(P)
+    x = _cell_a(surf, a)
+    y = omr * (nb - 1)
+    if not (0.0 <= x <= na - 1.0):
+        return -1, -1, a, y
+    i = min(max(int(math.floor(x)), 1), na - 3)
+    j = min(max(int(math.floor(y)), 1), nb - 3)
+    _weights_a(surf, a, i, wa)
+    _lagrange_at(y, j - 1.0, float(j), j + 1.0, j + 2.0, wb)  # (b's nodes, in index units)
+    return i, j, a, y
+
+
+@njit(cache=True)
 def surface_read(surf, P, omr, out):
     """Fill out (N_READ, the O_ fields) at (P, 1 - rhoG = omr).
 
@@ -154,20 +176,12 @@ def surface_read(surf, P, omr, out):
     read's error anywhere in the cell; a noisy node shows as a change too.
     NaN estimates are made infinite (the read is then only a start).
     """
-    if not (P > 0.0 and omr > 0.0 and omr <= 1.0):
-        return False
-    na, nb = int(surf[SF_NA]), int(surf[SF_NB])
-    a = math.log(P)
-    x = _cell_a(surf, a)
-    y = omr * (nb - 1)
-    if not (0.0 <= x <= na - 1.0):
-        return False
-    i = min(max(int(math.floor(x)), 1), na - 3)
-    j = min(max(int(math.floor(y)), 1), nb - 3)
     wa = np.empty(4)
     wb = np.empty(4)
-    _weights_a(surf, a, i, wa)
-    _lagrange_at(y, j - 1.0, float(j), j + 1.0, j + 2.0, wb)  # (b's nodes, in index units)
+    i, j, a, y = locate(surf, P, omr, wa, wb)
+    if i < 0:
+        return False
+    na, nb = int(surf[SF_NA]), int(surf[SF_NB])
     g = _stencil(surf, L_G, i, j, wa, wb)
     s = _stencil(surf, L_S, i, j, wa, wb)
     c = _stencil(surf, L_C, i, j, wa, wb)

@@ -32,9 +32,8 @@ import numpy as np
 from numba import njit
 
 from . import status as S
-from .cold_start import (L_G, L_HR, N_READ, NEWTON_STEP_MAX, O_LH, O_SLOPE, SF_A0, SF_NA,
-                         SF_NB, B_FLOOR, _cell_a, _lagrange_at, _stencil, _weights_a, node_a,
-                         surface_read)
+from .cold_start import (B_FLOOR, L_G, L_HR, L_LH, L_S, NEWTON_STEP_MAX, SF_A0, SF_NA,
+                         _stencil, locate, node_a)
 from .equations import PROBLEM_MEMBRANE
 from .layout import R_DELTA, R_HEIGHT, R_INNER, R_RESIDUAL, R_SHOT_STATUS, ST_ITERATIONS
 from .load_control import pressure_variable
@@ -52,24 +51,30 @@ LIFT_MARGIN = 1e-9  # the lowest log P read above the lift-off pressure f / pi
 @njit(cache=True)
 def root_read(surf, P, omr, out):
     """Read (u*, log h0*) at (P, 1 - rhoG = omr) into out[0:2]; False off the surface."""
-    if not (P > 0.0 and 0.0 < omr <= 1.0):
-        return False
-    na, nb = int(surf[SF_NA]), int(surf[SF_NB])
-    a = math.log(P)
-    x = _cell_a(surf, a)
-    if not (0.0 <= x <= na - 1.0):
-        return False
-    y = omr * (nb - 1)
-    i = min(max(int(math.floor(x)), 1), na - 3)
-    j = min(max(int(math.floor(y)), 1), nb - 3)
     wa = np.empty(4)
     wb = np.empty(4)
-    _weights_a(surf, a, i, wa)
-    _lagrange_at(y, j - 1.0, float(j), j + 1.0, j + 2.0, wb)
+    i, j, _, _ = locate(surf, P, omr, wa, wb)
+    if i < 0:
+        return False
     lb = math.log(omr)
     out[0] = _stencil(surf, L_G, i, j, wa, wb) + lb
     out[1] = _stencil(surf, L_HR, i, j, wa, wb) + lb
     return math.isfinite(out[0]) and math.isfinite(out[1])
+
+
+@njit(cache=True)
+def slope_read(surf, P, omr):
+    """Give (dR/du, d log h0/du) at fixed (P, 1 - rhoG = omr) from the surface; NaN off it.
+
+    The two of surface_read's fields the Newton step uses, without its error estimates.
+    """
+    wa = np.empty(4)
+    wb = np.empty(4)
+    i, j, _, _ = locate(surf, P, omr, wa, wb)
+    if i < 0:
+        return math.nan, math.nan
+    return (math.exp(_stencil(surf, L_S, i, j, wa, wb) + math.log(omr)),
+            _stencil(surf, L_LH, i, j, wa, wb))
 
 
 @njit(cache=True)
@@ -168,17 +173,15 @@ def line_slopes(surf, mode, c, z, out):
 
 
 @njit(cache=True)
-def newton_step(surf, mode, c, z, h_log, P, omr, res, read, out):
+def newton_step(surf, mode, c, z, h_log, P, omr, res, out):
     """Give the Newton step (du, dz) from the shot in res at z; NaN where the surface has none.
 
     The closed form of the module's docstring, with the residual R and the log-height
-    residual of the shot; read and out are work arrays (N_READ and 2).
+    residual of the shot; out is a work array of 2.
     """
-    if not surface_read(surf, P, omr, read):
-        return math.nan, math.nan
+    s, lh = slope_read(surf, P, omr)
     g_z, k_z = line_slopes(surf, mode, c, z, out)
-    s, lh = read[O_SLOPE], read[O_LH]
-    if not (s > 0.0 and k_z > 0.0 and math.isfinite(g_z)):
+    if not (s > 0.0 and k_z > 0.0 and math.isfinite(g_z) and math.isfinite(lh)):
         return math.nan, math.nan
     r = res[R_RESIDUAL]
     dz = (lh * r / s - (math.log(res[R_HEIGHT]) - h_log)) / k_z
@@ -196,8 +199,7 @@ def step_from_state(surf, mode, c, H, P, delta, rhoG, omr, mat, contact, rtol, s
     if res[R_SHOT_STATUS] != S.OK or not res[R_HEIGHT] > 0.0:
         return math.nan
     z = math.log(P) if mode == MODE_PRESSURE else math.log(omr)
-    du, dz = newton_step(surf, mode, c, z, math.log(H), P, omr, res, np.empty(N_READ),
-                         np.empty(2))
+    du, dz = newton_step(surf, mode, c, z, math.log(H), P, omr, res, np.empty(2))
     return max(abs(du), abs(dz))
 
 
@@ -225,7 +227,6 @@ def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, 
             z_start = z_near + (z - z_ref)
             if line_read(surf, mode, c, z_start, out):  # (else the surface's own start)
                 u, z = u_start, z_start
-    read = np.empty(N_READ)
     tol = ROOT_XTOL * rtol
     lo, hi = line_bounds(surf, mode, c)
     for _ in range(NEWTON_MAX):
@@ -236,7 +237,7 @@ def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, 
         shoot(P, math.exp(u), rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
         if res[R_SHOT_STATUS] != S.OK or not res[R_HEIGHT] > 0.0:
             return S.NOT_CONVERGED
-        du, dz = newton_step(surf, mode, c, z, h_log, P, omr, res, read, out)
+        du, dz = newton_step(surf, mode, c, z, h_log, P, omr, res, out)
         if not (math.isfinite(du) and math.isfinite(dz)):
             return S.NOT_CONVERGED
         if abs(du) <= tol and abs(dz) <= tol and converged(res, rtol):
