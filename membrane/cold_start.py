@@ -31,7 +31,7 @@ from ._results import buffers
 # break and 0.04 apart above it, where l0 grows fast with P (the default
 # membrane's 3.2 to 15 kPa): nearly the shots of 0.04 throughout for two
 # thirds of its nodes (docs/accuracy-and-speed.md, "Close to the floor")
-LOG_P_RANGE = (-6.0, 3.0)
+LOG_P_RANGE = (-12.5, 3.0)
 LOG_P_BREAK = 0.4
 LOG_P_STEPS = (0.1, 0.04)
 B_NODES = 51  # nodes in b = 1 - rhoG over [0, 1]

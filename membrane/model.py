@@ -792,6 +792,18 @@ class Membrane:
             return None
         return surf
 
+    def _inverse_surface_below(self):
+        """Return (surface, load) for many inverse solves at once (a table's columns).
+
+        The surface the inverse modes start from (None where they may not:
+        :meth:`_inverse_surface`) and the load, over the force scale, from which
+        it is not used (HEAVY_FRACTION of the heavy-load turning).
+        """
+        surf = self._inverse_surface(0.0, warm=True)
+        if surf is None:
+            return None, 0.0
+        return surf, HEAVY_FRACTION * self.heavy_load()
+
     def _surface_newton(self, surf, mode: int, c: float, H: float, near: tuple, stats,
                         res) -> int:
         """Run the surface's Newton on both unknowns (inverse_surface.solve_inverse_surface).

@@ -236,8 +236,9 @@ def table_spec(membrane, kind: str = "inverse", nondim: bool = False, f_grading=
                            "unit": "N", "grading": f_grading},
                  "inner": {"name": inner[0], "min": 0.0, "max": float(inner[1]),
                            "count": int(inner[2]), "unit": inner[3]}},
-        "solver": {"rtol": membrane.rtol, "method": "Dormand-Prince 5(4) shooting, "
-                   "continuation along each column of fixed force"},
+        "solver": {"rtol": membrane.rtol, "method": "Dormand-Prince 5(4) shooting along "
+                   "each column of fixed force: Newton on both unknowns from the cold-start "
+                   "surface where it serves, else continuation"},
     }
 
 
@@ -326,16 +327,11 @@ def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None
         store = Checkpoint.prepare(checkpoint, dict(spec, chunk_columns=int(chunk_columns)),
                                    resume, protect=protect)
     _set_workers(workers)
-    with compiling("a table's columns", membrane._laws):
-        forces, inner = _grid_axes(spec, membrane)
+    forces, inner = _grid_axes(spec, membrane)
+    with compiling(_compile_label(kind, forces, membrane), membrane._laws):
         n_f, n_i = forces.size, inner.size
-        mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
         t0 = time.perf_counter()
-        seed_u, seed_v = np.zeros(n_f), np.zeros(n_f)  # inverse tables' column seeds
-        seed_jac, seed_code = np.zeros((n_f, 2, 2)), np.zeros(n_f, np.int64)
-        if kind == "inverse":
-            first = inner[1] if n_i > 1 else inner[0]
-            T.inverse_seeds(forces, first, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_code)
+        seeds = _continuation_seeds(kind, forces, inner, membrane)
         out = np.empty((n_f, n_i, T.N_OUT))
         status = np.empty((n_f, n_i), np.int64)
         chunks = [(a, min(a + chunk_columns, n_f)) for a in range(0, n_f, chunk_columns)]
@@ -353,8 +349,8 @@ def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None
                 out[a:b], status[a:b] = done
                 reused += 1
             else:
-                _solve_chunk(kind, forces[a:b], inner, seed_u[a:b], seed_v[a:b], seed_jac[a:b],
-                             seed_code[a:b], membrane, out[a:b], status[a:b])
+                _solve_chunk(kind, forces[a:b], inner, membrane, [x[a:b] for x in seeds],
+                             out[a:b], status[a:b])
                 if store is not None:
                     store.save(k, out[a:b], status[a:b])
             bar.update((b - a) * n_i)
@@ -381,19 +377,80 @@ def node_status_index(codes, kind: str, sticks: bool = False):
     return index
 
 
-def _solve_chunk(kind, forces, inner, seed_u, seed_v, seed_jac, seed_code, membrane, out,
-                 status):
-    mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
+def _compile_label(kind, forces, membrane) -> str:
+    """Say which columns' kernels a table compiles (compile_notice.ESTIMATE_S has each's time)."""
+    surf, heavy = membrane._inverse_surface_below()
+    if kind == "inverse" and surf is not None and forces.max() < heavy:
+        return "a table's columns"
+    return "a table's columns by continuation"
+
+
+def _continuation_seeds(kind, forces, inner, membrane):
+    """Give an inverse table's column seeds (u, v, Jacobian, code) for continuation.
+
+    Made in force order over the columns the cold-start surface does not serve
+    (all of them where it does not apply: :meth:`Membrane._inverse_surface_below`),
+    each from its neighbour, before any chunk is solved, so a table's nodes do not
+    depend on its chunks or the thread count. The others' are marked NOT_CONVERGED.
+    """
+    n_f, n_i = forces.size, inner.size
+    seeds = [np.zeros(n_f), np.zeros(n_f), np.zeros((n_f, 2, 2)),
+             np.full(n_f, S.NOT_CONVERGED, np.int64)]
+    if kind != "inverse":
+        return seeds
+    surf, heavy = membrane._inverse_surface_below()
+    rest = np.flatnonzero(forces >= heavy) if surf is not None else np.arange(n_f)
+    if rest.size:
+        part = [x[rest] for x in seeds]
+        T.inverse_seeds(forces[rest], inner[1] if n_i > 1 else inner[0], membrane.kernels.mat,
+                        membrane.kernels.contact, membrane.rtol, *part)
+        for x, y in zip(seeds, part):
+            x[rest] = y
+    return seeds
+
+
+def _solve_chunk(kind, forces, inner, membrane, seeds, out, status):
     try:
         if kind == "inverse":
-            T.inverse_columns(forces, inner, seed_u, seed_v, seed_jac, seed_code, mat, contact,
-                              rtol, out, status)
+            _inverse_chunk(forces, inner, membrane, seeds, out, status)
         else:
+            mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
             T.forward_columns(forces, inner, mat, contact, membrane.kernels.guess, rtol, out, status)
     except ArithmeticError as exc:  # a degenerate shot inside a compiled column
         raise SolverError(f"table columns at forces {forces[0] * membrane.force_scale:.6g} to "
                           f"{forces[-1] * membrane.force_scale:.6g} N: the shooting failed "
                           f"({type(exc).__name__})") from None
+
+
+def _inverse_chunk(forces, inner, membrane, seeds, out, status):
+    """Fill an inverse table's columns, from the cold-start surface where it serves.
+
+    Else by continuation from the column's seed (_continuation_seeds).
+    A column the surface's route leaves at any node is solved again by continuation from a
+    seed of its own, so that it too depends on nothing but its force.
+    """
+    mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
+    surf, heavy = membrane._inverse_surface_below()
+    light = np.flatnonzero(forces < heavy) if surf is not None else np.empty(0, np.int64)
+    again = np.ones(forces.size, bool)
+    if light.size:
+        part_out = np.empty((light.size,) + out.shape[1:])
+        part_status = np.empty((light.size,) + status.shape[1:], np.int64)
+        T.surface_columns(forces[light], inner, surf, mat, contact, rtol, part_out, part_status)
+        out[light], status[light] = part_out, part_status
+        again[light] = (part_status == S.NOT_CONVERGED).any(axis=1)
+    rest = np.flatnonzero(again)
+    if not rest.size:
+        return
+    part = [x[rest] for x in seeds]
+    first = inner[1] if inner.size > 1 else inner[0]
+    for k in np.flatnonzero(forces[rest] < heavy) if surf is not None else ():
+        one = [x[k:k + 1] for x in part]  # (views: inverse_seeds fills them in place)
+        T.inverse_seeds(forces[rest][k:k + 1], first, mat, contact, rtol, *one)
+    part_out = np.empty((rest.size,) + out.shape[1:])
+    part_status = np.empty((rest.size,) + status.shape[1:], np.int64)
+    T.inverse_columns(forces[rest], inner, *part, mat, contact, rtol, part_out, part_status)
+    out[rest], status[rest] = part_out, part_status
 
 
 def _frame(out, status, forces, inner, kind, nondim, membrane):

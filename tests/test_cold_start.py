@@ -195,15 +195,16 @@ def test_a_wrong_surface_costs_shots_never_the_answer(bracketed, how):
 
 
 def test_off_the_surface_the_bracketed_search_answers():
-    """A small thick sheet at 20 Pa: P = 1.2e-3, below the surface's 2.5e-3."""
+    """A small thick sheet at 0.03 Pa: P = 1.9e-6, below the surface's 3.7e-6."""
     small = Membrane(radius=0.005, thickness=0.005)
-    P = 20.0 / small.pressure_scale
+    P = 0.03 / small.pressure_scale
+    assert P < math.exp(cold_start.LOG_P_RANGE[0])
     out = np.empty(C.N_READ)
     surf = cold_start.surface_for(small.kernels.key, None, count=False)
     assert not C.surface_read(surf, P, 0.5, out)
-    new = small.solve(20.0, 1e-3)
+    new = small.solve(0.03, 1e-7)
     with cold_start.disabled():
-        old = small.solve(20.0, 1e-3)
+        old = small.solve(0.03, 1e-7)
     assert new.stretch0 == old.stretch0 and new.integrations == old.integrations
 
 

@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import inverse_surface as IS
 from . import shooting as K
 from . import status as S
 from .contact import flat_contact
@@ -280,6 +281,45 @@ def inverse_columns(forces, heights, seed_u, seed_v, seed_jac, seed_code, mat, c
     for j in prange(forces.shape[0]):
         inverse_column(forces[j], heights, seed_u[j], seed_v[j], seed_jac[j], seed_code[j],
                        mat, contact, rtol, out[j], status[j])
+
+
+@njit(cache=True)
+def surface_column(f, heights, surf, mat, contact, rtol, out, status):
+    """Pressure at every height of one column (load f) by the cold-start surface's Newton.
+
+    Each node starts from the surface moved by the last node's offset from it
+    (inverse_surface.solve_inverse_surface), and is held to the same height and
+    residual tolerances as the continuation's nodes. A node the surface's route
+    leaves is NOT_CONVERGED: the caller solves that column again by continuation.
+    """
+    stats = np.zeros(K.N_SOLVE_STATS)
+    res = np.zeros(K.N_RESULT)
+    u_n = z_n = H_n = math.nan
+    for i in range(heights.shape[0]):
+        h = heights[i]
+        if h <= 0.0:
+            _flat(out, i, f, f / math.pi, contact)  # p_min: the pressure that just holds the load
+            status[i] = S.NOT_LIFTED
+            continue
+        shots0 = stats[K.ST_INTEGRATIONS]
+        code = IS.solve_inverse_surface(IS.MODE_PRESSURE, f, h, mat, contact, rtol, surf, u_n,
+                                        z_n, f, H_n, stats, res)
+        if code != S.OK or not (abs(res[K.R_HEIGHT] - h) <= HEIGHT_TOL and abs(
+                res[K.R_RESIDUAL]) <= RESIDUAL_TOL * rtol * K.residual_scale(res)):
+            _fail(out, i)
+            status[i] = S.NOT_CONVERGED
+            u_n = z_n = H_n = math.nan
+            continue
+        _record(out, i, res, stats[K.ST_INTEGRATIONS] - shots0)
+        status[i] = S.OK
+        u_n, z_n, H_n = math.log(res[K.R_DELTA]), math.log(res[K.R_P]), h
+
+
+@njit(cache=True, parallel=True)
+def surface_columns(forces, heights, surf, mat, contact, rtol, out, status):
+    """out[j, i] and status[j, i] for force j and height i, by surface_column."""
+    for j in prange(forces.shape[0]):
+        surface_column(forces[j], heights, surf, mat, contact, rtol, out[j], status[j])
 
 
 @njit(cache=True)
