@@ -246,3 +246,50 @@ def test_tiny_table_also_as_plain_python():
     for row in frame[frame.status == "ok"].itertuples():
         assert abs(m.solve(row.pressure_pa, row.force_n).height - row.height_m) / m.radius \
             <= NODE_TOL
+
+
+def test_surface_columns_give_the_inverse_solves_answers_in_fewer_shots():
+    """An inverse table's columns by the cold-start surface's Newton (issue 40).
+
+    Each node is pressure_for's cold answer: both stop within the root
+    tolerance (ROOT_XTOL rtol in log p) of the same discrete root, so they agree
+    to twice it. Down to 0.1 mm on the free column, where the surface had to
+    reach log P = -12.5. Continuation (the route where the surface does not
+    serve) takes more shots per node for the same table.
+    """
+    from membrane.kernels.shot import ROOT_XTOL
+    m = Membrane()
+    grid = dict(h_max=0.002, h_count=21, f_max=0.05, f_count=5)
+    frame = tb.generate(m, **grid)[0]
+    ok = frame[frame.status == "ok"]
+    assert len(ok) == 20 * 5 and ok.height_m.min() == pytest.approx(1e-4)
+    for row in ok.itertuples():
+        direct = m.pressure_for(row.height_m, row.force_n)
+        assert abs(math.log(direct.pressure / row.pressure_pa)) <= 2 * ROOT_XTOL * m.rtol
+    assert ok.iterations.median() <= 3 and ok.iterations.max() <= 6
+    by_continuation = Membrane()
+    by_continuation._inverse_surface_below = lambda: (None, 0.0)
+    other = tb.generate(by_continuation, **grid)[0]
+    assert (other.status == frame.status).all()
+    assert ok.iterations.mean() < other[other.status == "ok"].iterations.mean()
+
+
+def test_heavy_columns_go_by_continuation_beside_the_surfaces():
+    """A load from 0.9 of the heavy-load turning is not the surface's (its state need not be
+    the stable one): that column is solved by continuation, the others from the surface,
+    every node exact, and the result the same whatever the chunks and threads."""
+    m = Membrane()
+    heavy = 0.9 * m.heavy_load() * m.force_scale
+    grid = dict(h_max=0.02, h_count=5, f_max=heavy * 1.02, f_count=3)
+    a = tb.generate(m, workers=1, chunk_columns=1, **grid)[0]
+    b = tb.generate(m, workers=2, chunk_columns=3, **grid)[0]
+    assert tb.content_hash(a) == tb.content_hash(b)
+    ok = a[a.status == "ok"]
+    assert ok.force_n.max() > heavy and ok.force_n.min() < heavy
+    # the heavy column meets the nested searches (tens of shots at a node), the others only
+    # the surface's Newton (at most its 6)
+    most = ok.groupby("force_n").iterations.max()
+    assert (most[most.index > heavy] > 6).all() and (most[most.index < heavy] <= 6).all()
+    for row in ok.itertuples():
+        assert abs(m.solve(row.pressure_pa, row.force_n).height - row.height_m) / m.radius \
+            <= NODE_TOL
