@@ -23,9 +23,11 @@ LOG = logging.getLogger("membrane.compile")
 # (benchmarks/startup.py, 2026-12-17 and 2026-12-21: its "compiling" column; measured, and
 # slower on a loaded or smaller machine: the notice says "about"). The inverse and force
 # solves share one kernel since issue 40 (Newton from the surface): whichever comes first
-# compiles it, 2.8 s on a loaded machine; the nested searches compile only where needed
+# compiles it, 2.8 s on a loaded machine; the nested searches compile only where needed.
+# A table's columns from the surface (2026-12-21): 3 s after an inverse solve, 7.7 s when
+# they compile that kernel too; by continuation (no surface, heavy loads) about 10 s
 ESTIMATE_S = {"the solver": 15.0, "the inverse solve": 3.0, "the force solve": 3.0,
-              "a table's columns": 3.0,
+              "a table's columns": 5.0,
               "a table's columns by continuation": 10.0, "the controller's interpolant": 2.0}
 
 # what a kernel compiled outside any labelled block serves, by its module
