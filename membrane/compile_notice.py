@@ -25,10 +25,11 @@ LOG = logging.getLogger("membrane.compile")
 # solves share one kernel since issue 40 (Newton from the surface): whichever comes first
 # compiles it, 2.8 s on a loaded machine; the nested searches compile only where needed.
 # A table's columns from the surface (2026-12-21): 3 s after an inverse solve, 7.7 s when
-# they compile that kernel too; by continuation (no surface, heavy loads) about 10 s
+# they compile that kernel too; by continuation (no surface, heavy loads) about 10 s; a
+# forward table's, after a solve, 3.3 s
 ESTIMATE_S = {"the solver": 15.0, "the inverse solve": 3.0, "the force solve": 3.0,
-              "a table's columns": 5.0,
-              "a table's columns by continuation": 10.0, "the controller's interpolant": 2.0}
+              "a table's columns": 5.0, "a table's columns by continuation": 10.0,
+              "a forward table's columns": 3.0, "the controller's interpolant": 2.0}
 
 # what a kernel compiled outside any labelled block serves, by its module
 BY_MODULE = {"interpolant": "the controller's interpolant"}

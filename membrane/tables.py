@@ -379,8 +379,10 @@ def node_status_index(codes, kind: str, sticks: bool = False):
 
 def _compile_label(kind, forces, membrane) -> str:
     """Say which columns' kernels a table compiles (compile_notice.ESTIMATE_S has each's time)."""
+    if kind == "forward":
+        return "a forward table's columns"
     surf, heavy = membrane._inverse_surface_below()
-    if kind == "inverse" and surf is not None and forces.max() < heavy:
+    if surf is not None and forces.max() < heavy:
         return "a table's columns"
     return "a table's columns by continuation"
 
