@@ -27,10 +27,13 @@ import numpy as np
 from .kernels import cold_start as C
 from ._results import buffers
 
-# log P covered (P = p r0 / (2 h C1): 2.5e-3 to 20), 0.1 apart up to the
+# log P covered (P = p r0 / (2 h C1): 3.7e-6 to 20), 0.1 apart up to the
 # break and 0.04 apart above it, where l0 grows fast with P (the default
 # membrane's 3.2 to 15 kPa): nearly the shots of 0.04 throughout for two
-# thirds of its nodes (docs/accuracy-and-speed.md, "Close to the floor")
+# thirds of its nodes (docs/accuracy-and-speed.md, "Close to the floor").
+# Down to -12.5 (-6 before issue 40's tables): a table's free column at 0.1 mm
+# (the default grid's first height) needs P = 7e-6; the shipped file grew from
+# 425 to 638 kB
 LOG_P_RANGE = (-12.5, 3.0)
 LOG_P_BREAK = 0.4
 LOG_P_STEPS = (0.1, 0.04)

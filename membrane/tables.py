@@ -5,9 +5,9 @@ Two kinds, both on a rectangular grid with force as the outer axis:
 - ``inverse``: (h0, F) -> p0, the table the controller inverts;
 - ``forward``: (p0, F) -> h0, the surface of the paper's Fig. 6b.
 
-Every node is solved directly to the solver tolerance (continuation along each
-column of fixed force only supplies the starting point, see
-:mod:`membrane.kernels.tables`). Generation runs in chunks of columns with a
+Every node is solved directly to the solver tolerance (the cold-start surface,
+or continuation along each column of fixed force, only supplies the starting
+point, see :mod:`membrane.kernels.tables`). Generation runs in chunks of columns with a
 checkpoint folder, so a killed run resumes without losing a finished chunk and
 produces a table identical to an uninterrupted run. Files are written
 atomically and carry their own description and a content hash, which
@@ -427,8 +427,7 @@ def _solve_chunk(kind, forces, inner, membrane, seeds, out, status):
 def _inverse_chunk(forces, inner, membrane, seeds, out, status):
     """Fill an inverse table's columns, from the cold-start surface where it serves.
 
-    Else by continuation from the column's seed (_continuation_seeds).
-    A column the surface's route leaves at any node is solved again by continuation from a
+    Else by continuation from the column's seed (_continuation_seeds). A column the surface's route leaves at any node is solved again by continuation from a
     seed of its own, so that it too depends on nothing but its force.
     """
     mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol

@@ -1,7 +1,10 @@
 """Compiled table generation: whole columns of nodes at fixed force.
 
-Every node is solved to the solver tolerance (never interpolated), but along a
-column of fixed force the neighbours make it cheap: a quadratic predictor in
+Every node is solved to the solver tolerance (never interpolated). Where the
+cold-start surface serves, :func:`surface_columns` solves each node by the
+inverse solves' Newton on both unknowns from it (the last node's offset from
+the surface moving the start). Elsewhere, along a column of fixed force the
+neighbours make it cheap: a cubic predictor in
 log(height) (or log(pressure excess)) from the last three nodes, then Newton
 iterations with a Broyden-updated Jacobian carried along the column, one RK45
 shot per iteration. A node that does not settle in a few shots falls back to
