@@ -188,6 +188,29 @@ class ForceController:
                               np.ascontiguousarray(self._axis(fs)), out)
         return out.reshape(shape)
 
+    def force_at(self, height: float, pressure: float) -> float:
+        """N, the force the table puts at ``height`` (m, inside it) and ``pressure`` (Pa).
+
+        The inverse of :meth:`pressure` in F, by a compiled bisection: the table's end forces
+        where the pressure lies beyond them (what a rig's model check asks of every reading).
+        """
+        if self.height != "mid-surface":
+            raise TableMismatch("force_at: on mid-surface heights (height='mid-surface')")
+        return kernel.force_at(self._coeff, self._first, self._grid, float(height),
+                               float(pressure), *self.f_range, self._f_max,
+                               self.grading == "quadratic")
+
+    def height_at(self, pressure: float, force: float) -> float:
+        """m, the height at which the table puts ``force`` (N, inside it) at ``pressure`` (Pa).
+
+        The inverse of :meth:`pressure` in h, by a compiled bisection (the table's end heights
+        where the pressure lies beyond them).
+        """
+        if self.height != "mid-surface":
+            raise TableMismatch("height_at: on mid-surface heights (height='mid-surface')")
+        return kernel.height_at(self._coeff, self._first, self._grid, self._axis(float(force)),
+                                float(pressure), *self.h_range)
+
     def _pressure_at_plate(self, height, force):
         hs, fs = np.broadcast_arrays(np.asarray(height, dtype=float),
                                      np.asarray(force, dtype=float))

@@ -76,6 +76,87 @@ def evaluate_many(coeff, first, grid, hs, fs, out):
         out[k] = _value(coeff, first, grid, hs[k], fs[k])
 
 
+@njit(cache=True, inline="always")
+def _axis_of(f, f_max, graded):
+    return math.sqrt(f / f_max) if graded else f
+
+
+@njit(cache=True)
+def force_at(coeff, first, grid, h, p, f_lo, f_hi, f_max, graded):
+    """Give the force (N) at which p0(h, F) = p, by bisection in F (p0 rises with F).
+
+    The table's end forces where p lies beyond them: model_check.ModelCheck's force_at,
+    compiled (the same 48 halvings, the same stop).
+    """
+    if p <= _value(coeff, first, grid, h, _axis_of(f_lo, f_max, graded)):
+        return f_lo
+    if p >= _value(coeff, first, grid, h, _axis_of(f_hi, f_max, graded)):
+        return f_hi
+    lo, hi = f_lo, f_hi
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        if _value(coeff, first, grid, h, _axis_of(mid, f_max, graded)) - p < 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-10 * max(abs(hi), 1e-12):
+            break
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def height_at(coeff, first, grid, x, p, h_lo, h_hi):
+    """Give the height (m) at which p0(h, F) = p at force coordinate x (p0 rises with h)."""
+    if p <= _value(coeff, first, grid, h_lo, x):
+        return h_lo
+    if p >= _value(coeff, first, grid, h_hi, x):
+        return h_hi
+    lo, hi = h_lo, h_hi
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        if _value(coeff, first, grid, mid, x) - p < 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-10 * max(abs(hi), 1e-12):
+            break
+    return 0.5 * (lo + hi)
+
+
+# evaluate_channels' answer per channel
+CH_OK, CH_HEIGHT_OUT, CH_FORCE_OUT, CH_NAN, CH_CLAMPED = 0, 1, 2, 3, 4
+
+
+@njit(cache=True)
+def evaluate_channels(coeffs, firsts, grids, bounds, hs, fs, clamp, out, status):
+    """Every channel's p0 at its own (height, force), each from its own table.
+
+    coeffs[k], firsts[k], grids[k]: channel k's interpolant (padded to the largest grid);
+    bounds[k] = (h_lo, h_hi, f_lo, f_hi, F_max, graded). A query outside its table is
+    clamped (status CH_CLAMPED) with ``clamp``, else left NaN with CH_HEIGHT_OUT or
+    CH_FORCE_OUT; a NaN query CH_NAN. status[k] CH_OK otherwise.
+    """
+    for k in range(hs.shape[0]):
+        h, f = hs[k], fs[k]
+        b = bounds[k]
+        status[k] = CH_OK
+        if math.isnan(h) or math.isnan(f):
+            status[k] = CH_NAN
+            out[k] = math.nan
+            continue
+        inside = b[0] <= h <= b[1] and b[2] <= f <= b[3]
+        if not inside:
+            if not clamp:
+                status[k] = CH_HEIGHT_OUT if not b[0] <= h <= b[1] else CH_FORCE_OUT
+                out[k] = math.nan
+                continue
+            status[k] = CH_CLAMPED
+            h = min(max(h, b[0]), b[1])
+            f = min(max(f, b[2]), b[3])
+        x = math.sqrt(f / b[4]) if b[5] == 1.0 else f
+        out[k] = _value(coeffs[k], firsts[k], grids[k], h, x)
+
+
 # Hermite basis: [f(0), f(1), f'(0), f'(1)] -> power coefficients
 _A = np.array([[1.0, 0.0, 0.0, 0.0],
                [0.0, 0.0, 1.0, 0.0],

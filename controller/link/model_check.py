@@ -92,6 +92,10 @@ class ModelCheck:
         self.f_count, self.h_count = abs(float(force_scale_n)), abs(float(height_scale_m))
         self.f_lo, self.f_hi = controller.f_range
         self.h_lo, self.h_hi = controller.query_range
+        # the interpolant's own compiled inverses where it has them (a ForceController over
+        # mid-surface heights): the same bisection, some 100x faster than in Python
+        self._compiled = getattr(controller, "height", None) == "mid-surface" and \
+            hasattr(controller, "force_at")
         self._last_pressure = 0.0
         self.outside: deque = deque(maxlen=self.window)  # ticks outside the band, in a row
         self.history: deque = deque(maxlen=2 * self.window)  # (force, height, model force, model height)
@@ -103,6 +107,8 @@ class ModelCheck:
         Within the table's forces (the table's ends where ``p`` lies beyond them).
         """
         h = min(max(h, self.h_lo), self.h_hi)
+        if self._compiled:
+            return self.controller.force_at(h, p)
         pressure = self.controller.pressure
         if p <= pressure(h, self.f_lo):
             return self.f_lo
@@ -117,6 +123,8 @@ class ModelCheck:
         (within the table's heights).
         """
         f = min(max(f, self.f_lo), self.f_hi)
+        if self._compiled:
+            return self.controller.height_at(p, f)
         pressure = self.controller.pressure
         if p <= pressure(self.h_lo, f):
             return self.h_lo
