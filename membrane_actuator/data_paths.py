@@ -32,6 +32,8 @@ DESCRIPTIONS = {
                              "a --material-file",
     "exp2_heights.csv": "Experiment 2's plate trajectory, 5 -> 15 -> 5 mm (t_s, height_mm), "
                         "for stream --heights",
+    "gripper3_grasp.csv": "a three-finger grasp: each finger's target force and plate height "
+                          "over 8 s, for stream --array's --schedule",
 }
 
 

@@ -70,11 +70,14 @@ class SensorWatch:
         self.values: dict = {}
 
     def check(self, readings, pressure: float | None = None, command: float | None = None,
-              target=None):
+              target=None, sensed=None):
         """One tick's ``readings`` ({name: value}, m and N).
 
         The pressure read back with them (Pa; None before the first command), the last
-        command sent and its target force (a scored tick of a closed loop).
+        command sent and its target force (a scored tick of a closed loop). ``sensed``: the
+        readings that come from a sensor (default: all; an array's channel without a height
+        sensor gives its scheduled height, which holds still rightly and is not watched for
+        freezing).
         """
         force = readings.get("force")
         if force is not None and force > self.limit:
@@ -82,11 +85,12 @@ class SensorWatch:
                            f"{self.limit:.4g} N (--force-limit-n)")
         if self.model is not None and pressure is not None:
             self.model.check(readings["height"], force, pressure)
-        for name, value in readings.items():
-            self.values.setdefault(name, deque(maxlen=self.window)).append(value)
+        watched = readings if sensed is None else [n for n in readings if n in sensed]
+        for name in watched:
+            self.values.setdefault(name, deque(maxlen=self.window)).append(readings[name])
         # the force first: a held plate's height may rightly stay still while
         # the pressure moves, a force at a held height may not
-        for name in sorted(readings, key=lambda n: n != "force"):
+        for name in sorted(watched, key=lambda n: n != "force"):
             self._frozen(name, self.values[name])
         if self.saturation is not None and command is not None and target is not None:
             self.saturation.check(command, target, force)

@@ -145,6 +145,7 @@ class StreamReport:
     log: pd.DataFrame | None = None
     skipped: int = 0  # ticks not sent because their time had gone by (counted in late)
     link: dict | None = None  # what the link discarded (ModbusDriver.link_counts), where it counts
+    summary: dict | None = None  # an array's figures per channel (array/stream.py)
 
     @property
     def late_fraction(self) -> float:
@@ -358,21 +359,25 @@ def readback_watch(driver):
 
 def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: bool = True,
           clock=time.perf_counter,
-          max_gap_s: float | None = None):
+          max_gap_s: float | None = None, port=None):
     """Run ``n`` ticks of ``law`` on ``driver`` at ``rate_hz``.
 
     ``world`` observing and logging (``n``, ``late``, ``worst``, ``log(path)``): the one way a
-    stream ends, vented and logged, whichever way it ends (see :func:`run_stream`).
+    stream ends, vented and logged, whichever way it ends (see :func:`run_stream`). ``port``:
+    the loop's port (default: the driver's DriverPort; an array's ArrayPort vents every
+    channel).
     """
     period = 1.0 / rate_hz
     profile = getattr(driver, "profile", None)
     if max_gap_s is None and profile is not None:
         max_gap_s = profile.watchdog_s
-    loop = ControlLoop(law, DriverPort(driver), world, clock=clock, vent_errors=DEVICE_FAULTS,
+    port = DriverPort(driver) if port is None else port
+    loop = ControlLoop(law, port, world, clock=clock, vent_errors=DEVICE_FAULTS,
                        max_gap_s=max_gap_s)
+    what = getattr(port, "vents", "the regulator")
 
     def done() -> str:
-        vent = "vented the regulator" if loop.vented else \
+        vent = f"vented {what}" if loop.vented else \
             f"could not vent ({loop.vent_error})" if loop.vent_error else "could not vent"
         return f"{vent}; {world.n} ticks logged"
     try:

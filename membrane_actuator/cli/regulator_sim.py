@@ -21,6 +21,7 @@ regulator-sim
 regulator-sim --ideal --port socket://127.0.0.1:5020
 regulator-sim --protocol modbus --effects lag,dead_band
 regulator-sim --protocol modbus --port tcp://127.0.0.1:5020 --rig exp2_closed_loop
+regulator-sim --array gripper3_rig --rig gripper3_grasp --port tcp://127.0.0.1:5021
 """
 
 
@@ -45,11 +46,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="override the profile's hysteresis (default: the profile's)")
     add_renamed(p, "--dead-band-pa", "--dead-band-kpa", scale=1e-3)
     add_renamed(p, "--hysteresis-pa", "--hysteresis-kpa", scale=1e-3)
-    p.add_argument("--rig", metavar="SCENE", type=data_file("scenes"),
+    p.add_argument("--rig", metavar="SCENE", type=data_file("scenes", "examples"),
                    help="modbus: a rig on the module's inputs, as the scene has it: the stage "
                         "moves the plate along its trajectory from the first setpoint, its "
                         "sensors read the height and the membrane's force (default profile: "
-                        "devices/generic_aio_rig.toml)")
+                        "devices/generic_aio_rig.toml); with --array, a schedule CSV whose "
+                        "<channel>_height_mm columns each channel's stage follows")
+    p.add_argument("--array", metavar="ARRAY.toml", type=data_file("devices"),
+                   help="modbus: the module of an array profile, one simulated K8P a channel "
+                        "(docs/arrays.md; the shipped devices/gripper3_rig.toml)")
+    p.add_argument("--fault-channel", metavar="NAME",
+                   help="with --array: the channel --sensor-fault and --stuck-after act on "
+                        "(default: the first)")
     p.add_argument("--calibration-mass-g", type=float,
                    help="with --rig: a mass resting on the load cell (its weight adds to the "
                         "force read), for calibrate --span-mass-g")
@@ -134,10 +142,96 @@ def _rig(args, settings):
     return rig
 
 
+def _array_module(args, settings):
+    """Return the simulated module of --array, its rig on --rig SCHEDULE where given."""
+    import dataclasses
+
+    from controller.array.profile import load_array
+    from controller.array.schedule import ArraySchedule
+    from controller.array.sim import build_array_module
+    from controller.errors import InvalidSetting
+    from controller.link.modbus_driver import regulator_profile
+    from controller.link.sim.regulator import RegulatorModel
+    from controller.link.sim.serve import regulator_model
+    try:
+        array = load_array(args.array)
+    except InvalidSetting as exc:
+        raise UsageError(f"--array: {exc}") from None
+    if args.fault_channel is not None and args.fault_channel not in array.names:
+        raise UsageError(f"--fault-channel {args.fault_channel!r}: not a channel of "
+                         f"{array.path} ({', '.join(array.names)})")
+    if args.fault_channel is not None and args.sensor_fault is None \
+            and args.stuck_after is None:
+        raise UsageError("--fault-channel: with --sensor-fault or --stuck-after, the fault "
+                         "it places")
+    schedule = fault = None
+    if args.rig is not None:
+        try:
+            schedule = ArraySchedule.from_csv(args.rig, array, needs_height=list(array.names))
+        except InvalidSetting as exc:
+            raise UsageError(f"--rig: {exc}") from None
+        if args.sensor_fault is not None:
+            from controller.replay.rig import SensorFaultPlan, out_of_range_counts
+            after = number(args, "fault_after_s")
+            fault = SensorFaultPlan(args.sensor_fault, 0.0 if after is None else after)
+            where = array.channel(args.fault_channel or array.names[0])
+            sensor = where.device.sensor(fault.sensor)
+            if sensor is None:
+                raise UsageError(f"--sensor-fault {args.sensor_fault}: channel {where.name!r} "
+                                 f"has no {fault.sensor} sensor")
+            if fault.kind == "out-of-range" and out_of_range_counts(sensor) is None:
+                raise UsageError(f"--sensor-fault {args.sensor_fault}: the sensor's range "
+                                 "covers every count its register can show")
+    base = regulator_model(settings)
+    models = [RegulatorModel(dataclasses.replace(
+        base.profile, full_scale_pa=regulator_profile(c.device).full_scale_pa),
+        base.effects, seed=[settings.seed, k]) for k, c in enumerate(array.channels)]
+    return build_array_module(
+        array, models, schedule, fault, args.fault_channel, unit_id=settings.unit_id,
+        watchdog_s=settings.watchdog_s, garble_after=settings.garble_after,
+        stall_after=settings.stall_after, exit_after=settings.exit_after,
+        stuck_after=settings.stuck_after, line_echo=settings.line_echo,
+        disconnect_vent=settings.disconnect_vent, state_log=settings.state_log,
+        seed=settings.seed)
+
+
+def _run_array(args):
+    from controller.errors import InvalidSetting
+    from controller.link.sim.serve import serve
+    if args.protocol not in (None, "modbus"):
+        raise UsageError(f"--protocol {args.protocol}: an array's module answers Modbus")
+    if args.device_profile:
+        raise UsageError("--device-profile: the array profile is the module's register map "
+                         "(drop one of them)")
+    if args.calibration_mass_g is not None:
+        raise UsageError("--calibration-mass-g: for a single rig (--rig SCENE without --array)")
+    args.protocol = "modbus"
+    settings = settings_from_args(args)
+    if args.rig is None and (args.sensor_fault is not None or args.fault_after_s is not None):
+        raise UsageError("--sensor-fault and --fault-after-s are for a rig (--rig SCHEDULE)")
+    if args.sensor_fault is None and args.fault_after_s is not None:
+        raise UsageError("--fault-after-s: without --sensor-fault there is no fault to time")
+    try:
+        module = _array_module(args, settings)
+    except InvalidSetting as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        return serve(module, settings.port, "modbus")
+    except InvalidSetting as exc:
+        raise UsageError(f"--{exc}") from None
+    finally:
+        for device in module.devices[1:]:
+            device.finish()
+
+
 def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller.errors import InvalidSetting
     from controller.link.sim.serve import build_server, serve
+    if args.array is not None:
+        return _run_array(args)
+    if args.fault_channel is not None:
+        raise UsageError("--fault-channel is for an array's module (--array ARRAY.toml)")
     settings = settings_from_args(args)  # every option checked before a port is opened
     if args.rig is None and (args.sensor_fault is not None or args.fault_after_s is not None
                              or args.calibration_mass_g is not None):

@@ -25,6 +25,7 @@ stream --protocol modbus --port /dev/pts/4 --force-n 1 --heights examples/exp2_h
 stream --port socket://127.0.0.1:5020 --scene scenes/exp2_ideal.toml --rate-hz 50
 stream --port /dev/pts/3 --force-n 1 --heights exp2_heights --plot run.png
 stream --protocol modbus --port socket://127.0.0.1:5020 --sensors --scene exp2_closed_loop --mode closed-loop --log rig.parquet
+stream --port /dev/pts/4 --array gripper3_rig --schedule gripper3_grasp --sensors --mode closed-loop --log grasp.parquet
 """
 RATE_HZ = (0.01, 1000.0)
 DEFAULT_RATE_HZ = 100.0  # Hz, where the line allows it
@@ -65,6 +66,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-long", action="store_true",
                    help="allow a trajectory longer than 24 h (memory is still checked)")
     add_rig_arguments(p)
+    from .stream_array import add_array_arguments
+    add_array_arguments(p)
 
 
 def _scene_and_force(args):
@@ -180,6 +183,10 @@ def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller import K8P
     from membrane_actuator.data_paths import default_table_path
+    if args.array is not None or args.schedule is not None:
+        from .stream_array import check_array_options, run_array
+        check_array_options(args)
+        return run_array(args)
     implied_protocol(args, needs_sensors=args.sensors)
     check_rig_options(args)
     scene, force = _scene_and_force(args)

@@ -45,6 +45,7 @@ import sys
 import threading
 import time
 import tty
+from typing import Any
 
 from ..modbus_frames import (BROADCAST, EXCEPTION_BIT, MBAP_HEADER, READ_MAX, WRITE_MAX,
                              request_length, rtu_frame, rtu_valid, tcp_frame, tcp_header)
@@ -80,7 +81,7 @@ class ModbusModule:
     def __init__(self, device, profile, unit_id=None, garble_after=None,
                  line_echo: bool = False) -> None:
         self.device, self.profile = device, profile
-        self.rig = None  # a rig's sensors on the spare inputs (controller.replay.rig.Rig)
+        self.rig: Any = None  # a rig's sensors on the spare inputs (controller.replay.rig.Rig)
         self.unit = profile.unit_id if unit_id is None else unit_id
         self.garble_after = garble_after
         self.line_echo = line_echo

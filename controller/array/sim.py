@@ -1,0 +1,340 @@
+"""The simulated module of an array: one regulator, membrane, stage and sensors a channel.
+
+    python cli.py regulator-sim --array devices/gripper3_rig.toml [--rig SCHEDULE.csv]
+
+The module answers as the single regulator's simulated module does
+(link/sim/modbus_module.py: its functions, exceptions, framing, watchdog and
+ports), with every channel's registers: a write of a channel's output
+commands that channel's simulated K8P, a read of its monitor input reads
+that regulator's output, and on a rig (``--rig``) each channel's sensors
+read its own stage and membrane: the stage holds the plate at the
+schedule's ``<name>_height_mm`` (from the first setpoint the module receives,
+all stages on one clock), and the channel's membrane model gives the force
+its sheet exerts at its regulator's pressure there.
+
+Faults, for tests of the array's safety: ``fault_channel`` names the channel
+a sensor fault (rig.SensorFaultPlan: frozen, out-of-range, dead) or a stuck
+regulator (``stuck_after``) acts on; the module-wide ones (garble_after,
+stall_after, exit_after) act on every exchange.
+"""
+from __future__ import annotations
+
+import math
+import struct
+
+from ..link.sim.device import SimulatedDevice
+from ..link.sim.modbus_module import (DEVICE_FAILURE, ILLEGAL_ADDRESS, ILLEGAL_VALUE,
+                                      ModbusModule, _Refused)
+from ..link.modbus_frames import READ_MAX, WRITE_MAX
+from ..replay.rig import out_of_range_counts
+
+
+class StageClock:
+    """The stages' one clock: it starts at the module's first setpoint."""
+
+    def __init__(self, clock) -> None:
+        self.clock = clock
+        self.start = None
+
+    def started(self) -> None:
+        """Note a setpoint: the first starts every stage."""
+        if self.start is None:
+            self.start = self.clock()
+
+    def elapsed(self, now: float):
+        """Give the seconds since the start, or None before it."""
+        return None if self.start is None else now - self.start
+
+
+# Assumed: each simulated input shows an analogue input's noise, Gaussian with this
+# standard deviation in counts (a 0-10 V input read as 10000 counts carries a few mV
+# of noise); a noise-free reading that settles exactly would pose as a frozen sensor to
+# the model check, which takes a live input's jitter for granted (model_check.py).
+SENSOR_NOISE_COUNTS = 2.0
+
+
+class ChannelRig:
+    """One channel's stage, membrane and sensors.
+
+    Parameters
+    ----------
+    channel : Channel
+        Its registers (``device.sensors``) and membrane.
+    device : SimulatedDevice
+        Its regulator.
+    schedule : ArraySchedule
+        The stage's plate height over time (``<name>_height_mm``).
+    clock : StageClock
+        The stages' shared start.
+    fault : SensorFaultPlan, optional
+        A sensor fault on this channel.
+    """
+
+    def __init__(self, channel, device, schedule, clock, fault=None, seed=0) -> None:
+        import numpy as np
+
+        from ..plant.friction import FrictionlessPlant
+        self.channel, self.device, self.schedule, self.clock = channel, device, schedule, clock
+        self.fault = fault
+        self.rng = np.random.default_rng(seed)
+        self.membrane = channel.membrane.membrane()
+        self.plant = FrictionlessPlant(self.membrane)
+        self._frozen = None
+
+    def height(self, now: float) -> float:
+        """m, the stage's plate height at ``now``."""
+        elapsed = self.clock.elapsed(now)
+        return self.schedule.height(self.channel.name, 0.0 if elapsed is None else elapsed)
+
+    def force(self, now: float) -> float:
+        """N, the force the sheet exerts on the plate at ``now``."""
+        from membrane import MembraneError
+        p = self.device.get()
+        if p <= 0.0:
+            return 0.0
+        try:
+            return float(self.plant.force(self.height(now), p))
+        except MembraneError:  # no state holds the plate there: the sheet does not push it
+            return 0.0
+
+    def faulty(self, sensor, now: float):
+        """Return the injected fault's kind if it acts on ``sensor`` now, else None."""
+        f = self.fault
+        elapsed = self.clock.elapsed(now)
+        if f is None or f.sensor != sensor.name or elapsed is None or elapsed < f.after_s:
+            return None
+        return f.kind
+
+    def dead(self, function, register) -> bool:
+        """Whether the register is a dead sensor's (a read gets exception 4)."""
+        now = self.device.clock()
+        return any(s.function == function and s.register <= register < s.register + s.width
+                   and self.faulty(s, now) == "dead" for s in self.channel.device.sensors)
+
+    def read(self, sensor):
+        """Return the raw number the sensor's register shows now."""
+        now = self.device.clock()
+        kind = self.faulty(sensor, now)
+        if kind == "out-of-range":
+            return out_of_range_counts(sensor)
+        if kind == "frozen" and self._frozen is not None:
+            return self._frozen
+        value = self.height(now) if sensor.name == "height" else self.force(now)
+        if math.isfinite(value):
+            value += self.rng.normal(0.0, SENSOR_NOISE_COUNTS) * sensor.scale
+        counts = sensor.counts(value if math.isfinite(value) else sensor.low)
+        if kind == "frozen":
+            self._frozen = counts
+        return counts
+
+    def restart(self) -> None:
+        """Back to the start (a new client): the frozen reading forgotten."""
+        self._frozen = None
+
+    def prepare(self) -> None:
+        """Solve the membrane once before the module answers (its kernels compiled)."""
+        from membrane import MembraneError
+        try:
+            self.plant.force(self.schedule.height(self.channel.name, 0.0), 5e3)
+        except MembraneError:
+            pass
+
+
+class ArrayRig:
+    """Every channel's rig, as the server's loop sees one rig (prepare, started, restart)."""
+
+    def __init__(self, rigs, clock) -> None:
+        self.rigs, self.clock = rigs, clock
+
+    def prepare(self, log) -> None:
+        """Compile each membrane's kernels before serving (said once, if it compiles)."""
+        from membrane.compile_cache import solver_cached
+        if any(not solver_cached(r.membrane.material, r.membrane.contact, r.membrane.radius)
+               for r in self.rigs):
+            log("compiling the rig's membrane models for this processor (once; about 20 s on "
+                "2 cores); serving when they are ready")
+        for r in self.rigs:
+            r.prepare()
+
+    def started(self) -> None:
+        """Note a setpoint (the first starts every stage)."""
+        self.clock.started()
+
+    def restart(self) -> None:
+        """Every stage back to its start, waiting for the next first setpoint."""
+        self.clock.start = None
+        for r in self.rigs:
+            r.restart()
+
+
+class ArrayModule(ModbusModule):
+    """The module's registers in front of one simulated regulator a channel.
+
+    Parameters
+    ----------
+    array : ArrayProfile
+        The channels and their registers.
+    devices : list of SimulatedDevice
+        One a channel, in the array's order.
+    unit_id : int, optional
+        The module's unit id (default: the profile's).
+    garble_after : int, optional
+        Replies fail their check after this many requests.
+    line_echo : bool
+        On a pseudo-terminal, the line echoes each request back.
+    """
+
+    def __init__(self, array, devices, unit_id=None, garble_after=None,
+                 line_echo: bool = False) -> None:
+        self.array, self.devices = array, list(devices)
+        self.device = self.devices[0]  # the module's own faults count its requests
+        self.profile = array.module  # the line: every channel's is the module's
+        self.rig = None
+        self.rigs: list = [None] * len(self.devices)
+        self.unit = self.profile.unit_id if unit_id is None else unit_id
+        self.garble_after, self.line_echo = garble_after, line_echo
+        self.holding, self.input = {}, {}
+        for c in array.channels:
+            d = c.device
+            self.holding[d.out_register] = d.out_safe_counts
+            if d.has_input:
+                self.input[d.in_register] = 0
+            for s in d.sensors:
+                block = self.input if s.function == 4 else self.holding
+                for r in range(s.register, s.register + s.width):
+                    block.setdefault(r, 0)
+        self._channel_vents = [0] * len(self.devices)
+
+    @property
+    def counts(self):
+        """The channels' output registers as the module holds them."""
+        return [self.holding[c.device.out_register] for c in self.array.channels]
+
+    def answer(self, unit: int, pdu: bytes):
+        """Return the reply PDU to a request, or None (ModbusModule.answer).
+
+        Every channel's regulator counts the request (a stuck regulator's fault times itself
+        by them); the module's own faults are the first channel's device's.
+        """
+        for d in self.devices[1:]:
+            d.requests += 1
+            if d.stuck_after is not None and d.requests == d.stuck_after + 1:
+                d._record("stuck")
+        return super().answer(unit, pdu)
+
+    def _read(self, function, pdu):
+        if len(pdu) != 5:
+            raise _Refused(ILLEGAL_VALUE)
+        address, quantity = struct.unpack(">HH", pdu[1:5])
+        if not 1 <= quantity <= READ_MAX:
+            raise _Refused(ILLEGAL_VALUE)
+        block = self.input if function == 4 else self.holding
+        span = range(address, address + quantity)
+        if any(r not in block for r in span):
+            raise _Refused(ILLEGAL_ADDRESS)
+        values = {r: block[r] for r in span}
+        for c, device, rig in zip(self.array.channels, self.devices, self.rigs):
+            d = c.device
+            if d.has_input and function == d.in_function and d.in_register in values:
+                values[d.in_register] = d.input_counts(device.get())
+            if rig is None:
+                continue
+            if any(rig.dead(function, r) for r in span):
+                raise _Refused(DEVICE_FAILURE)
+            for s in d.sensors:
+                if s.function != function or s.register + s.width <= address \
+                        or s.register >= address + quantity:
+                    continue
+                for i, word in enumerate(s.encode(rig.read(s))):
+                    if s.register + i in values:
+                        values[s.register + i] = word
+        data = b"".join(struct.pack(">H", values[r]) for r in span)
+        return bytes((function, 2 * quantity)) + data
+
+    def _write(self, function, pdu):
+        if function == 6:
+            if len(pdu) != 5:
+                raise _Refused(ILLEGAL_VALUE)
+            address, value = struct.unpack(">HH", pdu[1:5])
+            values = (value,)
+        else:
+            if len(pdu) < 6:
+                raise _Refused(ILLEGAL_VALUE)
+            address, quantity, count = struct.unpack(">HHB", pdu[1:6])
+            if not 1 <= quantity <= WRITE_MAX or count != 2 * quantity \
+                    or len(pdu) != 6 + count:
+                raise _Refused(ILLEGAL_VALUE)
+            values = struct.unpack(f">{quantity}H", pdu[6:6 + count])
+        span = range(address, address + len(values))
+        if any(r not in self.holding for r in span):
+            raise _Refused(ILLEGAL_ADDRESS)
+        written = [(k, values[c.device.out_register - address])
+                   for k, c in enumerate(self.array.channels) if c.device.out_register in span]
+        for k, counts in written:
+            if not 0 <= counts <= self.array.channels[k].device.out_max_counts:
+                raise _Refused(ILLEGAL_VALUE)
+        for r, value in zip(span, values):
+            self.holding[r] = value
+        if written and self.rig is not None:
+            self.rig.started()
+        for k, counts in written:
+            d, device = self.array.channels[k].device, self.devices[k]
+            if counts <= d.out_safe_counts:
+                device.vent()
+            else:
+                device.set(d.pressure_of_output(counts))
+        return pdu[:5]
+
+    def watchdog(self) -> None:
+        """Each regulator's watchdog: its output to the safe counts when it has vented."""
+        for k, (c, device) in enumerate(zip(self.array.channels, self.devices)):
+            device.watchdog()
+            if device.watchdog_vents != self._channel_vents[k]:
+                self._channel_vents[k] = device.watchdog_vents
+                self.holding[c.device.out_register] = c.device.out_safe_counts
+
+    def disconnected(self) -> None:
+        """Note that a TCP client went away: every channel's safe output (unless kept)."""
+        for c, device in zip(self.array.channels, self.devices):
+            device.disconnected()
+            if device.disconnect_vent:
+                self.holding[c.device.out_register] = c.device.out_safe_counts
+        if self.rig is not None:
+            self.rig.restart()
+
+
+def build_array_module(array, models, schedule=None, fault=None, fault_channel=None,
+                       unit_id=None, watchdog_s=None, garble_after=None, stall_after=None,
+                       exit_after=None, stuck_after=None, line_echo: bool = False,
+                       disconnect_vent: bool = True, state_log=None, seed: int = 0):
+    """Return the simulated module of ``array``, one regulator ``models[k]`` a channel.
+
+    ``schedule`` (an ArraySchedule with every channel's height): a rig on the sensors.
+    ``fault`` (a SensorFaultPlan) and ``stuck_after`` act on ``fault_channel`` (a name;
+    the first channel by default); ``state_log`` hears the first channel's device, and a
+    ``.<name>`` before its suffix each other channel's; ``seed`` the sensors' noise's.
+    """
+    import os
+    names = array.names
+    faulted = names[0] if fault_channel is None else fault_channel
+    devices = []
+    for k, (c, model) in enumerate(zip(array.channels, models)):
+        log = state_log
+        if state_log and k > 0:
+            stem, ext = os.path.splitext(state_log)
+            log = f"{stem}.{c.name}{ext}"
+        front = k == 0
+        devices.append(SimulatedDevice(
+            model, watchdog_s=c.device.watchdog_s if watchdog_s is None else watchdog_s,
+            stall_after=stall_after if front else None, exit_after=exit_after if front else None,
+            stuck_after=stuck_after if c.name == faulted else None,
+            disconnect_vent=disconnect_vent, state_log=log))
+    module = ArrayModule(array, devices, unit_id=unit_id, garble_after=garble_after,
+                         line_echo=line_echo)
+    if schedule is not None:
+        clock = StageClock(devices[0].clock)
+        module.rigs = [ChannelRig(c, d, schedule, clock, fault if c.name == faulted else None,
+                                  seed=[seed, k])
+                       for k, (c, d) in enumerate(zip(array.channels, devices))]
+        module.rig = ArrayRig(module.rigs, clock)
+    return module
