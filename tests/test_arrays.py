@@ -1,0 +1,325 @@
+"""Arrays: several membranes on one module (issue 41).
+
+The profile and the schedule checked across channels; the array controller
+against each channel's own interpolant; the driver against pymodbus's server
+(a device this project did not write) and the simulated module against
+pymodbus's client; and the whole: stream --array against regulator-sim
+--array over a pseudo-terminal and over Modbus TCP, a fault on one finger
+venting all three, read back, and Ctrl-C the same."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cli_helpers import ROOT, error_lines, run_cli
+from sim_helpers import (DEVICE_SIDE, device_events, regulator_sim, vented_by_the_controller,
+                         wait_for_event)
+
+GRIPPER = os.path.join(ROOT, "devices", "gripper3_rig.toml")
+GRASP = os.path.join(ROOT, "examples", "gripper3_grasp.csv")
+NAMES = ("thumb", "index", "middle")
+
+
+@pytest.fixture(scope="module")
+def data_home(tmp_path_factory):
+    """One user data folder for the module: the fingers' tables are made once, on first use."""
+    return {"MEMBRANE_ACTUATOR_DATA": str(tmp_path_factory.mktemp("data"))}
+
+
+@pytest.fixture(scope="module")
+def gripper(data_home):
+    from controller.array.profile import load_array
+    old = os.environ.get("MEMBRANE_ACTUATOR_DATA")
+    os.environ["MEMBRANE_ACTUATOR_DATA"] = data_home["MEMBRANE_ACTUATOR_DATA"]
+    try:
+        from membrane_actuator.array_tables import channel_controllers
+        array = load_array(GRIPPER)
+        controllers, paths = channel_controllers(array, log=lambda m: None)
+    finally:
+        if old is None:
+            os.environ.pop("MEMBRANE_ACTUATOR_DATA")
+        else:
+            os.environ["MEMBRANE_ACTUATOR_DATA"] = old
+    return array, controllers, paths
+
+
+# ------------------------------------------------------------------ the profile
+def test_the_shipped_gripper_is_three_fingers_in_one_write_and_one_read(gripper):
+    from controller.array.plan import write_runs
+    from controller.link.modbus_plan import read_blocks
+    array, controllers, paths = gripper
+    assert array.names == NAMES
+    radii = [c.membrane.radius_mm for c in array.channels]
+    assert len(set(radii)) == 3
+    runs = write_runs(array.channels)
+    assert [(r.function, r.address, r.channels) for r in runs] == [(16, 0, (0, 1, 2))]
+    blocks = read_blocks(array.inputs(sensors=True))
+    assert [(b.function, b.address, b.quantity) for b in blocks] == [(4, 0, 6)]
+    # the line's floor: a 15-byte write and its 8-byte echo, an 8-byte read and its 17-byte
+    # reply, at 10 bits a byte, each frame followed by 1.75 ms of silence
+    assert array.exchange_time_s(True) == pytest.approx(48 * 10 / 115200 + 4 * 1.75e-3)
+    # each finger's table fits its membrane: made for it, the grid scaled by its radius
+    for c, fc in zip(array.channels, controllers):
+        assert fc.h_range[1] == pytest.approx(0.020 * c.membrane.radius_mm / 15.0)
+    assert paths[0].endswith(os.path.join("tables", "default.parquet"))
+
+
+def _profile(tmp_path, text):
+    path = tmp_path / "array.toml"
+    path.write_text(text)
+    return path
+
+
+def _channel(name, out, mon, force=None, extra=""):
+    text = f"""
+[[channel]]
+name = "{name}"
+[channel.output]
+function = 16
+register = {out}
+counts_per_volt = 1000
+max_counts = 10000
+[channel.input]
+register = {mon}
+counts_per_volt = 1000
+[channel.regulator]
+volts_full_scale = 10.0
+pressure_full_scale_kpa = 100.0
+"""
+    if force is not None:
+        text += f"""[channel.inputs.force]
+register = {force}
+scale = 1e-3
+min = 0.0
+max = 10.0
+"""
+    return text + extra
+
+
+MODULE = '[module]\nunit_id = 1\nbaud = 115200\n'
+
+
+@pytest.mark.parametrize("text, needle", [
+    (MODULE + _channel("a", 0, 0, 3) + _channel("b", 1, 1, 3),
+     "channel 'b''s force sensor is register 3 (function 4's space), already channel 'a''s "
+     "force sensor"),
+    (MODULE + _channel("a", 0, 0) + _channel("b", 0, 1),
+     "channel 'b''s output is register 0 (function 3's space), already channel 'a''s output"),
+    (MODULE + _channel("a", 0, 0) + _channel("a", 1, 1), "name = 'a': already another"),
+    (MODULE + _channel("1st", 0, 0), "name = '1st': a letter"),
+    (MODULE + _channel("a", 0, 0, extra="gain = 2\n"), "gain: unknown key"),
+    (MODULE + _channel("a", 0, 0, extra="[channel.membrane]\nradius_mm = -3\n"),
+     "membrane.radius_mm = -3: must be a number > 0"),
+    (MODULE + _channel("a", 0, 0, extra='[channel.membrane]\nmaterial = "putty"\n'),
+     "putty"),
+    (MODULE + "[output]\nregister = 0\nmax_counts = 10\n", "[[channel]]"),
+    (MODULE, "no [[channel]] tables"),
+    ("[[channel]]\nname = \"a\"\n", "[module] is required"),
+])
+def test_a_bad_array_profile_is_refused_naming_what(tmp_path, text, needle):
+    from controller.array.profile import load_array
+    from controller.errors import InvalidSetting
+    with pytest.raises(InvalidSetting) as info:
+        load_array(_profile(tmp_path, text))
+    assert needle in str(info.value)
+
+
+def test_the_command_line_refuses_a_bad_profile_in_one_line(tmp_path):
+    path = _profile(tmp_path, MODULE + _channel("a", 0, 0) + _channel("b", 0, 1))
+    out = run_cli("stream", "--port", "/dev/null", "--array", path, "--schedule", GRASP)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    (line,) = error_lines(out.stderr)
+    assert "--array" in line and "already channel 'a''s output" in line
+
+
+# ------------------------------------------------------------------ the schedule
+@pytest.mark.parametrize("drop, needle", [
+    ("index_force_n", "no column index_force_n: channel 'index' has no schedule"),
+    ("middle_height_mm", "no column middle_height_mm: channel 'middle' needs it (it has no "
+                         "height sensor"),
+])
+def test_a_channel_without_a_schedule_is_refused_naming_the_column(tmp_path, drop, needle):
+    frame = pd.read_csv(GRASP).drop(columns=[drop])
+    path = tmp_path / "s.csv"
+    frame.to_csv(path, index=False)
+    out = run_cli("stream", "--port", "/dev/null", "--array", GRIPPER, "--schedule", path,
+                  "--sensors")
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert needle in error_lines(out.stderr)[0]
+
+
+def test_a_schedule_column_of_no_channel_is_refused(tmp_path, gripper):
+    from controller.array.schedule import ArraySchedule
+    from controller.errors import InvalidSetting
+    frame = pd.read_csv(GRASP).assign(ring_force_n=0.0)
+    path = tmp_path / "s.csv"
+    frame.to_csv(path, index=False)
+    with pytest.raises(InvalidSetting, match="column ring_force_n: not a channel's"):
+        ArraySchedule.from_csv(path, gripper[0])
+
+
+# ------------------------------------------------------------------ the controller
+def test_the_array_controller_is_each_channels_interpolant_in_one_call(gripper):
+    from controller import OutOfTableError
+    from controller.array.controller import ArrayController
+    array, controllers, _ = gripper
+    ac = ArrayController(controllers, array.names)
+    rng = np.random.default_rng(41)
+    for _ in range(200):
+        hs = np.array([rng.uniform(*fc.h_range) for fc in controllers])
+        fs = np.array([rng.uniform(*fc.f_range) for fc in controllers])
+        want = [fc.pressure(float(h), float(f)) for fc, h, f in zip(controllers, hs, fs)]
+        assert list(ac.pressures(hs, fs)) == want  # the same kernel cell by cell: equal
+    top = controllers[2].h_range[1]
+    with pytest.raises(OutOfTableError, match="channel 'middle': height"):
+        ac.pressures(np.array([0.005, 0.005, top * 1.01]), np.array([1.0, 1.0, 1.0]))
+    clamped = ArrayController(controllers, array.names, clamp=True)
+    p = clamped.pressures(np.array([0.005, 0.005, top * 1.01]), np.array([1.0, 1.0, 1.0]))
+    assert list(clamped.clamped) == [0, 0, 1]
+    assert p[2] == controllers[2].pressure(top, 1.0)
+
+
+# ------------------------------------------------------------------ against other stacks
+def _pymodbus(framing, port, *extra):
+    from test_link_peers import pymodbus_server
+    return pymodbus_server(framing, port, "--channels", 3, *extra)
+
+
+def test_the_driver_against_pymodbus_one_write_and_one_read_a_tick(gripper):
+    """pymodbus's server as the module: every command reaches its own register, every
+    monitor is read back from its own, and a vent reads each channel back."""
+    from controller.array.driver import ArrayDriver
+    from controller.errors import NotVented
+    array = gripper[0]
+    with _pymodbus("tcp", "127.0.0.1:0", "--input", "4=2500") as url:
+        with ArrayDriver(url, array) as driver:
+            before = driver.master.exchanges
+            back = driver.set_pressures([5000.0, 7000.0, 9000.0])
+            assert driver.master.exchanges - before == 2  # one write, one read
+            assert back == pytest.approx([5000.0, 7000.0, 9000.0], rel=1e-12)  # 100 counts a kPa
+            sensed = driver.read_sensors()  # read with the monitors: no third exchange
+            assert driver.master.exchanges - before == 2
+            assert sensed["index"]["force"] == pytest.approx(2.5)
+            driver.vent()
+            assert list(driver.set_pressures([0.0, 0.0, 0.0])) == [0.0, 0.0, 0.0]  # 0 counts
+    with _pymodbus("tcp", "127.0.0.1:0", "--fixed-monitor", "1=3000") as url:
+        with ArrayDriver(url, array) as driver:
+            with pytest.raises(NotVented) as info:
+                driver.vent()
+    assert "channel 'index'" in str(info.value) and "thumb" not in str(info.value)
+
+
+def test_the_simulated_module_answers_pymodbus_client(gripper):
+    """The array's simulated module as a client this project did not write sees it: one
+    function 16 write sets the three regulators, their monitors read back as commanded."""
+    from pymodbus.client import ModbusTcpClient
+    with regulator_sim("--array", GRIPPER, "--ideal", "--port", "tcp://127.0.0.1:0") \
+            as (url, _):
+        host, _, number = url.split("://")[1].rpartition(":")
+        client = ModbusTcpClient(host, port=int(number))
+        assert client.connect()
+        try:
+            assert not client.write_registers(0, [500, 700, 900], device_id=1).isError()
+            reply = client.read_input_registers(0, count=3, device_id=1)
+            assert reply.registers == [500, 700, 900]
+            assert client.read_holding_registers(0, count=3, device_id=1).registers == \
+                [500, 700, 900]
+            assert client.write_registers(2, [20000], device_id=1).isError()  # > max_counts
+        finally:
+            client.close()
+
+
+# ------------------------------------------------------------------ the whole, over the wire
+def _stream(port, *extra, env, log=None, timeout=300):
+    args = ["stream", "--port", port, "--array", GRIPPER, "--schedule", GRASP, *extra]
+    if log is not None:
+        args += ["--log", log]
+    return run_cli(*args, env=env, timeout=timeout)
+
+
+@pytest.mark.parametrize("port", ["pty", "tcp://127.0.0.1:0"])
+def test_a_closed_loop_grasp_over_the_wire(port, tmp_path, data_home, gripper):
+    """The issue's command against the simulated module with a rig, over a pseudo-terminal
+    and over Modbus TCP: three channels logged, every finger's force held at its target."""
+    log = tmp_path / "grasp.parquet"
+    with regulator_sim("--array", GRIPPER, "--rig", GRASP, "--port", port) as (path, _):
+        out = _stream(path, "--sensors", "--mode", "closed-loop", env=data_home, log=log)
+    assert out.returncode == 0, out.stderr
+    frame = pd.read_parquet(log)
+    for name in NAMES:
+        for column in ("height_m", "force_n", "force_target_n", "pressure_setpoint_pa",
+                       "pressure_readback_pa"):
+            assert f"{name}_{column}" in frame.columns
+    assert len(frame) > 0.9 * 8.0 * (59 if port == "pty" else 100)
+    assert "3 channels" in out.stdout
+    # The held targets' errors: the table's feed-forward is this model's own, so what is
+    # left is the closed loop's work against the K8P's dead band, hysteresis and
+    # quantisation (10 Pa a count) and the load cells' 1 mN counts and noise: a few
+    # percent; 10 % at the worst held tick, 4 % on average, would be a loop not closing
+    from controller.array.stream import channel_summary
+    rate = 59 if port == "pty" else 100
+    summary = channel_summary(frame, NAMES, rate)
+    for name in NAMES:
+        s = summary[name]
+        assert s["held_ticks"] > 100
+        assert s["max_rel_error"] < 0.10 and s["mean_rel_error"] < 0.04, (name, s)
+
+
+def test_a_fault_on_one_finger_vents_all_three(tmp_path, data_home, gripper):
+    """The index finger's load cell dies 1 s into the grasp: the stream stops naming it, and
+    every channel is vented by the controller (the simulator keeps its output when the
+    client goes away, and its watchdog is a minute long: only the stream's vent counts)."""
+    state = tmp_path / "state.jsonl"
+    with regulator_sim("--array", GRIPPER, "--rig", GRASP, "--sensor-fault", "force:dead",
+                       "--fault-channel", "index", "--fault-after-s", 1, "--state-log", state,
+                       *DEVICE_SIDE) as (path, proc):
+        out = _stream(path, "--sensors", "--mode", "closed-loop", env=data_home,
+                      log=tmp_path / "log.parquet")
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=10)
+    assert out.returncode == 1, out.stderr
+    (line,) = [x for x in error_lines(out.stderr) if "device fault" in x]  # (and the rate's)
+    assert "channel 'index': force sensor" in line and "vented every channel, each read back" \
+        in line
+    logs = [state] + [tmp_path / f"state.{name}.jsonl" for name in NAMES[1:]]
+    for name, path in zip(NAMES, logs):
+        assert vented_by_the_controller(path), (name, device_events(path))
+    frame = pd.read_parquet(tmp_path / "log.parquet")
+    assert 0 < len(frame) and frame.t_s.iloc[-1] < 1.5
+
+
+def test_ctrl_c_vents_every_channel(tmp_path, data_home, gripper):
+    state = tmp_path / "state.jsonl"
+    with regulator_sim("--array", GRIPPER, "--rig", GRASP, "--state-log", state,
+                       *DEVICE_SIDE) as (path, sim):
+        env = dict(os.environ, **data_home)
+        proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "stream",
+                                 "--port", path, "--array", GRIPPER, "--schedule", GRASP,
+                                 "--sensors"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        try:
+            wait_for_event(state, "command")
+            time.sleep(0.2)
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        sim.send_signal(signal.SIGTERM)
+        sim.wait(timeout=10)
+    assert proc.returncode == 130, err
+    assert "interrupted (Ctrl-C)" in err and "vented every channel, each read back" in err
+    for name, path in zip(NAMES, [state] + [tmp_path / f"state.{n}.jsonl" for n in NAMES[1:]]):
+        assert vented_by_the_controller(path), (name, device_events(path))
+
+
+def test_a_rate_the_line_cannot_carry_is_refused(data_home, gripper):
+    out = _stream("/dev/null", "--sensors", "--rate-hz", 200, env=data_home)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    line = error_lines(out.stderr)[0]
+    assert "--rate-hz 200" in line and "3 channels" in line and "at most 89 Hz" in line
