@@ -32,8 +32,8 @@ def _made_path(membrane) -> str:
 
 def _is_default(membrane) -> bool:
     from membrane import Membrane
-    from membrane.tables import _same_record, membrane_metadata
-    return _same_record(membrane_metadata(membrane), membrane_metadata(Membrane()))
+    from membrane.tables import membrane_metadata
+    return membrane_metadata(membrane) == membrane_metadata(Membrane())
 
 
 def channel_table(channel, log=print) -> str:

@@ -135,6 +135,9 @@ class StreamReport:
     link : dict
         What the link discarded, never used (``ModbusDriver.link_counts``),
         where the driver counts it.
+    summary : dict
+        An array's figures per channel (``controller.array.stream.channel_summary``);
+        None for a single regulator.
     """
 
     ticks: int
