@@ -6,7 +6,7 @@ channels' coefficients are stacked, each padded to the largest grid, and one
 compiled loop over the channels (kernels/interpolant.py,
 ``evaluate_channels``) checks every query against its own table's range and
 evaluates it: the cost of one Python call, not of one a channel
-(``benchmarks/controller.py`` measures it for 8 channels against one).
+(``benchmarks/arrays.py`` measures it for 8 channels against one).
 """
 from __future__ import annotations
 

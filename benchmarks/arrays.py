@@ -8,7 +8,7 @@
   under 1 % late ticks each), beside the line's floor for the tick
   (ArrayProfile.exchange_time_s).
 
-    python benchmarks/array.py [--seconds 20]
+    python benchmarks/arrays.py [--seconds 20]
 """
 import argparse
 import os
