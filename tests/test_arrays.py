@@ -323,3 +323,72 @@ def test_a_rate_the_line_cannot_carry_is_refused(data_home, gripper):
     assert out.returncode == 2 and "Traceback" not in out.stderr
     line = error_lines(out.stderr)[0]
     assert "--rate-hz 200" in line and "3 channels" in line and "at most 89 Hz" in line
+
+
+# ------------------------------------------------------------------ the shared supply
+def test_the_shared_supply_against_its_limits():
+    """Three identical channels filling together through one path are exactly one channel
+    behind a third of that path and a third of the manifold (each draws a third of the
+    flow: the coupling's symmetry); the air is conserved; and a path too wide to matter
+    gives the single channel's own step (pneumatics.py, checked against an ISO 6358 model
+    written apart)."""
+    from controller.plant.pneumatics import MembraneVolume, PneumaticParameters
+    from controller.plant.shared_supply import SharedSupply, shared_step
+    from controller.plant.step_response import rise_time, step_response
+    from membrane import Membrane
+    m, par, h = Membrane(), PneumaticParameters().check(), 0.006
+    supply = {"conductance_dm3_s_bar": 0.1, "critical_ratio": 0.3, "manifold_volume_ml": 10.0}
+    t3, p3, _ = shared_step([m] * 3, [par] * 3, [0.0] * 3, [10e3] * 3, [h] * 3, supply,
+                            {0, 1, 2}, 2e-4, 1.0)
+    third = dict(supply, conductance_dm3_s_bar=0.1 / 3, manifold_volume_ml=10.0 / 3)
+    t1, p1, _ = shared_step([m], [par], [0.0], [10e3], [h], third, {0}, 2e-4, 1.0)
+    n = min(len(t1), len(t3))
+    # the same equations, evaluated in another order: rounding only
+    assert np.max(np.abs(p3[:n, 0] - p1[:n, 0])) <= 1e-9 * 10e3
+    plant = SharedSupply([par] * 3, [MembraneVolume(m, 12.5e3, height_m=h)] * 3, 0.1, 0.3,
+                         10.0)
+    before = plant.manifold_mass() + sum(c.gas_mass(h) for c in plant.chambers)
+    for _ in range(100):
+        plant.advance([10e3] * 3, 1e-3, [h] * 3)
+    after = plant.manifold_mass() + sum(c.gas_mass(h) for c in plant.chambers)
+    # RK4 at 80 substeps a time constant keeps a chamber's balance within 1e-6
+    # (pneumatics.py); the manifold is one more such balance
+    assert abs(after - before - plant.mass_source) <= 1e-5 * plant.mass_source
+    wide = {"conductance_dm3_s_bar": 10.0, "critical_ratio": 0.3, "manifold_volume_ml": 1000.0}
+    t, p, lowest = shared_step([m], [par], [0.0], [10e3], [h], wide, {0}, 2e-4, 1.0)
+    single = step_response(m, par, 0.0, 10e3, height_m=h)
+    # the wide path's manifold dips 30 Pa of 300 kPa absolute (1e-4 of the choked flow);
+    # each rise is interpolated between its samples (0.2 ms here, tau/50 there)
+    assert rise_time(t, p[:, 0], 10e3) == pytest.approx(
+        rise_time(single.t, single.pressure, 10e3), rel=1e-3)
+    assert lowest > 199.9e3
+
+
+def test_step_array_shows_channels_filling_together_slow_each_other():
+    import json
+    out = run_cli("step", "--array", GRIPPER, "--from-pressure-kpa", 0, "--to-pressure-kpa",
+                  10, "--height-mm", 6, "--json")
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert set(got["channels"]) == set(NAMES)
+    for name, r in got["channels"].items():
+        assert r["pressure_rise_together_s"] > r["pressure_rise_alone_s"] > 0, name
+        assert r["slowdown"] == pytest.approx(r["pressure_rise_together_s"]
+                                              / r["pressure_rise_alone_s"])
+    assert got["manifold_lowest_together_kpa"] < got["manifold_lowest_alone_kpa"] < 200.0
+    narrow = json.loads(run_cli("step", "--array", GRIPPER, "--from-pressure-kpa", 0,
+                                "--to-pressure-kpa", 10, "--height-mm", 6, "--json",
+                                "--supply-conductance-dm3-s-bar", 0.03).stdout)
+    for name in NAMES:  # a narrower path: each channel slowed more
+        assert narrow["channels"][name]["slowdown"] > got["channels"][name]["slowdown"]
+    bad = run_cli("step", "--array", GRIPPER, "--from-pressure-kpa", 0, "--to-pressure-kpa",
+                  10, "--height-mm", 6, "--manifold-volume-ml", 0)
+    assert bad.returncode == 2 and "--manifold-volume-ml 0.0: must be > 0" in \
+        error_lines(bad.stderr)[0]
+
+
+def test_a_single_membranes_scene_refuses_the_shared_supply():
+    from controller import SceneError, parse_scene
+    with pytest.raises(SceneError, match="effects.shared_supply: an array's channels share it"):
+        parse_scene('[run]\nname = "one"\n[targets]\nforce_n = [1.0]\n'
+                    '[effects.shared_supply]\n')

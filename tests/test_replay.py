@@ -214,7 +214,7 @@ def test_every_effect_declares_its_stage():
             assert field in fields and param in cls.params, name
         elif cls.stage == "command":
             assert callable(cls.chain_stage), name
-        elif cls.stage == "plant":
+        elif cls.stage in ("plant", "manifold"):
             assert callable(cls.plant), name
         elif cls.stage == "pneumatics":  # its parameters are the plant's, checked by it
             from controller.plant.pneumatics import PneumaticParameters

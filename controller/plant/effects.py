@@ -48,6 +48,7 @@ STAGES = (
     "force_sensor",  # the force the sensor reads
     "plant",  # how the membrane responds (the force it exerts)
     "pneumatics",  # the air's mass balance: how fast the output follows (in place of lag)
+    "manifold",  # an array's channels drawing their air through one supply path
 )
 
 
@@ -73,6 +74,7 @@ class Effect:
     profile_field: ClassVar[tuple[str, str] | None] = None  # regulator: (profile field, parameter)
     replaces: ClassVar[tuple[str, ...]] = ()  # effects it takes the place of (not named with it)
     in_process_only: ClassVar[str | None] = None  # why it cannot act behind a pty's regulator
+    array_only: ClassVar[str | None] = None  # why a single membrane's scene cannot have it
 
     @classmethod
     def check(cls, name: str, given, error):
@@ -288,12 +290,48 @@ class PneumaticsEffect(Effect):
         return out
 
 
+class SharedSupplyEffect(Effect):
+    """An array's channels fill through one supply path (controller/plant/shared_supply.py).
+
+    The source feeds a manifold through one ISO 6358 flow path, and every channel's valve
+    draws from the manifold: channels filling at once slow each other. Every figure assumed:
+    the path about twice one K8P's valve (a 4 mm line, a filter and the manifold's inlet from
+    a shared filter-regulator), so that two channels filling at full opening already draw
+    what it passes; the manifold a 10 ml block. An array's (``step --array``); a single
+    membrane's scene refuses it.
+    """
+
+    stage = "manifold"
+    array_only = "an array's channels share it (step --array); a scene drives one membrane"
+    params = {"conductance_dm3_s_bar": (0.1, "dm3/(s bar)", "assumed"),
+              "critical_ratio": (0.3, "-", "assumed: as the valves' paths"),
+              "manifold_volume_ml": (10.0, "ml", "assumed")}
+    positive = ("conductance_dm3_s_bar", "manifold_volume_ml")
+
+    @classmethod
+    def check(cls, name: str, given, error):
+        """Give the parameters, the critical ratio below 1 (ISO 6358's b)."""
+        out = super().check(name, given, error)
+        if not out["critical_ratio"] < 1.0:
+            raise error(f"effects.{name}.critical_ratio = {out['critical_ratio']!r}: must be "
+                        "below 1 (ISO 6358's b)")
+        return out
+
+    @staticmethod
+    def plant(parameters, volumes, params):
+        """Return the shared supply of the channels' ``parameters`` and ``volumes``."""
+        from .shared_supply import SharedSupply
+        return SharedSupply(parameters, volumes, params["conductance_dm3_s_bar"],
+                            params["critical_ratio"], params["manifold_volume_ml"])
+
+
 EFFECTS: dict[str, type[Effect]] = {
     "pneumatics": PneumaticsEffect,
     "lag": Lag, "dead_band": DeadBand, "hysteresis": Hysteresis,
     "repeatability": Repeatability, "resolution": Resolution,
     "supply_noise": SupplyNoise, "serial_latency": SerialLatency,
     "position_noise": PositionNoise, "force_noise": ForceNoise, "plate_friction": PlateFriction,
+    "shared_supply": SharedSupplyEffect,
 }
 RANDOM_EFFECTS = tuple(name for name, cls in EFFECTS.items() if "__init__" in cls.__dict__)
 # the regulator's own effects, in the registry's order: what its model simulates

@@ -169,6 +169,9 @@ class Pneumatics:
         self.peak_flow = 0.0  # kg/s, the largest |q_m| seen
         self.substeps = 0  # RK4 substeps taken
         self.max_substeps: int | None = None  # past this many, SubstepBudget (None: no limit)
+        # Pa absolute upstream of the supply path; None: the supply itself (an array's
+        # shared manifold sets its own pressure here, shared_supply.py)
+        self.upstream_pa: float | None = None
 
     def flows(self, p, p_set: float):
         """Give the mass flows in from the supply and out to the atmosphere.
@@ -182,8 +185,9 @@ class Pneumatics:
         u = max(min((p_set - p) / (par.proportional_band_kpa * 1e3), 1.0), -1.0)
         P = p + P_ATM
         if u > 0.0:
-            return u * iso6358_flow(self.cs, par.supply_critical_ratio,
-                                    par.supply_kpa * 1e3 + P_ATM, P, par.temperature_k), 0.0
+            up = par.supply_kpa * 1e3 + P_ATM if self.upstream_pa is None else self.upstream_pa
+            return u * iso6358_flow(self.cs, par.supply_critical_ratio, up, P,
+                                    par.temperature_k), 0.0
         if u < 0.0:
             return 0.0, -u * iso6358_flow(self.ce, par.exhaust_critical_ratio, P, P_ATM,
                                           par.temperature_k)

@@ -403,6 +403,8 @@ def _effects(effects, run):
             if other in effects:
                 raise SceneError(f"effects.{name} takes the place of effects.{other}: name one "
                                  "of them")
+        if EFFECTS[name].array_only:
+            raise SceneError(f"effects.{name}: {EFFECTS[name].array_only}")
         if run["regulator"] == "pty" and EFFECTS[name].in_process_only:
             raise SceneError(f"effects.{name}: {EFFECTS[name].in_process_only} (use regulator "
                              "= \"in-process\")")

@@ -25,6 +25,7 @@ EXAMPLES = """
 step --from-pressure-kpa 5 --to-pressure-kpa 10 --height-mm 10
 step --from-force-n 0.5 --to-force-n 2 --height-mm 10 --json
 step --from-pressure-kpa 2 --to-pressure-kpa 8 --mass-g 100 --dead-volume-ml 20 --plot step.png
+step --array gripper3_rig --from-pressure-kpa 0 --to-pressure-kpa 10 --height-mm 6
 """
 PRESSURE_KPA = (0.0, 100.0)
 HEIGHT_MM = (0.0, 1e3)
@@ -57,6 +58,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="the pressure, the force or height and "
                                                       "the flow against time")
     add_json(p)
+    from .step_array import add_array_step_arguments
+    add_array_step_arguments(p)
 
 
 def load_pneumatics(path, dead_volume_ml: float | None = None):
@@ -121,11 +124,23 @@ def run(args: argparse.Namespace) -> int:
     if (height is None) == (mass is None):
         raise UsageError("give the plate held (--height-mm) or free (--mass-g), one of them")
     height = None if height is None else height * 1e-3
+    if args.array is None:
+        for name in ("supply_conductance_dm3_s_bar", "manifold_volume_ml"):
+            if getattr(args, name) is not None:
+                raise UsageError(f"--{name.replace('_', '-')}: for an array's shared supply "
+                                 "(--array ARRAY.toml)")
+    elif args.from_force_n is not None or args.to_force_n is not None or args.plot:
+        raise UsageError("--array steps every channel's pressure (--from-pressure-kpa, "
+                         "--to-pressure-kpa); --from-force-n, --to-force-n and --plot are a "
+                         "single membrane's")
     p_from, p_to, forces = _setpoints(args, height)
     if p_from == p_to:
         raise UsageError(f"the step from {p_from * 1e-3:g} to {p_to * 1e-3:g} kPa is no step")
     dead = number(args, "dead_volume_ml", bounds=DEAD_ML)
     par = load_pneumatics(args.pneumatics or find("pneumatics_k8p", "devices"), dead)
+    if args.array is not None:
+        from .step_array import run_array_step
+        return run_array_step(args, par, p_from, p_to, height)
     if args.plot:
         ends_with("--plot", args.plot, ".png")
         check_outputs([("--plot", args.plot, False)])
