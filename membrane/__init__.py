@@ -24,6 +24,7 @@ _WHERE = {
     "DEFAULT_THICKNESS": "model", "DEFAULT_RTOL": "model", "GRAVITY": "constants",
     "PAPER_GRAVITY": "constants",
     "Table": "tables", "TableError": "tables", "load_table": "tables",
+    "sweep_channels": "sweep",
 }
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _WHERE)
 __all__ = __all__ + ["__version__"]

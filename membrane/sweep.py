@@ -80,3 +80,58 @@ def sweep(membrane, pressure: float | None = None, force: float | None = None,
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     frame["status"] = pd.Categorical(frame["status"], categories=list(STATUSES))
     return frame
+
+
+def sweep_channels(membranes, names=None, pressure=None, force=None, height=None):
+    """Return one state a membrane: row k is ``membranes[k]``'s at its own two inputs.
+
+    An array's channels (several membranes, each its own geometry and material) asked
+    together, as :func:`sweep` asks one membrane: two of ``pressure`` (Pa), ``force`` (N)
+    and ``height`` (m), each one value a membrane or a scalar for all, solved for the third.
+
+    Parameters
+    ----------
+    membranes : sequence of Membrane
+        One a channel.
+    names : sequence of str, optional
+        The channels' names (default: "0", "1", ...), the ``channel`` column.
+    pressure, force, height : float or array_like, two of them
+        One value a membrane, or one for all.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row a membrane: ``channel`` and :func:`sweep`'s columns.
+
+    Examples
+    --------
+    >>> from membrane import Membrane, sweep_channels
+    >>> fingers = [Membrane(0.015, 0.002), Membrane(0.010, 0.002)]
+    >>> frame = sweep_channels(fingers, ["thumb", "middle"], height=[0.008, 0.006],
+    ...                        force=[1.0, 0.6])
+    >>> list(frame.channel), [round(p) for p in frame.pressure_pa]
+    (['thumb', 'middle'], [7601, 12190])
+    """
+    import pandas as pd
+    membranes = list(membranes)
+    names = [str(k) for k in range(len(membranes))] if names is None else \
+        [str(n) for n in names]
+    if not membranes or len(names) != len(membranes):
+        raise InvalidInputError(f"sweep_channels: {len(names)} names for {len(membranes)} "
+                                "membranes (one each)")
+    given = {k: v for k, v in (("pressure", pressure), ("force", force), ("height", height))
+             if v is not None}
+    per = {}
+    for key, value in given.items():
+        array = _checked(key, value)
+        if array.ndim == 0:
+            array = np.full(len(membranes), float(array))
+        if array.shape != (len(membranes),):
+            raise InvalidInputError(f"sweep_channels: {key} has shape {array.shape}: one value "
+                                    f"a membrane ({len(membranes)}), or one for all")
+        per[key] = array
+    frames = [sweep(m, **{key: float(a[k]) for key, a in per.items()})
+              for k, m in enumerate(membranes)]
+    frame = pd.concat(frames, ignore_index=True)
+    frame.insert(0, "channel", names)
+    return frame

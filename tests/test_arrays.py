@@ -392,3 +392,24 @@ def test_a_single_membranes_scene_refuses_the_shared_supply():
     with pytest.raises(SceneError, match="effects.shared_supply: an array's channels share it"):
         parse_scene('[run]\nname = "one"\n[targets]\nforce_n = [1.0]\n'
                     '[effects.shared_supply]\n')
+
+
+def test_sweep_channels_is_each_membranes_own_sweep(gripper):
+    import warnings
+
+    from membrane import InvalidInputError, sweep_channels
+    array = gripper[0]
+    membranes = array.membranes()
+    heights, forces = [0.008, 0.007, 0.006], [1.0, 0.8, 0.6]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # (thick-sheet warnings: not what this checks)
+        frame = sweep_channels(membranes, array.names, height=heights, force=forces)
+        for k, m in enumerate(membranes):
+            own = m.sweep(height=heights[k], force=forces[k])
+            assert frame.iloc[k].drop("channel").equals(own.iloc[0]), array.names[k]
+        assert list(frame.channel) == list(NAMES)
+        same = sweep_channels(membranes, array.names, pressure=8e3, force=forces)
+    assert (same.pressure_pa == 8e3).all()  # a scalar for all
+    with pytest.raises(InvalidInputError, match="height has shape \\(2,\\): one value a "
+                                                "membrane \\(3\\)"):
+        sweep_channels(membranes, array.names, height=[0.008, 0.007], force=forces)

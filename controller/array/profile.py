@@ -136,6 +136,10 @@ class ArrayProfile:
         """The first channel's profile: the line and unit every channel shares."""
         return self.channels[0].device
 
+    def membranes(self) -> list:
+        """Return every channel's Membrane, in order (``membrane.sweep_channels`` takes them)."""
+        return [c.membrane.membrane() for c in self.channels]
+
     def channel(self, name: str) -> Channel:
         """Return the channel called ``name``; InvalidSetting naming the known ones."""
         for c in self.channels:
