@@ -413,3 +413,62 @@ def test_sweep_channels_is_each_membranes_own_sweep(gripper):
     with pytest.raises(InvalidInputError, match="height has shape \\(2,\\): one value a "
                                                 "membrane \\(3\\)"):
         sweep_channels(membranes, array.names, height=[0.008, 0.007], force=forces)
+
+
+# ------------------------------------------------------------------ the array's replay
+def test_replay_of_an_array_writes_each_channels_figures(tmp_path, data_home):
+    import json
+    out = run_cli("replay", "--array", GRIPPER, "--schedule", GRASP, "--mode", "closed-loop",
+                  "--out", tmp_path / "run", env=data_home)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    frame = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
+    assert len(frame) == summary["ticks"] == 801  # 8 s at 100 Hz, simulated
+    for name in NAMES:
+        per = summary["channels"][name]
+        for key in ("held_ticks", "max_abs_error_n", "mean_abs_error_n", "max_rel_error",
+                    "mean_rel_error"):
+            assert summary[f"{name}_{key}"] == per[key]  # flat, as a campaign's rows take
+        # the same closed loop as over the wire (test_a_closed_loop_grasp_over_the_wire's
+        # bounds), against the same simulated K8P and membrane, in process
+        assert per["max_rel_error"] < 0.10 and per["mean_rel_error"] < 0.04, (name, per)
+    bad = run_cli("replay", "--schedule", GRASP)
+    assert bad.returncode == 2 and "--schedule is for an array's replay" in bad.stderr
+
+
+def test_a_narrow_shared_supply_slows_every_channels_fill(gripper, tmp_path):
+    """The replay with the shared supply acting tick by tick: when the three fingers' targets
+    step together, through a narrow path their pressures take longer to rise than through a
+    path too wide to matter (the regulators otherwise ideal: the air alone sets the pace)."""
+    from controller import SetpointChain
+    from controller.array.controller import ArrayController
+    from controller.array.driver import regulator_profile
+    from controller.array.replay import run_array_replay
+    from controller.array.schedule import ArraySchedule
+    array, controllers, _ = gripper
+    t = np.array([0.0, 0.2, 0.21, 0.8])
+    step = {"t_s": t}
+    for name, force, h in zip(NAMES, (1.0, 0.8, 0.6), (8.0, 7.0, 6.0)):
+        step[f"{name}_force_n"] = np.where(t < 0.2, 0.05, force)
+        step[f"{name}_height_mm"] = np.full(t.size, h)
+    path = tmp_path / "step.csv"
+    pd.DataFrame(step).to_csv(path, index=False)
+    schedule = ArraySchedule.from_csv(path, array, needs_height=list(array.names))
+    ac = ArrayController(controllers, array.names)
+    rise = {}
+    # a 0.5 ml manifold: a 10 ml one holds the three fills' air several times over, and
+    # its path then hardly shows in one step (step --array's 1.1x)
+    for c in (10.0, 0.01):
+        chains = [SetpointChain.for_profile(regulator_profile(ch.device), ceiling_pa=20e3)
+                  for ch in array.channels]
+        supply = {"conductance_dm3_s_bar": c, "critical_ratio": 0.3, "manifold_volume_ml": 0.5}
+        frame, _ = run_array_replay(array, ac, chains, schedule, 200.0, shared_supply=supply)
+        rise[c] = {}
+        for name in NAMES:
+            p = frame[f"{name}_pressure_readback_pa"].to_numpy()
+            start, end = p[frame.t_s.to_numpy() < 0.2][-1], p[-1]
+            reached = frame.t_s.to_numpy()[(frame.t_s.to_numpy() > 0.2)
+                                          & (p >= start + 0.9 * (end - start))]
+            rise[c][name] = float(reached[0]) - 0.2
+    for name in NAMES:  # a fifth of one valve's conductance for three: several times slower
+        assert rise[0.01][name] > 2.0 * rise[10.0][name] > 0, (name, rise)

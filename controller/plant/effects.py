@@ -318,11 +318,12 @@ class SharedSupplyEffect(Effect):
         return out
 
     @staticmethod
-    def plant(parameters, volumes, params):
+    def plant(parameters, volumes, params, substeps_per_tau=None):
         """Return the shared supply of the channels' ``parameters`` and ``volumes``."""
         from .shared_supply import SharedSupply
         return SharedSupply(parameters, volumes, params["conductance_dm3_s_bar"],
-                            params["critical_ratio"], params["manifold_volume_ml"])
+                            params["critical_ratio"], params["manifold_volume_ml"],
+                            substeps_per_tau)
 
 
 EFFECTS: dict[str, type[Effect]] = {

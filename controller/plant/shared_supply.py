@@ -36,10 +36,14 @@ class SharedSupply:
         The manifold's own volume.
     """
 
-    SUBSTEPS_PER_TAU = 80  # as Pneumatics'
+    SUBSTEPS_PER_TAU = 80  # as Pneumatics': the mass balance within 1e-6 (step --array)
 
     def __init__(self, parameters, volumes, conductance_dm3_s_bar: float, critical_ratio: float,
-                 manifold_volume_ml: float) -> None:
+                 manifold_volume_ml: float, substeps_per_tau: int | None = None) -> None:
+        # fewer for a replay's ticks, where a pressure to a few pascals is what counts
+        # (array/replay.py measures what it moves)
+        self.per_tau = self.SUBSTEPS_PER_TAU if substeps_per_tau is None else \
+            int(substeps_per_tau)
         self.chambers = [Pneumatics(p, v) for p, v in zip(parameters, volumes)]
         first = self.chambers[0].par
         self.source_pa = first.supply_kpa * 1e3  # gauge
@@ -91,7 +95,7 @@ class SharedSupply:
         if slope > 0.0:
             taus.append(1.0 / slope)
         tau = min(taus)
-        return tau / self.SUBSTEPS_PER_TAU if math.isfinite(tau) else math.inf
+        return tau / self.per_tau if math.isfinite(tau) else math.inf
 
     def advance(self, setpoints, dt: float, heights) -> np.ndarray:
         """Integrate ``dt`` s toward each channel's setpoint (Pa); the chambers' pressures."""
@@ -103,7 +107,7 @@ class SharedSupply:
             step = min(dt - t, self._substep(setpoints, heights))
             fastest = max(float(np.max(np.abs(dps))), 0.0)
             if fastest > 0.0:  # a valve on its stop: at most 1/80 of the band a substep
-                step = min(step, band / (self.SUBSTEPS_PER_TAU * fastest))
+                step = min(step, band / (self.per_tau * fastest))
             self._rk4(setpoints, heights, step)
             t += step
         return self.pressures

@@ -18,6 +18,7 @@ EXAMPLES = """
 replay
 replay --scene scenes/exp2_ideal.toml
 replay --scene scenes/exp2_closed_loop.toml --out out/closed
+replay --array gripper3_rig --schedule gripper3_grasp --mode closed-loop --shared-supply
 """
 DATA_OUTPUTS = ("timeseries.parquet", "summary.json")
 
@@ -27,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scene", metavar="FILE", type=data_file("scenes"),
                    help="scene, a file or a shipped name (default: exp2_paper)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<the scene's name>)")
+    from .replay_array import add_array_replay_arguments
+    add_array_replay_arguments(p)
 
 
 def load(path):
@@ -63,6 +66,14 @@ def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller.replay import ReplayStopped, run_replay, summary_table
     from membrane_actuator.plots.replay import FIGURES
+    if args.array is not None:
+        from .replay_array import run_array_replay_command
+        return run_array_replay_command(args)
+    for flag, value in (("--schedule", args.schedule), ("--shared-supply", args.shared_supply),
+                        ("--ideal", args.ideal), ("--mode", args.mode != "open-loop")):
+        if value:
+            raise UsageError(f"{flag} is for an array's replay (--array ARRAY.toml); a scene "
+                             "gives its own")
     scene = load(args.scene)
     out = args.out or os.path.join("out", scene.run.name)
     check_outputs(folder_outputs("--out", out, DATA_OUTPUTS + FIGURES),
