@@ -78,14 +78,14 @@ class SimulatedArray:
         self.plants = [FrictionlessPlant(m) for m in self.membranes]
         self.supply = None
         if shared_supply is not None:
-            from ..plant.effects import EFFECTS
+            from ..plant.effects import SharedSupplyEffect
             from ..plant.pneumatics import MembraneVolumeMap, PneumaticParameters
             par = (pneumatics or PneumaticParameters()).check()
             volumes = [MembraneVolumeMap(m, p_max_pa, float(np.min(schedule.heights[n])),
                                          float(np.max(schedule.heights[n])))
                        for m, n in zip(self.membranes, self.names)]
-            self.supply = EFFECTS["shared_supply"].plant([par] * len(self.channels), volumes,
-                                                         shared_supply, substeps_per_tau)
+            self.supply = SharedSupplyEffect.plant([par] * len(self.channels), volumes,
+                                                   shared_supply, substeps_per_tau)
         self.t = 0.0
         self.pressures = np.zeros(len(self.channels))
 
@@ -230,7 +230,7 @@ def run_array_replay(array, array_controller, chains, schedule, rate_hz: float,
                            c.senses_force for c in array.channels), clamp=False)
     world.duration = schedule.duration
     law.reset()
-    loop = ControlLoop(law, _Port(sim, driver), world, clock=None)
+    loop = ControlLoop(law, _Port(sim, driver), world, clock=None)  # type: ignore[arg-type]
     loop.run((k * period for k in range(n)), period)
     frame = world.frame()
     per = channel_summary(frame, array.names, rate_hz)
