@@ -472,3 +472,29 @@ def test_a_narrow_shared_supply_slows_every_channels_fill(gripper, tmp_path):
             rise[c][name] = float(reached[0]) - 0.2
     for name in NAMES:  # a fifth of one valve's conductance for three: several times slower
         assert rise[0.01][name] > 2.0 * rise[10.0][name] > 0, (name, rise)
+
+
+def test_sweep_runs_an_array_campaign_with_channel_prefixed_keys(tmp_path, data_home):
+    """sweep over an array's replays: one row a run, each channel's figures named by it; the
+    closed loop's mean error below the open loop's on every finger."""
+    short = pd.read_csv(GRASP)
+    short = short[short.t_s <= 2.0]
+    short.to_csv(tmp_path / "short.csv", index=False)
+    (tmp_path / "campaign.toml").write_text(
+        f'array = "{GRIPPER}"\nschedule = "short.csv"\nseeds = 1\n'
+        '[vary]\n"mode" = ["open-loop", "closed-loop"]\n')
+    out = run_cli("sweep", tmp_path / "campaign.toml", "--out", tmp_path / "out", "--workers",
+                  1, env=data_home, timeout=600)
+    assert out.returncode == 0, out.stderr
+    frame = pd.read_parquet(tmp_path / "out" / "runs.parquet").set_index("mode")
+    assert sorted(frame.index) == ["closed-loop", "open-loop"]
+    for name in NAMES:
+        assert frame.loc["closed-loop", f"{name}_mean_rel_error"] < \
+            frame.loc["open-loop", f"{name}_mean_rel_error"], name
+        assert frame.loc["closed-loop", f"{name}_held_ticks"] > 0
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'array = "{GRIPPER}"\nschedule = "short.csv"\n'
+                   '[vary]\n"shared_supply.manifold_volume_ml" = [0.0]\n')
+    refused = run_cli("sweep", bad, "--out", tmp_path / "out2", env=data_home)
+    assert refused.returncode == 2 and "shared_supply.manifold_volume_ml = 0.0" in \
+        error_lines(refused.stderr)[0]

@@ -123,6 +123,15 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
                 "print(load_table('default').shape, load_scene('exp2_ideal').run.name, "
                 "len(load_profile('generic_aio_rig').sensors))"], cwd=work, env=env)
     assert out.stdout.split() == ["(161,", "201)", "exp2_ideal", "2"], out.stdout
+    # an array (issue 41's package in the wheel): the shipped gripper and its schedule
+    out = _run([str(py), "-c", "from controller.array.profile import load_array; "
+                "from controller.array.schedule import ArraySchedule; "
+                "import controller.array.stream, controller.array.sim, "
+                "membrane_actuator.array_tables; a = load_array('gripper3_rig'); "
+                "from membrane_actuator.data_paths import find; "
+                "print(a.names, ArraySchedule.from_csv(find('gripper3_grasp', 'examples'), "
+                "a).duration)"], cwd=work, env=env)
+    assert out.stdout.strip() == "('thumb', 'index', 'middle') 8.0", out.stdout
     # a table without --out lands in the working folder; the default stays the shipped one
     _run([exe, "table", "--h-count", "3", "--f-count", "2"], cwd=work, env=env)
     assert (work / "inverse.parquet").exists()

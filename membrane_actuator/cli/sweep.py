@@ -38,16 +38,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _campaign(args):
+    from controller.array.campaign import ArrayCampaign, is_array_campaign
     from controller.errors import SceneError
     from controller.replay.campaign import Campaign
     from membrane.io import TEXT_LIMIT, read_limited
     from membrane_actuator.data_paths import default_table_path, find
     data = read_limited(args.campaign, TEXT_LIMIT, UsageError, "the campaign")
+    text = data.decode("utf-8", errors="replace")
     try:
-        return Campaign(data.decode("utf-8", errors="replace"), args.campaign, find=find,
-                        table=args.table or default_table_path())
+        if is_array_campaign(text):  # an array's replays (docs/arrays.md)
+            if args.table is not None:
+                raise UsageError("--table: an array's channels have their own tables (its "
+                                 "profile's)")
+            return ArrayCampaign(text, args.campaign, find=find, tables=_channel_tables)
+        return Campaign(text, args.campaign, find=find, table=args.table or default_table_path())
     except SceneError as exc:
         raise UsageError(str(exc)) from None
+
+
+def _channel_tables(array):
+    """Each channel's table, made first where missing (in this process, before the runs)."""
+    import sys
+
+    from controller.errors import InvalidSetting
+    from membrane_actuator.array_tables import channel_controllers
+    try:
+        return channel_controllers(array, log=lambda m: print(m, file=sys.stderr))[1]
+    except InvalidSetting as exc:
+        raise UsageError(f"the campaign's array: {exc}") from None
 
 
 PARTS = {"scene": "its base scene", "tables": "its controller's table",
@@ -145,8 +163,9 @@ def run(args: argparse.Namespace) -> int:
 def _run(args, campaign, store, pending, marker):
     import sys
 
-    from controller.replay.campaign import run_row
+    from controller.replay.campaign import run_row as replay_row
     from membrane.progress import bar
+    run_row = getattr(campaign, "run_row", replay_row)  # an array campaign's own
     from membrane_actuator.distributed import client, dashboard, run_keyed
     try:
         connected = client(args.scheduler, args.workers)

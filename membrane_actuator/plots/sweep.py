@@ -13,7 +13,8 @@ def sweep_figure(frame, varied, path) -> None:
     materials).
     """
     plt = pyplot()
-    columns = [c for c in frame.columns if c.startswith(("max_rel_error_", "hysteresis_"))]
+    columns = [c for c in frame.columns if c.startswith(("max_rel_error_", "hysteresis_"))
+               or c.endswith("_mean_rel_error")]  # (an array's: each channel's, named first)
     keys = list(varied) or [None]
     fig, axes = plt.subplots(1, len(keys), figsize=(5.0 * len(keys), 3.8), squeeze=False)
     for ax, key in zip(axes[0], keys):
