@@ -494,7 +494,7 @@ def test_sweep_runs_an_array_campaign_with_channel_prefixed_keys(tmp_path, data_
         assert frame.loc["closed-loop", f"{name}_held_ticks"] > 0
     bad = tmp_path / "bad.toml"
     bad.write_text(f'array = "{GRIPPER}"\nschedule = "short.csv"\n'
-                   '[vary]\n"shared_supply.manifold_volume_ml" = [0.0]\n')
+                   '[vary]\n"effects.shared_supply.manifold_volume_ml" = [0.0]\n')
     refused = run_cli("sweep", bad, "--out", tmp_path / "out2", env=data_home)
     assert refused.returncode == 2 and "shared_supply.manifold_volume_ml = 0.0" in \
         error_lines(refused.stderr)[0]

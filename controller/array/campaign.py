@@ -7,14 +7,14 @@ names a scene (replay/campaign.py)::
     schedule = "gripper3_grasp"            # its schedule: a path or a shipped name
     mode = "closed-loop"                   # optional: open-loop (default) or closed-loop
     seeds = 2                              # runs per grid point: the regulators' draws 0..N-1
-    effects = ["lag", "dead_band"]         # optional: the K8P effects (default: all of them)
-    [shared_supply]                        # optional: the effect on, its figures (defaults:
-    conductance_dm3_s_bar = 0.1            #   the effect's own)
+    regulator_effects = ["lag", "dead_band"]   # optional: the K8P's (default: all of them)
+    [effects.shared_supply]                # optional: the effect on, its figures (defaults:
+    conductance_dm3_s_bar = 0.1            #   the effect's own), as a scene names an effect
     [vary]                                 # a grid: the product of every list
-    "shared_supply.conductance_dm3_s_bar" = [0.02, 0.1]
+    "effects.shared_supply.conductance_dm3_s_bar" = [0.02, 0.1]
     "mode" = ["open-loop", "closed-loop"]
 
-The keys a grid may vary: ``mode`` and ``shared_supply.<figure>``. Every run is one array
+The keys a grid may vary: ``mode`` and ``effects.shared_supply.<figure>``. Every run is one array
 replay (array/replay.py), keyed by everything it depends on (the profile's, the schedule's
 and the tables' contents, the varied values, the seed); each grid point is checked before
 any run starts. A run's row: the varied values, ``seed``, and every channel's figures with
@@ -31,8 +31,9 @@ import tomllib
 from ..errors import SceneError
 from ..replay.campaign import MAX_RUNS, Run, read_limited_text
 
-KEYS = {"array": str, "schedule": str, "mode": str, "seeds": int, "effects": list,
-        "shared_supply": dict, "vary": dict}
+KEYS = {"array": str, "schedule": str, "mode": str, "seeds": int, "regulator_effects": list,
+        "effects": dict, "vary": dict}
+SUPPLY = "effects.shared_supply."  # the grid's prefix of the shared supply's figures
 MODES = ("open-loop", "closed-loop")
 RATE_HZ = 100.0  # the replay's simulated ticks (membrane_actuator/cli/replay_array.py's)
 
@@ -92,13 +93,8 @@ class ArrayCampaign:
         if not 1 <= self.seeds <= MAX_RUNS:
             raise SceneError(f"{source}: seeds = {self.seeds}: 1 to {MAX_RUNS}")
         from ..link.sim.regulator import ALL_EFFECTS
-        self.effects = tuple(raw.get("effects", ALL_EFFECTS))
-        unknown = sorted(set(self.effects) - set(ALL_EFFECTS))
-        if unknown:
-            raise SceneError(f"{source}: effects: {unknown[0]!r}: one of "
-                             f"{', '.join(ALL_EFFECTS)}")
-        self.base = {"mode": raw.get("mode", "open-loop"),
-                     "shared_supply": raw.get("shared_supply")}
+        self.effects, supply = _effects(raw, source, ALL_EFFECTS)
+        self.base = {"mode": raw.get("mode", "open-loop"), "shared_supply": supply}
         self.vary = self._grid(raw.get("vary", {}))
         total = self.seeds
         for values in self.vary.values():
@@ -128,9 +124,9 @@ class ArrayCampaign:
     def _grid(self, vary):
         out = {}
         for key, values in vary.items():
-            if key != "mode" and not key.startswith("shared_supply."):
+            if key != "mode" and not key.startswith(SUPPLY):
                 raise SceneError(f"{self.source}: vary.{key!r}: an array campaign varies "
-                                 "\"mode\" and \"shared_supply.<figure>\"")
+                                 f"\"mode\" and \"{SUPPLY}<figure>\"")
             if not isinstance(values, list) or not values:
                 raise SceneError(f"{self.source}: vary.{key!r}: a non-empty list of values")
             out[key] = values
@@ -161,8 +157,7 @@ class ArrayCampaign:
         if mode not in MODES:
             raise SceneError(f"{self.source}: mode = {mode!r}: one of {', '.join(MODES)}")
         supply = self.base["shared_supply"]
-        varied = {k.split(".", 1)[1]: v for k, v in run.values.items()
-                  if k.startswith("shared_supply.")}
+        varied = {k[len(SUPPLY):]: v for k, v in run.values.items() if k.startswith(SUPPLY)}
         if supply is not None or varied:
             supply = EFFECTS["shared_supply"].check("shared_supply",
                                                     {**(supply or {}), **varied}, SceneError)
@@ -186,6 +181,23 @@ class ArrayCampaign:
     def run_row(campaign_run, settings, tables):
         """Return one run's row (the module docstring's)."""
         return array_run_row(campaign_run, settings, tables)
+
+
+def _effects(raw, source, regulator):
+    """(the regulators' effects, the shared supply's figures or None) of a campaign."""
+    effects = tuple(raw.get("regulator_effects", regulator))
+    unknown = sorted(set(effects) - set(regulator))
+    if unknown:
+        raise SceneError(f"{source}: regulator_effects: {unknown[0]!r}: one of "
+                         f"{', '.join(regulator)}")
+    tables = raw.get("effects", {})
+    other = sorted(set(tables) - {"shared_supply"})
+    if other:
+        raise SceneError(f"{source}: effects.{other[0]}: an array campaign's effect is "
+                         "shared_supply (its regulators' are regulator_effects)")
+    if not isinstance(tables.get("shared_supply", {}), dict):
+        raise SceneError(f"{source}: effects.shared_supply: must be a table of figures")
+    return effects, tables.get("shared_supply")
 
 
 def array_run_row(campaign_run, settings, tables):
