@@ -184,7 +184,7 @@ class ArrayCampaign:
 
 
 def _effects(raw, source, regulator):
-    """(the regulators' effects, the shared supply's figures or None) of a campaign."""
+    """Give a campaign's regulator effects and its shared supply's figures (or None)."""
     effects = tuple(raw.get("regulator_effects", regulator))
     unknown = sorted(set(effects) - set(regulator))
     if unknown:
