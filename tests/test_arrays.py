@@ -75,11 +75,11 @@ def _profile(tmp_path, text):
     return path
 
 
-def _channel(name, out, mon, force=None, extra=""):
+def _channel(name, out, mon, force=None, extra="", head=""):
     text = f"""
 [[channel]]
 name = "{name}"
-[channel.output]
+{head}[channel.output]
 function = 16
 register = {out}
 counts_per_volt = 1000
@@ -498,3 +498,16 @@ def test_sweep_runs_an_array_campaign_with_channel_prefixed_keys(tmp_path, data_
     refused = run_cli("sweep", bad, "--out", tmp_path / "out2", env=data_home)
     assert refused.returncode == 2 and "shared_supply.manifold_volume_ml = 0.0" in \
         error_lines(refused.stderr)[0]
+
+
+def test_a_table_made_for_another_membrane_is_refused_naming_the_channel(tmp_path, data_home):
+    """A 10 mm finger given the default table (made for the paper's 15 mm sheet)."""
+    path = _profile(tmp_path, MODULE + _channel("small", 0, 0, 1, head='table = "default"\n',
+                                                extra="[channel.membrane]\nradius_mm = 10.0\n"))
+    schedule = tmp_path / "s.csv"
+    schedule.write_text("t_s,small_force_n,small_height_mm\n0,0.5,6\n1,0.5,6\n")
+    out = run_cli("stream", "--port", "/dev/null", "--array", path, "--schedule", schedule,
+                  env=data_home)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    line = error_lines(out.stderr)[0]
+    assert "channel 'small': table" in line and "r0 = 0.015" in line, line
