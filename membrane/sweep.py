@@ -42,9 +42,9 @@ def sweep(membrane, pressure: float | None = None, force: float | None = None,
     (pressure, force) solves for the height, (height, force) for the pressure, (height,
     pressure) for the force. pressure_for starts each state from the one before it
     (continuation). Load control starts each from the cold-start surface, one integration, as
-    solve does. force_for starts cold too: its warm Newton stops on the shooting residual and
-    was seen to leave 1.3e-8 of the force (at 10.1 kPa, 10 mm) where the cold search leaves
-    2e-10, against a solve at rtol 1e-13.
+    solve does. force_for starts cold too, from the cold-start surface where it applies (two or
+    three integrations since issue 40; before it, its warm Newton stopped on the shooting
+    residual and was seen to leave 1.3e-8 of the force where the cold search left 2e-10).
     """
     given = {k: v for k, v in (("height", height), ("pressure", pressure), ("force", force))
              if v is not None}

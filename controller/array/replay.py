@@ -230,7 +230,7 @@ def run_array_replay(array, array_controller, chains, schedule, rate_hz: float,
                            c.senses_force for c in array.channels), clamp=False)
     world.duration = schedule.duration
     law.reset()
-    loop = ControlLoop(law, _Port(sim, driver), world, clock=None)  # type: ignore[arg-type]
+    loop = ControlLoop(law, _Port(sim, driver), world, clock=None)
     loop.run((k * period for k in range(n)), period)
     frame = world.frame()
     per = channel_summary(frame, array.names, rate_hz)

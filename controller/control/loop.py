@@ -22,12 +22,9 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 from ..errors import Stalled
-
-if TYPE_CHECKING:
-    from .law import ControlLaw
 
 
 class Regulator(Protocol):
@@ -38,6 +35,16 @@ class Regulator(Protocol):
     def set_pressure(self, pressure_pa: float) -> float: ...  # noqa: D102
 
     def vent(self) -> None: ...  # noqa: D102
+
+
+class Law(Protocol):
+    """What a loop asks of its law (ControlLaw; an array's ArrayLaw, whose values are arrays)."""
+
+    def command(self, t: float, height_m, force_measured_n): ...  # noqa: D102
+
+    def reset(self) -> None: ...  # noqa: D102
+
+    def limited(self) -> dict: ...  # noqa: D102
 
 
 class Port(Protocol):
@@ -184,7 +191,7 @@ class ControlLoop:
         with ``Stalled`` (the regulator's watchdog).
     """
 
-    def __init__(self, law: ControlLaw, port: Port, world: World,
+    def __init__(self, law: Law, port: Port, world: World,
                  clock: Callable[[], float] | None = None,
                  vent_errors: tuple[type[BaseException], ...] = (Exception,),
                  max_gap_s: float | None = None) -> None:
