@@ -511,3 +511,36 @@ def test_a_table_made_for_another_membrane_is_refused_naming_the_channel(tmp_pat
     assert out.returncode == 2 and "Traceback" not in out.stderr
     line = error_lines(out.stderr)[0]
     assert "channel 'small': table" in line and "r0 = 0.015" in line, line
+
+
+def test_the_compiled_shared_supply_is_the_python_balance():
+    """The replay's compiled balance (kernels/shared_supply.py) against plant/shared_supply.py's
+    SharedSupply given the same volume tables: the same equations, valve and substep rule,
+    so the same pressures (numba and Python take the same floating-point steps)."""
+    from controller.kernels import shared_supply as K
+    from controller.plant.pneumatics import PneumaticParameters
+    from controller.plant.shared_supply import CompiledSharedSupply, SharedSupply
+    from membrane import Membrane
+    membranes = [Membrane(0.015, 0.002), Membrane(0.0125, 0.002), Membrane(0.010, 0.002)]
+    par, heights = PneumaticParameters().check(), [0.008, 0.007, 0.006]
+    supply = {"conductance_dm3_s_bar": 0.1, "critical_ratio": 0.3, "manifold_volume_ml": 10.0}
+    fast = CompiledSharedSupply([par] * 3, membranes, [(h, h) for h in heights], 25e3, supply,
+                                80, nodes_p=41)
+
+    class Table:  # the compiled table as the Python balance's volume(p, h)
+        def __init__(self, k):
+            self.k = k
+
+        def __call__(self, p, h):
+            return K.volume(self.k, p, h, fast.pgrid, fast.hgrid, fast.vol, fast.dvdp)
+    slow = SharedSupply([par] * 3, [Table(k) for k in range(3)], 0.1, 0.3, 10.0, 80)
+    a, b = [], []
+    for setpoints in ([10e3] * 3, [15e3, 12e3, 9e3], [2e3] * 3):
+        for _ in range(30):
+            a.append(fast.advance(setpoints, 1e-3, heights))
+            b.append(slow.advance(setpoints, 1e-3, heights))
+    assert np.max(np.abs(np.array(a) - np.array(b))) <= 1e-9 * 15e3
+    assert fast.pm == pytest.approx(slow.pm, rel=1e-12)
+    # (the lowest manifold pressure: the compiled one looks at the ends of its calls, the
+    # Python one at every substep's)
+    assert slow.lowest_pm <= fast.lowest_pm < 190e3

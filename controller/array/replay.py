@@ -22,10 +22,13 @@ from ..control.loop import ControlLoop
 from ..errors import InvalidSetting
 from .stream import ArrayLaw, ArrayWorld, channel_summary
 
-# RK4 substeps a local time constant for the shared supply's balance in a replay: 8 where
-# step --array takes 80 (the mass balance to 1e-6); benchmarked on the gripper's grasp,
-# closed loop (docs/arrays.md): every logged pressure within a few pascals of 80's
+# RK4 substeps a local time constant for the shared supply's balance in a replay (its
+# compiled kernel, kernels/shared_supply.py, the chambers' volumes tabulated): 8 where
+# step --array takes 80; compared on the gripper's grasp in docs/arrays.md
 REPLAY_SUBSTEPS = 8
+# Assumed: a vented K8P (its safe, 0 V command) opens its exhaust fully, where a setpoint
+# of a few pascals would leave its proportional valve nearly shut on the last of the air
+VENT_SETPOINT_PA = -1e9
 FLAT_KEYS = ("held_ticks", "max_abs_error_n", "mean_abs_error_n", "max_rel_error",
              "mean_rel_error")
 
@@ -78,14 +81,14 @@ class SimulatedArray:
         self.plants = [FrictionlessPlant(m) for m in self.membranes]
         self.supply = None
         if shared_supply is not None:
-            from ..plant.effects import SharedSupplyEffect
-            from ..plant.pneumatics import MembraneVolumeMap, PneumaticParameters
+            from ..plant.pneumatics import PneumaticParameters
+            from ..plant.shared_supply import CompiledSharedSupply
             par = (pneumatics or PneumaticParameters()).check()
-            volumes = [MembraneVolumeMap(m, p_max_pa, float(np.min(schedule.heights[n])),
-                                         float(np.max(schedule.heights[n])))
-                       for m, n in zip(self.membranes, self.names)]
-            self.supply = SharedSupplyEffect.plant([par] * len(self.channels), volumes,
-                                                   shared_supply, substeps_per_tau)
+            heights = [(float(np.min(schedule.heights[n])), float(np.max(schedule.heights[n])))
+                       for n in self.names]
+            self.supply = CompiledSharedSupply([par] * len(self.channels), self.membranes,
+                                               heights, p_max_pa, shared_supply,
+                                               substeps_per_tau or REPLAY_SUBSTEPS)
         self.t = 0.0
         self.pressures = np.zeros(len(self.channels))
 
@@ -96,7 +99,8 @@ class SimulatedArray:
         """Bring every chamber to time ``t`` (s) toward its regulator's target."""
         dt = t - self.t
         if dt > 0.0 and self.supply is not None:
-            targets = [m.read(self.t) for m in self.models]  # each regulator's own output
+            targets = [VENT_SETPOINT_PA if m.vented else m.read(self.t)  # each regulator's
+                       for m in self.models]
             self.supply.advance(targets, dt, self._heights(self.t))
             self.pressures = self.supply.pressures
         self.t = max(self.t, t)

@@ -161,3 +161,81 @@ def shared_step(membranes, parameters, p_from, p_to, heights, supply, stepping, 
         if close * 10 > len(t):
             break
     return np.array(t), np.array(rows), plant.lowest_pm
+
+
+class CompiledSharedSupply:
+    """SharedSupply's balance in one compiled call (kernels/shared_supply.py), for real time.
+
+    Each chamber's volume from a table over (pressure, the plate's heights), bilinear; the
+    rest as SharedSupply. A simulated module calls it at every request
+    (array/sim.py, ``regulator-sim --array --shared-supply``).
+
+    Parameters
+    ----------
+    parameters : list of PneumaticParameters
+        Each channel's valve, tubing and gas; the first's supply is the source.
+    membranes : list of Membrane
+        Each channel's sheet.
+    heights : list of (float, float)
+        Each plate's lowest and highest height, m (the table's range).
+    p_max_pa : float
+        The table's highest pressure.
+    supply : dict
+        The ``shared_supply`` effect's figures.
+    substeps_per_tau : int
+        RK4 substeps a local time constant.
+    nodes_p, nodes_h : int
+        The volume tables' nodes.
+    """
+
+    def __init__(self, parameters, membranes, heights, p_max_pa: float, supply,
+                 substeps_per_tau: int = 8, nodes_p: int = 161, nodes_h: int = 5) -> None:
+        n = len(membranes)
+        first = parameters[0]
+        self.par = np.array([[p.supply_conductance_dm3_s_bar * 1e-8, p.supply_critical_ratio,
+                              p.exhaust_conductance_dm3_s_bar * 1e-8, p.exhaust_critical_ratio,
+                              p.proportional_band_kpa * 1e3, p.dead_volume_ml * 1e-6,
+                              p.temperature_k, p.polytropic_index] for p in parameters])
+        self.path = np.array([first.supply_kpa * 1e3, supply["conductance_dm3_s_bar"] * 1e-8,
+                              supply["critical_ratio"], supply["manifold_volume_ml"] * 1e-6,
+                              first.temperature_k])
+        self.pgrid = np.linspace(0.0, float(p_max_pa), int(nodes_p))
+        lo = min(h for h, _ in heights)
+        hi = max(h for _, h in heights)
+        pad = 0.02 * (hi - lo) + 1e-4
+        self.hgrid = np.linspace(max(lo - pad, 1e-4), hi + pad, int(nodes_h))
+        from membrane import MembraneError
+        self.vol = np.zeros((n, self.pgrid.size, self.hgrid.size))
+        for k, m in enumerate(membranes):
+            for i, p in enumerate(self.pgrid[1:], start=1):
+                for j, h in enumerate(self.hgrid):
+                    try:
+                        self.vol[k, i, j] = m.force_for(float(h), float(p), warn=False).volume
+                    except MembraneError:  # no state to resolve there (the sheet nearly flat
+                        # on a low plate at a high pressure): the volume held from below
+                        self.vol[k, i, j] = self.vol[k, i - 1, j]
+        self.dvdp = np.ascontiguousarray(np.gradient(self.vol, self.pgrid, axis=1))
+        self.per_tau = int(substeps_per_tau)
+        self.state = np.zeros(n + 1)
+        self.state[0] = self.path[0]  # the manifold starts full
+        self.lowest_pm = float(self.state[0])
+
+    @property
+    def pm(self) -> float:
+        """The manifold's gauge pressure, Pa (``lowest_pm``: its lowest at a call's end)."""
+        return float(self.state[0])
+
+    @property
+    def pressures(self) -> np.ndarray:
+        """Each chamber's gauge pressure, Pa."""
+        return self.state[1:].copy()
+
+    def advance(self, setpoints, dt: float, heights) -> np.ndarray:
+        """Integrate ``dt`` s toward each channel's setpoint (Pa); the chambers' pressures."""
+        from ..kernels import shared_supply as K
+        if dt > 0.0:
+            K.advance(self.state, np.asarray(setpoints, dtype=float), float(dt),
+                      np.asarray(heights, dtype=float), self.par, self.path, self.pgrid,
+                      self.hgrid, self.vol, self.dvdp, float(self.per_tau))
+            self.lowest_pm = min(self.lowest_pm, float(self.state[0]))
+        return self.pressures
