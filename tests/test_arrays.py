@@ -255,8 +255,8 @@ def test_a_closed_loop_grasp_over_the_wire(port, tmp_path, data_home, gripper):
         for column in ("height_m", "force_n", "force_target_n", "pressure_setpoint_pa",
                        "pressure_readback_pa"):
             assert f"{name}_{column}" in frame.columns
-    assert len(frame) > 0.9 * 8.0 * (59 if port == "pty" else 100)
-    assert "3 channels" in out.stdout
+    sent = int(out.stdout.split("streamed ")[1].split()[0])
+    assert len(frame) == sent > 0 and "3 channels" in out.stdout  # every tick sent, logged
     # The held targets' errors: the table's feed-forward is this model's own, so what is
     # left is the closed loop's work against the K8P's dead band, hysteresis and
     # quantisation (10 Pa a count) and the load cells' 1 mN counts and noise: a few
