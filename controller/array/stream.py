@@ -44,8 +44,7 @@ def log_columns(names) -> tuple:
 
 def _named(channel, exc):
     """Return the same fault, its message naming the channel."""
-    fault = type(exc)(f"channel {channel!r}: {exc}")
-    return fault
+    return type(exc)(f"channel {channel!r}: {exc}")
 
 
 class ArrayPort:
@@ -214,13 +213,12 @@ class ArrayWorld:
                                    float(pressures[0]), self.late, float(self._f[0]),
                                    float(self.law.targets[0]), None,
                                    f"{len(self.names)} channels"))
-        extra = late and lateness > 0.0
+        when = t + (lateness if late else 0.0)  # a late tick's output had longer to follow
         for j, watch in enumerate(self.readbacks):
             if watch is None:
                 continue
             try:
-                watch.check(t + (lateness if extra else 0.0), float(commands[j]),
-                            float(pressures[j]))
+                watch.check(when, float(commands[j]), float(pressures[j]))
             except ReadbackFault as exc:
                 raise _named(self.names[j], exc) from None
 
