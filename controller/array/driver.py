@@ -14,14 +14,13 @@ channel cannot hide another's vent; it says which channels did not vent.
 """
 from __future__ import annotations
 
-import contextlib
 import math
-import time
 
 import numpy as np
 
 from ..errors import DeviceError, InvalidSetting, NotVented, SensorFault
-from ..link.modbus_driver import VENT_PATIENCE_S, regulator_profile
+from ..link.driver import wait_vented
+from ..link.modbus_driver import find_culprit, link_counts, patient, regulator_profile
 from ..link.modbus_frames import Request
 from ..link.modbus_line import open_line
 from ..link.modbus_master import ModbusMaster
@@ -48,9 +47,6 @@ class ArrayDriver:
     base_profile : RegulatorProfile, optional
         The regulators' datasheet figures (default: the K8P's).
     """
-
-    VENT_POLL_S = 0.005
-    VENT_LINK_S = 0.05
 
     def __init__(self, port, array, timeout_s: float = 0.05, retries: int = 2, unit_id=None,
                  base_profile=None) -> None:
@@ -112,14 +108,7 @@ class ArrayDriver:
         A module's broken input channel fails every read that includes it: the block is read
         input by input to find it (a sensor's is a SensorFault naming its channel).
         """
-        culprit, error = (block.members[0][0], exc) if len(block.members) == 1 else (None, exc)
-        for name, offset, width in block.members if culprit is None else ():
-            try:
-                self.master.transact(Request.read(self.unit, block.function,
-                                                  block.address + offset, width))
-            except DeviceError as own:
-                culprit, error = name, own
-                break
+        culprit, error = find_culprit(self.master, self.unit, block, exc)
         if culprit is None:
             return error
         channel, _, what = culprit.partition(".")
@@ -211,7 +200,7 @@ class ArrayDriver:
         monitor). Each exchange has VENT_PATIENCE_S of retries (a held-up link's late
         replies are matched to their requests, never taken for the vent's).
         """
-        with self._patient():
+        with patient(self.master):
             self._write_counts([c.device.out_safe_counts for c in self.channels], every=True)
             bad = []
             for c, prof in zip(self.channels, self.profiles):
@@ -231,35 +220,15 @@ class ArrayDriver:
                 raise NotVented(f"output register {d.out_register} reads {counts} counts after "
                                 f"a write of the safe {d.out_safe_counts}")
             return
-        start = time.perf_counter()
-        deadline = start + profile.vent_time_s + self.VENT_LINK_S
-        while True:
+        def monitor():
             request = Request.read(self.unit, d.in_function, d.in_register, 1)
-            pressure = d.pressure_of_input(request.registers(self.master.transact(request))[0])
-            if pressure <= profile.vented_pa:
-                return
-            if time.perf_counter() > deadline:
-                raise NotVented(f"its monitor reads {pressure:.6g} Pa "
-                                f"{time.perf_counter() - start:.3f} s after the vent, above "
-                                f"the {profile.vented_pa:.6g} Pa of a vented regulator")
-            time.sleep(self.VENT_POLL_S)
-
-    @contextlib.contextmanager
-    def _patient(self):
-        m = self.master
-        retries = m.retries
-        m.retries = max(retries, math.ceil(VENT_PATIENCE_S / m.timeout_s))
-        try:
-            yield
-        finally:
-            m.retries = retries
+            return d.pressure_of_input(request.registers(self.master.transact(request))[0])
+        wait_vented(monitor, profile, "its monitor", lead="")
 
     @property
     def link_counts(self):
-        """What the line brought that was not an answer (ModbusDriver.link_counts's keys)."""
-        m = self.master
-        return {"late": m.late, "discarded": m.discarded, "garbage_bytes": m.garbage_bytes,
-                "exchanges": m.exchanges}
+        """What the line brought that was not an answer (modbus_driver.link_counts)."""
+        return link_counts(self.master)
 
     def close(self) -> None:
         """Close the line."""

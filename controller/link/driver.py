@@ -25,6 +25,30 @@ if TYPE_CHECKING:
     from .transport import SerialTransport
 
 
+VENT_POLL_S = 0.005  # s between readbacks while a vent settles
+VENT_LINK_S = 0.05  # s the link's exchanges may add to a vent's settling
+
+
+def wait_vented(read, profile, what: str = "the output", lead: str = "vent: "):
+    """Poll read() (Pa) until it reads as vented; the pressure then.
+
+    NotVented (its message ``lead`` + ``what`` reads ...) if it does not within the
+    regulator's vent time (``profile.vent_time_s``, and VENT_LINK_S for the link).
+    """
+    limit = profile.vented_pa
+    start = time.perf_counter()
+    deadline = start + profile.vent_time_s + VENT_LINK_S
+    while True:
+        pressure = read()
+        if pressure <= limit:
+            return pressure
+        if time.perf_counter() > deadline:
+            raise NotVented(f"{lead}{what} reads {pressure:.6g} Pa "
+                            f"{time.perf_counter() - start:.3f} s after the vent, above the "
+                            f"{limit:.6g} Pa of a vented regulator")
+        time.sleep(VENT_POLL_S)
+
+
 class RegulatorDriver:
     """What a control loop needs of a pressure regulator (pressures in Pa)."""
 
@@ -131,29 +155,11 @@ class RegulatorDriver:
         """
         raise NotImplementedError
 
-    VENT_POLL_S = 0.005  # s between readbacks while a vent settles
-    VENT_LINK_S = 0.05  # s the link's exchanges may add to a vent's settling
-
     def _confirm_vented(self, read, what: str = "the output"):
-        """Poll read() (Pa) until it reads as vented.
-
-        NotVented if it does not within the regulator's vent time.
-        """
-        profile = self.profile
-        if profile is None:
+        """Poll read() (Pa) until it reads as vented (:func:`wait_vented`)."""
+        if self.profile is None:
             raise InvalidSetting(f"{self.source}: no regulator profile to tell a vent by")
-        limit = profile.vented_pa
-        start = time.perf_counter()
-        deadline = start + profile.vent_time_s + self.VENT_LINK_S
-        while True:
-            pressure = read()
-            if pressure <= limit:
-                return pressure
-            if time.perf_counter() > deadline:
-                raise NotVented(f"vent: {what} reads {pressure:.6g} Pa "
-                                f"{time.perf_counter() - start:.3f} s after the vent, above the "
-                                f"{limit:.6g} Pa of a vented regulator")
-            time.sleep(self.VENT_POLL_S)
+        return wait_vented(read, self.profile, what)
 
     def close(self) -> None:
         """Release the link (the transport); the driver is unusable after."""

@@ -57,6 +57,48 @@ def regulator_profile(device, base=K8P):
                                watchdog_s=device.watchdog_s)
 
 
+def find_culprit(master, unit, block, exc):
+    """Return (the input's name, its error) behind an exception reply to a block's read.
+
+    A module's broken input channel fails every read that includes it, so a block of several
+    inputs is read input by input to find the one; (None, exc) where none fails alone.
+    """
+    if len(block.members) == 1:
+        return block.members[0][0], exc
+    for name, offset, width in block.members:
+        try:
+            master.transact(Request.read(unit, block.function, block.address + offset, width))
+        except DeviceError as own:
+            return name, own
+    return None, exc
+
+
+@contextlib.contextmanager
+def patient(master):
+    """Give a vent's exchanges their own patience.
+
+    Retried for VENT_PATIENCE_S, not the stream's few retries (the replies of a held-up link
+    come late, and each is still matched to its request).
+    """
+    retries = master.retries
+    master.retries = max(retries, math.ceil(VENT_PATIENCE_S / master.timeout_s))
+    try:
+        yield
+    finally:
+        master.retries = retries
+
+
+def link_counts(master):
+    """Give what the line brought that was not an answer.
+
+    {"late": replies to earlier requests, "discarded": frames that answered nothing,
+    "garbage_bytes": bytes that formed no frame, "exchanges": requests sent}, all discarded,
+    never used.
+    """
+    return {"late": master.late, "discarded": master.discarded,
+            "garbage_bytes": master.garbage_bytes, "exchanges": master.exchanges}
+
+
 class ModbusDriver(RegulatorDriver):
     """A regulator behind a Modbus analogue I/O module.
 
@@ -116,14 +158,7 @@ class ModbusDriver(RegulatorDriver):
         several inputs is read input by input to find the one: a sensor's is a SensorFault
         naming it, the monitor's stays a DeviceError.
         """
-        culprit, error = (block.members[0][0], exc) if len(block.members) == 1 else (None, exc)
-        for name, offset, width in block.members if culprit is None else ():
-            try:
-                self.master.transact(Request.read(self.unit, block.function,
-                                                  block.address + offset, width))
-            except DeviceError as own:
-                culprit, error = name, own
-                break
+        culprit, error = find_culprit(self.master, self.unit, block, exc)
         if culprit is not None and culprit != "monitor":
             return SensorFault(f"{culprit} sensor: {error}")
         return error
@@ -203,7 +238,7 @@ class ModbusDriver(RegulatorDriver):
         sensor channel in its block cannot hide the vent.
         """
         d = self.device
-        with self._patient():
+        with patient(self.master):
             self._write(d.out_safe_counts)
             if d.has_input:
                 self._confirm_vented(self._read_monitor_alone, "the regulator's monitor output")
@@ -212,21 +247,6 @@ class ModbusDriver(RegulatorDriver):
         if d.pressure_of_output(counts) > self.profile.vented_pa:
             raise NotVented(f"vent: output register {d.out_register} reads {counts} counts "
                             f"after a write of the safe {d.out_safe_counts}")
-
-    @contextlib.contextmanager
-    def _patient(self):
-        """Give the vent's exchanges their own patience.
-
-        Retried for VENT_PATIENCE_S, not the stream's few retries (the replies of a held-up
-        link come late, and each is still matched to its request).
-        """
-        m = self.master
-        retries = m.retries
-        m.retries = max(retries, math.ceil(VENT_PATIENCE_S / m.timeout_s))
-        try:
-            yield
-        finally:
-            m.retries = retries
 
     # ------------------------------------------------------------- a rig's sensors
     @property
@@ -302,15 +322,8 @@ class ModbusDriver(RegulatorDriver):
 
     @property
     def link_counts(self):
-        """What the line brought that was not an answer.
-
-        {"late": replies to earlier requests, "discarded": frames that answered nothing,
-        "garbage_bytes": bytes that formed no frame, "exchanges": requests sent}, all
-        discarded, never used.
-        """
-        m = self.master
-        return {"late": m.late, "discarded": m.discarded, "garbage_bytes": m.garbage_bytes,
-                "exchanges": m.exchanges}
+        """What the line brought that was not an answer (:func:`link_counts`)."""
+        return link_counts(self.master)
 
     def close(self) -> None:
         """Close the line."""
