@@ -20,12 +20,9 @@ stall_after, exit_after) act on every exchange.
 from __future__ import annotations
 
 import math
-import struct
 
 from ..link.sim.device import SimulatedDevice
-from ..link.sim.modbus_module import (DEVICE_FAILURE, ILLEGAL_ADDRESS, ILLEGAL_VALUE,
-                                      ModbusModule, _Refused)
-from ..link.modbus_frames import READ_MAX, WRITE_MAX
+from ..link.sim.modbus_module import ModbusModule, fill_sensors
 from ..replay.rig import out_of_range_counts
 
 
@@ -222,68 +219,33 @@ class ArrayModule(ModbusModule):
                 d._record("stuck")
         return super().answer(unit, pdu)
 
-    def _read(self, function, pdu):
-        if len(pdu) != 5:
-            raise _Refused(ILLEGAL_VALUE)
-        address, quantity = struct.unpack(">HH", pdu[1:5])
-        if not 1 <= quantity <= READ_MAX:
-            raise _Refused(ILLEGAL_VALUE)
-        block = self.input if function == 4 else self.holding
-        span = range(address, address + quantity)
-        if any(r not in block for r in span):
-            raise _Refused(ILLEGAL_ADDRESS)
-        values = {r: block[r] for r in span}
+    def _fill(self, function, span, values) -> None:
+        """Put every channel's monitor and its rig's sensors into a read's ``values``."""
         for c, device, rig in zip(self.array.channels, self.devices, self.rigs):
             d = c.device
             if d.has_input and function == d.in_function and d.in_register in values:
                 values[d.in_register] = d.input_counts(device.get())
-            if rig is None:
-                continue
-            if any(rig.dead(function, r) for r in span):
-                raise _Refused(DEVICE_FAILURE)
-            for s in d.sensors:
-                if s.function != function or s.register + s.width <= address \
-                        or s.register >= address + quantity:
-                    continue
-                for i, word in enumerate(s.encode(rig.read(s))):
-                    if s.register + i in values:
-                        values[s.register + i] = word
-        data = b"".join(struct.pack(">H", values[r]) for r in span)
-        return bytes((function, 2 * quantity)) + data
+            if rig is not None:
+                fill_sensors(rig, d.sensors, function, span, values)
 
-    def _write(self, function, pdu):
-        if function == 6:
-            if len(pdu) != 5:
-                raise _Refused(ILLEGAL_VALUE)
-            address, value = struct.unpack(">HH", pdu[1:5])
-            values = (value,)
-        else:
-            if len(pdu) < 6:
-                raise _Refused(ILLEGAL_VALUE)
-            address, quantity, count = struct.unpack(">HHB", pdu[1:6])
-            if not 1 <= quantity <= WRITE_MAX or count != 2 * quantity \
-                    or len(pdu) != 6 + count:
-                raise _Refused(ILLEGAL_VALUE)
-            values = struct.unpack(f">{quantity}H", pdu[6:6 + count])
-        span = range(address, address + len(values))
-        if any(r not in self.holding for r in span):
-            raise _Refused(ILLEGAL_ADDRESS)
-        written = [(k, values[c.device.out_register - address])
-                   for k, c in enumerate(self.array.channels) if c.device.out_register in span]
-        for k, counts in written:
-            if not 0 <= counts <= self.array.channels[k].device.out_max_counts:
-                raise _Refused(ILLEGAL_VALUE)
-        for r, value in zip(span, values):
-            self.holding[r] = value
-        if written and self.rig is not None:
+    def _outputs(self, span):
+        """(register, its largest counts) of each channel's output a write's ``span`` sets."""
+        return [(c.device.out_register, c.device.out_max_counts) for c in self.array.channels
+                if c.device.out_register in span]
+
+    def _commanded(self, registers) -> None:
+        """Command the regulators of the channels whose outputs ``registers`` wrote."""
+        if self.rig is not None:
             self.rig.started()
-        for k, counts in written:
-            d, device = self.array.channels[k].device, self.devices[k]
+        for c, device in zip(self.array.channels, self.devices):
+            d = c.device
+            if d.out_register not in registers:
+                continue
+            counts = self.holding[d.out_register]
             if counts <= d.out_safe_counts:
                 device.vent()
             else:
                 device.set(d.pressure_of_output(counts))
-        return pdu[:5]
 
     def watchdog(self) -> None:
         """Each regulator's watchdog: its output to the safe counts when it has vented."""

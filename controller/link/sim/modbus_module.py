@@ -127,6 +127,7 @@ class ModbusModule:
         return None if unit == BROADCAST else reply
 
     def _read(self, function, pdu):
+        """Answer a read: its registers' values, the live inputs filled in (:meth:`_fill`)."""
         if len(pdu) != 5:
             raise _Refused(ILLEGAL_VALUE)
         address, quantity = struct.unpack(">HH", pdu[1:5])
@@ -137,25 +138,20 @@ class ModbusModule:
         if any(r not in block for r in span):
             raise _Refused(ILLEGAL_ADDRESS)
         values = {r: block[r] for r in span}
+        self._fill(function, span, values)
+        data = b"".join(struct.pack(">H", values[r]) for r in span)
+        return bytes((function, 2 * quantity)) + data
+
+    def _fill(self, function, span, values) -> None:
+        """Put the regulator's monitor and the rig's sensors into a read's ``values``."""
         p = self.profile
         if function == p.in_function and p.has_input and p.in_register in values:
             values[p.in_register] = p.input_counts(self.device.get())
         if self.rig is not None:
-            if any(self.rig.dead(function, r) for r in span):
-                raise _Refused(DEVICE_FAILURE)  # a broken input channel
-            for sensor in p.sensors:  # the registers asked for only: a force is a solve
-                first = sensor.register
-                if sensor.function != function or first + sensor.width <= address \
-                        or first >= address + quantity:
-                    continue
-                raw = self.rig.read(sensor)
-                for i, word in enumerate(sensor.encode(raw)):
-                    if first + i in values:
-                        values[first + i] = word
-        data = b"".join(struct.pack(">H", values[r]) for r in span)
-        return bytes((function, 2 * quantity)) + data
+            fill_sensors(self.rig, p.sensors, function, span, values)
 
     def _write(self, function, pdu):
+        """Carry out a write: the registers set, the outputs among them commanded."""
         if function == 6:
             if len(pdu) != 5:
                 raise _Refused(ILLEGAL_VALUE)
@@ -172,16 +168,24 @@ class ModbusModule:
         span = range(address, address + len(values))
         if any(r not in self.holding for r in span):
             raise _Refused(ILLEGAL_ADDRESS)
-        p = self.profile
-        if p.out_register in span:
-            counts = values[p.out_register - address]
-            if not 0 <= counts <= p.out_max_counts:
+        outputs = self._outputs(span)
+        for register, top in outputs:
+            if not 0 <= values[register - address] <= top:
                 raise _Refused(ILLEGAL_VALUE)
         for r, value in zip(span, values):
             self.holding[r] = value
-        if p.out_register in span:
-            self._command(self.holding[p.out_register])
+        if outputs:
+            self._commanded([register for register, _ in outputs])
         return pdu[:5]
+
+    def _outputs(self, span):
+        """(register, its largest counts) of each output a write's ``span`` sets."""
+        p = self.profile
+        return [(p.out_register, p.out_max_counts)] if p.out_register in span else []
+
+    def _commanded(self, registers) -> None:
+        """Command the regulator: ``registers`` (its output among them) were written."""
+        self._command(self.holding[self.profile.out_register])
 
     def _command(self, counts) -> None:
         """Return a write of the output register: the K8P's command."""
@@ -260,6 +264,24 @@ class ModbusModule:
         if self._garbling():
             frame = frame[:2] + b"\x00\x07" + frame[4:]  # a protocol id no client takes
         return frame
+
+
+def fill_sensors(rig, sensors, function, span, values) -> None:
+    """Put a rig's sensors' registers that a read of ``span`` asks for into its ``values``.
+
+    Only the registers asked for (a force is a solve); a read that includes a dead sensor's
+    register is refused with exception 4, as a module with a broken input channel does.
+    """
+    if any(rig.dead(function, r) for r in span):
+        raise _Refused(DEVICE_FAILURE)
+    for sensor in sensors:
+        first = sensor.register
+        if sensor.function != function or first + sensor.width <= span.start \
+                or first >= span.stop:
+            continue
+        for i, word in enumerate(sensor.encode(rig.read(sensor))):
+            if first + i in values:
+                values[first + i] = word
 
 
 class _Refused(Exception):
