@@ -23,7 +23,7 @@ import math
 
 from ..link.sim.device import SimulatedDevice
 from ..link.sim.modbus_module import ModbusModule, fill_sensors
-from ..replay.rig import out_of_range_counts
+from ..replay.rig import SensorReadings, plant_force
 
 
 class StageClock:
@@ -50,7 +50,7 @@ class StageClock:
 SENSOR_NOISE_COUNTS = 2.0
 
 
-class ChannelRig:
+class ChannelRig(SensorReadings):
     """One channel's stage, membrane and sensors.
 
     Parameters
@@ -85,44 +85,23 @@ class ChannelRig:
 
     def force(self, now: float) -> float:
         """N, the force the sheet exerts on the plate at ``now``."""
-        from membrane import MembraneError
-        p = self.device.get()
-        if p <= 0.0:
-            return 0.0
-        try:
-            return float(self.plant.force(self.height(now), p))
-        except MembraneError:  # no state holds the plate there: the sheet does not push it
-            return 0.0
+        return float(plant_force(self.plant, self.height(now), self.device.get()))
 
-    def faulty(self, sensor, now: float):
-        """Return the injected fault's kind if it acts on ``sensor`` now, else None."""
-        f = self.fault
-        elapsed = self.clock.elapsed(now)
-        if f is None or f.sensor != sensor.name or elapsed is None or elapsed < f.after_s:
-            return None
-        return f.kind
+    @property
+    def sensors(self):
+        """The channel's sensors."""
+        return self.channel.device.sensors
 
-    def dead(self, function, register) -> bool:
-        """Whether the register is a dead sensor's (a read gets exception 4)."""
-        now = self.device.clock()
-        return any(s.function == function and s.register <= register < s.register + s.width
-                   and self.faulty(s, now) == "dead" for s in self.channel.device.sensors)
+    def elapsed(self, now: float):
+        """Give the seconds since the stages started, or None before."""
+        return self.clock.elapsed(now)
 
-    def read(self, sensor):
-        """Return the raw number the sensor's register shows now."""
-        now = self.device.clock()
-        kind = self.faulty(sensor, now)
-        if kind == "out-of-range":
-            return out_of_range_counts(sensor)
-        if kind == "frozen" and self._frozen is not None:
-            return self._frozen
+    def reading(self, sensor, now: float) -> float:
+        """Give the sensor's value at ``now``, an analogue input's noise on it."""
         value = self.height(now) if sensor.name == "height" else self.force(now)
         if math.isfinite(value):
             value += self.rng.normal(0.0, SENSOR_NOISE_COUNTS) * sensor.scale
-        counts = sensor.counts(value if math.isfinite(value) else sensor.low)
-        if kind == "frozen":
-            self._frozen = counts
-        return counts
+        return value
 
     def restart(self) -> None:
         """Back to the start (a new client): the frozen reading forgotten."""

@@ -23,6 +23,7 @@ input channel does.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 
 from ..plant.effects import effect_seed
@@ -30,7 +31,77 @@ from .assembly import regulator_of, scene_plant, stage_effects
 from .timeline import SceneTimeline
 
 
-class Rig:
+def plant_force(plant, height: float, pressure: float) -> float:
+    """N, the force a plant's sheet exerts on a plate at ``height`` under ``pressure``.
+
+    0 where no pressure acts, or where no state holds the plate there (the sheet does not
+    push it).
+    """
+    from membrane import MembraneError
+    if pressure <= 0.0:
+        return 0.0
+    try:
+        return plant.force(height, pressure)
+    except MembraneError:
+        return 0.0
+
+
+class SensorReadings:
+    """What a simulated rig's inputs show: its sensors' readings, an injected fault's effect.
+
+    A rig gives ``device`` (its regulator, whose ``clock`` is the time), ``fault`` (a
+    SensorFaultPlan or None), ``sensors`` (its SensorInputs), ``_frozen`` (the counts a
+    frozen sensor keeps), ``elapsed(now)`` (s since its stage started, None before) and
+    ``reading(sensor, now)`` (the sensor's value, in its unit, noise included).
+    """
+
+    device: Any
+    fault: Any
+    _frozen: Any
+
+    @property
+    def sensors(self):
+        """The rig's sensors (SensorInput), as its profile names them."""
+        raise NotImplementedError
+
+    def elapsed(self, now: float):
+        """Give the seconds since the rig's stage started, or None before."""
+        raise NotImplementedError
+
+    def reading(self, sensor, now: float) -> float:
+        """Give the sensor's value at ``now`` (its unit), noise included."""
+        raise NotImplementedError
+
+    def faulty(self, sensor, now: float):
+        """Return the injected fault's kind if it acts on ``sensor`` at ``now``, else None."""
+        f = self.fault
+        elapsed = self.elapsed(now)
+        if f is None or f.sensor != sensor.name or elapsed is None or elapsed < f.after_s:
+            return None
+        return f.kind
+
+    def dead(self, function, register):
+        """Whether the register is a dead sensor's (a read gets an exception)."""
+        now = self.device.clock()
+        return any(s.function == function and s.register <= register < s.register + s.width
+                   and self.faulty(s, now) == "dead" for s in self.sensors)
+
+    def read(self, sensor):
+        """Return the raw number (counts, or a float32's value) the sensor's register shows now."""
+        now = self.device.clock()
+        kind = self.faulty(sensor, now)
+        if kind == "out-of-range":
+            return out_of_range_counts(sensor)
+        if kind == "frozen" and self._frozen is not None:
+            return self._frozen
+        value = self.reading(sensor, now)
+        counts = sensor.counts(value if math.isfinite(value) else sensor.low)
+        if kind == "frozen":
+            self._frozen = counts  # the last reading before the fault, kept
+        return counts
+
+
+class Rig(SensorReadings):
     """The sensors' readings of a scene's rig, in time.
 
     Parameters
@@ -86,50 +157,31 @@ class Rig:
 
     def force(self, now: float):
         """N, the force the sheet exerts on the plate at ``now``."""
-        from membrane import MembraneError
         p = self.device.get()
         if self.supply_noise is not None:
             p = max(p + self.supply_noise(now), 0.0)
-        try:
-            force = self.plant.force(self.height(now), p) if p > 0.0 else 0.0
-        except MembraneError:  # no state holds the plate there: the sheet does not push it
-            force = 0.0
-        return force
+        return plant_force(self.plant, self.height(now), p)
 
-    def faulty(self, sensor, now: float):
-        """Return the injected fault's kind if it acts on ``sensor`` at ``now``, else None."""
-        f = self.fault
-        if f is None or f.sensor != sensor.name or self.start is None \
-                or now - self.start < f.after_s:
-            return None
-        return f.kind
+    @property
+    def sensors(self):
+        """The profile's sensors."""
+        return self.profile.sensors
 
-    def dead(self, function, register):
-        """Whether the register is a dead sensor's (a read gets an exception)."""
-        now = self.device.clock()
-        return any(s.function == function and s.register <= register < s.register + s.width
-                   and self.faulty(s, now) == "dead" for s in self.profile.sensors)
+    def elapsed(self, now: float):
+        """Give the seconds since the first setpoint, or None before it."""
+        return None if self.start is None else now - self.start
 
-    def read(self, sensor):
-        """Return the raw number (counts, or a float32's value) the sensor's register shows now."""
-        now = self.device.clock()
-        kind = self.faulty(sensor, now)
-        if kind == "out-of-range":
-            return out_of_range_counts(sensor)
-        if kind == "frozen" and self._frozen is not None:
-            return self._frozen
+    def reading(self, sensor, now: float) -> float:
+        """Give the sensor's value at ``now``, the scene's noise on it."""
         if sensor.name == "height":
             value = self.height(now)
             if self.height_noise is not None:
                 value += self.height_noise()
-        else:
-            value = self.force(now) + self.extra_force_n
-            if self.force_noise is not None:
-                value += self.force_noise()
-        counts = sensor.counts(value if math.isfinite(value) else sensor.low)
-        if kind == "frozen":
-            self._frozen = counts  # the last reading before the fault, kept
-        return counts
+            return value
+        value = self.force(now) + self.extra_force_n
+        if self.force_noise is not None:
+            value += self.force_noise()
+        return value
 
     def prepare(self, log) -> None:
         """Solve the membrane once, before the module answers anything.
