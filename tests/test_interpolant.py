@@ -150,3 +150,19 @@ def test_refuses_other_tables(tmp_path):
     tb.write_table(frame, spec, path)
     with pytest.raises(ValueError, match="inverse"):
         ForceController(load_table(path))
+
+
+def test_the_compiled_inverses_are_the_model_checks_bisection():
+    """ForceController.force_at and height_at (compiled) give what the model check's Python
+    bisection gives, to the bit: the same 48 halvings, the same stop, the same cells."""
+    from controller.link.model_check import ModelCheck
+    fc = ForceController(load_table(DEFAULT_TABLE))
+    compiled = ModelCheck(fc, 0.01, 100.0, 1e-3, 2.5e-6)
+    python = ModelCheck(fc, 0.01, 100.0, 1e-3, 2.5e-6)
+    python._compiled = False
+    assert compiled._compiled
+    rng = np.random.default_rng(37)
+    for h, p, f in zip(rng.uniform(0, 0.02, 300), rng.uniform(0, 20e3, 300),
+                       rng.uniform(0, 4.0, 300)):
+        assert compiled.force_at(h, p) == python.force_at(h, p)
+        assert compiled.height_at(p, f) == python.height_at(p, f)

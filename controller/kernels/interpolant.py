@@ -81,46 +81,49 @@ def _axis_of(f, f_max, graded):
     return math.sqrt(f / f_max) if graded else f
 
 
-@njit(cache=True)
-def force_at(coeff, first, grid, h, p, f_lo, f_hi, f_max, graded):
-    """Give the force (N) at which p0(h, F) = p, by bisection in F (p0 rises with F).
+@njit(cache=True, inline="always")
+def _p_along(coeff, first, grid, fixed, v, along_force, f_max, graded):
+    """p0 at F = v with h = fixed (along_force), or at h = v with the force coordinate fixed."""
+    if along_force:
+        return _value(coeff, first, grid, fixed, _axis_of(v, f_max, graded))
+    return _value(coeff, first, grid, v, fixed)
 
-    The table's end forces where p lies beyond them: model_check.ModelCheck's force_at,
-    compiled (the same 48 halvings, the same stop).
+
+@njit(cache=True)
+def _inverse(coeff, first, grid, fixed, p, lo, hi, along_force, f_max, graded):
+    """Give the v in [lo, hi] at which p0 = p along one axis (p0 rises along either).
+
+    The ends where p lies beyond them; else 48 halvings at most, stopping at 1e-10 of v:
+    model_check.ModelCheck's bisection, compiled.
     """
-    if p <= _value(coeff, first, grid, h, _axis_of(f_lo, f_max, graded)):
-        return f_lo
-    if p >= _value(coeff, first, grid, h, _axis_of(f_hi, f_max, graded)):
-        return f_hi
-    lo, hi = f_lo, f_hi
+    if p <= _p_along(coeff, first, grid, fixed, lo, along_force, f_max, graded):
+        return lo
+    if p >= _p_along(coeff, first, grid, fixed, hi, along_force, f_max, graded):
+        return hi
     for _ in range(48):
         mid = 0.5 * (lo + hi)
-        if _value(coeff, first, grid, h, _axis_of(mid, f_max, graded)) - p < 0.0:
+        if _p_along(coeff, first, grid, fixed, mid, along_force, f_max, graded) - p < 0.0:
             lo = mid
         else:
             hi = mid
         if hi - lo <= 1e-10 * max(abs(hi), 1e-12):
             break
     return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def force_at(coeff, first, grid, h, p, f_lo, f_hi, f_max, graded):
+    """Give the force (N) at which p0(h, F) = p, by bisection in F (p0 rises with F).
+
+    The table's end forces where p lies beyond them.
+    """
+    return _inverse(coeff, first, grid, h, p, f_lo, f_hi, True, f_max, graded)
 
 
 @njit(cache=True)
 def height_at(coeff, first, grid, x, p, h_lo, h_hi):
     """Give the height (m) at which p0(h, F) = p at force coordinate x (p0 rises with h)."""
-    if p <= _value(coeff, first, grid, h_lo, x):
-        return h_lo
-    if p >= _value(coeff, first, grid, h_hi, x):
-        return h_hi
-    lo, hi = h_lo, h_hi
-    for _ in range(48):
-        mid = 0.5 * (lo + hi)
-        if _value(coeff, first, grid, mid, x) - p < 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo <= 1e-10 * max(abs(hi), 1e-12):
-            break
-    return 0.5 * (lo + hi)
+    return _inverse(coeff, first, grid, x, p, h_lo, h_hi, False, 1.0, False)
 
 
 # evaluate_channels' answer per channel

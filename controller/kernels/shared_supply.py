@@ -17,16 +17,18 @@ import math
 import numpy as np
 from numba import njit
 
-R_AIR = 287.058
-RHO0 = 1.185
-T0 = 293.15
-LAMINAR_RATIO = 0.999
-P_ATM = 101325.0
+# the gas and the standard's constants: the Python balance's own (numba takes them as
+# compile-time constants)
+from ..plant.pneumatics import LAMINAR_RATIO, P_ATM, R_AIR, RHO0, T0
 
 
 @njit(cache=True)
 def iso_flow(c, b, p_up, p_down, t_up):
-    """kg/s through an ISO 6358 path (pneumatics.iso6358_flow's rule)."""
+    """Give the kg/s through an ISO 6358 path: pneumatics.iso6358_flow, compiled.
+
+    The balance's equality to the Python one (tests/test_arrays.py) holds them to the same
+    numbers.
+    """
     if p_up <= p_down or p_up <= 0.0:
         return 0.0
     full = c * RHO0 * p_up * math.sqrt(T0 / t_up)
