@@ -30,11 +30,10 @@ from __future__ import annotations
 import math
 import os
 import re
-import tomllib
 from dataclasses import dataclass
 
 from ..errors import InvalidSetting
-from ..link.register_map import DeviceProfile, check_reach, parse_profile
+from ..link.register_map import DeviceProfile, check_reach, parse_profile, read_device_file
 
 CHANNELS_MAX = 32  # a module's channels: 8 on the shipped one; more needs several modules
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")  # a log's column prefix
@@ -299,15 +298,5 @@ def load_array(path: str | os.PathLike) -> ArrayProfile:
     if path is None:
         raise InvalidSetting("array profile: none given (a TOML file with [module] and "
                              "[[channel]] tables, e.g. the shipped devices/gripper3_rig.toml)")
-    from membrane.shipped_names import resolve
-    path = resolve(path, "devices")
-    if not os.path.exists(path):
-        raise InvalidSetting(f"array profile {path!r}: no such file")
-    from membrane.io import TEXT_LIMIT, read_limited
-    data = read_limited(path, TEXT_LIMIT, InvalidSetting, "array profile")
-    try:
-        raw = tomllib.loads(data.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InvalidSetting(f"array profile {path!r}: not a readable TOML file: "
-                             f"{exc}") from None
-    return parse_array(raw, os.fspath(path))
+    raw, path = read_device_file(path, "array profile")
+    return parse_array(raw, path)

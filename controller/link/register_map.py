@@ -404,17 +404,26 @@ def load_profile(path: str | os.PathLike) -> DeviceProfile:
     if path is None:
         raise InvalidSetting("device profile: none given (a register map TOML file, e.g. the "
                              "shipped devices/generic_ao.toml)")
+    raw, path = read_device_file(path, "device profile")
+    return parse_profile(raw, path)
+
+
+def read_device_file(path, what: str) -> tuple[dict, str]:
+    """Return (the TOML tables, the path) of a device file or a shipped one's name.
+
+    InvalidSetting naming ``what`` for a missing, oversized or unreadable file.
+    """
     from membrane.shipped_names import resolve
     path = resolve(path, "devices")
     if not os.path.exists(path):
-        raise InvalidSetting(f"device profile {path!r}: no such file")
+        raise InvalidSetting(f"{what} {path!r}: no such file")
     from membrane.io import TEXT_LIMIT, read_limited
-    data = read_limited(path, TEXT_LIMIT, InvalidSetting, "device profile")
+    data = read_limited(path, TEXT_LIMIT, InvalidSetting, what)
     try:
         raw = tomllib.loads(data.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InvalidSetting(f"device profile {path!r}: not a readable TOML file: {exc}") from None
-    return parse_profile(raw, os.fspath(path))
+        raise InvalidSetting(f"{what} {path!r}: not a readable TOML file: {exc}") from None
+    return raw, str(os.fspath(path))
 
 
 def profile_for_options(path: str | os.PathLike,
