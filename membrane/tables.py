@@ -328,10 +328,13 @@ def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None
                                    resume, protect=protect)
     _set_workers(workers)
     forces, inner = _grid_axes(spec, membrane)
-    with compiling(_compile_label(kind, forces, membrane), membrane._laws):
+    # the cold-start surface an inverse table's columns start from, and the load from which
+    # it does not serve (Membrane._inverse_surface_below); (None, 0): continuation throughout
+    route = membrane._inverse_surface_below() if kind == "inverse" else (None, 0.0)
+    with compiling(_compile_label(kind, forces, route), membrane._laws):
         n_f, n_i = forces.size, inner.size
         t0 = time.perf_counter()
-        seeds = _continuation_seeds(kind, forces, inner, membrane)
+        seeds = _continuation_seeds(kind, forces, inner, membrane, route)
         out = np.empty((n_f, n_i, T.N_OUT))
         status = np.empty((n_f, n_i), np.int64)
         chunks = [(a, min(a + chunk_columns, n_f)) for a in range(0, n_f, chunk_columns)]
@@ -349,8 +352,8 @@ def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None
                 out[a:b], status[a:b] = done
                 reused += 1
             else:
-                _solve_chunk(kind, forces[a:b], inner, membrane, [x[a:b] for x in seeds],
-                             out[a:b], status[a:b])
+                _solve_chunk(kind, forces[a:b], inner, membrane, route,
+                             [x[a:b] for x in seeds], out[a:b], status[a:b])
                 if store is not None:
                     store.save(k, out[a:b], status[a:b])
             bar.update((b - a) * n_i)
@@ -377,21 +380,21 @@ def node_status_index(codes, kind: str, sticks: bool = False):
     return index
 
 
-def _compile_label(kind, forces, membrane) -> str:
+def _compile_label(kind, forces, route) -> str:
     """Say which columns' kernels a table compiles (compile_notice.ESTIMATE_S has each's time)."""
     if kind == "forward":
         return "a forward table's columns"
-    surf, heavy = membrane._inverse_surface_below()
+    surf, heavy = route
     if surf is not None and forces.max() < heavy:
         return "a table's columns"
     return "a table's columns by continuation"
 
 
-def _continuation_seeds(kind, forces, inner, membrane):
+def _continuation_seeds(kind, forces, inner, membrane, route):
     """Give an inverse table's column seeds (u, v, Jacobian, code) for continuation.
 
     Made in force order over the columns the cold-start surface does not serve
-    (all of them where it does not apply: :meth:`Membrane._inverse_surface_below`),
+    (``route``; all of them where it does not apply),
     each from its neighbour, before any chunk is solved, so a table's nodes do not
     depend on its chunks or the thread count. The others' are marked NOT_CONVERGED.
     """
@@ -400,7 +403,7 @@ def _continuation_seeds(kind, forces, inner, membrane):
              np.full(n_f, S.NOT_CONVERGED, np.int64)]
     if kind != "inverse":
         return seeds
-    surf, heavy = membrane._inverse_surface_below()
+    surf, heavy = route
     rest = np.flatnonzero(forces >= heavy) if surf is not None else np.arange(n_f)
     if rest.size:
         part = [x[rest] for x in seeds]
@@ -411,10 +414,10 @@ def _continuation_seeds(kind, forces, inner, membrane):
     return seeds
 
 
-def _solve_chunk(kind, forces, inner, membrane, seeds, out, status):
+def _solve_chunk(kind, forces, inner, membrane, route, seeds, out, status):
     try:
         if kind == "inverse":
-            _inverse_chunk(forces, inner, membrane, seeds, out, status)
+            _inverse_chunk(forces, inner, membrane, route, seeds, out, status)
         else:
             mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
             T.forward_columns(forces, inner, mat, contact, membrane.kernels.guess, rtol, out, status)
@@ -424,14 +427,15 @@ def _solve_chunk(kind, forces, inner, membrane, seeds, out, status):
                           f"({type(exc).__name__})") from None
 
 
-def _inverse_chunk(forces, inner, membrane, seeds, out, status):
+def _inverse_chunk(forces, inner, membrane, route, seeds, out, status):
     """Fill an inverse table's columns, from the cold-start surface where it serves.
 
-    Else by continuation from the column's seed (_continuation_seeds). A column the surface's route leaves at any node is solved again by continuation from a
-    seed of its own, so that it too depends on nothing but its force.
+    Else by continuation from the column's seed (_continuation_seeds). A column the
+    surface's route leaves at any node is solved again by continuation from a seed of its
+    own, so that it too depends on nothing but its force.
     """
     mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
-    surf, heavy = membrane._inverse_surface_below()
+    surf, heavy = route
     light = np.flatnonzero(forces < heavy) if surf is not None else np.empty(0, np.int64)
     again = np.ones(forces.size, bool)
     if light.size:
