@@ -79,19 +79,19 @@ class SharedSupply:
             drawn += q_in
         return R_AIR * self.temperature * (self._source(pm) - drawn) / self.v_m, dps
 
-    def _substep(self, setpoints, heights):
-        """Give the longest substep that resolves the manifold and every chamber."""
+    def _substep(self, setpoints, heights, rates):
+        """Give the longest substep that resolves the manifold and every chamber.
+
+        ``rates``: each chamber's dp/dt now (what :meth:`_rates` just gave).
+        """
         taus = []
-        for c, p_set, h in zip(self.chambers, setpoints, heights):
+        for c, p_set, h, rate in zip(self.chambers, setpoints, heights, rates):
             c.upstream_pa = self.pm + P_ATM
-            taus.append(c.local_time_constant(c.p, p_set, h))
+            taus.append(c.local_time_constant(c.p, p_set, h, rate))
         # the manifold's own: its volume over its inlet's flow slope in pressure
         dp = max(1.0, 1e-4 * abs(self.pm))
-        q0 = iso6358_flow(self.c, self.b, self.source_pa + P_ATM, self.pm + P_ATM,
-                          self.temperature)
-        q1 = iso6358_flow(self.c, self.b, self.source_pa + P_ATM, self.pm + dp + P_ATM,
-                          self.temperature)
-        slope = abs(q1 - q0) / dp * R_AIR * self.temperature / self.v_m
+        slope = abs(self._source(self.pm + dp) - self._source(self.pm)) / dp \
+            * R_AIR * self.temperature / self.v_m
         if slope > 0.0:
             taus.append(1.0 / slope)
         tau = min(taus)
@@ -103,18 +103,19 @@ class SharedSupply:
         band = min(c.par.proportional_band_kpa for c in self.chambers) * 1e3
         while t < dt:
             ps = self.pressures
-            dpm, dps = self._rates(self.pm, ps, setpoints, heights)
-            step = min(dt - t, self._substep(setpoints, heights))
-            fastest = max(float(np.max(np.abs(dps))), 0.0)
-            if fastest > 0.0:  # a valve on its stop: at most 1/80 of the band a substep
+            first = self._rates(self.pm, ps, setpoints, heights)
+            step = min(dt - t, self._substep(setpoints, heights, first[1]))
+            fastest = max(float(np.max(np.abs(first[1]))), 0.0)
+            if fastest > 0.0:  # a valve on its stop: at most 1/per_tau of the band a substep
                 step = min(step, band / (self.per_tau * fastest))
-            self._rk4(setpoints, heights, step)
+            self._rk4(setpoints, heights, step, first)
             t += step
         return self.pressures
 
-    def _rk4(self, setpoints, heights, h):
+    def _rk4(self, setpoints, heights, h, first):
+        """One RK4 substep of ``h`` s, ``first`` the rates at its start."""
         pm0, p0 = self.pm, self.pressures
-        a1, k1 = self._rates(pm0, p0, setpoints, heights)
+        a1, k1 = first
         a2, k2 = self._rates(pm0 + 0.5 * h * a1, p0 + 0.5 * h * k1, setpoints, heights)
         a3, k3 = self._rates(pm0 + 0.5 * h * a2, p0 + 0.5 * h * k2, setpoints, heights)
         a4, k4 = self._rates(pm0 + h * a3, p0 + h * k3, setpoints, heights)
