@@ -79,3 +79,25 @@ def channel_controllers(array, clamp: bool = False, log=print):
             raise InvalidSetting(f"channel {c.name!r}: table {path}: {exc}") from None
         paths.append(path)
     return out, paths
+
+
+def check_schedule(array, schedule, controllers, clamp=None) -> None:
+    """Refuse a schedule that leaves a channel's table (InvalidSetting naming the column).
+
+    A target force above the table's, or a scheduled height outside its heights (unless
+    ``clamp``; None: the command has no --clamp to offer).
+    """
+    for c, fc in zip(array.channels, controllers):
+        lo, hi = fc.f_range
+        top = float(schedule.forces[c.name].max())
+        if top > hi:
+            raise InvalidSetting(f"column {c.name}_force_n reaches {top:g} N, beyond channel "
+                                 f"{c.name!r}'s table ({lo:g} to {hi:g} N)")
+        if c.name not in schedule.heights or clamp:
+            continue
+        h = schedule.heights[c.name]
+        if h.min() < fc.h_range[0] or h.max() > fc.h_range[1]:
+            raise InvalidSetting(f"column {c.name}_height_mm: {h.min() * 1e3:g} to "
+                                 f"{h.max() * 1e3:g} mm leave channel {c.name!r}'s table's "
+                                 f"{fc.h_range[0] * 1e3:g} to {fc.h_range[1] * 1e3:g} mm"
+                                 + (" (--clamp clamps, logged)" if clamp is False else ""))

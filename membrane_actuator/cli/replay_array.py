@@ -49,7 +49,7 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
     from controller.link.sim.regulator import ALL_EFFECTS
     from controller.plant.effects import EFFECTS
     from membrane.io import atomic_write, atomic_write_json
-    from membrane_actuator.array_tables import channel_controllers
+    from membrane_actuator.array_tables import channel_controllers, check_schedule
     if args.scene is not None:
         raise UsageError("--scene: an array replays its --schedule (drop one of them)")
     if args.schedule is None:
@@ -63,16 +63,10 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
         controllers, paths = channel_controllers(array, log=lambda m: print(m, file=sys.stderr))
     except InvalidSetting as exc:
         raise UsageError(f"--array: {exc}") from None
-    for c, fc in zip(array.channels, controllers):
-        top = float(schedule.forces[c.name].max())
-        if top > fc.f_range[1]:
-            raise UsageError(f"--schedule: column {c.name}_force_n reaches {top:g} N, beyond "
-                             f"channel {c.name!r}'s table (to {fc.f_range[1]:g} N)")
-        h = schedule.heights[c.name]
-        if h.min() < fc.h_range[0] or h.max() > fc.h_range[1]:
-            raise UsageError(f"--schedule: column {c.name}_height_mm leaves channel "
-                             f"{c.name!r}'s table's {fc.h_range[0] * 1e3:g} to "
-                             f"{fc.h_range[1] * 1e3:g} mm")
+    try:
+        check_schedule(array, schedule, controllers)
+    except InvalidSetting as exc:
+        raise UsageError(f"--schedule: {exc}") from None
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.array))[0])
     check_outputs(folder_outputs("--out", out, OUTPUTS), inputs=(args.array, args.schedule,
                                                                  *paths))

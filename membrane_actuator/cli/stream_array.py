@@ -66,7 +66,7 @@ def _plan(args):
     from controller.array.profile import load_array
     from controller.array.schedule import ArraySchedule
     from controller.errors import InvalidSetting
-    from membrane_actuator.array_tables import channel_controllers
+    from membrane_actuator.array_tables import channel_controllers, check_schedule
     try:
         array = load_array(args.array)
     except InvalidSetting as exc:
@@ -81,19 +81,10 @@ def _plan(args):
                                                  log=lambda m: print(m, file=sys.stderr))
     except InvalidSetting as exc:
         raise UsageError(f"--array: {exc}") from None
-    for c, fc in zip(array.channels, controllers):
-        lo, hi = fc.f_range
-        top = float(schedule.forces[c.name].max())
-        if top > hi:
-            raise UsageError(f"--schedule: column {c.name}_force_n reaches {top:g} N, beyond "
-                             f"channel {c.name!r}'s table ({lo:g} to {hi:g} N)")
-        if c.name in schedule.heights and not args.clamp:
-            h = schedule.heights[c.name]
-            if h.min() < fc.h_range[0] or h.max() > fc.h_range[1]:
-                raise UsageError(f"--schedule: column {c.name}_height_mm: {h.min() * 1e3:g} to "
-                                 f"{h.max() * 1e3:g} mm leave channel {c.name!r}'s table's "
-                                 f"{fc.h_range[0] * 1e3:g} to {fc.h_range[1] * 1e3:g} mm "
-                                 "(--clamp clamps, logged)")
+    try:
+        check_schedule(array, schedule, controllers, clamp=bool(args.clamp))
+    except InvalidSetting as exc:
+        raise UsageError(f"--schedule: {exc}") from None
     if args.sensors:
         unsensed = [c.name for c in array.channels if not (c.senses_force or c.senses_height)]
         if unsensed:
