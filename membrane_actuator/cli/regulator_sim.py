@@ -195,6 +195,15 @@ def _array_module(args, settings):
         seed=settings.seed)
 
 
+def _check_fault_options(args, options: str, rig: str, *others) -> None:
+    """Refuse a rig's fault options without a rig, and a fault's time without a fault."""
+    given = [args.sensor_fault, args.fault_after_s, *others]
+    if args.rig is None and any(v is not None for v in given):
+        raise UsageError(f"{options} are for a rig ({rig})")
+    if args.sensor_fault is None and args.fault_after_s is not None:
+        raise UsageError("--fault-after-s: without --sensor-fault there is no fault to time")
+
+
 def _run_array(args):
     from controller.errors import InvalidSetting
     from controller.link.sim.serve import serve
@@ -207,10 +216,7 @@ def _run_array(args):
         raise UsageError("--calibration-mass-g: for a single rig (--rig SCENE without --array)")
     args.protocol = "modbus"
     settings = settings_from_args(args)
-    if args.rig is None and (args.sensor_fault is not None or args.fault_after_s is not None):
-        raise UsageError("--sensor-fault and --fault-after-s are for a rig (--rig SCHEDULE)")
-    if args.sensor_fault is None and args.fault_after_s is not None:
-        raise UsageError("--fault-after-s: without --sensor-fault there is no fault to time")
+    _check_fault_options(args, "--sensor-fault and --fault-after-s", "--rig SCHEDULE")
     try:
         module = _array_module(args, settings)
     except InvalidSetting as exc:
@@ -219,9 +225,6 @@ def _run_array(args):
         return serve(module, settings.port, "modbus")
     except InvalidSetting as exc:
         raise UsageError(f"--{exc}") from None
-    finally:
-        for device in module.devices[1:]:
-            device.finish()
 
 
 def run(args: argparse.Namespace):
@@ -233,12 +236,8 @@ def run(args: argparse.Namespace):
     if args.fault_channel is not None:
         raise UsageError("--fault-channel is for an array's module (--array ARRAY.toml)")
     settings = settings_from_args(args)  # every option checked before a port is opened
-    if args.rig is None and (args.sensor_fault is not None or args.fault_after_s is not None
-                             or args.calibration_mass_g is not None):
-        raise UsageError("--sensor-fault, --fault-after-s and --calibration-mass-g are for a rig "
-                         "(--rig SCENE)")
-    if args.sensor_fault is None and args.fault_after_s is not None:
-        raise UsageError("--fault-after-s: without --sensor-fault there is no fault to time")
+    _check_fault_options(args, "--sensor-fault, --fault-after-s and --calibration-mass-g",
+                         "--rig SCENE", args.calibration_mass_g)
     try:
         server = _rig(args, settings) if args.rig else build_server(settings)
     except InvalidSetting as exc:

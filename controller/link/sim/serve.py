@@ -129,7 +129,8 @@ def serve(server, port: str, protocol: str = "ascii",
     try:
         code = _serve(server, port, protocol, announce)
     finally:
-        server.device.finish()
+        for device in getattr(server, "devices", [server.device]):  # (an array's: each one)
+            device.finish()
     return status[0] if status else code
 
 
