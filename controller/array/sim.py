@@ -192,10 +192,8 @@ class ArrayModule(ModbusModule):
         Every channel's regulator counts the request (a stuck regulator's fault times itself
         by them); the module's own faults are the first channel's device's.
         """
-        for d in self.devices[1:]:
-            d.requests += 1
-            if d.stuck_after is not None and d.requests == d.stuck_after + 1:
-                d._record("stuck")
+        for d in self.devices[1:]:  # (their stall and exit faults are None: the module's)
+            d.admit()
         return super().answer(unit, pdu)
 
     def _fill(self, function, span, values) -> None:
