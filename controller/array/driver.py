@@ -28,6 +28,12 @@ from ..link.modbus_plan import read_blocks
 from .plan import write_runs
 
 
+def wire_values(channels, pressures):
+    """Return the pressures (Pa) of the counts each channel's output will be written."""
+    return np.array([c.device.pressure_of_output(c.device.counts_for(float(p)))
+                     for c, p in zip(channels, pressures)])
+
+
 class ArrayDriver:
     """The regulators and sensors of an array profile's channels on one module.
 
@@ -145,8 +151,7 @@ class ArrayDriver:
 
     def wire_values(self, pressures):
         """Return the pressures (Pa) of the counts the module will be written."""
-        return np.array([c.device.pressure_of_output(n)
-                         for c, n in zip(self.channels, self.counts_for(pressures))])
+        return wire_values(self.channels, pressures)
 
     def set_pressures(self, pressures):
         """Write every channel's command and read every input back: the monitors, in Pa.

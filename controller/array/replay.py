@@ -166,8 +166,8 @@ class _SimDriver:
         self.t = 0.0
 
     def wire_values(self, pressures):
-        return np.array([c.device.pressure_of_output(c.device.counts_for(float(p)))
-                         for c, p in zip(self.channels, pressures)])
+        from .driver import wire_values
+        return wire_values(self.channels, pressures)
 
     def read_sensors(self):
         forces = self.sim.forces(self.sim.t)
