@@ -6,7 +6,9 @@ against each channel's own interpolant; the driver against pymodbus's server
 pymodbus's client; and the whole: stream --array against regulator-sim
 --array over a pseudo-terminal and over Modbus TCP, a fault on one finger
 venting all three, read back, and Ctrl-C the same."""
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -270,12 +272,14 @@ def test_a_closed_loop_grasp_over_the_wire(port, tmp_path, data_home, gripper):
         assert s["max_rel_error"] < 0.10 and s["mean_rel_error"] < 0.04, (name, s)
 
 
-def test_a_fault_on_one_finger_vents_all_three(tmp_path, data_home, gripper):
+@pytest.mark.parametrize("supply", [(), ("--shared-supply",)], ids=["lags", "shared-supply"])
+def test_a_fault_on_one_finger_vents_all_three(supply, tmp_path, data_home, gripper):
     """The index finger's load cell dies 1 s into the grasp: the stream stops naming it, and
     every channel is vented by the controller (the simulator keeps its output when the
-    client goes away, and its watchdog is a minute long: only the stream's vent counts)."""
+    client goes away, and its watchdog is a minute long: only the stream's vent counts);
+    with each regulator its own lag, and with every chamber on the shared supply."""
     state = tmp_path / "state.jsonl"
-    with regulator_sim("--array", GRIPPER, "--rig", GRASP, "--sensor-fault", "force:dead",
+    with regulator_sim("--array", GRIPPER, "--rig", GRASP, *supply, "--sensor-fault", "force:dead",
                        "--fault-channel", "index", "--fault-after-s", 1, "--state-log", state,
                        *DEVICE_SIDE) as (path, proc):
         out = _stream(path, "--sensors", "--mode", "closed-loop", env=data_home,
@@ -387,6 +391,53 @@ def test_step_array_shows_channels_filling_together_slow_each_other():
         error_lines(bad.stderr)[0]
 
 
+def test_the_simulators_shared_supply_slows_a_fill_and_vents_by_the_datasheet():
+    """regulator-sim --array --shared-supply's bank: three fingers commanded at once reach
+    9 kPa later than the thumb alone (the manifold sags), and a vented chamber falls as the
+    K8P's first-order vent, exp(-t / 30 ms), which is what the stream's vent check allows."""
+    from controller.array.profile import load_array
+    from controller.array.schedule import ArraySchedule
+    from controller.array.sim import _supply_bank, supplied_regulators
+    from controller.control.datasheet import K8P
+    from controller.link.sim.regulator import RegulatorModel
+    from controller.plant.effects import EFFECTS
+    gripper = load_array(GRIPPER)
+    schedule = ArraySchedule.from_csv(GRASP, gripper, needs_height=list(gripper.names))
+    figures = EFFECTS["shared_supply"].check("shared_supply", {}, ValueError)
+    heights = [float(np.max(schedule.heights[n])) for n in gripper.names]
+
+    def bank():
+        b = _supply_bank(gripper, schedule, figures, None, K8P.response_time_s)
+        b.heights = lambda t: heights
+        return supplied_regulators([RegulatorModel(K8P, (), seed=k) for k in range(3)], b)
+
+    def rise(which, dt=5e-4):
+        regulators = bank()
+        for k in which:
+            regulators[k].set(10e3, 0.0)
+        t = 0.0
+        while regulators[0].read(t) < 9e3:
+            t += dt
+        return t
+    alone, together = rise([0]), rise([0, 1, 2])
+    assert together > alone + 2e-3, (alone, together)
+    regulators = bank()
+    regulators[0].set(10e3, 0.0)
+    held = regulators[0].read(1.0)
+    regulators[0].vent(1.0)
+    for t in (1.01, 1.05, 1.2):
+        expected = held * math.exp(-(t - 1.0) / K8P.response_time_s)
+        assert regulators[0].read(t) == pytest.approx(expected, rel=1e-9)
+
+
+def test_the_shared_supply_option_is_refused_where_it_cannot_act():
+    alone = run_cli("regulator-sim", "--shared-supply", "--port", "pty")
+    assert alone.returncode == 2 and "an array's channels share it" in alone.stderr
+    no_rig = run_cli("regulator-sim", "--array", GRIPPER, "--shared-supply", "--port", "pty")
+    assert no_rig.returncode == 2 and "--rig SCHEDULE" in no_rig.stderr
+    assert "Traceback" not in alone.stderr + no_rig.stderr
+
+
 def test_a_single_membranes_scene_refuses_the_shared_supply():
     from controller import SceneError, parse_scene
     with pytest.raises(SceneError, match="effects.shared_supply: an array's channels share it"):
@@ -434,6 +485,61 @@ def test_replay_of_an_array_writes_each_channels_figures(tmp_path, data_home):
         assert per["max_rel_error"] < 0.10 and per["mean_rel_error"] < 0.04, (name, per)
     bad = run_cli("replay", "--schedule", GRASP)
     assert bad.returncode == 2 and "--schedule is for an array's replay" in bad.stderr
+
+
+SCENES = os.path.join(ROOT, "examples", "gripper3_scenes.toml")
+
+
+def test_a_scene_a_channel_is_each_scenes_targets_and_trajectory():
+    """examples/gripper3_scenes.toml: each finger's target is its scene's force, its plate's
+    height its scene's trajectory (the start while settling 5 s, the turn at each trial's
+    midpoint: a trial is 201 ticks of 50 ms, 0 to 10 s, so the second turns at 5 + 10.05 + 5
+    s), on one clock, 20 Hz ticks."""
+    from controller.array.profile import load_array
+    from controller.array.schedule import load_schedule
+    schedule = load_schedule(SCENES, load_array(GRIPPER))
+    start, turn = {"thumb": 5.0, "index": 5.0, "middle": 4.0}, \
+        {"thumb": 15.0, "index": 9.0, "middle": 7.0}
+    for name, force in (("thumb", 1.0), ("index", 0.8), ("middle", 0.6)):
+        assert np.all(schedule.forces[name] == force)
+        for t, h_mm in ((0.0, start[name]), (4.9, start[name]), (10.0, turn[name]),
+                        (15.0, start[name]), (20.05, turn[name])):
+            assert schedule.height(name, t) == pytest.approx(h_mm * 1e-3, abs=1e-12), (name, t)
+        # halfway up the first trial's rise: linear between start and turn
+        assert schedule.height(name, 7.5) == pytest.approx(
+            0.5 * (start[name] + turn[name]) * 1e-3, abs=1e-12)
+    assert schedule.t[1] == pytest.approx(0.05) and schedule.duration == pytest.approx(25.05)
+
+
+@pytest.mark.parametrize("body, needle", [
+    ('[scenes]\nthumb = "exp2_closed_loop_short"\nindex = "exp2_closed_loop_short"\n',
+     "no scenes.middle: channel 'middle' has no schedule"),
+    ('[scenes]\nthumb = "a"\nindex = "a"\nmiddle = "a"\nring = "a"\n',
+     "scenes.ring: not a channel's"),
+    ('[scenes]\nthumb = "exp2_closed_loop_short"\nindex = "exp2_closed_loop_short"\n'
+     '[scenes.middle.targets]\nforce_n = [-1.0]\n', "channel 'middle'"),
+    ('[scene]\nthumb = "x"\n', "[scene]: not a schedule's table"),
+])
+def test_a_bad_scene_schedule_is_refused_naming_what(tmp_path, body, needle):
+    from controller.array.profile import load_array
+    from controller.array.schedule import load_schedule
+    from controller.errors import InvalidSetting
+    path = tmp_path / "s.toml"
+    path.write_text(body)
+    with pytest.raises(InvalidSetting, match=re.escape(needle)):
+        load_schedule(path, load_array(GRIPPER))
+
+
+def test_replay_of_a_scene_a_channel(tmp_path, data_home):
+    import json
+    out = run_cli("replay", "--array", GRIPPER, "--schedule", "gripper3_scenes", "--mode",
+                  "closed-loop", "--out", tmp_path / "run", env=data_home)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["ticks"] == 2506  # 25.05 s at 100 Hz
+    for name in NAMES:
+        per = summary["channels"][name]
+        assert per["held_ticks"] > 2000 and per["mean_rel_error"] < 0.04, (name, per)
 
 
 def test_a_narrow_shared_supply_slows_every_channels_fill(gripper, tmp_path):

@@ -129,9 +129,12 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
                 "import controller.array.stream, controller.array.sim, "
                 "membrane_actuator.array_tables; a = load_array('gripper3_rig'); "
                 "from membrane_actuator.data_paths import find; "
+                "from controller.array.schedule import load_schedule; "
                 "print(a.names, ArraySchedule.from_csv(find('gripper3_grasp', 'examples'), "
-                "a).duration)"], cwd=work, env=env)
-    assert out.stdout.strip() == "('thumb', 'index', 'middle') 8.0", out.stdout
+                "a).duration, load_schedule(find('gripper3_scenes', 'examples'), a).duration)"],
+               cwd=work, env=env)
+    # (the scenes' schedule names a shipped scene: found in the wheel's data)
+    assert out.stdout.strip() == "('thumb', 'index', 'middle') 8.0 25.05", out.stdout
     # a table without --out lands in the working folder; the default stays the shipped one
     _run([exe, "table", "--h-count", "3", "--f-count", "2"], cwd=work, env=env)
     assert (work / "inverse.parquet").exists()

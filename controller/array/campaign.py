@@ -64,7 +64,7 @@ class ArrayCampaign:
     def __init__(self, text: str, source: str = "campaign", find=None, tables=None) -> None:
         from ..errors import InvalidSetting
         from .profile import load_array
-        from .schedule import ArraySchedule
+        from .schedule import load_schedule
         self.source = source
         try:
             raw = tomllib.loads(text)
@@ -85,7 +85,7 @@ class ArrayCampaign:
         self.scene_path = self.array_path  # (what sweep's marker names)
         try:
             self.array = load_array(self.array_path)
-            self.schedule = ArraySchedule.from_csv(self.schedule_path, self.array,
+            self.schedule = load_schedule(self.schedule_path, self.array,
                                                    needs_height=list(self.array.names))
         except InvalidSetting as exc:
             raise SceneError(f"{source}: {exc}") from None
@@ -210,9 +210,9 @@ def array_run_row(campaign_run, settings, tables):
     from .driver import regulator_profile
     from .profile import load_array
     from .replay import FLAT_KEYS, run_array_replay
-    from .schedule import ArraySchedule
+    from .schedule import load_schedule
     array = load_array(settings["array"])
-    schedule = ArraySchedule.from_csv(settings["schedule"], array,
+    schedule = load_schedule(settings["schedule"], array,
                                       needs_height=list(array.names))
     controllers = [ForceController(load_table(p, c.membrane.membrane()))
                    for p, c in zip(tables, array.channels)]

@@ -7,6 +7,17 @@ under a fingertip). Between rows the force and the height are linear in
 time; ``t_s`` starts at 0 and increases strictly. A channel with no force
 column, or without a height sensor and no height column, is refused, naming
 the column.
+
+Or a scene per channel (``ArraySchedule.from_scenes``): a TOML file whose
+``[scenes]`` table gives each channel a scene, by name or path (a shipped
+scene's name, or a path beside the file) or written out there as its own
+tables (``[scenes.index.run]``, ``[scenes.index.targets]``, ...). Each
+channel takes its scene's targets in turn, its trajectory as its plate's
+height and its timing (settling, trials), sampled at the scene's rate: what
+the scene's own replay runs on (replay/timeline.py's SceneTimeline). The
+scene's membrane, effects and control are not the channel's: the array's
+profile and the stream's options are. A channel whose scene ends before
+another's holds its last target and height.
 """
 from __future__ import annotations
 
@@ -101,6 +112,59 @@ class ArraySchedule:
                                  f"channels: {', '.join(array.names)})")
         return cls(_numbers(frame, "t_s", where), forces, heights, where)
 
+    @classmethod
+    def from_scenes(cls, path: str | os.PathLike, array) -> ArraySchedule:
+        """Read a scene a channel (the module's docstring) for ``array`` (an ArrayProfile)."""
+        import tomllib
+
+        from membrane.io import TEXT_LIMIT, read_limited
+        from ..replay.scene import SceneError, load_scene, parse_scene_tables
+        from ..replay.timeline import SceneTimeline
+        where = os.fspath(path)
+        data = read_limited(path, TEXT_LIMIT, InvalidSetting, "the schedule")
+        try:
+            raw = tomllib.loads(data.decode("utf-8"))
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise InvalidSetting(f"{where}: cannot read the schedule: {exc}") from None
+        extra = sorted(set(raw) - {"scenes"})
+        if extra or not isinstance(raw.get("scenes"), dict):
+            raise InvalidSetting(f"{where}: " + (f"[{extra[0]}]: not a schedule's table (a "
+                                                 if extra else "no [scenes] table (")
+                                 + "scene schedule has one: [scenes], a scene a channel)")
+        scenes = raw["scenes"]
+        unknown = sorted(set(scenes) - set(array.names))
+        if unknown:
+            raise InvalidSetting(f"{where}: scenes.{unknown[0]}: not a channel's (the array's "
+                                 f"channels: {', '.join(array.names)})")
+        timelines = {}
+        for name in array.names:
+            if name not in scenes:
+                raise InvalidSetting(f"{where}: no scenes.{name}: channel {name!r} has no "
+                                     "schedule (every channel needs a scene)")
+            given = scenes[name]
+            try:
+                if isinstance(given, str):
+                    beside = os.path.join(os.path.dirname(where), given)
+                    scene = load_scene(beside if os.path.exists(beside) else given)
+                elif isinstance(given, dict):
+                    scene = parse_scene_tables(given, source=f"{where}: scenes.{name}")
+                else:
+                    raise InvalidSetting(f"{where}: scenes.{name} = {given!r}: a scene's name "
+                                         "or path, or its tables")
+            except SceneError as exc:
+                raise InvalidSetting(f"channel {name!r}: {exc}") from None
+            timelines[name] = SceneTimeline(scene)
+        step = min(tl.period for tl in timelines.values())
+        end = max(tl.duration_s for tl in timelines.values())
+        t = np.arange(max(int(math.floor(end / step + 1e-9)), 2)) * step  # each tick's start
+        forces, heights = {}, {}
+        for name, tl in timelines.items():
+            k = np.minimum(np.floor(t / tl.period + 1e-9).astype(int), tl.ticks - 1)
+            forces[name] = np.array([tl.targets[tl.tick(int(j))[0]] for j in k])
+            heights[name] = np.array([tl.height(min(x, (tl.ticks - 1) * tl.period))
+                                      for x in t])
+        return cls(t, forces, heights, where)
+
     def force(self, name: str, t: float) -> float:
         """N, channel ``name``'s target at ``t`` (s)."""
         return float(np.interp(t, self.t, self.forces[name]))
@@ -112,6 +176,13 @@ class ArraySchedule:
     def ticks(self, rate_hz: float) -> int:
         """Give the ticks a stream of the schedule sends at ``rate_hz``."""
         return int(math.floor(self.duration * rate_hz + 1e-9)) + 1
+
+
+def load_schedule(path: str | os.PathLike, array, needs_height=None) -> ArraySchedule:
+    """Read an array's schedule: a CSV (``from_csv``) or a scene a channel (a .toml)."""
+    if os.fspath(path).lower().endswith(".toml"):
+        return ArraySchedule.from_scenes(path, array)
+    return ArraySchedule.from_csv(path, array, needs_height)
 
 
 def _numbers(frame, column, where):

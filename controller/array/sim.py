@@ -12,6 +12,14 @@ schedule's ``<name>_height_mm`` (from the first setpoint the module receives,
 all stages on one clock), and the channel's membrane model gives the force
 its sheet exerts at its regulator's pressure there.
 
+With the shared supply (``--shared-supply``, the ``shared_supply`` effect), the
+regulators' outputs are no longer their own lags: every chamber fills from one
+manifold through its valve (the compiled balance, plant/shared_supply.py's
+CompiledSharedSupply), at the heights the rig's stages hold, so that fingers
+filling together slow each other behind the wire as in ``replay --array
+--shared-supply``. A vented channel falls as the regulator's datasheet says
+(SupplyBank).
+
 Faults, for tests of the array's safety: ``fault_channel`` names the channel
 a sensor fault (rig.SensorFaultPlan: frozen, out-of-range, dead) or a stuck
 regulator (``stuck_after``) acts on; the module-wide ones (garble_after,
@@ -20,6 +28,8 @@ stall_after, exit_after) act on every exchange.
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from ..link.sim.device import SimulatedDevice
 from ..link.sim.modbus_module import ModbusModule, fill_sensors
@@ -143,6 +153,97 @@ class ArrayRig:
             r.restart()
 
 
+class SupplyBank:
+    """Every channel's chamber on one manifold, as the module's regulators read them.
+
+    Each regulator (SuppliedRegulator) asks the bank for its chamber's pressure at a time;
+    the bank brings every chamber to that time at once, toward each regulator's target,
+    the plates at the heights ``heights(t)`` gives (the rig's stages).
+
+    A vented channel falls as its datasheet's first-order vent (``vent_tau_s``, the
+    response time the stream's vent check rests on, RegulatorProfile.vent_time_s), not
+    through the balance's exhaust. Both are assumed; they disagree near 0 Pa, where a
+    compliant membrane's capacity is large (V grows like p^(1/3)): the balance's fully
+    open exhaust (PneumaticParameters' 0.05 dm^3/(s bar), assumed) took 0.55 s to bring the
+    thumb from 10 kPa below 100 Pa, where the datasheet's lag takes 0.14 s. Until a
+    datasheet settles the vent with a load on it, the simulator takes the datasheet's.
+    """
+
+    def __init__(self, supply, heights, vent_tau_s: float) -> None:
+        self.supply, self.heights, self.vent_tau_s = supply, heights, float(vent_tau_s)
+        self.regulators: list = []
+        self.t: float | None = None
+
+    def pressure(self, k: int, t: float) -> float:
+        """Give channel k's chamber pressure (Pa) at time ``t`` (s), every chamber there."""
+        if self.t is None:
+            self.t = t
+        dt = t - self.t
+        if dt > 0.0:
+            before = self.supply.state[1:].copy()
+            vented = [r.vented for r in self.regulators]
+            # a vented chamber holds in the balance (its setpoint its pressure: the valve
+            # shut) and falls by its own lag after
+            targets = [float(p) if v else r.balance_target
+                       for r, p, v in zip(self.regulators, before, vented)]
+            self.supply.advance(targets, dt, self.heights(self.t))
+            fall = math.exp(-dt / self.vent_tau_s) if self.vent_tau_s > 0.0 else 0.0
+            for j, v in enumerate(vented):
+                if v:
+                    self.supply.state[j + 1] = before[j] * fall
+            self.t = t
+        return float(self.supply.state[k + 1])
+
+
+def supplied_regulators(models, bank: SupplyBank):
+    """Give each of ``models`` as a SuppliedRegulator on ``bank`` (its figures, its seed)."""
+    regulators = [SuppliedRegulator(m, bank, k) for k, m in enumerate(models)]
+    bank.regulators = regulators
+    return regulators
+
+
+class SuppliedRegulator:
+    """A simulated K8P whose output is its chamber's pressure on the shared supply.
+
+    Its command passes the model's hysteresis and repeatability (``model``, a
+    RegulatorModel whose lag and dead band the balance's valve replaces); its output is what
+    the bank's balance gives its chamber (channel ``k``).
+    """
+
+    def __init__(self, model, bank: SupplyBank, k: int) -> None:
+        self.model, self.bank, self.k = model, bank, k
+
+    @property
+    def profile(self):
+        """The regulator's figures (RegulatorModel.profile)."""
+        return self.model.profile
+
+    @property
+    def vented(self) -> bool:
+        """Whether the regulator is vented (its safe command)."""
+        return self.model.vented
+
+    @property
+    def balance_target(self) -> float:
+        """Pa, the setpoint the balance's valve steers toward."""
+        return float(self.model._target)
+
+    def set(self, pressure_pa: float, t: float) -> float:
+        """Command ``pressure_pa`` (Pa) at ``t`` (s); the output then."""
+        out = self.read(t)  # the chambers brought to t under the old command
+        self.model.set(pressure_pa, t)
+        return out
+
+    def read(self, t: float) -> float:
+        """Return the chamber's pressure (Pa) at ``t`` (s)."""
+        return self.bank.pressure(self.k, t)
+
+    def vent(self, t: float) -> None:
+        """Vent at ``t`` (s): the chamber falls by the datasheet's lag from here."""
+        self.read(t)
+        self.model.vent(t)
+
+
 class ArrayModule(ModbusModule):
     """The module's registers in front of one simulated regulator a channel.
 
@@ -245,16 +346,27 @@ class ArrayModule(ModbusModule):
 def build_array_module(array, models, schedule=None, fault=None, fault_channel=None,
                        unit_id=None, watchdog_s=None, garble_after=None, stall_after=None,
                        exit_after=None, stuck_after=None, line_echo: bool = False,
-                       disconnect_vent: bool = True, state_log=None, seed: int = 0):
+                       disconnect_vent: bool = True, state_log=None, seed: int = 0,
+                       shared_supply=None, pneumatics=None):
     """Return the simulated module of ``array``, one regulator ``models[k]`` a channel.
 
     ``schedule`` (an ArraySchedule with every channel's height): a rig on the sensors.
     ``fault`` (a SensorFaultPlan) and ``stuck_after`` act on ``fault_channel`` (a name;
     the first channel by default); ``state_log`` hears the first channel's device, and a
     ``.<name>`` before its suffix each other channel's; ``seed`` the sensors' noise's.
+    ``shared_supply`` (the effect's figures; needs ``schedule`` for the plates' heights):
+    every chamber fills from one manifold (SupplyBank), each channel's valve and tubing
+    ``pneumatics`` (PneumaticParameters; its defaults, the shipped K8P's, if None).
     """
     import os
     names = array.names
+    bank = None
+    if shared_supply is not None:
+        if schedule is None:
+            raise ValueError("the shared supply needs the plates' heights: a rig's schedule")
+        bank = _supply_bank(array, schedule, shared_supply, pneumatics,
+                            min(m.profile.response_time_s for m in models))
+        models = supplied_regulators(models, bank)
     faulted = names[0] if fault_channel is None else fault_channel
     devices = []
     for k, (c, model) in enumerate(zip(array.channels, models)):
@@ -276,4 +388,23 @@ def build_array_module(array, models, schedule=None, fault=None, fault_channel=N
                                   seed=[seed, k])
                        for k, (c, d) in enumerate(zip(array.channels, devices))]
         module.rig = ArrayRig(module.rigs, clock)
+        if bank is not None:
+            rigs = module.rigs
+            bank.heights = lambda t: [r.height(t) for r in rigs]
     return module
+
+
+def _supply_bank(array, schedule, figures, pneumatics, vent_tau_s: float) -> SupplyBank:
+    """Give the shared supply's balance for ``array``.
+
+    Its volume tables over the schedule's heights, to 25 kPa (a quarter over the stream's
+    20 kPa ceiling, as the replay's).
+    """
+    from ..plant.pneumatics import PneumaticParameters
+    from ..plant.shared_supply import CompiledSharedSupply
+    par = (pneumatics or PneumaticParameters()).check()
+    heights = [(float(np.min(schedule.heights[n])), float(np.max(schedule.heights[n])))
+               for n in array.names]
+    supply = CompiledSharedSupply([par] * len(array.channels), array.membranes(), heights,
+                                  25e3, figures)
+    return SupplyBank(supply, lambda t: [h for h, _ in heights], vent_tau_s)

@@ -22,6 +22,7 @@ regulator-sim --ideal --port socket://127.0.0.1:5020
 regulator-sim --protocol modbus --effects lag,dead_band
 regulator-sim --protocol modbus --port tcp://127.0.0.1:5020 --rig exp2_closed_loop
 regulator-sim --array gripper3_rig --rig gripper3_grasp --port tcp://127.0.0.1:5021
+regulator-sim --array gripper3_rig --rig gripper3_grasp --shared-supply --port tcp://127.0.0.1:5021
 """
 
 
@@ -50,14 +51,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="modbus: a rig on the module's inputs, as the scene has it: the stage "
                         "moves the plate along its trajectory from the first setpoint, its "
                         "sensors read the height and the membrane's force (default profile: "
-                        "devices/generic_aio_rig.toml); with --array, a schedule CSV whose "
-                        "<channel>_height_mm columns each channel's stage follows")
+                        "devices/generic_aio_rig.toml); with --array, the stream's schedule "
+                        "(a CSV whose <channel>_height_mm columns each channel's stage "
+                        "follows, or a scene a channel)")
     p.add_argument("--array", metavar="ARRAY.toml", type=data_file("devices"),
                    help="modbus: the module of an array profile, one simulated K8P a channel "
                         "(docs/arrays.md; the shipped devices/gripper3_rig.toml)")
     p.add_argument("--fault-channel", metavar="NAME",
                    help="with --array: the channel --sensor-fault and --stuck-after act on "
                         "(default: the first)")
+    p.add_argument("--shared-supply", action="store_true",
+                   help="with --array and --rig: every chamber fills from one manifold (the "
+                        "shared_supply effect's assumed figures, docs/arrays.md) in place of "
+                        "each regulator's lag")
     p.add_argument("--calibration-mass-g", type=float,
                    help="with --rig: a mass resting on the load cell (its weight adds to the "
                         "force read), for calibrate --span-mass-g")
@@ -147,7 +153,7 @@ def _array_module(args, settings):
     import dataclasses
 
     from controller.array.profile import load_array
-    from controller.array.schedule import ArraySchedule
+    from controller.array.schedule import load_schedule
     from controller.array.sim import build_array_module
     from controller.errors import InvalidSetting
     from controller.link.modbus_driver import regulator_profile
@@ -167,7 +173,7 @@ def _array_module(args, settings):
     schedule = fault = None
     if args.rig is not None:
         try:
-            schedule = ArraySchedule.from_csv(args.rig, array, needs_height=list(array.names))
+            schedule = load_schedule(args.rig, array, needs_height=list(array.names))
         except InvalidSetting as exc:
             raise UsageError(f"--rig: {exc}") from None
         if args.sensor_fault is not None:
@@ -183,16 +189,25 @@ def _array_module(args, settings):
                 raise UsageError(f"--sensor-fault {args.sensor_fault}: the sensor's range "
                                  "covers every count its register can show")
     base = regulator_model(settings)
+    supply = None
+    effects = base.effects
+    if args.shared_supply:
+        if schedule is None:
+            raise UsageError("--shared-supply: the balance needs each chamber's plate height "
+                             "(--rig SCHEDULE)")
+        from controller.plant.effects import EFFECTS
+        supply = EFFECTS["shared_supply"].check("shared_supply", {}, UsageError)
+        effects = tuple(e for e in effects if e != "lag")  # the mass balance replaces it
     models = [RegulatorModel(dataclasses.replace(
         base.profile, full_scale_pa=regulator_profile(c.device).full_scale_pa),
-        base.effects, seed=[settings.seed, k]) for k, c in enumerate(array.channels)]
+        effects, seed=[settings.seed, k]) for k, c in enumerate(array.channels)]
     return build_array_module(
         array, models, schedule, fault, args.fault_channel, unit_id=settings.unit_id,
         watchdog_s=settings.watchdog_s, garble_after=settings.garble_after,
         stall_after=settings.stall_after, exit_after=settings.exit_after,
         stuck_after=settings.stuck_after, line_echo=settings.line_echo,
         disconnect_vent=settings.disconnect_vent, state_log=settings.state_log,
-        seed=settings.seed)
+        seed=settings.seed, shared_supply=supply)
 
 
 def _check_fault_options(args, options: str, rig: str, *others) -> None:
@@ -235,6 +250,8 @@ def run(args: argparse.Namespace):
         return _run_array(args)
     if args.fault_channel is not None:
         raise UsageError("--fault-channel is for an array's module (--array ARRAY.toml)")
+    if args.shared_supply:
+        raise UsageError("--shared-supply: an array's channels share it (--array ARRAY.toml)")
     settings = settings_from_args(args)  # every option checked before a port is opened
     _check_fault_options(args, "--sensor-fault, --fault-after-s and --calibration-mass-g",
                          "--rig SCENE", args.calibration_mass_g)

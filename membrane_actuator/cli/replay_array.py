@@ -22,9 +22,10 @@ def add_array_replay_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("an array of membranes (docs/arrays.md)")
     g.add_argument("--array", metavar="ARRAY.toml", type=data_file("devices"),
                    help="replay an array profile's channels against simulated regulators")
-    g.add_argument("--schedule", metavar="FILE.csv", type=data_file("examples"),
-                   help="with --array: t_s, <channel>_force_n and <channel>_height_mm for "
-                        "every channel")
+    g.add_argument("--schedule", metavar="FILE", type=data_file("examples"),
+                   help="with --array: a CSV of t_s, <channel>_force_n and "
+                        "<channel>_height_mm for every channel, or a TOML of a scene a channel "
+                        "([scenes]; examples/gripper3_scenes.toml)")
     g.add_argument("--mode", choices=("open-loop", "closed-loop"), default="open-loop",
                    help="with --array: the table's feed-forward, or plus each channel's PI on "
                         "its load cell (default: open-loop)")
@@ -44,7 +45,7 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
     from controller.array.controller import ArrayController
     from controller.array.profile import load_array
     from controller.array.replay import run_array_replay
-    from controller.array.schedule import ArraySchedule
+    from controller.array.schedule import load_schedule
     from controller.errors import InvalidSetting
     from controller.link.sim.regulator import ALL_EFFECTS
     from controller.plant.effects import EFFECTS
@@ -59,7 +60,7 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
         raise UsageError(f"--seed {args.seed}: must be >= 0")
     try:
         array = load_array(args.array)
-        schedule = ArraySchedule.from_csv(args.schedule, array, needs_height=list(array.names))
+        schedule = load_schedule(args.schedule, array, needs_height=list(array.names))
         controllers, paths = channel_controllers(array, log=lambda m: print(m, file=sys.stderr))
     except InvalidSetting as exc:
         raise UsageError(f"--array: {exc}") from None

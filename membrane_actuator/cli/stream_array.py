@@ -30,9 +30,10 @@ def add_array_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--array", metavar="ARRAY.toml", type=data_file("devices"),
                    help="an array profile: the module once, a [[channel]] per membrane "
                         "(the shipped devices/gripper3_rig.toml has three)")
-    g.add_argument("--schedule", metavar="FILE.csv", type=data_file("examples"),
-                   help="with --array: t_s and <channel>_force_n for every channel (and "
-                        "<channel>_height_mm for a channel without a height sensor)")
+    g.add_argument("--schedule", metavar="FILE", type=data_file("examples"),
+                   help="with --array: a CSV of t_s and <channel>_force_n for every channel "
+                        "(and <channel>_height_mm for a channel without a height sensor), or a "
+                        "TOML of a scene a channel ([scenes]; examples/gripper3_scenes.toml)")
 
 
 def check_array_options(args: argparse.Namespace) -> None:
@@ -64,7 +65,7 @@ def check_array_options(args: argparse.Namespace) -> None:
 def _plan(args):
     """(array, schedule, controllers, paths, gains, limits), each checked."""
     from controller.array.profile import load_array
-    from controller.array.schedule import ArraySchedule
+    from controller.array.schedule import load_schedule
     from controller.errors import InvalidSetting
     from membrane_actuator.array_tables import channel_controllers, check_schedule
     try:
@@ -73,7 +74,7 @@ def _plan(args):
         raise UsageError(f"--array: {exc}") from None
     needs = None if args.sensors else list(array.names)  # without sensors: every height
     try:
-        schedule = ArraySchedule.from_csv(args.schedule, array, needs_height=needs)
+        schedule = load_schedule(args.schedule, array, needs_height=needs)
     except InvalidSetting as exc:
         raise UsageError(f"--schedule: {exc}") from None
     try:
