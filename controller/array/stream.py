@@ -222,6 +222,19 @@ class ArrayWorld:
             except ReadbackFault as exc:
                 raise _named(self.names[j], exc) from None
 
+    def view_rows(self, start: int, stop: int) -> dict:
+        """Give ticks ``start`` to ``stop`` as a live view shows them, per channel.
+
+        As StreamWorld.view_rows: ``{"t", "channels": {name: {column: values}}, "trial":
+        None, "stage": None}``, the columns CHANNEL_COLUMNS.
+        """
+        span = slice(start, stop)
+        return {"t": self._rows["t_s"][span],
+                "channels": {name: {c: self._chan[span, j, i]
+                                    for i, c in enumerate(CHANNEL_COLUMNS)}
+                             for j, name in enumerate(self.names)},
+                "trial": None, "stage": None}
+
     def frame(self) -> pd.DataFrame:
         """Return the ticks logged, one row a tick, channel-named columns."""
         n = self.n
@@ -273,7 +286,8 @@ def channel_summary(frame: pd.DataFrame, names, rate_hz: float) -> dict:
 def run_array_stream(driver, array_controller, chains, schedule, rate_hz: float,
                      log_path=None, sensors: bool = False, closed_loop: bool = False,
                      gains=None, force_limit_n=None, clamp: bool = False,
-                     vent_at_end: bool = True, clock=None, max_gap_s=None, status=None):
+                     vent_at_end: bool = True, clock=None, max_gap_s=None, status=None,
+                     view=None):
     """Stream an array's schedule; the report (link/stream.py's StreamReport, and a summary).
 
     Every way out vents every channel, each read back (the module docstring's rule).
@@ -310,6 +324,8 @@ def run_array_stream(driver, array_controller, chains, schedule, rate_hz: float,
         s, the longest stall before the stream stops (default: the module's watchdog).
     status : callable, optional
         The live status line's callback.
+    view : LiveView, optional
+        A live view following the log, every channel (link/stream.py's ``drive``).
     """
     import time
 
@@ -367,6 +383,6 @@ def run_array_stream(driver, array_controller, chains, schedule, rate_hz: float,
     if max_gap_s is None:
         max_gap_s = min(p.watchdog_s for p in driver.profiles)
     report = drive(driver, law, world, n, rate_hz, log_path, vent_at_end,
-                   clock or time.perf_counter, max_gap_s, port=ArrayPort(driver))
+                   clock or time.perf_counter, max_gap_s, port=ArrayPort(driver), view=view)
     report.summary = channel_summary(report.log, names, rate_hz)
     return report

@@ -201,7 +201,8 @@ def run_sensed_stream(driver: RegulatorDriver, controller: ForceController, law:
                       force_limit_n: float | None = None, clamp: bool = False,
                       vent_at_end: bool = True, clock: Callable[[], float] | None = None,
                       max_gap_s: float | None = None, status: Status | None = None,
-                      closed_loop: bool = False, ceiling_pa: float | None = None) -> StreamReport:
+                      closed_loop: bool = False, ceiling_pa: float | None = None,
+                      view=None) -> StreamReport:
     """Stream on a rig.
 
     Each tick reads the sensors, then commands ``law`` at the measured height (and, on scored
@@ -240,6 +241,8 @@ def run_sensed_stream(driver: RegulatorDriver, controller: ForceController, law:
         The law corrects on the measured force: its limits are watched.
     ceiling_pa : float, optional
         Pa, the chain's highest command (default: the regulator's full scale).
+    view : LiveView, optional
+        A live view following the log (link/stream.py's ``drive``).
 
     Returns
     -------
@@ -268,4 +271,4 @@ def run_sensed_stream(driver: RegulatorDriver, controller: ForceController, law:
     world.duration = (schedule.ticks - 1) / rate_hz
     law.reset()
     return drive(driver, law, world, schedule.ticks, rate_hz, log_path, vent_at_end,
-                 clock or time.perf_counter, max_gap_s)
+                 clock or time.perf_counter, max_gap_s, view=view)

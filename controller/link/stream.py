@@ -50,6 +50,9 @@ Status = Callable[[TickStatus], None]
 
 LOG_COLUMNS = ("t_s", "height_m", "force_target_n", "pressure_setpoint_pa",
                "pressure_readback_pa", "late")
+# what a live view (membrane_actuator/view) shows of each channel, by its log's names
+VIEW_COLUMNS = ("height_m", "force_n", "force_target_n", "pressure_setpoint_pa",
+                "pressure_readback_pa")
 MAX_RATE_HZ = 1000.0
 DEVICE_FAULTS = (ProtocolError, serial.SerialException, OSError)
 
@@ -267,6 +270,21 @@ class StreamWorld:
             late = lateness if math.isfinite(lateness) and lateness > 0.0 else 0.0
             self.watch.check(t + late, command, pressure)
 
+    def view_rows(self, start: int, stop: int) -> dict:
+        """Give ticks ``start`` to ``stop`` of the log as a live view shows them.
+
+        ``{"t": [...], "channels": {"regulator": {column: [...]}}, "trial": [...] or None,
+        "stage": [...] or None}``; a column the stream does not log (a force without a load
+        cell) is NaN. Rows below ``n`` are complete: a view's thread may read them while the
+        stream logs the next.
+        """
+        rows, span = self.rows, slice(start, stop)
+        nan = np.full(max(stop - start, 0), math.nan)
+        channel = {c: rows[c][span] if c in rows else nan for c in VIEW_COLUMNS}
+        return {"t": rows["t_s"][span], "channels": {"regulator": channel},
+                "trial": rows["trial"][span] if "trial" in rows else None,
+                "stage": rows["stage"][span] if "stage" in rows else None}
+
     @classmethod
     def write_empty(cls, path) -> None:
         """Return a log of this kind of stream with no ticks, its columns and types."""
@@ -295,7 +313,7 @@ def run_stream(driver: RegulatorDriver, controller: ForceController, chain: Setp
                heights: HeightSource, force_n: float, rate_hz: float = 100.0,
                log_path: str | os.PathLike | None = None, vent_at_end: bool = True,
                clock: Callable[[], float] = time.perf_counter, max_gap_s: float | None = None,
-               status: Status | None = None) -> StreamReport:
+               status: Status | None = None, view=None) -> StreamReport:
     """Stream the table's pressure for a height trajectory to a driver.
 
     Stream p0 = controller.pressure(h(t), F) through the setpoint chain to the driver at
@@ -337,6 +355,8 @@ def run_stream(driver: RegulatorDriver, controller: ForceController, chain: Setp
         s, the longest stall before the stream stops.
     status : callable, optional
         The live status line's callback, given a :class:`TickStatus`.
+    view : LiveView, optional
+        A live view following the log (:func:`drive`).
 
     Returns
     -------
@@ -350,7 +370,8 @@ def run_stream(driver: RegulatorDriver, controller: ForceController, chain: Setp
     world = StreamWorld(heights, force_n, n, status, status_every=rate_hz / STATUS_HZ,
                          watch=readback_watch(driver))
     world.duration = heights.duration
-    return drive(driver, law, world, n, rate_hz, log_path, vent_at_end, clock, max_gap_s)
+    return drive(driver, law, world, n, rate_hz, log_path, vent_at_end, clock, max_gap_s,
+                 view=view)
 
 
 def readback_watch(driver):
@@ -362,13 +383,15 @@ def readback_watch(driver):
 
 def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: bool = True,
           clock=time.perf_counter,
-          max_gap_s: float | None = None, port=None):
+          max_gap_s: float | None = None, port=None, view=None):
     """Run ``n`` ticks of ``law`` on ``driver`` at ``rate_hz``.
 
     ``world`` observing and logging (``n``, ``late``, ``worst``, ``log(path)``): the one way a
     stream ends, vented and logged, whichever way it ends (see :func:`run_stream`). ``port``:
     the loop's port (default: the driver's DriverPort; an array's ArrayPort vents every
-    channel).
+    channel). ``view``: a live view (membrane_actuator/view's LiveView) that follows the
+    world's log from its own thread (``view.attach(world, ticks)``); its "vent now" arrives
+    as Ctrl-C does, and the stop says it came from there (``view.vent_requested``).
     """
     period = 1.0 / rate_hz
     profile = getattr(driver, "profile", None)
@@ -379,10 +402,16 @@ def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: boo
                        max_gap_s=max_gap_s)
     what = getattr(port, "vents", "the regulator")
 
+    if view is not None:
+        view.attach(world, n)
+
     def done() -> str:
         vent = f"vented {what}" if loop.vented else \
             f"could not vent ({loop.vent_error})" if loop.vent_error else "could not vent"
         return f"{vent}; {world.n} ticks logged"
+    def tell(text: str) -> None:  # the live view's page says how it ended
+        if view is not None:
+            view.ended_with(text)
     try:
         loop.run((k * period for k in range(n)), period, vent_at_end=vent_at_end)
     except DEVICE_FAULTS + (Stalled,) as exc:
@@ -391,15 +420,20 @@ def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: boo
         aborted = StreamAborted(f"stopped at tick {k} (t = {k * period:.3f} s): {exc}; "
                                 f"{done()}")
         aborted.log = frame  # the ticks so far (a plot of how it ended)
+        tell(str(aborted))
         raise aborted from None
     except KeyboardInterrupt as exc:
         frame = world.log(log_path)
         terminated = isinstance(exc, Terminated)
+        how = "terminated (SIGTERM)" if terminated else \
+            "stopped by the live view's vent now" if view is not None and \
+            view.vent_requested.is_set() else "interrupted (Ctrl-C)"
         stopped = StreamStopped(
-            f"{'terminated (SIGTERM)' if terminated else 'interrupted (Ctrl-C)'} at t = "
+            f"{how} at t = "
             f"{(loop.ticks_done + loop.skipped) * period:.3f} s; {done()}", world.n,
             loop.vented, terminated)
         stopped.log = frame
+        tell(str(stopped))
         raise stopped from None
     except BaseException:
         world.log(log_path)
@@ -408,7 +442,9 @@ def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: boo
     if vent_at_end and not loop.vented:
         aborted = StreamAborted(f"the stream ran to its end, then {done()}")
         aborted.log = frame
+        tell(str(aborted))
         raise aborted
+    tell(f"ran to its end; {done()}")
     return StreamReport(ticks=world.n, late=int(world.late) + loop.skipped, rate_hz=rate_hz,
                         max_lateness_s=max(world.worst, 0.0), limited=law.limited(), log=frame,
                         skipped=loop.skipped)
