@@ -118,7 +118,7 @@ def scene_length(scene, seconds: float) -> str:
 class RigPlan:
     """What a stream on a rig runs, checked before any port is opened.
 
-    Its ``body(driver, chain, status)`` streams once the driver is open.
+    Its ``body(driver, chain, status, view)`` streams once the driver is open.
     """
 
     def __init__(self, args: argparse.Namespace, scene, force: float, table) -> None:
@@ -160,8 +160,8 @@ class RigPlan:
                           inputs=(table, args.scene, args.log))
         self.control = None
 
-    def body(self, driver, chain, status):
-        """Stream on the open driver; the report."""
+    def body(self, driver, chain, status, view=None):
+        """Stream on the open driver (a live ``view`` following it); the report."""
         from controller.link.rig_stream import SteadySchedule, run_sensed_stream
         rate = self.args.rate_hz
         print(f"mode: {self.mode} ({self.mode_from})", flush=True)
@@ -179,7 +179,7 @@ class RigPlan:
                                  log_path=self.args.log, force_limit_n=self.force_limit,
                                  clamp=self.args.clamp, status=status,
                                  closed_loop=self.mode == "closed-loop",
-                                 ceiling_pa=chain.ceiling_pa)
+                                 ceiling_pa=chain.ceiling_pa, view=view)
 
     def _steady_law(self, chain, profile, period):
         from controller.control.law import ClosedLoop, OpenLoop

@@ -1,6 +1,7 @@
 """``stream``: force-control setpoints to a regulator, at a fixed rate."""
 import argparse
 import math
+import os
 import sys
 
 from .errors import EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, DeviceFault, UsageError
@@ -10,6 +11,7 @@ from .link_options import (add_link_options, check_module, device_profile_from_a
 from .options import check_outputs, ends_with, integer, number
 from .rig_options import RigPlan, add_rig_arguments, check_rig_options
 from .stream_status import status_line
+from .view_options import LiveViewing, add_view_arguments
 
 NAME = "stream"
 HELP = "stream force-control setpoints to a regulator"
@@ -26,6 +28,7 @@ stream --port socket://127.0.0.1:5020 --scene scenes/exp2_ideal.toml --rate-hz 5
 stream --port /dev/pts/3 --force-n 1 --heights exp2_heights --plot run.png
 stream --protocol modbus --port socket://127.0.0.1:5020 --sensors --scene exp2_closed_loop --mode closed-loop --log rig.parquet
 stream --port /dev/pts/4 --array gripper3_rig --schedule gripper3_grasp --sensors --mode closed-loop --log grasp.parquet
+stream --protocol modbus --port /dev/pts/4 --sensors --scene exp2_closed_loop_short --view
 """
 RATE_HZ = (0.01, 1000.0)
 DEFAULT_RATE_HZ = 100.0  # Hz, where the line allows it
@@ -68,6 +71,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_rig_arguments(p)
     from .stream_array import add_array_arguments
     add_array_arguments(p)
+    add_view_arguments(p)
 
 
 def _scene_and_force(args):
@@ -211,18 +215,29 @@ def run(args: argparse.Namespace):
         _check_length(args, heights.duration, rate)
         controller = _controller(args, table, heights, force)
 
-        def body(driver, chain, status):
+        def body(driver, chain, status, view=None):
             from controller import run_stream
             return run_stream(driver, controller, chain, heights, force, rate_hz=rate,
-                              log_path=args.log, status=status)
+                              log_path=args.log, status=status, view=view)
     if device is not None:
         check_module(device, ceiling * 1e3, rate, args.sensors, args.port)
     if getattr(args, "rate_note", None):  # said once every check has passed
         print(args.rate_note, file=sys.stderr)
-    report, identity = _stream(args, body, dict(
-        rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit, timeout_s=timeout * 1e-3,
-        device=device, unit_id=unit_id, force=force,
-        profile=plan.base_profile if args.sensors else K8P))
+    what = f"scene {scene.run.name}" if scene is not None else \
+        f"{force:g} N along {os.path.basename(args.heights)}" if args.heights else \
+        f"{force:g} N"
+    with LiveViewing(args, f"stream on {args.port}: {what}") as viewing:
+        viewing.status = _run_stream(args, body, plan if args.sensors else None, force, dict(
+            rate=rate, ceiling_pa=ceiling * 1e3, rate_limit=rate_limit,
+            timeout_s=timeout * 1e-3, device=device, unit_id=unit_id, force=force,
+            profile=plan.base_profile if args.sensors else K8P, view=viewing.view))
+    return viewing.status
+
+
+def _run_stream(args, body, plan, force, how) -> int:
+    """Stream, then say what it did; the exit status."""
+    rate = how["rate"]
+    report, identity = _stream(args, body, how)
     if report is None:
         return identity  # stopped by a signal: its exit status
     limited = ", ".join(f"{k} {v}" for k, v in report.limited.items() if v) or "none"
@@ -231,7 +246,7 @@ def run(args: argparse.Namespace):
           + (f", {report.skipped} skipped after a hiccup" if report.skipped else "") + "), worst "
           f"{report.max_lateness_s * 1e3:.2f} ms over; limited: {limited}"
           + _link_line(report.link) + (f"; log {args.log}" if args.log else ""))
-    if args.sensors:
+    if plan is not None:
         plan.finish(report)
     _draw(args, report.log, force)
     return 0
@@ -272,7 +287,7 @@ def _stream(args, body, how):
             identity = driver.identify()
             status = status_line()
             try:
-                report = body(driver, chain, status)
+                report = body(driver, chain, status, how["view"])
             finally:
                 if status is not None:
                     sys.stderr.write("\n")

@@ -7,6 +7,7 @@ the channel).
 """
 import argparse
 import math
+import os
 import sys
 
 from .errors import DeviceFault, EXIT_DEVICE, EXIT_SIGINT, EXIT_SIGTERM, UsageError
@@ -155,8 +156,20 @@ def run_array(args: argparse.Namespace) -> int:
     ac.prepare()  # compiled before the port opens, not inside the first tick
     print(f"array {array.path}: {len(array.channels)} channels ({', '.join(array.names)}), "
           f"mode {mode}, {schedule.duration:g} s at {rate:g} Hz", flush=True)
+    from .view_options import LiveViewing
+    title = (f"stream on {args.port}: {len(array.channels)} channels ({', '.join(array.names)})"
+             f", {os.path.basename(args.schedule)}")
+    with LiveViewing(args, title) as viewing:
+        viewing.status = _streamed(args, array, ac, schedule, rate, mode, gains, ceiling,
+                                   rate_limit, timeout, limit, viewing.view)
+    return viewing.status
+
+
+def _streamed(args, array, ac, schedule, rate, mode, gains, ceiling, rate_limit, timeout, limit,
+              view) -> int:
+    """Stream the array, then say what it did; the exit status."""
     report = _stream(args, array, ac, schedule, rate, mode, gains, ceiling * 1e3, rate_limit,
-                     timeout * 1e-3, limit)
+                     timeout * 1e-3, limit, view)
     if isinstance(report, int):
         return report
     print(f"streamed {report.ticks} ticks at {rate:g} Hz to {len(array.channels)} channels on "
@@ -174,7 +187,7 @@ def run_array(args: argparse.Namespace) -> int:
 
 
 def _stream(args, array, ac, schedule, rate, mode, gains, ceiling_pa, rate_limit, timeout_s,
-            limit):
+            limit, view=None):
     from controller import SetpointChain, StreamAborted
     from controller.array.driver import ArrayDriver
     from controller.array.stream import run_array_stream
@@ -192,7 +205,7 @@ def _stream(args, array, ac, schedule, rate, mode, gains, ceiling_pa, rate_limit
                     driver, ac, chains, schedule, rate, log_path=args.log,
                     sensors=args.sensors, closed_loop=mode == "closed-loop", gains=gains,
                     force_limit_n=None if limit is None else [limit] * len(array.channels),
-                    clamp=args.clamp, status=status)
+                    clamp=args.clamp, status=status, view=view)
             finally:
                 if status is not None:
                     sys.stderr.write("\n")
