@@ -531,15 +531,23 @@ def test_a_bad_scene_schedule_is_refused_naming_what(tmp_path, body, needle):
 
 
 def test_replay_of_a_scene_a_channel(tmp_path, data_home):
+    """The scenes' schedule replayed, and its page (replay --html: the channels' rows, one
+    figure embedded, the profile's and the schedule's text)."""
     import json
+    page = tmp_path / "grasp.html"
     out = run_cli("replay", "--array", GRIPPER, "--schedule", "gripper3_scenes", "--mode",
-                  "closed-loop", "--out", tmp_path / "run", env=data_home)
+                  "closed-loop", "--out", tmp_path / "run", "--html", page, env=data_home)
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["ticks"] == 2506  # 25.05 s at 100 Hz
     for name in NAMES:
         per = summary["channels"][name]
         assert per["held_ticks"] > 2000 and per["mean_rel_error"] < 0.04, (name, per)
+    text = page.read_text()
+    assert text.count("<img") == 1 and "data:image/png;base64," in text
+    for name in NAMES:
+        assert f"<td>{name}</td>" in text
+    assert "[[channel]]" in text and "[scenes.index.run]" in text
 
 
 def test_a_narrow_shared_supply_slows_every_channels_fill(gripper, tmp_path):

@@ -4,6 +4,7 @@ worker started with dask's own command line, a worker killed mid-campaign,
 the campaign itself killed and resumed; materials drawn from a fit."""
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -125,10 +126,17 @@ def test_two_workers_give_the_same_rows_as_one(tmp_path, campaign):
     by_turn = a.groupby("trajectory.h_turn_mm")["max_rel_error_1.0N"]
     assert by_turn.nunique().min() == 6 and by_turn.mean()[15.0] > by_turn.mean()[12.0]
     assert (tmp_path / "one" / "sweep.png").stat().st_size > 10_000
-    # the whole campaign again: nothing to run, the same file
-    again = _sweep(campaign, one, "--resume")
+    # the whole campaign again: nothing to run, the same file; and its page (sweep --html):
+    # the twelve rows, the figure embedded, the campaign's text, nothing loaded from elsewhere
+    page = tmp_path / "campaign.html"
+    again = _sweep(campaign, one, "--resume", "--html", page)
     assert again.returncode == 0 and "12 runs (12 done, 0 to run)" in again.stdout, again.stdout
     pd.testing.assert_frame_equal(_rows(one), a, check_exact=True)
+    text = page.read_text()
+    assert text.count("<img") == 1 and "data:image/png;base64," in text
+    assert not re.search(r"(src|href)\s*=\s*['\"]?https?:", text) and "<script" not in text
+    body = text.split("<tbody>", 1)[1].split("</tbody>", 1)[0]
+    assert body.count("<tr>") == 12 and "h_turn_mm" in text
     refused = _sweep(campaign, one)
     assert refused.returncode == 2 and "--resume to finish it" in refused.stderr
 

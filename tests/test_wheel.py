@@ -135,6 +135,11 @@ def test_wheel_installs_and_runs_from_elsewhere(tmp_path):
                cwd=work, env=env)
     # (the scenes' schedule names a shipped scene: found in the wheel's data)
     assert out.stdout.strip() == "('thumb', 'index', 'middle') 8.0 25.05", out.stdout
+    # the live view's page ships in the wheel (issue 42: nothing it loads from elsewhere)
+    out = _run([str(py), "-c", "from membrane_actuator.view.server import LiveView; "
+                "v = LiveView('127.0.0.1', 0); print(len(v.page()[0]) > 4000); v.finish(0)"],
+               cwd=work, env=env)
+    assert out.stdout.strip() == "True", out.stdout
     # a table without --out lands in the working folder; the default stays the shipped one
     _run([exe, "table", "--h-count", "3", "--f-count", "2"], cwd=work, env=env)
     assert (work / "inverse.parquet").exists()

@@ -5,7 +5,7 @@ import sys
 
 from .errors import EXIT_SIGINT, EXIT_SIGTERM, UsageError
 from .data_files import data_file
-from .options import check_outputs, folder_outputs
+from .options import check_outputs, ends_with, folder_outputs
 
 NAME = "replay"
 HELP = "replay the paper's Experiment 2 from a scene"
@@ -19,6 +19,7 @@ replay
 replay --scene scenes/exp2_ideal.toml
 replay --scene scenes/exp2_closed_loop.toml --out out/closed
 replay --array gripper3_rig --schedule gripper3_grasp --mode closed-loop --shared-supply
+replay --scene exp2_closed_loop_short --html run.html
 """
 DATA_OUTPUTS = ("timeseries.parquet", "summary.json")
 
@@ -28,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scene", metavar="FILE", type=data_file("scenes"),
                    help="scene, a file or a shipped name (default: exp2_paper)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<the scene's name>)")
+    p.add_argument("--html", metavar="FILE.html",
+                   help="also write the run as one self-contained page: its figures, summary, "
+                        "scene and versions (opens offline, travels by mail)")
     from .replay_array import add_array_replay_arguments
     add_array_replay_arguments(p)
 
@@ -78,6 +82,7 @@ def run(args: argparse.Namespace):
     out = args.out or os.path.join("out", scene.run.name)
     check_outputs(folder_outputs("--out", out, DATA_OUTPUTS + FIGURES),
                   inputs=(scene.source, scene.membrane.table))
+    check_html(args, scene.source, scene.membrane.table)
 
     def log(msg) -> None:
         print(msg, file=sys.stderr)
@@ -96,4 +101,22 @@ def run(args: argparse.Namespace):
     write_run(frame, summary, out)
     print(summary_table(summary))
     print(f"wrote {out}/{', '.join(DATA_OUTPUTS + FIGURES)}")
+    if args.html:
+        from membrane_actuator.view.report import replay_rows, table, write_page
+        figures = []
+        for name in FIGURES:
+            with open(os.path.join(out, name), "rb") as fh:
+                figures.append((name[:-4].replace("_", " against ").replace(
+                    "force against time", "force over time"), fh.read()))
+        write_page(args.html, f"replay: {scene.run.name}", table(replay_rows(summary)),
+                   figures, [("The scene", scene.source)], summary,
+                   what=summary_table(summary).splitlines()[0])
+        print(f"wrote {args.html}")
     return 0
+
+
+def check_html(args, *inputs) -> None:
+    """Refuse an --html that is not a .html file or would overwrite an input."""
+    if args.html:
+        ends_with("--html", args.html, ".html")
+        check_outputs([("--html", args.html, False)], inputs=tuple(i for i in inputs if i))

@@ -71,6 +71,8 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.array))[0])
     check_outputs(folder_outputs("--out", out, OUTPUTS), inputs=(args.array, args.schedule,
                                                                  *paths))
+    from .replay import check_html
+    check_html(args, args.array, args.schedule, *paths)
     ac = ArrayController(controllers, array.names)
     from controller.array.driver import regulator_profile
     chains = [SetpointChain.for_profile(regulator_profile(c.device), ceiling_pa=20e3)
@@ -99,5 +101,16 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
         print(f"  {name:<10} held {s['held_ticks']} ticks: max error {s['max_abs_error_n']:.3g} "
               f"N ({100 * s['max_rel_error']:.2f} %), mean {s['mean_abs_error_n']:.3g} N")
     print(f"wrote {out}/{', '.join(OUTPUTS)}")
+    if args.html:
+        from membrane_actuator.view.report import array_figure, array_rows, table, write_page
+        write_page(args.html, f"replay: {os.path.basename(array.path)}",
+                   table(array_rows(summary)),
+                   [("every channel's force and pressure over time",
+                     array_figure(frame, array.names))],
+                   [("The array profile", array.path), ("The schedule", args.schedule)],
+                   summary, what=f"{len(array.channels)} channels, {args.mode}, "
+                                 f"{schedule.duration:g} s at {RATE_HZ:g} Hz (simulated)"
+                                 + (", one shared supply" if supply else ""))
+        print(f"wrote {args.html}")
     json.dumps(summary)  # (the summary is plain JSON: what a campaign's rows take)
     return 0

@@ -26,6 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the command's options to ``p``."""
     p.add_argument("campaign", metavar="CAMPAIGN.toml", help="the campaign (docs/replay.md)")
     p.add_argument("--out", required=True, metavar="DIR", help="the campaign's folder")
+    p.add_argument("--html", metavar="FILE.html",
+                   help="also write the campaign as one self-contained page: its rows, "
+                        "figure, campaign and versions (opens offline, travels by mail)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing dask scheduler, e.g. tcp://127.0.0.1:8786 (default: a "
                         "LocalCluster)")
@@ -134,6 +137,8 @@ def run(args: argparse.Namespace) -> int:
         integer(args, "workers", *WORKERS)
     _check_scheduler(args.scheduler)
     check_outputs([("--out", args.out, True)], inputs=(args.campaign,))
+    from .replay import check_html
+    check_html(args, args.campaign)
     campaign = _campaign(args)
     marker = _check_folder(args, campaign)
     from membrane_actuator.distributed import ResultStore
@@ -157,6 +162,17 @@ def run(args: argparse.Namespace) -> int:
     figure = os.path.join(args.out, "sweep.png")
     sweep_figure(frame, list(campaign.vary), figure)
     print(f"wrote {out} ({len(frame)} rows), {figure}")
+    if args.html:
+        from membrane_actuator.view.report import table, write_page
+        with open(figure, "rb") as fh:
+            png = fh.read()
+        varied = ", ".join(campaign.vary) or "the seeds only"
+        write_page(args.html, f"sweep: {os.path.basename(args.campaign)}",
+                   table(frame.to_dict("records"), caption="runs.parquet, a row a run"),
+                   [("each figure against the varied keys (sweep.png)", png)],
+                   [("The campaign", args.campaign)],
+                   what=f"{len(frame)} runs, varying {varied}")
+        print(f"wrote {args.html}")
     return 0
 
 
