@@ -9,6 +9,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import urllib.request
 
 import pandas as pd
 import pytest
@@ -51,8 +52,12 @@ def _sim_args(command):
 def test_the_hardware_page_runs_as_written(tmp_path):
     commands = _commands()
     kinds = [c[0] for c in commands]
-    assert kinds == ["calibrate", "calibrate", "stream", "regulator-sim", "stream"], kinds
-    tare, span, rig_stream, sim, try_it = commands
+    assert kinds == ["calibrate", "calibrate", "stream", "regulator-sim", "stream", "stream"], \
+        kinds
+    tare, span, rig_stream, sim, try_it, watched = commands
+    # the live view's example is the try-it stream watched: the try-it runs with its view
+    # (on a free port, as parallel tests need), and its page is fetched while it streams
+    assert watched == try_it + ["--view"], watched
     scene = rig_stream[rig_stream.index("--scene") + 1]
     shutil.copy(os.path.join(ROOT, "devices", "generic_aio_rig.toml"), tmp_path / "rig.toml")
     rig = ["--rig", scene]  # the stage resting at the scene's start, 5 mm: the tare's height
@@ -69,8 +74,16 @@ def test_the_hardware_page_runs_as_written(tmp_path):
     with regulator_sim(*_sim_args(["regulator-sim", *rig, "--port", "x"])) as (port, _), \
             regulator_sim(*_sim_args(sim)) as (other, _):
         trying = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"),
-                                   *_on(try_it, other)], cwd=tmp_path, text=True,
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                                   *_on(watched, other), "127.0.0.1:0"], cwd=tmp_path,
+                                  text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        said = []
+        while not said or not said[-1].startswith("live view: "):  # its address, once up
+            said.append(trying.stderr.readline())
+            assert said[-1], "".join(said)
+        url = said[-1].split(": ", 1)[1].strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        with urllib.request.urlopen(url, timeout=30) as page:
+            assert page.status == 200 and b"vent now" in page.read()
         out = run_cli(*_on(rig_stream, port), cwd=tmp_path, timeout=600)
         tried_out, tried_err = trying.communicate(timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
