@@ -5,7 +5,8 @@ import sys
 
 from .errors import EXIT_SIGINT, EXIT_SIGTERM, UsageError
 from .data_files import data_file
-from .options import check_outputs, ends_with, folder_outputs
+from .options import check_outputs, folder_outputs
+from .view_options import check_html
 
 NAME = "replay"
 HELP = "replay the paper's Experiment 2 from a scene"
@@ -114,9 +115,3 @@ def run(args: argparse.Namespace):
         print(f"wrote {args.html}")
     return 0
 
-
-def check_html(args, *inputs) -> None:
-    """Refuse an --html that is not a .html file or would overwrite an input."""
-    if args.html:
-        ends_with("--html", args.html, ".html")
-        check_outputs([("--html", args.html, False)], inputs=tuple(i for i in inputs if i))

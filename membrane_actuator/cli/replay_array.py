@@ -71,7 +71,7 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.array))[0])
     check_outputs(folder_outputs("--out", out, OUTPUTS), inputs=(args.array, args.schedule,
                                                                  *paths))
-    from .replay import check_html
+    from .view_options import check_html
     check_html(args, args.array, args.schedule, *paths)
     ac = ArrayController(controllers, array.names)
     from controller.array.driver import regulator_profile

@@ -10,7 +10,7 @@ from .link_options import (add_link_options, check_module, device_profile_from_a
                            implied_protocol, line_rate_hz)
 from .options import check_outputs, ends_with, integer, number
 from .rig_options import RigPlan, add_rig_arguments, check_rig_options
-from .stream_status import status_line
+from .stream_status import draw_plot, link_line, status_line
 from .view_options import LiveViewing, add_view_arguments
 
 NAME = "stream"
@@ -245,29 +245,11 @@ def _run_stream(args, body, plan, force, how) -> int:
           f"{args.port}: {report.late} late ({report.late_fraction * 100:.2f} %"
           + (f", {report.skipped} skipped after a hiccup" if report.skipped else "") + "), worst "
           f"{report.max_lateness_s * 1e3:.2f} ms over; limited: {limited}"
-          + _link_line(report.link) + (f"; log {args.log}" if args.log else ""))
+          + link_line(report.link) + (f"; log {args.log}" if args.log else ""))
     if plan is not None:
         plan.finish(report)
-    _draw(args, report.log, force)
+    draw_plot(args, report.log, force)
     return 0
-
-
-def _draw(args, frame, force) -> None:
-    """Draw --plot from the ticks logged, however the stream ended (none: nothing to draw)."""
-    if not args.plot or frame is None or len(frame) == 0:
-        return
-    from membrane_actuator.plots.stream import stream_figure
-    stream_figure(frame, args.plot, force if force is not None else
-                  float(frame.force_target_n.iloc[0]))
-    print(f"plot         {args.plot}", file=sys.stdout)
-
-
-def _link_line(counts) -> str:
-    """Return what the link discarded, if anything: late replies, stray frames."""
-    if not counts or not (counts["late"] or counts["discarded"] or counts["garbage_bytes"]):
-        return ""
-    return (f"; link: {counts['late']} late replies, {counts['discarded']} stray frames and "
-            f"{counts['garbage_bytes']} bytes of noise discarded, never used")
 
 
 def _stream(args, body, how):
@@ -301,12 +283,12 @@ def _stream(args, body, how):
             else:
                 from controller.link.stream import write_empty_log
             write_empty_log(args.log)
-        _draw(args, getattr(exc, "log", None), how["force"])
+        draw_plot(args, getattr(exc, "log", None), how["force"])
         raise DeviceFault(str(exc)) from None
     except StreamStopped as exc:
         print(f"{args.prog_name}: {exc}" + (f"; log {args.log}" if args.log else ""),
               file=sys.stderr)
-        _draw(args, exc.log, how["force"])
+        draw_plot(args, exc.log, how["force"])
         if not exc.vented:  # a signal's status would hide a regulator left pressurised
             return None, EXIT_DEVICE
         return None, EXIT_SIGTERM if exc.terminated else EXIT_SIGINT

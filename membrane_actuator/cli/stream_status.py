@@ -1,4 +1,4 @@
-"""The live status line of a stream, for a person watching it on a terminal."""
+"""What a stream says: its live status line on a terminal, its link's discards, its plot."""
 import math
 import sys
 
@@ -31,3 +31,21 @@ def status_line():
         sys.stderr.write("\r  " + status_text(tick) + "   ")
         sys.stderr.flush()
     return status
+
+
+def draw_plot(args, frame, force) -> None:
+    """Draw --plot from the ticks logged, however the stream ended (none: nothing to draw)."""
+    if not args.plot or frame is None or len(frame) == 0:
+        return
+    from membrane_actuator.plots.stream import stream_figure
+    stream_figure(frame, args.plot, force if force is not None else
+                  float(frame.force_target_n.iloc[0]))
+    print(f"plot         {args.plot}", file=sys.stdout)
+
+
+def link_line(counts) -> str:
+    """Return what the link discarded, if anything: late replies, stray frames."""
+    if not counts or not (counts["late"] or counts["discarded"] or counts["garbage_bytes"]):
+        return ""
+    return (f"; link: {counts['late']} late replies, {counts['discarded']} stray frames and "
+            f"{counts['garbage_bytes']} bytes of noise discarded, never used")

@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         integer(args, "workers", *WORKERS)
     _check_scheduler(args.scheduler)
     check_outputs([("--out", args.out, True)], inputs=(args.campaign,))
-    from .replay import check_html
+    from .view_options import check_html
     check_html(args, args.campaign)
     campaign = _campaign(args)
     marker = _check_folder(args, campaign)

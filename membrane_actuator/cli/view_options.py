@@ -1,8 +1,13 @@
-"""``stream --view [HOST:]PORT [--view-token TOKEN]``: the live page (membrane_actuator/view)."""
+"""The pages of a run (membrane_actuator/view): the live page, and the one-page report.
+
+``stream --view [HOST:]PORT [--view-token TOKEN]``; the check of ``replay --html`` and
+``sweep --html``.
+"""
 import argparse
 from typing import TYPE_CHECKING, Literal, Optional
 
 from .errors import EXIT_DEVICE, EXIT_INTERNAL, EXIT_SIGINT, EXIT_USAGE, DeviceFault, UsageError
+from .options import check_outputs, ends_with
 
 
 def add_view_arguments(p: argparse.ArgumentParser) -> None:
@@ -66,3 +71,10 @@ class LiveViewing:
             status = EXIT_INTERNAL
         self.view.finish(status, text)
         return False
+
+
+def check_html(args: argparse.Namespace, *inputs) -> None:
+    """Refuse an ``--html`` that is not a .html file or would overwrite an input."""
+    if args.html:
+        ends_with("--html", args.html, ".html")
+        check_outputs([("--html", args.html, False)], inputs=tuple(i for i in inputs if i))
