@@ -282,12 +282,11 @@ def test_a_fault_on_one_finger_vents_all_three(supply, tmp_path, data_home, grip
     with regulator_sim("--array", GRIPPER, "--rig", GRASP, *supply, "--sensor-fault", "force:dead",
                        "--fault-channel", "index", "--fault-after-s", 1, "--state-log", state,
                        *DEVICE_SIDE) as (path, proc):
-        # a reply timeout ten times the default: on a machine the whole suite loads, the
-        # simulator (every chamber's balance at each request, with the shared supply) once
-        # took longer than 3 x 50 ms, and a link fault would end the stream before the
-        # sensor's; what this guards is the sensor fault named and the vent of every channel
-        out = _stream(path, "--sensors", "--mode", "closed-loop", "--timeout-ms", 500,
-                      env=data_home, log=tmp_path / "log.parquet")
+        # (on an empty numba cache, as on CI, this also holds the simulator to its first
+        # reply within the stream's default timeout: the shared supply's balance compiled
+        # before the module serves)
+        out = _stream(path, "--sensors", "--mode", "closed-loop", env=data_home,
+                      log=tmp_path / "log.parquet")
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)
     assert out.returncode == 1, out.stderr

@@ -407,4 +407,5 @@ def _supply_bank(array, schedule, figures, pneumatics, vent_tau_s: float) -> Sup
                for n in array.names]
     supply = CompiledSharedSupply([par] * len(array.channels), array.membranes(), heights,
                                   25e3, figures)
+    supply.warm()  # compiled before the module serves: its first reply is on time
     return SupplyBank(supply, lambda t: [h for h, _ in heights], vent_tau_s)

@@ -231,6 +231,17 @@ class CompiledSharedSupply:
         """Each chamber's gauge pressure, Pa."""
         return self.state[1:].copy()
 
+    def warm(self) -> None:
+        """Compile the balance now, not at its first call; the state is left as it was.
+
+        A simulated module's first request would otherwise wait for the compile on an
+        empty cache, past the stream's reply timeout.
+        """
+        from ..kernels import shared_supply as K
+        heights = np.full(self.state.size - 1, 0.5 * (self.hgrid[0] + self.hgrid[-1]))
+        K.advance(self.state.copy(), np.zeros(self.state.size - 1), 1e-6, heights, self.par,
+                  self.path, self.pgrid, self.hgrid, self.vol, self.dvdp, float(self.per_tau))
+
     def advance(self, setpoints, dt: float, heights) -> np.ndarray:
         """Integrate ``dt`` s toward each channel's setpoint (Pa); the chambers' pressures."""
         from ..kernels import shared_supply as K
