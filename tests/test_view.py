@@ -198,6 +198,40 @@ def _monitor_pa(port):
         client.close()
 
 
+def test_the_live_page_shows_every_channel_of_an_array(browser, tmp_path):
+    """stream --array --view: a panel a finger, each with its own measured force and
+    height, and the page told the stream ran to its end (exit 0)."""
+    gripper = os.path.join(ROOT, "devices", "gripper3_rig.toml")
+    grasp = os.path.join(ROOT, "examples", "gripper3_grasp.csv")
+    env = dict(os.environ, MEMBRANE_ACTUATOR_DATA=str(tmp_path / "data"))
+    with regulator_sim("--array", gripper, "--rig", grasp, "--port", "tcp://127.0.0.1:0") \
+            as (port, sim):
+        stream = Stream("--port", port, "--array", gripper, "--schedule", grasp, "--sensors",
+                        "--mode", "closed-loop", "--view", "127.0.0.1:0", env=env)
+        try:
+            browser.get(stream.url())
+            heights = {}
+            for name in ("thumb", "index", "middle"):
+                panel = _wait(lambda: browser.find_elements("id", f"channel-{name}"))[0]
+                force = _wait(lambda: _number(panel.find_element("class name", "force").text)
+                              > 0.0 and panel)
+                heights[name] = _number(force.find_element("class name", "height").text)
+            assert all(h > 0.0 for h in heights.values()), heights
+            assert stream.wait(timeout_s=120) == 0, "".join(stream.err)
+        finally:
+            stream.stop()
+    _wait(lambda: "(exit 0)" in browser.find_element("id", "state").text, timeout_s=5)
+    assert "ran to its end" in browser.find_element("id", "state").text
+
+
+def _number(text):
+    """A panel's number ('-' before its first value: 0)."""
+    try:
+        return float(text)
+    except ValueError:
+        return 0.0
+
+
 def test_a_loopback_view_needs_no_token_unless_given_one(tmp_path):
     """A bare --view serves 127.0.0.1 without a token; --view-token sets one there too;
     a bad address or token is refused before anything opens, naming it (exit 2)."""
