@@ -409,6 +409,7 @@ def drive(driver, law, world, n: int, rate_hz: float, log_path, vent_at_end: boo
         vent = f"vented {what}" if loop.vented else \
             f"could not vent ({loop.vent_error})" if loop.vent_error else "could not vent"
         return f"{vent}; {world.n} ticks logged"
+
     def tell(text: str) -> None:  # the live view's page says how it ended
         if view is not None:
             view.ended_with(text)

@@ -237,17 +237,18 @@ class CompiledSharedSupply:
         A simulated module's first request would otherwise wait for the compile on an
         empty cache, past the stream's reply timeout.
         """
-        from ..kernels import shared_supply as K
         heights = np.full(self.state.size - 1, 0.5 * (self.hgrid[0] + self.hgrid[-1]))
-        K.advance(self.state.copy(), np.zeros(self.state.size - 1), 1e-6, heights, self.par,
-                  self.path, self.pgrid, self.hgrid, self.vol, self.dvdp, float(self.per_tau))
+        self._integrate(self.state.copy(), np.zeros(self.state.size - 1), 1e-6, heights)
 
     def advance(self, setpoints, dt: float, heights) -> np.ndarray:
         """Integrate ``dt`` s toward each channel's setpoint (Pa); the chambers' pressures."""
-        from ..kernels import shared_supply as K
         if dt > 0.0:
-            K.advance(self.state, np.asarray(setpoints, dtype=float), float(dt),
-                      np.asarray(heights, dtype=float), self.par, self.path, self.pgrid,
-                      self.hgrid, self.vol, self.dvdp, float(self.per_tau))
+            self._integrate(self.state, setpoints, dt, heights)
             self.lowest_pm = min(self.lowest_pm, float(self.state[0]))
         return self.pressures
+
+    def _integrate(self, state, setpoints, dt: float, heights) -> None:
+        from ..kernels import shared_supply as K
+        K.advance(state, np.asarray(setpoints, dtype=float), float(dt),
+                  np.asarray(heights, dtype=float), self.par, self.path, self.pgrid,
+                  self.hgrid, self.vol, self.dvdp, float(self.per_tau))

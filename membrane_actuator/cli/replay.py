@@ -70,7 +70,7 @@ def write_run(frame, summary, out) -> None:
 def run(args: argparse.Namespace):
     """Run the command with the parsed ``args``; give its exit status."""
     from controller.replay import ReplayStopped, run_replay, summary_table
-    from membrane_actuator.plots.replay import FIGURES
+    from membrane_actuator.plots.replay import CAPTIONS, FIGURES
     if args.array is not None:
         from .replay_array import run_array_replay_command
         return run_array_replay_command(args)
@@ -107,11 +107,9 @@ def run(args: argparse.Namespace):
         figures = []
         for name in FIGURES:
             with open(os.path.join(out, name), "rb") as fh:
-                figures.append((name[:-4].replace("_", " against ").replace(
-                    "force against time", "force over time"), fh.read()))
+                figures.append((CAPTIONS[name], fh.read()))
         write_page(args.html, f"replay: {scene.run.name}", table(replay_rows(summary)),
                    figures, [("The scene", scene.source)], summary,
                    what=summary_table(summary).splitlines()[0])
         print(f"wrote {args.html}")
     return 0
-

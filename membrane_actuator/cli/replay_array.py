@@ -102,7 +102,8 @@ def run_array_replay_command(args: argparse.Namespace) -> int:
               f"N ({100 * s['max_rel_error']:.2f} %), mean {s['mean_abs_error_n']:.3g} N")
     print(f"wrote {out}/{', '.join(OUTPUTS)}")
     if args.html:
-        from membrane_actuator.view.report import array_figure, array_rows, table, write_page
+        from membrane_actuator.plots.replay import array_figure
+        from membrane_actuator.view.report import array_rows, table, write_page
         write_page(args.html, f"replay: {os.path.basename(array.path)}",
                    table(array_rows(summary)),
                    [("every channel's force and pressure over time",

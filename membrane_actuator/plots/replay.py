@@ -5,9 +5,12 @@ Force over time (the paper's Fig. 5a), force and pressure against the plate's di
 """
 import os
 
-from .figure import pyplot, save_figure
+from .figure import png_bytes, pyplot, save_figure
 
 FIGURES = ("force_time.png", "force_displacement.png", "pressure_displacement.png")
+CAPTIONS = {"force_time.png": "force over time",  # a page's words for each (replay --html)
+            "force_displacement.png": "force against displacement",
+            "pressure_displacement.png": "pressure against displacement"}
 
 
 def replay_figures(frame, out_dir) -> None:
@@ -35,3 +38,28 @@ def replay_figures(frame, out_dir) -> None:
         ax.set(xlabel="h0, the mid-surface under the plate (mm)", ylabel=ylabel, title=title)
         ax.legend(fontsize=8, markerscale=6)
         save_figure(fig, os.path.join(out_dir, name))
+
+
+def array_figure(frame, names) -> bytes:
+    """Give an array run's figure as PNG bytes (a page embeds it).
+
+    Each channel's force and target, and its pressures set and read back, over time.
+    """
+    plt = pyplot()
+    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.4 * len(names)), squeeze=False,
+                             sharex=True)
+    t = frame["t_s"].to_numpy()
+    for row, name in zip(axes, names):
+        a, b = row
+        a.plot(t, frame[f"{name}_force_n"], lw=1, label="force")
+        a.plot(t, frame[f"{name}_force_target_n"], lw=1, ls="--", label="target")
+        a.set_ylabel(f"{name}\nforce (N)")
+        b.plot(t, frame[f"{name}_pressure_setpoint_pa"] / 1e3, lw=1, label="set")
+        b.plot(t, frame[f"{name}_pressure_readback_pa"] / 1e3, lw=1, label="read back")
+        b.set_ylabel("pressure (kPa)")
+    axes[0][0].legend(loc="upper right", fontsize=8)
+    axes[0][1].legend(loc="upper right", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    fig.tight_layout()
+    return png_bytes(fig)

@@ -22,8 +22,9 @@ INPUT_LINES = 400  # an input's text shown up to this many lines (a long schedul
 def versions() -> dict:
     """Give the versions that made a page: this package's, Python's and its libraries'."""
     from importlib import metadata
-    out = {"membrane-actuator": _version("membrane-actuator", metadata),
-           "python": platform.python_version()}
+
+    from membrane import __version__
+    out = {"membrane-actuator": __version__, "python": platform.python_version()}
     for name in ("numpy", "scipy", "numba", "pandas", "pyarrow", "matplotlib", "dask",
                  "distributed"):
         out[name] = _version(name, metadata)
@@ -41,17 +42,6 @@ def _version(name, metadata):
 def png_uri(data: bytes) -> str:
     """Give a PNG's bytes as a data: URI."""
     return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
-
-
-def figure_png(fig) -> bytes:
-    """Give a matplotlib figure's PNG bytes (and close it)."""
-    import io
-
-    import matplotlib.pyplot as plt
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _cell(v) -> str:
@@ -174,29 +164,4 @@ def replay_rows(summary: dict) -> list[dict]:
 
 def array_rows(summary: dict) -> list[dict]:
     """Give an array replay's summary as rows, one a channel."""
-    return [{"channel": name, **{k: v for k, v in s.items()}}
-            for name, s in summary["channels"].items()]
-
-
-def array_figure(frame, names) -> bytes:
-    """Give an array run's figure: each channel's force and target, pressures, over time."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.4 * len(names)), squeeze=False,
-                             sharex=True)
-    t = frame["t_s"].to_numpy()
-    for row, name in zip(axes, names):
-        a, b = row
-        a.plot(t, frame[f"{name}_force_n"], lw=1, label="force")
-        a.plot(t, frame[f"{name}_force_target_n"], lw=1, ls="--", label="target")
-        a.set_ylabel(f"{name}\nforce (N)")
-        b.plot(t, frame[f"{name}_pressure_setpoint_pa"] / 1e3, lw=1, label="set")
-        b.plot(t, frame[f"{name}_pressure_readback_pa"] / 1e3, lw=1, label="read back")
-        b.set_ylabel("pressure (kPa)")
-    axes[0][0].legend(loc="upper right", fontsize=8)
-    axes[0][1].legend(loc="upper right", fontsize=8)
-    for ax in axes[-1]:
-        ax.set_xlabel("time (s)")
-    fig.tight_layout()
-    return figure_png(fig)
+    return [{"channel": name, **s} for name, s in summary["channels"].items()]

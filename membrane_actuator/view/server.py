@@ -190,9 +190,8 @@ class LiveView:
             cursor = max(cursor, n - int(WINDOW_S / period) - 1)
         rows = world.view_rows(cursor, n)
         pick = np.arange(len(rows["t"]))
-        if pick.size > MAX_POINTS:  # decimated, the last row kept
-            pick = np.unique(np.append(np.linspace(0, pick.size - 1, MAX_POINTS).astype(int),
-                                       pick.size - 1))
+        if pick.size > MAX_POINTS:  # decimated (linspace ends on the last row: kept)
+            pick = np.unique(np.linspace(0, pick.size - 1, MAX_POINTS).astype(int))
         out = {"t": _numbers(np.asarray(rows["t"])[pick]),
                "channels": {name: {c: _numbers(np.asarray(v)[pick]) for c, v in cols.items()}
                             for name, cols in rows["channels"].items()}}
