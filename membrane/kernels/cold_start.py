@@ -95,7 +95,7 @@ def node_a(surf, i):
     return surf[SF_A0] + (n1 - 1.0) * surf[SF_DA] + (i - (n1 - 1.0)) * surf[SF_DA2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cell_a(surf, a):
     """Return the fractional node index of log P = a (piecewise linear in a)."""
     a_break = node_a(surf, int(surf[SF_N1]) - 1)
@@ -218,7 +218,6 @@ def surface_read(surf, P, omr, out):
     return True
 
 
-@njit(cache=True)
 def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold, u_near,
                        P_near, omr_near, stats, res):
     """Load control at (P, rhoG) as solve_load, started from the surface.
@@ -228,26 +227,64 @@ def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold
     difference is far better than either reading). Off the surface the
     search starts from the near root, or cold from delta_cold (NaN: the
     material's fitted guess, from its coefficients `guess`), as solve_load.
+
+    Not compiled itself: its two stages are, each when first called, so a
+    command whose solves the surface's Newton settles never compiles the
+    bracketed search it hands over to (about a third of a cold solve's
+    compile; docs/accuracy-and-speed.md).
     """
-    read = np.empty(N_READ)
-    near = math.isfinite(u_near)
-    if not surface_read(surf, P, omr, read):
-        if near:
-            return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), TRUE, stats,
-                              res, PROBLEM_MEMBRANE)
-        if not math.isfinite(delta_cold):
-            delta_cold = stretch_guess(P, omr, guess)
-        return solve_load(P, rhoG, omr, mat, contact, rtol, delta_cold, FALSE, stats, res,
-                          PROBLEM_MEMBRANE)
-    u0 = read[O_U]
-    if near:
-        at_near = np.empty(N_READ)
-        if surface_read(surf, P_near, omr_near, at_near):
-            u0 = u_near + (u0 - at_near[O_U])
-    return newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res)
+    found = np.empty(N_FOUND)
+    code = newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near,
+                               omr_near, stats, res, found)
+    if code == HANDED_OVER:
+        return search_after_newton(P, rhoG, omr, mat, contact, rtol, found, stats, res)
+    if code != OFF_SURFACE:
+        return code
+    if math.isfinite(u_near):
+        return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), TRUE, stats,
+                          res, PROBLEM_MEMBRANE)
+    if not math.isfinite(delta_cold):
+        delta_cold = stretch_guess(P, omr, guess)
+    return solve_load(P, rhoG, omr, mat, contact, rtol, delta_cold, FALSE, stats, res,
+                      PROBLEM_MEMBRANE)
 
 
 @njit(cache=True)
+def newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near, omr_near,
+                        stats, res, found):
+    """solve_load_surface's first stage: _newton from the surface's start.
+
+    Returns OK (or the status of its answer), HANDED_OVER with what its shots found in
+    `found` (F_START: where it started), or OFF_SURFACE where the surface has no read.
+    """
+    read = np.empty(N_READ)
+    if not surface_read(surf, P, omr, read):
+        return OFF_SURFACE
+    u0 = read[O_U]
+    if math.isfinite(u_near):
+        at_near = np.empty(N_READ)
+        if surface_read(surf, P_near, omr_near, at_near):
+            u0 = u_near + (u0 - at_near[O_U])
+    found[F_START] = u0
+    return _newton(P, rhoG, omr, mat, contact, rtol, u0, read, math.inf, math.nan,
+                   PROBLEM_MEMBRANE, TRUE, stats, res, found)
+
+
+@njit(cache=True)
+def search_after_newton(P, rhoG, omr, mat, contact, rtol, found, stats, res):
+    """solve_load_surface's second stage, where _newton handed over.
+
+    Brent inside the bracket its shots found, or the bracketed search from its last point.
+    """
+    if math.isfinite(found[F_LO]) and math.isfinite(found[F_HI]):
+        return _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
+    u = found[F_U]
+    start = min(max(u if math.isfinite(u) else found[F_START], LOG_DELTA_MIN), LOG_DELTA_MAX)
+    return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(start), TRUE, stats, res,
+                      PROBLEM_MEMBRANE)
+
+
+@njit(cache=True, inline="always")
 def accept_linear(res, u, step, r, read, tol):
     """Accept a shot moved by the surface's Newton step, if its outputs stay in tolerance.
 
@@ -279,8 +316,10 @@ def accept_linear(res, u, step, r, read, tol):
 
 
 # what _newton leaves in its `found` array when it hands over
-F_LO, F_R_LO, F_HI, F_R_HI, F_LAST, F_U = range(6)
+F_LO, F_R_LO, F_HI, F_R_HI, F_LAST, F_U, F_START = range(7)
+N_FOUND = 7
 HANDED_OVER = -1  # _newton's code when it stopped without an answer
+OFF_SURFACE = -2  # newton_from_surface's code where the surface has no read
 
 
 @njit(cache=True, inline="always")
@@ -357,26 +396,6 @@ def _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, problem):
     return finish(sr, converged(res, rtol))
 
 
-@njit(cache=True, inline="always")
-def newton_load(P, rhoG, omr, mat, contact, rtol, u0, read, stats, res):
-    """Load control by _newton from the surface's start.
-
-    If a step is in doubt, Brent inside the bracket its shots found, or the bracketed search
-    from its last point.
-    """
-    found = np.empty(6)
-    code = _newton(P, rhoG, omr, mat, contact, rtol, u0, read, math.inf, math.nan,
-                   PROBLEM_MEMBRANE, TRUE, stats, res, found)
-    if code != HANDED_OVER:
-        return code
-    if math.isfinite(found[F_LO]) and math.isfinite(found[F_HI]):
-        return _brent_in(found, P, rhoG, omr, mat, contact, rtol, stats, res, PROBLEM_MEMBRANE)
-    u = found[F_U]
-    start = min(max(u if math.isfinite(u) else u0, LOG_DELTA_MIN), LOG_DELTA_MAX)
-    return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(start), TRUE, stats, res,
-                      PROBLEM_MEMBRANE)
-
-
 @njit(cache=True)
 def solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, surf, stats,
                              res):
@@ -400,7 +419,7 @@ def solve_load_below_surface(P, rhoG, omr, u_top, u_valley, mat, contact, rtol, 
     r_top = top_residual(P, rhoG, omr, u_top, mat, contact, rtol, stats, res)
     if not r_top > 0.0:
         return S.UNRESOLVED
-    found = np.empty(6)
+    found = np.empty(N_FOUND)
     code = _newton(P, rhoG, omr, mat, contact, rtol, read[O_U], read, u_top, r_top,
                    PROBLEM_MEMBRANE_FOLDING, FALSE, stats, res, found)
     if code == HANDED_OVER:

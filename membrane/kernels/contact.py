@@ -46,7 +46,7 @@ ATOL_DISC = 1e-3  # the disc's absolute tolerances, in rtol times the strain (an
 X_POLE = 1e-5  # free inflation starts this far (in r0) off the singular pole, from the series
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frictionless_start(P, delta, xG, mat, y):
     """Give the initial free-region state of a frictionless plate and s0 = x0 - xG.
 
@@ -116,7 +116,7 @@ def friction_disc(P, delta, rhoG, smu, mat, rtol, r_out, y_out, y, rk):
                      y_out, rk)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frictionless_edge(P, delta, rhoG, omr, mat, y):
     """edge_state() of a frictionless plate (and of a friction disc too narrow to matter)."""
     l0 = 1.0 + delta
