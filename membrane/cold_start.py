@@ -24,7 +24,10 @@ import zipfile
 
 import numpy as np
 
+from .compile_notice import compiling
 from .kernels import cold_start as C
+from .kernels.shooting import PROBLEM_MEMBRANE, solve_load as bracketed_search, stretch_guess
+from .kernels.typed_booleans import FALSE, TRUE
 from ._results import buffers
 
 # log P covered (P = p r0 / (2 h C1): 3.7e-6 to 20), 0.1 apart up to the
@@ -52,6 +55,38 @@ SHIPPED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "cold_start_d
 _SURFACES: dict = {}  # (material parameters, contact parameters) -> surface array
 _COLD_SOLVES: dict = {}  # same key -> cold solves so far without a surface
 _SHIPPED: list = []  # [(key, surface)] once read, [] before; [None] if unreadable
+
+
+def solve_load(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold, u_near, P_near,
+               omr_near, stats, res, laws=""):
+    """Load control at (P, rhoG) from the surface, as kernels.shooting.solve_load.
+
+    Newton from the surface's start (kernels.cold_start.newton_from_surface) and, where it
+    hands over, the bracketed search with what its shots found (search_after_newton). u_near
+    (finite): the root of a nearby state (P_near, omr_near), moved by the surface's change
+    between the two. Off the surface the bracketed search starts from the near root, or cold
+    from delta_cold (NaN: the material's fitted guess, from its coefficients ``guess``).
+
+    The two stages are separate kernels, chained here, so that a command whose solves the
+    Newton settles never compiles the bracketed search (about a third of a cold solve's
+    compile; docs/accuracy-and-speed.md): it compiles when a solve first needs it, said as
+    its own notice (``laws``: the notice's words for the law and contact law).
+    """
+    found = np.empty(C.N_FOUND)
+    code = C.newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near,
+                                 omr_near, stats, res, found)
+    if code not in (C.HANDED_OVER, C.OFF_SURFACE):
+        return code
+    with compiling("the bracketed search", laws):
+        if code == C.HANDED_OVER:
+            return C.search_after_newton(P, rhoG, omr, mat, contact, rtol, found, stats, res)
+        if math.isfinite(u_near):
+            return bracketed_search(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), TRUE,
+                                    stats, res, PROBLEM_MEMBRANE)
+        if not math.isfinite(delta_cold):
+            delta_cold = stretch_guess(P, omr, guess)
+        return bracketed_search(P, rhoG, omr, mat, contact, rtol, delta_cold, FALSE, stats,
+                                res, PROBLEM_MEMBRANE)
 
 
 def build(mat, contact, guess):

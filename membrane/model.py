@@ -437,12 +437,12 @@ class Membrane:
         # (the kernel makes the fitted guess itself when the law has no shift)
         cold = math.nan if self._guess_shift is None else self._cold_guess(P, omr)
         return attempt(
-            lambda st, r: surface_kernels.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
-                                               self._guess, cold, math.nan, math.nan, math.nan,
-                                               st, r),
+            lambda st, r: cold_start.solve_load(P, rhoG, omr, mat, contact, rtol, surf,
+                                                self._guess, cold, math.nan, math.nan, math.nan,
+                                                st, r, self._laws),
             None if warm is None else
-            lambda st, r: surface_kernels.solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf,
-                                               self._guess, cold, *near, st, r))
+            lambda st, r: cold_start.solve_load(P, rhoG, omr, mat, contact, rtol, surf,
+                                                self._guess, cold, *near, st, r, self._laws))
 
     def _cold_guess(self, P, omr):
         """l0 - 1 to start a cold load-control search from.

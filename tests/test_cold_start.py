@@ -145,9 +145,9 @@ def _kernel_solve(surf, p, F, membrane=M):
     rho_g = math.sqrt(F / area)
     omr = (area - F) / area / (1.0 + rho_g)
     stats, res = buffers()
-    code = C.solve_load_surface(P, rho_g, omr, membrane.kernels.mat, membrane.kernels.contact,
-                                membrane.rtol, surf, membrane.kernels.guess, math.nan, math.nan,
-                                math.nan, math.nan, stats, res)
+    code = cold_start.solve_load(P, rho_g, omr, membrane.kernels.mat, membrane.kernels.contact,
+                                 membrane.rtol, surf, membrane.kernels.guess, math.nan,
+                                 math.nan, math.nan, math.nan, stats, res)
     return code, 1.0 + res[K.R_DELTA], stats[K.ST_INTEGRATIONS], res[K.R_HEIGHT]
 
 

@@ -218,41 +218,14 @@ def surface_read(surf, P, omr, out):
     return True
 
 
-def solve_load_surface(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold, u_near,
-                       P_near, omr_near, stats, res):
-    """Load control at (P, rhoG) as solve_load, started from the surface.
-
-    u_near (finite): the root of a nearby state (P_near, omr_near), moved by
-    the surface's change between the two (its error varies slowly, so the
-    difference is far better than either reading). Off the surface the
-    search starts from the near root, or cold from delta_cold (NaN: the
-    material's fitted guess, from its coefficients `guess`), as solve_load.
-
-    Not compiled itself: its two stages are, each when first called, so a
-    command whose solves the surface's Newton settles never compiles the
-    bracketed search it hands over to (about a third of a cold solve's
-    compile; docs/accuracy-and-speed.md).
-    """
-    found = np.empty(N_FOUND)
-    code = newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near,
-                               omr_near, stats, res, found)
-    if code == HANDED_OVER:
-        return search_after_newton(P, rhoG, omr, mat, contact, rtol, found, stats, res)
-    if code != OFF_SURFACE:
-        return code
-    if math.isfinite(u_near):
-        return solve_load(P, rhoG, omr, mat, contact, rtol, math.exp(u_near), TRUE, stats,
-                          res, PROBLEM_MEMBRANE)
-    if not math.isfinite(delta_cold):
-        delta_cold = stretch_guess(P, omr, guess)
-    return solve_load(P, rhoG, omr, mat, contact, rtol, delta_cold, FALSE, stats, res,
-                      PROBLEM_MEMBRANE)
-
-
 @njit(cache=True)
 def newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near, omr_near,
                         stats, res, found):
-    """solve_load_surface's first stage: _newton from the surface's start.
+    """Load control's first stage from the surface: _newton from its start.
+
+    u_near (finite): the root of a nearby state (P_near, omr_near), moved by the surface's
+    change between the two (its error varies slowly, so the difference is far better than
+    either reading). membrane.cold_start.solve_load chains the stages.
 
     Returns OK (or the status of its answer), HANDED_OVER with what its shots found in
     `found` (F_START: where it started), or OFF_SURFACE where the surface has no read.
@@ -272,7 +245,7 @@ def newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near, 
 
 @njit(cache=True)
 def search_after_newton(P, rhoG, omr, mat, contact, rtol, found, stats, res):
-    """solve_load_surface's second stage, where _newton handed over.
+    """Load control's second stage from the surface, where _newton handed over.
 
     Brent inside the bracket its shots found, or the bracketed search from its last point.
     """

@@ -167,7 +167,7 @@ def converged(res, rtol):
     return abs(res[R_RESIDUAL]) <= RESIDUAL_FACTOR * rtol * residual_scale(res)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def shoot(P, delta, rhoG, omr, mat, contact, rtol, stats, res, problem):
     """Shoot once from the contact edge to the clamp; fills ``res``, gives a status."""
     empty_s = np.empty(0)
