@@ -133,7 +133,7 @@ def _moved_change(surf, layer, v, i, j, i2, j2, wa, wb, wa2, wb2):
     return e if math.isfinite(e) else math.inf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _weights_a(surf, a, i, w):
     _lagrange_at(a, node_a(surf, i - 1), node_a(surf, i), node_a(surf, i + 1),
                  node_a(surf, i + 2), w)

@@ -62,7 +62,7 @@ def root_read(surf, P, omr, out):
     return math.isfinite(out[0]) and math.isfinite(out[1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def slope_read(surf, P, omr):
     """Give (dR/du, d log h0/du) at fixed (P, 1 - rhoG = omr) from the surface; NaN off it.
 
@@ -77,7 +77,7 @@ def slope_read(surf, P, omr):
             _stencil(surf, L_LH, i, j, wa, wb))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def line_state(mode, c, z):
     """Give (P, rhoG, 1 - rhoG) at z on the line of the fixed c (a load f, or log P)."""
     if mode == MODE_PRESSURE:
@@ -96,7 +96,7 @@ def line_read(surf, mode, c, z, out):
     return root_read(surf, P, omr, out)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def line_bounds(surf, mode, c):
     """Give the z range of the line of c that the surface covers."""
     if mode == MODE_PRESSURE:
@@ -161,7 +161,7 @@ def target_on_surface(surf, mode, c, h_log, out):
     return z
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def line_slopes(surf, mode, c, z, out):
     """Give (G', K'), d u* / dz and d log h0* / dz along the line at z (central differences)."""
     if not line_read(surf, mode, c, z + D_READ, out):
