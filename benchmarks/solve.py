@@ -33,6 +33,7 @@ import os
 import platform
 import sys
 import time
+import warnings
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -41,6 +42,7 @@ from scipy.optimize import brentq
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from membrane import DEFAULT_RTOL, Membrane, MembraneError, MooneyRivlin, cold_start  # noqa: E402
+from membrane.errors import MembraneWarning  # noqa: E402
 from membrane.applications.fitting import fit, nominal_stress  # noqa: E402
 from _timing import per_call  # noqa: E402
 
@@ -130,6 +132,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args(argv)
+    # a state's validity warnings (a thick sheet's narrow ring) are the model's answer, not
+    # the timing's: one line a state and mode buried the tables
+    warnings.filterwarnings("ignore", category=MembraneWarning)
     reps = 20 if args.quick else 200
     m = Membrane()
     m.prepare_cold_start()  # built once here, not in the middle of a timing
