@@ -406,3 +406,28 @@ def test_any_sheet_and_state_the_bracketed_answer(radius, thickness, excess, for
     # p_min, scaling with rtol: the RK45's, not the root's)
     ref = Membrane(radius=radius, thickness=thickness, rtol=1e-13).solve(p, force)
     assert new.height == pytest.approx(ref.height, rel=10 * M.rtol)
+
+
+def test_a_settled_solve_leaves_the_bracketed_search_uncompiled():
+    """The surface's Newton and the search it hands over to are separate
+    kernels: a solve the Newton settles (5 kPa, 1 N: one shot) never makes
+    numba compile or load the search, so a first command does not pay for it;
+    a state off the surface (60 kPa: log P above its top) takes the search.
+    In a process of its own, where nothing else has called them."""
+    import subprocess
+    import sys
+    code = ("import warnings; warnings.simplefilter('ignore')\n"
+            "from membrane import Membrane\n"
+            "from membrane.kernels import cold_start as C, shooting\n"
+            "m = Membrane()\n"
+            "eq = m.solve(5e3, 1.0)\n"
+            "print(eq.integrations, len(shooting.solve_load.signatures),\n"
+            "      len(C.search_after_newton.signatures))\n"
+            "m.solve(60e3, 1.0)\n"
+            "print(len(shooting.solve_load.signatures))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    settled, off = proc.stdout.split("\n")[:2]
+    assert settled.split() == ["1", "0", "0"]
+    assert off == "1"

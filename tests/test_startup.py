@@ -11,7 +11,9 @@ from conftest import JIT_DISABLED
 def test_the_python_api_says_when_a_mode_compiles(tmp_path):
     """In Python, through logging (shown with no logging set up), the first
     time a mode compiles; nothing the second time; nothing when its logger
-    is silenced (which here compiles the solver)."""
+    is silenced (which here compiles the solver). A solve the surface's
+    Newton settles leaves the bracketed search uncompiled: a state off the
+    surface (60 kPa) compiles it then, saying so once."""
     import os
     import subprocess
     import sys
@@ -21,8 +23,12 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
             "if sys.argv[1] == 'quiet':\n"
             "    logging.getLogger('membrane.compile').setLevel(logging.ERROR)\n"
             "m = Membrane()\n"
-            "m.solve(5e3, 1.0, warn=False) if sys.argv[2] == 'solve' else "
-            "m.pressure_for(0.010, 1.0, warn=False)\n")
+            "if sys.argv[2] == 'pressure_for':\n"
+            "    m.pressure_for(0.010, 1.0, warn=False)\n"
+            "else:\n"
+            "    m.solve(5e3, 1.0, warn=False)\n"
+            "if sys.argv[2] == 'off the surface':\n"
+            "    m.solve(60e3, 1.0, warn=False)\n")
 
     def python(*args):
         proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
@@ -34,6 +40,10 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
     assert said == ["compiling the inverse solve for this processor, once: about 3 s "
                     "(mooney-rivlin, frictionless; numba's cache keeps it)"]
     assert python("say", "pressure_for") == ""
+    said = python("say", "off the surface").strip().splitlines()
+    assert said == ["compiling the bracketed search for this processor, once: about 4 s "
+                    "(mooney-rivlin, frictionless; numba's cache keeps it)"]
+    assert python("say", "off the surface") == ""
 
 
 def test_one_stamp_for_every_kernel_cache(tmp_path, monkeypatch):
