@@ -434,7 +434,7 @@ class Membrane:
                                                        shooting.PROBLEM_MEMBRANE),
                             warm)
         near = cold_start.start_near(guess) if warm is not None else (math.nan,) * 3
-        # (the kernel makes the fitted guess itself when the law has no shift)
+        # (cold_start.solve_load makes the fitted guess itself when the law has no shift)
         cold = math.nan if self._guess_shift is None else self._cold_guess(P, omr)
         return attempt(
             lambda st, r: cold_start.solve_load(P, rhoG, omr, mat, contact, rtol, surf,
