@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 from ._results import buffers
 from .kernels import inverse_surface, status
-from .kernels.layout import R_DELTA, R_HEIGHT, R_OMR, R_P, R_RHOG
+from .kernels.layout import R_OFFSET_U, R_OFFSET_Z, R_P, R_RHOG
 from .limits import H_MAX, P_MAX
 
 if TYPE_CHECKING:
@@ -38,7 +38,8 @@ class ForceTrack:
     def __init__(self, membrane: Membrane) -> None:
         self.membrane = membrane
         self.guess: Equilibrium | None = None  # the last state, when force_for made it
-        self._near: tuple | None = None  # the last state's (u, z, log P, H), when the kernel did
+        self._near: tuple | None = None  # force_for's last state as the kernel starts from it
+        self._offsets: list[tuple[float, float]] = []  # the kernel's last answers' offsets
         # (the route's own gates are Membrane._inverse_surface's; Gent's locking is
         # checked in building an Equilibrium, which this route skips)
         self._fast = membrane.contact.inverse_from_surface and membrane._limit is None
@@ -49,7 +50,7 @@ class ForceTrack:
     def force(self, height: float, pressure: float) -> float:
         """Give the force (N) on a plate held at ``height`` (m) under ``pressure`` (Pa)."""
         m = self.membrane
-        if (self._near is not None and 0.0 < height < H_MAX * m.radius
+        if ((self._near is not None or self._offsets) and 0.0 < height < H_MAX * m.radius
                 and 0.0 < pressure < P_MAX * m.pressure_scale):
             # (inputs force_for would refuse, or answer without a shot, are its own)
             force = self._step(height, pressure)
@@ -70,7 +71,7 @@ class ForceTrack:
 
     def _remember(self, eq: Equilibrium) -> None:
         self.guess = eq if eq.in_contact else None
-        self._near = None
+        self._near, self._offsets = None, []
         if not (self._fast and eq.in_contact and eq.shot is not None):
             return
         surf = self.membrane._inverse_surface(0.0, warm=True)
@@ -78,20 +79,42 @@ class ForceTrack:
         if surf is not None and math.isfinite(near[0]):
             self._surf, self._near = surf, near
 
+    def _start(self) -> tuple:
+        """Give the kernel's start: the answers' offset from the surface, extrapolated.
+
+        An answer's offset from the surface's own root (the surface's error there) varies
+        smoothly along a path of ticks a step apart: extrapolated through the last three
+        (quadratically, in the tick), it puts the first shot within the root tolerance on
+        most of a replay's ticks (docs/accuracy-and-speed.md), where the last offset alone
+        leaves it about 1e-8 off and a second shot to take. The start only speeds the
+        Newton up: its shots decide the answer.
+        """
+        e = self._offsets
+        if not e:
+            assert self._near is not None  # (force() steps only from a kept state)
+            return self._near
+        if len(e) == 1:
+            du, dz = e[0]
+        elif len(e) == 2:
+            du, dz = 2.0 * e[1][0] - e[0][0], 2.0 * e[1][1] - e[0][1]
+        else:
+            du = 3.0 * (e[2][0] - e[1][0]) + e[0][0]
+            dz = 3.0 * (e[2][1] - e[1][1]) + e[0][1]
+        return du, dz, 0.0, inverse_surface.AS_OFFSET
+
     def _step(self, height: float, pressure: float) -> float | None:
-        """Give the kernel's answer from the last state, or None (force_for takes the tick)."""
+        """Give the kernel's answer from the last states, or None (force_for takes the tick)."""
         m = self.membrane
         P = pressure / m.pressure_scale
         H = height / m.radius
         stats, res = self._stats, self._res
-        near = self._near
-        assert near is not None  # (force() steps only from a kept state)
-        code = m._surface_newton(self._surf, inverse_surface.MODE_FORCE, math.log(P), H, near,
-                                 stats, res)
+        code = m._surface_newton(self._surf, inverse_surface.MODE_FORCE, math.log(P), H,
+                                 self._start(), stats, res)
         if code != status.OK:
             return None
         rhoG = res[R_RHOG]
         self.fast_ticks += 1
-        self._near = (math.log(res[R_DELTA]), math.log(res[R_OMR]), math.log(res[R_P]),
-                      res[R_HEIGHT])
+        offsets = self._offsets[-2:]
+        offsets.append((res[R_OFFSET_U], res[R_OFFSET_Z]))
+        self._offsets = offsets
         return math.pi * res[R_P] * rhoG * rhoG * m.force_scale

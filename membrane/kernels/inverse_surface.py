@@ -35,7 +35,8 @@ from . import status as S
 from .cold_start import (B_FLOOR, L_G, L_HR, L_LH, L_S, NEWTON_STEP_MAX, SF_A0, SF_NA,
                          _stencil, locate, node_a)
 from .equations import PROBLEM_MEMBRANE
-from .layout import R_DELTA, R_HEIGHT, R_INNER, R_RESIDUAL, R_SHOT_STATUS, ST_ITERATIONS
+from .layout import (R_DELTA, R_HEIGHT, R_INNER, R_RESIDUAL, R_SHOT_STATUS, R_OFFSET_U,
+                     R_OFFSET_Z, ST_ITERATIONS)
 from .load_control import pressure_variable
 from .shot import LOG_DELTA_MAX, LOG_DELTA_MIN, ROOT_XTOL, converged, shoot
 
@@ -46,6 +47,7 @@ D_READ = 1e-5  # difference step in z for the surface's derivatives along its li
 N_TARGET = 60  # steps of the target's search on the interpolant (bisection's worst case)
 TARGET_XTOL = 1e-12  # in z: far below the surface's own error, far above the doubles' noise
 LIFT_MARGIN = 1e-9  # the lowest log P read above the lift-off pressure f / pi
+AS_OFFSET = -1.0  # H_near's value saying u_near, z_near are an offset from the surface
 
 
 @njit(cache=True)
@@ -208,25 +210,30 @@ def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, 
                           stats, res):
     """Solve for (u, z), the state on the line of c (a load f, or log P) with its plate at H.
 
-    From the surface's target (u_near, z_near finite: a nearby state's root,
-    of targets c_near, H_near, moved by the surface's change between the two
-    targets, whose error varies slowly). Returns OK (res holds the root's
-    shot, res[R_INNER] the search variable the nested searches leave there)
-    or NOT_CONVERGED.
+    Started from the surface's target moved by an offset, the root's offset from the
+    surface varying slowly: with u_near, z_near finite, that of a nearby state's root
+    (u_near, z_near) of targets c_near, H_near, or, H_near = AS_OFFSET, (u_near, z_near)
+    is the offset itself (a caller that keeps its last answers' offsets and extrapolates
+    them). Returns OK (res holds the root's shot, res[R_INNER] the search variable the
+    nested searches leave there, res[R_OFFSET_U], res[R_OFFSET_Z] the root's offset:
+    the shot's, moved by the last Newton step, the closer estimate) or NOT_CONVERGED.
     """
     h_log = math.log(H)
     out = np.empty(2)
     z = target_on_surface(surf, mode, c, h_log, out)
     if not math.isfinite(z):
         return S.NOT_CONVERGED
-    u = out[0]
+    u = u_target = out[0]
+    z_target = z
     if math.isfinite(u_near) and math.isfinite(z_near):
-        z_ref = target_on_surface(surf, mode, c_near, math.log(H_near), out)
-        if math.isfinite(z_ref):
-            u_start = u_near + (u - out[0])
-            z_start = z_near + (z - z_ref)
-            if line_read(surf, mode, c, z_start, out):  # (else the surface's own start)
-                u, z = u_start, z_start
+        if H_near == AS_OFFSET:
+            u_off, z_off = u_near, z_near
+        else:
+            z_ref = target_on_surface(surf, mode, c_near, math.log(H_near), out)
+            u_off, z_off = u_near - out[0], z_near - z_ref
+        if math.isfinite(u_off) and math.isfinite(z_off) and line_read(surf, mode, c,
+                                                                       z + z_off, out):
+            u, z = u + u_off, z + z_off  # (else the surface's own start)
     tol = ROOT_XTOL * rtol
     lo, hi = line_bounds(surf, mode, c)
     for _ in range(NEWTON_MAX):
@@ -243,6 +250,8 @@ def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, 
         if abs(du) <= tol and abs(dz) <= tol and converged(res, rtol):
             res[R_INNER] = (pressure_variable(P, c, res[R_DELTA]) if mode == MODE_PRESSURE
                             else z)
+            res[R_OFFSET_U] = u + du - u_target
+            res[R_OFFSET_Z] = z + dz - z_target
             return S.OK
         if not (abs(du) <= NEWTON_STEP_MAX and abs(dz) <= NEWTON_STEP_MAX):
             return S.NOT_CONVERGED

@@ -33,7 +33,9 @@ R_N_ROOTS = 12  # limit-point scan: equilibria found at this pressure
 R_INNER = 13  # inner log variable of the last solve (warm start for the next)
 R_SHOT_STATUS = 14
 R_FIRST_MAX = 15  # limit-point scan: the path's first local maximum of P (-1: none seen)
-N_RESULT = 16
+R_OFFSET_U = 16  # inverse modes from the surface: the root's (u, z) less the surface's own,
+R_OFFSET_Z = 17  # for a caller to start the next, nearby target from
+N_RESULT = 18
 
 # membrane parameter layout
 P_PRESSURE = 0

@@ -27,7 +27,8 @@ from . import shooting as K
 from . import status as S
 from .contact import flat_contact
 from .typed_booleans import FALSE, TRUE
-from .layout import N_OUT, O_DELTA, O_HEIGHT, O_PRESSURE, O_RHOG, O_SHOTS, O_VOLUME, O_XG
+from .layout import (N_OUT, O_DELTA, O_HEIGHT, O_PRESSURE, O_RHOG, O_SHOTS, O_VOLUME, O_XG,
+                     R_OFFSET_U, R_OFFSET_Z)
 
 # node status: a code of status.py (OK, NOT_LIFTED, NO_EQUILIBRIUM for a
 # height out of reach, or the failure code of the node's solve)
@@ -290,14 +291,16 @@ def inverse_columns(forces, heights, seed_u, seed_v, seed_jac, seed_code, mat, c
 def surface_column(f, heights, surf, mat, contact, rtol, out, status):
     """Pressure at every height of one column (load f) by the cold-start surface's Newton.
 
-    Each node starts from the surface moved by the last node's offset from it
-    (inverse_surface.solve_inverse_surface), and is held to the same height and
-    residual tolerances as the continuation's nodes. A node the surface's route
+    Each node starts from the surface moved by the root's offset from it, extrapolated
+    through the last three nodes' (inverse_surface.solve_inverse_surface; the offset,
+    the surface's error, varies smoothly along a column), and is held to the same height
+    and residual tolerances as the continuation's nodes. A node the surface's route
     leaves is NOT_CONVERGED: the caller solves that column again by continuation.
     """
     stats = np.zeros(K.N_SOLVE_STATS)
     res = np.zeros(K.N_RESULT)
-    u_n = z_n = H_n = math.nan
+    offsets = np.empty((3, 2))  # the last nodes' offsets, the latest last
+    n_off = 0
     for i in range(heights.shape[0]):
         h = heights[i]
         if h <= 0.0:
@@ -305,17 +308,41 @@ def surface_column(f, heights, surf, mat, contact, rtol, out, status):
             status[i] = S.NOT_LIFTED
             continue
         shots0 = stats[K.ST_INTEGRATIONS]
-        code = IS.solve_inverse_surface(IS.MODE_PRESSURE, f, h, mat, contact, rtol, surf, u_n,
-                                        z_n, f, H_n, stats, res)
+        du, dz = extrapolated(offsets, n_off)
+        code = IS.solve_inverse_surface(IS.MODE_PRESSURE, f, h, mat, contact, rtol, surf, du,
+                                        dz, f, IS.AS_OFFSET, stats, res)
         if code != S.OK or not (abs(res[K.R_HEIGHT] - h) <= HEIGHT_TOL and abs(
                 res[K.R_RESIDUAL]) <= RESIDUAL_TOL * rtol * K.residual_scale(res)):
             _fail(out, i)
             status[i] = S.NOT_CONVERGED
-            u_n = z_n = H_n = math.nan
+            n_off = 0
             continue
         _record(out, i, res, stats[K.ST_INTEGRATIONS] - shots0)
         status[i] = S.OK
-        u_n, z_n, H_n = math.log(res[K.R_DELTA]), math.log(res[K.R_P]), h
+        if n_off == 3:
+            for k in range(2):
+                offsets[k, 0], offsets[k, 1] = offsets[k + 1, 0], offsets[k + 1, 1]
+        else:
+            n_off += 1
+        offsets[n_off - 1, 0] = res[R_OFFSET_U]
+        offsets[n_off - 1, 1] = res[R_OFFSET_Z]
+
+
+@njit(cache=True, inline="always")
+def extrapolated(offsets, n):
+    """Give the next offset from the last n (0 to 3, the latest last), or NaNs for none.
+
+    Through the last three quadratically, two linearly, one as it is (membrane.tracking's
+    ForceTrack extrapolates the same way, in Python).
+    """
+    if n == 0:
+        return math.nan, math.nan
+    if n == 1:
+        return offsets[0, 0], offsets[0, 1]
+    if n == 2:
+        return 2.0 * offsets[1, 0] - offsets[0, 0], 2.0 * offsets[1, 1] - offsets[0, 1]
+    return (3.0 * (offsets[2, 0] - offsets[1, 0]) + offsets[0, 0],
+            3.0 * (offsets[2, 1] - offsets[1, 1]) + offsets[0, 1])
 
 
 @njit(cache=True, parallel=True)
