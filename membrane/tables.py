@@ -565,10 +565,42 @@ def content_hash(frame):
         h.update(name.encode())
         h.update(np.ascontiguousarray(frame[name].to_numpy(np.float64)).astype("<f8").tobytes())
     h.update(b"status")
-    h.update("\n".join(frame["status"].astype(str)).encode())
+    h.update("\n".join(_status_names(frame["status"])).encode())
     h.update(b"iterations")
     h.update(frame["iterations"].to_numpy(np.int64).astype("<i8").tobytes())
     return h.hexdigest()
+
+
+def _status_column(path, column):
+    """Give a table's status column as categories in STATUS_NAMES' order, or refuse it.
+
+    Read as a dictionary it is checked and recoded by category; anything else (a missing
+    value, a column not kept as strings), value by value.
+    """
+    if isinstance(column.dtype, pd.CategoricalDtype) and not column.isna().any():
+        names = [str(c) for c in column.cat.categories]
+        if set(names) <= set(STATUS_NAMES):
+            recode = np.array([STATUS_NAMES.index(n) for n in names], dtype=np.int64)
+            return pd.Categorical.from_codes(recode[column.cat.codes.to_numpy()],
+                                             categories=list(STATUS_NAMES))
+    values = column.astype(str)
+    if not set(values) <= set(STATUS_NAMES):
+        raise TableError(f"{path}: unknown status values in column status")
+    return pd.Categorical(values, categories=list(STATUS_NAMES))
+
+
+def _status_names(column):
+    """Give a status column's values as a list of str, in row order.
+
+    A categorical one through its codes, once per category rather than per row (a table's
+    64 000-odd nodes took 0.05 s element by element); the same strings either way.
+    """
+    if isinstance(column.dtype, pd.CategoricalDtype):
+        codes = column.cat.codes.to_numpy()
+        if codes.size and codes.min() >= 0:  # (a missing value: its own str, below)
+            names = np.array([str(c) for c in column.cat.categories], dtype=object)
+            return names[codes].tolist()
+    return list(column.astype(str))
 
 
 def metadata_hash(meta):
@@ -740,7 +772,8 @@ def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Tab
     path = os.fspath(resolve(path, "tables"))
     meta = read_metadata(path)
     try:
-        frame = pq.read_table(path).to_pandas()
+        # (the status column read as categories: its checks and hash go by category)
+        frame = pq.read_table(path, read_dictionary=["status"]).to_pandas()
     except Exception as exc:  # damaged pages fail in Arrow, zstd/snappy or pandas
         raise TableError(f"{path}: not a readable Parquet file (damaged or truncated): "
                          f"{type(exc).__name__}: {exc}") from None
@@ -753,9 +786,7 @@ def load_table(path: str | os.PathLike, membrane: Membrane | None = None) -> Tab
     for name in expected[:FLOAT_COLUMNS - old]:
         if frame[name].dtype != np.float64:
             raise TableError(f"{path}: column {name} has dtype {frame[name].dtype}, not float64")
-    if not set(frame["status"].astype(str)) <= set(STATUS_NAMES):
-        raise TableError(f"{path}: unknown status values in column status")
-    frame["status"] = pd.Categorical(frame["status"].astype(str), categories=list(STATUS_NAMES))
+    frame["status"] = _status_column(path, frame["status"])
     try:
         frame["iterations"] = frame["iterations"].astype(np.int64)
     except (ValueError, TypeError, OverflowError) as exc:  # a null or a non-integer read back

@@ -152,6 +152,24 @@ def test_refuses_damaged_or_changed_files(small, tmp_path):
         load_table(tmp_path / "absent.parquet")
 
 
+@pytest.mark.parametrize("status", ["bogus", None], ids=["unknown", "missing"])
+def test_refuses_a_status_it_does_not_know(small, tmp_path, status):
+    """The status column is checked by category since it is read as one (tables.py): a
+    value outside STATUS_NAMES, or none, in one row of many is still refused; the hash's
+    status strings are the same whether the column is categorical or plain."""
+    m, path, frame = small
+    changed = frame.copy()
+    changed["status"] = changed["status"].astype(object)
+    changed.loc[37, "status"] = status
+    bad = tmp_path / "status.parquet"
+    _rewrite(path, bad, frame=changed)
+    with pytest.raises(TableError, match="unknown status values in column status"):
+        load_table(bad)
+    loaded = load_table(path).frame
+    plain = loaded.assign(status=loaded["status"].astype(str))
+    assert tb.content_hash(plain) == tb.content_hash(loaded)
+
+
 def test_nondimensional_table_rescales(tmp_path):
     base = Membrane()
     frame, spec, _, _ = tb.generate(base, nondim=True, **SMALL)

@@ -250,4 +250,4 @@ def bicubic_coefficients(p, dF, dh):
     F[:, :, 2, 3] = p_fh[:-1, 1:] * dF * dh
     F[:, :, 3, 2] = p_fh[1:, :-1] * dF * dh
     F[:, :, 3, 3] = p_fh[1:, 1:] * dF * dh
-    return np.ascontiguousarray(np.einsum("mk,jikl,nl->jimn", _A, F, _A))
+    return np.ascontiguousarray(np.einsum("mk,jikl,nl->jimn", _A, F, _A, optimize=True))
