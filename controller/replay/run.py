@@ -37,7 +37,7 @@ from .assembly import build_effects, scene_table  # noqa: F401
 from ..plant.effects import effect_seed
 from ..plant.friction import FrictionlessPlant
 from .summary import summarise
-from .timeline import stage_of as _stage, trajectory  # noqa: F401 (re-exported)
+from .timeline import stage_of as _stage, stages_of, trajectory  # noqa: F401 (re-exported)
 
 if TYPE_CHECKING:
     from membrane import Membrane
@@ -73,6 +73,15 @@ class ReplayWorld:
         self.plant = FrictionlessPlant(membrane) if plant is None else plant
         self.force_measured = math.nan  # nothing measured before the first logged tick
         self._tick: tuple | None = None
+        # each logged tick's height on the trajectory and its stage, found once for all
+        # ticks (the same np.interp and stage_of, by the array: a tenth of a tick's Python)
+        logged = [k for k, tick in enumerate(ticks) if tick is not None]
+        tl = np.array([ticks[k][1] for k in logged], dtype=float)
+        self._height: list[float | None] = [None] * len(ticks)
+        self._stage: list[str | None] = [None] * len(ticks)
+        for k, h, stage in zip(logged, np.interp(tl, t_pts, h_pts).tolist(),
+                               stages_of(t_pts, h_pts, tl)):
+            self._height[k], self._stage[k] = h, stage
 
     def observe(self, k: int, t: float):
         """Give the height the controller sees for tick ``k`` at time ``t``."""
@@ -80,7 +89,7 @@ class ReplayWorld:
             self._tick = None
             return min(max(self.h_pts[0], self.h_lo), self.h_hi), math.nan
         trial, tl = self.ticks[k]
-        h = float(np.interp(tl, self.t_pts, self.h_pts))
+        h = self._height[k]
         if self.on_height is not None:  # the pneumatics: the stage pumps air too
             speed = 0.0
             if self._h_prev is not None and tl > self._h_prev[1]:
@@ -89,7 +98,7 @@ class ReplayWorld:
             self._h_prev = (h, tl)
         h_meas = h + self.height_noise() if self.height_noise is not None else h
         h_meas = min(max(h_meas, self.h_lo), self.h_hi)
-        self._tick = (trial, tl, h, h_meas)
+        self._tick = (trial, tl, h, h_meas, self._stage[k])
         return h_meas, self.force_measured
 
     def respond(self, k: int, t: float, command: float, p, lateness: float) -> None:
@@ -98,14 +107,14 @@ class ReplayWorld:
             self.on_tick()
         if self._tick is None:
             return
-        trial, tl, h, h_meas = self._tick
+        trial, tl, h, h_meas, stage = self._tick
         if self.supply_noise is not None:
             p = max(p + self.supply_noise(t), 0.0)
         force = self.plant.force(h, p)
         f_meas = force + self.force_noise() if self.force_noise is not None else force
         self.force_measured = f_meas
-        for c, v in zip(COLUMNS, (t, trial, _stage(self.t_pts, self.h_pts, tl), h, h_meas,
-                                  command, p, self.force_n, force, f_meas)):
+        for c, v in zip(COLUMNS, (t, trial, stage, h, h_meas, command, p, self.force_n, force,
+                                  f_meas)):
             self.rows[c].append(v)
 
 

@@ -34,6 +34,13 @@ def stage_of(t_pts, h_pts, t: float):
     return "unloading" if dh > 0 else ("loading" if dh < 0 else "hold")
 
 
+def stages_of(t_pts, h_pts, t):
+    """Give :func:`stage_of` at each of the times ``t`` (an array), as a list."""
+    k = np.clip(np.searchsorted(t_pts, t, side="right") - 1, 0, len(t_pts) - 2)
+    dh = np.diff(h_pts)[k]
+    return np.where(dh > 0, "unloading", np.where(dh < 0, "loading", "hold")).tolist()
+
+
 class SceneTimeline:
     """The ticks of a scene's whole run at its rate, every target's.
 
