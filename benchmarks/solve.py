@@ -21,6 +21,10 @@ Then the inverse modes over issue 40's working range (40 states): integrations p
 solve by Newton from the cold-start surface and by the nested searches, time against the
 scipy route (nested brentq).
 
+Then force_for along a path, as a replay's plant asks it tick after tick (ForceTrack,
+starting each tick from the surface's error extrapolated), on a smooth path and on a noisy
+one, against force_for warm from the last tick: integrations and time a tick.
+
 Then one row per material law: each law fitted (membrane.applications.fitting, relative
 weighting) to the uniaxial and equibiaxial curves of the paper's Ecoflex
 00-50 Mooney-Rivlin constants up to stretch 3 (the same silicone in each
@@ -317,6 +321,50 @@ def inverse_modes(quick):
                 zip(nested["pressure_for"][2], newton["pressure_for"][2]))
     print(f"largest relative pressure difference between the routes: {worst:.1e}")
     beyond_range(m)
+    along_a_path(m, quick)
+
+
+def along_a_path(m, quick):
+    """force_for tick after tick as a replay's plant asks it (membrane.tracking.ForceTrack),
+    against force_for warm from the last tick's state (the plant before ForceTrack), on a
+    smooth path (the plate through 5-15 mm and back, the pressure about what holds 1 N) and
+    on the same path with 30 Pa of supply noise a tick (exp2_paper's): integrations a tick,
+    time a tick and that time over one integration's, measured here."""
+    from membrane._results import buffers
+    from membrane.kernels import shooting as K
+    from membrane.tracking import ForceTrack
+    n = 1000 if quick else 4000
+    t = np.linspace(0.0, 1.0, n)
+    h = 10e-3 - 5e-3 * np.cos(2 * np.pi * t)
+    # the pressure that holds 1 N there, 2 % off and lagging as a regulator's would
+    lag = np.roll(h, n // 50)
+    smooth = np.array([m.pressure_for(float(x), 1.0, warn=False).pressure for x in lag]) * (
+        1.0 + 0.02 * np.sin(2 * np.pi * t))
+    noisy = smooth + np.random.default_rng(24).normal(0.0, 30.0, n)
+    eq = m.force_for(float(h[n // 2]), float(smooth[n // 2]))
+    stats, res = buffers()
+    shot = (*eq.shot, m.kernels.mat, m.kernels.contact, m.rtol, stats, res, K.PROBLEM_MEMBRANE)
+    one = per_call(lambda: K.shoot(*shot), 200)
+    print(f"\nforce_for along a path of {n} ticks; one integration {one * 1e6:.1f} us")
+    print(f"{'path':8s} {'route':34s} {'integrations/tick':>17s} {'per tick':>9s} "
+          f"{'/ integration':>13s}")
+    for name, ps in (("smooth", smooth), ("noisy", noisy)):
+        guess, warm_its = None, 0
+        t0 = time.process_time()
+        for hk, pk in zip(h, ps):
+            guess = m.force_for(float(hk), float(pk), guess=guess, warn=False)
+            warm_its += guess.integrations
+        t_warm = (time.process_time() - t0) / n
+        track = ForceTrack(m)
+        t0 = time.process_time()
+        for hk, pk in zip(h, ps):
+            track.force(float(hk), float(pk))
+        t_track = (time.process_time() - t0) / n
+        track_its = track._stats[K.ST_INTEGRATIONS] / max(track.fast_ticks, 1)
+        kernel_route = f"ForceTrack ({track.fast_ticks} kernel ticks)"
+        for route, its, per in (("force_for, warm from the last tick", warm_its / n, t_warm),
+                                (kernel_route, track_its, t_track)):
+            print(f"{name:8s} {route:34s} {its:17.2f} {per * 1e6:7.1f}us {per / one:13.2f}")
 
 
 def beyond_range(m):
