@@ -77,8 +77,8 @@ class ReplayWorld:
         # ticks (the same np.interp and stage_of, by the array: a tenth of a tick's Python)
         logged = [k for k, tick in enumerate(ticks) if tick is not None]
         tl = np.array([ticks[k][1] for k in logged], dtype=float)
-        self._height: list[float | None] = [None] * len(ticks)
-        self._stage: list[str | None] = [None] * len(ticks)
+        self._height: list[float] = [math.nan] * len(ticks)  # (NaN, "": the settling ticks)
+        self._stage: list[str] = [""] * len(ticks)
         for k, h, stage in zip(logged, np.interp(tl, t_pts, h_pts).tolist(),
                                stages_of(t_pts, h_pts, tl)):
             self._height[k], self._stage[k] = h, stage
