@@ -151,6 +151,29 @@ def test_a_track_answers_as_force_for_does():
     assert free[0] > 20 and fast[0] >= len(hs) - free[0] - 3 and fast[1] == 0, (fast, free)
 
 
+def test_a_smooth_track_takes_one_shot_a_tick():
+    """Along a smooth path a tick apart (the plate 9 -> 11 mm in 400 ticks, 5e-4 in log h a
+    tick as in exp2_ideal's replay), each tick starts from the surface's error extrapolated
+    through the last three (membrane/tracking.py): its first shot is within the root
+    tolerance nearly every tick, where the last tick's offset alone takes two. The forces
+    stay force_for's to the root tolerance."""
+    from membrane.kernels.layout import ST_INTEGRATIONS
+    from membrane.tracking import ForceTrack
+    n = 400
+    hs = np.linspace(9e-3, 11e-3, n)
+    ends = [M.pressure_for(h, 1.0, warn=False).pressure for h in (hs[0], hs[-1])]
+    ps = np.linspace(*ends, n) * (1.0 + 0.01 * np.sin(np.linspace(0.0, 3.0, n)))
+    track = ForceTrack(M)
+    for k, (h, p) in enumerate(zip(hs, ps)):
+        got = track.force(h, p)
+        if k % 40 == 0:
+            want = M.force_for(h, p, warn=False).force
+            assert got == pytest.approx(want, rel=20 * TWO_TOL), (h, p)
+    assert track.fast_ticks == n - 1  # (the first tick is force_for's)
+    per_tick = track._stats[ST_INTEGRATIONS] / track.fast_ticks
+    assert per_tick <= 1.2, per_tick
+
+
 def _newton_step(eq, mode, c, H):
     """The surface Newton's step from a state's own shot, on a fresh shot (kernels only)."""
     from membrane._results import buffers
