@@ -5,7 +5,7 @@ Force over time (the paper's Fig. 5a), force and pressure against the plate's di
 """
 import os
 
-from .figure import png_bytes, pyplot, save_figure
+from .figure import png_bytes, save_figure, subplots
 
 FIGURES = ("force_time.png", "force_displacement.png", "pressure_displacement.png")
 CAPTIONS = {"force_time.png": "force over time",  # a page's words for each (replay --html)
@@ -19,8 +19,7 @@ def replay_figures(frame, out_dir) -> None:
     Draw the replay's time series (controller.replay.run_replay's frame) into out_dir as
     FIGURES.
     """
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = subplots(figsize=(9, 4))
     for F, g in frame.groupby("force_target_n", observed=True):
         ax.plot(g.t_s, g.force_measured_n, lw=0.6, label=f"measured, target {F:g} N")
         ax.plot(g.t_s, g.force_target_n, "k--", lw=0.8)
@@ -31,7 +30,7 @@ def replay_figures(frame, out_dir) -> None:
             (FIGURES[1], "force_measured_n", "force (N)",
              "Force against displacement (cf. Fig. 5b)"),
             (FIGURES[2], "pressure_pa", "pressure (kPa)", "Pressure against displacement")):
-        fig, ax = plt.subplots(figsize=(6, 4.5))
+        fig, ax = subplots(figsize=(6, 4.5))
         for (F, stage), g in frame.groupby(["force_target_n", "stage"], observed=True):
             y = g[col] / (1e3 if col == "pressure_pa" else 1.0)
             ax.plot(g.height_m * 1e3, y, ".", ms=1.5, label=f"{F:g} N, {stage}")
@@ -45,8 +44,7 @@ def array_figure(frame, names) -> bytes:
 
     Each channel's force and target, and its pressures set and read back, over time.
     """
-    plt = pyplot()
-    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.4 * len(names)), squeeze=False,
+    fig, axes = subplots(len(names), 2, figsize=(11, 2.4 * len(names)), squeeze=False,
                              sharex=True)
     t = frame["t_s"].to_numpy()
     for row, name in zip(axes, names):

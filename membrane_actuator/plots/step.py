@@ -2,13 +2,12 @@
 
 The pressure, the force or height, and the air's flow, against time.
 """
-from .figure import pyplot, save_figure
+from .figure import save_figure, subplots
 
 
 def step_figure(result, path) -> None:
     """Draw the step ``result``'s traces to ``path`` (PNG)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(6.5, 6.0), sharex=True)
+    fig, axes = subplots(3, 1, figsize=(6.5, 6.0), sharex=True)
     t = result.t * 1e3
     axes[0].plot(t, result.pressure * 1e-3, color="k", lw=1)
     axes[0].set_ylabel("pressure (kPa)")

@@ -2,13 +2,12 @@
 
 The plate's height, and the setpoint sent with the pressure the regulator read back, against time.
 """
-from .figure import pyplot, save_figure
+from .figure import save_figure, subplots
 
 
 def stream_figure(log, path, force_n: float) -> None:
     """log: the stream's tick log (LOG_COLUMNS); written to path (PNG)."""
-    plt = pyplot()
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 4.2), sharex=True)
+    fig, (top, bottom) = subplots(2, 1, figsize=(7.0, 4.2), sharex=True)
     top.plot(log.t_s, log.height_m * 1e3, color="k", lw=1)
     top.set_ylabel("h0 (mm), mid-surface")
     top.set_title(f"stream: {force_n:g} N held, {len(log)} ticks, {int(log.late.sum())} late",

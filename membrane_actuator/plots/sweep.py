@@ -3,7 +3,7 @@
 Per target, the max error and the hysteresis of the measured force, the mean over the other keys'
 values and the seeds, with the range of the runs.
 """
-from .figure import pyplot, save_figure
+from .figure import save_figure, subplots
 
 
 def sweep_figure(frame, varied, path) -> None:
@@ -12,11 +12,10 @@ def sweep_figure(frame, varied, path) -> None:
     Varied: the campaign's [vary] keys (none: one panel of the figures' spread over seeds or
     materials).
     """
-    plt = pyplot()
     columns = [c for c in frame.columns if c.startswith(("max_rel_error_", "hysteresis_"))
                or c.endswith("_mean_rel_error")]  # (an array's: each channel's, named first)
     keys = list(varied) or [None]
-    fig, axes = plt.subplots(1, len(keys), figsize=(5.0 * len(keys), 3.8), squeeze=False)
+    fig, axes = subplots(1, len(keys), figsize=(5.0 * len(keys), 3.8), squeeze=False)
     for ax, key in zip(axes[0], keys):
         for column in columns:
             if key is None:
