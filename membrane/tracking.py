@@ -21,6 +21,10 @@ from .kernels import inverse_surface, status
 from .kernels.layout import R_OFFSET_U, R_OFFSET_Z, R_P, R_RHOG
 from .limits import H_MAX, P_MAX
 
+# the table columns' compiled extrapolation, as Python (a list of pairs; no compile, no call
+# into numba a tick)
+_extrapolated = getattr(inverse_surface.extrapolated, "py_func", inverse_surface.extrapolated)
+
 if TYPE_CHECKING:
     from .equilibrium import Equilibrium
     from .model import Membrane
@@ -89,17 +93,10 @@ class ForceTrack:
         leaves it about 1e-8 off and a second shot to take. The start only speeds the
         Newton up: its shots decide the answer.
         """
-        e = self._offsets
-        if not e:
+        if not self._offsets:
             assert self._near is not None  # (force() steps only from a kept state)
             return self._near
-        if len(e) == 1:
-            du, dz = e[0]
-        elif len(e) == 2:
-            du, dz = 2.0 * e[1][0] - e[0][0], 2.0 * e[1][1] - e[0][1]
-        else:
-            du = 3.0 * (e[2][0] - e[1][0]) + e[0][0]
-            dz = 3.0 * (e[2][1] - e[1][1]) + e[0][1]
+        du, dz = _extrapolated(self._offsets, len(self._offsets))
         return du, dz, 0.0, inverse_surface.AS_OFFSET
 
     def _step(self, height: float, pressure: float) -> float | None:

@@ -29,9 +29,7 @@ def stage_of(t_pts, h_pts, t: float):
 
     "unloading" (the plate rising), "loading" (falling) or "hold" at time ``t`` within a trial.
     """
-    k = min(max(int(np.searchsorted(t_pts, t, side="right")) - 1, 0), len(t_pts) - 2)
-    dh = h_pts[k + 1] - h_pts[k]
-    return "unloading" if dh > 0 else ("loading" if dh < 0 else "hold")
+    return stages_of(t_pts, h_pts, np.array([t], dtype=float))[0]
 
 
 def stages_of(t_pts, h_pts, t):

@@ -205,6 +205,25 @@ def step_from_state(surf, mode, c, H, P, delta, rhoG, omr, mat, contact, rtol, s
     return max(abs(du), abs(dz))
 
 
+@njit(cache=True, inline="always")
+def extrapolated(offsets, n):
+    """Give the next start's offset from the last n answers' (0 to 3, the latest last).
+
+    offsets[k] is an answer's (u, z) offset (res[R_OFFSET_U], res[R_OFFSET_Z]): through
+    the last three quadratically, two linearly, one as it is; NaNs for none. (A table's
+    columns call it compiled, on an array; membrane.tracking's ForceTrack as Python, on a
+    list of pairs.)
+    """
+    if n == 0:
+        return math.nan, math.nan
+    if n == 1:
+        return offsets[0][0], offsets[0][1]
+    if n == 2:
+        return 2.0 * offsets[1][0] - offsets[0][0], 2.0 * offsets[1][1] - offsets[0][1]
+    return (3.0 * (offsets[2][0] - offsets[1][0]) + offsets[0][0],
+            3.0 * (offsets[2][1] - offsets[1][1]) + offsets[0][1])
+
+
 @njit(cache=True)
 def solve_inverse_surface(mode, c, H, mat, contact, rtol, surf, u_near, z_near, c_near, H_near,
                           stats, res):

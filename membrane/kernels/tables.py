@@ -308,7 +308,7 @@ def surface_column(f, heights, surf, mat, contact, rtol, out, status):
             status[i] = S.NOT_LIFTED
             continue
         shots0 = stats[K.ST_INTEGRATIONS]
-        du, dz = extrapolated(offsets, n_off)
+        du, dz = IS.extrapolated(offsets, n_off)
         code = IS.solve_inverse_surface(IS.MODE_PRESSURE, f, h, mat, contact, rtol, surf, du,
                                         dz, f, IS.AS_OFFSET, stats, res)
         if code != S.OK or not (abs(res[K.R_HEIGHT] - h) <= HEIGHT_TOL and abs(
@@ -326,23 +326,6 @@ def surface_column(f, heights, surf, mat, contact, rtol, out, status):
             n_off += 1
         offsets[n_off - 1, 0] = res[R_OFFSET_U]
         offsets[n_off - 1, 1] = res[R_OFFSET_Z]
-
-
-@njit(cache=True, inline="always")
-def extrapolated(offsets, n):
-    """Give the next offset from the last n (0 to 3, the latest last), or NaNs for none.
-
-    Through the last three quadratically, two linearly, one as it is (membrane.tracking's
-    ForceTrack extrapolates the same way, in Python).
-    """
-    if n == 0:
-        return math.nan, math.nan
-    if n == 1:
-        return offsets[0, 0], offsets[0, 1]
-    if n == 2:
-        return 2.0 * offsets[1, 0] - offsets[0, 0], 2.0 * offsets[1, 1] - offsets[0, 1]
-    return (3.0 * (offsets[2, 0] - offsets[1, 0]) + offsets[0, 0],
-            3.0 * (offsets[2, 1] - offsets[1, 1]) + offsets[0, 1])
 
 
 @njit(cache=True, parallel=True)
