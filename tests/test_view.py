@@ -60,14 +60,16 @@ def _screenshot(browser, name):
         browser.save_screenshot(os.path.join(folder, name))
 
 
-def _wait(what, timeout_s=60.0, every=0.1):
+def _wait(what, timeout_s=60.0, every=0.1, why=None):
+    """Return what() once it is truthy; on timeout fail saying why() (what the page and the
+    stream showed), not only that the time ran out."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         got = what()
         if got:
             return got
         time.sleep(every)
-    raise AssertionError(f"timed out after {timeout_s} s")
+    raise AssertionError(f"timed out after {timeout_s} s" + (f": {why()}" if why else ""))
 
 
 # ------------------------------------------------------------------ a stream with a view
@@ -102,6 +104,16 @@ class Stream:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
+
+
+def _what_was_shown(browser, stream):
+    """The page's state line and the stream's stderr so far (for a timeout's message)."""
+    try:
+        state = browser.find_element("id", "state").text
+    except Exception as exc:  # noqa: BLE001 (a message, whatever the page did)
+        state = f"(no state line: {exc})"
+    return (f"page state {state!r}; stream running: {stream.proc.poll() is None}; "
+            f"its stderr: {''.join(stream.err)!r}")
 
 
 def _http(url, method="GET"):
@@ -147,7 +159,8 @@ def test_the_live_page_follows_a_stream_and_vents_it(browser, tmp_path):
             # the first tick's time once the stream runs (the page may open while it loads
             # its table and compiles), then another read 0.6 s later
             first = _wait(lambda: _seconds(browser.find_element("id", "status-t").text) > 0
-                          and browser.find_element("id", "status-t").text)
+                          and browser.find_element("id", "status-t").text,
+                          why=lambda: _what_was_shown(browser, stream))
             time.sleep(0.6)
             second = browser.find_element("id", "status-t").text
             assert first != second, (first, second)  # the values move, 5+ times a second
