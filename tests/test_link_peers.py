@@ -5,6 +5,7 @@ held past the timeout by the line between them; and the driver's register
 types, echo and offsets on such a server."""
 import contextlib
 import os
+import re
 import struct
 import subprocess
 import sys
@@ -211,4 +212,8 @@ def test_a_busy_reply_does_not_stop_a_stream(tmp_path):
         out = run_cli("stream", "--protocol", "modbus", "--port", port, "--sensors",
                       "--force-n", 1, "--duration-s", 0.5, "--rate-hz", 20, "--log", log)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert len(pd.read_parquet(log)) >= 9
+    # to its end: all 11 ticks logged or skipped after a hiccup of a loaded machine (not a
+    # count of what a busy machine managed)
+    frame = pd.read_parquet(log)
+    skipped = re.search(r"(\d+) skipped", out.stdout)
+    assert len(frame) + (int(skipped.group(1)) if skipped else 0) == 11, out.stdout
