@@ -39,15 +39,16 @@ def test_the_plate_sits_the_thinning_offset_below_the_mid_surface(paper_case):
 
 
 @pytest.mark.slow
-def test_the_issue_table_8_elements():
+@pytest.mark.parametrize("p, g, mid, plate", [(8e3, 100, 8.60, 8.21),
+                                              (12e3, 200, 11.70, 11.12)])
+def test_the_issue_table_8_elements(p, g, mid, plate):
     """Issue 13's solid runs, 8 elements through the thickness: 8.60 / 8.21
     mm at 8 kPa, 100 g and 11.70 / 11.12 mm at 12 kPa, 200 g (mid-surface /
-    plate), to the table's two decimals."""
-    m = Membrane()
-    for p, g, mid, plate in ((8e3, 100, 8.60, 8.21), (12e3, 200, 11.70, 11.12)):
-        fe = solve_solid(m, p, g * 1e-3 * GRAVITY, 8)
-        assert fe.mid_height * 1e3 == pytest.approx(mid, abs=0.01)
-        assert fe.plate_height * 1e3 == pytest.approx(plate, abs=0.01)
+    plate), to the table's two decimals. (Two tests: each its own, so a suite
+    on two workers runs them side by side.)"""
+    fe = solve_solid(Membrane(), p, g * 1e-3 * GRAVITY, 8)
+    assert fe.mid_height * 1e3 == pytest.approx(mid, abs=0.01)
+    assert fe.plate_height * 1e3 == pytest.approx(plate, abs=0.01)
 
 
 @pytest.mark.slow
