@@ -679,13 +679,13 @@ class Membrane:
             v0 = shooting.pressure_variable(guess.pressure / self.pressure_scale, f, delta0)
             warm = in_turn(
                 self._inverse_newton(surf, inverse_surface.MODE_PRESSURE, f, H, guess),
-                lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol, delta0, v0,
-                                                      True, st, r))
+                lambda st, r: shooting.solve_pressure_from_python(f, H, mat, contact, rtol,
+                                                                  delta0, v0, True, st, r))
         code, stats, res = attempt(in_turn(
             self._inverse_newton(surf, inverse_surface.MODE_PRESSURE, f, H),
-            lambda st, r: shooting.solve_pressure(f, H, mat, contact, rtol,
-                                                  shooting.height_stretch_guess(H), 0.0, False,
-                                                  st, r)), warm)
+            lambda st, r: shooting.solve_pressure_from_python(
+                f, H, mat, contact, rtol, shooting.height_stretch_guess(H), 0.0, False, st, r)),
+            warm)
         if code == status.NO_EQUILIBRIUM:
             raise UnreachableError(
                 f"height {h!r} m under force {F!r} N is out of reach: it needs a contact "

@@ -56,6 +56,13 @@ def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, 
     return code
 
 
+# The same search run as Python over the compiled routes, for a caller in Python (the model's
+# pressure_for): it compiles the routes it takes and no other. A design's heavy-load grid rows
+# take the stretch's (276 of 278 in the README's design) and the contact radius's (2), never
+# load control inside (friction only): 2.5 s of the 9.4 s the whole search's compile costs.
+# A table's columns call the compiled search from their own kernel.
+solve_pressure_from_python = getattr(solve_pressure, "py_func", solve_pressure)
+
 Z_MIN = -36.0  # log(P / P_min - 1): P within 2e-16 of p_min
 
 

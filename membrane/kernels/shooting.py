@@ -50,6 +50,7 @@ from .load_control import (HUMP_STEP, crossings, first_maximum, march_below, pre
                            solve_load, solve_load_below, solve_load_scan,
                            solve_pressure_at_stretch, top_residual, valley_roots)
 from .pressure_control import (Z_MIN, load_control_residual, log_height_resolved, solve_pressure,
+                               solve_pressure_from_python,
                                solve_pressure_by_contact, solve_pressure_by_load,
                                solve_pressure_by_stretch, stretch_at_contact)
 from .shot import (ATOL_ANGLE, BRENT_MAX, BRENT_RTOL, DELTA_MIN, E_MIN, GOLDEN_ITERS, GUESS,
@@ -72,6 +73,7 @@ __all__ = ["PROBLEM_MEMBRANE", "PROBLEM_MEMBRANE_FOLDING", "NEWTON_FD", "NEWTON_
            "run_load_search", "scan_pressure", "solve_load", "solve_load_below",
            "solve_load_scan", "solve_pressure_at_stretch", "top_residual", "valley_roots",
            "Z_MIN", "load_control_residual", "log_height_resolved", "solve_pressure",
+           "solve_pressure_from_python",
            "solve_pressure_by_contact", "solve_pressure_by_load", "solve_pressure_by_stretch",
            "stretch_at_contact", "ATOL_ANGLE", "BRENT_MAX", "BRENT_RTOL", "DELTA_MIN", "E_MIN",
            "GOLDEN_ITERS", "GUESS", "GUESS_LOG_P_HI", "GUESS_LOG_P_LO", "L0_MAX", "LOG_DELTA_MAX",
