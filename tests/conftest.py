@@ -41,20 +41,6 @@ def _shipped_hashes():
     return found
 
 
-def pytest_xdist_auto_num_workers(config):
-    """`-n auto` (the README's test command): one worker more than the cores.
-
-    About a third of the suite's time on 2 workers is waiting, not computing: real-time
-    streams that sleep to their ticks, simulators and browsers answering over sockets,
-    subprocesses starting (the suite on 2 cores, 2026-12-25: 827 s of CPU in 644 s on 2
-    workers). A third worker fills it (540 s); a fourth made the rig's real-time tests
-    miss their replies (docs/accuracy-and-speed.md). The suite passes with both cores
-    busy beside 2 workers, a heavier load than 3 workers on 2 cores.
-    """
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return (cores or 1) + 1
-
-
 def pytest_sessionstart(session):
     if not hasattr(session.config, "workerinput"):  # the controlling process alone
         session.config._shipped_before = _shipped_hashes()
