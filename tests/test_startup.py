@@ -107,3 +107,26 @@ def test_the_rig_simulator_compiles_before_it_serves(tmp_path):
         _, err = sim.communicate(timeout=10)
     assert took < 0.4 and force > 0.1, (took, force)
     assert "compiling the rig's membrane model" in err, err
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(JIT_DISABLED, reason="compiles: JIT run only")
+def test_a_stream_on_a_rig_compiles_its_model_check_before_its_first_tick(tmp_path):
+    """On an empty numba cache, stream --sensors compiles (or loads) the table's inverses
+    its model check calls every tick before the first tick, not inside it: there, on a
+    clean clone's CI, they stalled the stream 11.6 s at its second tick, past the
+    watchdog (a fault, exit 1). The simulator keeps the suite's cache; the stream has an
+    empty one of its own."""
+    from cli_helpers import run_cli
+    from sim_helpers import regulator_sim
+    scene = tmp_path / "still.toml"
+    scene.write_text('[run]\nname = "still"\nrate_hz = 20\ntrials = 1\nsettle_s = 0.5\n'
+                     '[trajectory]\nh_start_mm = 6.0\nh_turn_mm = 8.0\ntrial_s = 1.0\n'
+                     '[targets]\nforce_n = [1.0]\n')
+    with regulator_sim("--protocol", "modbus", "--ideal", "--rig", scene,
+                       "--port", "tcp://127.0.0.1:0") as (port, _):
+        out = run_cli("stream", "--protocol", "modbus", "--port", port, "--sensors",
+                      "--scene", scene, "--log", tmp_path / "log.parquet",
+                      env={"NUMBA_CACHE_DIR": str(tmp_path / "cache")})
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "compiling the controller's interpolant" in out.stderr, out.stderr

@@ -96,6 +96,10 @@ class ModelCheck:
         # mid-surface heights): the same bisection, some 100x faster than in Python
         self._compiled = getattr(controller, "height", None) == "mid-surface" and \
             hasattr(controller, "force_at")
+        if self._compiled:  # compiled (or loaded) now, before the first tick: inside it, on
+            # an empty cache, their compile stalled a stream 11.6 s, past the watchdog
+            controller.force_at(self.h_lo, 0.0)
+            controller.height_at(0.0, self.f_lo)
         self._last_pressure = 0.0
         self.outside: deque = deque(maxlen=self.window)  # ticks outside the band, in a row
         self.history: deque = deque(maxlen=2 * self.window)  # (force, height, model force, model height)
