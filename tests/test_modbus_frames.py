@@ -150,14 +150,18 @@ def test_a_lost_reply_costs_a_retry_never_a_value():
 
 
 def test_a_late_reply_of_another_kind_is_discarded_not_used():
-    """A write's echo held past the timeout, then the monitor read: the echo
-    that comes during the read answers the write's first try, and is
-    discarded; the read's reply is the answer."""
+    """A write's echo held past the timeout, then the monitor read: the held
+    echo answers the write's retry (the same request), the retry's own comes
+    behind it (a line keeps its order) during the read, and is discarded; the
+    read's reply is the answer. (Each frame 40 ms or more from the next event:
+    with 1 ms between them a loaded machine's scheduling reordered them.)"""
     w, r = Request.write(1, 6, 0, [500]), Request.read(1, 4, 0, 3)
-    line = ScriptedLine([(rtu(w), [(0.07, rtu(w))]),
-                         (rtu(w), [(0.019, rtu(w))]),  # behind the held one, as on a line
-                         (rtu(r), [(0.004, reply(1, 500, 4000, 1000))])])
-    master = ModbusMaster(line, timeout_s=0.05, retries=2)
+    # t = 0: the write; 0.2: its retry; 0.28: the held echo (the read sent);
+    # >= 0.32: the retry's echo, during the read; 0.42: the read's reply (its timeout 0.48)
+    line = ScriptedLine([(rtu(w), [(0.28, rtu(w))]),
+                         (rtu(w), [(0.12, rtu(w))]),
+                         (rtu(r), [(0.14, reply(1, 500, 4000, 1000))])])
+    master = ModbusMaster(line, timeout_s=0.2, retries=2)
     master.transact(w)
     assert r.registers(master.transact(r)) == (500, 4000, 1000)
     assert master.late == 1
