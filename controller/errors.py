@@ -33,6 +33,15 @@ class PortVanished(ProtocolError):
     """The port went away (device unplugged, simulator gone)."""
 
 
+class WriteTimedOut(PortVanished):
+    """A write to the port did not complete within its write timeout.
+
+    A peer that stopped reading, or this process stopped while it wrote (pyserial checks
+    the timeout after a write that went through): a control loop whose tick took longer
+    than the regulator's watchdog reports it as the stall it was (control/loop.py).
+    """
+
+
 class NotVented(ProtocolError):
     """After a vent, the regulator's output did not read back as safe."""
 

@@ -10,7 +10,7 @@ import pytest
 
 from controller import (K8P, ControlLoop, ForceController, HeightSource, OpenLoop,
                         RegulatorModel, SetpointChain, open_regulator, run_stream)
-from controller.errors import Stalled
+from controller.errors import Stalled, WriteTimedOut
 from controller.replay.run import InProcessRegulator
 from membrane import load_table
 from sim_helpers import regulator_sim
@@ -165,6 +165,34 @@ def test_a_stall_inside_a_write_stops_the_loop(law):
         loop.run([0.01 * k for k in range(10)], 0.01)
     assert loop.ticks_done == 4 and len(world.logged) == 4
     assert loop.vented and port.inner.model.vented
+
+
+class StoppedInTheWritePort(StallingPort):
+    """The write at `stall_at` takes `stall_s` and then fails as pyserial's does when the
+    process was stopped inside it: its write timeout expired, the bytes written or not."""
+
+    def apply(self, command, t):
+        if self.writes == self.stall_at:
+            self.offset += self.stall_s
+            self.writes += 1
+            raise WriteTimedOut("port 'pty': a write did not complete within 1 s (Write timeout)")
+        return super().apply(command, t)
+
+
+@pytest.mark.parametrize("stall_s, raised", [(1.5, Stalled), (0.2, WriteTimedOut)])
+def test_a_write_timed_out_by_a_stall_is_the_stall(law, stall_s, raised):
+    """A process stopped inside a write longer than the watchdog (the suite's SIGSTOP of a
+    stream, landing in a write on a loaded machine): the link's write timeout is the
+    stall's consequence, reported as the stall, the link's words kept; one that took less
+    than the watchdog is the link's own failure. Vented both ways."""
+    port, world = StoppedInTheWritePort(stall_at=3, stall_s=stall_s), World()
+    loop = ControlLoop(law, port, world, clock=port.clock, max_gap_s=0.5)
+    with pytest.raises(raised) as caught:
+        loop.run([0.01 * k for k in range(10)], 0.01)
+    if raised is Stalled:
+        assert "during the tick at t = 0.030 s" in str(caught.value)
+        assert "the link then said: port 'pty': a write did not complete" in str(caught.value)
+    assert loop.ticks_done == 3 and loop.vented and port.inner.model.vented
 
 
 def test_a_stall_shorter_than_the_watchdog_is_skipped_not_stopped(law):

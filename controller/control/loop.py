@@ -24,7 +24,7 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Protocol
 
-from ..errors import Stalled
+from ..errors import Stalled, WriteTimedOut
 
 
 class Regulator(Protocol):
@@ -243,7 +243,15 @@ class ControlLoop:
                 command = self.law.command(t, height, force)
                 sent = self._wire(command)
                 writing = self.clock() if self.clock is not None else None
-                pressure = self.port.apply(sent, t)
+                try:
+                    pressure = self.port.apply(sent, t)
+                except WriteTimedOut as exc:
+                    # stopped while it wrote (the write's timeout then expires, however
+                    # fast the write went): past the watchdog, the stall it was
+                    if self.clock is not None:
+                        self._check_gap(writing if last_sent is None else last_sent,
+                                        self.clock(), t, "during", exc)
+                    raise
                 if self.clock is not None and start is not None:
                     done = self.clock()
                     lateness = done - (start + t + period)
@@ -267,13 +275,14 @@ class ControlLoop:
             raise held()
         return self.ticks_done
 
-    def _check_gap(self, since, now, t, where):
+    def _check_gap(self, since, now, t, where, link=None):
         if self.max_gap_s is None or since is None or now - since <= self.max_gap_s:
             return
         raise Stalled(
             f"the controller stalled for {now - since:.3f} s ({where} the tick at "
             f"t = {t:.3f} s), longer than the regulator's {self.max_gap_s:g} s watchdog: "
-            "it has vented, and the stream stops rather than re-pressurise the rig unannounced")
+            "it has vented, and the stream stops rather than re-pressurise the rig unannounced"
+            + (f" (the link then said: {link})" if link is not None else "")) from link
 
     def _vent(self) -> bool:
         """Vent through the port, every signal held meanwhile."""

@@ -20,7 +20,7 @@ import time
 
 import serial
 
-from ..errors import InvalidSetting, PortVanished
+from ..errors import InvalidSetting, PortVanished, WriteTimedOut
 from .transport import IN_USE, port_in_use
 
 TCP_SCHEME, RTU_TCP_SCHEME = "tcp://", "socket://"
@@ -119,6 +119,9 @@ class SerialLine:
             time.sleep(wait)
         try:
             self.port.write(frame)
+        except serial.SerialTimeoutException as exc:
+            raise WriteTimedOut(f"the port {self.url!r}: a write did not complete within "
+                                f"{self.port.write_timeout:g} s ({exc})") from None
         except (serial.SerialException, OSError) as exc:
             raise self._gone(exc) from None
         now = time.perf_counter()

@@ -11,7 +11,7 @@ import os
 
 import serial
 
-from ..errors import PortVanished
+from ..errors import PortVanished, WriteTimedOut
 
 
 IN_USE = ("in use by another program (another stream?): a regulator takes commands from "
@@ -76,6 +76,9 @@ class SerialTransport:
         """Write the bytes ``data``; PortVanished if the port has gone."""
         try:
             self.port.write(data)
+        except serial.SerialTimeoutException as exc:
+            raise WriteTimedOut(f"port {self.url!r}: a write did not complete within "
+                                f"{self.port.write_timeout:g} s ({exc})") from None
         except (serial.SerialException, OSError) as exc:
             raise PortVanished(f"port {self.url!r} vanished while writing: {exc}") from None
 
