@@ -74,7 +74,8 @@ def test_the_rig_simulator_compiles_before_it_serves(tmp_path):
     """On an empty numba cache, regulator-sim --rig says it compiles and
     prints its port only once the membrane model is compiled: the first
     setpoint and the force read after it answer within a 0.2 s timeout
-    (they took about 20 s, every client timing out, before issue 35)."""
+    (they took about 20 s, every client timing out, before issue 35), and so
+    do a low setpoint's and its read, the sheet below the plate."""
     import os
     import subprocess
     import sys
@@ -99,6 +100,12 @@ def test_the_rig_simulator_compiles_before_it_serves(tmp_path):
             driver.set_pressure(8000.0)
             force = driver.read_sensors()["force"]
             took = time.perf_counter() - t0
+            # and a sheet below the plate (a stream's first ticks, the regulator filling):
+            # its route compiled before serving too (inside this read, 12 s, it timed out)
+            t0 = time.perf_counter()
+            driver.set_pressure(100.0)
+            low = driver.read_sensors()["force"]
+            took_low = time.perf_counter() - t0
             driver.vent()
         finally:
             driver.close()
@@ -106,6 +113,7 @@ def test_the_rig_simulator_compiles_before_it_serves(tmp_path):
         sim.terminate()
         _, err = sim.communicate(timeout=10)
     assert took < 0.4 and force > 0.1, (took, force)
+    assert took_low < 0.4 and low == 0.0, (took_low, low)
     assert "compiling the rig's membrane model" in err, err
 
 

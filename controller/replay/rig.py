@@ -25,10 +25,13 @@ from __future__ import annotations
 import math
 from typing import Any
 
-
 from ..plant.effects import effect_seed
 from .assembly import regulator_of, scene_plant, stage_effects
 from .timeline import SceneTimeline
+
+# Pa: a pressure far below any contact at a rig's heights (the default sheet's free apex
+# rises 0.4 mm under it), to compile the route of a sheet below the plate (Rig.prepare)
+NO_CONTACT_PA = 1.0
 
 
 def plant_force(plant, height: float, pressure: float) -> float:
@@ -195,10 +198,20 @@ class Rig(SensorReadings):
             log("compiling the rig's membrane model for this processor (once; about 20 s on "
                 "2 cores); serving when it is ready")
         from membrane import MembraneError
+        h0 = float(self.timeline.h_pts[0])
         try:
-            self.plant.force(float(self.timeline.h_pts[0]), 5e3)
+            self.plant.force(h0, 5e3)
         except MembraneError:
             pass
+        # and the route of a sheet below the plate (a stream's first ticks, the regulator
+        # still filling): its first compile inside a read, 12 s on an empty cache, made the
+        # stream's first sensor read time out; on the membrane itself, the plant's own
+        # state (a friction plant's sense of sliding) untouched
+        for p in (NO_CONTACT_PA, 0.0):
+            try:
+                self.plant_membrane.force_for(h0, p, warn=False)
+            except MembraneError:
+                pass
 
 
 FAULT_KINDS = ("frozen", "out-of-range", "dead")
