@@ -106,8 +106,12 @@ def membrane_check(s, y, params, mat, theta_max=math.pi):
 
 # (the disc's right-hand side and check are called, not inlined into rhs and
 # check: a second copy of the law's tension there would grow the integrator,
-# for a problem only friction solves integrate)
-@njit(cache=True)
+# for a problem only friction solves integrate). numpy's error model, as the
+# integrator's own ("never raises"): a stage that leaves the disc's domain
+# (x = r - d, l1 or dt1/dl1 at 0) gives inf or NaN and the step retreats.
+# Python's would raise ZeroDivisionError inside the integrator's C function,
+# which cannot pass it on: numba prints it and the integration returns 0, OK.
+@njit(cache=True, error_model="numpy")
 def friction_disc_rhs(r, y, params, mat, out, row):
     """Give the right-hand side of the contact disc sliding over the plate, in r.
 
@@ -136,7 +140,7 @@ def friction_disc_rhs(r, y, params, mat, out, row):
     out[row, Y_VOLUME] = 1.0  # the disc carries r itself there, for a stop's caller
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def friction_disc_check(r, y, mat):
     """Stop codes for the disc.
 
