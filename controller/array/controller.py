@@ -124,16 +124,12 @@ class ArrayController:
     def prepare(self) -> None:
         """Compile (or load) what a stream's ticks call, before the first tick.
 
-        The one call for all channels, and each table's inverses that a rig's model check
-        asks (ForceController.force_at, height_at): compiled inside the first tick they
-        made it over a second late.
+        The one call for all channels. (The tables' inverses a rig's model check asks,
+        ForceController.force_at and height_at, its ModelCheck compiles as it is made.)
         """
         lo = np.array([c.h_range[0] for c in self.controllers])
         f = np.array([c.f_range[0] for c in self.controllers])
         self.pressures(lo, f)
-        c = self.controllers[0]
-        c.force_at(c.h_range[0], 0.0)
-        c.height_at(0.0, c.f_range[0])
 
     def channel(self, name: str) -> ForceController:
         """Return channel ``name``'s own interpolant."""
