@@ -1,5 +1,6 @@
 """Experiment 2 replays: the ideal bound, effects one at a time, and scenes."""
 import json
+import math
 import os
 
 import numpy as np
@@ -222,3 +223,31 @@ def test_every_effect_declares_its_stage():
                 PneumaticParameters)} - {"sources"}, name
         else:
             assert "__init__" in cls.__dict__ and callable(cls.__call__), name
+
+
+@pytest.mark.nojit
+@pytest.mark.parametrize("name, params, draw", [
+    ("force_noise", {"sigma_n": 0.02}, lambda rng, p: rng.normal(0.0, p["sigma_n"])),
+    ("position_noise", {"sigma_m": 1e-4}, lambda rng, p: rng.normal(0.0, p["sigma_m"])),
+    ("serial_latency", {"mean_s": 0.002, "jitter_s": 0.001},
+     lambda rng, p: max(0.0, rng.normal(p["mean_s"], p["jitter_s"]))),
+])
+def test_noise_drawn_in_blocks_is_one_draw_a_call(name, params, draw):
+    """A noise draws from its generator in blocks: the numbers, in order, are one call's each."""
+    from controller.plant.effects import EFFECTS, effect_rng
+    effect = EFFECTS[name](params, effect_rng(7, name))
+    reference = effect_rng(7, name)
+    n = 3 * effect._draw.BLOCK + 5  # past the first blocks' ends
+    assert [effect() for _ in range(n)] == [draw(reference, params) for _ in range(n)]
+
+
+@pytest.mark.nojit
+def test_supply_noise_drawn_in_blocks_is_one_draw_a_call():
+    from controller.plant.effects import EFFECTS, effect_rng
+    p = {"sigma_pa": 30.0, "ripple_pa": 40.0, "ripple_hz": 2.0}
+    effect = EFFECTS["supply_noise"](p, effect_rng(3, "supply_noise"))
+    reference = effect_rng(3, "supply_noise")
+    times = [0.05 * k for k in range(600)]
+    assert [effect(t) for t in times] == [
+        p["ripple_pa"] * math.sin(2 * math.pi * p["ripple_hz"] * t)
+        + reference.normal(0.0, p["sigma_pa"]) for t in times]

@@ -157,6 +157,33 @@ class Resolution(Effect):
         return Quantiser(params["step_pa"], ceiling=ceiling_pa)
 
 
+class NormalDraws:
+    """Draws of N(loc, scale) from one generator, one a call, taken from it in blocks.
+
+    The same numbers in the same order as one ``rng.normal(loc, scale)`` a call: numpy's
+    Generator fills an array draw by draw with the same ziggurat (tests/test_replay.py
+    checks it), and a noise's generator is its own (effect_rng), so drawing ahead changes
+    nothing another draw sees. A call into the Generator costs more than the tick's
+    arithmetic around it; a block of BLOCK costs about as much as a handful of calls.
+    """
+
+    BLOCK = 256
+
+    def __init__(self, rng, loc: float, scale: float) -> None:
+        self.rng, self.loc, self.scale = rng, loc, scale
+        self._block: list[float] = []
+        self._next = 0
+
+    def __call__(self) -> float:
+        """Give the next draw."""
+        k = self._next
+        if k == len(self._block):
+            self._block = self.rng.normal(self.loc, self.scale, self.BLOCK).tolist()
+            k = 0
+        self._next = k + 1
+        return self._block[k]
+
+
 class SupplyNoise(Effect):
     """Supply pressure ripple (sinusoid) and noise on the regulated output."""
 
@@ -167,11 +194,12 @@ class SupplyNoise(Effect):
 
     def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
+        self._draw = NormalDraws(rng, 0.0, p["sigma_pa"])
+        self._ripple_pa, self._omega = p["ripple_pa"], 2 * math.pi * p["ripple_hz"]
 
     def __call__(self, t: float):
         """Give the supply's deviation (Pa) at time ``t``."""
-        ripple = self.p["ripple_pa"] * math.sin(2 * math.pi * self.p["ripple_hz"] * t)
-        return ripple + self.rng.normal(0.0, self.p["sigma_pa"])
+        return self._ripple_pa * math.sin(self._omega * t) + self._draw()
 
 
 class SerialLatency(Effect):
@@ -184,10 +212,11 @@ class SerialLatency(Effect):
 
     def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
+        self._draw = NormalDraws(rng, p["mean_s"], p["jitter_s"])
 
     def __call__(self):
         """Draw the next command's latency, in s."""
-        return max(0.0, self.rng.normal(self.p["mean_s"], self.p["jitter_s"]))
+        return max(0.0, self._draw())
 
 
 class PositionNoise(Effect):
@@ -199,10 +228,11 @@ class PositionNoise(Effect):
 
     def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
+        self._draw = NormalDraws(rng, 0.0, p["sigma_m"])
 
     def __call__(self):
         """Draw the next height reading's error, in m."""
-        return self.rng.normal(0.0, self.p["sigma_m"])
+        return self._draw()
 
 
 class ForceNoise(Effect):
@@ -213,10 +243,11 @@ class ForceNoise(Effect):
 
     def __init__(self, p, rng) -> None:
         self.p, self.rng = p, rng
+        self._draw = NormalDraws(rng, 0.0, p["sigma_n"])
 
     def __call__(self):
         """Draw the next force reading's error, in N."""
-        return self.rng.normal(0.0, self.p["sigma_n"])
+        return self._draw()
 
 
 class PlateFriction(Effect):

@@ -364,6 +364,31 @@ def figure_name(target) -> str:
 
 
 FIGURES = ("max_rel_error", "mean_rel_error", "hysteresis")
+# A worker's controllers, by what they are built from: the runs of a campaign that share a
+# table share its loading and its interpolant's coefficients (a twelfth of a run's time).
+_CONTROLLERS: dict = {}
+CONTROLLERS_KEPT = 8  # tables a worker keeps built (a campaign's grid points rarely vary more)
+
+
+def _controller(scene, table, context: str):
+    """Give a run's controller: a copy of the one built for the same table and membrane.
+
+    Keyed by the sheet's spec, the table's path, the campaign's hash of the table's contents
+    (the run's context) and what a height means; a copy, so no count one run keeps is
+    another's.
+    """
+    from .assembly import scene_controller
+    key = (scene.membrane, os.fspath(table) if table is not None else None, context,
+           scene.control.height)
+    fc = _CONTROLLERS.get(key)
+    if fc is None:
+        fc = scene_controller(scene, scene.membrane.membrane(), table)
+        if len(_CONTROLLERS) >= CONTROLLERS_KEPT:
+            _CONTROLLERS.clear()
+        _CONTROLLERS[key] = fc
+    fresh = copy.copy(fc)
+    fresh.clamped = 0
+    return fresh
 
 
 def run_row(campaign_run, scene, table):
@@ -373,7 +398,7 @@ def run_row(campaign_run, scene, table):
     drawn, and per target the replay summary's figures (``max_rel_error_1.0N``,
     ``mean_rel_error_1.0N``, ``hysteresis_1.0N``).
     """
-    from .run import run_replay
+    from .run import replay_summary
     from .scene import scene_membrane
     plant = None
     if campaign_run.material is not None:
@@ -381,8 +406,8 @@ def run_row(campaign_run, scene, table):
         base = scene_membrane(scene)
         from membrane import Membrane
         plant = Membrane(base.radius, base.thickness, parse_material(campaign_run.material))
-    _, summary = run_replay(scene, log=lambda line: None, table=table, progress=False,
-                            plant=plant)
+    summary = replay_summary(scene, table=table, plant=plant,
+                             controller=_controller(scene, table, campaign_run.context))
     row = dict(campaign_run.values)
     row["seed"] = campaign_run.seed
     if campaign_run.material is not None:

@@ -28,8 +28,8 @@ from ..errors import Terminated
 from ..control.loop import ControlLoop, DriverPort
 from ..link.sim.in_process import InProcessRegulator, pty_regulator
 from ..link.sim.regulator import RegulatorModel
-from .assembly import (CEILING_PA, check_trajectory, feed_forward, regulator_of, replay_chain,
-                       scene_controller, scene_law, scene_plant, scene_pneumatics,
+from .assembly import (CEILING_PA, check_targets, check_trajectory, feed_forward, regulator_of,
+                       replay_chain, scene_controller, scene_law, scene_plant, scene_pneumatics,
                        stage_effects)
 # the names a replay's callers took from here before the assembly moved out
 from ..control.interpolant import ForceController  # noqa: F401
@@ -172,8 +172,34 @@ def run_replay(scene: Scene, log: Callable[[str], object] = print,
     ReplayStopped
         Ctrl-C or SIGTERM, with the ticks so far.
     """
+    rows, control = _replay_rows(scene, log, table, progress, plant)
+    frame = _frame(rows)
+    return frame, summarise(frame, scene, control)
+
+
+def replay_summary(scene: Scene, table: str | os.PathLike | None = None,
+                   plant: Membrane | None = None,
+                   controller: ForceController | None = None) -> dict:
+    """Replay a scene for its summary alone (a campaign's run): :func:`run_replay`'s summary.
+
+    The same ticks, the same figures to the bit; the time series is summarised from its
+    columns, never made a DataFrame (a tenth of a campaign's run went to building and
+    grouping it). ``controller``: the scene's table's controller where the caller has it
+    already (a campaign's worker, for the runs that share a table), checked to reach the
+    scene's targets here as scene_controller checks its own.
+    """
+    if controller is not None:
+        check_targets(scene, controller)
+    rows, control = _replay_rows(scene, lambda line: None, table, False, plant, controller)
+    n = min(len(v) for v in rows.values())
+    return summarise({c: v[:n] for c, v in rows.items()}, scene, control)
+
+
+def _replay_rows(scene, log, table, progress, plant, fc=None):
+    """Run a replay's ticks: the logged columns by name, and each target's law."""
     membrane = scene.membrane.membrane()
-    fc = scene_controller(scene, membrane, table)
+    if fc is None:
+        fc = scene_controller(scene, membrane, table)
     effects = stage_effects(scene)
     profile, reg_effects = regulator_of(scene)
     chain = replay_chain(scene, profile)
@@ -228,8 +254,7 @@ def run_replay(scene: Scene, log: Callable[[str], object] = print,
         raise ReplayStopped(frame, summary, isinstance(exc, Terminated)) from None
     finally:
         ticked.close()
-    frame = _frame(rows)
-    return frame, summarise(frame, scene, control)
+    return rows, control
 
 
 def _frame(rows):

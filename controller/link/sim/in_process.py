@@ -63,6 +63,10 @@ class InProcessRegulator:
     def apply(self, command: float, t: float):
         """One tick's command at ``t``; the output then."""
         self.now = t
+        if self.latency is None and not self.pending:
+            # (set_pressure then output, without their empty queue: the model's same calls)
+            self.model.set(command, t)
+            return self.model.read(t)
         self.set_pressure(command)
         return self.output(t)
 

@@ -86,6 +86,8 @@ class RegulatorModel:
         err = self.output - self._target
         if self.response_time_s <= 0.0:
             new = 0.0
+        elif dt == 0.0:
+            new = err  # (exp(-0.0) is 1.0: the same number, without the call)
         else:
             new = err * math.exp(-dt / self.response_time_s)
         db = self.dead_band_pa
