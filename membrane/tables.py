@@ -295,15 +295,18 @@ def remove_checkpoint(folder) -> None:
         Checkpoint(folder, "", Checkpoint._read_marker(marker)).remove()
 
 
+_threads = [1]  # the columns' threads (generate's workers, at most the cores)
+
+
 def _set_workers(workers):
     import numba
-    available = numba.config.NUMBA_NUM_THREADS
+    available = numba.config.NUMBA_NUM_THREADS  # (numba's count of the cores; no thread started)
     if workers is None:
         workers = available
     if not (isinstance(workers, (int, np.integer)) and workers >= 1):
         raise InvalidInputError(f"workers = {workers!r}: must be an integer >= 1")
-    numba.set_num_threads(min(int(workers), available))
-    return min(int(workers), available)
+    _threads[0] = min(int(workers), available)
+    return _threads[0]
 
 
 def generate(membrane, kind: str = "inverse", nondim: bool = False, workers=None, checkpoint=None,
@@ -420,11 +423,35 @@ def _solve_chunk(kind, forces, inner, membrane, route, seeds, out, status):
             _inverse_chunk(forces, inner, membrane, route, seeds, out, status)
         else:
             mat, contact, rtol = membrane.kernels.mat, membrane.kernels.contact, membrane.rtol
-            T.forward_columns(forces, inner, mat, contact, membrane.kernels.guess, rtol, out, status)
+            guess = membrane.kernels.guess
+            _by_column(lambda j: T.forward_column(forces[j], inner, mat, contact, guess, rtol,
+                                                  out[j], status[j]), forces.size)
     except ArithmeticError as exc:  # a degenerate shot inside a compiled column
         raise SolverError(f"table columns at forces {forces[0] * membrane.force_scale:.6g} to "
                           f"{forces[-1] * membrane.force_scale:.6g} N: the shooting failed "
                           f"({type(exc).__name__})") from None
+
+
+def _by_column(solve, n):
+    """Run ``solve(j)`` for every column j < n on the table's threads.
+
+    The column kernels release the GIL (nogil), so the threads run them side by side; each
+    column depends on its own inputs alone, so the table is the same on any number of
+    threads. An exception (a column's ArithmeticError, Ctrl-C) cancels the columns not yet
+    started.
+    """
+    threads = min(_threads[0], n)
+    if threads <= 1:
+        for j in range(n):
+            solve(j)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+    pool = ThreadPoolExecutor(threads, thread_name_prefix="table-column")
+    try:
+        for done in [pool.submit(solve, j) for j in range(n)]:
+            done.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _inverse_chunk(forces, inner, membrane, route, seeds, out, status):
@@ -441,7 +468,9 @@ def _inverse_chunk(forces, inner, membrane, route, seeds, out, status):
     if light.size:
         part_out = np.empty((light.size,) + out.shape[1:])
         part_status = np.empty((light.size,) + status.shape[1:], np.int64)
-        T.surface_columns(forces[light], inner, surf, mat, contact, rtol, part_out, part_status)
+        fl = forces[light]
+        _by_column(lambda j: T.surface_column(fl[j], inner, surf, mat, contact, rtol,
+                                              part_out[j], part_status[j]), fl.size)
         out[light], status[light] = part_out, part_status
         again[light] = (part_status == S.NOT_CONVERGED).any(axis=1)
     rest = np.flatnonzero(again)
@@ -454,7 +483,10 @@ def _inverse_chunk(forces, inner, membrane, route, seeds, out, status):
         T.inverse_seeds(forces[rest][k:k + 1], first, mat, contact, rtol, *one)
     part_out = np.empty((rest.size,) + out.shape[1:])
     part_status = np.empty((rest.size,) + status.shape[1:], np.int64)
-    T.inverse_columns(forces[rest], inner, *part, mat, contact, rtol, part_out, part_status)
+    fr, (seed_u, seed_v, seed_jac, seed_code) = forces[rest], part
+    _by_column(lambda j: T.inverse_column(fr[j], inner, seed_u[j], seed_v[j], seed_jac[j],
+                                          seed_code[j], mat, contact, rtol, part_out[j],
+                                          part_status[j]), fr.size)
     out[rest], status[rest] = part_out, part_status
 
 

@@ -21,7 +21,7 @@ A and B (k = 0, 1, 2) for height cell i.
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 
 @njit(cache=True, inline="always")
@@ -69,10 +69,14 @@ def evaluate(coeff, first, grid, h, f):
     return _value(coeff, first, grid, h, f)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def evaluate_many(coeff, first, grid, hs, fs, out):
-    """Evaluate the interpolant at the points (hs, fs) into ``out``, in parallel."""
-    for k in prange(hs.shape[0]):
+    """Evaluate the interpolant at the points (hs, fs) into ``out``.
+
+    (One loop, not numba's prange: its parallel compile cost more CPU than the queries any
+    command makes; docs/accuracy-and-speed.md has the figures.)
+    """
+    for k in range(hs.shape[0]):
         out[k] = _value(coeff, first, grid, hs[k], fs[k])
 
 

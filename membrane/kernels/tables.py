@@ -1,7 +1,7 @@
 """Compiled table generation: whole columns of nodes at fixed force.
 
 Every node is solved to the solver tolerance (never interpolated). Where the
-cold-start surface serves, :func:`surface_columns` solves each node by the
+cold-start surface serves, :func:`surface_column` solves each node by the
 inverse solves' Newton on both unknowns from it (the last node's offset from
 the surface moving the start). Elsewhere, along a column of fixed force the
 neighbours make it cheap: a cubic predictor in
@@ -9,9 +9,11 @@ log(height) (or log(pressure excess)) from the last three nodes, then Newton
 iterations with a Broyden-updated Jacobian carried along the column, one RK45
 shot per iteration. A node that does not settle in a few shots falls back to
 the robust nested solve of :mod:`membrane.kernels.shooting` and re-seeds the
-Jacobian. Columns are independent, so :func:`inverse_columns` and
-:func:`forward_columns` run them in parallel (prange) with results that do not
-depend on the number of threads.
+Jacobian. Columns are independent: each kernel fills one and releases the GIL, and
+membrane.tables runs them on a pool of threads, with results that do not
+depend on the number of threads. (numba's prange over the columns did the
+same, but its parallel compile cost a table's first run 1.4-1.8 s of CPU more
+than the columns' own kernels: docs/accuracy-and-speed.md.)
 
 Inverse table, unknowns z = (u, v): u = log(l0 - 1), v the pressure variable
 of shooting.pressure_shot; equations: rho(1) = 1 and log h0 = log h.
@@ -20,7 +22,7 @@ Forward table, unknown u: rho(1) = 1 at the node's pressure.
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from . import inverse_surface as IS
 from . import shooting as K
@@ -221,7 +223,7 @@ def inverse_seeds(forces, h, mat, contact, rtol, seed_u, seed_v, seed_jac, seed_
             n_hist += 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, contact, rtol, out,
                    status):
     """Pressure at every height of one column (load f), heights ascending.
@@ -278,16 +280,7 @@ def inverse_column(f, heights, seed_u, seed_v, seed_jac, seed_code, mat, contact
         n_hist += 1
 
 
-@njit(cache=True, parallel=True)
-def inverse_columns(forces, heights, seed_u, seed_v, seed_jac, seed_code, mat, contact, rtol,
-                    out, status):
-    """out[j, i] and status[j, i] for force j and height i (seeds from inverse_seeds)."""
-    for j in prange(forces.shape[0]):
-        inverse_column(forces[j], heights, seed_u[j], seed_v[j], seed_jac[j], seed_code[j],
-                       mat, contact, rtol, out[j], status[j])
-
-
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def surface_column(f, heights, surf, mat, contact, rtol, out, status):
     """Pressure at every height of one column (load f) by the cold-start surface's Newton.
 
@@ -328,14 +321,7 @@ def surface_column(f, heights, surf, mat, contact, rtol, out, status):
         offsets[n_off - 1, 1] = res[R_OFFSET_Z]
 
 
-@njit(cache=True, parallel=True)
-def surface_columns(forces, heights, surf, mat, contact, rtol, out, status):
-    """out[j, i] and status[j, i] for force j and height i, by surface_column."""
-    for j in prange(forces.shape[0]):
-        surface_column(forces[j], heights, surf, mat, contact, rtol, out[j], status[j])
-
-
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
     """Height at every pressure of one column (load f), pressures ascending."""
     n = pressures.shape[0]
@@ -403,10 +389,3 @@ def forward_column(f, pressures, mat, contact, guess, rtol, out, status):
         s_hist[n_hist] = s
         u_hist[n_hist] = u
         n_hist += 1
-
-
-@njit(cache=True, parallel=True)
-def forward_columns(forces, pressures, mat, contact, guess, rtol, out, status):
-    """Fill a forward table's columns, one per force, in parallel."""
-    for j in prange(forces.shape[0]):
-        forward_column(forces[j], pressures, mat, contact, guess, rtol, out[j], status[j])
