@@ -8,6 +8,12 @@ Prints each command's wall seconds and the ratio (wanted: at least 1.6 on
 imports and kernel loads, the runs, the parquet and the figure.
 
     python benchmarks/sweep.py            # about 2 minutes on 2 cores
+
+With --one-process, the same campaign's runs in this one process instead, no cluster: the
+CPU seconds of the first run (the kernels' load, the table, the surface) and of each later
+one (what a worker pays a run once loaded; issue 40's campaign figures).
+
+    python benchmarks/sweep.py --one-process    # about 15 s
 """
 import os
 import platform
@@ -27,7 +33,26 @@ seeds = 6
 """
 
 
+def one_process():
+    """CPU seconds of the campaign's runs, one after another in this process."""
+    sys.path.insert(0, ROOT)
+    from controller.replay.campaign import Campaign, run_row
+    from membrane_actuator.data_paths import default_table_path, find
+    campaign = Campaign(CAMPAIGN, "campaign", find=find, table=default_table_path())
+    cpu = []
+    for run in campaign.runs:
+        t0 = time.process_time()
+        run_row(run, campaign.scene(run), campaign.table(run))
+        cpu.append(time.process_time() - t0)
+    later = sorted(cpu[1:])
+    print(f"{len(cpu)} runs in one process: the first {cpu[0]:.2f} s of CPU, the later ones "
+          f"{later[0]:.2f}-{later[-1]:.2f} s (median {later[len(later) // 2]:.2f} s, "
+          f"mean {sum(later) / len(later):.2f} s)")
+
+
 def main():
+    if "--one-process" in sys.argv[1:]:
+        return one_process()
     import pandas as pd
     folder = tempfile.mkdtemp(prefix="sweep-bench-")
     campaign = os.path.join(folder, "campaign.toml")
