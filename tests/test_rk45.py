@@ -124,3 +124,27 @@ def test_error_norm_and_step_factor():
     assert R.step_factor(0.5, False) == pytest.approx(R.SAFETY * 0.5 ** -0.2)
     assert R.step_factor(1e6, False) == R.FACTOR_MIN
     assert R.step_factor(2.0, False) == pytest.approx(R.SAFETY * 2.0 ** -0.2)
+
+
+def test_a_named_tuple_material_never_integrates_a_disc():
+    """The default pairing's integrator leaves the sliding disc's code out (equations.disc_rhs):
+    asked to integrate a disc all the same, it stops on a non-finite state, never returning a
+    number. With a plain array the disc integrates (run as Python, both do)."""
+    from numba import config
+    from membrane.kernels.equations import PROBLEM_DISC_FRICTION
+    from membrane.kernels.layout import N_STATE
+    from membrane.kernels.materials import MooneyRivlinParameters
+    if config.DISABLE_JIT:
+        pytest.skip("compiled dispatch only")
+    from membrane.kernels import cache
+    cache.check_once(R.integrate)  # (the kernels' one stamp: no code cached before an edit)
+    y0 = np.array([0.2, 0.0, 0.0, 0.0, 0.0])[:N_STATE]
+    params = np.zeros(8)
+    for mat, ok in ((MooneyRivlinParameters(0.0, 0.6), False), (np.array([0.0, 0.6]), True)):
+        y = y0.copy()
+        code = R.integrate(PROBLEM_DISC_FRICTION, 0.3, 0.31, y, params, mat, 1e-9,
+                           np.full(y.size, 1e-12), np.empty(0), np.empty((0, y.size)),
+                           np.zeros(R.N_STATS))
+        assert (code == R.OK) == ok, (mat, code)
+        if not ok:
+            assert code != R.OK

@@ -30,7 +30,8 @@ integrator can be checked without the membrane.
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from .layout import (N_STATE, P_CONTACT_X, P_PRESSURE, P_SLIDING_MU, Y_DISP, Y_E1, Y_HEIGHT,
                      Y_THETA, Y_VOLUME)
@@ -158,6 +159,44 @@ def friction_disc_check(r, y, mat):
     return CONTINUE
 
 
+def disc_rhs(r, y, params, mat, out, row):
+    """friction_disc_rhs, where the parameters' type may integrate a disc.
+
+    Compiled, the overload below leaves the disc's code out of an integrator whose material
+    is a law's named tuple: only the default pairing passes one (inputs.kernel_parameters:
+    Mooney-Rivlin on a frictionless plate), which never integrates a sliding disc, and its
+    compile (0.4-0.5 s of a first solve's, benchmarks/compile_profile.py) bought nothing.
+    Asked of it all the same, that integrator meets a non-finite state (NaN), a status code.
+    """
+    friction_disc_rhs(r, y, params, mat, out, row)
+
+
+def disc_check(r, y, mat):
+    """friction_disc_check, where the parameters' type may integrate a disc (disc_rhs)."""
+    return friction_disc_check(r, y, mat)
+
+
+def _no_disc(mat) -> bool:
+    return isinstance(mat, types.BaseNamedTuple)
+
+
+@overload(disc_rhs)
+def _disc_rhs_compiled(r, y, params, mat, out, row):
+    if _no_disc(mat):
+        def no_disc(r, y, params, mat, out, row):
+            for i in range(out.shape[1]):
+                out[row, i] = math.nan
+        return no_disc
+    return lambda r, y, params, mat, out, row: friction_disc_rhs(r, y, params, mat, out, row)
+
+
+@overload(disc_check)
+def _disc_check_compiled(r, y, mat):
+    if _no_disc(mat):
+        return lambda r, y, mat: NONFINITE
+    return lambda r, y, mat: friction_disc_check(r, y, mat)
+
+
 @njit(cache=True)
 def rhs(problem, s, y, params, mat, out, row):
     """Y' of the selected problem into out[row] (out is 2-D).
@@ -168,7 +207,7 @@ def rhs(problem, s, y, params, mat, out, row):
     if problem == PROBLEM_MEMBRANE or problem == PROBLEM_MEMBRANE_FOLDING:
         membrane_rhs(s, y, params, mat, out, row)
     elif problem == PROBLEM_DISC_FRICTION:
-        friction_disc_rhs(s, y, params, mat, out, row)
+        disc_rhs(s, y, params, mat, out, row)
     elif problem == PROBLEM_DECAY:
         out[row, 0] = -params[0] * y[0]
     else:
@@ -184,7 +223,7 @@ def check(problem, s, y, params, mat):
     if problem == PROBLEM_MEMBRANE_FOLDING:
         return membrane_check(s, y, params, mat, 2.0 * math.pi)
     if problem == PROBLEM_DISC_FRICTION:
-        return friction_disc_check(s, y, mat)
+        return disc_check(s, y, mat)
     for i in range(y.shape[0]):
         if not math.isfinite(y[i]):
             return NONFINITE
