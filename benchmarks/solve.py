@@ -25,6 +25,9 @@ Then force_for along a path, as a replay's plant asks it tick after tick (ForceT
 starting each tick from the surface's error extrapolated), on a smooth path and on a noisy
 one, against force_for warm from the last tick: integrations and time a tick.
 
+Then Mooney-Rivlin's shot as the default's named tuple against the same law as a plain array
+(the shared compile of every other law: what its law dispatch costs a shot).
+
 Then one row per material law: each law fitted (membrane.applications.fitting, relative
 weighting) to the uniaxial and equibiaxial curves of the paper's Ecoflex
 00-50 Mooney-Rivlin constants up to stretch 3 (the same silicone in each
@@ -193,6 +196,7 @@ def main(argv=None):
     print(f"forward solve (warm-started load control): {one * 1e6:.0f} us")
     working_range(args.quick)
     inverse_modes(args.quick)
+    shared_compile_cost()
     law_rows(max(reps // 20, 2))
 
 
@@ -440,6 +444,30 @@ def _mode_times(m, reps):
     times = {k: sum(per_call(c, reps) for c in cs) / len(cs) for k, cs in calls.items()}
     its = {k: sum(c().integrations for c in cs) / len(cs) for k, cs in calls.items()}
     return times, its
+
+
+def shared_compile_cost(repeats=2000):
+    """One shot at the same state by the default pairing's named tuple and by the same law as
+    a plain array (the shared compile every other law and every friction law runs on): the
+    ratio of their times is what that compile's law dispatch costs a shot."""
+    from membrane.kernels import integrator
+    from membrane.kernels import shooting as K
+    m = Membrane()
+    P, delta, rho_g, omr = m.pressure_for(0.010, 1.0).shot
+    stats, res = np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
+    pairs = {"named tuple": (m.kernels.mat, m.kernels.contact),
+             "plain array": (np.asarray(m.kernels.mat, float),
+                             np.asarray(m.kernels.contact, float))}
+    integrator.ensure(pairs["plain array"][0])
+    times = {}
+    for name, (mat, contact) in pairs.items():
+        def shot(mat=mat, contact=contact):
+            K.shoot(P, delta, rho_g, omr, mat, contact, m.rtol, stats, res, K.PROBLEM_MEMBRANE)
+        shot()
+        times[name] = per_call(shot, repeats)
+    print(f"\nMooney-Rivlin, one shot at h0 = 10 mm, F = 1 N: {times['named tuple'] * 1e6:.1f} us "
+          f"as the default's named tuple, {times['plain array'] * 1e6:.1f} us as a plain array "
+          f"(the shared compile): {times['plain array'] / times['named tuple']:.2f}x")
 
 
 def law_rows(reps):
