@@ -199,7 +199,7 @@ def solve_force_by_load_control(P, h_target, delta_free, mat, contact, rtol, sta
     h_log = math.log(h_target)
     sr = start(3.0, FALSE, 1.0, -Y_LOAD_MAX, Y_LOAD_MAX, FALSE, rtol)
     delta = delta_free
-    warm = True
+    warm = TRUE  # (typed: a literal compiles load_control_residual once more)
     r = math.inf
     while search_wants(sr):
         code, r = load_control_residual(P, 1.0 / (1.0 + math.exp(sr[1])), h_log, h_target,

@@ -10,7 +10,7 @@ from numba import njit
 from . import status as S
 from .contact import FRICTIONLESS
 from .equations import PROBLEM_MEMBRANE, PROBLEM_MEMBRANE_FOLDING
-from .typed_booleans import FALSE
+from .typed_booleans import FALSE, TRUE
 from .layout import R_DELTA, R_HEIGHT, R_INNER, R_P, R_RESIDUAL, R_SHOT_STATUS
 from .load_control import (pressure_guess, pressure_shot, pressure_variable, solve_load,
                            solve_pressure_at_stretch)
@@ -103,7 +103,7 @@ def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
     h_log = math.log(h_target)
     sr = start(0.0, FALSE, 1.0, Z_MIN, V_MAX, FALSE, rtol)
     delta = 0.0
-    warm = False
+    warm = FALSE  # (typed booleans: a literal would compile the callee once more)
     r = math.inf
     while search_wants(sr):
         e = math.exp(sr[1])
@@ -113,7 +113,7 @@ def solve_pressure_by_load(f, h_target, mat, contact, rtol, stats, res):
         if code != S.OK:
             return code
         if abs(r) < UNREACHABLE_RESIDUAL:
-            delta, warm = res[R_DELTA], True
+            delta, warm = res[R_DELTA], TRUE
         search_accept(sr, r)
     code = finish(sr, log_height_resolved(r, rtol))
     if code == S.OK:
@@ -156,13 +156,13 @@ def solve_pressure_by_contact(f, h_target, mat, contact, rtol, stats, res):
     h_log = math.log(h_target)
     sr = start(0.0, FALSE, 1.0, LOG_E_MIN, V_MAX, FALSE, rtol)
     u = math.log(height_stretch_guess(h_target))
-    inner_warm = False
+    inner_warm = FALSE  # (typed: a literal False compiled stretch_at_contact twice)
     r = math.inf
     while search_wants(sr):
         v = sr[1]
         code = stretch_at_contact(f, v, u, inner_warm, mat, contact, rtol, stats, res)
         if code == S.OK and res[R_HEIGHT] > 0.0:
-            u, inner_warm = math.log(res[R_DELTA]), True
+            u, inner_warm = math.log(res[R_DELTA]), TRUE
             r = math.log(res[R_HEIGHT]) - h_log
         elif code == S.NO_EQUILIBRIUM:
             r = UNREACHABLE_RESIDUAL  # too small a contact for any stretch: far above
@@ -194,7 +194,7 @@ def solve_pressure_by_stretch(f, h_target, mat, contact, rtol, delta_guess, v_gu
             code = S.INTEGRATION_FAILED
         if code != S.OK:
             return code
-        v, inner_warm = res[R_INNER], True
+        v, inner_warm = res[R_INNER], TRUE
         r = math.log(res[R_HEIGHT]) - h_log
         search_accept(sr, r)
     return finish(sr, log_height_resolved(r, rtol))
