@@ -131,3 +131,44 @@ def test_replay_summary_from_lists_matches_the_frame():
     lists = {c: frame[c].astype(object).tolist() if c == "stage" else frame[c].tolist()
              for c in frame.columns}
     assert _same(summarise(lists, SCENE), summary)
+
+
+CAMPAIGN_SCENE = """[run]
+name = "memo"
+seed = 7
+trials = 1
+settle_s = 1
+[trajectory]
+h_start_mm = 5
+h_turn_mm = 12
+trial_s = 4
+[targets]
+force_n = [1.0]
+[effects.force_noise]
+sigma_n = 0.01
+"""
+
+
+def test_a_workers_kept_controllers_change_no_row(tmp_path):
+    """A worker keeps a table's controller for the runs that share it (campaign._controller):
+    each grid point's row is the same whichever ran before it in the process, and the same as
+    a replay that builds its own controller (run_replay's summary)."""
+    from controller.replay import campaign as cp
+    from membrane_actuator.data_paths import find
+    scene = tmp_path / "memo.toml"
+    scene.write_text(CAMPAIGN_SCENE)
+    text = (f'scene = "{scene}"\nseeds = 1\n[vary]\n"control.height" = ["mid-surface", "plate"]\n'
+            '"trajectory.h_turn_mm" = [12.0, 11.0]\n')
+    c = cp.Campaign(text, str(tmp_path / "c.toml"), find=find, table=DEFAULT_TABLE)
+    rows = {}
+    for order in (c.runs, c.runs[::-1]):
+        cp._CONTROLLERS.clear()
+        for run in order:
+            rows.setdefault(run.key, []).append(cp.run_row(run, c.scene(run), c.table(run)))
+    assert len(cp._CONTROLLERS) == 2  # one for each meaning of a height, shared by the paths
+    for run in c.runs:
+        first, second = rows[run.key]
+        assert _same(first, second)
+        _, summary = rp.run_replay(c.scene(run), log=lambda m: None, table=c.table(run))
+        assert _same(first["max_rel_error_1.0N"], summary["targets"][0]["max_rel_error"])
+        assert _same(first["hysteresis_1.0N"], summary["targets"][0]["hysteresis"])
