@@ -191,8 +191,7 @@ def replay_summary(scene: Scene, table: str | os.PathLike | None = None,
     if controller is not None:
         check_targets(scene, controller)
     rows, control = _replay_rows(scene, lambda line: None, table, False, plant, controller)
-    n = min(len(v) for v in rows.values())
-    return summarise({c: v[:n] for c, v in rows.items()}, scene, control)
+    return summarise(_logged(rows), scene, control)
 
 
 def _replay_rows(scene, log, table, progress, plant, fc=None):
@@ -257,9 +256,14 @@ def _replay_rows(scene, log, table, progress, plant, fc=None):
     return rows, control
 
 
+def _logged(rows):
+    """Give the columns up to the last tick logged whole (one interrupted while logged)."""
+    n = min(len(v) for v in rows.values())
+    return {c: v[:n] for c, v in rows.items()}
+
+
 def _frame(rows):
-    n = min(len(v) for v in rows.values())  # a tick interrupted while it was logged
-    frame = pd.DataFrame({c: v[:n] for c, v in rows.items()})
+    frame = pd.DataFrame(_logged(rows))
     frame["stage"] = frame["stage"].astype("category")
     return frame
 

@@ -46,10 +46,11 @@ class InProcessRegulator:
     def output(self, t: float):
         """Return the output pressure at ``t`` (s), the delayed commands applied."""
         self.now = t
-        due = [c for c in self.pending if c[0] <= t]
-        self.pending = [c for c in self.pending if c[0] > t]
-        for t_apply, p in sorted(due):
-            self.model.set(p, t_apply)
+        if self.pending:  # (most ticks have none: no link latency, or none due)
+            due = [c for c in self.pending if c[0] <= t]
+            self.pending = [c for c in self.pending if c[0] > t]
+            for t_apply, p in sorted(due):
+                self.model.set(p, t_apply)
         return self.model.read(t)
 
     def vent(self) -> None:
@@ -63,10 +64,6 @@ class InProcessRegulator:
     def apply(self, command: float, t: float):
         """One tick's command at ``t``; the output then."""
         self.now = t
-        if self.latency is None and not self.pending:
-            # (set_pressure then output, without their empty queue: the model's same calls)
-            self.model.set(command, t)
-            return self.model.read(t)
         self.set_pressure(command)
         return self.output(t)
 
