@@ -26,13 +26,16 @@ starting each tick from the surface's error extrapolated), on a smooth path and 
 one, against force_for warm from the last tick: integrations and time a tick.
 
 Then Mooney-Rivlin's shot as the default's named tuple against the same law as a plain array
-(the shared compile of every other law: what its law dispatch costs a shot).
+(the shared compile of the searches every other pairing runs, whose integrator is the law's
+own chosen by id once an integration: what that choice costs a shot).
 
 Then one row per material law: each law fitted (membrane.applications.fitting, relative
 weighting) to the uniaxial and equibiaxial curves of the paper's Ecoflex
 00-50 Mooney-Rivlin constants up to stretch 3 (the same silicone in each
 law's form), timed over nine working-range states (p 4, 8, 12 kPa x F 0.2,
-1, 2 N) in each mode, as a ratio to Mooney-Rivlin on the same states.
+1, 2 N) in each mode, as a ratio to Mooney-Rivlin on the same states; and the shot alone
+(the compiled kernel at each state's converged unknowns, no Python between shots), time a
+shot and an RK step as a ratio to Mooney-Rivlin's.
 """
 import argparse
 import math
@@ -448,8 +451,8 @@ def _mode_times(m, reps):
 
 def shared_compile_cost(repeats=2000):
     """One shot at the same state by the default pairing's named tuple and by the same law as
-    a plain array (the shared compile every other law and every friction law runs on): the
-    ratio of their times is what that compile's law dispatch costs a shot."""
+    a plain array (the shared compile every other law and every friction law runs on, its
+    integrator chosen by the law's id): the ratio of their times is what that choice costs."""
     from membrane.kernels import integrator
     from membrane.kernels import shooting as K
     m = Membrane()
@@ -467,7 +470,8 @@ def shared_compile_cost(repeats=2000):
         times[name] = per_call(shot, repeats)
     print(f"\nMooney-Rivlin, one shot at h0 = 10 mm, F = 1 N: {times['named tuple'] * 1e6:.1f} us "
           f"as the default's named tuple, {times['plain array'] * 1e6:.1f} us as a plain array "
-          f"(the shared compile): {times['plain array'] / times['named tuple']:.2f}x")
+          f"(the shared compile, the law's integrator by id): "
+          f"{times['plain array'] / times['named tuple']:.2f}x")
 
 
 def law_rows(reps):
@@ -477,12 +481,13 @@ def law_rows(reps):
     (what the law's tension costs, apart from how many shots its physics
     needs: a path that turns under the load makes load control scan it)."""
     mats = ecoflex_in_each_law()
-    base, base_its = _mode_times(Membrane(), reps)
+    base_membrane = Membrane()
+    base, base_its = _mode_times(base_membrane, reps)
     print("\nper law (each fitted to Ecoflex 00-50's Mooney-Rivlin curves; mean over 9 "
           "working-range states; ratio to Mooney-Rivlin in this run; integrations per solve)")
     modes = list(base)
     print(f"{'law':15s} " + " ".join(f"{k:>18s}" for k in modes)
-          + f" {'per integration':>16s}  material")
+          + f" {'per integration':>16s} {'a shot':>7s} {'a step':>7s}  material")
     for law, mat in mats.items():
         try:
             times, its = _mode_times(Membrane(material=mat), reps)
@@ -491,8 +496,36 @@ def law_rows(reps):
             continue
         cells = " ".join(f"{times[k] / base[k]:7.2f}x ({its[k]:5.1f} it)" for k in modes)
         kernel = (times["solve"] / its["solve"]) / (base["solve"] / base_its["solve"])
-        print(f"{law:15s} {cells} {kernel:15.2f}x  {mat.spec()}")
+        shot, step = _shot_ratios(Membrane(material=mat), base_membrane)
+        print(f"{law:15s} {cells} {kernel:15.2f}x {shot:6.2f}x {step:6.2f}x  {mat.spec()}")
 
+
+def _shot_ratios(m, base, repeats=200, rounds=5):
+    """A shot's time and an RK step's, m's law against base's (Mooney-Rivlin's): the kernel
+    alone at each of three working-range states' converged unknowns, no Python between shots,
+    the two laws' shots timed in alternate rounds (best of each), the ratios' mean."""
+    import time
+    from membrane.kernels import shooting as K
+    shot_ratios, step_ratios = [], []
+    for h, F in ((0.010, 1.0), (0.008, 2.0), (0.012, 0.5)):
+        best, steps = [], []
+        for mem in (m, base):
+            P, delta, rho_g, omr = mem.pressure_for(h, F).shot
+            stats, res = np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
+            args = (P, delta, rho_g, omr, mem.kernels.mat, mem.kernels.contact, mem.rtol, stats,
+                    res, K.PROBLEM_MEMBRANE)
+            K.shoot(*args)
+            steps.append(stats[K.ST_RK_ACCEPTED] / stats[K.ST_INTEGRATIONS])
+            best.append([args, float("inf")])
+        for _ in range(rounds):
+            for row in best:
+                t = time.perf_counter()
+                for _ in range(repeats):
+                    K.shoot(*row[0])
+                row[1] = min(row[1], (time.perf_counter() - t) / repeats)
+        shot_ratios.append(best[0][1] / best[1][1])
+        step_ratios.append(shot_ratios[-1] * steps[1] / steps[0])
+    return float(np.mean(shot_ratios)), float(np.mean(step_ratios))
 
 if __name__ == "__main__":
     main()

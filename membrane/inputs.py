@@ -29,9 +29,11 @@ def kernel_parameters(mat, contact):
 
     The default pairing, Mooney-Rivlin on a frictionless plate (the paper's, and every
     default), keeps its named tuples, whose types select kernels compiled for it alone; any
-    other passes plain arrays, which share one compile choosing the law at run time: a compile
-    of its own for every pairing would multiply what a user trying laws, and the test suite,
-    wait for (docs/accuracy-and-speed.md, "Time to first result").
+    other passes plain arrays, which share one compile of the searches choosing the law at
+    run time: a compile of its own for every pairing would multiply what a user trying laws,
+    and the test suite, wait for (docs/accuracy-and-speed.md, "Time to first result"). Only
+    the integrator, where a shot spends its time, is each law's own, chosen once an
+    integration (kernels/integrator.py).
     """
     if isinstance(mat, MooneyRivlinParameters) and isinstance(contact, FrictionlessParameters):
         return mat, contact

@@ -148,3 +148,37 @@ def test_a_named_tuple_material_never_integrates_a_disc():
         assert (code == R.OK) == ok, (mat, code)
         if not ok:
             assert code != R.OK
+
+
+def test_a_plain_array_integrates_by_its_laws_own_integrator():
+    """A plain array's shot (the shared compile) calls its law's integrator through the table
+    (kernels/integrator.py): Mooney-Rivlin as an array gives the named tuple's shot to the bit;
+    an id that is no law's, and an array of the wrong length for its law, integrate nothing
+    (the table refuses them rather than reading the array as another law's parameters)."""
+    from numba import config
+    if config.DISABLE_JIT:
+        pytest.skip("compiled dispatch only")
+    from membrane import Membrane
+    from membrane.kernels import integrator
+    from membrane.kernels import shooting as K
+    from membrane.kernels import status as S
+    m = Membrane()
+    P, delta, rho_g, omr = m.pressure_for(0.010, 1.0).shot
+
+    def shot(mat, contact):
+        stats, res = np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
+        code = K.shoot(P, delta, rho_g, omr, mat, contact, m.rtol, stats, res,
+                       K.PROBLEM_MEMBRANE)
+        return code, res
+    contact = np.asarray(m.kernels.contact, dtype=float)
+    mat = np.asarray(m.kernels.mat, dtype=float)
+    integrator.ensure(mat)
+    code, res = shot(mat, contact)
+    ok, expected = shot(m.kernels.mat, m.kernels.contact)
+    assert code == ok == S.OK
+    assert res.tobytes() == expected.tobytes()
+    for wrong in (np.array([7.0, mat[1]]), np.array([mat[0], mat[1], 0.0]),
+                  np.array([np.nan, mat[1]])):
+        integrator.ensure(wrong)  # (a no-op: no law of that id)
+        code, res = shot(wrong, contact)
+        assert code == S.INTEGRATION_FAILED, (wrong, code)

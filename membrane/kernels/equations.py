@@ -163,10 +163,12 @@ def disc_rhs(r, y, params, mat, out, row):
     """friction_disc_rhs, where the parameters' type may integrate a disc.
 
     Compiled, the overload below leaves the disc's code out of an integrator whose material
-    is a law's named tuple: only the default pairing passes one (inputs.kernel_parameters:
+    is a law's own named tuple: only the default pairing passes one (inputs.kernel_parameters:
     Mooney-Rivlin on a frictionless plate), which never integrates a sliding disc, and its
     compile (0.4-0.5 s of a first solve's, benchmarks/compile_profile.py) bought nothing.
     Asked of it all the same, that integrator meets a non-finite state (NaN), a status code.
+    The integrators a plain array's law runs on (integrator.py) pass the law's variant that
+    keeps the disc (materials.with_disc).
     """
     friction_disc_rhs(r, y, params, mat, out, row)
 
@@ -177,7 +179,9 @@ def disc_check(r, y, mat):
 
 
 def _no_disc(mat) -> bool:
-    return isinstance(mat, types.BaseNamedTuple)
+    """Tell whether mat is a law's own named tuple: no disc (materials.with_disc keeps it)."""
+    return isinstance(mat, types.BaseNamedTuple) \
+        and not getattr(getattr(mat, "instance_class", None), "integrates_disc", False)
 
 
 @overload(disc_rhs)

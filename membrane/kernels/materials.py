@@ -10,6 +10,12 @@ unit *deformed* length and scaled by ``2 h C1`` (``C1`` = the law's
 reference modulus), so that the equations in
 :mod:`membrane.kernels.equations` are the same for every law.
 
+A plain array's kernels (every pairing but the default) share one compile
+of the searches, where the few tension calls outside the integrator choose
+the law by id; the integrator itself is each law's own, compiled for the
+law's variant that keeps the sliding disc (:func:`with_disc`) and chosen
+once an integration (:mod:`membrane.kernels.integrator`).
+
 Adding a law means an id, its parameter type and its kernel here, one row
 in ``LAWS`` and one branch in the compiled dispatch by id, and a Python
 class in :mod:`membrane.materials`; the integrator and the shooting never
@@ -166,8 +172,9 @@ OGDEN_EXPM1_BELOW = 0.5
 
 
 # (called, not inlined: its loop and two branches per term, copied into each
-# of the integrator's inlined stages, doubled the kernels' compile time;
-# the call costs little beside its four transcendental calls per term)
+# of the integrator's inlined stages, doubled the kernels' compile time; in
+# Ogden's own integrator, inlined, a shot took the same time: the call costs
+# little beside its transcendental calls)
 @njit(cache=True)
 def ogden_tensions(mat, e1, e2):
     """Ogden, W = sum mu_i / alpha_i (l1^a + l2^a + l3^a - 3), a = alpha_i.
@@ -238,13 +245,15 @@ LAWS = (
     (OGDEN, OgdenParameters, ogden_tensions),
 )
 _KERNEL_OF_ID = {code: kernel for code, _, kernel in LAWS}
+PARAMETERS_OF_ID = {code: parameters for code, parameters, _ in LAWS}
 
 
 @njit(cache=True)
 def other_tensions(mat, e1, e2):
     """tensions_by_id() of every law but Mooney-Rivlin's, called rather than inlined.
 
-    Inlined at the integrator's stages, the three laws tripled its compile time (LAWS by hand).
+    Inlined where it was called at the integrator's stages (before each law had an integrator
+    of its own), the three laws tripled its compile time (LAWS by hand).
     """
     law = int(mat[0])
     if law == GENT:
@@ -302,10 +311,33 @@ def tension(mat, e1, e2):
     return t1, d1, d2
 
 
+def with_disc(parameters):
+    """Give the variant of a law's parameter type whose integrator keeps the sliding disc.
+
+    The same fields and the same law (the compiled dispatch by type takes it for its law's
+    own), compiled with the disc's code: the integrator a plain array's law runs on
+    (integrator.py). A law's own type leaves the disc out (equations.disc_rhs).
+    """
+    return _WITH_DISC[parameters]
+
+
+def _variant(parameters):
+    name = f"{parameters.__name__}WithDisc"
+    variant = type(name, (parameters,), {"__slots__": (), "__module__": __name__,
+                                          "integrates_disc": True, "law_parameters": parameters})
+    globals()[name] = variant  # (a module attribute: the integrator's cache pickles it by name)
+    return variant
+
+
+_WITH_DISC = {parameters: _variant(parameters) for _, parameters, _ in LAWS}
+
+
 def _law_of(mat):
-    """Return the parameter type's class, or None for an array (dispatch by id)."""
-    return getattr(mat, "instance_class", None) if isinstance(mat, types.BaseNamedTuple) \
-        else None
+    """Return the law's parameter type (a variant's base), or None for an array (by id)."""
+    if not isinstance(mat, types.BaseNamedTuple):
+        return None
+    cls = mat.instance_class
+    return getattr(cls, "law_parameters", cls)
 
 
 @overload(tensions)
