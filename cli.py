@@ -1,8 +1,6 @@
 #!/usr/bin/env python3
 """``python cli.py COMMAND ...`` from a checkout: the command line (membrane_actuator.cli)."""
-import sys
-
-from membrane_actuator.cli import main
+from membrane_actuator.cli import command_line
 
 if __name__ == "__main__":
-    sys.exit(main())
+    command_line()

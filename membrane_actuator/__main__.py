@@ -1,6 +1,4 @@
 """``python -m membrane_actuator COMMAND ...``: the command line."""
-import sys
+from .cli import command_line
 
-from .cli import main
-
-sys.exit(main())
+command_line()

@@ -124,6 +124,23 @@ def main(argv=None):
             sys.modules["controller.control.loop"].reset_signals()  # pending for a later one
 
 
+def command_line() -> None:
+    """Run :func:`main` as a process's whole life, and exit with its status.
+
+    The entry of ``membrane-actuator``, ``python -m membrane_actuator`` and ``cli.py``. The
+    interpreter's last collection at exit walks every object the process made, numba's typing
+    registries' most of all: 0.2 s of CPU, a sixth of a warm ``solve``
+    (docs/accuracy-and-speed.md, 2026-12-25). The process is ending, so they are frozen out
+    of it (``gc.freeze``) and the operating system takes the memory back; the exit handlers,
+    the files' flushes and the threads' joins run as always. (Not in main() itself, which
+    tests and notebooks call in a process that goes on.)
+    """
+    import gc
+    status = main()
+    gc.freeze()
+    sys.exit(status)
+
+
 def _compile_notices_on_stderr(name: str) -> None:
     """Print membrane/compile_notice.py's lines as the command's own, on stderr."""
     import logging
