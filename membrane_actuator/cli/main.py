@@ -124,6 +124,16 @@ def main(argv=None):
             sys.modules["controller.control.loop"].reset_signals()  # pending for a later one
 
 
+# The cyclic collector's thresholds for a command's process (Python's are 700, 10, 10). A
+# first command's compile makes millions of objects that live to its end: Python's full
+# collections walked them 7 times in a cold solve, 0.45 s of its CPU, and its young ones 0.2 s
+# more (gc.callbacks, 2026-12-25). A young collection every 50 000 allocations (0.15 s in
+# all) and a full one every 1000 of those still collect a long stream's garbage, the full
+# one at 100 Hz about every few minutes. (assumed: no measurement of a stream's memory over
+# hours beyond the suite's; the young generation's threshold is what bounds it.)
+GC_THRESHOLDS = (50_000, 20, 50)
+
+
 def command_line() -> None:
     """Run :func:`main` as a process's whole life, and exit with its status.
 
@@ -132,10 +142,12 @@ def command_line() -> None:
     registries' most of all: 0.2 s of CPU, a sixth of a warm ``solve``
     (docs/accuracy-and-speed.md, 2026-12-25). The process is ending, so they are frozen out
     of it (``gc.freeze``) and the operating system takes the memory back; the exit handlers,
-    the files' flushes and the threads' joins run as always. (Not in main() itself, which
-    tests and notebooks call in a process that goes on.)
+    the files' flushes and the threads' joins run as always. And while it runs, the
+    collector's thresholds are GC_THRESHOLDS. (Neither in main() itself, which tests and
+    notebooks call in a process that goes on.)
     """
     import gc
+    gc.set_threshold(*GC_THRESHOLDS)
     status = main()
     gc.freeze()
     sys.exit(status)
