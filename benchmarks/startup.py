@@ -6,9 +6,11 @@ Prints, per row, the process's CPU seconds (user + sys of the child, from
 the operating system's own accounting) and its wall seconds, cold and warm,
 and their difference, what compiling costs the command.
 "then" rows start from the cache the solve row left (a user's second
-command): what each further mode costs to compile on top of it.
+command): what each further mode costs to compile on top of it; the law rows,
+what a sheet of another law costs on it, and a third law after that (each law's
+integrator is its own; the searches are shared).
 
-    python benchmarks/startup.py            # about 5 minutes on 2 cores
+    python benchmarks/startup.py            # about 2 minutes on 2 cores
 """
 import os
 import platform
@@ -22,7 +24,13 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLI = [sys.executable, os.path.join(ROOT, "cli.py")]
 # CPU s: issue 40's (issue 24's were 20, 40, 10 and 1.0)
-TARGETS = {"solve": 8.0, "replay": 15.0, "then": 5.0, "warm solve": 0.9, "readme": None}
+TARGETS = {"solve": 8.0, "replay": 15.0, "then": 5.0, "warm solve": 0.9, "readme": None,
+           "law": None}
+# the Ecoflex 00-50 fits of benchmarks/solve.py, rounded: a sheet of another law, whose
+# kernels are the plain arrays' shared compile, and a third law on top of it, which compiles
+# its own integrator alone
+OTHER_LAWS = [("then a Gent sheet", "gent:mu=20273,jm=17.7"),
+              ("then an Ogden sheet after it", "ogden:mu1=16090,alpha1=2,mu2=-10030,alpha2=-2")]
 
 
 def run(args, cache, cwd, stdin=None):
@@ -106,6 +114,9 @@ def main():
             rows.append((f"then {name}", "then", cold_then, run(args, cache, work)))
         rows.append(("then stream (1 s at 100 Hz)", "then", stream(cache, work),
                      stream(cache, work)))
+        for name, spec in OTHER_LAWS:
+            args = CLI + solve[:3] + ["--force-n", "1", "--material", spec]
+            rows.append((name, "law", run(args, cache, work), run(args, cache, work)))
         replay = ["replay", "--scene", os.path.join(ROOT, "scenes", "exp2_ideal.toml"), "--out",
                   os.path.join(work, "out")]
         cache = os.path.join(work, "cache-replay")
