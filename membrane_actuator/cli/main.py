@@ -128,9 +128,9 @@ def main(argv=None):
 # first command's compile makes millions of objects that live to its end: Python's full
 # collections walked them 7 times in a cold solve, 0.45 s of its CPU, and its young ones 0.2 s
 # more (gc.callbacks, 2026-12-25). A young collection every 50 000 allocations (0.15 s in
-# all) and a full one every 1000 of those still collect a long stream's garbage, the full
-# one at 100 Hz about every few minutes. (assumed: no measurement of a stream's memory over
-# hours beyond the suite's; the young generation's threshold is what bounds it.)
+# all) and a full one every 1000 of those still collect a long stream's garbage. Peak memory
+# (/usr/bin/time -f %M, 2026-12-25): a 90 s stream at 100 Hz 278 MB, a 10 s one 276 MB; a warm
+# replay of 24 010 ticks 331-343 MB, 331 MB at Python's thresholds. (Not measured over hours.)
 GC_THRESHOLDS = (50_000, 20, 50)
 
 
