@@ -177,7 +177,11 @@ def test_the_live_page_follows_a_stream_and_vents_it(browser, tmp_path):
         errors = "".join(stream.err)
         assert "stopped by the live view's vent now" in errors and "vented the regulator" in \
             errors
-        assert "ended:" in browser.find_element("id", "state").text
+        # the last event was sent before the stream exited (LiveView.finish waits until an
+        # open page's connection has written it); the page shows it once Chromium has
+        # handled it, which may be after the stream's process is gone
+        _wait(lambda: "ended:" in browser.find_element("id", "state").text, timeout_s=5,
+              why=lambda: browser.find_element("id", "state").text)
         assert "exit 130" in browser.find_element("id", "state").text
         # the simulator's monitor, read by pymodbus's client: 0 Pa once the scene's 0.3 s
         # lag has let the last of the air out (the stream read it below 100 Pa already)
