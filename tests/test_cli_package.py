@@ -91,6 +91,40 @@ def test_help_imports_no_model():
 
 
 
+# records OPENBLAS_NUM_THREADS as numpy starts to load (OpenBLAS reads it then, once)
+_NUMPY_SPY = """
+import os, sys
+seen = []
+class Spy:
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy" and not seen:
+            seen.append(os.environ.get("OPENBLAS_NUM_THREADS"))
+sys.meta_path.insert(0, Spy())
+from membrane_actuator.cli import main
+try:
+    main({argv!r})
+except SystemExit:
+    pass
+print(seen)
+"""
+
+
+@pytest.mark.parametrize("argv, threads", [
+    (["solve", "--pressure-kpa", "5", "--mass-g", "100"], "1"),
+    (["--debug", "table-info", "--help"], "1"),
+    (["crosscheck", "--help"], None),  # MANY_THREADS: its FE linear algebra may use them
+])
+def test_numpy_loads_with_one_blas_thread_but_for_the_fe_command(argv, threads):
+    """OpenBLAS's thread pool only spins under the commands' scalar kernels (0.2 s of a warm
+    solve's CPU): the variable is set before numpy loads, which building the parser already
+    does (the contact laws' options), and left alone for crosscheck."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", _NUMPY_SPY.format(argv=argv)], cwd=ROOT,
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == repr([threads]), out.stdout + out.stderr
+
+
 def test_no_option_takes_pascals_and_old_names_still_work(capsys):
     """Every pressure option is in kPa (issue 39): no --help names an option
     ending in -pa; an old name (--dead-band-pa, table's --workers) still

@@ -105,15 +105,26 @@ def _on_sigint(signum, frame):
         raise KeyboardInterrupt
 
 
+def command_named(argv) -> str | None:
+    """Give the command's name in ``argv`` before any parsing.
+
+    Its first word that is no option (the options before a command, --debug and --version,
+    take no value).
+    """
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
 def main(argv=None):
     """Run the command line on ``argv`` (default: sys.argv); give the exit status."""
+    if command_named(sys.argv[1:] if argv is None else argv) not in MANY_THREADS \
+            and "numpy" not in sys.modules:
+        # the commands' numerics are scalar kernels: OpenBLAS's thread pool, started when
+        # numpy loads, only spins (0.2-0.3 s of CPU a command). Set before the parser is
+        # built: the contact laws' options import numpy with membrane.contact.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     name = args.prog_name = f"{parser.prog} {args.command}"
-    if args.command not in MANY_THREADS and "numpy" not in sys.modules:
-        # the commands' numerics are scalar kernels: OpenBLAS's thread pool,
-        # started when numpy loads, only spins (0.3 s of CPU per command)
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if args.command != "regulator-sim":  # the simulator sets its own
         signal.signal(signal.SIGTERM, _on_sigterm)
         signal.signal(signal.SIGINT, _on_sigint)
