@@ -449,29 +449,49 @@ def _mode_times(m, reps):
     return times, its
 
 
-def shared_compile_cost(repeats=2000):
+def _shot_at(m, h, F, mat=None, contact=None):
+    """(shot, RK steps a shot): one shot of m's kernels (or of mat, contact given) at the
+    converged unknowns of pressure_for(h, F), as a call with no Python around the kernel."""
+    from membrane.kernels import shooting as K
+    P, delta, rho_g, omr = m.pressure_for(h, F).shot
+    mat = m.kernels.mat if mat is None else mat
+    contact = m.kernels.contact if contact is None else contact
+    stats, res = np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
+    args = (P, delta, rho_g, omr, mat, contact, m.rtol, stats, res, K.PROBLEM_MEMBRANE)
+
+    def shot():
+        K.shoot(*args)
+    shot()
+    return shot, stats[K.ST_RK_ACCEPTED] / stats[K.ST_INTEGRATIONS]
+
+
+def _best_times(shots, repeats=200, rounds=5):
+    """Seconds a call of each of ``shots``, timed in alternate rounds (the best of each)."""
+    import time
+    best = [float("inf")] * len(shots)
+    for _ in range(rounds):
+        for i, shot in enumerate(shots):
+            t = time.perf_counter()
+            for _ in range(repeats):
+                shot()
+            best[i] = min(best[i], (time.perf_counter() - t) / repeats)
+    return best
+
+
+def shared_compile_cost():
     """One shot at the same state by the default pairing's named tuple and by the same law as
     a plain array (the shared compile every other law and every friction law runs on, its
     integrator chosen by the law's id): the ratio of their times is what that choice costs."""
     from membrane.kernels import integrator
-    from membrane.kernels import shooting as K
     m = Membrane()
-    P, delta, rho_g, omr = m.pressure_for(0.010, 1.0).shot
-    stats, res = np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
-    pairs = {"named tuple": (m.kernels.mat, m.kernels.contact),
-             "plain array": (np.asarray(m.kernels.mat, float),
-                             np.asarray(m.kernels.contact, float))}
-    integrator.ensure(pairs["plain array"][0])
-    times = {}
-    for name, (mat, contact) in pairs.items():
-        def shot(mat=mat, contact=contact):
-            K.shoot(P, delta, rho_g, omr, mat, contact, m.rtol, stats, res, K.PROBLEM_MEMBRANE)
-        shot()
-        times[name] = per_call(shot, repeats)
-    print(f"\nMooney-Rivlin, one shot at h0 = 10 mm, F = 1 N: {times['named tuple'] * 1e6:.1f} us "
-          f"as the default's named tuple, {times['plain array'] * 1e6:.1f} us as a plain array "
-          f"(the shared compile, the law's integrator by id): "
-          f"{times['plain array'] / times['named tuple']:.2f}x")
+    array = np.asarray(m.kernels.mat, float)
+    integrator.ensure(array)
+    tuple_shot, _ = _shot_at(m, 0.010, 1.0)
+    array_shot, _ = _shot_at(m, 0.010, 1.0, array, np.asarray(m.kernels.contact, float))
+    named, plain = _best_times([tuple_shot, array_shot], repeats=1000)
+    print(f"\nMooney-Rivlin, one shot at h0 = 10 mm, F = 1 N: {named * 1e6:.1f} us as the "
+          f"default's named tuple, {plain * 1e6:.1f} us as a plain array (the shared compile, "
+          f"the law's integrator by id): {plain / named:.2f}x")
 
 
 def law_rows(reps):
@@ -500,32 +520,18 @@ def law_rows(reps):
         print(f"{law:15s} {cells} {kernel:15.2f}x {shot:6.2f}x {step:6.2f}x  {mat.spec()}")
 
 
-def _shot_ratios(m, base, repeats=200, rounds=5):
+def _shot_ratios(m, base):
     """A shot's time and an RK step's, m's law against base's (Mooney-Rivlin's): the kernel
-    alone at each of three working-range states' converged unknowns, no Python between shots,
-    the two laws' shots timed in alternate rounds (best of each), the ratios' mean."""
-    import time
-    from membrane.kernels import shooting as K
+    alone at each of three working-range states' converged unknowns, the two laws' shots
+    timed in alternate rounds (best of each), the ratios' mean."""
     shot_ratios, step_ratios = [], []
     for h, F in ((0.010, 1.0), (0.008, 2.0), (0.012, 0.5)):
-        best, steps = [], []
-        for mem in (m, base):
-            P, delta, rho_g, omr = mem.pressure_for(h, F).shot
-            stats, res = np.zeros(K.N_SOLVE_STATS), np.zeros(K.N_RESULT)
-            args = (P, delta, rho_g, omr, mem.kernels.mat, mem.kernels.contact, mem.rtol, stats,
-                    res, K.PROBLEM_MEMBRANE)
-            K.shoot(*args)
-            steps.append(stats[K.ST_RK_ACCEPTED] / stats[K.ST_INTEGRATIONS])
-            best.append([args, float("inf")])
-        for _ in range(rounds):
-            for row in best:
-                t = time.perf_counter()
-                for _ in range(repeats):
-                    K.shoot(*row[0])
-                row[1] = min(row[1], (time.perf_counter() - t) / repeats)
-        shot_ratios.append(best[0][1] / best[1][1])
-        step_ratios.append(shot_ratios[-1] * steps[1] / steps[0])
+        (law_shot, law_steps), (base_shot, base_steps) = _shot_at(m, h, F), _shot_at(base, h, F)
+        law_time, base_time = _best_times([law_shot, base_shot])
+        shot_ratios.append(law_time / base_time)
+        step_ratios.append(shot_ratios[-1] * base_steps / law_steps)
     return float(np.mean(shot_ratios)), float(np.mean(step_ratios))
+
 
 if __name__ == "__main__":
     main()
