@@ -4,6 +4,7 @@ A second method, independent of the membrane code: an axisymmetric
 nearly-incompressible solid, meshed through the sheet's thickness. Skipped
 with the reason when felupe is not installed.
 """
+import math
 import subprocess
 import sys
 
@@ -11,6 +12,7 @@ import pytest
 
 from cli_helpers import ROOT, run_cli, run_json
 from membrane import GRAVITY, Membrane
+from membrane.errors import SolverError
 
 felupe = pytest.importorskip("felupe", reason='felupe not installed: pip install -e ".[fe]"')
 from membrane.applications.solid_fe import crosscheck, solve_solid  # noqa: E402
@@ -146,3 +148,23 @@ def test_a_broken_dependency_is_not_reported_as_a_convergence_failure(monkeypatc
     from membrane import Gent
     with pytest.raises(AttributeError):
         solve_solid(Membrane(material=Gent.example()[0]), 4e3, 0.05 * GRAVITY, 2)
+
+
+def test_a_diverging_newton_solve_is_given_up_early(monkeypatch):
+    """The whole 12 kPa in one step from a flat sheet on one element through: Newton's
+    residual grows past DIVERGED_GROWTH times its first within a few iterations and the solve
+    is given up there (a step subdivides after it), not run on to NEWTON_MAXITER; without the
+    guard the same step runs to felupe's own iteration limit."""
+    from membrane.applications import solid_fe
+    fem = solid_fe.require_felupe()
+    m = Membrane()
+
+    def one_step():
+        model = solid_fe._Model(fem, m, 1, solid_fe.radial_elements(m.radius, m.thickness, 1))
+        model._newton(11.26, 12e-3)
+
+    with pytest.raises(SolverError, match="diverging"):
+        one_step()
+    monkeypatch.setattr(solid_fe, "DIVERGED_GROWTH", math.inf)
+    with pytest.raises(ValueError, match="Maximum number of iterations"):
+        one_step()

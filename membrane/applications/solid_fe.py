@@ -50,6 +50,13 @@ FORCE_RTOL = 1e-4
 HEIGHT_TOL_MM = 1e-5
 NEWTON_TOL = 1e-9
 NEWTON_MAXITER = 25
+# a Newton solve is given up as diverging once its residual's norm has grown past this many
+# times its first iteration's, not run on to NEWTON_MAXITER (assumed, from the norms of every
+# solve in the tests' three states, 8 kPa/100 g, 12 kPa/200 g, 4 kPa/200 g: the solves that
+# converged peaked at 14 times their first norm, the failed ones passed 1e3 times within 2 to
+# 5 iterations and none came back; their 25 iterations were 61 of the 87 s of CPU of the 12
+# kPa, 200 g state). The step is then subdivided as after any failure.
+DIVERGED_GROWTH = 1e3
 MAX_SUBDIVISIONS = 12
 # What a step that is too long can raise (and a smaller step cures): our own
 # no-convergence, felupe's NewtonConvergenceError (a ValueError), numpy's
@@ -171,7 +178,8 @@ class _Model:
         dof0, dof1 = fem.dof.partition(self.field, self.boundaries)
         ext0 = fem.dof.apply(self.field, self.boundaries, dof0)
         res = fem.newtonraphson(items=self.items, x0=self.field, dof1=dof1, dof0=dof0,
-                                ext0=ext0, verbose=0, tol=NEWTON_TOL, maxiter=NEWTON_MAXITER)
+                                ext0=ext0, verbose=0, tol=NEWTON_TOL, maxiter=NEWTON_MAXITER,
+                                plugins=[_divergence_guard(fem)])
         self.solves += 1
         if self.on_solve is not None:
             self.on_solve()
@@ -223,6 +231,20 @@ class _Model:
     def penetration_mm(self):
         z = self.field.region.mesh.points[self.top, 0] + self.field[0].values[self.top, 0]
         return max(0.0, float(np.max(z)) - (self.h + self.plate_mm))
+
+
+def _divergence_guard(fem):
+    """Return a felupe plugin that stops a Newton solve diverging past DIVERGED_GROWTH."""
+    class DivergenceGuard(fem.Plugin):
+        first = None
+
+        def after_iteration(self, context, state):
+            if self.first is None:
+                self.first = state.fnorm
+            elif state.fnorm > DIVERGED_GROWTH * self.first:
+                raise SolverError(f"Newton diverging (residual {state.fnorm:.3g}, "
+                                  f"{state.fnorm / self.first:.3g} times its first)")
+    return DivergenceGuard()
 
 
 def _ramp(model, plate_mm, pressure_mpa) -> None:
