@@ -10,15 +10,24 @@ from ._results import buffers, read_shot
 from .errors import InvalidInputError, SolverError
 from .kernels import shooting
 from .kernels import status
-from .kernels.contact import X_POLE, disc_profile, edge_state
+from .kernels import contact as contact_kernels
+from .kernels import materials
+from .kernels.as_python import as_python
+from .kernels.contact import X_POLE
 from .kernels.layout import N_STATE, N_STATS, Y_DISP, Y_E1, Y_HEIGHT, Y_THETA
-from .kernels.materials import tension
 from .limits import PROFILE_POINTS_MAX
 from .validity import warnings_for
 
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.axes import Axes
+
+# A profile's contact edge, its disc and its tensions, read once per state, as Python: compiled
+# from Python they cost a design about 0.8 s of compile for microseconds of arithmetic
+# (kernels/as_python.py). The sliding disc's own integration stays compiled.
+edge_state = as_python(contact_kernels.edge_state_by_id, keep=(contact_kernels.friction_disc,))
+disc_profile = as_python(contact_kernels.disc_profile, keep=(contact_kernels.friction_disc,))
+tension = as_python(materials.tension)
 
 
 @dataclass(frozen=True)

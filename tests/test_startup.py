@@ -13,7 +13,9 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
     time a mode compiles; nothing the second time; nothing when its logger
     is silenced (which here compiles the solver). A solve the surface's
     Newton settles leaves the bracketed search uncompiled: a state off the
-    surface (60 kPa) compiles it then, saying so once."""
+    surface (60 kPa) compiles it then, saying so once. A state's largest
+    stretch and profile compile nothing (their edge, disc and tensions run
+    as Python: kernels/as_python.py)."""
     import os
     import subprocess
     import sys
@@ -24,7 +26,8 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
             "    logging.getLogger('membrane.compile').setLevel(logging.ERROR)\n"
             "m = Membrane()\n"
             "if sys.argv[2] == 'pressure_for':\n"
-            "    m.pressure_for(0.010, 1.0, warn=False)\n"
+            "    eq = m.pressure_for(0.010, 1.0, warn=False)\n"
+            "    eq.largest_stretch(), eq.profile()\n"
             "else:\n"
             "    m.solve(5e3, 1.0, warn=False)\n"
             "if sys.argv[2] == 'off the surface':\n"

@@ -8,6 +8,7 @@ import math
 from numba import njit
 
 from . import status as S
+from .as_python import as_python
 from .contact import FRICTIONLESS
 from .equations import PROBLEM_MEMBRANE, PROBLEM_MEMBRANE_FOLDING
 from .typed_booleans import FALSE, TRUE
@@ -56,12 +57,6 @@ def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, 
     return code
 
 
-# The same search run as Python over the compiled routes, for a caller in Python (the model's
-# pressure_for): it compiles the routes it takes and no other. A design's heavy-load grid rows
-# take the stretch's (276 of 278 in the README's design) and the contact radius's (2), never
-# load control inside (friction only): 2.5 s of the 9.4 s the whole search's compile costs.
-# A table's columns call the compiled search from their own kernel.
-solve_pressure_from_python = getattr(solve_pressure, "py_func", solve_pressure)
 
 Z_MIN = -36.0  # log(P / P_min - 1): P within 2e-16 of p_min
 
@@ -198,3 +193,15 @@ def solve_pressure_by_stretch(f, h_target, mat, contact, rtol, delta_guess, v_gu
         r = math.log(res[R_HEIGHT]) - h_log
         search_accept(sr, r)
     return finish(sr, log_height_resolved(r, rtol))
+
+
+# The same search run as Python over the compiled routes, for a caller in Python (the model's
+# pressure_for): it compiles the routes it takes and no other. A design's heavy-load grid rows
+# take the stretch's (276 of 278 in the README's design) and the contact radius's (2), never
+# load control inside (friction only): 2.5 s of the 9.4 s the whole search's compile costs.
+# The routes after the stretch's are Python too, down to their shots and load-control solves
+# (kernels/as_python.py): the contact radius's compile cost a design 0.85 s for its 2 rows,
+# which take about 1 ms each as Python. A table's columns call the compiled search from their
+# own kernel.
+solve_pressure_from_python = as_python(solve_pressure,
+                                       keep=(solve_pressure_by_stretch, pressure_shot, solve_load))
