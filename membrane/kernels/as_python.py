@@ -8,7 +8,9 @@ copies of its callees in turn (kernels and the plain Python functions of these m
 such as the laws' dispatch by id), except the kernels in ``keep``, which stay compiled (an
 integration: Python would run it a thousand times slower). Same source, the same operations
 in the same order: the results are the compiled kernel's, but for the last bits numba's own
-math library may differ by (tests/test_kernels_as_python.py).
+math library may differ by (tests/test_kernels_as_python.py). A copy reads its module's globals
+when it is made, as numba freezes them when it compiles: a global rebound later is not seen
+(a mutable one, a dict filled later, is).
 """
 import types
 
@@ -48,6 +50,6 @@ def _copy(function, keep):
     _COPIES[key] = copy  # before its callees: a kernel that calls itself finds its copy
     for name in function.__code__.co_names:
         value = names.get(name)
-        if value is not None and value is not function:
+        if value is not None:
             names[name] = _copy(value, keep)
     return copy
