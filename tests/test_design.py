@@ -118,3 +118,29 @@ def test_largest_stretch_is_the_profiles_largest():
         assert eq.largest_stretch(161) == max(pr.l1.max(), pr.l2.max(), eq.stretch0)
         assert eq.largest_stretch(161) > 1.2
     assert m.solve(100.0, 5.0).largest_stretch() == 1.0  # below p_min: flat
+
+
+def test_the_grids_interpolation_is_scipys_to_the_bit():
+    """DesignGrid reads its nodes bilinearly in (log f, H) by scipy's RegularGridInterpolator's
+    own operations (linear, NaN outside the grid and in a cell with a node beyond reach):
+    against scipy itself at seeded random points inside, on nodes, outside both ways and in
+    the cells by the reach's edge."""
+    import numpy as np
+    from scipy.interpolate import RegularGridInterpolator
+
+    from membrane.applications.design import design_grid
+    from membrane.materials import MooneyRivlin
+    grid = design_grid(MooneyRivlin(), (0.05, 1.5), (0.02, 40.0))
+    assert np.isnan(grid.P).any() and np.isfinite(grid.P).any()  # a reach's edge to cross
+    rng = np.random.default_rng(7)
+    logf = np.concatenate([rng.uniform(grid.logf[0] - 0.3, grid.logf[-1] + 0.3, 3000),
+                           grid.logf, grid.logf[[0, -1]]])
+    H = np.concatenate([rng.uniform(-0.05, grid.H[-1] + 0.05, 3000),
+                        rng.choice(grid.H, grid.logf.size), grid.H[[0, -1]]])
+    got = grid(H, np.exp(logf))
+    for mine, nodes in zip(got, (grid.P, grid.L)):
+        want = RegularGridInterpolator((grid.logf, grid.H), nodes, bounds_error=False,
+                                       fill_value=np.nan)(np.column_stack([np.log(np.exp(logf)),
+                                                                           H]))
+        np.testing.assert_array_equal(mine, want)
+        assert np.isnan(mine).sum() > 100 and np.isfinite(mine).sum() > 1000

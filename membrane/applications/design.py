@@ -128,16 +128,32 @@ class DesignGrid:
     def __call__(self, H, f: float, grids=None):
         """(P_path, Lambda) at arrays of (H, f), bilinear in (H, log f).
 
-        NaN outside or beyond reach. grids: other arrays of the same grid.
+        NaN outside or beyond reach (a NaN corner makes its cell's values NaN). grids: other
+        arrays of the same grid. scipy's RegularGridInterpolator (linear, NaN outside) by the
+        same operations in the same order, to the bit (tests/test_design.py), without importing
+        scipy.interpolate (0.23-0.40 s of a design's CPU).
         """
-        from scipy.interpolate import RegularGridInterpolator
-        pts = np.column_stack([np.log(f), H])
+        x0, x1 = np.log(np.asarray(f, dtype=float)), np.asarray(H, dtype=float)
+        i0, y0 = _cell(self.logf, x0)
+        i1, y1 = _cell(self.H, x1)
+        outside = ((x0 < self.logf[0]) | (x0 > self.logf[-1]) | (x1 < self.H[0])
+                   | (x1 > self.H[-1]))
         out = []
         for grid in (self.P, self.L) if grids is None else grids:
-            interp = RegularGridInterpolator((self.logf, self.H), grid, bounds_error=False,
-                                             fill_value=np.nan)
-            out.append(interp(pts))
+            value = (grid[i0, i1] * (1 - y0) * (1 - y1) + grid[i0, i1 + 1] * (1 - y0) * y1
+                     + grid[i0 + 1, i1] * y0 * (1 - y1) + grid[i0 + 1, i1 + 1] * y0 * y1)
+            value[outside | np.isnan(x0) | np.isnan(x1)] = np.nan
+            out.append(value)
         return out
+
+
+def _cell(nodes, x):
+    """Each x's cell on the increasing nodes (its lower node's index) and its place in it.
+
+    Outside the nodes, the end cell's (the caller masks those points).
+    """
+    i = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, nodes.size - 2)
+    return i, (x - nodes[i]) / (nodes[i + 1] - nodes[i])
 
 
 _GRIDS: dict = {}  # (material, H and f bounds) -> DesignGrid: a budget or limit changes no node
