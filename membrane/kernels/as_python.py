@@ -7,8 +7,8 @@ the same code as Python: a copy of the kernel's own function whose globals name 
 copies of its callees in turn (kernels and the plain Python functions of these modules,
 such as the laws' dispatch by id), except the kernels in ``keep``, which stay compiled (an
 integration: Python would run it a thousand times slower). Same source, the same operations
-in the same order: the results are the compiled kernel's, but for the last bits numba's own
-math library may differ by (tests/test_kernels_as_python.py). A copy reads its module's globals
+in the same order: the results are the compiled kernel's, to the last bit where numba's math
+library agrees with Python's (tests/test_kernels_as_python.py). A copy reads its module's globals
 when it is made, as numba freezes them when it compiles: a global rebound later is not seen
 (a mutable one, a dict filled later, is).
 """
@@ -24,7 +24,8 @@ def as_python(kernel, keep=()):
     """Give ``kernel`` (a numba dispatcher or a function of membrane.kernels) as Python.
 
     Its callees among the module's globals as Python too, but for the dispatchers in ``keep``.
-    Under NUMBA_DISABLE_JIT the kernels are Python already and are given back as they are.
+    (Under NUMBA_DISABLE_JIT there are no dispatchers: the copies are of Python that was Python
+    already, and change nothing.)
     """
     keep = frozenset(keep)
     return _copy(kernel, keep)

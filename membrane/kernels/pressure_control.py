@@ -57,7 +57,6 @@ def solve_pressure(f, h_target, mat, contact, rtol, delta_guess, v_guess, warm, 
     return code
 
 
-
 Z_MIN = -36.0  # log(P / P_min - 1): P within 2e-16 of p_min
 
 
