@@ -26,6 +26,8 @@ import numpy as np
 
 from .compile_notice import compiling
 from .kernels import cold_start as C
+from .kernels.as_python import PythonFirst
+from .kernels.shot import shoot_to
 from .kernels.shooting import PROBLEM_MEMBRANE, solve_load as bracketed_search, stretch_guess
 from .kernels.typed_booleans import FALSE, TRUE
 from ._results import buffers
@@ -52,6 +54,17 @@ BUILD_RTOL = 1e-9
 BUILD_AFTER = 1000
 SHIPPED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "cold_start_default.npz")
 
+# The Newton from the surface as Python over the compiled shot for a process's first
+# PYTHON_NEWTONS solves, while the compiled Newton is not in numba's cache
+# (kernels/as_python.py's PythonFirst): a one-off solve then compiles the shot alone, not the
+# Newton and the surface's read around it (a cold solve's compile about 40 % shorter;
+# docs/accuracy-and-speed.md, "2026-12-25, afternoon"). The answer is the compiled kernel's
+# to the bit (tests/test_cold_start.py). As Python a solve costs about 0.2 ms more: a
+# process that has made PYTHON_NEWTONS solves is making many more, and compiles the Newton
+# then, having spent about a tenth of that compile on the copy (break-even: some 13 000).
+PYTHON_NEWTONS = 1000
+newton_from_surface = PythonFirst(C.newton_from_surface, keep=(shoot_to,), calls=PYTHON_NEWTONS)
+
 _SURFACES: dict = {}  # (material parameters, contact parameters) -> surface array
 _COLD_SOLVES: dict = {}  # same key -> cold solves so far without a surface
 _SHIPPED: list = []  # [(key, surface)] once read, [] before; [None] if unreadable
@@ -73,8 +86,8 @@ def solve_load(P, rhoG, omr, mat, contact, rtol, surf, guess, delta_cold, u_near
     its own notice (``laws``: the notice's words for the law and contact law).
     """
     found = np.empty(C.N_FOUND)
-    code = C.newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near,
-                                 omr_near, stats, res, found)
+    code = newton_from_surface(P, rhoG, omr, mat, contact, rtol, surf, u_near, P_near, omr_near,
+                               stats, res, found)
     if code not in (C.HANDED_OVER, C.OFF_SURFACE):
         return code
     with compiling("the bracketed search", laws):

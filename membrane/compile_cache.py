@@ -4,23 +4,7 @@ A command about to compile for half a minute says so first.
 """
 import numpy as np
 
-
-def in_cache(kernel, *args) -> bool:
-    """Return True if ``kernel`` has these arguments' signature in its on-disk cache.
-
-    Return True if kernel (a numba dispatcher) has these arguments' signature in its on-disk
-    cache for this processor; also True when that cannot be told (plain Python under
-    NUMBA_DISABLE_JIT, or numba's cache layout changed): the question only decides whether to
-    print a line.
-    """
-    try:
-        import numba
-        signature = tuple(numba.typeof(a) for a in args)
-        index = kernel._cache._cache_file._load_index()
-        magic = kernel.targetctx.codegen().magic_tuple()
-        return any(key[0] == signature and key[1] == magic for key in index)
-    except Exception:  # noqa: BLE001 (any failure means: cannot tell)
-        return True
+from .kernels.cache import in_cache  # noqa: F401 (where it lives: the kernels' floor)
 
 
 def solver_cached(material, contact=None, radius: float = 0.015) -> bool:

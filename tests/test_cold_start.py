@@ -431,3 +431,87 @@ def test_a_settled_solve_leaves_the_bracketed_search_uncompiled():
     settled, off = proc.stdout.split("\n")[:2]
     assert settled.split() == ["1", "0", "0"]
     assert off == "1"
+
+
+def _newton_args(surf, p, F, near=(math.nan,) * 3, membrane=M):
+    """The Newton from the surface's arguments at (p, F), as cold_start.solve_load passes them."""
+    P = p / membrane.pressure_scale
+    area = math.pi * membrane.radius ** 2 * p
+    rho_g = math.sqrt(F / area)
+    omr = (area - F) / area / (1.0 + rho_g)
+    return (P, rho_g, omr, membrane.kernels.mat, membrane.kernels.contact, membrane.rtol, surf,
+            *near)
+
+
+def _newton(newton, args):
+    stats, res = buffers()
+    found = np.full(C.N_FOUND, np.nan)
+    return newton(*args, stats, res, found), stats, res, found
+
+
+def test_the_newton_as_python_is_the_compiled_kernels_to_the_bit():
+    """A process's first Newtons from the surface run as Python (cold_start.PYTHON_NEWTONS,
+    while the compiled kernel is not in numba's cache): the compiled kernel's status, counts,
+    answer and what it hands over, to the bit. At 300 working-range states, cold and from a
+    neighbour 0.2 % lower in pressure, and on two damaged surfaces, whose Newtons take more
+    shots or hand over to the bracketed search."""
+    surf = cold_start.surface_for(M.kernels.key, None, count=False)
+    states = working_states(300, seed=1225)
+    cases = [(surf, p, F, (math.nan,) * 3) for p, F in states]
+    for p, F in states[:100]:
+        near = M.solve(p * 0.998, F, warn=False)
+        if near.lifted:
+            cases.append((surf, p, F, cold_start.start_near(near)))
+    for how in ("start far too high", "curvature of the wrong sign"):
+        cases += [(_damaged(how), p, F, (math.nan,) * 3) for p, F in states[::3]]
+    codes = []
+    for surface, p, F, near in cases:
+        args = _newton_args(surface, p, F, near)
+        code, stats, res, found = _newton(cold_start.newton_from_surface.python, args)
+        want = _newton(C.newton_from_surface, args)
+        assert code == want[0], (p, F, near)
+        for got, expected in zip((stats, res, found), want[1:]):
+            np.testing.assert_array_equal(got, expected, err_msg=f"{(p, F, near)}")
+        codes.append(code)
+    assert codes.count(S.OK) > 300 and codes.count(C.HANDED_OVER) > 10  # both ways out
+
+
+def test_the_newton_runs_as_python_until_it_pays_to_compile(monkeypatch, tmp_path):
+    """Python while the compiled Newton is not in numba's cache, until PYTHON_NEWTONS calls
+    have run as Python in this process and earlier ones on the cache (the count a process
+    leaves beside it); then the compiled kernel, and the compiled kernel at once where the
+    cache holds it. Each kind of arguments counts apart in a process (a law's named tuple, a
+    plain array)."""
+    from membrane.kernels import as_python
+    from membrane.kernels.shot import shoot_to
+    assert cold_start.newton_from_surface.calls == cold_start.PYTHON_NEWTONS
+    args = _newton_args(cold_start.surface_for(M.kernels.key, None, count=False), 5e3, 1.0)
+    arrays = args[:3] + (np.asarray(args[3], float),) + args[4:]
+    compiled = C.newton_from_surface
+
+    def process(calls, cached=False):
+        monkeypatch.setattr(as_python, "in_cache", lambda *a: cached)
+        newton = as_python.PythonFirst(compiled, keep=(shoot_to,), calls=5)
+        newton.count_file = str(tmp_path / "newton.python-calls")
+        routes = ["python" if newton.route(args) is newton.python else "compiled"
+                  for _ in range(calls)]
+        newton.save_count()  # (as at the process's exit)
+        return routes, newton
+
+    assert process(3)[0] == ["python"] * 3
+    routes, newton = process(4)  # a later process: 3 on record
+    assert routes == ["python"] * 2 + ["compiled"] * 2
+    assert newton.route(arrays) is compiled  # (the plain array's kind: 5 on record)
+    assert (tmp_path / "newton.python-calls").read_text() == "5\n"
+    assert process(2)[0] == ["compiled"] * 2
+    (tmp_path / "newton.python-calls").unlink()
+    routes, newton = process(6)
+    assert routes == ["python"] * 5 + ["compiled"]
+    assert newton.route(arrays) is compiled  # (5 on record now)
+    (tmp_path / "newton.python-calls").unlink()
+    monkeypatch.setattr(as_python, "in_cache", lambda *a: False)
+    newton = as_python.PythonFirst(compiled, keep=(shoot_to,), calls=5)
+    newton.count_file = str(tmp_path / "newton.python-calls")
+    assert [newton.route(args) for _ in range(6)] == [newton.python] * 5 + [compiled]
+    assert newton.route(arrays) is newton.python  # its own count in the process
+    assert process(3, cached=True)[0] == ["compiled"] * 3

@@ -15,7 +15,8 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
     Newton settles leaves the bracketed search uncompiled: a state off the
     surface (60 kPa) compiles it then, saying so once. A state's largest
     stretch and profile compile nothing (their edge, disc and tensions run
-    as Python: kernels/as_python.py)."""
+    as Python: kernels/as_python.py); nor does a one-off solve compile the
+    surface's Newton around its shot (cold_start.PYTHON_NEWTONS)."""
     import os
     import subprocess
     import sys
@@ -30,6 +31,8 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
             "    eq.largest_stretch(), eq.profile()\n"
             "else:\n"
             "    m.solve(5e3, 1.0, warn=False)\n"
+            "    from membrane.kernels import cold_start as C, shot\n"
+            "    print(len(C.newton_from_surface.signatures), len(shot.shoot_to.signatures))\n"
             "if sys.argv[2] == 'off the surface':\n"
             "    m.solve(60e3, 1.0, warn=False)\n")
 
@@ -37,8 +40,10 @@ def test_the_python_api_says_when_a_mode_compiles(tmp_path):
         proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
                               text=True, env=env, timeout=600)
         assert proc.returncode == 0, proc.stderr
+        python.stdout = proc.stdout
         return proc.stderr
     assert python("quiet", "solve") == ""
+    assert python.stdout.split() == ["0", "1"]  # the shot compiled, the Newton not
     said = python("say", "pressure_for").strip().splitlines()
     assert said == ["compiling the inverse solve for this processor, once: about 3 s "
                     "(mooney-rivlin, frictionless; numba's cache keeps it)"]

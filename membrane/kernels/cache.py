@@ -51,7 +51,8 @@ def check_once(kernel):
     except OSError:
         pass
     try:
-        for path in glob.glob(os.path.join(folder, "*.nb[ic]")):
+        for path in glob.glob(os.path.join(folder, "*.nb[ic]")) + glob.glob(
+                os.path.join(folder, "*.python-calls")):  # (as_python.PythonFirst's counts)
             os.unlink(path)
         os.makedirs(folder, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
@@ -60,3 +61,22 @@ def check_once(kernel):
         os.replace(tmp, marker)
     except OSError:  # a read-only cache folder: numba keeps its own stamps there
         pass
+
+
+def in_cache(kernel, *args) -> bool:
+    """Return True if ``kernel`` has these arguments' signature in its on-disk cache.
+
+    Return True if kernel (a numba dispatcher) has these arguments' signature in its on-disk
+    cache for this processor; also True when that cannot be told (plain Python under
+    NUMBA_DISABLE_JIT, or numba's cache layout changed): the question only decides whether to
+    print a line, or whether to run the kernel as Python first (as_python.PythonFirst), and
+    either answer gives the same results.
+    """
+    try:
+        import numba
+        signature = tuple(numba.typeof(a) for a in args)
+        index = kernel._cache._cache_file._load_index()
+        magic = kernel.targetctx.codegen().magic_tuple()
+        return any(key[0] == signature and key[1] == magic for key in index)
+    except Exception:  # noqa: BLE001 (any failure means: cannot tell)
+        return True
