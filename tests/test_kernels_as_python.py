@@ -50,11 +50,17 @@ def test_a_copy_calls_no_dispatcher_but_those_kept():
         assert [f for f in reached if isinstance(f, Dispatcher)] in ([], list(KEEP))
         compiled_first = _reached(getattr(kernel, "py_func", kernel), frozenset())
         assert any(isinstance(f, Dispatcher) for f in compiled_first)  # what the copy avoids
-    from membrane.kernels import load_control, pressure_control, shooting
-    kept = {pressure_control.solve_pressure_by_stretch, load_control.pressure_shot,
-            load_control.solve_load}
+    from membrane import cold_start
+    from membrane.kernels import load_control, pressure_control, shooting, shot
+    kept = {load_control.pressure_shot, load_control.solve_load}
     reached = _reached(shooting.solve_pressure_from_python, frozenset(kept))
     assert {f for f in reached if isinstance(f, Dispatcher)} == kept
+    stretch = pressure_control.solve_pressure_by_stretch_first
+    assert shooting.solve_pressure_from_python.__globals__["solve_pressure_by_stretch"] is stretch
+    for first, kept in ((stretch, {load_control.pressure_shot}),
+                        (cold_start.newton_from_surface, {shot.shoot_to})):
+        reached = _reached(first.python, frozenset(kept))
+        assert {f for f in reached if isinstance(f, Dispatcher)} == kept
 
 
 @pytest.mark.parametrize("name, sheet", SHEETS, ids=[n for n, _ in SHEETS])
@@ -102,3 +108,34 @@ def test_the_inverse_searches_after_the_stretchs_give_the_compiled_answer_as_pyt
         assert pc.solve_pressure(f, H, m._mat, m._contact, m.rtol, guess, 0.0, False,
                                  *compiled) == 0
         np.testing.assert_array_equal(py[1], compiled[1])
+
+
+def test_the_stretchs_search_as_python_gives_the_compiled_answer():
+    """The search along the stretch, which a design's heavy-load rows take, runs as Python over
+    its compiled shots for a process's first calls (pressure_control.PYTHON_STRETCH_SOLVES,
+    while numba's cache lacks it: as_python.PythonFirst): its status, counts and answer are
+    the compiled search's to the bit, cold and warm from a neighbour, where it settles and
+    where it fails (the route after it takes those)."""
+    from membrane._results import buffers
+    from membrane.kernels import pressure_control as pc
+    from membrane.kernels import shooting
+    m = Membrane()
+    python = pc.solve_pressure_by_stretch_first.python
+    codes = []
+    for f in (2.0, 12.0, 25.0, 37.5):
+        for H in (0.1, 0.3, 0.55, 0.8, 1.2):
+            guess = shooting.height_stretch_guess(H)
+            starts = [(guess, 0.0, False)]
+            warm = buffers()
+            if pc.solve_pressure_by_stretch(f, H * 0.98, m._mat, m._contact, m.rtol, guess, 0.0,
+                                            False, *warm) == 0:
+                starts.append((warm[1][shooting.R_DELTA], warm[1][shooting.R_INNER], True))
+            for start in starts:
+                got, want = buffers(), buffers()
+                code = python(f, H, m._mat, m._contact, m.rtol, *start, *got)
+                assert code == pc.solve_pressure_by_stretch(f, H, m._mat, m._contact, m.rtol,
+                                                            *start, *want), (f, H, start)
+                np.testing.assert_array_equal(got[0], want[0])
+                np.testing.assert_array_equal(got[1], want[1])
+                codes.append(code)
+    assert codes.count(0) > 20 and len(set(codes)) > 1  # settled, and failed

@@ -8,7 +8,7 @@ import math
 from numba import njit
 
 from . import status as S
-from .as_python import as_python
+from .as_python import PythonFirst, as_python
 from .contact import FRICTIONLESS
 from .equations import PROBLEM_MEMBRANE, PROBLEM_MEMBRANE_FOLDING
 from .typed_booleans import FALSE, TRUE
@@ -200,7 +200,14 @@ def solve_pressure_by_stretch(f, h_target, mat, contact, rtol, delta_guess, v_gu
 # load control inside (friction only): 2.5 s of the 9.4 s the whole search's compile costs.
 # The routes after the stretch's are Python too, down to their shots and load-control solves
 # (kernels/as_python.py): the contact radius's compile cost a design 0.85 s for its 2 rows,
-# which take about 1 ms each as Python. A table's columns call the compiled search from their
-# own kernel.
-solve_pressure_from_python = as_python(solve_pressure,
-                                       keep=(solve_pressure_by_stretch, pressure_shot, solve_load))
+# which take about 1 ms each as Python. The stretch's route is Python down to its shots for a
+# process's first PYTHON_STRETCH_SOLVES solves while numba's cache lacks it (PythonFirst): its
+# compile, about 4 s, was most of a first design's; as Python a design's 276 take about
+# 0.2 s more than compiled, so a process past that many compiles it (and a design run again
+# loads it). A table's columns call the compiled search from their own kernel.
+PYTHON_STRETCH_SOLVES = 1000
+solve_pressure_by_stretch_first = PythonFirst(solve_pressure_by_stretch, keep=(pressure_shot,),
+                                              calls=PYTHON_STRETCH_SOLVES)
+solve_pressure_from_python = as_python(
+    solve_pressure, keep=(pressure_shot, solve_load),
+    swap={solve_pressure_by_stretch: solve_pressure_by_stretch_first})
