@@ -28,8 +28,10 @@ LOG = logging.getLogger("membrane.compile")
 # they compile that kernel too; by continuation (no surface, heavy loads) about 10 s; a
 # forward table's, after a solve, 3.3 s. The solver's bracketed search compiles apart from its
 # Newton from the surface since 2026-12-24, when a solve first hands over to it (a state off
-# the surface, a Newton step in doubt): 4.0 s on a loaded machine, the solver's 15 s down to 11
-ESTIMATE_S = {"the solver": 11.0, "the bracketed search": 4.0, "the inverse solve": 3.0,
+# the surface, a Newton step in doubt): 4.0 s on a loaded machine, the solver's 15 s down to 11.
+# Since 2026-12-25 a first solve runs that Newton as Python over the compiled shot (PythonFirst,
+# kernels/as_python.py): 6.0 s of compiling (11:53 UTC, a machine a third slower than quiet)
+ESTIMATE_S = {"the solver": 6.0, "the bracketed search": 4.0, "the inverse solve": 3.0,
               "the force solve": 3.0, "a table's columns": 5.0, "a table's columns by continuation": 10.0,
               "a forward table's columns": 3.0, "the controller's interpolant": 2.0}
 
