@@ -6,7 +6,6 @@ import json
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -58,12 +57,6 @@ def _sweep(campaign, out, *args, timeout=300):
 
 def _rows(out):
     return pd.read_parquet(os.path.join(out, "runs.parquet"))
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.mark.nojit
@@ -144,20 +137,25 @@ def test_two_workers_give_the_same_rows_as_one(tmp_path, campaign):
 @pytest.fixture
 def dask_cluster(tmp_path):
     """A scheduler and two workers, each started with dask's own command line
-    on 127.0.0.1; yields (address, [worker processes])."""
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
+    on 127.0.0.1; yields (address, [worker processes]). The scheduler binds a
+    port the system picks (--port 0) and writes its address to a file: a port
+    picked free beforehand could be taken by another test's server before the
+    scheduler bound it (a handshake with that server, closed: seen once on CI)."""
     env = dict(os.environ, PYTHONPATH=ROOT)
+    scheduler_file = tmp_path / "scheduler.json"
     procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
-                               "--host", "127.0.0.1", "--port", str(port),
-                               "--dashboard-address", ":0"],
+                               "--host", "127.0.0.1", "--port", "0",
+                               "--dashboard-address", ":0",
+                               "--scheduler-file", str(scheduler_file)],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
-                                 "--nthreads", "1", "--no-nanny", "--no-dashboard"],
-                                env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL) for _ in range(2)]
-    procs += workers
     try:
+        address = _scheduler_address(scheduler_file, procs[0])
+        workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                                     address, "--nthreads", "1", "--no-nanny",
+                                     "--no-dashboard"],
+                                    env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL) for _ in range(2)]
+        procs += workers
         from distributed import Client
         with Client(address, timeout="60s") as c:
             c.wait_for_workers(2, timeout=60)
@@ -168,6 +166,18 @@ def dask_cluster(tmp_path):
                 p.kill()
         for p in procs:
             p.wait()
+
+
+def _scheduler_address(scheduler_file, scheduler, timeout=120):
+    """The address a scheduler wrote to its file, once it is there whole."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert scheduler.poll() is None, "the scheduler exited before it wrote its address"
+        try:
+            return json.loads(scheduler_file.read_text())["address"]
+        except (OSError, ValueError, KeyError):  # not there yet, or being written
+            time.sleep(0.05)
+    raise AssertionError(f"no scheduler address in {scheduler_file} after {timeout} s")
 
 
 def test_a_scheduler_and_workers_from_dasks_command_line(tmp_path, campaign, dask_cluster):
