@@ -10,6 +10,12 @@ tick's cost once the kernel took two shots (docs/accuracy-and-speed.md). Where t
 does not apply (a law with friction, Gent's locking, no surface, a heavy load) or a tick's
 Newton does not converge, the tick is force_for's own, warm from the last state, and the
 track goes on from its answer. Either way the force is force_for's to the root tolerance.
+
+A tick whose height and pressure are exactly those of an earlier kernel tick takes that
+tick's answer without a shot (a bounded memo): the state at a height and a pressure is one
+state, so the shot would only find the same root again to the tolerance. An ideal scene's
+trials repeat their first trial's inputs to the bit (exp2_ideal: 3540 distinct ticks of
+24010); a noisy one's never do, and pays one dictionary lookup a tick.
 """
 from __future__ import annotations
 
@@ -20,6 +26,8 @@ from ._results import buffers
 from .kernels import inverse_surface, status
 from .kernels.layout import R_OFFSET_U, R_OFFSET_Z, R_P, R_RHOG
 from .limits import H_MAX, P_MAX
+
+MEMO_MAX = 1 << 16  # kernel answers kept (a few MB); a full memo starts again empty
 
 # the table columns' compiled extrapolation, as Python (a list of pairs; no compile, no call
 # into numba a tick)
@@ -50,6 +58,9 @@ class ForceTrack:
         self._surf = None
         self._stats, self._res = buffers()
         self.fast_ticks = 0  # ticks answered by the kernel alone (the rest: force_for)
+        # (height, pressure) -> (force, the root's offsets) of the kernel's answers
+        self._answers: dict[tuple[float, float], tuple[float, float, float]] = {}
+        self.memo_ticks = 0  # of fast_ticks, those answered from the memo
 
     def force(self, height: float, pressure: float) -> float:
         """Give the force (N) on a plate held at ``height`` (m) under ``pressure`` (Pa)."""
@@ -57,6 +68,12 @@ class ForceTrack:
         if ((self._near is not None or self._offsets) and 0.0 < height < H_MAX * m.radius
                 and 0.0 < pressure < P_MAX * m.pressure_scale):
             # (inputs force_for would refuse, or answer without a shot, are its own)
+            known = self._answers.get((height, pressure))
+            if known is not None:
+                self.fast_ticks += 1
+                self.memo_ticks += 1
+                self._keep_offset(known[1], known[2])
+                return known[0]
             force = self._step(height, pressure)
             if force is not None:
                 return force
@@ -111,7 +128,15 @@ class ForceTrack:
             return None
         rhoG = res[R_RHOG]
         self.fast_ticks += 1
+        self._keep_offset(res[R_OFFSET_U], res[R_OFFSET_Z])
+        force = math.pi * res[R_P] * rhoG * rhoG * m.force_scale
+        if len(self._answers) >= MEMO_MAX:
+            self._answers.clear()
+        self._answers[(height, pressure)] = (force, res[R_OFFSET_U], res[R_OFFSET_Z])
+        return force
+
+    def _keep_offset(self, du: float, dz: float) -> None:
+        """Keep an answer's offset from the surface among the last three (:meth:`_start`)."""
         offsets = self._offsets[-2:]
-        offsets.append((res[R_OFFSET_U], res[R_OFFSET_Z]))
+        offsets.append((du, dz))
         self._offsets = offsets
-        return math.pi * res[R_P] * rhoG * rhoG * m.force_scale

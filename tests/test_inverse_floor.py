@@ -174,6 +174,36 @@ def test_a_smooth_track_takes_one_shot_a_tick():
     assert per_tick <= 1.2, per_tick
 
 
+def test_a_track_answers_a_repeated_tick_from_its_memo():
+    """A path run twice (an ideal scene's trials) takes no shot the second time and gives
+    the first time's forces to the bit; ticks off the memo in between still start from the
+    offsets the memo's answers carry (one shot a tick) and give force_for's forces."""
+    from membrane.kernels.layout import ST_INTEGRATIONS
+    from membrane.tracking import ForceTrack
+    n = 200
+    hs = np.linspace(9e-3, 11e-3, n)
+    ends = [M.pressure_for(h, 1.0, warn=False).pressure for h in (hs[0], hs[-1])]
+    ps = np.linspace(*ends, n)
+    track = ForceTrack(M)
+    first = [track.force(h, p) for h, p in zip(hs, ps)]
+    again = [track.force(hs[0], ps[0])]  # (the first tick was force_for's: not in the memo)
+    shots = track._stats[ST_INTEGRATIONS]
+    again += [track.force(h, p) for h, p in zip(hs[1:], ps[1:])]
+    assert again[1:] == first[1:] and again[0] == pytest.approx(first[0], rel=20 * TWO_TOL)
+    assert track._stats[ST_INTEGRATIONS] == shots and track.memo_ticks == n - 1
+    # every fifth tick a hair off the first run's pressure: the memo cannot answer it
+    ps_off = ps.copy()
+    ps_off[::5] *= 1.0 + 1e-7
+    for k, (h, p) in enumerate(zip(hs, ps_off)):
+        got = track.force(h, p)
+        if k % 5 == 0:
+            want = M.force_for(h, p, warn=False).force
+            assert got == pytest.approx(want, rel=20 * TWO_TOL), (h, p)
+    assert track.memo_ticks == n - 1 + n - n // 5
+    per_tick = (track._stats[ST_INTEGRATIONS] - shots) / (n // 5)
+    assert per_tick <= 1.2, per_tick
+
+
 def _newton_step(eq, mode, c, H):
     """The surface Newton's step from a state's own shot, on a fresh shot (kernels only)."""
     from membrane._results import buffers
