@@ -51,3 +51,52 @@ def test_energy_minimum_converges_to_shooting(ecoflex, p, F, h_guess):
     assert gaps[0] > gaps[1] > gaps[2], gaps
     assert gaps[0] / gaps[2] > 8.0, gaps
     assert gaps[2] < 5e-5
+
+
+def test_a_wrong_gradient_stays_a_failure():
+    """The doubles'-floor rule (energy_oracle._lbfgsb) turns a line search's failure into a
+    success only after a run whose last iterations were at the floor: a gradient of the wrong
+    sign fails the first step of the first run, and stays a failure."""
+    import numpy as np
+    d = np.logspace(0, 3, 30)
+
+    def wrong(z):
+        return 0.5 * np.sum(d * (z - 1.0) ** 2) - 1.0, -d * (z - 1.0)
+
+    result = oracle._lbfgsb(wrong, np.zeros(30), [(None, None)] * 30)
+    assert not result.success and "ABNORMAL" in str(result.message)
+
+
+OWN_THREADS = """
+import json, sys
+from membrane import Membrane
+from membrane.verification import energy_oracle as oracle
+m = Membrane()
+levels = oracle.minimise_refined(1.5e3 / m.pressure_scale, 0.981 / m.force_scale, 5015 / 8045,
+                                 levels=(100, 200), h_guess=0.05)
+print(json.dumps([[h0, bool(r.success), str(r.message)] for h0, _, r in levels]))
+"""
+
+
+@pytest.mark.slow
+def test_the_minimum_does_not_depend_on_blas_threads():
+    """The thin-annulus state (1.5 kPa under 100 g) on one OpenBLAS thread and on two: the
+    minimiser's last iterations round differently, and on two threads its line search was
+    measured to give up at the floor where on one it stopped on its reduction test. Either
+    way each level is a success, at the same height to 5e-5, the bound the convergence test
+    above puts on the oracle's finest answer (the spread measured: 1.6e-5 at 100 elements,
+    where the thin annulus leaves the energy flat in the height, 2e-7 at 200; the mesh's own
+    error there is 1.4e-4 and 2.4e-5)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    runs = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads)
+        out = subprocess.run([sys.executable, "-c", OWN_THREADS], capture_output=True,
+                             text=True, env=env, timeout=300, check=True)
+        runs.append(json.loads(out.stdout))
+    for one, two in zip(*runs):
+        assert one[1] and two[1], (one, two)
+        assert two[0] == pytest.approx(one[0], rel=5e-5), (one, two)

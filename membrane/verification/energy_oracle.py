@@ -82,6 +82,68 @@ def graded_mesh(P: float, f: float, n: int):
                            np.linspace(cut, 1.0, n - inner + 1)))
 
 
+# restarts of L-BFGS-B from where its line search gave up (below)
+RESTARTS = 3
+# A run is at the doubles' floor when each of its last FLOOR_ITERATIONS iterations lowered the
+# energy by at most FLOOR_REDUCTION of itself. Measured (1.5 kPa under 100 g, 100-400
+# elements, and 5 kPa under 100 g): the runs that ended on the relative-reduction test took
+# at most 1.3e-14 a step over their last 20, those whose line search failed at most 3.2e-13;
+# 1e-12 is three times that, and some 5000 doubles' epsilons: a run still descending lowers
+# it by far more. (Assumed: no run descends that slowly far from its minimum; the oracle's
+# tests check each minimum's height against the mesh's own convergence besides.)
+FLOOR_ITERATIONS = 20
+FLOOR_REDUCTION = 1e-12
+
+
+def _lbfgsb(objective, z0, bounds):
+    """L-BFGS-B to the doubles' floor, its line search's failure there not taken for another.
+
+    At ftol 1e-15 the last iterations work at the objective's rounding, and there the line
+    search can fail ("ABNORMAL") before the relative-reduction test stops the run; which of
+    the two ends it depends on the rounding of the BLAS products inside the minimiser, which
+    changes with OpenBLAS's thread count (measured: 1.5 kPa under 100 g at 200 and 400
+    elements ended ABNORMAL on 2 threads and converged on 1, the energies alike to 1e-13 and
+    the heights to 2e-7). A failed search is restarted there with a fresh curvature memory
+    (its first step along the projected gradient); a restart that moves goes on to the
+    ordinary stopping tests. One that finds no lower energy at its first step, after a run
+    whose last iterations were already at the floor (FLOOR_REDUCTION), is the minimum to the
+    doubles' floor, and is reported a success, saying so. A failure anywhere else (a wrong
+    gradient, say, which fails the first step of the first run) stays a failure. The result
+    carries every run's iterations and evaluations.
+    """
+    options = {"maxiter": 200000, "maxfun": 400000, "ftol": 1e-15, "gtol": 1e-11, "maxcor": 50}
+
+    def run(z):
+        energies = []
+
+        def record(intermediate_result):
+            energies.append(intermediate_result.fun)
+
+        result = minimize(objective, z, jac=True, method="L-BFGS-B", bounds=bounds,
+                          options=options, callback=record)
+        last = energies[-FLOOR_ITERATIONS - 1:]
+        steps = [abs(a - b) / max(abs(a), abs(b), 1e-300) for a, b in zip(last, last[1:])]
+        at_floor = len(steps) == FLOOR_ITERATIONS and max(steps) <= FLOOR_REDUCTION
+        return result, at_floor
+
+    result, at_floor = run(z0)
+    nit, nfev = result.nit, result.nfev
+    for _ in range(RESTARTS):
+        if result.success or "ABNORMAL" not in str(result.message):
+            break
+        again, again_at_floor = run(result.x)
+        nit, nfev = nit + again.nit, nfev + again.nfev
+        if again.nit == 0 and not again.fun < result.fun:
+            if at_floor:
+                result.success = True
+                result.message = ("CONVERGENCE: AT THE DOUBLES' FLOOR (THE LINE SEARCH FOUND "
+                                  "NO LOWER ENERGY, RESTARTED ALONG THE GRADIENT)")
+            break
+        result, at_floor = again, again_at_floor
+    result.nit, result.nfev = nit, nfev
+    return result
+
+
 def minimise_refined(P: float, f: float, material, levels=(100, 200, 400), h_guess: float = 0.5,
                      graded: bool = True):
     """Minimise the energy on successively finer meshes.
@@ -140,10 +202,7 @@ def minimise(P: float, f: float, material, n: int = 400, h_guess: float = 0.5, x
         value, grad = potential(z, x, P, f, material)
         return value * scale, grad * scale
 
-    result = minimize(scaled, z0, jac=True, method="L-BFGS-B",
-                      bounds=bounds,
-                      options={"maxiter": 200000, "maxfun": 400000, "ftol": 1e-15,
-                               "gtol": 1e-11, "maxcor": 50})
+    result = _lbfgsb(scaled, z0, bounds)
     z = result.x
     g = z[n - 1:2 * n - 1]
     h0 = z[-1]
@@ -255,7 +314,5 @@ def minimise_bonded(P: float, f: float, material, rc, n: int = 400, h_guess: flo
 
     k = xf.size
     bounds = [(1e-9, None)] * k + [(None, None)] * k + [(None, None)]
-    result = minimize(scaled, z0, jac=True, method="L-BFGS-B", bounds=bounds,
-                      options={"maxiter": 200000, "maxfun": 400000, "ftol": 1e-15,
-                               "gtol": 1e-11, "maxcor": 50})
+    result = _lbfgsb(scaled, z0, bounds)
     return result.x[-1], result
