@@ -11,7 +11,13 @@ what a sheet of another law costs on it, and a third law after that (each law's
 integrator is its own; the searches are shared).
 
     python benchmarks/startup.py            # about 2 minutes on 2 cores
+
+The checkout's bytecode is written first (compileall), as pip writes an installed wheel's:
+where PYTHONDONTWRITEBYTECODE is set (as on this project's development machines) an editable
+checkout never writes it, and every command then compiles some 80 modules from source,
+0.13 s of a warm solve's CPU that no installed user pays.
 """
+import compileall
 import os
 import platform
 import resource
@@ -94,7 +100,15 @@ def numba_floor(work):
     return run([sys.executable, script], cache, work), run([sys.executable, script], cache, work)
 
 
+def write_bytecode():
+    """Write the checkout's bytecode into its __pycache__ folders, as pip does for a wheel."""
+    for package in ("membrane", "controller", "membrane_actuator"):
+        compileall.compile_dir(os.path.join(ROOT, package), quiet=1)
+    compileall.compile_file(os.path.join(ROOT, "cli.py"), quiet=1)
+
+
 def main():
+    write_bytecode()
     work = tempfile.mkdtemp(prefix="startup-")
     rows = []
     try:
