@@ -160,9 +160,10 @@ def test_a_lost_reply_costs_a_retry_not_every_request_after(tmp_path):
     retry's reply passes for the lost one's, so the retry waits on, and the
     next read's reply passes for it (discarded; that read is tried again).
     The write's echo, which looks like no read's, then clears every older
-    wait: were it not so, every read after would wait out a timeout. The
-    stream's last second has no late tick, and every value is the right
-    register's."""
+    wait: were it not so, every read after would wait out a timeout, and every
+    tick of the stream's last second would be late. At most two of them are (a
+    busy machine was seen to make one tick late there, 2026-12-25), and every
+    value is the right register's."""
     profile = write_profile(tmp_path / "apart.toml", rig_profile(
         inputs__height__register=3, inputs__force__register=5))
     log = tmp_path / "run.parquet"
@@ -174,7 +175,8 @@ def test_a_lost_reply_costs_a_retry_not_every_request_after(tmp_path):
     frame = pd.read_parquet(log)
     assert np.allclose(frame.height_m, HEIGHT_M, rtol=0, atol=1e-12), frame.height_m.unique()
     assert np.allclose(frame.force_n, FORCE_N, rtol=0, atol=1e-12), frame.force_n.unique()
-    assert not frame.late[frame.t_s >= 1.0].any(), frame[["t_s", "late"]].to_string()
+    last_second = frame.late[frame.t_s >= 1.0]
+    assert last_second.size >= 10 and last_second.sum() <= 2, frame[["t_s", "late"]].to_string()
 
 
 @pytest.mark.parametrize("transport", ["pty", "tcp"])

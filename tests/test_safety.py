@@ -209,9 +209,11 @@ def test_no_simulator_outlives_a_pty_replay(tmp_path, sig):
 
 def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     scene = tmp_path / "long.toml"
-    # long enough to be running at 6 s however fast the solver gets (a
-    # warm-started tick now takes about 0.2 ms: five trials ran out by then)
-    scene.write_text('[run]\nname = "long"\nrate_hz = 20\ntrials = 100\n[targets]\n'
+    # long enough to be running at 6 s however fast the solver gets (a warm-started tick
+    # took about 0.2 ms, and five trials ran out by then; an ideal scene's later trials now
+    # repeat the first one's ticks from the plant's memo, and 100 trials took 7.4 s in all):
+    # 800 trials, 3.8 million ticks, tens of seconds at the fastest
+    scene.write_text('[run]\nname = "long"\nrate_hz = 20\ntrials = 800\n[targets]\n'
                      'force_n = [1.0, 2.0]\n')
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "replay", "--scene",
@@ -225,7 +227,7 @@ def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     assert "interrupted after" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
     frame = pd.read_parquet(out / "timeseries.parquet")
-    assert 0 < len(frame) < 2 * 100 * 2401  # some ticks, not the whole scene
+    assert 0 < len(frame) < 2 * 800 * 2401  # some ticks, not the whole scene
     assert int(err.split("after ")[1].split()[0]) == len(frame)
 
 
