@@ -27,7 +27,8 @@ from .kernels import inverse_surface, status
 from .kernels.layout import R_OFFSET_U, R_OFFSET_Z, R_P, R_RHOG
 from .limits import H_MAX, P_MAX
 
-MEMO_MAX = 1 << 14  # kernel answers kept (about 300 bytes each, 5 MB); a full memo starts again empty
+# kernel answers kept (276 bytes each, measured: 4.5 MB); a full memo starts again empty
+MEMO_MAX = 1 << 14
 
 # the table columns' compiled extrapolation, as Python (a list of pairs; no compile, no call
 # into numba a tick)
