@@ -15,6 +15,19 @@ settings.load_profile("ci")
 
 JIT_DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") == "1"
 
+
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto``: one worker more than the processor has cores.
+
+    A third of the suite's time on 2 workers was real-time streams, simulators and
+    browsers waiting on the clock (the processor 75 % busy over a clean-clone run,
+    2026-12-25); a third worker fills that: 1102 tests in 359 s on 3 workers against
+    480 s on 2, and 368 s on 4 (docs/accuracy-and-speed.md). Measured on 2 cores only.
+    """
+    cores = (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+             else os.cpu_count() or 1)
+    return cores + 1
+
 # The user's own default table (table --as-default) would be every command's
 # default, the suite's included: the suite runs with a user data folder of
 # its own, empty, so a developer's choice never changes what a test sees.

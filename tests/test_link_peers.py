@@ -161,9 +161,10 @@ def test_a_lost_reply_costs_a_retry_not_every_request_after(tmp_path):
     next read's reply passes for it (discarded; that read is tried again).
     The write's echo, which looks like no read's, then clears every older
     wait: were it not so, every read after would wait out a timeout, and every
-    tick of the stream's last second would be late. At most two of them are (a
-    busy machine was seen to make one tick late there, 2026-12-25), and every
-    value is the right register's."""
+    tick of the stream's last second would be late. At least 8 of its 11 are sent
+    on time (in full suites on a busy machine, 2026-12-25, one tick there was late,
+    and once the two after it skipped: a stall of 0.3 s), and every value is the
+    right register's."""
     profile = write_profile(tmp_path / "apart.toml", rig_profile(
         inputs__height__register=3, inputs__force__register=5))
     log = tmp_path / "run.parquet"
@@ -175,8 +176,9 @@ def test_a_lost_reply_costs_a_retry_not_every_request_after(tmp_path):
     frame = pd.read_parquet(log)
     assert np.allclose(frame.height_m, HEIGHT_M, rtol=0, atol=1e-12), frame.height_m.unique()
     assert np.allclose(frame.force_n, FORCE_N, rtol=0, atol=1e-12), frame.force_n.unique()
-    last_second = frame.late[frame.t_s >= 1.0]
-    assert last_second.size >= 10 and last_second.sum() <= 2, frame[["t_s", "late"]].to_string()
+    last_second = frame[frame.t_s >= 1.0 - 1e-9]
+    on_time = int((~last_second.late).sum())  # (of the ticks at 1.0, 1.1, ... 2.0)
+    assert on_time >= 8, frame[["t_s", "late"]].to_string()
 
 
 @pytest.mark.parametrize("transport", ["pty", "tcp"])
