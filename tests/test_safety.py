@@ -207,19 +207,42 @@ def test_no_simulator_outlives_a_pty_replay(tmp_path, sig):
     assert not alive
 
 
+def _cpu_s(pid):
+    """The CPU seconds (user + sys) process ``pid`` has used so far (Linux's /proc)."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+# A warm replay took at most 2.9 s of CPU in all, its five trials' ticks and figures included
+# (benchmarks/startup.py's warm exp2_ideal replay, 1.6-2.9 s in four runs, 2026-12-25): past
+# 8 s of its own CPU, on a cache a short replay has just filled, a replay is ticking, however
+# busy the machine
+REPLAY_STARTED_CPU_S = 8.0
+
+
 def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     scene = tmp_path / "long.toml"
-    # long enough to be running at 6 s however fast the solver gets (a warm-started tick
-    # took about 0.2 ms, and five trials ran out by then; an ideal scene's later trials now
-    # repeat the first one's ticks from the plant's memo, and 100 trials took 7.4 s in all):
-    # 800 trials, 3.8 million ticks, tens of seconds at the fastest
+    # long enough to be ticking at REPLAY_STARTED_CPU_S: 800 trials, 3.8 million ticks (an
+    # ideal scene's later trials repeat the first one's from the plant's memo, about 25 us a
+    # tick: some 90 s of CPU in all)
     scene.write_text('[run]\nname = "long"\nrate_hz = 20\ntrials = 800\n[targets]\n'
                      'force_n = [1.0, 2.0]\n')
+    short = tmp_path / "short.toml"
+    short.write_text('[run]\nname = "short"\nrate_hz = 20\ntrials = 1\n[targets]\n'
+                     'force_n = [1.0, 2.0]\n')
+    warm = run_cli("replay", "--scene", short, "--out", tmp_path / "warm")  # (the kernels)
+    assert warm.returncode == 0, warm.stderr
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, os.path.join(ROOT, "cli.py"), "replay", "--scene",
                              str(scene), "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(6.0)
+    # (by the replay's own CPU, not the clock: a loaded machine's 6 s were once spent before
+    # the first logged tick, and the replay rightly kept none)
+    deadline = time.monotonic() + 600
+    while proc.poll() is None and _cpu_s(proc.pid) < REPLAY_STARTED_CPU_S:
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
