@@ -251,3 +251,19 @@ def test_supply_noise_drawn_in_blocks_is_one_draw_a_call():
     assert [effect(t) for t in times] == [
         p["ripple_pa"] * math.sin(2 * math.pi * p["ripple_hz"] * t)
         + reference.normal(0.0, p["sigma_pa"]) for t in times]
+
+
+def test_a_legend_over_a_million_points_is_placed_without_the_best_search():
+    """matplotlib's "best" legend place searches every plotted point, and warns the user
+    past 1 s of it (a replay stopped after a million ticks did, on a loaded machine): past
+    BEST_LEGEND_POINTS the legend goes to the upper right, below them to the best place."""
+    import numpy as np
+
+    from membrane_actuator.plots.figure import BEST_LEGEND_POINTS, legend, subplots
+    for n, where in ((1000, 0), (BEST_LEGEND_POINTS + 1, 1)):  # (matplotlib's codes)
+        _, ax = subplots()
+        ax.plot(np.arange(n), np.arange(n), label="a")
+        assert legend(ax)._loc == where
+    _, ax = subplots()
+    ax.plot(np.arange(10), label="a")
+    assert legend(ax, loc="lower left")._loc == 3  # (a place asked for is kept)

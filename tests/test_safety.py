@@ -224,8 +224,8 @@ REPLAY_STARTED_CPU_S = 8.0
 def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     scene = tmp_path / "long.toml"
     # long enough to be ticking at REPLAY_STARTED_CPU_S: 800 trials, 3.8 million ticks (an
-    # ideal scene's later trials repeat the first one's from the plant's memo, about 25 us a
-    # tick: some 90 s of CPU in all)
+    # ideal scene's later trials repeat the first one's from the plant's memo, about 5 us a
+    # tick: some 20 s of CPU in all; signalled at 8 s, 1.2 million ticks were kept)
     scene.write_text('[run]\nname = "long"\nrate_hz = 20\ntrials = 800\n[targets]\n'
                      'force_n = [1.0, 2.0]\n')
     short = tmp_path / "short.toml"

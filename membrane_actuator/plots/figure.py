@@ -14,6 +14,22 @@ GRID_KEYWORDS = ("sharex", "sharey", "squeeze", "width_ratios", "height_ratios",
                  "gridspec_kw")
 
 
+# Up to this many plotted points in an axes its legend takes matplotlib's "best" place, past it
+# the upper right. The best place's search costs time in the points (measured: 0.15 s more
+# than a fixed place at 1.2 million, 2026-12-25), and matplotlib warns the user past 1 s of it
+# (seen on a loaded machine: a replay stopped after a million ticks). Assumed: a million
+# points is where a figure is no longer read point by point and the place matters less.
+BEST_LEGEND_POINTS = 1_000_000
+
+
+def legend(ax, **kwargs):
+    """``ax.legend(**kwargs)``, at the best place where the axes' points allow (above)."""
+    if "loc" not in kwargs:
+        points = sum(len(line.get_xdata()) for line in ax.get_lines())
+        kwargs["loc"] = "best" if points <= BEST_LEGEND_POINTS else "upper right"
+    return ax.legend(**kwargs)
+
+
 def subplots(nrows: int = 1, ncols: int = 1, **kwargs):
     """(figure, axes) as matplotlib.pyplot.subplots gives them, on a Figure pyplot never sees."""
     from matplotlib.figure import Figure

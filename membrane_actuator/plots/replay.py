@@ -5,7 +5,7 @@ Force over time (the paper's Fig. 5a), force and pressure against the plate's di
 """
 import os
 
-from .figure import png_bytes, save_figure, subplots
+from .figure import legend, png_bytes, save_figure, subplots
 
 FIGURES = ("force_time.png", "force_displacement.png", "pressure_displacement.png")
 CAPTIONS = {"force_time.png": "force over time",  # a page's words for each (replay --html)
@@ -24,7 +24,7 @@ def replay_figures(frame, out_dir) -> None:
         ax.plot(g.t_s, g.force_measured_n, lw=0.6, label=f"measured, target {F:g} N")
         ax.plot(g.t_s, g.force_target_n, "k--", lw=0.8)
     ax.set(xlabel="time (s)", ylabel="force (N)", title="Force over time (cf. Fig. 5a)")
-    ax.legend(fontsize=8)
+    legend(ax, fontsize=8)
     save_figure(fig, os.path.join(out_dir, FIGURES[0]))
     for name, col, ylabel, title in (
             (FIGURES[1], "force_measured_n", "force (N)",
@@ -35,7 +35,7 @@ def replay_figures(frame, out_dir) -> None:
             y = g[col] / (1e3 if col == "pressure_pa" else 1.0)
             ax.plot(g.height_m * 1e3, y, ".", ms=1.5, label=f"{F:g} N, {stage}")
         ax.set(xlabel="h0, the mid-surface under the plate (mm)", ylabel=ylabel, title=title)
-        ax.legend(fontsize=8, markerscale=6)
+        legend(ax, fontsize=8, markerscale=6)
         save_figure(fig, os.path.join(out_dir, name))
 
 

@@ -2,7 +2,7 @@
 
 The plate's height, and the setpoint sent with the pressure the regulator read back, against time.
 """
-from .figure import save_figure, subplots
+from .figure import legend, save_figure, subplots
 
 
 def stream_figure(log, path, force_n: float) -> None:
@@ -20,6 +20,6 @@ def stream_figure(log, path, force_n: float) -> None:
                     label="late tick")
     bottom.set_xlabel("time (s)")
     bottom.set_ylabel("pressure (kPa)")
-    bottom.legend(fontsize=8, frameon=False)
+    legend(bottom, fontsize=8, frameon=False)
     fig.tight_layout()
     save_figure(fig, path)
