@@ -15,7 +15,7 @@ integrator is its own; the searches are shared).
 The checkout's bytecode is written first (compileall), as pip writes an installed wheel's:
 where PYTHONDONTWRITEBYTECODE is set (as on this project's development machines) an editable
 checkout never writes it, and every command then compiles some 80 modules from source,
-0.13 s of a warm solve's CPU that no installed user pays.
+about 0.05 s of a warm solve's CPU (interleaved runs, 2026-12-25) that no installed user pays.
 """
 import compileall
 import os

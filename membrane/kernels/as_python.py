@@ -18,12 +18,11 @@ already holds it.
 """
 import atexit
 import os
-import tempfile
 import types
 
 from numba.core.dispatcher import Dispatcher
 
-from .cache import in_cache
+from .cache import in_cache, write_whole
 
 KERNELS = "membrane.kernels."
 _COPIES: dict = {}
@@ -132,9 +131,6 @@ class PythonFirst:
         total = self._earlier_calls() + self._python_calls
         self._python_calls = 0
         try:
-            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(self.count_file), prefix=".tmp-")
-            with os.fdopen(fd, "w") as fh:
-                fh.write(f"{total}\n")
-            os.replace(tmp, self.count_file)
+            write_whole(self.count_file, f"{total}\n")
         except OSError:
             pass

@@ -55,12 +55,25 @@ def check_once(kernel):
                 os.path.join(folder, "*.python-calls")):  # (as_python.PythonFirst's counts)
             os.unlink(path)
         os.makedirs(folder, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(now + "\n")
-        os.replace(tmp, marker)
+        write_whole(marker, now + "\n")
     except OSError:  # a read-only cache folder: numba keeps its own stamps there
         pass
+
+
+def write_whole(path, text: str) -> None:
+    """Write ``text`` to ``path`` whole or not at all (a temporary file beside it, renamed).
+
+    membrane.io.atomic_write's way, here for the kernels' own files (this floor imports no
+    other part of the package); an OSError is the caller's to take.
+    """
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".tmp-")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def in_cache(kernel, *args) -> bool:
