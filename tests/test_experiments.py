@@ -66,6 +66,7 @@ def test_figures_and_validation_report(tmp_path):
         assert (tmp_path / "figs" / png).stat().st_size > 5000
 
 
+@pytest.mark.slow
 def test_accuracy_report(tmp_path):
     from membrane_actuator.studies.accuracy import report
     solver_rows, table_rows, text = report(str(tmp_path), quick=True)

@@ -8,6 +8,7 @@ import pytest
 from conftest import JIT_DISABLED, ROOT
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(JIT_DISABLED, reason="this is the runner of the no-JIT subset itself")
 def test_nojit_subset_passes():
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")

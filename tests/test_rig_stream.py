@@ -159,6 +159,7 @@ def test_the_sensor_watch():
             watch.check({"height": 0.0055, "force": 0.0}, 20e3, 20e3, 1.0)
 
 
+@pytest.mark.slow
 def test_the_whole_path_on_a_rig(scene, tmp_path):
     """regulator-sim --rig and stream --sensors over a Modbus socket, closed
     and open loop side by side, against replay of the same scene: the closed
@@ -342,6 +343,7 @@ time_constant_s = 0.3
 """
 
 
+@pytest.mark.slow
 def test_a_noise_free_rig_streams_to_its_end(tmp_path):
     """Issue 37, item 10: a noise-free scene on the simulated rig (the load
     cell's reading flickers a count and holds, as a quantised noiseless

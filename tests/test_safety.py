@@ -221,6 +221,7 @@ def _cpu_s(pid):
 REPLAY_STARTED_CPU_S = 8.0
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_a_replay_keeps_the_ticks_so_far(tmp_path):
     scene = tmp_path / "long.toml"
     # long enough to be ticking at REPLAY_STARTED_CPU_S: 800 trials, 3.8 million ticks (an
