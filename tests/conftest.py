@@ -28,45 +28,6 @@ def pytest_xdist_auto_num_workers(config):
              else os.cpu_count() or 1)
     return cores + 1
 
-def _can_move(item):
-    """Whether a test may leave its module's run of tests: no fixture of its is kept per
-    module or class (one moved out would set it up a second time)."""
-    defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", None)
-    if defs is None:
-        return False
-    return all(d[-1].scope in ("function", "session") for d in defs.values() if d)
-
-
-def pytest_collection_modifyitems(config, items):
-    """On xdist's workers, the ``slow`` tests first, spread over the workers.
-
-    xdist's ``worksteal`` (the README's) hands each worker a contiguous block of the collection first (block k of W holds
-    n // W of what is left) and later lets an idle worker take half of a busy one's queue
-    from its end. In collection order the long tests (the wheel, the solid FE, the
-    start-ups) fell at the ends of the blocks, and the run ended with one worker on one of
-    them and the others idle (a 30 s tail of 385 s, benchmarks/suite_cpu.py). Each block
-    now begins with its share of the slow tests, longest-first scheduling as far as the
-    marker says. The same order on every worker (xdist checks that they collected alike).
-    """
-    workers = getattr(config, "workerinput", {}).get("workercount", 1)
-    if workers < 2:
-        return
-    slow = [item for item in items if item.get_closest_marker("slow") and _can_move(item)]
-    if not slow:
-        return
-    moved = {id(item) for item in slow}
-    rest = iter([item for item in items if id(item) not in moved])
-    ordered, left = [], len(items)
-    for k in range(workers):
-        size = left // (workers - k)
-        left -= size
-        firsts = slow[k::workers]
-        ordered.extend(firsts)
-        ordered.extend(next(rest) for _ in range(max(0, size - len(firsts))))
-    ordered.extend(rest)
-    items[:] = ordered
-
-
 # The user's own default table (table --as-default) would be every command's
 # default, the suite's included: the suite runs with a user data folder of
 # its own, empty, so a developer's choice never changes what a test sees.
