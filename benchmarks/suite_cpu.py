@@ -26,7 +26,7 @@ import os
 import sys
 import time
 
-CLOCK_TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # (Linux alone: /proc)
 
 
 def _stat(pid):
@@ -92,8 +92,8 @@ def report(folder, top=40):
     print(f"{len(rows)} tests, {total:.0f} s of CPU in all")
     by_file = {}
     for r in rows:
-        by_file.setdefault(r["test"].split("::")[0], 0.0)
-        by_file[r["test"].split("::")[0]] += r["cpu_s"]
+        name = r["test"].split("::")[0]
+        by_file[name] = by_file.get(name, 0.0) + r["cpu_s"]
     print("\nby file:")
     for name, cpu in sorted(by_file.items(), key=lambda kv: -kv[1])[:top]:
         print(f"{cpu:7.1f}  {name}")
